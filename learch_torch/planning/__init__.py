@@ -1,0 +1,17 @@
+"""Planners: a compiled A*/Dijkstra core for grids and graphs behind a small typed API."""
+
+from learch_torch.planning.errors import NoPathError
+from learch_torch.planning.graph import GraphPlanResult, graph_astar, graph_dijkstra
+from learch_torch.planning.grid import PlanProblem, PlanResult, astar, astar_batch, cost_to_go
+
+__all__ = [
+    "GraphPlanResult",
+    "NoPathError",
+    "PlanProblem",
+    "PlanResult",
+    "astar",
+    "astar_batch",
+    "cost_to_go",
+    "graph_astar",
+    "graph_dijkstra",
+]

@@ -1,0 +1,39 @@
+# The two commands: `make demo` and `make test`. Both create what they need on a fresh machine
+# (a virtual environment in .venv, the CPU build of torch, the package with its test extra) and reuse it after.
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.learch-installed
+TORCH_CPU ?= torch==2.13.0
+
+.PHONY: install demo test lint bench clean
+
+install: $(STAMP)
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+
+# Torch first, as the CPU build when none is present (a plain `torch` requirement would pull a multi-GB CUDA
+# build); then the package, which compiles the C planner from source.
+$(STAMP): pyproject.toml setup.py learch_torch/planning/_core.c learch_torch/planning/_search_grid.h | $(PY)
+	$(PY) -c "import torch" 2>/dev/null || $(PY) -m pip install -q $(TORCH_CPU) || $(PY) -m pip install -q torch
+	$(PY) -m pip install -q -e ".[test,bench]"
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(PY) scripts/demo.py
+
+test: $(STAMP)
+	$(PY) -m ruff check learch_torch scripts tests
+	$(PY) -m pytest -q
+
+lint: $(STAMP)
+	$(PY) -m ruff check learch_torch scripts tests
+	$(PY) -m ruff format --check learch_torch scripts tests
+
+bench: $(STAMP)
+	$(PY) scripts/bench_planner.py
+
+clean:
+	rm -rf $(VENV) build *.egg-info learch_torch/planning/*.so

@@ -43,8 +43,12 @@ def grid_graph(costs: np.ndarray):
         length = np.hypot(dr, dc)
         rows.append(u.ravel())
         cols.append(v.ravel())
-        vals.append((length * 0.5 * (costs[r0:r1, c0:c1] + costs[r0 + dr : r1 + dr, c0 + dc : c1 + dc])).ravel())
-    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w))
+        vals.append(
+            (length * 0.5 * (costs[r0:r1, c0:c1] + costs[r0 + dr : r1 + dr, c0 + dc : c1 + dc])).ravel()
+        )
+    return sp.csr_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)
+    )
 
 
 def bench_size(n: int, low: float, high: float, reps: int, rng: np.random.Generator) -> dict[str, float]:
@@ -72,7 +76,9 @@ def bench_size(n: int, low: float, high: float, reps: int, rng: np.random.Genera
         import pyastar2d
 
         c32 = costs.astype(np.float32)
-        row["pyastar2d"], path = median_time(lambda: pyastar2d.astar_path(c32, s, g, allow_diagonal=True), reps)
+        row["pyastar2d"], path = median_time(
+            lambda: pyastar2d.astar_path(c32, s, g, allow_diagonal=True), reps
+        )
         pc = costs[path[:, 0], path[:, 1]]
         their = np.sum(np.hypot(*np.diff(path, axis=0).T) * (pc[:-1] + pc[1:]) / 2)
         row["pyastar2d_excess"] = their / ours.cost - 1.0
@@ -116,8 +122,10 @@ def main() -> None:
             )
             assert r["agree_mcp"] < 1e-9 and r["agree_scipy"] < 1e-9, "disagreement with the oracles"
     t1, t2 = bench_batch(rng, 3 if args.quick else 5)
-    print(f"\nastar_batch, 32 maps of 256^2: 1 thread {t1 * ms:.1f} ms, 2 threads {t2 * ms:.1f} ms, "
-          f"speed-up {t1 / t2:.2f}x")
+    print(
+        f"\nastar_batch, 32 maps of 256^2: 1 thread {t1 * ms:.1f} ms, 2 threads {t2 * ms:.1f} ms, "
+        f"speed-up {t1 / t2:.2f}x"
+    )
 
 
 if __name__ == "__main__":

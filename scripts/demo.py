@@ -1,6 +1,6 @@
 """`make demo`: plan across a generated cost map and write a picture of the path.
 
-    python scripts/demo.py [--out outputs/demo]
+python scripts/demo.py [--out outputs/demo]
 """
 
 from __future__ import annotations
@@ -44,7 +44,9 @@ def main() -> None:
     rgb[res.path[:, 0], res.path[:, 1]] = (0, 200, 0)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(out / "planner_path.png"), cv2.resize(rgb, None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST))
+    cv2.imwrite(
+        str(out / "planner_path.png"), cv2.resize(rgb, None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST)
+    )
     print(f"A* from {start} to {goal}: cost {res.cost:.2f}, {len(res.path)} cells, {res.expanded} expanded")
     print(f"picture: {out / 'planner_path.png'}")
 

@@ -24,6 +24,19 @@ _ARRAY_HEURISTIC = 3
 Heuristic = str | np.ndarray | None
 
 
+def path_weights(path: np.ndarray) -> np.ndarray:
+    """(K,) weight of each cell of a grid path (K, 2): half the length of each step touching it.
+
+    Under the geometric edge model the path's cost is ``sum_k weights[k] * costs[path[k]]``.
+    """
+    path = np.asarray(path)
+    steps = np.hypot(*np.diff(path, axis=0).T.astype(np.float64)) if len(path) > 1 else np.zeros(0)
+    w = np.zeros(len(path))
+    w[:-1] += 0.5 * steps
+    w[1:] += 0.5 * steps
+    return w
+
+
 @dataclass(frozen=True)
 class PlanResult:
     """An optimal (or, with an inconsistent heuristic, a feasible) path on a grid.

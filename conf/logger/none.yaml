@@ -1,0 +1,1 @@
+_target_: learch_torch.io.tensorboard.NullLogger

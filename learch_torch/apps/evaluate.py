@@ -1,0 +1,39 @@
+"""``learch-evaluate``: a checkpoint's metrics on a data split."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from learch_torch.apps.common import load_trained
+from learch_torch.core.evaluation import evaluate as evaluate_examples
+from learch_torch.core.evaluation import example_costs
+
+
+def evaluate(cfg: DictConfig) -> dict[str, Any]:
+    """Metrics of the learned costs on ``cfg.split``, and of uniform costs (the straight-line baseline)."""
+    overrides = OmegaConf.to_container(cfg.task, resolve=True) if cfg.get("task") is not None else {}
+    overrides = _drop_nulls(overrides)
+    trained = load_trained(cfg.checkpoint, cfg.device, overrides)
+    examples = trained.task.examples(cfg.split)
+    floor = float(trained.config.get("learner", {}).get("loss_floor", 0.05))
+    model = trained.model
+    costs = example_costs(examples, model.score, model.costs_from_score)
+    metrics, _, _ = evaluate_examples(examples, costs, floor, trained.task, cfg.threads)
+    uniform = example_costs(examples, lambda f: torch.zeros(f.shape[0], dtype=torch.float64), torch.exp)
+    baseline, _, _ = evaluate_examples(examples, uniform, floor, trained.task, cfg.threads)
+    return {
+        "split": cfg.split,
+        "examples": len(examples),
+        "iteration": int(trained.checkpoint["iteration"]),
+        **metrics,
+        "baseline_uniform": baseline,
+    }
+
+
+def _drop_nulls(d: Any) -> Any:
+    if isinstance(d, dict):
+        return {k: _drop_nulls(v) for k, v in d.items() if v is not None and _drop_nulls(v) != {}}
+    return d

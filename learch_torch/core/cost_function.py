@@ -1,0 +1,175 @@
+"""The learned cost function: standardisation, a sequence of fitted terms, and a positive link.
+
+Scores follow the recursion ``s_{t+1}(x) = decay_t * s_t(x) + alpha_t * h_t(x)`` from ``s_0 = init``; costs are
+``exp(s)`` (exponentiated LEARCH, Algorithm 11) or ``max(s, min_cost)`` (additive / gradient boosting, 6.3).
+``decay = 1`` adds a boosting step; ``decay = 0`` replaces the function (linear models keep one term).
+:class:`ScoreCache` keeps s_t for fixed feature blocks and applies only the newest term per iteration.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+from torch import nn
+
+from learch_torch.core.regressors import function_from_state, function_state
+
+LINKS = ("exp", "linear")
+
+
+class Standardizer(nn.Module):
+    """Per-feature affine standardisation fitted on training features; constant columns pass unchanged."""
+
+    def __init__(self, dim: int) -> None:
+        super().__init__()
+        self.register_buffer("mean", torch.zeros(dim))
+        self.register_buffer("std", torch.ones(dim))
+
+    @classmethod
+    def fit(cls, blocks: Sequence[torch.Tensor]) -> Standardizer:
+        """Fit mean and std over the rows of all ``blocks`` (each (M_i, d)), computed in float64."""
+        d = blocks[0].shape[1]
+        n = sum(b.shape[0] for b in blocks)
+        total = sum(b.double().sum(0) for b in blocks)
+        mean = total / n
+        var = sum(((b.double() - mean) ** 2).sum(0) for b in blocks) / n
+        std = var.sqrt()
+        const = std < 1e-8
+        mean[const], std[const] = 0.0, 1.0
+        out = cls(d)
+        out.mean.copy_(mean.float())
+        out.std.copy_(std.float())
+        return out
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return (x - self.mean.to(x)) / self.std.to(x)
+
+
+@dataclass
+class Term:
+    """One step of the score recursion: ``s <- decay * s + alpha * fn(standardised x)``."""
+
+    fn: nn.Module
+    alpha: float
+    decay: float = 1.0
+
+
+class CostFunction:
+    """c(x) = link(s(x)) with s built from :class:`Term` steps.
+
+    Args:
+        standardizer: fitted feature standardisation.
+        link: ``"exp"`` (cost = exp(s), s_0 = 0, so every cost starts at 1) or ``"linear"`` (cost =
+            max(s, min_cost), s_0 = init).
+        init: s_0, the initial score.
+        min_cost: floor of the linear link (truncation keeps costs positive, 6.4.2).
+    """
+
+    def __init__(
+        self, standardizer: Standardizer, link: str = "exp", init: float | None = None, min_cost: float = 1e-3
+    ) -> None:
+        if link not in LINKS:
+            raise ValueError(f"link must be one of {LINKS}, got {link!r}")
+        if not min_cost > 0:
+            raise ValueError(f"min_cost must be > 0, got {min_cost!r}")
+        self.standardizer = standardizer
+        self.link = link
+        self.init = float(init if init is not None else (0.0 if link == "exp" else 1.0))
+        self.min_cost = float(min_cost)
+        self.terms: list[Term] = []
+
+    @property
+    def device(self) -> torch.device:
+        return self.standardizer.mean.device
+
+    def to(self, device: torch.device | str) -> CostFunction:
+        self.standardizer.to(device)
+        for t in self.terms:
+            t.fn.to(device)
+        return self
+
+    def append(self, fn: nn.Module, alpha: float, decay: float = 1.0) -> None:
+        """Add a term; terms wiped out by a later ``decay = 0`` are dropped (inference cost stays bounded)."""
+        if decay == 0.0:
+            self.terms.clear()
+        self.terms.append(Term(fn, float(alpha), float(decay)))
+
+    def init_score(self, n: int, device: torch.device | str | None = None) -> torch.Tensor:
+        """(n,) float64 s_0."""
+        return torch.full((n,), self.init, dtype=torch.float64, device=device or self.device)
+
+    @torch.no_grad()
+    def apply_term(
+        self, term: Term, score: torch.Tensor, features: torch.Tensor, chunk: int = 262144
+    ) -> torch.Tensor:
+        """One recursion step on a cached score: (M,) float64, features (M, d) -> (M,) float64."""
+        h = torch.empty_like(score)
+        for i in range(0, features.shape[0], chunk):
+            x = self.standardizer(features[i : i + chunk].to(self.device, torch.float32))
+            h[i : i + chunk] = term.fn(x).to(score)
+        return term.decay * score + term.alpha * h if term.decay != 0.0 else term.alpha * h
+
+    @torch.no_grad()
+    def score(self, features: torch.Tensor) -> torch.Tensor:
+        """s(x) for (M, d) features: replays every term, (M,) float64."""
+        s = self.init_score(features.shape[0], features.device)
+        for term in self.terms:
+            s = self.apply_term(term, s, features)
+        return s
+
+    def costs_from_score(self, score: torch.Tensor) -> torch.Tensor:
+        """Positive costs from scores (same shape)."""
+        if self.link == "exp":
+            return torch.exp(
+                score.clamp(-60.0, 60.0)
+            )  # beyond e^60 A* sums overflow nothing but lose meaning
+        return score.clamp_min(self.min_cost)
+
+    def costs(self, features: torch.Tensor) -> torch.Tensor:
+        """(M,) float64 positive costs c(x)."""
+        return self.costs_from_score(self.score(features))
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "link": self.link,
+            "init": self.init,
+            "min_cost": self.min_cost,
+            "standardizer": {k: v.cpu() for k, v in self.standardizer.state_dict().items()},
+            "terms": [{"fn": function_state(t.fn), "alpha": t.alpha, "decay": t.decay} for t in self.terms],
+        }
+
+    @classmethod
+    def from_state_dict(cls, state: dict[str, Any], device: torch.device | str = "cpu") -> CostFunction:
+        std = Standardizer(state["standardizer"]["mean"].shape[0])
+        std.load_state_dict(state["standardizer"])
+        model = cls(std.to(device), state["link"], state["init"], state["min_cost"])
+        for t in state["terms"]:
+            model.terms.append(Term(function_from_state(t["fn"], device), t["alpha"], t["decay"]))
+        return model
+
+
+class ScoreCache:
+    """Cached scores s_t of fixed feature blocks, advanced one term at a time (no replay of the history).
+
+    Blocks are keyed by the identity of their feature tensor, so examples sharing one world share one entry.
+    """
+
+    def __init__(self, model: CostFunction, blocks: Sequence[torch.Tensor]) -> None:
+        self.model = model
+        self._blocks: dict[int, torch.Tensor] = {}
+        self._scores: dict[int, torch.Tensor] = {}
+        for b in blocks:
+            if id(b) not in self._blocks:
+                self._blocks[id(b)] = b
+                self._scores[id(b)] = model.score(b)  # replays existing terms (on resume)
+
+    def score(self, block: torch.Tensor) -> torch.Tensor:
+        return self._scores[id(block)]
+
+    def advance(self, term: Term) -> None:
+        """Apply ``term`` to every cached block (call right after ``model.append``)."""
+        for key, b in self._blocks.items():
+            self._scores[key] = self.model.apply_term(term, self._scores[key], b)

@@ -1,0 +1,127 @@
+"""The functional gradient of the MMP functional as a weighted regression data set (Eq. 6.2).
+
+Features on the loss-augmented plan get +mu*, features on the demonstration get -mu; the regressor is fitted by
+weighted least squares to targets sign(g) with weights |g| (the least-squares projection of 4.1.1).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from learch_torch.planning.elements import Visitation
+
+NORMALIZATIONS = ("none", "path_length", "example")
+
+
+@dataclass(frozen=True)
+class ImpulseSet:
+    """A weighted regression data set of N impulses.
+
+    Attributes:
+        features: (N, d) feature vectors.
+        targets: (N,) +1 (raise the cost) or -1 (lower it).
+        weights: (N,) > 0 impulse magnitudes |g|.
+        example: (N,) int64 index of the example each impulse came from.
+        element: (N,) int64 element index inside its example.
+    """
+
+    features: torch.Tensor
+    targets: torch.Tensor
+    weights: torch.Tensor
+    example: np.ndarray
+    element: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.targets.shape[0])
+
+    @property
+    def signed(self) -> torch.Tensor:
+        """(N,) signed coefficients g = target * weight."""
+        return self.targets * self.weights
+
+
+def example_impulses(
+    demo: Visitation,
+    plan: Visitation,
+    *,
+    normalize: str = "none",
+    score: np.ndarray | None = None,
+    l2: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Net impulse coefficients of one example: ``g = mu* - mu`` per element (+ ``l2 * s`` of Eq. 4.21).
+
+    Args:
+        demo: demonstrated visitation mu_i.
+        plan: loss-augmented optimal visitation mu*_i.
+        normalize: ``"none"``; ``"path_length"`` divides by the demonstration's total visitation (long and short
+            paths weigh the same per unit length); ``"example"`` scales the example's |g| to sum to 1 (each
+            example counts equally however much its plan disagrees).
+        score: (M,) current function values s(F_i), needed when ``l2 > 0``.
+        l2: L2 functional regularisation constant lambda (Eq. 4.20-4.21): adds ``lambda * s(x)`` at every data
+            point, pulling the function toward 0 where it is evaluated.
+
+    Returns:
+        (elements, g): the distinct element indices touched and their net coefficients (zeros dropped).
+    """
+    if normalize not in NORMALIZATIONS:
+        raise ValueError(f"normalize must be one of {NORMALIZATIONS}, got {normalize!r}")
+    idx = np.concatenate([plan.indices, demo.indices])
+    coef = np.concatenate([plan.weights, -demo.weights])
+    elements, inv = np.unique(idx, return_inverse=True)
+    g = np.bincount(inv, weights=coef, minlength=len(elements))
+    if normalize == "path_length":
+        g = g / max(demo.total, 1e-12)
+    if l2 > 0:
+        if score is None:
+            raise ValueError("l2 regularisation needs the current scores")
+        g = g + l2 * np.asarray(score, dtype=np.float64)[elements]
+    if normalize == "example":
+        total = np.abs(g).sum()
+        g = g / total if total > 0 else g
+    keep = g != 0
+    return elements[keep], g[keep]
+
+
+def build_impulses(
+    features: Sequence[torch.Tensor],
+    demos: Sequence[Visitation],
+    plans: Sequence[Visitation],
+    *,
+    normalize: str = "none",
+    scores: Sequence[np.ndarray] | None = None,
+    l2: float = 0.0,
+) -> ImpulseSet:
+    """Collect the impulses of all examples into one :class:`ImpulseSet` (Eq. 6.2, summed over examples).
+
+    Args:
+        features: per example the (M_i, d) feature tensor.
+        demos: per example mu_i.
+        plans: per example mu*_i (loss-augmented plan).
+        normalize: see :func:`example_impulses`.
+        scores: per example (M_i,) current function values, for ``l2``.
+        l2: L2 functional regularisation constant.
+    """
+    feats, coefs, ex_ids, elems = [], [], [], []
+    for i, (f, demo, plan) in enumerate(zip(features, demos, plans, strict=True)):
+        e, g = example_impulses(
+            demo, plan, normalize=normalize, score=None if scores is None else scores[i], l2=l2
+        )
+        feats.append(f[torch.as_tensor(e, device=f.device)])
+        coefs.append(g)
+        ex_ids.append(np.full(len(e), i, dtype=np.int64))
+        elems.append(e)
+    device = features[0].device if len(features) else torch.device("cpu")
+    g = np.concatenate(coefs) if coefs else np.zeros(0)
+    x = torch.cat(feats) if feats else torch.zeros(0, 0, device=device)
+    gt = torch.as_tensor(g, dtype=x.dtype, device=device)
+    return ImpulseSet(
+        features=x,
+        targets=torch.sign(gt),
+        weights=gt.abs(),
+        example=np.concatenate(ex_ids) if ex_ids else np.zeros(0, np.int64),
+        element=np.concatenate(elems) if elems else np.zeros(0, np.int64),
+    )

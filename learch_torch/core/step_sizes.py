@@ -1,0 +1,36 @@
+"""Step-size schedules alpha_t for functional-gradient and subgradient methods (thesis 5.3, 7)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+SCHEDULES = ("constant", "sqrt", "linear")
+
+
+@dataclass(frozen=True)
+class StepSize:
+    """alpha_t for iteration t = 1, 2, ...: ``constant`` alpha0, ``sqrt`` alpha0/sqrt(t), ``linear`` alpha0/t.
+
+    Args:
+        schedule: one of ``constant``, ``sqrt``, ``linear``.
+        alpha0: the initial step.
+    """
+
+    schedule: str = "sqrt"
+    alpha0: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.schedule not in SCHEDULES:
+            raise ValueError(f"step_size.schedule must be one of {SCHEDULES}, got {self.schedule!r}")
+        if not (isinstance(self.alpha0, (int, float)) and self.alpha0 > 0):
+            raise ValueError(f"step_size.alpha0 must be > 0, got {self.alpha0!r}")
+
+    def __call__(self, t: int) -> float:
+        if t < 1:
+            raise ValueError(f"iterations count from 1, got {t}")
+        if self.schedule == "constant":
+            return float(self.alpha0)
+        if self.schedule == "sqrt":
+            return self.alpha0 / math.sqrt(t)
+        return self.alpha0 / t

@@ -1,0 +1,1 @@
+"""Input and output: checkpoints, datasets on disk, TensorBoard logging, pictures."""

@@ -1,0 +1,78 @@
+"""Checkpoints: atomic writes and loads that say what is wrong with a bad file.
+
+A checkpoint is a ``torch.save`` of plain containers and tensors (loadable with ``weights_only=True``): the
+resolved config, the cost function (every term with its step size, the standardisation), the iteration, RNG
+states and the metric history.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import torch
+
+FORMAT = "learch-torch-checkpoint"
+VERSION = 1
+REQUIRED = ("format", "version", "config", "model", "iteration")
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint file is missing, corrupt, truncated or from an incompatible version."""
+
+
+def save_checkpoint(path: str | os.PathLike, payload: dict[str, Any]) -> Path:
+    """Write ``payload`` to ``path`` atomically: a temporary file in the same folder, fsync, then rename.
+
+    A run killed mid-write leaves the previous checkpoint intact.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = {"format": FORMAT, "version": VERSION, **payload}
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            torch.save(data, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
+    """Load and check a checkpoint written by :func:`save_checkpoint`.
+
+    Raises:
+        CheckpointError: the file is missing, not a checkpoint, truncated/corrupt, or of another version.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(
+            f"checkpoint {path} does not exist (give the path to a .pt file under checkpoints/)"
+        )
+    if path.stat().st_size == 0:
+        raise CheckpointError(f"checkpoint {path} is empty (0 bytes): the run that wrote it was interrupted")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises several types for bad zip/pickle data
+        raise CheckpointError(
+            f"checkpoint {path} is corrupt or truncated and cannot be read ({type(exc).__name__}: {exc}); "
+            "use another checkpoint (e.g. checkpoints/best.pt or last.pt of the run)"
+        ) from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise CheckpointError(f"{path} is not a learch-torch checkpoint (no '{FORMAT}' marker)")
+    if data.get("version") != VERSION:
+        raise CheckpointError(
+            f"checkpoint {path} has format version {data.get('version')!r}; this learch-torch reads version "
+            f"{VERSION}"
+        )
+    missing = [k for k in REQUIRED if k not in data]
+    if missing:
+        raise CheckpointError(f"checkpoint {path} lacks {missing}: it is incomplete")
+    return data

@@ -1,0 +1,67 @@
+"""CHOMP for a 7-DOF arm (thesis chapter 10): robot model on pytorch-kinematics, a scene of boxes, its signed
+distance field, the covariant and Hamiltonian optimisers, the Euclidean baseline and a dense collision check.
+
+This package knows nothing of the learners (``learch_torch.core``), tasks or planners.
+"""
+
+from learch_torch.chomp.body import WAM_BODY, BodySegment, sample_segments, segments_from_config
+from learch_torch.chomp.collision import CollisionReport, DenseCollisionChecker, upsample_trajectory
+from learch_torch.chomp.hmc import drift, kick, leapfrog
+from learch_torch.chomp.limits import smooth_project
+from learch_torch.chomp.objective import ChompObjective, Evaluation
+from learch_torch.chomp.obstacle import first_collision_mask, functional_forces, obstacle_value
+from learch_torch.chomp.optimize import (
+    METHODS,
+    Chomp,
+    ChompConfig,
+    ChompResult,
+    covariant_step,
+    straight_line,
+)
+from learch_torch.chomp.potential import smooth_potential
+from learch_torch.chomp.prior import Metric, SmoothnessPrior, difference_matrices, metric_matrix
+from learch_torch.chomp.rng import counter_normal
+from learch_torch.chomp.robot import ArmRobot, default_urdf_path
+from learch_torch.chomp.scene import Box, Scene, household_scene, scene_from_config
+from learch_torch.chomp.sdf import SignedDistanceField, VoxelGrid, occupancy_grid, signed_distance_grid
+
+__all__ = [
+    "WAM_BODY",
+    "BodySegment",
+    "sample_segments",
+    "segments_from_config",
+    "CollisionReport",
+    "DenseCollisionChecker",
+    "upsample_trajectory",
+    "drift",
+    "kick",
+    "leapfrog",
+    "smooth_project",
+    "ChompObjective",
+    "Evaluation",
+    "first_collision_mask",
+    "functional_forces",
+    "obstacle_value",
+    "METHODS",
+    "Chomp",
+    "ChompConfig",
+    "ChompResult",
+    "covariant_step",
+    "straight_line",
+    "smooth_potential",
+    "Metric",
+    "SmoothnessPrior",
+    "difference_matrices",
+    "metric_matrix",
+    "counter_normal",
+    "ArmRobot",
+    "default_urdf_path",
+    "Box",
+    "Scene",
+    "household_scene",
+    "scene_from_config",
+    "SignedDistanceField",
+    "VoxelGrid",
+    "occupancy_grid",
+    "signed_distance_grid",
+]

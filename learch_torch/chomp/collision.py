@@ -1,0 +1,93 @@
+"""An independent dense collision check: body spheres against the exact boxes (10.3.2's success test).
+
+It shares nothing with the optimiser but the robot's body model: forward kinematics by pytorch-kinematics
+(not the optimiser's kernel), exact box distances (not the distance field), and the trajectory linearly
+interpolated in configuration space at ``upsample`` times the waypoint resolution.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from learch_torch.chomp.robot import ArmRobot
+from learch_torch.chomp.scene import Scene
+
+__all__ = ["CollisionReport", "DenseCollisionChecker", "upsample_trajectory"]
+
+
+@dataclass
+class CollisionReport:
+    """Result of a dense check, per problem.
+
+    Attributes:
+        collision_free: ``(B,)`` every sphere clear of every box at every checked configuration.
+        within_limits: ``(B,)`` every waypoint within the joint limits (with tolerance).
+        success: ``(B,)`` both.
+        min_clearance: ``(B,)`` smallest sphere-to-box clearance (m), negative in collision.
+        worst_index: ``(B,)`` index of the dense configuration with the smallest clearance.
+    """
+
+    collision_free: Tensor
+    within_limits: Tensor
+    success: Tensor
+    min_clearance: Tensor
+    worst_index: Tensor
+
+
+def upsample_trajectory(trajectory: Tensor, factor: int) -> Tensor:
+    """Linear interpolation between waypoints: ``(B, T, m) -> (B, factor (T - 1) + 1, m)``."""
+    if factor < 1:
+        raise ValueError(f"factor must be >= 1, got {factor}")
+    B, T, m = trajectory.shape
+    s = torch.arange(factor, dtype=trajectory.dtype, device=trajectory.device) / factor  # (factor,)
+    a, b = trajectory[:, :-1], trajectory[:, 1:]
+    dense = a.unsqueeze(2) + s.view(1, 1, -1, 1) * (b - a).unsqueeze(2)  # (B, T-1, factor, m)
+    return torch.cat([dense.reshape(B, (T - 1) * factor, m), trajectory[:, -1:]], dim=1)
+
+
+class DenseCollisionChecker:
+    """Check trajectories against a scene's exact geometry.
+
+    Args:
+        scene: the boxes.
+        robot: the arm (its pytorch-kinematics chain and body spheres are used).
+        upsample: configurations checked per waypoint interval (4 in the benchmark).
+        limit_tolerance: slack on the joint limits (rad).
+    """
+
+    def __init__(self, scene: Scene, robot: ArmRobot, upsample: int = 4, limit_tolerance: float = 1e-6):
+        if upsample < 1:
+            raise ValueError(f"upsample must be >= 1, got {upsample}")
+        self.scene, self.robot, self.upsample = scene, robot, int(upsample)
+        self.limit_tolerance = float(limit_tolerance)
+
+    def check(self, trajectory: Tensor, chunk: int = 4096) -> CollisionReport:
+        """Check ``(B, T, m)`` trajectories (ends included).
+
+        Args:
+            trajectory: joint-space waypoints.
+            chunk: configurations per forward-kinematics block.
+        """
+        if trajectory.ndim != 3 or trajectory.shape[-1] != self.robot.dof or trajectory.shape[1] < 2:
+            raise ValueError(
+                f"trajectory must be (B, T >= 2, {self.robot.dof}), got {tuple(trajectory.shape)}"
+            )
+        lo, hi = self.robot.limits(trajectory)
+        tol = self.limit_tolerance
+        within = ((trajectory >= lo - tol) & (trajectory <= hi + tol)).all(dim=-1).all(dim=-1)
+        dense = upsample_trajectory(trajectory, self.upsample)  # (B, T', m)
+        B, Td, m = dense.shape
+        flat = dense.reshape(-1, m)
+        radii = self.robot.radii(flat)
+        clear = []
+        with torch.no_grad():
+            for i in range(0, flat.shape[0], chunk):
+                pts = self.robot.body_points(flat[i : i + chunk], backend="pk")  # (c, P, 3)
+                clear.append((self.scene.signed_distance(pts) - radii).amin(dim=-1))
+        per_config = torch.cat(clear).reshape(B, Td)
+        min_clearance, worst = per_config.min(dim=1)
+        free = min_clearance > 0
+        return CollisionReport(free, within, free & within, min_clearance, worst)

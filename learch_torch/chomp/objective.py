@@ -1,0 +1,164 @@
+"""The CHOMP objective U(xi) = f_prior(xi) + w_obs f_obs(xi) for a batch of problems (10.2.1).
+
+Shapes: ``xi`` ``(B, n, m)`` free waypoints, ``start`` and ``goal`` ``(B, m)``; body points ``(B, n+2, P, 3)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor, nn
+
+from learch_torch.chomp.obstacle import first_collision_mask, functional_forces, obstacle_value
+from learch_torch.chomp.potential import smooth_potential
+from learch_torch.chomp.prior import SmoothnessPrior
+from learch_torch.chomp.robot import ArmRobot
+
+__all__ = ["Evaluation", "ChompObjective"]
+
+GRADIENTS = ("functional", "discrete")
+
+
+@dataclass
+class Evaluation:
+    """One evaluation of the objective.
+
+    Attributes:
+        value: ``(B,)`` U = prior + obstacle_weight * obstacle.
+        prior: ``(B,)`` f_prior.
+        obstacle: ``(B,)`` f_obs (discretised, heuristic applied).
+        grad: ``(B, n, m)`` Euclidean gradient of U (None when not asked for).
+        clearance: ``(B,)`` smallest clearance d(x) - r over the free waypoints' body points (distance field).
+    """
+
+    value: Tensor
+    prior: Tensor
+    obstacle: Tensor
+    grad: Tensor | None
+    clearance: Tensor
+
+
+class ChompObjective(nn.Module):
+    """Prior, obstacle term and their gradients.
+
+    Args:
+        robot: the arm and its body points.
+        field: signed distance field, ``field(points) -> (d, grad d)``.
+        prior: the smoothness prior (fixes the number of free waypoints n).
+        obstacle_weight: w_obs.
+        epsilon: potential width of Fig. 10.3 (m).
+        gradient: ``"functional"`` (Eq. 10.9 with finite differences) or ``"discrete"`` (exact gradient of the
+            10.2.6 discretisation).
+        heuristic: apply the collision heuristic of 10.3.1.
+        speed_floor: see :func:`learch_torch.chomp.obstacle.functional_forces`.
+    """
+
+    def __init__(
+        self,
+        robot: ArmRobot,
+        field: nn.Module,
+        prior: SmoothnessPrior,
+        obstacle_weight: float = 1.0,
+        epsilon: float = 0.2,
+        gradient: str = "functional",
+        heuristic: bool = True,
+        speed_floor: float = 0.05,
+    ):
+        super().__init__()
+        if gradient not in GRADIENTS:
+            raise ValueError(f"gradient must be one of {GRADIENTS}, got {gradient!r}")
+        if not obstacle_weight >= 0:
+            raise ValueError(f"obstacle_weight must be >= 0, got {obstacle_weight}")
+        if not epsilon > 0:
+            raise ValueError(f"epsilon must be positive, got {epsilon}")
+        self.robot, self.field, self.prior = robot, field, prior
+        self.obstacle_weight = float(obstacle_weight)
+        self.epsilon = float(epsilon)
+        self.gradient = gradient
+        self.heuristic = bool(heuristic)
+        self.speed_floor = float(speed_floor)
+
+    @property
+    def waypoints(self) -> int:
+        """Number of free waypoints n."""
+        return self.prior.n
+
+    def check_problem(self, start: Tensor, goal: Tensor) -> None:
+        """Raise ValueError unless ``start`` and ``goal`` are finite ``(B, m)`` configurations within the limits."""
+        m = self.robot.dof
+        for name, q in (("start", start), ("goal", goal)):
+            if not isinstance(q, Tensor) or not q.is_floating_point():
+                raise ValueError(f"{name} must be a floating point tensor")
+            if q.ndim != 2 or q.shape[1] != m:
+                raise ValueError(f"{name} must have shape (B, {m}), got {tuple(q.shape)}")
+            if not torch.isfinite(q).all():
+                raise ValueError(f"{name} has non-finite values")
+            lo, hi = self.robot.limits(q)
+            bad = (q < lo) | (q > hi)
+            if bad.any():
+                b, j = (int(v) for v in torch.nonzero(bad)[0])
+                raise ValueError(
+                    f"{name}[{b}] joint {j} = {float(q[b, j]):.4f} is outside its limits "
+                    f"[{float(lo[j]):.4f}, {float(hi[j]):.4f}]"
+                )
+        if start.shape != goal.shape:
+            raise ValueError(f"start {tuple(start.shape)} and goal {tuple(goal.shape)} differ in shape")
+        if start.dtype != goal.dtype or start.device != goal.device:
+            raise ValueError("start and goal must share dtype and device")
+
+    def costs(self, points: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """Potential, its workspace gradient and the clearances at body points ``(..., P, 3)``.
+
+        Returns:
+            ``(c, grad_c, clearance)`` of shapes ``(..., P)``, ``(..., P, 3)``, ``(..., P)``; the collision
+            heuristic (if on) has zeroed the dropped terms of ``c`` and ``grad_c``.
+        """
+        d, grad_d = self.field(points)
+        clearance = d - self.robot.radii(points)
+        c, dc = smooth_potential(clearance, self.epsilon)
+        if self.heuristic:
+            keep = first_collision_mask(clearance)
+            c, dc = c * keep, dc * keep
+        return c, dc.unsqueeze(-1) * grad_d, clearance
+
+    def evaluate(
+        self, xi: Tensor, start: Tensor, goal: Tensor, b: Tensor, need_grad: bool = True
+    ) -> Evaluation:
+        """Objective, gradient and clearance for a batch of trajectories.
+
+        Args:
+            xi: ``(B, n, m)`` free waypoints.
+            start, goal: ``(B, m)`` fixed ends.
+            b: ``(B, n, m)`` linear term of the prior for these ends (``prior.linear_term(start, goal)``).
+            need_grad: compute the gradient.
+
+        Returns:
+            An :class:`Evaluation`.
+        """
+        q = torch.cat([start.unsqueeze(1), xi, goal.unsqueeze(1)], dim=1)  # (B, n+2, m)
+        prior = self.prior.value(xi, start, goal)
+        grad = None
+        if need_grad and self.gradient == "discrete":
+            with torch.no_grad():
+                x, frames = self.robot.body_points(q, return_frames=True)
+            with torch.enable_grad():
+                xg = x.detach().requires_grad_(True)
+                c, _, clearance = self.costs(xg)
+                obstacle = obstacle_value(xg, c)
+                (forces,) = torch.autograd.grad(obstacle.sum(), xg)
+            obstacle, clearance = obstacle.detach(), clearance.detach()
+            forces = forces[:, 1:-1]
+        else:
+            with torch.no_grad():
+                x, frames = self.robot.body_points(q, return_frames=True)
+                c, grad_c, clearance = self.costs(x)
+                obstacle = obstacle_value(x, c)
+                if need_grad:
+                    forces = functional_forces(x, c, grad_c, self.prior.dt, self.speed_floor)
+        if need_grad:
+            with torch.no_grad():
+                g_obs = self.robot.points_vjp(frames[:, 1:-1], x[:, 1:-1], forces)  # (B, n, m)
+                grad = self.prior.gradient(xi, b) + self.obstacle_weight * g_obs
+        value = prior + self.obstacle_weight * obstacle
+        return Evaluation(value, prior, obstacle, grad, clearance[:, 1:-1].amin(dim=(-2, -1)))

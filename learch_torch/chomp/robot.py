@@ -1,0 +1,282 @@
+"""An arm loaded with pytorch-kinematics, with batched forward kinematics of its body points.
+
+The URDF is parsed by pytorch-kinematics (``pk.build_serial_chain_from_urdf``); its per-frame constant
+transforms and joint axes are then held as module buffers and composed by a compact serial kernel
+(:meth:`ArmRobot.link_frames`), which is differentiable by autograd and follows the input's dtype and device.
+``backend="pk"`` runs pytorch-kinematics' own forward kinematics instead (the independent collision check and
+the tests use it as the oracle for the kernel).
+
+Shapes: a configuration tensor is ``(..., m)`` with any leading batch dimensions (for CHOMP ``(B, W, m)``);
+link frames are ``(..., F, 4, 4)`` and body points ``(..., P, 3)``, world (base plate) coordinates.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pytorch_kinematics as pk
+import torch
+from torch import Tensor, nn
+
+from learch_torch.chomp.body import WAM_BODY, BodySegment, sample_segments
+
+__all__ = ["ArmRobot", "default_urdf_path"]
+
+
+def _last(T: Tensor) -> Tensor:
+    """Translation column of a ``(N, 3, 4)`` transform as a ``(N, 3, 4)`` tensor zero elsewhere."""
+    return torch.nn.functional.pad(T[:, :, 3:], (3, 0))
+
+
+def default_urdf_path() -> Path:
+    """Path of the WAM URDF shipped in ``data/urdf/wam.urdf`` of the repository."""
+    return Path(__file__).resolve().parents[2] / "data" / "urdf" / "wam.urdf"
+
+
+def _matrix(transform) -> np.ndarray:
+    if transform is None:
+        return np.eye(4)
+    return transform.get_matrix().detach().cpu().double().numpy().reshape(4, 4)
+
+
+class ArmRobot(nn.Module):
+    """A serial arm (revolute and fixed joints) with a body model of spheres.
+
+    Args:
+        chain: a pytorch-kinematics serial chain.
+        body: body segments, ordered from the base out (default: the WAM's).
+        urdf_path: where the chain came from (kept for reports).
+
+    Attributes:
+        frame_names: names of the chain's frames, root first (length F).
+        joint_names: names of the movable joints (length m).
+        lower, upper: joint limits ``(m,)`` buffers.
+        point_radius: ``(P,)`` sphere radii of the body points, base first.
+    """
+
+    def __init__(
+        self, chain: pk.SerialChain, body: Sequence[BodySegment] = WAM_BODY, urdf_path: str | None = None
+    ):
+        super().__init__()
+        self.chain = chain
+        self.urdf_path = None if urdf_path is None else str(urdf_path)
+        frames = []
+        frame = chain.find_frame(chain.get_frame_names(exclude_fixed=False)[0])  # the root
+        while True:
+            frames.append(frame)
+            if not frame.children:
+                break
+            if len(frame.children) != 1:
+                raise ValueError(f"frame {frame.name!r} branches; ArmRobot needs a serial chain")
+            frame = frame.children[0]
+        self.frame_names = [f.name for f in frames]
+        offsets, axes, joint_index, names = [], [], [], []
+        for f in frames:
+            offsets.append(_matrix(f.link.offset) @ _matrix(f.joint.offset))
+            axes.append(f.joint.axis.detach().cpu().double().numpy())
+            if f.joint.joint_type == "revolute":
+                joint_index.append(len(names))
+                names.append(f.joint.name)
+            elif f.joint.joint_type == "fixed":
+                joint_index.append(-1)
+            else:
+                raise ValueError(
+                    f"joint {f.joint.name!r} is {f.joint.joint_type}; only revolute and fixed are supported"
+                )
+        self.joint_names = names
+        self.joint_index = joint_index
+        self._z_axis = [bool(np.allclose(a, (0.0, 0.0, 1.0), atol=0.0)) for a in axes]
+        self._joint_frames = torch.tensor([f for f, j in enumerate(joint_index) if j >= 0])
+        self.register_buffer("offsets", torch.tensor(np.stack(offsets)))  # (F, 4, 4) T_parent_frame at q = 0
+        self.register_buffer("axes", torch.tensor(np.stack(axes)))  # (F, 3) joint axes in frame coordinates
+        pk_names = chain.get_joint_parameter_names()
+        if list(pk_names) != names:
+            raise ValueError(f"joint order {names} differs from pytorch-kinematics' {pk_names}")
+        lo, hi = chain.get_joint_limits()
+        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+        if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+            raise ValueError("every joint needs finite limits in the URDF")
+        self.register_buffer("lower", torch.tensor(lo))
+        self.register_buffer("upper", torch.tensor(hi))
+        self.body = tuple(body)
+        links, local, radii = sample_segments(self.body)
+        unknown = sorted(set(links) - set(self.frame_names))
+        if unknown:
+            raise ValueError(f"body segments refer to unknown links {unknown}; links are {self.frame_names}")
+        self.point_links = links
+        self.register_buffer("point_frame", torch.tensor([self.frame_names.index(n) for n in links]))
+        self.register_buffer("point_local", torch.tensor(local))  # (P, 3)
+        self.register_buffer("point_radius", torch.tensor(radii))  # (P,)
+        frame_of = np.array([self.frame_names.index(n) for n in links])
+        H = np.zeros((len(self.frame_names), 4, len(links)))  # homogeneous local point under its frame
+        H[frame_of, :3, np.arange(len(links))] = local
+        H[frame_of, 3, np.arange(len(links))] = 1.0
+        self.register_buffer("_homogeneous", torch.tensor(H.reshape(-1, len(links))), persistent=False)
+        jf = np.array([f for f, j in enumerate(joint_index) if j >= 0])
+        self.register_buffer(
+            "_beyond", torch.tensor((frame_of[None, :] >= jf[:, None]).astype(float)), persistent=False
+        )
+
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | Path | None = None,
+        end_link: str = "wam/hand",
+        body: Sequence[BodySegment] | None = None,
+    ) -> ArmRobot:
+        """Load a serial arm from a URDF with pytorch-kinematics.
+
+        Args:
+            path: URDF file (default: the shipped WAM, :func:`default_urdf_path`).
+            end_link: the chain's last link.
+            body: body segments (default :data:`WAM_BODY`).
+        """
+        path = default_urdf_path() if path is None else Path(path)
+        if not path.is_file():
+            raise ValueError(f"URDF not found: {path}")
+        chain = pk.build_serial_chain_from_urdf(path.read_bytes(), end_link)
+        return cls(chain, WAM_BODY if body is None else body, urdf_path=str(path))
+
+    @property
+    def dof(self) -> int:
+        """Number of movable joints m."""
+        return len(self.joint_names)
+
+    @property
+    def num_points(self) -> int:
+        """Number of body points P."""
+        return int(self.point_radius.shape[0])
+
+    def _check(self, q: Tensor) -> None:
+        if not isinstance(q, Tensor):
+            raise TypeError(f"configurations must be a torch.Tensor, got {type(q).__name__}")
+        if q.shape[-1:] != (self.dof,):
+            raise ValueError(
+                f"configurations need a last dimension of {self.dof} joints, got shape {tuple(q.shape)}"
+            )
+        if not q.is_floating_point():
+            raise ValueError(f"configurations must be floating point, got {q.dtype}")
+
+    def link_frames(self, q: Tensor, backend: str = "kernel") -> Tensor:
+        """World transforms of every frame.
+
+        Args:
+            q: joint angles ``(..., m)``.
+            backend: ``"kernel"`` (this module's serial kernel) or ``"pk"`` (pytorch-kinematics).
+
+        Returns:
+            ``T_world_frame`` of shape ``(..., F, 4, 4)``, frames in :attr:`frame_names` order.
+        """
+        self._check(q)
+        lead = q.shape[:-1]
+        qf = q.reshape(-1, self.dof)  # (N, m)
+        if backend == "pk":
+            chain = self.chain.to(dtype=q.dtype, device=q.device)
+            fk = chain.forward_kinematics(qf, end_only=False)
+            out = torch.stack([fk[name].get_matrix() for name in self.frame_names], dim=1)
+        elif backend == "kernel":
+            top = self._kernel(qf)  # (N, F, 3, 4)
+            bottom = torch.zeros_like(top[:, :, :1, :])
+            bottom[..., 3] = 1.0
+            out = torch.cat([top, bottom], dim=2)
+        else:
+            raise ValueError(f"backend must be 'kernel' or 'pk', got {backend!r}")
+        return out.reshape(*lead, len(self.frame_names), 4, 4)
+
+    def _kernel(self, q: Tensor) -> Tensor:
+        """Serial forward kinematics ``(N, m) -> (N, F, 3, 4)``: T_f = T_{f-1} @ offset_f @ Rot(axis_f, q_j).
+
+        Only the top three rows of each transform are carried. A joint about the frame's z axis (all of the
+        WAM's) turns two columns; any other axis goes through Rodrigues' formula.
+        """
+        offsets = self.offsets.to(dtype=q.dtype, device=q.device)
+        axes = self.axes.to(dtype=q.dtype, device=q.device)
+        n = q.shape[0]
+        T = None
+        out = []
+        for f, j in enumerate(self.joint_index):
+            M = offsets[f, :3].expand(n, 3, 4) if T is None else T[:, :, :3] @ offsets[f, :3] + _last(T)
+            if j >= 0:
+                c, s = torch.cos(q[:, j]).view(n, 1), torch.sin(q[:, j]).view(n, 1)
+                if self._z_axis[f]:
+                    c0, c1 = M[:, :, 0], M[:, :, 1]
+                    M = torch.stack([c * c0 + s * c1, c * c1 - s * c0, M[:, :, 2], M[:, :, 3]], dim=2)
+                else:
+                    k = axes[f]
+                    K = torch.zeros(3, 3, dtype=q.dtype, device=q.device)
+                    K[0, 1], K[0, 2], K[1, 0], K[1, 2], K[2, 0], K[2, 1] = (
+                        -k[2],
+                        k[1],
+                        k[2],
+                        -k[0],
+                        -k[1],
+                        k[0],
+                    )
+                    R = torch.eye(3, dtype=q.dtype, device=q.device) + s.view(n, 1, 1) * K
+                    R = R + (1.0 - c).view(n, 1, 1) * (K @ K)  # (N, 3, 3) Rodrigues
+                    M = torch.cat([M[:, :, :3] @ R, M[:, :, 3:]], dim=2)
+            T = M
+            out.append(T)
+        return torch.stack(out, dim=1)
+
+    def body_points(self, q: Tensor, backend: str = "kernel", return_frames: bool = False):
+        """World positions of the body points.
+
+        Args:
+            q: joint angles ``(..., m)``.
+            backend: as for :meth:`link_frames`.
+            return_frames: also return the ``(..., F, 3, 4)`` frames (kernel backend), for
+                :meth:`points_vjp`.
+
+        Returns:
+            ``(..., P, 3)`` points, base first, differentiable with respect to ``q`` (and the frames if asked).
+        """
+        if backend == "kernel":
+            self._check(q)
+            T = self._kernel(q.reshape(-1, self.dof)).reshape(*q.shape[:-1], len(self.frame_names), 3, 4)
+        else:
+            T = self.link_frames(q, backend=backend)[..., :3, :]
+        lead, n_frames = T.shape[:-3], T.shape[-3]
+        Tm = T.reshape(-1, n_frames, 3, 4).transpose(1, 2).reshape(-1, 3, n_frames * 4)  # (N, 3, F*4)
+        H = self._homogeneous.to(dtype=q.dtype, device=q.device)  # (F*4, P)
+        x = (Tm @ H).transpose(1, 2).reshape(*lead, H.shape[1], 3)  # (..., P, 3) one product per point
+        return (x, T) if return_frames else x
+
+    def points_vjp(self, frames: Tensor, points: Tensor, forces: Tensor) -> Tensor:
+        """Sum of ``J_p(q)^T f_p`` over the body points: the Jacobian-transpose product of Eq. 10.9.
+
+        For a revolute joint j with world axis z_j through o_j, the column of point p's Jacobian is
+        ``z_j x (x_p - o_j)`` when p lies beyond j, else 0, so the product is
+        ``z_j . sum_{p beyond j} (x_p - o_j) x f_p``, formed with suffix sums over the frames in O(P + F).
+
+        Args:
+            frames: ``(..., F, 3, 4)`` from :meth:`body_points` with ``return_frames=True``.
+            points: ``(..., P, 3)`` body points at those frames.
+            forces: ``(..., P, 3)`` workspace vectors f_p.
+
+        Returns:
+            ``(..., m)`` joint-space vector, equal to backpropagating ``forces`` through :meth:`body_points`.
+        """
+        # beyond[j, p] = 1 where point p moves with joint j: sum over the points beyond each joint at once.
+        beyond = self._beyond.to(dtype=points.dtype, device=points.device)  # (m, P)
+        f_suf = beyond @ forces  # (..., m, 3) sum of f_p beyond joint j
+        m_suf = beyond @ torch.cross(points, forces, dim=-1)  # (..., m, 3) sum of x_p x f_p
+        jf = self._joint_frames.to(points.device)  # (m,) frame index of each joint
+        axes = self.axes.to(dtype=points.dtype, device=points.device)[jf]  # (m, 3) in frame coordinates
+        Tj = frames.index_select(-3, jf)  # (..., m, 3, 4)
+        z = (Tj[..., :3] * axes.unsqueeze(-2)).sum(-1)  # (..., m, 3) world axes
+        o = Tj[..., 3]  # (..., m, 3) world origins
+        torque = m_suf - torch.cross(o, f_suf, dim=-1)
+        return (z * torque).sum(-1)
+
+    def radii(self, like: Tensor) -> Tensor:
+        """Sphere radii ``(P,)`` in the dtype and device of ``like``."""
+        return self.point_radius.to(dtype=like.dtype, device=like.device)
+
+    def limits(self, like: Tensor) -> tuple[Tensor, Tensor]:
+        """Joint limits ``((m,), (m,))`` in the dtype and device of ``like``."""
+        return self.lower.to(dtype=like.dtype, device=like.device), self.upper.to(
+            dtype=like.dtype, device=like.device
+        )

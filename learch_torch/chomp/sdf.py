@@ -1,0 +1,207 @@
+"""Voxel grid, signed distance field by Euclidean distance transform, and trilinear lookup in torch (10.2.4).
+
+The field is computed as the thesis describes: a boolean voxel map of the obstacles, the Euclidean distance
+transform (``scipy.ndimage.distance_transform_edt``) of its complement and of itself, and their difference.
+Lookups interpolate trilinearly between voxel centres and return the value with its analytic gradient; the
+value is also differentiable by autograd. Points outside the grid take the value at the nearest grid point
+plus their distance to it (the grid is meant to hold every obstacle).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from scipy import ndimage
+from torch import Tensor, nn
+
+from learch_torch.chomp.scene import Scene
+
+__all__ = ["VoxelGrid", "SignedDistanceField", "signed_distance_grid", "occupancy_grid"]
+
+
+@dataclass(frozen=True)
+class VoxelGrid:
+    """An axis-aligned grid of cubic voxels.
+
+    Attributes:
+        lower: minimum corner (m).
+        size: edge length of the (cubic) domain (m), > 0.
+        resolution: voxels per edge (50 in the thesis), >= 2.
+    """
+
+    lower: tuple[float, float, float] = (-0.7, -1.1, -0.8)
+    size: float = 2.2
+    resolution: int = 50
+
+    def __post_init__(self) -> None:
+        if len(self.lower) != 3:
+            raise ValueError("lower needs 3 coordinates")
+        if not np.isfinite(self.size) or self.size <= 0:
+            raise ValueError(f"grid size must be positive, got {self.size}")
+        if int(self.resolution) != self.resolution or self.resolution < 2:
+            raise ValueError(f"resolution must be an integer >= 2, got {self.resolution}")
+        object.__setattr__(self, "lower", tuple(float(v) for v in self.lower))
+        object.__setattr__(self, "resolution", int(self.resolution))
+
+    @property
+    def voxel(self) -> float:
+        """Voxel edge length h (m)."""
+        return self.size / self.resolution
+
+    def centers(self) -> np.ndarray:
+        """Voxel centres ``(R, R, R, 3)`` (float64), index order (x, y, z)."""
+        r = self.resolution
+        axes = [lo + (np.arange(r) + 0.5) * self.voxel for lo in self.lower]
+        return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+
+
+def occupancy_grid(scene: Scene, grid: VoxelGrid) -> np.ndarray:
+    """Boolean voxel map: a voxel is occupied when its centre lies within h/2 of a box (so no board is missed).
+
+    Each box is rasterised over the voxels of its bounding box only.
+
+    Returns:
+        ``(R, R, R)`` bool array, index order (x, y, z).
+    """
+    r, h = grid.resolution, grid.voxel
+    lower = np.asarray(grid.lower)
+    occ = np.zeros((r, r, r), dtype=bool)
+    for box in scene.boxes:
+        corners = np.asarray(box.corners())
+        lo = np.floor((corners.min(0) - h / 2 - lower) / h - 0.5).astype(int)
+        hi = np.ceil((corners.max(0) + h / 2 - lower) / h - 0.5).astype(int) + 1
+        lo, hi = np.clip(lo, 0, r), np.clip(hi, 0, r)
+        if np.any(hi <= lo):
+            continue
+        axes = [lower[k] + (np.arange(lo[k], hi[k]) + 0.5) * h for k in range(3)]
+        c = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+        d = Scene((box,)).signed_distance(torch.from_numpy(c)).numpy()
+        occ[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]] |= d <= h / 2
+    return occ
+
+
+def signed_distance_grid(occupied: np.ndarray, voxel: float) -> np.ndarray:
+    """Signed distance at voxel centres from a boolean map, by two Euclidean distance transforms.
+
+    Outside: distance to the nearest occupied centre minus h/2; inside: minus (distance to the nearest free
+    centre minus h/2), so the zero crossing lies half way between an occupied and a free centre.
+
+    Args:
+        occupied: ``(X, Y, Z)`` bool array.
+        voxel: voxel edge h (m).
+
+    Returns:
+        ``(X, Y, Z)`` float64 signed distances (m).
+    """
+    occupied = np.asarray(occupied, dtype=bool)
+    if occupied.ndim != 3:
+        raise ValueError(f"occupancy must be 3-D, got shape {occupied.shape}")
+    if not occupied.any():
+        raise ValueError("occupancy has no occupied voxel: no obstacle lies inside the grid")
+    outside = ndimage.distance_transform_edt(~occupied)
+    if occupied.all():
+        inside = np.full(occupied.shape, np.inf)
+    else:
+        inside = ndimage.distance_transform_edt(occupied)
+    return np.where(occupied, -(inside - 0.5), outside - 0.5) * voxel
+
+
+_CORNERS = ((0, 0, 0), (0, 0, 1), (0, 1, 0), (0, 1, 1), (1, 0, 0), (1, 0, 1), (1, 1, 0), (1, 1, 1))
+
+
+class SignedDistanceField(nn.Module):
+    """A signed distance field on a voxel grid with differentiable trilinear lookup.
+
+    Args:
+        values: ``(X, Y, Z)`` signed distances at voxel centres (m).
+        lower: minimum corner of the grid (m).
+        voxel: voxel edge h (m).
+
+    Attributes:
+        build_seconds: time :meth:`from_scene` took to voxelise the scene and transform it (None otherwise).
+    """
+
+    def __init__(self, values: Tensor | np.ndarray, lower: Sequence[float], voxel: float):
+        super().__init__()
+        values = torch.as_tensor(values)
+        if values.ndim != 3 or min(values.shape) < 2:
+            raise ValueError(
+                f"values must be a 3-D grid with at least 2 voxels per axis, got {tuple(values.shape)}"
+            )
+        if voxel <= 0:
+            raise ValueError(f"voxel must be positive, got {voxel}")
+        self.register_buffer("values", values.to(torch.float64))
+        self.register_buffer("lower", torch.tensor([float(v) for v in lower], dtype=torch.float64))
+        self.voxel = float(voxel)
+        self.build_seconds: float | None = None
+        self._cache: dict = {}
+
+    @classmethod
+    def from_scene(cls, scene: Scene, grid: VoxelGrid | None = None) -> SignedDistanceField:
+        """Voxelise a scene and compute its field (10.2.4); the time taken goes to ``build_seconds``."""
+        grid = VoxelGrid() if grid is None else grid
+        t0 = time.perf_counter()
+        occ = occupancy_grid(scene, grid)
+        values = signed_distance_grid(occ, grid.voxel)
+        field = cls(values, grid.lower, grid.voxel)
+        field.build_seconds = time.perf_counter() - t0
+        return field
+
+    def _tables(self, like: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        key = (like.dtype, like.device)
+        if key not in self._cache:
+            self._cache = {key: (self.values.to(*key[::-1]).reshape(-1), self.lower.to(*key[::-1]))}
+        flat, lower = self._cache[key]
+        shape = torch.tensor(self.values.shape, device=like.device)
+        return flat, lower, shape
+
+    def forward(self, points: Tensor) -> tuple[Tensor, Tensor]:
+        """Signed distance and its gradient at points.
+
+        Args:
+            points: ``(..., 3)`` world coordinates.
+
+        Returns:
+            ``(d, grad)``: ``(...)`` distances and ``(..., 3)`` their gradient (the analytic gradient of the
+            trilinear interpolant; ``d`` is also differentiable by autograd), in the points' dtype and device.
+        """
+        if points.shape[-1:] != (3,):
+            raise ValueError(f"points need a last dimension of 3, got shape {tuple(points.shape)}")
+        if not points.is_floating_point():
+            raise ValueError(f"points must be floating point, got {points.dtype}")
+        flat, lower, shape = self._tables(points)
+        nx, ny, nz = self.values.shape
+        u = (points - lower) / self.voxel - 0.5  # continuous index, voxel centres at integers
+        top = (shape - 1).to(points.dtype)
+        uc = torch.minimum(torch.maximum(u, torch.zeros_like(u)), top)
+        excess = (u - uc) * self.voxel  # (..., 3) outside the grid
+        i0 = uc.floor().clamp(max=top - 1)
+        f = uc - i0  # (..., 3) in [0, 1]
+        i0 = i0.long()
+        base = (i0[..., 0] * ny + i0[..., 1]) * nz + i0[..., 2]
+        offs = torch.tensor([(a * ny + b) * nz + c for a, b, c in _CORNERS], device=points.device)
+        v = flat[base.unsqueeze(-1) + offs]  # (..., 8) corner values in _CORNERS order
+        v = v.reshape(*v.shape[:-1], 2, 2, 2)  # [a, b, c] along x, y, z
+        fx, fy, fz = f[..., 0, None, None], f[..., 1, None], f[..., 2]
+        vx = v[..., 0, :, :] * (1 - fx) + v[..., 1, :, :] * fx  # (..., 2, 2) along y, z
+        vxy = vx[..., 0, :] * (1 - fy) + vx[..., 1, :] * fy  # (..., 2) along z
+        d = vxy[..., 0] * (1 - fz) + vxy[..., 1] * fz
+        # analytic gradient of the trilinear interpolant, per axis (zero along an axis clamped outside)
+        gz = vxy[..., 1] - vxy[..., 0]
+        dy = vx[..., 1, :] - vx[..., 0, :]  # (..., 2)
+        gy = dy[..., 0] * (1 - fz) + dy[..., 1] * fz
+        dx = v[..., 1, :, :] - v[..., 0, :, :]  # (..., 2, 2)
+        dxy = dx[..., 0, :] * (1 - fy) + dx[..., 1, :] * fy
+        gx = dxy[..., 0] * (1 - fz) + dxy[..., 1] * fz
+        grad = torch.stack([gx, gy, gz], dim=-1) / self.voxel
+        inside = (u == uc).to(points.dtype)
+        grad = grad * inside
+        # outside the grid: add the distance to the grid and point away from it
+        out = torch.linalg.vector_norm(excess, dim=-1)
+        d = d + out
+        grad = grad + excess / out.clamp(min=1e-12).unsqueeze(-1)
+        return d, grad

@@ -1,54 +1,78 @@
-"""`make demo`: plan across a generated cost map and write a picture of the path.
+"""`make demo`: train LEARCH on the default generated navigation data, predict on held-out maps, evaluate.
 
-python scripts/demo.py [--out outputs/demo]
+    python scripts/demo.py [--out outputs/demo] [--iterations 30]
+
+Everything goes through the real command-line tools (learch-train, learch-predict, learch-evaluate), so the
+demo is also a recipe: the commands it runs are printed as it goes.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import shlex
+import subprocess
+import sys
 from pathlib import Path
 
 import cv2
-import numpy as np
 
-from learch_torch.planning import astar
+from learch_torch.tasks.navigation import GeneratedData, generate_split
+
+SCRIPTS = Path(__file__).resolve().parent
 
 
-def generated_costs(size: int, rng: np.random.Generator) -> np.ndarray:
-    """Smooth random terrain costs in [1, 20) with a few blocked discs."""
-    noise = cv2.GaussianBlur(rng.standard_normal((size, size)), (0, 0), size / 20)
-    noise = (noise - noise.min()) / (np.ptp(noise) + 1e-12)
-    costs = 1.0 + 19.0 * noise**2
-    for _ in range(6):
-        c = rng.integers(size // 5, 4 * size // 5, 2)
-        mask = np.zeros((size, size), np.uint8)
-        cv2.circle(mask, (int(c[1]), int(c[0])), int(rng.integers(size // 30, size // 12)), 1, -1)
-        costs[mask > 0] = np.inf
-    return costs
+def run(script: str, *args: str) -> str:
+    cmd = [sys.executable, str(SCRIPTS / script), *args]
+    print("$ " + " ".join(shlex.quote(c) for c in ["python", f"scripts/{script}", *args]), flush=True)
+    proc = subprocess.run(cmd, stdout=subprocess.PIPE, text=True)
+    if proc.returncode != 0:
+        sys.exit(proc.returncode)
+    return proc.stdout
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="outputs/demo")
-    parser.add_argument("--size", type=int, default=300)
-    args = parser.parse_args()
-    rng = np.random.default_rng(0)
-    costs = generated_costs(args.size, rng)
-    start, goal = (2, 2), (args.size - 3, args.size - 3)
-    res = astar(costs, start, goal)
-    finite = np.isfinite(costs)
-    img = np.zeros(costs.shape, np.uint8)
-    img[finite] = (255 * (1 - (costs[finite] - 1) / 19)).astype(np.uint8)
-    rgb = cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
-    rgb[~finite] = (40, 40, 40)
-    rgb[res.path[:, 0], res.path[:, 1]] = (0, 200, 0)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(
-        str(out / "planner_path.png"), cv2.resize(rgb, None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST)
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--out", default="outputs/demo")
+    p.add_argument("--iterations", type=int, default=30)
+    p.add_argument("--maps", type=int, default=4, help="held-out maps to predict on")
+    a = p.parse_args()
+    out = Path(a.out).resolve()
+    run_dir = out / "run"
+    print(run("train.py", f"trainer.iterations={a.iterations}", f"hydra.run.dir={run_dir}"), end="")
+
+    # Held-out maps of the default benchmark (the test split), as a user would bring them: PNG files + queries.
+    images = out / "test_images"
+    images.mkdir(parents=True, exist_ok=True)
+    queries = []
+    for rec in generate_split(GeneratedData(), "test")[: a.maps]:
+        path = images / f"{rec.name}.png"
+        cv2.imwrite(str(path), cv2.cvtColor(rec.image, cv2.COLOR_RGB2BGR))
+        demo = rec.paths[0]
+        queries.append({"image": str(path), "start": demo[0].tolist(), "goal": demo[-1].tolist()})
+    (out / "queries.json").write_text(json.dumps(queries, indent=1))
+    ck = run_dir / "checkpoints" / "best.pt"
+    print(
+        run(
+            "predict.py",
+            f"checkpoint={ck}",
+            f"queries={out / 'queries.json'}",
+            f"out_dir={out / 'predictions'}",
+        ),
+        end="",
     )
-    print(f"A* from {start} to {goal}: cost {res.cost:.2f}, {len(res.path)} cells, {res.expanded} expanded")
-    print(f"picture: {out / 'planner_path.png'}")
+    metrics = run("evaluate.py", f"checkpoint={ck}", "split=test").strip().splitlines()[-1]
+    (out / "test_metrics.json").write_text(metrics + "\n")
+    m = json.loads(metrics)
+    b = m["baseline_uniform"]
+    print(
+        f"\nheld-out test maps ({m['examples']} demonstrations): cost ratio {m['cost_ratio']:.3f} "
+        f"(straight line {b['cost_ratio']:.3f}), path match {m['path_match']:.3f} (straight line "
+        f"{b['path_match']:.3f})"
+    )
+    print(f"pictures:    {out / 'predictions'}/overlay_*.png, costmap_*.png")
+    print(f"checkpoints: {run_dir / 'checkpoints'}")
+    print(f"TensorBoard: tensorboard --logdir {run_dir / 'tb'}")
 
 
 if __name__ == "__main__":

@@ -9,7 +9,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
-import numpy as np
 import torch
 
 from learch_torch.core.cost_function import CostFunction, Standardizer, Term
@@ -54,6 +53,9 @@ class Learner(Protocol):
     def init_model(self, standardizer: Standardizer) -> CostFunction: ...
 
     def update(self, model: CostFunction, data: IterationInput) -> IterationOutput: ...
+
+    # Optional: ``state_dict() -> dict`` and ``load_state_dict(dict)`` for state beyond the model (saved in
+    # checkpoints and restored on resume, so resumed runs equal uninterrupted ones).
 
 
 @dataclass
@@ -124,7 +126,3 @@ def ExponentiatedLearch(**kwargs: Any) -> FunctionalGradientLearch:  # noqa: N80
 def AdditiveLearch(**kwargs: Any) -> FunctionalGradientLearch:  # noqa: N802 - a config target
     """Additive functional-gradient LEARCH (gradient boosting, 6.3), costs truncated at ``min_cost``."""
     return FunctionalGradientLearch(link="linear", **kwargs)
-
-
-def scores_numpy(scores: Sequence[torch.Tensor]) -> list[np.ndarray]:
-    return [s.detach().cpu().numpy() for s in scores]

@@ -119,6 +119,10 @@ class Trainer:
             start = int(ck["iteration"])
             generator.set_state(ck["rng"]["torch"])
             history, best, bad = list(ck["history"]), dict(ck["best"]), int(ck["bad"])
+            if hasattr(
+                learner, "load_state_dict"
+            ):  # learners with state of their own (iterate averages, ...)
+                learner.load_state_dict(ck.get("learner", {}))
         else:
             model = learner.init_model(Standardizer.fit(_unique_blocks(train)))
         train_cache = ScoreCache(model, [ex.features for ex in train])

@@ -1,0 +1,76 @@
+"""Benchmark one LEARCH iteration, split into phases, early (iteration 2) and late (iteration 30).
+
+16 generated maps of 256^2 with 3 demonstrations each, exponentiated LEARCH with the default 8-member MLP
+ensemble. If the score cache works, iteration 30 costs about what iteration 2 does: only the newest regressor is
+evaluated. For contrast it also times re-evaluating the whole ensemble history at iteration 30 (what a model
+without the cache would pay per iteration).
+
+    python scripts/bench_learch.py [--maps 16] [--size 256] [--iterations 30]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import torch
+
+from learch_torch.core import ExponentiatedLearch, MLPEnsembleRegressor, StepSize, Trainer
+from learch_torch.tasks.navigation import NavigationTask
+
+PHASES = ("time/cost_eval", "time/planning", "time/fitting")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--maps", type=int, default=16)
+    p.add_argument("--size", type=int, default=256)
+    p.add_argument("--paths", type=int, default=3)
+    p.add_argument("--iterations", type=int, default=30)
+    a = p.parse_args()
+    t0 = time.perf_counter()
+    task = NavigationTask(
+        data={
+            "generated": {
+                "num_train": a.maps,
+                "num_val": 0,
+                "num_test": 0,
+                "size": a.size,
+                "paths_per_map": a.paths,
+            }
+        },
+        loss_scale=0.3,
+    )
+    train = task.examples("train")
+    print(
+        f"{a.maps} maps of {a.size}^2, {len(train)} demonstrations, "
+        f"{train[0].features.shape[1]} features; data in {time.perf_counter() - t0:.1f} s; "
+        f"torch threads {torch.get_num_threads()}"
+    )
+    rows: dict[int, dict[str, float]] = {}
+    learner = ExponentiatedLearch(regressor=MLPEnsembleRegressor(), step_size=StepSize("sqrt", 1.0))
+    trainer = Trainer(iterations=a.iterations, checkpoint_dir="", progress=False, train_metrics=False)
+    result = trainer.fit(learner, train, on_iteration=lambda t, row: rows.__setitem__(t, row))
+    print(f"\n{'iteration':>9} {'cost eval':>10} {'planning':>9} {'fitting':>8} {'total':>7}  (seconds)")
+    for t in (2, a.iterations):
+        r = rows[t]
+        total = sum(r[k] for k in PHASES)
+        print(
+            f"{t:>9} {r['time/cost_eval']:10.3f} {r['time/planning']:9.3f} {r['time/fitting']:8.3f} {total:7.3f}"
+        )
+    tot = {t: sum(rows[t][k] for k in PHASES) for t in rows}
+    print(
+        f"\niteration {a.iterations} / iteration 2: {tot[a.iterations] / tot[2]:.2f}x "
+        f"(goal <= 1.2x); mean over iterations 2..{a.iterations}: {sum(tot[t] for t in tot if t >= 2) / (len(tot) - 1):.3f} s"
+    )
+    t1 = time.perf_counter()
+    for block in {id(ex.features): ex.features for ex in train}.values():
+        result.model.score(block)
+    print(
+        f"without the cache, re-evaluating all {len(result.model.terms)} terms would cost "
+        f"{time.perf_counter() - t1:.2f} s per iteration at iteration {a.iterations}"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -194,7 +194,12 @@ class Trainer:
                 vals, vaug, vplans = evaluate(val, vcosts, floor, hooks, self.threads, "val/")
                 row.update(vals)
                 row["time/validation"] = time.perf_counter() - t5
-                if hooks is not None and logger.images_every and t % logger.images_every == 0 and vplans:
+                if (
+                    hasattr(hooks, "render")
+                    and logger.images_every
+                    and t % logger.images_every == 0
+                    and vplans
+                ):
                     for i in range(min(logger.num_images, len(val))):
                         logger.image(
                             f"val/costmap_{i}", hooks.render(val[i], vcosts[i], vaug[i], vplans[i]), t
@@ -206,6 +211,9 @@ class Trainer:
                     save("best.pt", t)
                 else:
                     bad += 1
+            elif not val:
+                best = dict(row)  # nothing to validate on: the newest model is the best we know
+                save("best.pt", t)
             history.append(row)
             logger.scalars({k: v for k, v in row.items() if k != "iteration"}, t)
             save("last.pt", t)

@@ -192,6 +192,21 @@ static int run_grid_search(const SearchArgs *a, const void *costs, int is_f32, W
                   : grid_search_f64(a, (const double *)costs, ws, out);
 }
 
+/* One search with its own workspace, GIL released. g_external: the g array to use (cost-to-go output). */
+static int search_once(const SearchArgs *a, const void *costs, int is_f32, double *g_external, SearchOut *out)
+{
+    Workspace ws;
+    memset(&ws, 0, sizeof(ws));
+    memset(out, 0, sizeof(*out));
+    int status;
+    Py_BEGIN_ALLOW_THREADS;
+    status = workspace_reserve(&ws, a->height * a->width, g_external) ? ERR_NOMEM
+                                                                       : run_grid_search(a, costs, is_f32, &ws, out);
+    workspace_free(&ws);
+    Py_END_ALLOW_THREADS;
+    return status;
+}
+
 /* ------------------------------------------------------------------ argument parsing helpers */
 
 static int get_cost_buffer(PyObject *obj, Py_buffer *view, int64_t ncells, int *is_f32)
@@ -328,17 +343,8 @@ static PyObject *py_grid_search(PyObject *self, PyObject *arg)
     (void)self;
     Problem p;
     if (problem_acquire(arg, &p) < 0) return NULL;
-    Workspace ws;
-    memset(&ws, 0, sizeof(ws));
     SearchOut out;
-    memset(&out, 0, sizeof(out));
-    int status;
-    Py_BEGIN_ALLOW_THREADS;
-    status = workspace_reserve(&ws, p.args.height * p.args.width, NULL) ? ERR_NOMEM
-                                                                        : run_grid_search(&p.args, p.costs.buf,
-                                                                                          p.is_f32, &ws, &out);
-    workspace_free(&ws);
-    Py_END_ALLOW_THREADS;
+    int status = search_once(&p.args, p.costs.buf, p.is_f32, NULL, &out);
     problem_release(&p);
     return build_result(status, &out);
 }
@@ -364,17 +370,8 @@ static PyObject *py_grid_cost_to_go(PyObject *self, PyObject *args)
         return NULL;
     }
     SearchArgs a = {H, W, goal, -1, conn, H_NONE, NULL, 1.0, 1};
-    Workspace ws;
-    memset(&ws, 0, sizeof(ws));
     SearchOut out;
-    memset(&out, 0, sizeof(out));
-    int status;
-    Py_BEGIN_ALLOW_THREADS;
-    status = workspace_reserve(&ws, (int64_t)H * W, (double *)outv.buf)
-                 ? ERR_NOMEM
-                 : run_grid_search(&a, costs.buf, is_f32, &ws, &out);
-    workspace_free(&ws);
-    Py_END_ALLOW_THREADS;
+    int status = search_once(&a, costs.buf, is_f32, (double *)outv.buf, &out);
     PyBuffer_Release(&costs);
     PyBuffer_Release(&outv);
     if (status == ERR_NOMEM) return PyErr_NoMemory();

@@ -95,7 +95,7 @@ class CostFunction:
         """Add a term; terms wiped out by a later ``decay = 0`` are dropped (inference cost stays bounded)."""
         if decay == 0.0:
             self.terms.clear()
-        self.terms.append(Term(fn, float(alpha), float(decay)))
+        self.terms.append(Term(fn.to(self.device), float(alpha), float(decay)))
 
     def init_score(self, n: int, device: torch.device | str | None = None) -> torch.Tensor:
         """(n,) float64 s_0."""

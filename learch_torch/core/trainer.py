@@ -108,6 +108,7 @@ class Trainer:
         config = config or {}
         ckdir = Path(self.checkpoint_dir) if self.checkpoint_dir else None
         generator = torch.Generator().manual_seed(int(self.seed))
+        device = train[0].features.device  # the model lives where the features do
         history: list[dict[str, float]] = []
         best: dict[str, float] = {}
         start, bad = 0, 0
@@ -115,7 +116,7 @@ class Trainer:
         if resumed:
             ck = load_checkpoint(ckdir / "last.pt")
             _check_resume_config(ck["config"], config)
-            model = CostFunction.from_state_dict(ck["model"])
+            model = CostFunction.from_state_dict(ck["model"], device)
             start = int(ck["iteration"])
             generator.set_state(ck["rng"]["torch"])
             history, best, bad = list(ck["history"]), dict(ck["best"]), int(ck["bad"])
@@ -124,7 +125,7 @@ class Trainer:
             ):  # learners with state of their own (iterate averages, ...)
                 learner.load_state_dict(ck.get("learner", {}))
         else:
-            model = learner.init_model(Standardizer.fit(_unique_blocks(train)))
+            model = learner.init_model(Standardizer.fit(_unique_blocks(train)).to(device))
         train_cache = ScoreCache(model, [ex.features for ex in train])
         val_cache = ScoreCache(model, [ex.features for ex in val])
         floor = learner.loss_floor

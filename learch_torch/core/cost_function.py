@@ -8,7 +8,7 @@ Scores follow the recursion ``s_{t+1}(x) = decay_t * s_t(x) + alpha_t * h_t(x)``
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -102,15 +102,27 @@ class CostFunction:
         return torch.full((n,), self.init, dtype=torch.float64, device=device or self.device)
 
     @torch.no_grad()
+    def evaluate(
+        self, fn: Callable[[torch.Tensor], torch.Tensor], features: torch.Tensor, chunk: int = 262144
+    ) -> torch.Tensor:
+        """``fn(standardised features)`` for (M, d) features, in chunks: (M,) float64."""
+        h = torch.empty(features.shape[0], dtype=torch.float64, device=features.device)
+        for i in range(0, features.shape[0], chunk):
+            x = self.standardizer(features[i : i + chunk].to(self.device, torch.float32))
+            h[i : i + chunk] = fn(x).to(h)
+        return h
+
+    @staticmethod
+    def step(term: Term, score: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
+        """``decay * score + alpha * h`` (``alpha * h`` when decay = 0)."""
+        return term.decay * score + term.alpha * h if term.decay != 0.0 else term.alpha * h
+
+    @torch.no_grad()
     def apply_term(
         self, term: Term, score: torch.Tensor, features: torch.Tensor, chunk: int = 262144
     ) -> torch.Tensor:
         """One recursion step on a cached score: (M,) float64, features (M, d) -> (M,) float64."""
-        h = torch.empty_like(score)
-        for i in range(0, features.shape[0], chunk):
-            x = self.standardizer(features[i : i + chunk].to(self.device, torch.float32))
-            h[i : i + chunk] = term.fn(x).to(score)
-        return term.decay * score + term.alpha * h if term.decay != 0.0 else term.alpha * h
+        return self.step(term, score, self.evaluate(term.fn, features, chunk).to(score))
 
     @torch.no_grad()
     def score(self, features: torch.Tensor) -> torch.Tensor:
@@ -155,12 +167,17 @@ class ScoreCache:
     """Cached scores s_t of fixed feature blocks, advanced one term at a time (no replay of the history).
 
     Blocks are keyed by the identity of their feature tensor, so examples sharing one world share one entry.
+    A term whose function is a :class:`~learch_torch.core.regressors.LinearCombination` (MmpBoost, functional
+    bundle) re-weights components that earlier terms already used: their values are cached per block and only
+    components not seen before are evaluated, so such an iteration too evaluates only the newest regressor.
     """
 
     def __init__(self, model: CostFunction, blocks: Sequence[torch.Tensor]) -> None:
         self.model = model
         self._blocks: dict[int, torch.Tensor] = {}
         self._scores: dict[int, torch.Tensor] = {}
+        # block -> id(component) -> (component, its (M,) float64 values); the module is kept to rule out id reuse
+        self._components: dict[int, dict[int, tuple[nn.Module, torch.Tensor]]] = {}
         for b in blocks:
             if id(b) not in self._blocks:
                 self._blocks[id(b)] = b
@@ -171,5 +188,24 @@ class ScoreCache:
 
     def advance(self, term: Term) -> None:
         """Apply ``term`` to every cached block (call right after ``model.append``)."""
+        from learch_torch.core.regressors import LinearCombination
+
         for key, b in self._blocks.items():
-            self._scores[key] = self.model.apply_term(term, self._scores[key], b)
+            if isinstance(term.fn, LinearCombination) and len(term.fn.components) > 0:
+                h = self._combination(key, b, term.fn)
+                self._scores[key] = self.model.step(term, self._scores[key], h.to(self._scores[key]))
+            else:
+                self._scores[key] = self.model.apply_term(term, self._scores[key], b)
+
+    def _combination(self, key: int, block: torch.Tensor, fn: nn.Module) -> torch.Tensor:
+        old = self._components.get(key, {})
+        store: dict[int, tuple[nn.Module, torch.Tensor]] = {}
+        values = []
+        for comp in fn.components:
+            hit = old.get(id(comp))
+            if hit is None or hit[0] is not comp:
+                hit = (comp, self.model.evaluate(comp, block))
+            store[id(comp)] = hit
+            values.append(hit[1])
+        self._components[key] = store  # components no longer used are dropped
+        return fn.mix(self.model.evaluate(fn.linear_part, block), values)

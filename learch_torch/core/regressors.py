@@ -9,6 +9,7 @@ its unit-weight squared loss has the weighted least-squares loss of 4.1.1 as exp
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -90,7 +91,142 @@ class LinearFunction(nn.Module):
         return x.to(self.w.dtype) @ self.w
 
 
-FUNCTIONS: dict[str, type[nn.Module]] = {"MLPEnsemble": MLPEnsemble, "LinearFunction": LinearFunction}
+class LinearCombination(nn.Module):
+    """h(x) = bias + w . x + sum_k gamma_k g_k(x): one module for every learner whose steps re-weight a fixed
+    set of functions instead of adding a new one.
+
+    Linear MMP and log-linear LEARCH (5.3, 6.4) use only ``bias + w . x``; MmpBoost (Algorithm 12) adds the
+    learned features g_k = h_k with their MMP weights; the functional bundle (4.3.3) uses only the fitted
+    approximators with its dual-derived coefficients. Weights are float64 buffers (exact resumes); component
+    outputs are cast to float64 before mixing, so a :class:`~learch_torch.core.cost_function.ScoreCache` may
+    cache each component's values and re-mix them when only the weights change.
+
+    Args:
+        in_dim: feature dimension d.
+        components: saved ``{"kind", "args"}`` of the component functions (their tensors are in this module's
+            state dict); use :meth:`of` to build one from live modules.
+        linear: whether the ``w . x`` part exists.
+    """
+
+    def __init__(self, in_dim: int, components: Sequence[dict[str, Any]] = (), linear: bool = True) -> None:
+        super().__init__()
+        if in_dim < 1:
+            raise ValueError(f"in_dim must be >= 1, got {in_dim}")
+        self.in_dim, self.linear = int(in_dim), bool(linear)
+        self.components = nn.ModuleList([_build_function(c) for c in components])
+        self.register_buffer("bias", torch.zeros((), dtype=torch.float64))
+        self.register_buffer("w", torch.zeros(self.in_dim if self.linear else 0, dtype=torch.float64))
+        self.register_buffer("gamma", torch.zeros(len(self.components), dtype=torch.float64))
+
+    @classmethod
+    def of(
+        cls,
+        in_dim: int,
+        *,
+        w: torch.Tensor | None = None,
+        bias: float | torch.Tensor = 0.0,
+        components: Sequence[nn.Module] = (),
+        gamma: Sequence[float] | torch.Tensor = (),
+    ) -> LinearCombination:
+        """A combination sharing the given component modules (not copies): (d,) ``w`` or None, K ``gamma``."""
+        out = cls(in_dim, linear=w is not None)
+        out.components = nn.ModuleList(list(components))
+        gamma = torch.as_tensor(gamma, dtype=torch.float64).reshape(-1)
+        if gamma.numel() != len(out.components):
+            raise ValueError(f"{len(out.components)} components but {gamma.numel()} coefficients")
+        if w is not None:
+            w = torch.as_tensor(w, dtype=torch.float64).reshape(-1)
+            if w.numel() != in_dim:
+                raise ValueError(f"w must have {in_dim} entries, got {w.numel()}")
+            out.w = w.clone()
+        out.gamma = gamma.clone()
+        out.bias = torch.as_tensor(bias, dtype=torch.float64).reshape(()).clone()
+        return out
+
+    def init_args(self) -> dict[str, Any]:
+        return {
+            "in_dim": self.in_dim,
+            "linear": self.linear,
+            "components": [{"kind": type(c).__name__, "args": c.init_args()} for c in self.components],
+        }
+
+    def linear_part(self, x: torch.Tensor) -> torch.Tensor:
+        """(N, d) -> (N,) float64 ``bias + w . x``."""
+        base = self.bias.expand(x.shape[0]).to(x.device)
+        return base + x.double() @ self.w if self.linear else base.clone()
+
+    def mix(self, base: torch.Tensor, values: Sequence[torch.Tensor]) -> torch.Tensor:
+        """``base + sum_k gamma_k values_k`` in float64 (values (N,) per component, in component order)."""
+        out = base
+        for k, v in enumerate(values):
+            out = out + self.gamma[k] * v.double()
+        return out
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """(N, d) -> (N,) float64."""
+        return self.mix(self.linear_part(x), [c(x) for c in self.components])
+
+
+class RegressionTree(nn.Module):
+    """A fitted binary regression tree evaluated as batched tensor gathers, one per level: (N, d) -> (N,).
+
+    Nodes follow scikit-learn's layout: ``x[feature] <= threshold`` goes to ``left``; leaves have ``left = -1``.
+    Inputs are compared in float32 (as scikit-learn does), so predictions equal ``DecisionTreeRegressor.predict``.
+
+    Args:
+        in_dim: feature dimension d.
+        nodes: number of tree nodes.
+        depth: tree depth (number of levels below the root).
+    """
+
+    def __init__(self, in_dim: int, nodes: int = 1, depth: int = 0) -> None:
+        super().__init__()
+        self.in_dim, self.nodes, self.depth = int(in_dim), int(nodes), int(depth)
+        self.register_buffer("feature", torch.zeros(nodes, dtype=torch.int64))
+        self.register_buffer("threshold", torch.zeros(nodes, dtype=torch.float64))
+        self.register_buffer("left", torch.full((nodes,), -1, dtype=torch.int64))
+        self.register_buffer("right", torch.full((nodes,), -1, dtype=torch.int64))
+        self.register_buffer("value", torch.zeros(nodes, dtype=torch.float64))
+
+    @classmethod
+    def from_sklearn(cls, tree: Any, in_dim: int) -> RegressionTree:
+        """Convert a fitted ``sklearn.tree.DecisionTreeRegressor`` (single output)."""
+        t = tree.tree_
+        out = cls(in_dim, int(t.node_count), int(t.max_depth))
+        out.feature = torch.as_tensor(t.feature, dtype=torch.int64).clamp_min(0)
+        out.threshold = torch.as_tensor(t.threshold, dtype=torch.float64)
+        out.left = torch.as_tensor(t.children_left, dtype=torch.int64)
+        out.right = torch.as_tensor(t.children_right, dtype=torch.int64)
+        out.value = torch.as_tensor(t.value[:, 0, 0], dtype=torch.float64)
+        return out
+
+    def init_args(self) -> dict[str, Any]:
+        return {"in_dim": self.in_dim, "nodes": self.nodes, "depth": self.depth}
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        x = x.float()
+        node = torch.zeros(x.shape[0], dtype=torch.int64, device=x.device)
+        for _ in range(self.depth):
+            leaf = self.left[node] < 0
+            xv = x.gather(1, self.feature[node].unsqueeze(1)).squeeze(1).double()
+            nxt = torch.where(xv <= self.threshold[node], self.left[node], self.right[node])
+            node = torch.where(leaf, node, nxt)
+        return self.value[node].float()
+
+
+FUNCTIONS: dict[str, type[nn.Module]] = {
+    "MLPEnsemble": MLPEnsemble,
+    "LinearFunction": LinearFunction,
+    "LinearCombination": LinearCombination,
+    "RegressionTree": RegressionTree,
+}
+
+
+def _build_function(spec: dict[str, Any]) -> nn.Module:
+    kind = spec.get("kind")
+    if kind not in FUNCTIONS:
+        raise ValueError(f"unknown regressor kind {kind!r}; known: {sorted(FUNCTIONS)}")
+    return FUNCTIONS[kind](**spec["args"])
 
 
 def function_state(fn: nn.Module) -> dict[str, Any]:
@@ -104,10 +240,7 @@ def function_state(fn: nn.Module) -> dict[str, Any]:
 
 def function_from_state(state: dict[str, Any], device: torch.device | str = "cpu") -> nn.Module:
     """Rebuild a function saved by :func:`function_state`."""
-    kind = state.get("kind")
-    if kind not in FUNCTIONS:
-        raise ValueError(f"unknown regressor kind {kind!r}; known: {sorted(FUNCTIONS)}")
-    fn = FUNCTIONS[kind](**state["args"])
+    fn = _build_function(state)
     fn.load_state_dict(state["state"])
     return fn.to(device)
 
@@ -174,3 +307,85 @@ class MLPEnsembleRegressor:
         with torch.no_grad():
             fit_loss = float((data.weights.to(dev) * (model(x) - y) ** 2).sum() / data.weights.sum().to(dev))
         return model, fit_loss
+
+
+@dataclass
+class TreeRegressor:
+    """Fits a regression tree with at most ``max_leaf_nodes`` leaves to the impulses by weighted least squares
+    (scikit-learn's ``DecisionTreeRegressor``; MmpBoost's dictionary in 6.6.1 uses 10 leaves).
+
+    Args:
+        max_leaf_nodes: leaves per tree (thesis: 10).
+        min_samples_leaf: smallest leaf.
+        max_samples: fit on a weighted subsample of at most this many impulses (None: all of them).
+    """
+
+    max_leaf_nodes: int = 10
+    min_samples_leaf: int = 1
+    max_samples: int | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.max_leaf_nodes, int) or self.max_leaf_nodes < 2:
+            raise ValueError(f"regressor.max_leaf_nodes must be an integer >= 2, got {self.max_leaf_nodes!r}")
+        if not isinstance(self.min_samples_leaf, int) or self.min_samples_leaf < 1:
+            raise ValueError(
+                f"regressor.min_samples_leaf must be a positive integer, got {self.min_samples_leaf!r}"
+            )
+        if self.max_samples is not None and (not isinstance(self.max_samples, int) or self.max_samples < 1):
+            raise ValueError(
+                f"regressor.max_samples must be a positive integer or null, got {self.max_samples!r}"
+            )
+
+    def fit(self, data: ImpulseSet, generator: torch.Generator) -> tuple[RegressionTree, float]:
+        """Fit to ``data``; returns the tree (as a torch module) and its weighted training loss."""
+        from sklearn.tree import DecisionTreeRegressor
+
+        seed = int(torch.randint(0, 2**31 - 1, (1,), generator=generator))
+        x = data.features.detach().cpu().float()
+        y = data.targets.detach().cpu().double()
+        w = data.weights.detach().cpu().double()
+        if self.max_samples is not None and len(y) > self.max_samples:
+            idx = torch.multinomial(w / w.sum(), self.max_samples, replacement=True, generator=generator)
+            x, y, w = x[idx], y[idx], torch.ones(self.max_samples, dtype=torch.float64)
+        tree = DecisionTreeRegressor(
+            max_leaf_nodes=self.max_leaf_nodes, min_samples_leaf=self.min_samples_leaf, random_state=seed
+        ).fit(x.numpy(), y.numpy(), sample_weight=w.numpy())
+        fn = RegressionTree.from_sklearn(tree, x.shape[1]).to(data.features.device)
+        with torch.no_grad():
+            pred = fn(data.features).double()
+            fit_loss = float(
+                (data.weights.double() * (pred - data.targets.double()) ** 2).sum() / data.weights.sum()
+            )
+        return fn, fit_loss
+
+
+@dataclass
+class LinearRegressor:
+    """Fits a linear direction ``bias + w . x`` to the impulses by weighted least squares (closed form).
+
+    With the additive learner this is linear MMP optimised by functional gradient boosting of linear hypotheses
+    with costs truncated at a minimum (the baseline of 6.4.2, Fig. 6.2).
+
+    Args:
+        ridge: Tikhonov term, relative to the mean diagonal of the weighted Gram matrix.
+    """
+
+    ridge: float = 1e-6
+
+    def __post_init__(self) -> None:
+        if not self.ridge >= 0:
+            raise ValueError(f"regressor.ridge must be >= 0, got {self.ridge!r}")
+
+    def fit(self, data: ImpulseSet, generator: torch.Generator) -> tuple[LinearCombination, float]:
+        del generator  # deterministic
+        x = data.features.double()
+        x1 = torch.cat([x, torch.ones(x.shape[0], 1, dtype=x.dtype, device=x.device)], dim=1)
+        wts, y = data.weights.double(), data.targets.double()
+        gram = x1.T @ (wts[:, None] * x1)
+        gram = gram + self.ridge * gram.diagonal().mean().clamp_min(1e-12) * torch.eye(
+            gram.shape[0], dtype=gram.dtype, device=gram.device
+        )
+        coef = torch.linalg.solve(gram, x1.T @ (wts * y))
+        fn = LinearCombination.of(x.shape[1], w=coef[:-1], bias=coef[-1]).to(data.features.device)
+        fit_loss = float((wts * (x1 @ coef - y) ** 2).sum() / wts.sum())
+        return fn, fit_loss

@@ -143,6 +143,7 @@ class Trainer:
                     "history": history,
                     "best": best,
                     "bad": bad,
+                    **({"learner": learner.state_dict()} if hasattr(learner, "state_dict") else {}),
                 },
             )
 

@@ -1,0 +1,14 @@
+# The L2 functional bundle method (thesis 4.3) on the MMP functional: cuts from each iteration's functional
+# gradient, the dual QP on the simplex (Eq. 4.27-4.28) solved to gap_tol, and the hypothesis as a linear combination
+# of the fitted approximators (variant: combination), or one approximator fitted to the bundle's optimal function
+# values (variant: values, thesis 11.2).
+_target_: learch_torch.core.bundle.FunctionalBundle
+l2: 1.0                 # lambda of the functional regulariser (per training element)
+variant: combination    # combination | values
+gap_tol: 1.0e-09        # relative primal-dual gap of the dual QP
+max_qp_iterations: 20000
+ridge: 1.0e-10
+loss_floor: 0.05
+normalize: path_length
+min_cost: 0.01
+background: 1.0         # values variant: cut-free points added to the fit, per point with a cut

@@ -1,0 +1,433 @@
+"""The L2 functional bundle method (thesis 4.3) and its function-value variant (11.2), for the MMP functional.
+
+The risk R[f] depends on f only through its values at the data points (here: every element of every training
+example), so each iteration's functional (sub)gradient a_t (the impulses of Eq. 6.2, as a vector over the data
+points) gives a cut ``R[f] >= b_t + a_t . f`` with ``b_t = R[f_t] - a_t . f_t``. With the L2 functional
+regulariser ``lambda/2 rho sum_j f(x_j)^2`` (4.3.1; rho = 1 / number of points) the bundle (Eq. 4.22-4.23) is
+
+    min_f max_t (b_t + a_t . f) + lambda/2 f^T D f,     D = rho I.
+
+Its dual is a QP on the simplex (Eq. 4.27-4.28): ``max_{beta >= 0, sum beta = 1} b . beta - 1/(2 lambda)
+beta^T C beta``. Two hypothesis spaces:
+
+- ``combination`` (4.3.3): f = sum_k gamma_k g_k, a linear combination of the approximators fitted so far
+  (G[k, j] = g_k(x_j)). With P = G A^T and K = G D G^T: ``C = P^T K^{-1} P`` and ``gamma = -K^{-1} P beta /
+  lambda``. (The thesis prints C = A^T (G G^T)^{-1} A and gamma = C^{-1} A beta; the forms here are what the
+  Lagrangian of the restricted problem gives, and reduce to Eq. 4.26-4.27 when G spans every point.)
+- ``values`` (11.2): the unrestricted function-value problem, ``C = A D^{-1} A^T`` and ``f* = -D^{-1} A^T beta /
+  lambda`` (Eq. 4.26); one approximator is then fitted to the optimal values f*, so the representation stays one
+  function however many cuts the bundle holds.
+
+:func:`solve_simplex_qp` solves the dual to a stated primal-dual gap: for any beta on the simplex the primal
+value of the induced hypothesis is ``max_t grad_t + beta^T C beta / (2 lambda)`` with ``grad = b - C beta /
+lambda``, so the gap is ``max_t grad_t - beta . grad`` (the Frank-Wolfe gap), zero exactly at the optimum.
+
+The MMP functional is convex in the cost values where neither the link's truncation at ``min_cost`` nor the
+loss-augmentation floor binds; there the cuts are true lower bounds. Costs are ``max(s_0 + f, min_cost)`` (the
+additive link, s_0 = 1).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+
+from learch_torch.core.cost_function import CostFunction, Standardizer, Term
+from learch_torch.core.example import Example
+from learch_torch.core.impulses import NORMALIZATIONS, ImpulseSet, build_impulses
+from learch_torch.core.learners import IterationInput, IterationOutput
+from learch_torch.core.regressors import LinearCombination, MLPEnsembleRegressor
+
+VARIANTS = ("combination", "values")
+
+
+# ---------------------------------------------------------------------------------------------- the dual QP
+def project_simplex(v: np.ndarray) -> np.ndarray:
+    """Euclidean projection of (T,) ``v`` onto the probability simplex (sort-based, O(T log T))."""
+    u = np.sort(v)[::-1]
+    css = np.cumsum(u) - 1.0
+    k = np.arange(1, len(v) + 1)
+    rho = int(np.nonzero(u - css / k > 0)[0][-1])
+    return np.maximum(v - css[rho] / (rho + 1), 0.0)
+
+
+@dataclass(frozen=True)
+class DualSolution:
+    """A solution of the bundle dual.
+
+    Attributes:
+        beta: (T,) dual weights on the simplex.
+        dual: dual objective ``b . beta - beta^T C beta / (2 lambda)``.
+        primal: primal value of the hypothesis the dual induces (upper bound on the bundle minimum).
+        gap: ``primal - dual >= 0``.
+        iterations: solver iterations.
+    """
+
+    beta: np.ndarray
+    dual: float
+    primal: float
+    gap: float
+    iterations: int
+
+
+def _evaluate(c: np.ndarray, b: np.ndarray, lam: float, beta: np.ndarray) -> tuple[float, float, np.ndarray]:
+    cb = c @ beta
+    quad = float(beta @ cb) / (2 * lam)
+    grad = b - cb / lam
+    dual = float(b @ beta) - quad
+    primal = float(grad.max()) + quad
+    return dual, primal, grad
+
+
+def solve_simplex_qp(
+    c: np.ndarray, b: np.ndarray, lam: float, *, tol: float = 1e-10, max_iter: int = 20000
+) -> DualSolution:
+    """Maximise ``b . beta - beta^T C beta / (2 lambda)`` over the simplex (Eq. 4.27-4.28).
+
+    Accelerated projected gradient (FISTA with restarts, step lambda / ||C||_2), then an exact polish on the
+    support found (the KKT system of the equality-constrained QP), stopping when the primal-dual gap is at most
+    ``tol * (1 + |dual|)``.
+
+    Args:
+        c: (T, T) symmetric positive semidefinite C.
+        b: (T,) offsets.
+        lam: lambda > 0.
+        tol: relative primal-dual gap to reach.
+        max_iter: iteration cap (the returned ``gap`` says how far it got).
+    """
+    c = np.asarray(c, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    t = b.shape[0]
+    if c.shape != (t, t):
+        raise ValueError(f"C must be ({t}, {t}), got {c.shape}")
+    if not lam > 0:
+        raise ValueError(f"lambda must be > 0, got {lam!r}")
+    c = 0.5 * (c + c.T)
+    lipschitz = max(float(np.linalg.eigvalsh(c)[-1]) / lam, 1e-300)
+    beta = np.zeros(t)
+    beta[int(np.argmax(b - np.diag(c) / (2 * lam)))] = 1.0  # best single cut
+    y, momentum, prev = beta.copy(), 1.0, -np.inf
+    dual, primal, _ = _evaluate(c, b, lam, beta)
+    it = 0
+    for it in range(1, max_iter + 1):
+        if primal - dual <= tol * (1 + abs(dual)):
+            break
+        step = project_simplex(y + (b - c @ y / lam) / lipschitz)
+        new_dual, new_primal, _ = _evaluate(c, b, lam, step)
+        nxt = 0.5 * (1 + np.sqrt(1 + 4 * momentum**2))
+        if new_dual < prev:  # restart the momentum when the dual went down
+            y, momentum = step.copy(), 1.0
+        else:
+            y, momentum = step + ((momentum - 1) / nxt) * (step - beta), nxt
+        beta, prev = step, new_dual
+        dual, primal = new_dual, new_primal
+        if it % 50 == 0 or primal - dual <= tol * (1 + abs(dual)):
+            polished = _polish(c, b, lam, beta)
+            if polished is not None:
+                pd, pp, _ = _evaluate(c, b, lam, polished)
+                if pp - pd < primal - dual:
+                    beta, dual, primal = polished, pd, pp
+                    y, momentum = beta.copy(), 1.0
+    return DualSolution(beta, dual, primal, max(primal - dual, 0.0), it)
+
+
+def _polish(c: np.ndarray, b: np.ndarray, lam: float, beta: np.ndarray) -> np.ndarray | None:
+    """Solve the KKT system on ``beta``'s support exactly; None when it leaves the simplex."""
+    s = np.nonzero(beta > 1e-12)[0]
+    k = len(s)
+    kkt = np.zeros((k + 1, k + 1))
+    kkt[:k, :k] = c[np.ix_(s, s)] / lam
+    kkt[:k, k] = 1.0
+    kkt[k, :k] = 1.0
+    rhs = np.concatenate([b[s], [1.0]])
+    try:
+        sol = np.linalg.lstsq(kkt, rhs, rcond=None)[0]
+    except np.linalg.LinAlgError:
+        return None
+    if np.any(sol[:k] < 0):
+        return None
+    out = np.zeros_like(beta)
+    out[s] = sol[:k]
+    total = out.sum()
+    return out / total if total > 0 else None
+
+
+def combination_coefficients(
+    p: np.ndarray, k: np.ndarray, b: np.ndarray, lam: float, *, ridge: float = 1e-10, **solver: Any
+) -> tuple[np.ndarray, DualSolution]:
+    """The restricted bundle of 4.3.3: coefficients gamma of f = sum_k gamma_k g_k.
+
+    Args:
+        p: (K, T) ``P = G A^T`` (approximator k against cut t).
+        k: (K, K) ``G D G^T``.
+        b: (T,) cut offsets.
+        lam: lambda.
+        ridge: relative Tikhonov term on K (approximators may be nearly collinear).
+        solver: passed to :func:`solve_simplex_qp`.
+
+    Returns:
+        (gamma (K,), the dual solution).
+    """
+    kr = k + ridge * max(float(np.trace(k)) / max(len(k), 1), 1e-300) * np.eye(len(k))
+    kinv_p = np.linalg.solve(kr, p)
+    sol = solve_simplex_qp(p.T @ kinv_p, b, lam, **solver)
+    return -(kinv_p @ sol.beta) / lam, sol
+
+
+def bundle_value(
+    a: np.ndarray, b: np.ndarray, f: np.ndarray, lam: float, rho: float | np.ndarray = 1.0
+) -> float:
+    """B_T(f) of Eq. 4.22: ``max_t (b_t + a_t . f) + lambda/2 f^T D f`` for dense (T, N) cuts ``a``."""
+    return float(np.max(b + a @ f) + 0.5 * lam * np.sum(rho * f * f))
+
+
+# ---------------------------------------------------------------------------------------------- the learner
+@dataclass
+class FunctionalBundle:
+    """The L2 functional bundle method for the MMP functional (4.3 with Eq. 6.1-6.2; 11.2).
+
+    Each iteration adds the cut of the current hypothesis and (``combination``) one approximator fitted to the
+    impulses, solves the dual to ``gap_tol``, and replaces the hypothesis by the bundle's minimiser:
+    ``s = s_0 + sum_k gamma_k g_k`` (``combination``), or ``s = s_0 + scale * h`` with h fitted to the bundle's
+    optimal function values (``values``, 11.2). Costs are ``max(s, min_cost)``.
+
+    Args:
+        regressor: fits the approximators (impulses for ``combination``, function values for ``values``).
+        l2: lambda of the functional regulariser (per point, rho = 1 / number of training elements).
+        variant: ``combination`` or ``values``.
+        gap_tol: relative primal-dual gap the dual QP is solved to.
+        max_qp_iterations: cap on the QP solver's iterations.
+        ridge: relative Tikhonov term on G D G^T.
+        loss_floor: minimum of the loss-augmented costs.
+        normalize: per-example normalisation of the risk and the impulses (``path_length`` | ``none`` |
+            ``example``; the risk uses 1/B_i for ``path_length`` and 1 otherwise).
+        min_cost: truncation of the linear link.
+        background: ``values`` only: points without any cut on them added to the fit, per point with one.
+    """
+
+    regressor: Any = field(default_factory=MLPEnsembleRegressor)
+    l2: float = 1.0
+    variant: str = "combination"
+    gap_tol: float = 1e-9
+    max_qp_iterations: int = 20000
+    ridge: float = 1e-10
+    loss_floor: float = 0.05
+    normalize: str = "path_length"
+    min_cost: float = 0.01
+    background: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.variant not in VARIANTS:
+            raise ValueError(f"learner.variant must be one of {VARIANTS}, got {self.variant!r}")
+        if not self.l2 > 0:
+            raise ValueError(f"learner.l2 (the bundle's lambda) must be > 0, got {self.l2!r}")
+        if not self.gap_tol > 0:
+            raise ValueError(f"learner.gap_tol must be > 0, got {self.gap_tol!r}")
+        if not isinstance(self.max_qp_iterations, int) or self.max_qp_iterations < 1:
+            raise ValueError(
+                f"learner.max_qp_iterations must be a positive integer, got {self.max_qp_iterations!r}"
+            )
+        if not self.loss_floor > 0:
+            raise ValueError(f"learner.loss_floor must be > 0, got {self.loss_floor!r}")
+        if not self.min_cost > 0:
+            raise ValueError(f"learner.min_cost must be > 0, got {self.min_cost!r}")
+        if self.normalize not in NORMALIZATIONS:
+            raise ValueError(f"learner.normalize must be one of {NORMALIZATIONS}, got {self.normalize!r}")
+        if not self.background >= 0:
+            raise ValueError(f"learner.background must be >= 0, got {self.background!r}")
+        if self.regressor is None:
+            raise ValueError(
+                "the functional bundle needs a regressor (regressor=mlp_ensemble, tree or linear)"
+            )
+        self._cuts: list[tuple[torch.Tensor, torch.Tensor]] = []  # (point indices, values) of each a_t
+        self._offsets_b: list[float] = []  # b_t
+        self._components: list[torch.nn.Module] = []
+        self._g: torch.Tensor | None = None  # (K, N) float32 approximator values at the points
+        self._keys: tuple[int, ...] = ()
+
+    def init_model(self, standardizer: Standardizer) -> CostFunction:
+        return CostFunction(standardizer, link="linear", init=1.0, min_cost=self.min_cost)
+
+    # ------------------------------------------------------------------ state (resume)
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "cut_index": [i.clone() for i, _ in self._cuts],
+            "cut_value": [v.clone() for _, v in self._cuts],
+            "b": list(self._offsets_b),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self._cuts = list(zip(state.get("cut_index", []), state.get("cut_value", []), strict=True))
+        self._offsets_b = [float(x) for x in state.get("b", [])]
+
+    # ------------------------------------------------------------------ data points
+    def _prepare(self, model: CostFunction, examples: Sequence[Example]) -> None:
+        keys = tuple(id(ex.features) for ex in examples)
+        if keys != self._keys:
+            index: dict[int, int] = {}
+            self._blocks: list[torch.Tensor] = []
+            self._block_of: list[int] = []
+            for ex in examples:
+                if id(ex.features) not in index:
+                    index[id(ex.features)] = len(self._blocks)
+                    self._blocks.append(ex.features)
+                self._block_of.append(index[id(ex.features)])
+            sizes = [b.shape[0] for b in self._blocks]
+            self._offset = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+            self._n = int(sum(sizes))
+            self._keys = keys
+            self._g = None
+        current = model.terms[-1].fn if model.terms else None
+        comps = list(current.components) if isinstance(current, LinearCombination) else []
+        if self.variant == "combination" and (
+            self._g is None
+            or len(comps) != len(self._components)
+            or any(a is not b for a, b in zip(comps, self._components, strict=True))
+        ):  # first call or resumed: the approximators' values at the points, from the model's components
+            self._components = comps
+            self._g = torch.zeros(len(comps), self._n, dtype=torch.float32)
+            for k, comp in enumerate(comps):
+                self._g[k] = self._values(model, comp)
+
+    def _values(self, model: CostFunction, fn: torch.nn.Module) -> torch.Tensor:
+        """(N,) float32 values of ``fn`` at every point (all blocks, concatenated)."""
+        return torch.cat([model.evaluate(fn, b).float().cpu() for b in self._blocks])
+
+    def _scale(self, ex: Example) -> float:
+        return 1.0 / ex.demo.total if self.normalize == "path_length" else 1.0
+
+    def _cut(self, data: IterationInput, f: torch.Tensor, min_cost: float) -> tuple[float, float]:
+        """Add the cut at f (values of s - s_0 at the points); returns (R[f_t], b_t)."""
+        idx, val, risks = [], [], []
+        n = len(data.examples)
+        for i, (ex, plan) in enumerate(zip(data.examples, data.aug_plans, strict=True)):
+            off = int(self._offset[self._block_of[i]])
+            costs = data.scores[i].clamp_min(min_cost).cpu().numpy()
+            scale = self._scale(ex)
+            risks.append(scale * (ex.demo.dot(costs) - plan.cost))
+            v = plan.visitation
+            idx += [ex.demo.indices + off, v.indices + off]
+            val += [ex.demo.weights * scale / n, -v.weights * scale / n]
+        points, inv = np.unique(np.concatenate(idx), return_inverse=True)
+        coef = np.bincount(inv, weights=np.concatenate(val), minlength=len(points))
+        keep = coef != 0
+        pi, pv = torch.from_numpy(points[keep]), torch.from_numpy(coef[keep])
+        risk = float(np.mean(risks))
+        b = risk - float((pv * f[pi]).sum())
+        self._cuts.append((pi, pv))
+        self._offsets_b.append(b)
+        return risk, b
+
+    def _point_features(self, model: CostFunction, points: np.ndarray) -> torch.Tensor:
+        """Standardised features (n, d) at global point indices (n,)."""
+        block = np.searchsorted(self._offset, points, side="right") - 1
+        out = torch.empty(len(points), self._blocks[0].shape[1])
+        for bi in np.unique(block):
+            mask = block == bi
+            rows = torch.from_numpy(points[mask] - self._offset[bi])
+            out[torch.from_numpy(mask)] = model.standardizer(self._blocks[bi][rows].float()).cpu()
+        return out
+
+    # ------------------------------------------------------------------ one iteration
+    def update(self, model: CostFunction, data: IterationInput) -> IterationOutput:
+        self._prepare(model, data.examples)
+        s0, lam, rho = model.init, self.l2, 1.0 / self._n
+        # f_t at the points: the trainer's cached scores minus s_0, block by block.
+        f = torch.zeros(self._n, dtype=torch.float64)
+        for i, s in enumerate(data.scores):
+            off = int(self._offset[self._block_of[i]])
+            f[off : off + s.shape[0]] = s.double().cpu() - s0
+        risk, _ = self._cut(data, f, model.min_cost)
+        regularized = risk + 0.5 * lam * rho * float((f * f).sum())
+        b = np.asarray(self._offsets_b)
+        stats: dict[str, float] = {
+            "bundle/risk": risk,
+            "bundle/regularized": regularized,
+            "bundle/cuts": len(b),
+        }
+        if self.variant == "combination":
+            term, more = self._combination(model, data, b, lam, rho)
+        else:
+            term, more = self._function_values(model, data, b, lam, rho)
+        stats.update(more)
+        return IterationOutput(term, stats)
+
+    def _combination(
+        self, model: CostFunction, data: IterationInput, b: np.ndarray, lam: float, rho: float
+    ) -> tuple[Term, dict[str, float]]:
+        feats = [model.standardizer(ex.features.float()) for ex in data.examples]
+        imp = build_impulses(
+            feats,
+            [ex.demo for ex in data.examples],
+            [p.visitation for p in data.aug_plans],
+            normalize=self.normalize,
+        )
+        stats: dict[str, float] = {"impulses": float(len(imp))}
+        if len(imp) > 0:
+            g, fit_loss = self.regressor.fit(imp, data.generator)
+            g.requires_grad_(False)
+            self._components = [*self._components, g]
+            g_prev = self._g if self._g is not None else torch.zeros(0, self._n)
+            self._g = torch.cat([g_prev, self._values(model, g)[None]])
+            stats["fit/loss"] = fit_loss
+        if not self._components or self._g is None:
+            return Term(
+                LinearCombination.of(model.standardizer.mean.shape[0], bias=model.init), 1.0, 0.0
+            ), stats
+        gd = self._g.double()
+        p = np.stack([(gd[:, idx] @ val).numpy() for idx, val in self._cuts], axis=1)  # (K, T): P = G A^T
+        k = rho * (gd @ gd.T).numpy()
+        gamma, sol = combination_coefficients(
+            p, k, b, lam, ridge=self.ridge, tol=self.gap_tol, max_iter=self.max_qp_iterations
+        )
+        fn = LinearCombination.of(
+            model.standardizer.mean.shape[0], bias=model.init, components=self._components, gamma=gamma
+        )
+        stats.update(_dual_stats(sol))
+        return Term(fn, 1.0, 0.0), stats
+
+    def _function_values(
+        self, model: CostFunction, data: IterationInput, b: np.ndarray, lam: float, rho: float
+    ) -> tuple[Term, dict[str, float]]:
+        support = np.unique(np.concatenate([idx.numpy() for idx, _ in self._cuts]))
+        col = {int(p): j for j, p in enumerate(support)}
+        a = np.zeros((len(self._cuts), len(support)))
+        for t, (idx, val) in enumerate(self._cuts):
+            a[t, [col[int(p)] for p in idx.numpy()]] = val.numpy()
+        sol = solve_simplex_qp((a @ a.T) / rho, b, lam, tol=self.gap_tol, max_iter=self.max_qp_iterations)
+        values = -(a.T @ sol.beta) / (lam * rho)  # f* on the support, 0 elsewhere (Eq. 4.26)
+        n_bg = int(round(self.background * len(support)))
+        bg = torch.randint(0, self._n, (n_bg,), generator=data.generator).numpy()
+        bg = bg[~np.isin(bg, support)]
+        points = np.concatenate([support, bg])
+        targets = np.concatenate([values, np.zeros(len(bg))])
+        scale = float(np.sqrt(np.mean(targets**2))) or 1.0
+        data_set = ImpulseSet(
+            features=self._point_features(model, points),
+            targets=torch.from_numpy(targets / scale).float(),
+            weights=torch.ones(len(points)),
+            example=np.zeros(len(points), np.int64),
+            element=points,
+        )
+        h, fit_loss = self.regressor.fit(data_set, data.generator)
+        h.requires_grad_(False)
+        fn = LinearCombination.of(
+            model.standardizer.mean.shape[0], bias=model.init, components=[h], gamma=[scale]
+        )
+        stats = {"fit/loss": fit_loss, "bundle/value_scale": scale, "bundle/support": float(len(support))}
+        stats.update(_dual_stats(sol))
+        return Term(fn, 1.0, 0.0), stats
+
+
+def _dual_stats(sol: DualSolution) -> dict[str, float]:
+    return {
+        "bundle/dual": sol.dual,
+        "bundle/primal": sol.primal,
+        "bundle/gap": sol.gap,
+        "bundle/qp_iterations": float(sol.iterations),
+        "bundle/active_cuts": float((sol.beta > 1e-9).sum()),
+    }

@@ -1,0 +1,432 @@
+"""Linear maximum margin planning (thesis 5.3, with the subgradient methods of chapters 3 and 7).
+
+Costs are linear in the standardised features plus a bias, ``c(x) = w . [x, 1]`` (float64), and ``w`` minimises
+the regularised MMP risk (Eq. 5.7, with the per-example normalisation 1/B_i of Eq. 7.4):
+
+    R(w) = 1/N sum_i (w^T F_i mu_i - min_mu (w^T F_i - l_i^T) mu) / B_i + lambda/2 ||w||^2,
+
+whose subgradient is Eq. 5.8, ``1/N sum_i F_i (mu_i - mu*_i) / B_i + lambda w`` with mu*_i the loss-augmented
+plan. The subgradient method (Eq. 5.9) steps ``w <- P[w - alpha_t g_t]``, where P is the approximate projection
+onto cost positivity of Algorithm 10. Theory (chapter 3, Theorem 3.2.2 and 3.3) speaks of the *averaged*
+iterate, which is what :class:`LinearMMP` hands to validation, checkpoints and prediction when ``average=true``.
+
+Cost positivity: with ``positivity="augmented"`` (the default) the constraints are ``w . x_j >= floor + l_j``
+for every training element j (l_j the largest loss any example puts on it), so the loss-augmented costs the
+planner sees are positive without flooring, and the objective the method descends is exactly Eq. 5.7 (convex).
+``positivity="cost"`` asks only ``w . x_j >= min_cost`` (then the loss-augmentation floor may bind), and
+``"none"`` skips the projection (costs are then only truncated at ``min_cost``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+
+from learch_torch.core.cost_function import CostFunction, Standardizer, Term
+from learch_torch.core.example import Example
+from learch_torch.core.learners import IterationInput, IterationOutput
+from learch_torch.core.objective import loss_augment
+from learch_torch.core.regressors import LinearCombination
+from learch_torch.planning.elements import ElementPlan, plan_many
+
+SUBGRADIENT_SCHEDULES = ("constant", "sqrt", "linear", "inverse_lambda")
+POSITIVITY = ("augmented", "cost", "none")
+MODES = ("batch", "incremental")
+
+
+@dataclass(frozen=True)
+class SubgradientStep:
+    """Step sizes of the subgradient method (chapter 3): ``constant`` alpha0, ``sqrt`` r/sqrt(t) with r = alpha0
+    (Theorem 3.2.1), ``linear`` alpha0/t, ``inverse_lambda`` 1/(lambda t) for lambda-strongly convex objectives
+    (Theorem 3.2.2; alpha0 is ignored).
+
+    Args:
+        schedule: one of :data:`SUBGRADIENT_SCHEDULES`.
+        alpha0: alpha0, or r for ``sqrt``.
+    """
+
+    schedule: str = "sqrt"
+    alpha0: float = 0.1
+
+    def __post_init__(self) -> None:
+        if self.schedule not in SUBGRADIENT_SCHEDULES:
+            raise ValueError(
+                f"step_size.schedule must be one of {SUBGRADIENT_SCHEDULES}, got {self.schedule!r}"
+            )
+        if not (isinstance(self.alpha0, (int, float)) and self.alpha0 > 0):
+            raise ValueError(f"step_size.alpha0 must be > 0, got {self.alpha0!r}")
+
+    def __call__(self, t: int, l2: float = 0.0) -> float:
+        if t < 1:
+            raise ValueError(f"steps count from 1, got {t}")
+        if self.schedule == "constant":
+            return float(self.alpha0)
+        if self.schedule == "sqrt":
+            return self.alpha0 / math.sqrt(t)
+        if self.schedule == "linear":
+            return self.alpha0 / t
+        if not l2 > 0:
+            raise ValueError("step_size.schedule=inverse_lambda (1/(lambda t)) needs l2 = lambda > 0")
+        return 1.0 / (l2 * t)
+
+
+@dataclass(frozen=True)
+class ProjectionInfo:
+    """What :func:`approximate_projection` did: plane projections taken, the largest violation left."""
+
+    steps: int
+    violation: float
+
+
+def approximate_projection(
+    w: torch.Tensor,
+    features: torch.Tensor,
+    min_costs: torch.Tensor,
+    *,
+    tol: float = 1e-9,
+    max_steps: int = 10000,
+    working_set: int = 512,
+) -> tuple[torch.Tensor, ProjectionInfo]:
+    """Algorithm 10: approximate projection onto the cost-positivity constraints ``features @ w >= min_costs``.
+
+    Repeatedly takes the most violated constraint i and projects w onto its plane,
+    ``w <- w + (c_i - w . f_i) f_i / ||f_i||^2`` (Eq. 5.15). Every such step moves w closer to every feasible point
+    (Theorem 5.3.1), which is the approximate-projection property of Eq. 3.10. For speed the most violated
+    constraint is searched within a working set of the ``working_set`` most violated rows, refreshed from all rows
+    whenever the working set is satisfied; each step is still a projection onto a violated constraint's plane, so
+    the property holds unchanged.
+
+    Args:
+        w: (D,) float64 weights.
+        features: (n, D) float64 constraint rows f_i (rows of zeros are ignored).
+        min_costs: (n,) minimum costs c_i.
+        tol: a constraint counts as satisfied when ``c_i - w . f_i <= tol``.
+        max_steps: cap on plane projections (the loop converges, but possibly only asymptotically).
+        working_set: rows searched between full refreshes.
+
+    Returns:
+        (projected w, :class:`ProjectionInfo`).
+    """
+    if features.ndim != 2 or features.shape[1] != w.shape[0] or min_costs.shape != features.shape[:1]:
+        raise ValueError(
+            f"projection shapes disagree: w {tuple(w.shape)}, features {tuple(features.shape)}, "
+            f"min_costs {tuple(min_costs.shape)}"
+        )
+    f = features.double()
+    c = min_costs.double()
+    norms = (f * f).sum(1)
+    live = norms > 0
+    if not bool(live.all()):
+        f, c, norms = f[live], c[live], norms[live]
+    x = w.detach().double().cpu().numpy().copy()
+    steps = 0
+    while True:
+        v = c - f @ torch.from_numpy(x)
+        vmax = float(v.max()) if v.numel() else 0.0
+        if vmax <= tol or steps >= max_steps:
+            return torch.from_numpy(x).to(w.device), ProjectionInfo(steps, max(vmax, 0.0))
+        k = min(working_set, int((v > tol).sum()))
+        idx = torch.topk(v, k).indices
+        fs, cs, ns = f[idx].numpy(), c[idx].numpy(), norms[idx].numpy()
+        while steps < max_steps:
+            vs = cs - fs @ x
+            j = int(np.argmax(vs))
+            if vs[j] <= tol:
+                break
+            x += (vs[j] / ns[j]) * fs[j]
+            steps += 1
+
+
+class LinearDesign:
+    """The training examples as a linear cost model sees them.
+
+    Per distinct feature block b (examples on one world share it) the float64 design matrix
+    ``X_b = [standardised F_b, 1, extra columns]`` (M_b, D), and the per-element minimum costs of the positivity
+    constraints. Extra columns are MmpBoost's learned features.
+
+    Args:
+        standardizer: the model's feature standardisation.
+        examples: training examples.
+        loss_floor: minimum of the loss-augmented costs.
+        positivity: ``augmented``, ``cost`` or ``none`` (see the module docstring).
+        min_cost: minimum cost (truncation of the linear link; the bound for ``positivity="cost"``).
+    """
+
+    def __init__(
+        self,
+        standardizer: Standardizer,
+        examples: Sequence[Example],
+        *,
+        loss_floor: float,
+        positivity: str = "augmented",
+        min_cost: float = 1e-3,
+    ) -> None:
+        if positivity not in POSITIVITY:
+            raise ValueError(f"learner.positivity must be one of {POSITIVITY}, got {positivity!r}")
+        self.examples = list(examples)
+        self.keys = tuple(id(ex.features) for ex in self.examples)
+        self.loss_floor, self.min_cost, self.positivity = float(loss_floor), float(min_cost), positivity
+        index: dict[int, int] = {}
+        self.block_of: list[int] = []
+        self.designs: list[torch.Tensor] = []
+        self.block_features: list[torch.Tensor] = []  # the raw (M_b, d) feature tensor of each block
+        max_loss: list[np.ndarray] = []
+        for ex in self.examples:
+            key = id(ex.features)
+            if key not in index:
+                index[key] = len(self.designs)
+                x = standardizer(ex.features.float()).double()
+                self.designs.append(torch.cat([x, torch.ones(x.shape[0], 1, dtype=x.dtype)], dim=1).cpu())
+                self.block_features.append(ex.features)
+                max_loss.append(ex.loss.copy())
+            b = index[key]
+            self.block_of.append(b)
+            max_loss[b] = np.maximum(max_loss[b], ex.loss)
+        self.base_dim = self.designs[0].shape[1] - 1  # d; column d is the bias
+        if positivity == "augmented":
+            self.min_costs = [torch.from_numpy(self.loss_floor + m) for m in max_loss]
+        elif positivity == "cost":
+            self.min_costs = [
+                torch.full((x.shape[0],), self.min_cost, dtype=torch.float64) for x in self.designs
+            ]
+        else:
+            self.min_costs = []
+        self._stacked: tuple[torch.Tensor, torch.Tensor] | None = None
+
+    def matches(self, examples: Sequence[Example]) -> bool:
+        return tuple(id(ex.features) for ex in examples) == self.keys
+
+    @property
+    def dim(self) -> int:
+        """D: columns of the design (features, bias, extra columns)."""
+        return int(self.designs[0].shape[1])
+
+    def add_column(self, columns: Sequence[torch.Tensor]) -> None:
+        """Append one extra column: per block (M_b,) values."""
+        self.designs = [
+            torch.cat([x, col.detach().double().cpu().reshape(-1, 1)], dim=1)
+            for x, col in zip(self.designs, columns, strict=True)
+        ]
+        self._stacked = None
+
+    def initial_weights(self, bias: float) -> torch.Tensor:
+        """(D,) weights of the uniform cost ``bias``."""
+        w = torch.zeros(self.dim, dtype=torch.float64)
+        w[self.base_dim] = bias
+        return w
+
+    def block_costs(self, w: torch.Tensor) -> list[np.ndarray]:
+        """Per block (M_b,) costs ``max(X_b w, min_cost)`` (the linear link)."""
+        return [(x @ w).clamp_min(self.min_cost).numpy() for x in self.designs]
+
+    def aug_plans(self, w: torch.Tensor, which: Sequence[int] | None = None) -> list[ElementPlan]:
+        """Loss-augmented optimal plans of the examples ``which`` (default all) under ``w``."""
+        which = range(len(self.examples)) if which is None else which
+        costs = self.block_costs(w)
+        exs = [self.examples[i] for i in which]
+        aug = [
+            loss_augment(costs[self.block_of[i]], ex.loss, self.loss_floor)
+            for i, ex in zip(which, exs, strict=True)
+        ]
+        return plan_many([ex.planner for ex in exs], aug)
+
+    def risk_terms(
+        self, w: torch.Tensor, plans: Sequence[ElementPlan], which: Sequence[int], normalize: str
+    ) -> tuple[np.ndarray, torch.Tensor]:
+        """Per example ``(mu_i . c - min aug cost) / B_i`` and the stacked subgradients (n, D) of those terms,
+        ``F_i (mu_i - mu*_i) / B_i`` (Eq. 5.8 without the mean and the regulariser)."""
+        if normalize not in ("none", "path_length"):
+            raise ValueError(f"linear MMP normalize must be 'none' or 'path_length', got {normalize!r}")
+        costs = self.block_costs(w)
+        risks, grads = [], []
+        for i, plan in zip(which, plans, strict=True):
+            ex, x = self.examples[i], self.designs[self.block_of[i]]
+            scale = 1.0 / ex.demo.total if normalize == "path_length" else 1.0
+            risks.append(scale * (ex.demo.dot(costs[self.block_of[i]]) - plan.cost))
+            v = plan.visitation
+            g = x[ex.demo.indices].T @ torch.from_numpy(ex.demo.weights) - x[v.indices].T @ torch.from_numpy(
+                v.weights
+            )
+            grads.append(scale * g)
+        return np.asarray(risks), torch.stack(grads)
+
+    def risk_and_subgradient(
+        self, w: torch.Tensor, l2: float, normalize: str, plans: Sequence[ElementPlan] | None = None
+    ) -> tuple[float, torch.Tensor]:
+        """R(w) of Eq. 5.7 (with 1/B_i when ``normalize="path_length"``) and its subgradient, Eq. 5.8."""
+        which = list(range(len(self.examples)))
+        plans = self.aug_plans(w) if plans is None else plans
+        risks, grads = self.risk_terms(w, plans, which, normalize)
+        return float(risks.mean() + 0.5 * l2 * float(w @ w)), grads.mean(0) + l2 * w
+
+    def stacked(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """All constraint rows (n, D) and their minimum costs (n,)."""
+        if self._stacked is None:
+            self._stacked = (torch.cat(self.designs), torch.cat(self.min_costs))
+        return self._stacked
+
+    def project(self, w: torch.Tensor, max_steps: int) -> tuple[torch.Tensor, ProjectionInfo]:
+        """Algorithm 10 over every training element (identity when ``positivity="none"``)."""
+        if self.positivity == "none":
+            return w, ProjectionInfo(0, 0.0)
+        x, c = self.stacked()
+        return approximate_projection(w, x, c, max_steps=max_steps)
+
+    def term(self, w: torch.Tensor, components: Sequence[torch.nn.Module] = ()) -> Term:
+        """The cost-function term ``bias + w . x + sum_k w_k h_k(x)`` replacing the previous one (decay 0)."""
+        d = self.base_dim
+        fn = LinearCombination.of(d, w=w[:d], bias=w[d], components=components, gamma=w[d + 1 :])
+        return Term(fn, 1.0, 0.0)
+
+
+def _check_common(learner: Any) -> None:
+    if not learner.loss_floor > 0:
+        raise ValueError(f"learner.loss_floor must be > 0, got {learner.loss_floor!r}")
+    if not learner.l2 >= 0:
+        raise ValueError(f"learner.l2 must be >= 0, got {learner.l2!r}")
+    if not learner.min_cost > 0:
+        raise ValueError(f"learner.min_cost must be > 0, got {learner.min_cost!r}")
+    if learner.positivity not in POSITIVITY:
+        raise ValueError(f"learner.positivity must be one of {POSITIVITY}, got {learner.positivity!r}")
+    if learner.normalize not in ("none", "path_length"):
+        raise ValueError(f"learner.normalize must be 'none' or 'path_length', got {learner.normalize!r}")
+    if not isinstance(learner.projection_steps, int) or learner.projection_steps < 1:
+        raise ValueError(
+            f"learner.projection_steps must be a positive integer, got {learner.projection_steps!r}"
+        )
+    if learner.step_size.schedule == "inverse_lambda" and not learner.l2 > 0:
+        raise ValueError("step_size.schedule=inverse_lambda (1/(lambda t)) needs learner.l2 > 0")
+
+
+@dataclass
+class LinearMMP:
+    """Linear MMP by the subgradient method (5.3): batch or incremental, with the averaged iterate.
+
+    ``mode="batch"``: one step per iteration along the full subgradient (Eq. 5.8). ``mode="incremental"``: one
+    step per example (Eq. 5.9 with one example's term and the regulariser), all examples once per iteration in a
+    seeded random order. After every step w is projected by Algorithm 10. With ``average=true`` the cost function
+    the trainer validates, checkpoints and predicts with is the average of all iterates so far, while the steps
+    continue from the last iterate (kept in the learner's state, so resumed runs equal uninterrupted ones).
+
+    Args:
+        step_size: :class:`SubgradientStep` (constant, r/sqrt(t), alpha0/t or 1/(lambda t)); t counts steps.
+        l2: lambda of Eq. 5.7.
+        mode: ``batch`` or ``incremental``.
+        average: hand out the averaged iterate (else the last one).
+        positivity: constraints of the projection, ``augmented`` | ``cost`` | ``none``.
+        loss_floor: minimum of the loss-augmented costs.
+        normalize: ``path_length`` (1/B_i with B_i the demonstration's length, Eq. 7.4) or ``none``.
+        min_cost: truncation of the linear link (costs on maps the constraints never saw).
+        projection_steps: cap on Algorithm 10's plane projections per call.
+        regressor: accepted for the command line's uniform wiring; linear MMP fits no regressor.
+    """
+
+    step_size: SubgradientStep = field(default_factory=SubgradientStep)
+    l2: float = 1e-3
+    mode: str = "batch"
+    average: bool = True
+    positivity: str = "augmented"
+    loss_floor: float = 0.05
+    normalize: str = "path_length"
+    min_cost: float = 1e-3
+    projection_steps: int = 10000
+    regressor: Any = None
+
+    def __post_init__(self) -> None:
+        _check_common(self)
+        if self.mode not in MODES:
+            raise ValueError(f"learner.mode must be one of {MODES}, got {self.mode!r}")
+        self._design: LinearDesign | None = None
+        self._w: torch.Tensor | None = None
+        self._avg_sum: torch.Tensor | None = None
+        self._avg_n = 0
+        self._steps = 0
+        self._model_is_iterate = False  # does the trainer's model equal the current iterate (plans reusable)?
+
+    def init_model(self, standardizer: Standardizer) -> CostFunction:
+        return CostFunction(standardizer, link="linear", init=1.0, min_cost=self.min_cost)
+
+    # ------------------------------------------------------------------ state (resume)
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "w": None if self._w is None else self._w.clone(),
+            "avg_sum": None if self._avg_sum is None else self._avg_sum.clone(),
+            "avg_n": self._avg_n,
+            "steps": self._steps,
+            "model_is_iterate": self._model_is_iterate,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self._w = state.get("w")
+        self._avg_sum = state.get("avg_sum")
+        self._avg_n = int(state.get("avg_n", 0))
+        self._steps = int(state.get("steps", 0))
+        self._model_is_iterate = bool(state.get("model_is_iterate", False))
+
+    # ------------------------------------------------------------------ one iteration
+    def _prepare(self, model: CostFunction, examples: Sequence[Example]) -> LinearDesign:
+        if self._design is None or not self._design.matches(examples):
+            self._design = LinearDesign(
+                model.standardizer,
+                examples,
+                loss_floor=self.loss_floor,
+                positivity=self.positivity,
+                min_cost=self.min_cost,
+            )
+        if self._w is None:
+            w0 = self._design.initial_weights(model.init)
+            w, _ = self._design.project(w0, self.projection_steps)
+            self._w = w
+            self._model_is_iterate = bool(torch.equal(w, w0))
+        return self._design
+
+    def _record(self, w: torch.Tensor) -> None:
+        self._avg_sum = w.clone() if self._avg_sum is None else self._avg_sum + w
+        self._avg_n += 1
+
+    def update(self, model: CostFunction, data: IterationInput) -> IterationOutput:
+        design = self._prepare(model, data.examples)
+        w = self._w if self._w is not None else design.initial_weights(model.init)
+        steps0, proj_steps, violation = self._steps, 0, 0.0
+        if self.mode == "batch":
+            plans = list(data.aug_plans) if self._model_is_iterate else design.aug_plans(w)
+            risk, grad = design.risk_and_subgradient(w, self.l2, self.normalize, plans)
+            self._steps += 1
+            alpha = self.step_size(self._steps, self.l2)
+            w, info = design.project(w - alpha * grad, self.projection_steps)
+            proj_steps, violation = info.steps, info.violation
+            self._record(w)
+            grad_norm = float(grad.norm())
+        else:
+            order = torch.randperm(len(data.examples), generator=data.generator).tolist()
+            risks, norms = [], []
+            for i in order:
+                plan = design.aug_plans(w, [i])
+                r, g = design.risk_terms(w, plan, [i], self.normalize)
+                g = g[0] + self.l2 * w
+                risks.append(float(r[0]))
+                norms.append(float(g.norm()))
+                self._steps += 1
+                alpha = self.step_size(self._steps, self.l2)
+                w, info = design.project(w - alpha * g, self.projection_steps)
+                proj_steps, violation = proj_steps + info.steps, max(violation, info.violation)
+                self._record(w)
+            risk = float(np.mean(risks) + 0.5 * self.l2 * float(self._w @ self._w))
+            grad_norm = float(np.mean(norms))
+        self._w = w
+        out = self._avg_sum / self._avg_n if self.average else w
+        self._model_is_iterate = not self.average
+        stats = {
+            "mmp/risk_iterate": risk,
+            "mmp/grad_norm": grad_norm,
+            "mmp/projection_steps": float(proj_steps),
+            "mmp/violation": violation,
+            "mmp/steps": float(self._steps - steps0),
+            "step_size": alpha,
+        }
+        return IterationOutput(design.term(out), stats)

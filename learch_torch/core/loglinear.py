@@ -1,0 +1,128 @@
+"""Log-linear LEARCH (thesis 6.4, Theorem 6.4.1): exponentiated LEARCH whose directions are linear functions.
+
+Projecting the functional gradient (Eq. 6.2) onto linear functions by weighted least squares (4.1.1) gives the
+whitened parametric step
+
+    w_{t+1} = w_t - eta_t C_t^{-1} g_t,   C_t = 1/N sum_i F_i diag(mu_i + mu*_i) F_i^T / B_i + ridge,
+
+with g_t the linear-MMP subgradient of Eq. 5.8 (``1/N sum_i F_i (mu_i - mu*_i) / B_i [+ lambda w]``), so the
+cost stays log-linear: ``c(x) = exp(w . [x, 1])``, one linear function however many iterations ran. C_t is the
+weighted Gram matrix of the impulse data set (each visit of the demonstration and of the loss-augmented plan a
+data point with weight mu or mu*); it adapts to the features the two paths see, which removes linear MMP's
+sensitivity to feature scaling (6.4.1).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import torch
+
+from learch_torch.core.cost_function import CostFunction, Standardizer
+from learch_torch.core.learners import IterationInput, IterationOutput
+from learch_torch.core.linear_mmp import LinearDesign
+from learch_torch.core.regressors import LinearCombination
+from learch_torch.core.step_sizes import StepSize
+from learch_torch.planning.elements import ElementPlan
+
+
+def whitened_step(
+    design: LinearDesign,
+    plans: Sequence[ElementPlan],
+    w: torch.Tensor,
+    *,
+    normalize: str = "path_length",
+    ridge: float = 1e-3,
+    l2: float = 0.0,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The direction ``C^{-1} g`` of Theorem 6.4.1.
+
+    Args:
+        design: the examples' design matrices [x, 1] (D columns).
+        plans: per example the loss-augmented plan mu*_i.
+        w: (D,) current weights (for the optional L2 term ``l2 * w`` of g).
+        normalize: ``path_length`` (1/B_i, B_i the demonstration's length) or ``none``.
+        ridge: added to C as ``ridge * trace(C) / D * I``.
+        l2: parametric L2 regularisation lambda.
+
+    Returns:
+        (direction (D,), C (D, D), g (D,)), float64; the step is ``w - eta * direction``.
+    """
+    if normalize not in ("none", "path_length"):
+        raise ValueError(f"learner.normalize must be 'none' or 'path_length', got {normalize!r}")
+    dim = design.dim
+    g = torch.zeros(dim, dtype=torch.float64)
+    c = torch.zeros(dim, dim, dtype=torch.float64)
+    for i, plan in enumerate(plans):
+        ex, x = design.examples[i], design.designs[design.block_of[i]]
+        scale = 1.0 / ex.demo.total if normalize == "path_length" else 1.0
+        xd, wd = x[ex.demo.indices], torch.from_numpy(ex.demo.weights)
+        xp, wp = x[plan.visitation.indices], torch.from_numpy(plan.visitation.weights)
+        g += scale * (xd.T @ wd - xp.T @ wp)
+        c += scale * (xd.T @ (wd[:, None] * xd) + xp.T @ (wp[:, None] * xp))
+    n = max(len(plans), 1)
+    g = g / n + l2 * w
+    c = c / n
+    c = c + ridge * (c.trace() / dim).clamp_min(1e-12) * torch.eye(dim, dtype=torch.float64)
+    return torch.linalg.solve(c, g), c, g
+
+
+@dataclass
+class LogLinearLearch:
+    """Log-linear LEARCH: ``w <- w - eta_t C_t^{-1} g_t`` (Theorem 6.4.1), cost ``exp(w . [x, 1])``.
+
+    Args:
+        step_size: eta_t schedule (constant, alpha0/sqrt(t), alpha0/t).
+        ridge: relative Tikhonov term of C_t (see :func:`whitened_step`).
+        l2: parametric L2 regularisation lambda (0: none; early stopping regularises).
+        loss_floor: minimum of the loss-augmented costs.
+        normalize: ``path_length`` or ``none``.
+        regressor: accepted for the command line's uniform wiring; the direction is a closed-form linear fit.
+    """
+
+    step_size: StepSize = field(default_factory=lambda: StepSize("constant", 0.5))
+    ridge: float = 1e-3
+    l2: float = 0.0
+    loss_floor: float = 0.05
+    normalize: str = "path_length"
+    regressor: Any = None
+
+    def __post_init__(self) -> None:
+        if not self.loss_floor > 0:
+            raise ValueError(f"learner.loss_floor must be > 0, got {self.loss_floor!r}")
+        if not self.ridge >= 0:
+            raise ValueError(f"learner.ridge must be >= 0, got {self.ridge!r}")
+        if not self.l2 >= 0:
+            raise ValueError(f"learner.l2 must be >= 0, got {self.l2!r}")
+        if self.normalize not in ("none", "path_length"):
+            raise ValueError(f"learner.normalize must be 'none' or 'path_length', got {self.normalize!r}")
+        self._design: LinearDesign | None = None
+
+    def init_model(self, standardizer: Standardizer) -> CostFunction:
+        return CostFunction(standardizer, link="exp")
+
+    def update(self, model: CostFunction, data: IterationInput) -> IterationOutput:
+        if self._design is None or not self._design.matches(data.examples):
+            self._design = LinearDesign(
+                model.standardizer, data.examples, loss_floor=self.loss_floor, positivity="none"
+            )
+        design = self._design
+        w = design.initial_weights(model.init)
+        if model.terms and isinstance(
+            model.terms[-1].fn, LinearCombination
+        ):  # the current log-linear weights
+            fn = model.terms[-1].fn
+            w = torch.cat([fn.w.cpu(), fn.bias.cpu().reshape(1)])
+        direction, c, g = whitened_step(
+            design, data.aug_plans, w, normalize=self.normalize, ridge=self.ridge, l2=self.l2
+        )
+        eta = self.step_size(data.t)
+        stats = {
+            "step_size": eta,
+            "loglinear/grad_norm": float(g.norm()),
+            "loglinear/step_norm": float(eta * direction.norm()),
+            "loglinear/cond": float(torch.linalg.cond(c)),
+        }
+        return IterationOutput(design.term(w - eta * direction), stats)

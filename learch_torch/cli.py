@@ -1,5 +1,5 @@
-"""Console entry points (``learch-train``, ``learch-predict``, ``learch-evaluate``): Hydra wrappers around
-``learch_torch.apps``. User errors are printed as one line and exit with status 2, never a traceback."""
+"""Console entry points (``learch-train``, ``learch-predict``, ``learch-evaluate``; ``scripts/distill.py``):
+Hydra wrappers around ``learch_torch.apps``. User errors are printed as one line and exit with status 2, never a traceback."""
 
 from __future__ import annotations
 
@@ -75,6 +75,13 @@ def _evaluate(cfg: DictConfig) -> None:
     print(json.dumps(_guard(evaluate, cfg)))
 
 
+@hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="distill")
+def _distill(cfg: DictConfig) -> None:
+    from learch_torch.apps.distill import distill
+
+    print(json.dumps(_guard(distill, cfg)))
+
+
 def train_main() -> None:
     _train()
 
@@ -85,3 +92,7 @@ def predict_main() -> None:
 
 def evaluate_main() -> None:
     _evaluate()
+
+
+def distill_main() -> None:
+    _distill()

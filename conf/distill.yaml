@@ -1,0 +1,26 @@
+# scripts/distill.py: compress a trained cost function (the sum of all iterations' regressors) into one network.
+#   python scripts/distill.py checkpoint=RUN/checkpoints/best.pt out=RUN/checkpoints/distilled.pt
+defaults:
+  - _self_
+  - override hydra/job_logging: disabled
+  - override hydra/hydra_logging: disabled
+
+checkpoint: ???
+out: ???
+split: val          # held-out split the accuracy cost is measured on
+device: cpu
+threads: null       # torch threads (null: torch's default)
+seed: 0
+hidden: 64          # hidden units of the student
+members: 1          # student ensemble members (their mean)
+activation: tanh
+steps: 1500         # full-batch Adam steps
+lr: 0.01
+samples: 20000      # training elements the student is fitted on
+
+hydra:
+  output_subdir: null
+  run:
+    dir: .
+  job:
+    chdir: false

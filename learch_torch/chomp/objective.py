@@ -44,7 +44,7 @@ class ChompObjective(nn.Module):
 
     Args:
         robot: the arm and its body points.
-        field: signed distance field, ``field(points) -> (d, grad d)``.
+        field: signed distance field with ``field.sample(points (3, ...)) -> (d (...), grad d (3, ...))``.
         prior: the smoothness prior (fixes the number of free waypoints n).
         obstacle_weight: w_obs.
         epsilon: potential width of Fig. 10.3 (m).
@@ -108,19 +108,22 @@ class ChompObjective(nn.Module):
             raise ValueError("start and goal must share dtype and device")
 
     def costs(self, points: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-        """Potential, its workspace gradient and the clearances at body points ``(..., P, 3)``.
+        """Potential, its workspace gradient and the clearances at body points given coordinates first.
+
+        Args:
+            points: ``(3, ..., P)`` body points.
 
         Returns:
-            ``(c, grad_c, clearance)`` of shapes ``(..., P)``, ``(..., P, 3)``, ``(..., P)``; the collision
+            ``(c, grad_c, clearance)`` of shapes ``(..., P)``, ``(3, ..., P)``, ``(..., P)``; the collision
             heuristic (if on) has zeroed the dropped terms of ``c`` and ``grad_c``.
         """
-        d, grad_d = self.field(points)
-        clearance = d - self.robot.radii(points)
+        d, grad_d = self.field.sample(points)
+        clearance = d - self.robot.radii(d)
         c, dc = smooth_potential(clearance, self.epsilon)
         if self.heuristic:
             keep = first_collision_mask(clearance)
             c, dc = c * keep, dc * keep
-        return c, dc.unsqueeze(-1) * grad_d, clearance
+        return c, dc * grad_d, clearance
 
     def evaluate(
         self, xi: Tensor, start: Tensor, goal: Tensor, b: Tensor, need_grad: bool = True
@@ -139,26 +142,25 @@ class ChompObjective(nn.Module):
         q = torch.cat([start.unsqueeze(1), xi, goal.unsqueeze(1)], dim=1)  # (B, n+2, m)
         prior = self.prior.value(xi, start, goal)
         grad = None
+        with torch.no_grad():
+            x, frames = self.robot.body_points_planar(q)  # (3, B, n+2, P), (B, n+2, F, 3, 4)
         if need_grad and self.gradient == "discrete":
-            with torch.no_grad():
-                x, frames = self.robot.body_points(q, return_frames=True)
             with torch.enable_grad():
                 xg = x.detach().requires_grad_(True)
                 c, _, clearance = self.costs(xg)
                 obstacle = obstacle_value(xg, c)
                 (forces,) = torch.autograd.grad(obstacle.sum(), xg)
             obstacle, clearance = obstacle.detach(), clearance.detach()
-            forces = forces[:, 1:-1]
+            forces = forces[:, :, 1:-1]
         else:
             with torch.no_grad():
-                x, frames = self.robot.body_points(q, return_frames=True)
                 c, grad_c, clearance = self.costs(x)
                 obstacle = obstacle_value(x, c)
                 if need_grad:
                     forces = functional_forces(x, c, grad_c, self.prior.dt, self.speed_floor)
         if need_grad:
             with torch.no_grad():
-                g_obs = self.robot.points_vjp(frames[:, 1:-1], x[:, 1:-1], forces)  # (B, n, m)
+                g_obs = self.robot.points_vjp_planar(frames[:, 1:-1], x[:, :, 1:-1], forces)  # (B, n, m)
                 grad = self.prior.gradient(xi, b) + self.obstacle_weight * g_obs
         value = prior + self.obstacle_weight * obstacle
         return Evaluation(value, prior, obstacle, grad, clearance[:, 1:-1].amin(dim=(-2, -1)))

@@ -221,55 +221,77 @@ class ArmRobot(nn.Module):
             out.append(T)
         return torch.stack(out, dim=1)
 
-    def body_points(self, q: Tensor, backend: str = "kernel", return_frames: bool = False):
+    def body_points_planar(self, q: Tensor) -> tuple[Tensor, Tensor]:
+        """Body points with coordinates first, and the frames, by the kernel (the optimiser's layout).
+
+        Args:
+            q: joint angles ``(..., m)``.
+
+        Returns:
+            ``(x, T)``: points ``(3, ..., P)`` (each coordinate a contiguous block) and frames
+            ``(..., F, 3, 4)``; both differentiable with respect to ``q``.
+        """
+        self._check(q)
+        lead, n_frames = q.shape[:-1], len(self.frame_names)
+        T = self._kernel(q.reshape(-1, self.dof))  # (N, F, 3, 4)
+        Tm = T.transpose(1, 2).reshape(-1, 3, n_frames * 4)  # (N, 3, F*4)
+        H = self._homogeneous.to(dtype=q.dtype, device=q.device)  # (F*4, P)
+        x = (Tm @ H).transpose(0, 1).reshape(3, *lead, H.shape[1])  # one product per point
+        return x, T.reshape(*lead, n_frames, 3, 4)
+
+    def body_points(self, q: Tensor, backend: str = "kernel") -> Tensor:
         """World positions of the body points.
 
         Args:
             q: joint angles ``(..., m)``.
             backend: as for :meth:`link_frames`.
-            return_frames: also return the ``(..., F, 3, 4)`` frames (kernel backend), for
-                :meth:`points_vjp`.
 
         Returns:
-            ``(..., P, 3)`` points, base first, differentiable with respect to ``q`` (and the frames if asked).
+            ``(..., P, 3)`` points, base first, differentiable with respect to ``q``.
         """
         if backend == "kernel":
-            self._check(q)
-            T = self._kernel(q.reshape(-1, self.dof)).reshape(*q.shape[:-1], len(self.frame_names), 3, 4)
-        else:
-            T = self.link_frames(q, backend=backend)[..., :3, :]
-        lead, n_frames = T.shape[:-3], T.shape[-3]
-        Tm = T.reshape(-1, n_frames, 3, 4).transpose(1, 2).reshape(-1, 3, n_frames * 4)  # (N, 3, F*4)
-        H = self._homogeneous.to(dtype=q.dtype, device=q.device)  # (F*4, P)
-        x = (Tm @ H).transpose(1, 2).reshape(*lead, H.shape[1], 3)  # (..., P, 3) one product per point
-        return (x, T) if return_frames else x
+            return self.body_points_planar(q)[0].movedim(0, -1)
+        T = self.link_frames(q, backend=backend)[..., :3, :]  # (..., F, 3, 4)
+        Tp = T[..., self.point_frame.to(q.device), :, :]  # (..., P, 3, 4)
+        local = self.point_local.to(dtype=q.dtype, device=q.device)
+        return torch.einsum("...pij,pj->...pi", Tp[..., :3], local) + Tp[..., 3]
 
-    def points_vjp(self, frames: Tensor, points: Tensor, forces: Tensor) -> Tensor:
+    def points_vjp_planar(self, frames: Tensor, points: Tensor, forces: Tensor) -> Tensor:
         """Sum of ``J_p(q)^T f_p`` over the body points: the Jacobian-transpose product of Eq. 10.9.
 
         For a revolute joint j with world axis z_j through o_j, the column of point p's Jacobian is
         ``z_j x (x_p - o_j)`` when p lies beyond j, else 0, so the product is
-        ``z_j . sum_{p beyond j} (x_p - o_j) x f_p``, formed with suffix sums over the frames in O(P + F).
+        ``z_j . (sum_{p beyond j} x_p x f_p - o_j x sum_{p beyond j} f_p)``: two matrix products over the
+        points, no autograd.
 
         Args:
-            frames: ``(..., F, 3, 4)`` from :meth:`body_points` with ``return_frames=True``.
-            points: ``(..., P, 3)`` body points at those frames.
-            forces: ``(..., P, 3)`` workspace vectors f_p.
+            frames: ``(..., F, 3, 4)`` from :meth:`body_points_planar`.
+            points: ``(3, ..., P)`` body points at those frames.
+            forces: ``(3, ..., P)`` workspace vectors f_p.
 
         Returns:
-            ``(..., m)`` joint-space vector, equal to backpropagating ``forces`` through :meth:`body_points`.
+            ``(..., m)``, equal to backpropagating ``forces`` through the body points.
         """
-        # beyond[j, p] = 1 where point p moves with joint j: sum over the points beyond each joint at once.
-        beyond = self._beyond.to(dtype=points.dtype, device=points.device)  # (m, P)
-        f_suf = beyond @ forces  # (..., m, 3) sum of f_p beyond joint j
-        m_suf = beyond @ torch.cross(points, forces, dim=-1)  # (..., m, 3) sum of x_p x f_p
-        jf = self._joint_frames.to(points.device)  # (m,) frame index of each joint
+        beyond = self._beyond.to(dtype=points.dtype, device=points.device).T  # (P, m): p moves with joint j
+        x0, x1, x2 = points
+        f0, f1, f2 = forces
+        f_suf = forces @ beyond  # (3, ..., m) sum of f_p beyond each joint
+        m_suf = (
+            torch.stack([x1 * f2 - x2 * f1, x2 * f0 - x0 * f2, x0 * f1 - x1 * f0]) @ beyond
+        )  # sum x_p x f_p
+        jf = self._joint_frames.to(points.device)  # (m,) frame of each joint
         axes = self.axes.to(dtype=points.dtype, device=points.device)[jf]  # (m, 3) in frame coordinates
         Tj = frames.index_select(-3, jf)  # (..., m, 3, 4)
-        z = (Tj[..., :3] * axes.unsqueeze(-2)).sum(-1)  # (..., m, 3) world axes
-        o = Tj[..., 3]  # (..., m, 3) world origins
-        torque = m_suf - torch.cross(o, f_suf, dim=-1)
-        return (z * torque).sum(-1)
+        z = (Tj[..., :3] * axes.unsqueeze(-2)).sum(-1).movedim(-1, 0)  # (3, ..., m) world axes
+        o = Tj[..., 3].movedim(-1, 0)  # (3, ..., m) world origins
+        o0, o1, o2 = o
+        s0, s1, s2 = f_suf
+        torque = m_suf - torch.stack([o1 * s2 - o2 * s1, o2 * s0 - o0 * s2, o0 * s1 - o1 * s0])
+        return (z * torque).sum(0)
+
+    def points_vjp(self, frames: Tensor, points: Tensor, forces: Tensor) -> Tensor:
+        """:meth:`points_vjp_planar` for points and forces of shape ``(..., P, 3)``."""
+        return self.points_vjp_planar(frames, points.movedim(-1, 0), forces.movedim(-1, 0))
 
     def radii(self, like: Tensor) -> Tensor:
         """Sphere radii ``(P,)`` in the dtype and device of ``like``."""

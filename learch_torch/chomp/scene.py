@@ -140,37 +140,35 @@ def _slab(name: str, lo: Sequence[float], hi: Sequence[float]) -> Box:
 def household_scene() -> Scene:
     """The household scene of the benchmark (10.3.2): a table, a shelf unit and a wall cupboard with an open door.
 
-    The robot stands on a pedestal whose top (the base plate) is level with the table top, 0.75 m above the
-    floor. In front of it (+x) is the table; to its left (+y) a shelf unit open towards the robot; to its
+    The robot stands on a pedestal whose top (the base plate, z = 0) is level with the table top, 0.75 m above
+    the floor. In front of it (+x) is the table; to its left (+y) a shelf unit open towards the robot; to its
     right (-y) a wall cupboard, open towards the robot, with its door swung out. Boards are 3-4 cm thick.
     """
     b = []
     # table: top 4 cm thick at z = 0, four legs to the floor
-    b.append(_slab("table top", (0.35, -0.45, -0.04), (1.05, 0.45, 0.0)))
-    for i, (x, y) in enumerate([(0.38, -0.42), (0.38, 0.42), (1.02, -0.42), (1.02, 0.42)]):
+    b.append(_slab("table top", (0.35, -0.40, -0.04), (1.00, 0.35, 0.0)))
+    for i, (x, y) in enumerate([(0.38, -0.37), (0.38, 0.32), (0.97, -0.37), (0.97, 0.32)]):
         b.append(_slab(f"table leg {i}", (x - 0.025, y - 0.025, -0.75), (x + 0.025, y + 0.025, -0.04)))
     b.append(_slab("floor", (-0.6, -1.0, -0.80), (1.4, 1.0, -0.75)))
-    # pedestal under the robot
     b.append(_slab("pedestal", (-0.15, -0.15, -0.75), (0.15, 0.15, -0.02)))
-    # shelf unit to the left, open towards -y (the robot); x in [0.15, 0.75], y in [0.60, 0.95]
-    b.append(_slab("shelf back", (0.15, 0.92, -0.75), (0.75, 0.95, 1.10)))
-    b.append(_slab("shelf side near", (0.12, 0.60, -0.75), (0.15, 0.95, 1.10)))
-    b.append(_slab("shelf side far", (0.75, 0.60, -0.75), (0.78, 0.95, 1.10)))
-    for z in (-0.35, 0.10, 0.45, 0.80):
-        b.append(_slab(f"shelf board {z:+.2f}", (0.15, 0.60, z - 0.015), (0.75, 0.92, z + 0.015)))
-    b.append(_slab("shelf top", (0.12, 0.60, 1.10), (0.78, 0.95, 1.13)))
-    # wall cupboard to the right, open towards +y; x in [0.25, 0.75], y in [-0.95, -0.62], z in [0.30, 0.95]
-    b.append(_slab("cupboard back", (0.25, -0.95, 0.30), (0.75, -0.92, 0.95)))
-    b.append(_slab("cupboard bottom", (0.25, -0.95, 0.30), (0.75, -0.62, 0.33)))
-    b.append(_slab("cupboard top", (0.25, -0.95, 0.92), (0.75, -0.62, 0.95)))
-    b.append(_slab("cupboard side near", (0.22, -0.95, 0.30), (0.25, -0.62, 0.95)))
-    b.append(_slab("cupboard side far", (0.75, -0.95, 0.30), (0.78, -0.62, 0.95)))
-    b.append(_slab("cupboard shelf", (0.25, -0.92, 0.615), (0.75, -0.62, 0.645)))
-    # the door, hinged at the far front edge (x = 0.78, y = -0.62), opened by 70 degrees towards the robot:
-    # it half covers the cupboard's front
-    opened = math.radians(70.0)
+    # shelf unit to the left, open towards -y (the robot): x in [0.10, 0.70], y in [0.55, 0.87]
+    b.append(_slab("shelf back", (0.10, 0.84, -0.75), (0.70, 0.87, 1.10)))
+    b.append(_slab("shelf side near", (0.07, 0.55, -0.75), (0.10, 0.87, 1.10)))
+    b.append(_slab("shelf side far", (0.70, 0.55, -0.75), (0.73, 0.87, 1.10)))
+    for z in (-0.20, 0.15, 0.50, 0.85):
+        b.append(_slab(f"shelf board {z:+.2f}", (0.10, 0.55, z - 0.015), (0.70, 0.84, z + 0.015)))
+    b.append(_slab("shelf top", (0.07, 0.55, 1.10), (0.73, 0.87, 1.13)))
+    # wall cupboard to the right, open towards +y: x in [0.20, 0.73], y in [-0.88, -0.55], z in [0.30, 0.95]
+    b.append(_slab("cupboard back", (0.20, -0.88, 0.30), (0.70, -0.85, 0.95)))
+    b.append(_slab("cupboard bottom", (0.20, -0.88, 0.30), (0.70, -0.55, 0.33)))
+    b.append(_slab("cupboard top", (0.20, -0.88, 0.92), (0.70, -0.55, 0.95)))
+    b.append(_slab("cupboard side near", (0.17, -0.88, 0.30), (0.20, -0.55, 0.95)))
+    b.append(_slab("cupboard side far", (0.70, -0.88, 0.30), (0.73, -0.55, 0.95)))
+    b.append(_slab("cupboard shelf", (0.20, -0.85, 0.615), (0.70, -0.55, 0.645)))
+    # the door, hinged at the far front edge (x = 0.73, y = -0.55), opened by 80 degrees: it stands out
+    # towards the robot's side of the table, leaning a little over the cupboard's front
+    opened = math.radians(80.0)
     w, t = 0.53, 0.03
-    cx, cy = 0.78 - math.cos(opened) * w / 2, -0.62 + math.sin(opened) * w / 2
+    cx, cy = 0.73 - math.cos(opened) * w / 2, -0.55 + math.sin(opened) * w / 2
     b.append(Box("cupboard door", (cx, cy, 0.625), (w, t, 0.63), -opened))
-    # a wall behind the cupboard and the shelf is left out: nothing else within reach
     return Scene(tuple(b))

@@ -110,11 +110,12 @@ def signed_distance_grid(occupied: np.ndarray, voxel: float) -> np.ndarray:
     return np.where(occupied, -(inside - 0.5), outside - 0.5) * voxel
 
 
-_CORNERS = ((0, 0, 0), (0, 0, 1), (0, 1, 0), (0, 1, 1), (1, 0, 0), (1, 0, 1), (1, 1, 0), (1, 1, 1))
-
-
 class SignedDistanceField(nn.Module):
     """A signed distance field on a voxel grid with differentiable trilinear lookup.
+
+    Lookups return the trilinear interpolant between voxel centres and its exact (analytic) gradient; the
+    value is also differentiable by autograd. For speed the 8 corner values of every cell are stored side by
+    side, so a lookup gathers one row per point.
 
     Args:
         values: ``(X, Y, Z)`` signed distances at voxel centres (m).
@@ -127,14 +128,24 @@ class SignedDistanceField(nn.Module):
 
     def __init__(self, values: Tensor | np.ndarray, lower: Sequence[float], voxel: float):
         super().__init__()
-        values = torch.as_tensor(values)
+        values = torch.as_tensor(values, dtype=torch.float64)
         if values.ndim != 3 or min(values.shape) < 2:
             raise ValueError(
                 f"values must be a 3-D grid with at least 2 voxels per axis, got {tuple(values.shape)}"
             )
-        if voxel <= 0:
+        if not voxel > 0:
             raise ValueError(f"voxel must be positive, got {voxel}")
-        self.register_buffer("values", values.to(torch.float64))
+        X, Y, Z = values.shape
+        corners = [
+            values[a : a + X - 1, b : b + Y - 1, c : c + Z - 1]
+            for a in (0, 1)
+            for b in (0, 1)
+            for c in (0, 1)
+        ]
+        self.register_buffer("values", values)
+        self.register_buffer(
+            "corners", torch.stack(corners, -1).reshape(-1, 8)
+        )  # (cells, 8), corner (a, b, c)
         self.register_buffer("lower", torch.tensor([float(v) for v in lower], dtype=torch.float64))
         self.voxel = float(voxel)
         self.build_seconds: float | None = None
@@ -151,13 +162,53 @@ class SignedDistanceField(nn.Module):
         field.build_seconds = time.perf_counter() - t0
         return field
 
-    def _tables(self, like: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+    def _tables(self, like: Tensor) -> tuple[Tensor, Tensor]:
         key = (like.dtype, like.device)
         if key not in self._cache:
-            self._cache = {key: (self.values.to(*key[::-1]).reshape(-1), self.lower.to(*key[::-1]))}
-        flat, lower = self._cache[key]
-        shape = torch.tensor(self.values.shape, device=like.device)
-        return flat, lower, shape
+            self._cache = {key: (self.corners.to(*key[::-1]), self.lower.to(*key[::-1]))}
+        return self._cache[key]
+
+    def sample(self, points: Tensor) -> tuple[Tensor, Tensor]:
+        """Distance and gradient at points given coordinates first.
+
+        Points outside the grid take the value at the nearest grid point plus their distance to it, with the
+        gradient pointing away from the grid.
+
+        Args:
+            points: ``(3, ...)`` world coordinates.
+
+        Returns:
+            ``(d, grad)`` of shapes ``(...)`` and ``(3, ...)``.
+        """
+        table, lower = self._tables(points)
+        shape = points.shape[1:]
+        X, Y, Z = self.values.shape
+        p = points.reshape(3, -1)
+        top = torch.tensor([X - 1, Y - 1, Z - 1], dtype=points.dtype, device=points.device).view(3, 1)
+        u = (p - lower.view(3, 1)) / self.voxel - 0.5  # continuous voxel index, centres at integers
+        uc = torch.minimum(torch.maximum(u, torch.zeros_like(u)), top)
+        i0 = torch.minimum(uc.detach().floor(), top - 1)
+        fx, fy, fz = uc - i0  # fractions in [0, 1]
+        i = i0.to(torch.int64)
+        cell = (i[0] * (Y - 1) + i[1]) * (Z - 1) + i[2]
+        v = table.index_select(0, cell).T  # (8, N) corner values, index 4a + 2b + c
+        lo, hi = v[:4], v[4:]  # x = 0 and x = 1 faces, over (b, c)
+        dx = hi - lo
+        vx = lo + fx * dx  # (4, N) interpolated along x
+        dy = vx[2:] - vx[:2]
+        vxy = vx[:2] + fy * dy  # (2, N) along x and y
+        gz = vxy[1] - vxy[0]
+        d = vxy[0] + fz * gz
+        gy = dy[0] + fz * (dy[1] - dy[0])
+        dxy = dx[:2] + fy * (dx[2:] - dx[:2])
+        gx = dxy[0] + fz * (dxy[1] - dxy[0])
+        grad = torch.stack([gx, gy, gz]) / self.voxel
+        # outside the grid: add the distance to the grid and point away from it
+        excess = (u - uc) * self.voxel
+        far = torch.linalg.vector_norm(excess, dim=0)
+        d = d + far
+        grad = grad * (u == uc).to(grad.dtype) + excess / far.clamp(min=1e-12)
+        return d.reshape(shape), grad.reshape(3, *shape)
 
     def forward(self, points: Tensor) -> tuple[Tensor, Tensor]:
         """Signed distance and its gradient at points.
@@ -166,42 +217,12 @@ class SignedDistanceField(nn.Module):
             points: ``(..., 3)`` world coordinates.
 
         Returns:
-            ``(d, grad)``: ``(...)`` distances and ``(..., 3)`` their gradient (the analytic gradient of the
-            trilinear interpolant; ``d`` is also differentiable by autograd), in the points' dtype and device.
+            ``(d, grad)``: ``(...)`` distances and ``(..., 3)`` gradients, in the points' dtype and device;
+            ``d`` is differentiable by autograd.
         """
         if points.shape[-1:] != (3,):
             raise ValueError(f"points need a last dimension of 3, got shape {tuple(points.shape)}")
         if not points.is_floating_point():
             raise ValueError(f"points must be floating point, got {points.dtype}")
-        flat, lower, shape = self._tables(points)
-        nx, ny, nz = self.values.shape
-        u = (points - lower) / self.voxel - 0.5  # continuous index, voxel centres at integers
-        top = (shape - 1).to(points.dtype)
-        uc = torch.minimum(torch.maximum(u, torch.zeros_like(u)), top)
-        excess = (u - uc) * self.voxel  # (..., 3) outside the grid
-        i0 = uc.floor().clamp(max=top - 1)
-        f = uc - i0  # (..., 3) in [0, 1]
-        i0 = i0.long()
-        base = (i0[..., 0] * ny + i0[..., 1]) * nz + i0[..., 2]
-        offs = torch.tensor([(a * ny + b) * nz + c for a, b, c in _CORNERS], device=points.device)
-        v = flat[base.unsqueeze(-1) + offs]  # (..., 8) corner values in _CORNERS order
-        v = v.reshape(*v.shape[:-1], 2, 2, 2)  # [a, b, c] along x, y, z
-        fx, fy, fz = f[..., 0, None, None], f[..., 1, None], f[..., 2]
-        vx = v[..., 0, :, :] * (1 - fx) + v[..., 1, :, :] * fx  # (..., 2, 2) along y, z
-        vxy = vx[..., 0, :] * (1 - fy) + vx[..., 1, :] * fy  # (..., 2) along z
-        d = vxy[..., 0] * (1 - fz) + vxy[..., 1] * fz
-        # analytic gradient of the trilinear interpolant, per axis (zero along an axis clamped outside)
-        gz = vxy[..., 1] - vxy[..., 0]
-        dy = vx[..., 1, :] - vx[..., 0, :]  # (..., 2)
-        gy = dy[..., 0] * (1 - fz) + dy[..., 1] * fz
-        dx = v[..., 1, :, :] - v[..., 0, :, :]  # (..., 2, 2)
-        dxy = dx[..., 0, :] * (1 - fy) + dx[..., 1, :] * fy
-        gx = dxy[..., 0] * (1 - fz) + dxy[..., 1] * fz
-        grad = torch.stack([gx, gy, gz], dim=-1) / self.voxel
-        inside = (u == uc).to(points.dtype)
-        grad = grad * inside
-        # outside the grid: add the distance to the grid and point away from it
-        out = torch.linalg.vector_norm(excess, dim=-1)
-        d = d + out
-        grad = grad + excess / out.clamp(min=1e-12).unsqueeze(-1)
-        return d, grad
+        d, grad = self.sample(points.movedim(-1, 0))
+        return d, grad.movedim(0, -1)

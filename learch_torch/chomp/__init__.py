@@ -18,8 +18,10 @@ from learch_torch.chomp.optimize import (
     covariant_step,
     straight_line,
 )
+from learch_torch.chomp.planner import ArmPlanner, resolve_device
 from learch_torch.chomp.potential import smooth_potential
 from learch_torch.chomp.prior import Metric, SmoothnessPrior, difference_matrices, metric_matrix
+from learch_torch.chomp.render import View, joint_traces, pose_picture
 from learch_torch.chomp.rng import counter_normal
 from learch_torch.chomp.robot import ArmRobot, default_urdf_path
 from learch_torch.chomp.scene import Box, Scene, household_scene, scene_from_config
@@ -48,6 +50,8 @@ __all__ = [
     "ChompResult",
     "covariant_step",
     "straight_line",
+    "ArmPlanner",
+    "resolve_device",
     "smooth_potential",
     "Metric",
     "SmoothnessPrior",
@@ -56,6 +60,9 @@ __all__ = [
     "counter_normal",
     "ArmRobot",
     "default_urdf_path",
+    "View",
+    "joint_traces",
+    "pose_picture",
     "Box",
     "Scene",
     "household_scene",

@@ -59,7 +59,7 @@ class ChompObjective(nn.Module):
         robot: ArmRobot,
         field: nn.Module,
         prior: SmoothnessPrior,
-        obstacle_weight: float = 1.0,
+        obstacle_weight: float = 30.0,
         epsilon: float = 0.2,
         gradient: str = "functional",
         heuristic: bool = True,

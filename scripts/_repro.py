@@ -1,0 +1,154 @@
+"""Shared pieces of the reproduction scripts (``scripts/repro_*.py``): navigation data with the thesis's
+grayscale features, an extra held-out metric, output folders, tables and timing. Not a public API."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import torch
+
+from learch_torch.core import Example
+from learch_torch.planning import ElementPlan, plan_many
+from learch_torch.tasks.navigation import NavigationTask
+from learch_torch.tasks.navigation.metrics import path_match
+
+GRAY_SIGMAS = (1.0, 3.0, 5.0, 7.0, 9.0)
+
+
+def grayscale_features(image: np.ndarray, sigmas: Sequence[float] = GRAY_SIGMAS) -> torch.Tensor:
+    """(H*W, 2 + len(sigmas)) features of thesis 6.4.2 / 6.6.1: grayscale, its Gaussian blurs, a constant."""
+    gray = cv2.cvtColor(np.asarray(image), cv2.COLOR_RGB2GRAY).astype(np.float32) / 255.0
+    chans = [gray] + [cv2.GaussianBlur(gray, (0, 0), s, borderType=cv2.BORDER_REFLECT) for s in sigmas]
+    chans.append(np.ones_like(gray))
+    return torch.from_numpy(np.stack(chans, -1).reshape(-1, len(chans)))
+
+
+class ReproNavigation(NavigationTask):
+    """The navigation task with an optional grayscale-only feature set and one more held-out metric:
+    ``plan_loss``, the loss field along the learned plan per unit length (the "loss on a hold out set" of
+    Fig. 6.8), and ``straight_match``, the share of the learned path within ``match_radius`` of the
+    straight-line (uniform-cost) path."""
+
+    def __init__(self, *args: Any, grayscale: bool = False, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.grayscale = grayscale
+
+    def featurize(self, image: np.ndarray) -> torch.Tensor:
+        return grayscale_features(image) if self.grayscale else super().featurize(image)
+
+    def metrics(
+        self, examples: Sequence[Example], costs: Sequence[np.ndarray], plans: Sequence[ElementPlan]
+    ) -> dict[str, float]:
+        out = super().metrics(examples, costs, plans)
+        loss = [
+            ex.loss[p.visitation.indices] @ p.visitation.weights / p.visitation.total
+            for ex, p in zip(examples, plans, strict=True)
+        ]
+        out["plan_loss"] = float(np.mean(loss))
+        straight = self._straight_plans(examples)
+        out["straight_match"] = float(
+            np.mean(
+                [
+                    path_match(p.path, s, ex.info["shape"], self.match_radius)
+                    for ex, p, s in zip(examples, plans, straight, strict=True)
+                ]
+            )
+        )
+        return out
+
+    def _straight_plans(self, examples: Sequence[Example]) -> list[np.ndarray]:
+        """Uniform-cost (straight-line) paths, cached by example name."""
+        cache = self.__dict__.setdefault("_straight", {})
+        todo = [ex for ex in examples if ex.name not in cache]
+        if todo:
+            plans = plan_many([e.planner for e in todo], [np.ones(e.num_elements) for e in todo])
+            cache.update({ex.name: p.path for ex, p in zip(todo, plans, strict=True)})
+        return [cache[ex.name] for ex in examples]
+
+
+def dynamic_range(costs: Sequence[np.ndarray]) -> float:
+    """Median over maps of the 95th / 5th percentile cost ratio (how much the cost map varies)."""
+    return float(np.median([np.percentile(c, 95) / np.percentile(c, 5) for c in costs]))
+
+
+def set_threads(n: int) -> None:
+    """Torch intra-op threads (1 by default in the scripts: small fits on a shared 2-core machine run far
+    faster single-threaded, and timings compare like with like)."""
+    torch.set_num_threads(n)
+
+
+def navigation(
+    *,
+    train: int,
+    val: int,
+    test: int,
+    size: int,
+    paths: int = 3,
+    seed: int = 0,
+    grayscale: bool = False,
+    expert: str = "road",
+) -> ReproNavigation:
+    """Generated navigation worlds, loss scale 0.3 as the default configuration."""
+    return ReproNavigation(
+        data={
+            "generated": {
+                "num_train": train,
+                "num_val": val,
+                "num_test": test,
+                "size": size,
+                "paths_per_map": paths,
+                "seed": seed,
+                "expert": expert,
+            }
+        },
+        loss_scale=0.3,
+        grayscale=grayscale,
+    )
+
+
+def out_dir(path: str) -> Path:
+    p = Path(path)
+    p.mkdir(parents=True, exist_ok=True)
+    return p
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
+    def fmt(v: Any) -> str:
+        if isinstance(v, float):
+            return f"{v:.4g}" if abs(v) >= 1e-3 or v == 0 else f"{v:.2e}"
+        return str(v)
+
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(fmt(v) for v in row) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
+def save(out: Path, name: str, results: dict[str, Any], table: str, command: str) -> None:
+    (out / "results.json").write_text(json.dumps(results, indent=1, default=float))
+    (out / "table.md").write_text(f"# {name}\n\n`{command}`\n\n{table}")
+    print(table)
+    print(f"wrote {out / 'table.md'}, {out / 'results.json'} and the plot in {out}")
+
+
+def warm_up(train: Sequence[Example], val: Sequence[Example], task: Any) -> None:
+    """One tiny training run, so that one-time start-up costs (thread pools, first kernels) are not charged to
+    the first learner timed."""
+    from learch_torch.core import ExponentiatedLearch, MLPEnsembleRegressor, Trainer
+
+    learner = ExponentiatedLearch(regressor=MLPEnsembleRegressor(members=1, hidden=2, steps=2))
+    Trainer(iterations=1, checkpoint_dir="", progress=False).fit(learner, train[:1], val[:1], hooks=task)
+
+
+class Timer:
+    def __enter__(self) -> Timer:
+        self.t0 = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.seconds = time.perf_counter() - self.t0

@@ -1,0 +1,165 @@
+"""Reproduction (b), thesis Fig. 6.8 (6.6.1): MmpBoost against linear MMP on navigation with the base features
+of the thesis: the grayscale image, 5 Gaussian blurs of it (sigma 1, 3, 5, 7, 9) and a constant.
+
+MmpBoost (Algorithm 12) with regression trees of 10 leaves (and, as a variant, the MLP ensemble) against linear MMP
+(the subgradient method with Algorithm 10's projection), both with the same inner optimiser. Per iteration: the
+training objective (Eq. 6.1) and the loss on held-out maps (the loss field along the learned plan per unit
+length, and the held-out MMP objective). The x axis counts linear-MMP subgradient steps, so both methods are
+compared at equal optimisation effort (one MmpBoost stage = ``inner_iterations`` steps).
+
+    python scripts/repro_mmpboost.py [--quick] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from _repro import Timer, dynamic_range, markdown_table, navigation, out_dir, save, set_threads, warm_up  # noqa: E402
+
+from learch_torch.core import MLPEnsembleRegressor, Trainer  # noqa: E402
+from learch_torch.core.evaluation import evaluate, example_costs  # noqa: E402
+from learch_torch.core.linear_mmp import LinearMMP, SubgradientStep  # noqa: E402
+from learch_torch.core.mmpboost import MmpBoost  # noqa: E402
+from learch_torch.core.regressors import TreeRegressor  # noqa: E402
+from learch_torch.planning import plan_many  # noqa: E402
+from learch_torch.tasks.navigation.render import overlay  # noqa: E402
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="a tiny version (seconds), for tests")
+    p.add_argument("--out", default="outputs/repro/mmpboost")
+    p.add_argument("--expert", default="road", choices=("road", "stealthy"))
+    p.add_argument("--threads", type=int, default=1, help="torch threads")
+    a = p.parse_args()
+    set_threads(a.threads)
+    out = out_dir(a.out)
+    if a.quick:
+        task = navigation(train=2, val=1, test=2, size=32, grayscale=True, expert=a.expert)
+        stages, inner = 3, 3
+    else:
+        task = navigation(train=8, val=4, test=8, size=96, grayscale=True, expert=a.expert)
+        stages, inner = 15, 10
+    train, val, test = task.examples("train"), task.examples("val"), task.examples("test")
+    warm_up(train, val, task)
+    step = SubgradientStep("sqrt", 0.3)
+    learners = {
+        "linear MMP": (LinearMMP(step_size=step, l2=1e-3), stages * inner, 1),
+        "MmpBoost (trees, 10 leaves)": (
+            MmpBoost(regressor=TreeRegressor(max_leaf_nodes=10), inner_iterations=inner, step_size=step),
+            stages,
+            inner,
+        ),
+        "MmpBoost (MLP ensemble)": (
+            MmpBoost(regressor=MLPEnsembleRegressor(), inner_iterations=inner, step_size=step),
+            stages,
+            inner,
+        ),
+    }
+    results, rows, models = {"runs": {}}, [], {}
+    for name, (learner, iterations, steps_per_iteration) in learners.items():
+        with Timer() as t:
+            res = Trainer(iterations=iterations, checkpoint_dir="", progress=False, train_metrics=False).fit(
+                learner, train, val, hooks=task
+            )
+        models[name] = res.model
+        h = res.history
+        costs = example_costs(test, res.model.score, res.model.costs_from_score)
+        metrics, _, _ = evaluate(test, costs, 0.05, task)
+        fn = res.model.terms[-1].fn
+        results["runs"][name] = {
+            "steps": [r["iteration"] * steps_per_iteration for r in h],
+            "train_objective": [r.get("train/objective", np.nan) for r in h],
+            "val_objective": [r["val/objective"] for r in h],
+            "val_plan_loss": [r["val/plan_loss"] for r in h],
+            "val_cost_ratio": [r["val/cost_ratio"] for r in h],
+            "test": metrics,
+            "seconds": t.seconds,
+        }
+        rows.append(
+            [
+                name,
+                iterations,
+                h[-1]["train/objective"],
+                h[-1]["val/objective"],
+                h[-1]["val/plan_loss"],
+                metrics["cost_ratio"],
+                metrics["path_match"],
+                metrics["plan_loss"],
+                dynamic_range(costs),
+                len(getattr(fn, "components", [])),
+                t.seconds,
+            ]
+        )
+    base, _, _ = evaluate(test, [np.ones(ex.num_elements) for ex in test], 0.05, task)
+    rows.append(
+        [
+            "uniform costs",
+            0,
+            "",
+            "",
+            "",
+            base["cost_ratio"],
+            base["path_match"],
+            base["plan_loss"],
+            1.0,
+            0,
+            0.0,
+        ]
+    )
+    table = markdown_table(
+        [
+            "learner",
+            "iterations",
+            "final train objective",
+            "final val objective",
+            "final val loss",
+            "test cost ratio",
+            "test path match",
+            "test loss",
+            "cost dynamic range",
+            "learned features",
+            "seconds",
+        ],
+        rows,
+    )
+    table += (
+        f"\nExpert: {a.expert}. Linear MMP ran {stages * inner} subgradient steps; each MmpBoost stage ran "
+        f"{inner} (r/sqrt(t), r = 0.3, restarted per stage; lambda = 1e-3; Algorithm 10 projection).\n"
+    )
+    save(out, "MmpBoost vs linear MMP (Fig. 6.8)", results, table, " ".join(["python", *sys.argv]))
+
+    fig, ax = plt.subplots(1, 3, figsize=(16, 4.5))
+    for name, r in results["runs"].items():
+        ax[0].plot(r["steps"][1:], r["train_objective"][1:], label=name)
+        ax[1].plot(r["steps"], r["val_plan_loss"], label=name)
+        ax[2].plot(r["steps"], r["val_objective"], label=name)
+    ax[0].set(xlabel="subgradient steps", ylabel="train objective (Eq. 6.1)", title="objective")
+    ax[1].set(xlabel="subgradient steps", ylabel="loss along the learned plan", title="held-out loss")
+    ax[2].set(xlabel="subgradient steps", ylabel="validation objective", title="held-out objective")
+    ax[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "plot.png", dpi=110)
+
+    fig, ax = plt.subplots(1, 2, figsize=(13, 4))
+    ex = test[0]
+    for k, name in enumerate(("linear MMP", "MmpBoost (trees, 10 leaves)")):
+        cst = models[name].costs(ex.features).numpy()
+        plan = plan_many([ex.planner], [cst])[0]
+        ax[k].imshow(
+            overlay(ex.info["image"], cst.reshape(ex.info["shape"]), ex.info["path"], None, plan.path)
+        )
+        ax[k].set_title(f"{name} (held-out map; red: expert, green: learned)", fontsize=9)
+        ax[k].axis("off")
+    fig.tight_layout()
+    fig.savefig(out / "costmaps.png", dpi=90)
+
+
+if __name__ == "__main__":
+    main()

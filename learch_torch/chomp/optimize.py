@@ -189,7 +189,7 @@ class Chomp(nn.Module):
         best = {"xi": xi.clone(), "value": inf, "prior": inf.clone(), "obstacle": inf.clone()}
         hist = {k: [] for k in ("objective", "prior", "obstacle", "clearance")}
         for k in range(cfg.iterations + 1):
-            if hmc and cfg.restart_every and k > 0 and k % cfg.restart_every == 0:
+            if hmc and cfg.restart_every and 0 < k < cfg.iterations and k % cfg.restart_every == 0:
                 again = ~ever_free
                 xi = torch.where(again.view(B, 1, 1), xi0, xi)
                 u = torch.where(again.view(B, 1, 1), torch.zeros_like(u), u)

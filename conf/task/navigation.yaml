@@ -14,7 +14,7 @@ data:
     min_distance: 0.5
 sigmas: [1.0, 3.0, 5.0, 7.0, 9.0]
 loss_radius: 3.0
-loss_scale: 0.3
+loss_scale: 0.1       # margin in cost units (costs start at 1); chosen by a sweep over data seeds 1-3
 connectivity: 8
 match_radius: 3.0
 device: ${device}

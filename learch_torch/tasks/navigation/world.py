@@ -69,7 +69,7 @@ def generate_world(size: int, rng: np.random.Generator) -> World:
     classes[road > 0] = ROAD
     # Buildings: rectangles on grass near the roads.
     near_road = cv2.dilate(road, np.ones((size // 8, size // 8), np.uint8)) > 0
-    for _ in range(size // 12):
+    for _ in range(size // 2):  # ~2% of the cells: enough for the learner to see buildings in most maps
         r, c = rng.integers(0, size, 2)
         h, w = rng.integers(max(3, size // 40), max(5, size // 14), 2)
         r1, c1 = min(size, r + h), min(size, c + w)

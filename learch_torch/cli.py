@@ -1,5 +1,6 @@
 """Console entry points (``learch-train``, ``learch-predict``, ``learch-evaluate``; ``scripts/distill.py``):
-Hydra wrappers around ``learch_torch.apps``. User errors are printed as one line and exit with status 2, never a traceback."""
+Hydra wrappers around ``learch_torch.apps``. User errors are printed as one line and exit with status 2, never a
+traceback."""
 
 from __future__ import annotations
 

@@ -12,6 +12,7 @@ from typing import Any
 import cv2
 import numpy as np
 import torch
+from omegaconf import OmegaConf
 
 from learch_torch.core import Example
 from learch_torch.planning import ElementPlan, plan_many
@@ -78,9 +79,15 @@ def dynamic_range(costs: Sequence[np.ndarray]) -> float:
 
 
 def set_threads(n: int) -> None:
-    """Torch intra-op threads (1 by default in the scripts: small fits on a shared 2-core machine run far
-    faster single-threaded, and timings compare like with like)."""
+    """Torch intra-op and BLAS threads (1 by default in the scripts: the small fits and matrices here run far
+    faster single-threaded on a shared 2-core machine, and timings compare like with like). Planner threads are
+    separate (the C planner uses every core)."""
     torch.set_num_threads(n)
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # threadpoolctl comes with scikit-learn; without it BLAS keeps its default
+        return
+    threadpool_limits(n)
 
 
 def navigation(
@@ -94,7 +101,8 @@ def navigation(
     grayscale: bool = False,
     expert: str = "road",
 ) -> ReproNavigation:
-    """Generated navigation worlds, loss scale 0.3 as the default configuration."""
+    """Generated navigation worlds, with the loss settings of the shipped task config (conf/task/navigation.yaml)."""
+    conf = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "task" / "navigation.yaml")
     return ReproNavigation(
         data={
             "generated": {
@@ -107,7 +115,8 @@ def navigation(
                 "expert": expert,
             }
         },
-        loss_scale=0.3,
+        loss_scale=float(conf.loss_scale),
+        loss_radius=float(conf.loss_radius),
         grayscale=grayscale,
     )
 

@@ -5,7 +5,8 @@ Data: scikit-learn's ``digits`` (the thesis used MNIST) for the ten pairs of Tab
 a seeded stratified 2/3 : 1/3 split. Objective (Eq. 4.20, regularised least-squares classification):
 F[f] = 1/2 sum_i (y_i - f(x_i))^2 + lambda/2 sum_i f(x_i)^2 with lambda = 0.1 (the thesis does not give it).
 Approximators: networks with one hidden tanh unit, ``v tanh(u . x + c) + e``, each fitted by least squares with
-25 L-BFGS iterations (our reading of "a single hidden node trained for 25 iterations"); 50 outer iterations.
+25 L-BFGS iterations, and 25 outer iterations (both readings of "a single hidden node trained for 25
+iterations").
 
 - Fixed-step functional gradient descent (4.3.1): f <- f - step * h_t, h_t fitted to the functional gradient of
   Eq. 4.21, (f - y) + lambda f, at the training points.
@@ -13,7 +14,7 @@ Approximators: networks with one hidden tanh unit, ``v tanh(u . x + c) + e``, ea
   g_t is fitted to a_t; the dual QP on the simplex (Eq. 4.27-4.28) is solved to a primal-dual gap of 1e-9 and the
   hypothesis is sum_t gamma_t g_t.
 - Function-value bundle (11.2): the same cuts, the unrestricted optimum f* = -A^T beta / lambda (Eq. 4.26), and
-  one network with 16 hidden units fitted to f* (100 L-BFGS iterations) as the whole hypothesis.
+  one network with 16 hidden units fitted to f* (50 L-BFGS iterations) as the whole hypothesis.
 
     python scripts/repro_bundle_vs_fgd.py [--quick] [--out DIR]
 """
@@ -99,7 +100,7 @@ def bundle(xtr, ytr, xte, iterations, seed, values_variant=False):
         if values_variant:
             sol = solve_simplex_qp(am @ am.T, b, LAM, tol=1e-9)
             f_star = -(am.T @ sol.beta) / LAM  # Eq. 4.26
-            net = Net(xtr.shape[1], 16, seed + t, 100).fit(xtr, f_star)
+            net = Net(xtr.shape[1], 16, seed + t, 50).fit(xtr, f_star)
             f, ft = net.values(xtr), net.values(xte)
         else:
             g = Net(xtr.shape[1], 1, seed + t, 25).fit(xtr, a)
@@ -121,7 +122,7 @@ def main() -> None:
     a = p.parse_args()
     set_threads(a.threads)
     out = out_dir(a.out)
-    pairs, iterations = (PAIRS[:1], 4) if a.quick else (PAIRS, 50)
+    pairs, iterations = (PAIRS[:1], 3) if a.quick else (PAIRS, 25)
     methods = ["bundle", "bundle, function values (11.2)"] + [f"step {s}" for s in STEPS]
     acc = {m: [] for m in methods}
     final_obj = {m: [] for m in methods}

@@ -25,7 +25,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from _repro import markdown_table, out_dir, save  # noqa: E402
+from _repro import markdown_table, out_dir, save, set_threads  # noqa: E402
 from scipy.optimize import minimize_scalar  # noqa: E402
 from scipy.special import expit  # noqa: E402
 from sklearn.datasets import load_digits  # noqa: E402
@@ -88,7 +88,9 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="a tiny version (seconds), for tests")
     p.add_argument("--out", default="outputs/repro/kernel_vs_euclidean")
+    p.add_argument("--threads", type=int, default=1, help="BLAS threads")
     a = p.parse_args()
+    set_threads(a.threads)
     out = out_dir(a.out)
     pairs, sigmas, iterations = (PAIRS[:1], (7.5,), 10) if a.quick else (PAIRS, (3.75, 7.5, 15.0), 300)
     results, rows, traces = {}, [], {}

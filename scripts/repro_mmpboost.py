@@ -5,9 +5,10 @@ MmpBoost (Algorithm 12) with regression trees of 10 leaves (and, as a variant, t
 (the subgradient method with Algorithm 10's projection), both with the same inner optimiser. Per iteration: the
 training objective (Eq. 6.1) and the loss on held-out maps (the loss field along the learned plan per unit
 length, and the held-out MMP objective). The x axis counts linear-MMP subgradient steps, so both methods are
-compared at equal optimisation effort (one MmpBoost stage = ``inner_iterations`` steps).
+compared at equal optimisation effort (one MmpBoost stage = ``inner_iterations`` steps). The thesis also reports
+MmpBoost beating linear MMP given hand-engineered features; the same comparison runs on the task's full features.
 
-    python scripts/repro_mmpboost.py [--quick] [--out DIR]
+    python scripts/repro_mmpboost.py [--quick] [--expert road|stealthy] [--out DIR]
 """
 
 from __future__ import annotations
@@ -20,7 +21,16 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from _repro import Timer, dynamic_range, markdown_table, navigation, out_dir, save, set_threads, warm_up  # noqa: E402
+from _repro import (  # noqa: E402
+    Timer,
+    dynamic_range,
+    markdown_table,
+    navigation,
+    out_dir,
+    save,
+    set_threads,
+    warm_up,
+)
 
 from learch_torch.core import MLPEnsembleRegressor, Trainer  # noqa: E402
 from learch_torch.core.evaluation import evaluate, example_costs  # noqa: E402
@@ -30,22 +40,22 @@ from learch_torch.core.regressors import TreeRegressor  # noqa: E402
 from learch_torch.planning import plan_many  # noqa: E402
 from learch_torch.tasks.navigation.render import overlay  # noqa: E402
 
+HEADER = [
+    "learner",
+    "iterations",
+    "final train objective",
+    "final val objective",
+    "final val loss",
+    "test cost ratio",
+    "test path match",
+    "test loss",
+    "cost dynamic range",
+    "learned features",
+    "seconds",
+]
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true", help="a tiny version (seconds), for tests")
-    p.add_argument("--out", default="outputs/repro/mmpboost")
-    p.add_argument("--expert", default="road", choices=("road", "stealthy"))
-    p.add_argument("--threads", type=int, default=1, help="torch threads")
-    a = p.parse_args()
-    set_threads(a.threads)
-    out = out_dir(a.out)
-    if a.quick:
-        task = navigation(train=2, val=1, test=2, size=32, grayscale=True, expert=a.expert)
-        stages, inner = 3, 3
-    else:
-        task = navigation(train=8, val=4, test=8, size=96, grayscale=True, expert=a.expert)
-        stages, inner = 15, 10
+
+def experiment(task, stages, inner, with_mlp):
     train, val, test = task.examples("train"), task.examples("val"), task.examples("test")
     warm_up(train, val, task)
     step = SubgradientStep("sqrt", 0.3)
@@ -56,13 +66,14 @@ def main() -> None:
             stages,
             inner,
         ),
-        "MmpBoost (MLP ensemble)": (
+    }
+    if with_mlp:
+        learners["MmpBoost (MLP ensemble)"] = (
             MmpBoost(regressor=MLPEnsembleRegressor(), inner_iterations=inner, step_size=step),
             stages,
             inner,
-        ),
-    }
-    results, rows, models = {"runs": {}}, [], {}
+        )
+    results, rows, models = {}, [], {}
     for name, (learner, iterations, steps_per_iteration) in learners.items():
         with Timer() as t:
             res = Trainer(iterations=iterations, checkpoint_dir="", progress=False, train_metrics=False).fit(
@@ -72,8 +83,7 @@ def main() -> None:
         h = res.history
         costs = example_costs(test, res.model.score, res.model.costs_from_score)
         metrics, _, _ = evaluate(test, costs, 0.05, task)
-        fn = res.model.terms[-1].fn
-        results["runs"][name] = {
+        results[name] = {
             "steps": [r["iteration"] * steps_per_iteration for r in h],
             "train_objective": [r.get("train/objective", np.nan) for r in h],
             "val_objective": [r["val/objective"] for r in h],
@@ -93,7 +103,7 @@ def main() -> None:
                 metrics["path_match"],
                 metrics["plan_loss"],
                 dynamic_range(costs),
-                len(getattr(fn, "components", [])),
+                len(getattr(res.model.terms[-1].fn, "components", [])),
                 t.seconds,
             ]
         )
@@ -113,50 +123,63 @@ def main() -> None:
             0.0,
         ]
     )
-    table = markdown_table(
-        [
-            "learner",
-            "iterations",
-            "final train objective",
-            "final val objective",
-            "final val loss",
-            "test cost ratio",
-            "test path match",
-            "test loss",
-            "cost dynamic range",
-            "learned features",
-            "seconds",
-        ],
-        rows,
-    )
-    table += (
-        f"\nExpert: {a.expert}. Linear MMP ran {stages * inner} subgradient steps; each MmpBoost stage ran "
-        f"{inner} (r/sqrt(t), r = 0.3, restarted per stage; lambda = 1e-3; Algorithm 10 projection).\n"
-    )
-    save(out, "MmpBoost vs linear MMP (Fig. 6.8)", results, table, " ".join(["python", *sys.argv]))
+    return results, markdown_table(HEADER, rows), models, test
 
-    fig, ax = plt.subplots(1, 3, figsize=(16, 4.5))
-    for name, r in results["runs"].items():
-        ax[0].plot(r["steps"][1:], r["train_objective"][1:], label=name)
-        ax[1].plot(r["steps"], r["val_plan_loss"], label=name)
-        ax[2].plot(r["steps"], r["val_objective"], label=name)
-    ax[0].set(xlabel="subgradient steps", ylabel="train objective (Eq. 6.1)", title="objective")
-    ax[1].set(xlabel="subgradient steps", ylabel="loss along the learned plan", title="held-out loss")
-    ax[2].set(xlabel="subgradient steps", ylabel="validation objective", title="held-out objective")
-    ax[0].legend(fontsize=8)
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="a tiny version (seconds), for tests")
+    p.add_argument("--out", default="outputs/repro/mmpboost")
+    p.add_argument("--expert", default="road", choices=("road", "stealthy"))
+    p.add_argument("--threads", type=int, default=1, help="torch threads")
+    a = p.parse_args()
+    set_threads(a.threads)
+    out = out_dir(a.out)
+    if a.quick:
+        size, stages, inner = {"train": 2, "val": 1, "test": 2, "size": 32}, 3, 3
+    else:
+        size, stages, inner = {"train": 8, "val": 4, "test": 8, "size": 96}, 15, 10
+    settings = {"grayscale + 5 blurs + constant (Fig. 6.8)": True, "full features": False}
+    all_results, text, selected = {}, "", {}
+    for title, gray in settings.items():
+        task = navigation(**size, grayscale=gray, expert=a.expert)
+        results, table, models, test = experiment(task, stages, inner, with_mlp=gray)
+        all_results[title], selected[title] = results, (models, test)
+        text += f"## {title}\n\n{table}\n"
+    text += (
+        f"Expert: {a.expert}. Linear MMP ran {stages * inner} subgradient steps; each MmpBoost stage ran {inner} "
+        "(r/sqrt(t), r = 0.3, restarted per stage; lambda = 1e-3; Algorithm 10's projection).\n"
+    )
+    save(out, "MmpBoost vs linear MMP (Fig. 6.8)", all_results, text, " ".join(["python", *sys.argv]))
+
+    fig, ax = plt.subplots(len(settings), 3, figsize=(16, 4.5 * len(settings)), squeeze=False)
+    for row, (title, results) in enumerate(all_results.items()):
+        for name, r in results.items():
+            ax[row, 0].plot(r["steps"][1:], r["train_objective"][1:], label=name)
+            ax[row, 1].plot(r["steps"], r["val_plan_loss"], label=name)
+            ax[row, 2].plot(r["steps"], r["val_objective"], label=name)
+        ax[row, 0].set(
+            xlabel="subgradient steps", ylabel="train objective (Eq. 6.1)", title=f"{title}: objective"
+        )
+        ax[row, 1].set(
+            xlabel="subgradient steps", ylabel="loss along the learned plan", title="held-out loss"
+        )
+        ax[row, 2].set(xlabel="subgradient steps", ylabel="validation objective", title="held-out objective")
+        ax[row, 0].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "plot.png", dpi=110)
 
-    fig, ax = plt.subplots(1, 2, figsize=(13, 4))
-    ex = test[0]
-    for k, name in enumerate(("linear MMP", "MmpBoost (trees, 10 leaves)")):
-        cst = models[name].costs(ex.features).numpy()
-        plan = plan_many([ex.planner], [cst])[0]
-        ax[k].imshow(
-            overlay(ex.info["image"], cst.reshape(ex.info["shape"]), ex.info["path"], None, plan.path)
-        )
-        ax[k].set_title(f"{name} (held-out map; red: expert, green: learned)", fontsize=9)
-        ax[k].axis("off")
+    fig, ax = plt.subplots(len(settings), 2, figsize=(13, 4 * len(settings)), squeeze=False)
+    for row, (title, (models, test)) in enumerate(selected.items()):
+        ex = test[0]
+        for k, name in enumerate(("linear MMP", "MmpBoost (trees, 10 leaves)")):
+            cst = models[name].costs(ex.features).numpy()
+            plan = plan_many([ex.planner], [cst])[0]
+            ax[row, k].imshow(
+                overlay(ex.info["image"], cst.reshape(ex.info["shape"]), ex.info["path"], None, plan.path)
+            )
+            ax[row, k].set_title(f"{title}: {name} (red: expert, green: learned)", fontsize=8)
+            ax[row, k].axis("off")
     fig.tight_layout()
     fig.savefig(out / "costmaps.png", dpi=90)
 

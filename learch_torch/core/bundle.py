@@ -88,16 +88,17 @@ def solve_simplex_qp(
 ) -> DualSolution:
     """Maximise ``b . beta - beta^T C beta / (2 lambda)`` over the simplex (Eq. 4.27-4.28).
 
-    Accelerated projected gradient (FISTA with restarts, step lambda / ||C||_2), then an exact polish on the
-    support found (the KKT system of the equality-constrained QP), stopping when the primal-dual gap is at most
-    ``tol * (1 + |dual|)``.
+    A primal active-set method (exact on the working face, finite for strictly convex problems; C gets a
+    Tikhonov term of 1e-13 of its mean diagonal, since bundles of nearly parallel cuts make it close to
+    singular), followed if needed by accelerated projected gradient (FISTA with restarts), until the primal-dual
+    gap, measured with the exact C, is at most ``tol * (1 + |dual|)``.
 
     Args:
         c: (T, T) symmetric positive semidefinite C.
         b: (T,) offsets.
         lam: lambda > 0.
         tol: relative primal-dual gap to reach.
-        max_iter: iteration cap (the returned ``gap`` says how far it got).
+        max_iter: iteration cap of each phase (the returned ``gap`` says how far it got).
     """
     c = np.asarray(c, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
@@ -107,15 +108,15 @@ def solve_simplex_qp(
     if not lam > 0:
         raise ValueError(f"lambda must be > 0, got {lam!r}")
     c = 0.5 * (c + c.T)
-    lipschitz = max(float(np.linalg.eigvalsh(c)[-1]) / lam, 1e-300)
     beta = np.zeros(t)
     beta[int(np.argmax(b - np.diag(c) / (2 * lam)))] = 1.0  # best single cut
-    y, momentum, prev = beta.copy(), 1.0, -np.inf
+    beta, it = _active_set(c / lam, b, beta, max_iter)
     dual, primal, _ = _evaluate(c, b, lam, beta)
-    it = 0
-    for it in range(1, max_iter + 1):
-        if primal - dual <= tol * (1 + abs(dual)):
-            break
+    if primal - dual <= tol * (1 + abs(dual)):
+        return DualSolution(beta, dual, primal, max(primal - dual, 0.0), it)
+    lipschitz = max(float(np.linalg.eigvalsh(c)[-1]) / lam, 1e-300)
+    y, momentum, prev = beta.copy(), 1.0, dual
+    for k in range(1, max_iter + 1):  # noqa: B007 - k counts the iterations reported below
         step = project_simplex(y + (b - c @ y / lam) / lipschitz)
         new_dual, new_primal, _ = _evaluate(c, b, lam, step)
         nxt = 0.5 * (1 + np.sqrt(1 + 4 * momentum**2))
@@ -123,37 +124,61 @@ def solve_simplex_qp(
             y, momentum = step.copy(), 1.0
         else:
             y, momentum = step + ((momentum - 1) / nxt) * (step - beta), nxt
-        beta, prev = step, new_dual
-        dual, primal = new_dual, new_primal
-        if it % 50 == 0 or primal - dual <= tol * (1 + abs(dual)):
-            polished = _polish(c, b, lam, beta)
-            if polished is not None:
-                pd, pp, _ = _evaluate(c, b, lam, polished)
-                if pp - pd < primal - dual:
-                    beta, dual, primal = polished, pd, pp
-                    y, momentum = beta.copy(), 1.0
-    return DualSolution(beta, dual, primal, max(primal - dual, 0.0), it)
+        prev = new_dual
+        if new_primal - new_dual < primal - dual:
+            beta, dual, primal = step, new_dual, new_primal
+        if primal - dual <= tol * (1 + abs(dual)):
+            break
+    return DualSolution(beta, dual, primal, max(primal - dual, 0.0), it + k)
 
 
-def _polish(c: np.ndarray, b: np.ndarray, lam: float, beta: np.ndarray) -> np.ndarray | None:
-    """Solve the KKT system on ``beta``'s support exactly; None when it leaves the simplex."""
-    s = np.nonzero(beta > 1e-12)[0]
-    k = len(s)
-    kkt = np.zeros((k + 1, k + 1))
-    kkt[:k, :k] = c[np.ix_(s, s)] / lam
-    kkt[:k, k] = 1.0
-    kkt[k, :k] = 1.0
-    rhs = np.concatenate([b[s], [1.0]])
-    try:
-        sol = np.linalg.lstsq(kkt, rhs, rcond=None)[0]
-    except np.linalg.LinAlgError:
-        return None
-    if np.any(sol[:k] < 0):
-        return None
-    out = np.zeros_like(beta)
-    out[s] = sol[:k]
-    total = out.sum()
-    return out / total if total > 0 else None
+def _active_set(q: np.ndarray, b: np.ndarray, beta: np.ndarray, max_iter: int) -> tuple[np.ndarray, int]:
+    """Minimise ``beta^T Q beta / 2 - b . beta`` over the simplex from the feasible ``beta``.
+
+    The working set holds the bounds beta_i = 0 taken as active; on the free face the equality-constrained
+    step solves ``[Q_FF 1; 1^T 0] [p; nu] = [-g_F; 0]``; a blocked step adds the blocking bound, a zero step
+    drops the bound with the most negative multiplier ``g_i + nu``, and none negative means optimal.
+    """
+    t = len(b)
+    q = q + 1e-13 * max(float(np.trace(q)) / max(t, 1), 1e-300) * np.eye(t)
+    free = beta > 0
+    beta = beta.copy()
+    scale = 1.0 + float(np.abs(b).max(initial=0.0)) + float(np.abs(q).max(initial=0.0))
+    at_face_minimum = False  # after a full step the iterate minimises the face; p is then rounding noise
+    for it in range(1, max_iter + 1):
+        f = np.nonzero(free)[0]
+        g = q @ beta - b
+        k = len(f)
+        kkt = np.zeros((k + 1, k + 1))
+        kkt[:k, :k] = q[np.ix_(f, f)]
+        kkt[:k, k] = kkt[k, :k] = 1.0
+        rhs = np.concatenate([-g[f], [0.0]])
+        try:
+            sol = np.linalg.solve(kkt, rhs)
+        except np.linalg.LinAlgError:
+            sol = np.linalg.lstsq(kkt, rhs, rcond=None)[0]
+        p, nu = sol[:k], sol[k]
+        if at_face_minimum or np.abs(p).max(initial=0.0) <= 1e-12:
+            mu = g + nu
+            mu[free] = 0.0
+            j = int(np.argmin(mu))
+            if mu[j] >= -1e-13 * scale:
+                return beta, it
+            free[j] = True
+            at_face_minimum = False
+            continue
+        neg = p < 0
+        ratios = np.where(neg, -beta[f] / np.where(neg, p, -1.0), np.inf)
+        r = int(np.argmin(ratios))
+        alpha = min(1.0, float(ratios[r]))
+        beta[f] = beta[f] + alpha * p
+        at_face_minimum = alpha >= 1.0
+        if alpha < 1.0:
+            beta[f[r]] = 0.0
+            free[f[r]] = False
+        beta = np.maximum(beta, 0.0)
+        beta /= beta.sum()
+    return beta, max_iter
 
 
 def combination_coefficients(

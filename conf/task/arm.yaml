@@ -32,15 +32,15 @@ planner:
     _target_: learch_torch.chomp.ChompConfig
     method: covariant           # covariant, hmc or euclidean
     iterations: 400
-    step: 0.1                   # 1/lambda
+    step: 0.01                  # 1/lambda
     solver: cholesky            # cholesky, banded or dense
     projection_iterations: 10
     leapfrog_step: null         # null: sqrt(2 step)
     temperature: 1.0
     anneal: 0.98
-    resample_every: 1
+    resample_every: 5
     restart_every: 200
-    free_margin: 0.0
+    free_margin: 0.01
     keep_best: true
   configurations:               # the 15 end configurations of the benchmark (rad), collision-free, within limits
     home: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]

@@ -56,15 +56,15 @@ class ChompConfig:
 
     method: str = "covariant"
     iterations: int = 400
-    step: float = 0.1
+    step: float = 0.01
     solver: str = "cholesky"
     projection_iterations: int = 10
     leapfrog_step: float | None = None
     temperature: float = 1.0
     anneal: float = 0.98
-    resample_every: int = 1
+    resample_every: int = 5
     restart_every: int = 200
-    free_margin: float = 0.0
+    free_margin: float = 0.01
     keep_best: bool = True
 
     def __post_init__(self) -> None:

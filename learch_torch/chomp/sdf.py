@@ -143,9 +143,8 @@ class SignedDistanceField(nn.Module):
             for c in (0, 1)
         ]
         self.register_buffer("values", values)
-        self.register_buffer(
-            "corners", torch.stack(corners, -1).reshape(-1, 8)
-        )  # (cells, 8), corner (a, b, c)
+        # (8, cells): corner 4a + 2b + c of every cell, so that a lookup gathers one column per point
+        self.register_buffer("corners", torch.stack(corners).reshape(8, -1))
         self.register_buffer("lower", torch.tensor([float(v) for v in lower], dtype=torch.float64))
         self.voxel = float(voxel)
         self.build_seconds: float | None = None
@@ -162,10 +161,26 @@ class SignedDistanceField(nn.Module):
         field.build_seconds = time.perf_counter() - t0
         return field
 
-    def _tables(self, like: Tensor) -> tuple[Tensor, Tensor]:
+    def _exact_cells(self, dtype: torch.dtype) -> bool:
+        cells = self.corners.shape[1]
+        return cells < (2**24 if dtype == torch.float32 else 2**53) and dtype in (
+            torch.float32,
+            torch.float64,
+        )
+
+    def _tables(self, like: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
         key = (like.dtype, like.device)
         if key not in self._cache:
-            self._cache = {key: (self.corners.to(*key[::-1]), self.lower.to(*key[::-1]))}
+            kw = {"dtype": like.dtype, "device": like.device}
+            X, Y, Z = self.values.shape
+            self._cache = {
+                key: (
+                    self.corners.to(**kw),
+                    self.lower.to(**kw).view(3, 1),
+                    torch.tensor([X - 1, Y - 1, Z - 1], **kw).view(3, 1),  # largest voxel index per axis
+                    torch.tensor([[(Y - 1) * (Z - 1), Z - 1, 1]], **kw),  # cell strides
+                )
+            }
         return self._cache[key]
 
     def sample(self, points: Tensor) -> tuple[Tensor, Tensor]:
@@ -180,34 +195,40 @@ class SignedDistanceField(nn.Module):
         Returns:
             ``(d, grad)`` of shapes ``(...)`` and ``(3, ...)``.
         """
-        table, lower = self._tables(points)
+        table, lower, top, strides = self._tables(points)
         shape = points.shape[1:]
-        X, Y, Z = self.values.shape
         p = points.reshape(3, -1)
-        top = torch.tensor([X - 1, Y - 1, Z - 1], dtype=points.dtype, device=points.device).view(3, 1)
-        u = (p - lower.view(3, 1)) / self.voxel - 0.5  # continuous voxel index, centres at integers
-        uc = torch.minimum(torch.maximum(u, torch.zeros_like(u)), top)
+        u = (p - lower) * (1.0 / self.voxel) - 0.5  # continuous voxel index, centres at integers
+        uc = torch.clamp(u, min=torch.zeros_like(top), max=top)
         i0 = torch.minimum(uc.detach().floor(), top - 1)
         fx, fy, fz = uc - i0  # fractions in [0, 1]
-        i = i0.to(torch.int64)
-        cell = (i[0] * (Y - 1) + i[1]) * (Z - 1) + i[2]
-        v = table.index_select(0, cell).T  # (8, N) corner values, index 4a + 2b + c
+        if self._exact_cells(points.dtype):
+            cell = (strides @ i0).squeeze(0).to(torch.int64)  # flat cell index (exact in this dtype)
+        else:
+            i = i0.to(torch.int64)
+            cell = (i[0] * (self.values.shape[1] - 1) + i[1]) * (self.values.shape[2] - 1) + i[2]
+        v = table.index_select(1, cell)  # (8, N) corner values, index 4a + 2b + c
         lo, hi = v[:4], v[4:]  # x = 0 and x = 1 faces, over (b, c)
         dx = hi - lo
-        vx = lo + fx * dx  # (4, N) interpolated along x
+        vx = torch.addcmul(lo, fx, dx)  # (4, N) interpolated along x
         dy = vx[2:] - vx[:2]
-        vxy = vx[:2] + fy * dy  # (2, N) along x and y
+        vxy = torch.addcmul(vx[:2], fy, dy)  # (2, N) along x and y
         gz = vxy[1] - vxy[0]
-        d = vxy[0] + fz * gz
-        gy = dy[0] + fz * (dy[1] - dy[0])
-        dxy = dx[:2] + fy * (dx[2:] - dx[:2])
-        gx = dxy[0] + fz * (dxy[1] - dxy[0])
-        grad = torch.stack([gx, gy, gz]) / self.voxel
+        d = torch.addcmul(vxy[0], fz, gz)
+        gy = torch.addcmul(dy[0], fz, dy[1] - dy[0])
+        dxy = torch.addcmul(dx[:2], fy, dx[2:] - dx[:2])
+        gx = torch.addcmul(dxy[0], fz, dxy[1] - dxy[0])
+        grad = torch.stack([gx, gy, gz]) * (1.0 / self.voxel)
         # outside the grid: add the distance to the grid and point away from it
         excess = (u - uc) * self.voxel
-        far = torch.linalg.vector_norm(excess, dim=0)
-        d = d + far
-        grad = grad * (u == uc).to(grad.dtype) + excess / far.clamp(min=1e-12)
+        e2 = (excess * excess).sum(0)
+        outside = e2 > 0
+        if bool(outside.any()):
+            far = torch.where(
+                outside, torch.sqrt(torch.where(outside, e2, torch.ones_like(e2))), torch.zeros_like(e2)
+            )
+            d = d + far
+            grad = grad * (u == uc).to(grad.dtype) + excess / far.clamp(min=1e-12)
         return d.reshape(shape), grad.reshape(3, *shape)
 
     def forward(self, points: Tensor) -> tuple[Tensor, Tensor]:

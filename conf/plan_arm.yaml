@@ -9,6 +9,7 @@ start: table_near               # a name from task.planner.configurations, or a 
 goal: shelf_high
 seed: 0                         # HMC noise seed
 frames: 9                       # arm poses drawn along the trajectory
+threads: 0                      # torch CPU threads (0: torch's default)
 out_dir: ${hydra:runtime.output_dir}
 
 hydra:

@@ -32,6 +32,8 @@ def _spec(value) -> str | list[float]:
 
 def plan(cfg: DictConfig) -> dict:
     """Plan from ``cfg.start`` to ``cfg.goal`` and write the outputs into ``cfg.out_dir``; returns the summary."""
+    if int(cfg.get("threads", 0)):
+        torch.set_num_threads(int(cfg.threads))
     planner: ArmPlanner = instantiate(cfg.task.planner)
     start_spec, goal_spec = _spec(cfg.start), _spec(cfg.goal)
     start, goal = planner.configuration(start_spec), planner.configuration(goal_spec)

@@ -50,8 +50,9 @@ class ChompConfig:
         restart_every: HMC restart period in iterations (0: never).
         free_margin: clearance (m) the distance field must show at every free waypoint to call a trajectory
             collision-free during optimisation.
-        keep_best: return the lowest-objective collision-free iterate (by the distance field) rather than the
-            last one, when there is one.
+        keep_best: return the lowest-objective collision-free iterate (by the distance field and
+            ``free_margin``) rather than the last one, when there is one. For HMC this is the best sample it
+            drew; for descent, once converged, it is the last iterate.
     """
 
     method: str = "covariant"
@@ -208,8 +209,8 @@ class Chomp(nn.Module):
                 best[key] = torch.where(better, val, best[key])
             if k == cfg.iterations:
                 break
-            G = self._solve(ev.grad)  # (B, n, m) covariant gradient M^-1 g
             if hmc:
+                G = self._solve(ev.grad)  # (B, n, m) covariant gradient A^-1 g
                 if k > 0:
                     u = kick(u, G, eps)  # the second half kick of the previous leapfrog step
                 temp = cfg.temperature * cfg.anneal ** local.to(xi.dtype)
@@ -221,7 +222,7 @@ class Chomp(nn.Module):
                 xi = drift(xi, u, eps)
                 local = local + 1
             else:
-                xi = xi - cfg.step * G
+                xi = covariant_step(xi, ev.grad, self.metric, cfg.step, cfg.solver)
             xi = self._project(xi, lo, hi)
         seconds = time.perf_counter() - t0
 

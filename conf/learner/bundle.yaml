@@ -3,7 +3,7 @@
 # of the fitted approximators (variant: combination), or one approximator fitted to the bundle's optimal function
 # values (variant: values, thesis 11.2).
 _target_: learch_torch.core.bundle.FunctionalBundle
-l2: 1.0                 # lambda of the functional regulariser (per training element)
+l2: 2.0                 # lambda of the functional regulariser (per training element); values variant: ~50
 variant: combination    # combination | values
 gap_tol: 1.0e-09        # relative primal-dual gap of the dual QP
 max_qp_iterations: 20000
@@ -12,3 +12,4 @@ loss_floor: 0.05
 normalize: path_length
 min_cost: 0.01
 background: 1.0         # values variant: cut-free points added to the fit, per point with a cut
+cuts: auto              # local (risk as evaluated, truncated cells left out) | convex (untruncated functional) | auto

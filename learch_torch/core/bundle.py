@@ -43,6 +43,7 @@ from learch_torch.core.learners import IterationInput, IterationOutput
 from learch_torch.core.regressors import LinearCombination, MLPEnsembleRegressor
 
 VARIANTS = ("combination", "values")
+CUTS = ("auto", "local", "convex")
 
 
 # ---------------------------------------------------------------------------------------------- the dual QP
@@ -222,7 +223,10 @@ class FunctionalBundle:
 
     Args:
         regressor: fits the approximators (impulses for ``combination``, function values for ``values``).
-        l2: lambda of the functional regulariser (per point, rho = 1 / number of training elements).
+        l2: lambda of the functional regulariser (per point, rho = 1 / number of training elements). The first
+            bundle step moves f by about 2 / lambda on the paths' features, so lambda of 1-4 suits ``combination``;
+            ``values`` puts the unrestricted optimum (about 30 / lambda on path cells) into its labels and wants
+            lambda of about 50.
         variant: ``combination`` or ``values``.
         gap_tol: relative primal-dual gap the dual QP is solved to.
         max_qp_iterations: cap on the QP solver's iterations.
@@ -232,10 +236,16 @@ class FunctionalBundle:
             ``example``; the risk uses 1/B_i for ``path_length`` and 1 otherwise).
         min_cost: truncation of the linear link.
         background: ``values`` only: points without any cut on them added to the fit, per point with one.
+        cuts: ``local``: the gradient of the risk as evaluated, with the cells where the link's truncation or the
+            loss-augmentation floor binds left out (the risk does not move with f there); ``convex``: the gradient
+            of the untruncated MMP functional, which is convex in f, so that every cut is a true lower bound of
+            it; ``auto``: ``local`` for ``combination`` (measured better on navigation) and ``convex`` for
+            ``values`` (whose hypothesis is the bundle's optimal values themselves, which a non-convex model
+            drives to the smallest function the flat local cuts allow).
     """
 
     regressor: Any = field(default_factory=MLPEnsembleRegressor)
-    l2: float = 1.0
+    l2: float = 2.0
     variant: str = "combination"
     gap_tol: float = 1e-9
     max_qp_iterations: int = 20000
@@ -244,8 +254,11 @@ class FunctionalBundle:
     normalize: str = "path_length"
     min_cost: float = 0.01
     background: float = 1.0
+    cuts: str = "auto"
 
     def __post_init__(self) -> None:
+        if self.cuts not in CUTS:
+            raise ValueError(f"learner.cuts must be one of {CUTS}, got {self.cuts!r}")
         if self.variant not in VARIANTS:
             raise ValueError(f"learner.variant must be one of {VARIANTS}, got {self.variant!r}")
         if not self.l2 > 0:
@@ -325,18 +338,37 @@ class FunctionalBundle:
     def _scale(self, ex: Example) -> float:
         return 1.0 / ex.demo.total if self.normalize == "path_length" else 1.0
 
+    @property
+    def _local_cuts(self) -> bool:
+        return self.cuts == "local" or (self.cuts == "auto" and self.variant == "combination")
+
     def _cut(self, data: IterationInput, f: torch.Tensor, min_cost: float) -> tuple[float, float]:
-        """Add the cut at f (values of s - s_0 at the points); returns (R[f_t], b_t)."""
+        """Add the cut at f (values of s - s_0 at the points); returns (R[f_t], b_t).
+
+        The risk is ``R = 1/N sum_i (mu_i . c - mu*_i . aug(c)) / B_i`` with ``c = max(s, min_cost)`` and the
+        floored loss augmentation ``aug``. ``local`` cuts count the demonstration's cells where the cost is not
+        truncated and the plan's cells where neither the truncation nor the floor binds; ``convex`` cuts count
+        them all (the gradient of the functional without truncation and floor, Eq. 6.2).
+        """
         idx, val, risks = [], [], []
         n = len(data.examples)
         for i, (ex, plan) in enumerate(zip(data.examples, data.aug_plans, strict=True)):
             off = int(self._offset[self._block_of[i]])
-            costs = data.scores[i].clamp_min(min_cost).cpu().numpy()
+            score = data.scores[i].double().cpu().numpy()
+            costs = np.maximum(score, min_cost)
             scale = self._scale(ex)
             risks.append(scale * (ex.demo.dot(costs) - plan.cost))
             v = plan.visitation
+            if self._local_cuts:
+                live_d = score[ex.demo.indices] > min_cost
+                cp, lp = costs[v.indices], ex.loss[v.indices]
+                live_p = (score[v.indices] > min_cost) & (
+                    (cp <= self.loss_floor) | (cp - lp >= self.loss_floor)
+                )
+            else:
+                live_d, live_p = 1.0, 1.0
             idx += [ex.demo.indices + off, v.indices + off]
-            val += [ex.demo.weights * scale / n, -v.weights * scale / n]
+            val += [ex.demo.weights * live_d * scale / n, -v.weights * live_p * scale / n]
         points, inv = np.unique(np.concatenate(idx), return_inverse=True)
         coef = np.bincount(inv, weights=np.concatenate(val), minlength=len(points))
         keep = coef != 0

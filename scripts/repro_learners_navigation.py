@@ -103,7 +103,7 @@ def main() -> None:
             stages,
             f"{stages} stages x {inner} steps",
         ),
-        "bundle (MLP ensemble)": (FunctionalBundle(regressor=reg, l2=1.0), its, f"{its} its, lambda = 1"),
+        "bundle (MLP ensemble)": (FunctionalBundle(regressor=reg, l2=2.0), its, f"{its} its, lambda = 2"),
         "bundle, function values (11.2)": (
             FunctionalBundle(regressor=reg, l2=50.0, variant="values"),
             its,

@@ -29,10 +29,13 @@ CONF = Path(__file__).resolve().parents[1] / "conf"
 
 
 def time_distance_field(planner: ArmPlanner, repeats: int = 20) -> dict:
-    """Median times (ms) of building the 50^3 field: voxelising plus both transforms, and the transforms alone."""
-    total, edt = [], []
+    """Median times (ms) of building the 50^3 field (voxelising plus both transforms) and of the transforms
+    alone, as wall time and as this process's CPU time (which other load on the machine does not inflate)."""
+    total, cpu, edt = [], [], []
     for _ in range(repeats):
+        c0 = time.process_time()
         field = SignedDistanceField.from_scene(planner.scene, planner.grid)
+        cpu.append((time.process_time() - c0) * 1e3)
         total.append(field.build_seconds * 1e3)
         occ = occupancy_grid(planner.scene, planner.grid)
         t0 = time.perf_counter()
@@ -42,6 +45,7 @@ def time_distance_field(planner: ArmPlanner, repeats: int = 20) -> dict:
         "resolution": planner.grid.resolution,
         "voxel_m": planner.grid.voxel,
         "build_ms_median": statistics.median(total),
+        "build_cpu_ms_median": statistics.median(cpu),
         "edt_ms_median": statistics.median(edt),
     }
 
@@ -101,6 +105,7 @@ def main() -> None:
             "problems": B,
             "iterations": args.iterations,
             "seconds_batch": result.seconds,
+            "cpu_seconds_batch": result.cpu_seconds,
             "ms_per_problem": 1e3 * result.seconds / B,
             "median_first_free_iteration": statistics.median(solved_ff) if solved_ff else None,
             "mean_objective_solved": float(result.objective[ok].mean()) if bool(ok.any()) else None,
@@ -143,17 +148,21 @@ def main() -> None:
         f"{B} problems, {n} waypoints, {results['dtype']} on {results['device']} ({results['threads']} threads)"
     )
     print(
-        f"distance field {sdf['resolution']}^3: {sdf['build_ms_median']:.1f} ms "
-        f"(transforms alone {sdf['edt_ms_median']:.1f} ms); straight lines collision-free: {int(line_ok.sum())}/{B}"
+        f"distance field {sdf['resolution']}^3: {sdf['build_ms_median']:.1f} ms wall, "
+        f"{sdf['build_cpu_ms_median']:.1f} ms CPU (transforms alone {sdf['edt_ms_median']:.1f} ms wall); "
+        f"straight lines collision-free: {int(line_ok.sum())}/{B}"
     )
-    header = "| method | solved | collision-free | within limits | median 1st free iter | restarts | batch time (s) |"
+    header = (
+        "| method | solved | collision-free | within limits | median 1st free iter | restarts "
+        "| batch wall time (s) | batch CPU time (s) |"
+    )
     print(header)
     print("|" + "---|" * (header.count("|") - 1))
     for method, s in summary.items():
         med = "-" if s["median_first_free_iteration"] is None else f"{s['median_first_free_iteration']:.0f}"
         print(
             f"| {method} | {s['solved']}/{B} | {s['collision_free']} | {s['within_limits']} | {med} | "
-            f"{s['restarts']} | {s['seconds_batch']:.1f} |"
+            f"{s['restarts']} | {s['seconds_batch']:.1f} | {s['cpu_seconds_batch']:.1f} |"
         )
     print(f"results: {args.out}")
 

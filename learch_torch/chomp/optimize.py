@@ -95,6 +95,7 @@ class ChompResult:
         restarts: ``(B,)`` HMC restarts.
         history: ``(iterations + 1, B)`` tensors ``objective``, ``prior``, ``obstacle``, ``clearance``.
         seconds: wall time of the optimisation.
+        cpu_seconds: CPU time this process spent in it (all threads; not inflated by other load).
     """
 
     trajectory: Tensor
@@ -106,6 +107,7 @@ class ChompResult:
     restarts: Tensor
     history: dict[str, Tensor] = field(default_factory=dict)
     seconds: float = 0.0
+    cpu_seconds: float = 0.0
 
 
 def straight_line(start: Tensor, goal: Tensor, waypoints: int) -> Tensor:
@@ -178,7 +180,7 @@ class Chomp(nn.Module):
         lo, hi = obj.robot.limits(start)
         b = obj.prior.linear_term(start, goal)
 
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         xi = self._project(init, lo, hi)
         xi0 = xi.clone()
         u = torch.zeros_like(xi)
@@ -224,7 +226,9 @@ class Chomp(nn.Module):
             else:
                 xi = covariant_step(xi, ev.grad, self.metric, cfg.step, cfg.solver)
             xi = self._project(xi, lo, hi)
-        seconds = time.perf_counter() - t0
+        if xi.is_cuda:
+            torch.cuda.synchronize(xi.device)
+        seconds, cpu_seconds = time.perf_counter() - t0, time.process_time() - c0
 
         use_best = ever_free if cfg.keep_best else torch.zeros_like(ever_free)
         xi_out = torch.where(use_best.view(B, 1, 1), best["xi"], xi)
@@ -235,5 +239,14 @@ class Chomp(nn.Module):
         trajectory = torch.cat([start.unsqueeze(1), xi_out, goal.unsqueeze(1)], dim=1)
         history = {key: torch.stack(v) for key, v in hist.items()}
         return ChompResult(
-            trajectory, objective, prior, obstacle, free_out, first_free, restarts, history, seconds
+            trajectory,
+            objective,
+            prior,
+            obstacle,
+            free_out,
+            first_free,
+            restarts,
+            history,
+            seconds,
+            cpu_seconds,
         )

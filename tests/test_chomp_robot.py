@@ -125,3 +125,14 @@ def test_bad_input(robot):
         ArmRobot.from_urdf(body=[BodySegment("nowhere", (0, 0, 0), (0, 0, 1), 0.1)])
     with pytest.raises(ValueError, match="not found"):
         ArmRobot.from_urdf("/no/such.urdf")
+
+
+def test_body_from_config_mappings():
+    robot = ArmRobot.from_urdf(
+        body=[{"link": "wam/hand", "start": [0, 0, 0], "end": [0, 0, 0.1], "radius": 0.05, "points": 3}]
+    )
+    assert robot.num_points == 3
+    pts = robot.body_points(torch.zeros(7, dtype=torch.float64))
+    np.testing.assert_allclose(pts[:, 2].numpy(), [1.256, 1.306, 1.356], atol=1e-6)
+    with pytest.raises(ValueError, match="lacks"):
+        ArmRobot.from_urdf(body=[{"link": "wam/hand", "start": [0, 0, 0]}])

@@ -12,7 +12,7 @@ link frames are ``(..., F, 4, 4)`` and body points ``(..., P, 3)``, world (base 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +20,7 @@ import pytorch_kinematics as pk
 import torch
 from torch import Tensor, nn
 
-from learch_torch.chomp.body import WAM_BODY, BodySegment, sample_segments
+from learch_torch.chomp.body import WAM_BODY, BodySegment, sample_segments, segments_from_config
 
 __all__ = ["ArmRobot", "default_urdf_path"]
 
@@ -124,20 +124,27 @@ class ArmRobot(nn.Module):
         cls,
         path: str | Path | None = None,
         end_link: str = "wam/hand",
-        body: Sequence[BodySegment] | None = None,
+        body: Sequence[BodySegment | Mapping] | None = None,
     ) -> ArmRobot:
         """Load a serial arm from a URDF with pytorch-kinematics.
 
         Args:
             path: URDF file (default: the shipped WAM, :func:`default_urdf_path`).
             end_link: the chain's last link.
-            body: body segments (default :data:`WAM_BODY`).
+            body: body segments as :class:`BodySegment` or mappings with the same fields, base first
+                (default :data:`WAM_BODY`).
         """
         path = default_urdf_path() if path is None else Path(path)
         if not path.is_file():
             raise ValueError(f"URDF not found: {path}")
         chain = pk.build_serial_chain_from_urdf(path.read_bytes(), end_link)
-        return cls(chain, WAM_BODY if body is None else body, urdf_path=str(path))
+        if body is None:
+            segments = WAM_BODY
+        elif all(isinstance(b, BodySegment) for b in body):
+            segments = tuple(body)
+        else:
+            segments = segments_from_config(body)
+        return cls(chain, segments, urdf_path=str(path))
 
     @property
     def dof(self) -> int:

@@ -11,17 +11,24 @@ extra_compile_args = [] if sys.platform == "win32" else ["-O3", "-std=c99", "-pt
 extra_link_args = [] if sys.platform == "win32" else ["-pthread"]
 
 
+# Repository folders an installed (not editable) package needs, copied into it; a source checkout uses them
+# where they are.
+BUNDLED = {"conf": "conf", "data/urdf": "data/urdf"}
+
+
 class BuildPyWithConfigs(build_py):
-    """Copy the repository's conf/ into the built package as learch_torch/conf, so that an installed (not
-    editable) package finds its Hydra configs; a source checkout uses conf/ itself."""
+    """Copy the Hydra configs (conf/) and the robot models (data/urdf/) into the built package."""
 
     def run(self) -> None:
         super().run()
-        src = Path(__file__).parent / "conf"
-        if src.is_dir() and not self.editable_mode:
-            dst = Path(self.build_lib) / "learch_torch" / "conf"
-            shutil.rmtree(dst, ignore_errors=True)
-            shutil.copytree(src, dst)
+        if self.editable_mode:
+            return
+        for src_rel, dst_rel in BUNDLED.items():
+            src = Path(__file__).parent / src_rel
+            if src.is_dir():
+                dst = Path(self.build_lib) / "learch_torch" / dst_rel
+                shutil.rmtree(dst, ignore_errors=True)
+                shutil.copytree(src, dst)
 
 
 setup(

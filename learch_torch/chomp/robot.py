@@ -31,8 +31,13 @@ def _last(T: Tensor) -> Tensor:
 
 
 def default_urdf_path() -> Path:
-    """Path of the WAM URDF shipped in ``data/urdf/wam.urdf`` of the repository."""
-    return Path(__file__).resolve().parents[2] / "data" / "urdf" / "wam.urdf"
+    """Path of the shipped WAM URDF: ``data/urdf/wam.urdf`` of a source checkout, else the copy installed
+    inside the package (``learch_torch/data/urdf``)."""
+    package = Path(__file__).resolve().parents[1]
+    for candidate in (package.parent / "data" / "urdf" / "wam.urdf", package / "data" / "urdf" / "wam.urdf"):
+        if candidate.is_file():
+            return candidate
+    raise FileNotFoundError("the WAM URDF (data/urdf/wam.urdf) is missing from this installation")
 
 
 def _matrix(transform) -> np.ndarray:

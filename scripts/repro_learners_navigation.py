@@ -61,17 +61,20 @@ def main() -> None:
     p.add_argument("--quick", action="store_true", help="a tiny version (seconds), for tests")
     p.add_argument("--out", default="outputs/repro/learners_navigation")
     p.add_argument("--threads", type=int, default=1, help="torch threads")
+    p.add_argument("--seeds", type=int, default=None, help="worlds for exp vs additive (3; quick: 1)")
     a = p.parse_args()
+    a.seeds = a.seeds or (1 if a.quick else 3)
     set_threads(a.threads)
     out = out_dir(a.out)
     if a.quick:
-        task = navigation(train=2, val=1, test=2, size=32)
+        size = {"train": 2, "val": 1, "test": 2, "size": 32}
         its, lin_its, stages, reg = 2, 6, 2, MLPEnsembleRegressor(members=2, hidden=4, steps=20)
         distill_kw = {"hidden": 16, "steps": 50, "samples": 2000}
     else:
-        task = navigation(train=8, val=4, test=8, size=96)
+        size = {"train": 8, "val": 4, "test": 8, "size": 96}
         its, lin_its, stages, reg = 20, 100, 10, MLPEnsembleRegressor()
         distill_kw = {"hidden": 64, "steps": 1500, "samples": 20000}
+    task = navigation(**size)
     train, val, test = task.examples("train"), task.examples("val"), task.examples("test")
     inner = 10 if not a.quick else 3
     learners = {
@@ -183,6 +186,33 @@ def main() -> None:
         f"\n{len(train)} training demonstrations on {len(train) // 3} maps, {len(test)} held-out demonstrations "
         f"on {len(blocks)} maps of {int(np.sqrt(blocks[0].shape[0]))}^2 cells; torch threads {torch.get_num_threads()}.\n"
     )
+    # Exponentiated vs additive on more worlds (the single split above is small).
+    seed_rows = []
+    for seed in range(1, a.seeds):
+        stask = navigation(**size, seed=seed)
+        s_train, s_val, s_test = stask.examples("train"), stask.examples("val"), stask.examples("test")
+        row = [seed]
+        for name in ("exp_learch (MLP ensemble)", "additive (MLP ensemble, truncated)"):
+            learner = learners[name][0]  # stateless between fits
+            res = Trainer(iterations=its, checkpoint_dir="", progress=False, train_metrics=False).fit(
+                learner, s_train, s_val, hooks=stask
+            )
+            costs = example_costs(s_test, res.model.score, res.model.costs_from_score)
+            row.append(evaluate(s_test, costs, 0.05, stask)[0]["cost_ratio"])
+        seed_rows.append(row)
+    if seed_rows:
+        first = [
+            0,
+            results["exp_learch (MLP ensemble)"]["cost_ratio"],
+            results["additive (MLP ensemble, truncated)"]["cost_ratio"],
+        ]
+        seed_rows = [first, *seed_rows]
+        seed_rows.append(["mean", *np.mean([r[1:] for r in seed_rows], axis=0).tolist()])
+        table += (
+            "\nExponentiated vs additive LEARCH, test cost ratio per data seed (worlds):\n\n"
+            + markdown_table(["data seed", "exp_learch", "additive"], seed_rows)
+        )
+        results["exp_vs_additive_seeds"] = seed_rows
     save(
         out,
         "Every learner on the same held-out navigation maps",

@@ -8,7 +8,7 @@ length, and the held-out MMP objective). The x axis counts linear-MMP subgradien
 compared at equal optimisation effort (one MmpBoost stage = ``inner_iterations`` steps). The thesis also reports
 MmpBoost beating linear MMP given hand-engineered features; the same comparison runs on the task's full features.
 
-    python scripts/repro_mmpboost.py [--quick] [--expert road|stealthy] [--out DIR]
+    python scripts/repro_mmpboost.py [--quick] [--seeds 3] [--expert road|stealthy] [--out DIR]
 """
 
 from __future__ import annotations
@@ -132,20 +132,50 @@ def main() -> None:
     p.add_argument("--out", default="outputs/repro/mmpboost")
     p.add_argument("--expert", default="road", choices=("road", "stealthy"))
     p.add_argument("--threads", type=int, default=1, help="torch threads")
+    p.add_argument("--seeds", type=int, default=None, help="data seeds (worlds) to repeat on (3; quick: 1)")
     a = p.parse_args()
     set_threads(a.threads)
     out = out_dir(a.out)
     if a.quick:
         size, stages, inner = {"train": 2, "val": 1, "test": 2, "size": 32}, 3, 3
+        a.seeds = a.seeds or 1
     else:
         size, stages, inner = {"train": 8, "val": 4, "test": 8, "size": 96}, 15, 10
+        a.seeds = a.seeds or 3
     settings = {"grayscale + 5 blurs + constant (Fig. 6.8)": True, "full features": False}
-    all_results, text, selected = {}, "", {}
+    all_results, text, selected, seeds = {}, "", {}, list(range(a.seeds))
     for title, gray in settings.items():
-        task = navigation(**size, grayscale=gray, expert=a.expert)
-        results, table, models, test = experiment(task, stages, inner, with_mlp=gray)
-        all_results[title], selected[title] = results, (models, test)
-        text += f"## {title}\n\n{table}\n"
+        per_seed = {}
+        for seed in seeds:
+            task = navigation(**size, grayscale=gray, expert=a.expert, seed=seed)
+            results, table, models, test = experiment(task, stages, inner, with_mlp=gray)
+            per_seed[seed] = results
+            if seed == seeds[0]:
+                all_results[title], selected[title] = results, (models, test)
+                text += f"## {title}\n\nData seed {seed}:\n\n{table}\n"
+        if len(seeds) > 1:
+            rows = []
+            for name in per_seed[seeds[0]]:
+                tr = [per_seed[s][name]["train_objective"][-1] for s in seeds]
+                va = [per_seed[s][name]["val_objective"][-1] for s in seeds]
+                te = [per_seed[s][name]["test"]["cost_ratio"] for s in seeds]
+                rows.append([name, float(np.mean(tr)), float(np.mean(va)), float(np.mean(te)), *te])
+            text += f"Over data seeds {seeds} (means, then the test cost ratio per seed):\n\n"
+            text += markdown_table(
+                [
+                    "learner",
+                    "train objective",
+                    "val objective",
+                    "test cost ratio",
+                    *[f"seed {s}" for s in seeds],
+                ],
+                rows,
+            )
+            text += "\n"
+            all_results[title + " (seeds)"] = {
+                "seeds": seeds,
+                "per_seed": {s: {k: v["test"] for k, v in per_seed[s].items()} for s in seeds},
+            }
     text += (
         f"Expert: {a.expert}. Linear MMP ran {stages * inner} subgradient steps; each MmpBoost stage ran {inner} "
         "(r/sqrt(t), r = 0.3, restarted per stage; lambda = 1e-3; Algorithm 10's projection).\n"
@@ -153,8 +183,8 @@ def main() -> None:
     save(out, "MmpBoost vs linear MMP (Fig. 6.8)", all_results, text, " ".join(["python", *sys.argv]))
 
     fig, ax = plt.subplots(len(settings), 3, figsize=(16, 4.5 * len(settings)), squeeze=False)
-    for row, (title, results) in enumerate(all_results.items()):
-        for name, r in results.items():
+    for row, title in enumerate(settings):
+        for name, r in all_results[title].items():
             ax[row, 0].plot(r["steps"][1:], r["train_objective"][1:], label=name)
             ax[row, 1].plot(r["steps"], r["val_plan_loss"], label=name)
             ax[row, 2].plot(r["steps"], r["val_objective"], label=name)

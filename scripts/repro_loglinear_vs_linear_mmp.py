@@ -51,7 +51,11 @@ def experiment(task, its_log, its_lin, grid_log, grid):
         for v in values:
             with Timer() as t:
                 res = Trainer(
-                    iterations=iterations, checkpoint_dir="", progress=False, train_metrics=False
+                    iterations=iterations,
+                    eval_every=max(1, iterations // 60),  # validation on about 60 iterations of each run
+                    checkpoint_dir="",
+                    progress=False,
+                    train_metrics=False,
                 ).fit(make(v), train, val, hooks=task)
             score = res.history[-1]["val/cost_ratio"]
             grid_rows.append([name, v, res.history[-1]["train/objective"], score])
@@ -91,7 +95,8 @@ def experiment(task, its_log, its_lin, grid_log, grid):
             "setting": setting,
             "seconds": seconds,
             "objective": obj,
-            "val_cost_ratio": [h["val/cost_ratio"] for h in res.history],
+            "val_iterations": [h["iteration"] for h in res.history if "val/cost_ratio" in h],
+            "val_cost_ratio": [h["val/cost_ratio"] for h in res.history if "val/cost_ratio" in h],
             "test": metrics,
             "dynamic_range": dynamic_range(costs),
         }
@@ -194,7 +199,7 @@ def main() -> None:
     for row, (title, results) in enumerate(all_results.items()):
         for name, r in results["runs"].items():
             ax[row, 0].plot(np.arange(1, len(r["objective"]) + 1), r["objective"], label=name)
-            ax[row, 1].plot(np.arange(len(r["val_cost_ratio"])), r["val_cost_ratio"], label=name)
+            ax[row, 1].plot(r["val_iterations"], r["val_cost_ratio"], label=name)
         ax[row, 0].axhline(results["runs"][LINEAR]["objective"][-1], ls="--", c="gray", lw=0.8)
         ax[row, 0].set(xscale="log", xlabel="iteration", ylabel="train objective (Eq. 6.1)", title=title)
         ax[row, 1].set(xscale="symlog", xlabel="iteration", ylabel="validation cost ratio", title=title)

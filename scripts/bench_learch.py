@@ -59,9 +59,10 @@ def main() -> None:
             f"{t:>9} {r['time/cost_eval']:10.3f} {r['time/planning']:9.3f} {r['time/fitting']:8.3f} {total:7.3f}"
         )
     tot = {t: sum(rows[t][k] for k in PHASES) for t in rows}
+    later = sorted(tot[t] for t in tot if t >= 2)
     print(
-        f"\niteration {a.iterations} / iteration 2: {tot[a.iterations] / tot[2]:.2f}x "
-        f"(goal <= 1.2x); mean over iterations 2..{a.iterations}: {sum(tot[t] for t in tot if t >= 2) / (len(tot) - 1):.3f} s"
+        f"\niteration {a.iterations} / iteration 2: {tot[a.iterations] / tot[2]:.2f}x (goal <= 1.2x); "
+        f"iterations 2..{a.iterations}: median {later[len(later) // 2]:.3f} s, max {later[-1]:.3f} s"
     )
     t1 = time.perf_counter()
     for block in {id(ex.features): ex.features for ex in train}.values():

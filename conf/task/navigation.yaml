@@ -4,9 +4,9 @@ _target_: learch_torch.tasks.navigation.NavigationTask
 data:
   root: null
   generated:
-    num_train: 16
+    num_train: 32
     num_val: 4
-    num_test: 8
+    num_test: 16
     size: 128
     paths_per_map: 3
     expert: road        # road | stealthy

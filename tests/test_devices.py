@@ -2,8 +2,8 @@
 
 import pytest
 import torch
-
 from helpers import two_terrain_examples
+
 from learch_torch.core import CostFunction, ExponentiatedLearch, MLPEnsembleRegressor, StepSize, Trainer
 
 DEVICES = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])

@@ -11,13 +11,7 @@ from learch_torch.core.impulses import ImpulseSet
 from learch_torch.core.regressors import LinearCombination, LinearRegressor
 from learch_torch.tasks.navigation import NavigationTask
 
-
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def test_linear_regressor_is_weighted_least_squares():

@@ -5,7 +5,6 @@ import itertools
 
 import numpy as np
 import pytest
-import torch
 from helpers import two_terrain_examples
 from learner_problems import nonlinear_terrain_examples
 from scipy.optimize import minimize
@@ -21,13 +20,7 @@ from learch_torch.core.bundle import (
 from learch_torch.core.regressors import LinearCombination, TreeRegressor
 from learch_torch.tasks.navigation import NavigationTask
 
-
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _brute_force(c, b, lam):

@@ -9,13 +9,7 @@ from learch_torch.core.distill import distill, parameter_count
 from learch_torch.core.evaluation import evaluate, example_costs
 from learch_torch.tasks.navigation import NavigationTask
 
-
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def test_distilled_network_reproduces_the_ensembles_log_cost():

@@ -13,13 +13,7 @@ from learch_torch.core.linear_mmp import LinearDesign, LinearMMP, SubgradientSte
 from learch_torch.planning import astar
 from learch_torch.tasks.navigation import NavigationTask
 
-
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _design(examples, positivity="augmented"):

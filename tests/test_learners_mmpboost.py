@@ -20,13 +20,7 @@ from learch_torch.core.regressors import (
 )
 from learch_torch.tasks.navigation import NavigationTask
 
-
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def test_regression_tree_module_equals_scikit_learn():

@@ -19,7 +19,6 @@ planner sees are positive without flooring, and the objective the method descend
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -32,47 +31,11 @@ from learch_torch.core.example import Example
 from learch_torch.core.learners import IterationInput, IterationOutput
 from learch_torch.core.objective import loss_augment
 from learch_torch.core.regressors import LinearCombination
+from learch_torch.core.step_sizes import SubgradientStep
 from learch_torch.planning.elements import ElementPlan, plan_many
 
-SUBGRADIENT_SCHEDULES = ("constant", "sqrt", "linear", "inverse_lambda")
 POSITIVITY = ("augmented", "cost", "none")
 MODES = ("batch", "incremental")
-
-
-@dataclass(frozen=True)
-class SubgradientStep:
-    """Step sizes of the subgradient method (chapter 3): ``constant`` alpha0, ``sqrt`` r/sqrt(t) with r = alpha0
-    (Theorem 3.2.1), ``linear`` alpha0/t, ``inverse_lambda`` 1/(lambda t) for lambda-strongly convex objectives
-    (Theorem 3.2.2; alpha0 is ignored).
-
-    Args:
-        schedule: one of :data:`SUBGRADIENT_SCHEDULES`.
-        alpha0: alpha0, or r for ``sqrt``.
-    """
-
-    schedule: str = "sqrt"
-    alpha0: float = 0.1
-
-    def __post_init__(self) -> None:
-        if self.schedule not in SUBGRADIENT_SCHEDULES:
-            raise ValueError(
-                f"step_size.schedule must be one of {SUBGRADIENT_SCHEDULES}, got {self.schedule!r}"
-            )
-        if not (isinstance(self.alpha0, (int, float)) and self.alpha0 > 0):
-            raise ValueError(f"step_size.alpha0 must be > 0, got {self.alpha0!r}")
-
-    def __call__(self, t: int, l2: float = 0.0) -> float:
-        if t < 1:
-            raise ValueError(f"steps count from 1, got {t}")
-        if self.schedule == "constant":
-            return float(self.alpha0)
-        if self.schedule == "sqrt":
-            return self.alpha0 / math.sqrt(t)
-        if self.schedule == "linear":
-            return self.alpha0 / t
-        if not l2 > 0:
-            raise ValueError("step_size.schedule=inverse_lambda (1/(lambda t)) needs l2 = lambda > 0")
-        return 1.0 / (l2 * t)
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,7 @@ grayscale features, an extra held-out metric, output folders, tables and timing.
 from __future__ import annotations
 
 import json
+import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -138,11 +139,25 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def save(out: Path, name: str, results: dict[str, Any], table: str, command: str) -> None:
+def save(out: Path, name: str, results: dict[str, Any], table: str) -> None:
+    """Write results.json and table.md (headed by the command line that produced them) into ``out``."""
+    command = " ".join(["python", *sys.argv])
     (out / "results.json").write_text(json.dumps(results, indent=1, default=float))
     (out / "table.md").write_text(f"# {name}\n\n`{command}`\n\n{table}")
     print(table)
     print(f"wrote {out / 'table.md'}, {out / 'results.json'} and the plot in {out}")
+
+
+def draw_costmap(ax: Any, model: Any, example: Example, title: str) -> None:
+    """Show ``model``'s cost map of a held-out ``example`` on a matplotlib axis: expert path red, learned green."""
+    from learch_torch.tasks.navigation.render import overlay
+
+    costs = model.costs(example.features).numpy()
+    plan = plan_many([example.planner], [costs])[0]
+    shape = example.info["shape"]
+    ax.imshow(overlay(example.info["image"], costs.reshape(shape), example.info["path"], None, plan.path))
+    ax.set_title(title, fontsize=8)
+    ax.axis("off")
 
 
 def warm_up(train: Sequence[Example], val: Sequence[Example], task: Any) -> None:

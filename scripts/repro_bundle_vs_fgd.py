@@ -22,7 +22,6 @@ iterations").
 from __future__ import annotations
 
 import argparse
-import sys
 
 import matplotlib
 
@@ -160,7 +159,6 @@ def main() -> None:
         "Functional bundle vs fixed-step functional gradient (4.3.4, Table 4.1)",
         results,
         table,
-        " ".join(["python", *sys.argv]),
     )
 
     show = pairs[:4]

@@ -17,7 +17,6 @@ steps along -b, Algorithm 8 along -(K + gamma I)^{-1} b (the RLS projection of t
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 
 import matplotlib
@@ -157,7 +156,6 @@ def main() -> None:
         "Projected Euclidean vs RKHS functional gradient (4.1.4)",
         results,
         table,
-        " ".join(["python", *sys.argv]),
     )
 
     main_sigma = 7.5

@@ -11,7 +11,6 @@ row compresses the exponentiated model into one network (thesis 11.2).
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 
 import matplotlib
@@ -208,7 +207,6 @@ def main() -> None:
         "Every learner on the same held-out navigation maps",
         results,
         table,
-        " ".join(["python", *sys.argv]),
     )
 
     fig, ax = plt.subplots(1, 2, figsize=(13, 4.5))

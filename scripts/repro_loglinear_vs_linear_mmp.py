@@ -15,23 +15,30 @@ small grid and the run with the best final validation cost ratio is reported (al
 from __future__ import annotations
 
 import argparse
-import sys
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from _repro import Timer, dynamic_range, markdown_table, navigation, out_dir, save, set_threads, warm_up  # noqa: E402
+from _repro import (  # noqa: E402
+    Timer,
+    draw_costmap,
+    dynamic_range,
+    markdown_table,
+    navigation,
+    out_dir,
+    save,
+    set_threads,
+    warm_up,
+)
 
 from learch_torch.core import AdditiveLearch, StepSize, Trainer  # noqa: E402
 from learch_torch.core.evaluation import evaluate, example_costs  # noqa: E402
 from learch_torch.core.linear_mmp import LinearMMP, SubgradientStep  # noqa: E402
 from learch_torch.core.loglinear import LogLinearLearch  # noqa: E402
 from learch_torch.core.regressors import LinearRegressor  # noqa: E402
-from learch_torch.planning import plan_many  # noqa: E402
 from learch_torch.tasks.navigation.metrics import path_match  # noqa: E402
-from learch_torch.tasks.navigation.render import overlay  # noqa: E402
 
 LOGLIN, LINEAR, BOOST = (
     "log-linear LEARCH",
@@ -192,7 +199,6 @@ def main() -> None:
         "Log-linear LEARCH vs linear MMP (Fig. 6.1, 6.2)",
         all_results,
         text,
-        " ".join(["python", *sys.argv]),
     )
 
     fig, ax = plt.subplots(2, 2, figsize=(12, 8))
@@ -211,13 +217,12 @@ def main() -> None:
     for row, (title, (runs, test)) in enumerate(selected.items()):
         ex = test[0]
         for k, name in enumerate((LOGLIN, LINEAR, BOOST)):
-            cst = runs[name][0].model.costs(ex.features).numpy()
-            plan = plan_many([ex.planner], [cst])[0]
-            ax[row, k].imshow(
-                overlay(ex.info["image"], cst.reshape(ex.info["shape"]), ex.info["path"], None, plan.path)
+            draw_costmap(
+                ax[row, k],
+                runs[name][0].model,
+                ex,
+                f"{title}: {name}\n(held-out map; red: expert, green: learned)",
             )
-            ax[row, k].set_title(f"{title}: {name}\n(held-out map; red: expert, green: learned)", fontsize=8)
-            ax[row, k].axis("off")
     fig.tight_layout()
     fig.savefig(out / "costmaps.png", dpi=90)
 

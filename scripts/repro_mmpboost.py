@@ -14,7 +14,6 @@ MmpBoost beating linear MMP given hand-engineered features; the same comparison 
 from __future__ import annotations
 
 import argparse
-import sys
 
 import matplotlib
 
@@ -23,6 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from _repro import (  # noqa: E402
     Timer,
+    draw_costmap,
     dynamic_range,
     markdown_table,
     navigation,
@@ -37,8 +37,6 @@ from learch_torch.core.evaluation import evaluate, example_costs  # noqa: E402
 from learch_torch.core.linear_mmp import LinearMMP, SubgradientStep  # noqa: E402
 from learch_torch.core.mmpboost import MmpBoost  # noqa: E402
 from learch_torch.core.regressors import TreeRegressor  # noqa: E402
-from learch_torch.planning import plan_many  # noqa: E402
-from learch_torch.tasks.navigation.render import overlay  # noqa: E402
 
 HEADER = [
     "learner",
@@ -180,7 +178,7 @@ def main() -> None:
         f"Expert: {a.expert}. Linear MMP ran {stages * inner} subgradient steps; each MmpBoost stage ran {inner} "
         "(r/sqrt(t), r = 0.3, restarted per stage; lambda = 1e-3; Algorithm 10's projection).\n"
     )
-    save(out, "MmpBoost vs linear MMP (Fig. 6.8)", all_results, text, " ".join(["python", *sys.argv]))
+    save(out, "MmpBoost vs linear MMP (Fig. 6.8)", all_results, text)
 
     fig, ax = plt.subplots(len(settings), 3, figsize=(16, 4.5 * len(settings)), squeeze=False)
     for row, title in enumerate(settings):
@@ -203,13 +201,7 @@ def main() -> None:
     for row, (title, (models, test)) in enumerate(selected.items()):
         ex = test[0]
         for k, name in enumerate(("linear MMP", "MmpBoost (trees, 10 leaves)")):
-            cst = models[name].costs(ex.features).numpy()
-            plan = plan_many([ex.planner], [cst])[0]
-            ax[row, k].imshow(
-                overlay(ex.info["image"], cst.reshape(ex.info["shape"]), ex.info["path"], None, plan.path)
-            )
-            ax[row, k].set_title(f"{title}: {name} (red: expert, green: learned)", fontsize=8)
-            ax[row, k].axis("off")
+            draw_costmap(ax[row, k], models[name], ex, f"{title}: {name} (red: expert, green: learned)")
     fig.tight_layout()
     fig.savefig(out / "costmaps.png", dpi=90)
 

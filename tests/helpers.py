@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import torch
 
@@ -42,3 +47,27 @@ def two_terrain_examples(n: int = 4, size: int = 16, seed: int = 0) -> tuple[lis
             )
         )
     return out, truth
+
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run_script(
+    script: str, *args: str, check: bool = True, threads: int | None = None
+) -> subprocess.CompletedProcess:
+    """Run ``scripts/SCRIPT`` as a user would; fail with its output unless it succeeds (when ``check``).
+
+    ``threads`` caps OpenMP threads in the child (small fits are faster on one thread).
+    """
+    env = dict(os.environ) if threads is None else {**os.environ, "OMP_NUM_THREADS": str(threads)}
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / script), *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=300,
+        env=env,
+    )
+    if check and proc.returncode != 0:
+        raise AssertionError(f"{script} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
+    return proc

@@ -1,29 +1,16 @@
 """train -> predict -> evaluate through the real command line, on a tiny data set in the folder format."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
+from helpers import ROOT, run_script
 
 from learch_torch.io.navigation_folder import read_split, write_split
 from learch_torch.tasks.navigation import GeneratedData, generate_split
 
-ROOT = Path(__file__).resolve().parents[1]
-
 
 def run(script, *args, check=True):
-    proc = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / script), *args],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=300,
-    )
-    if check and proc.returncode != 0:
-        raise AssertionError(f"{script} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
-    return proc
+    return run_script(script, *args, check=check)
 
 
 @pytest.fixture(scope="module")

@@ -2,12 +2,9 @@
 the real command line (one Hydra multirun process trains all learners; a second resumes them all)."""
 
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
+from helpers import ROOT, run_script
 from hydra import compose, initialize_config_dir
 
 from learch_torch.apps.predict import predict
@@ -15,22 +12,11 @@ from learch_torch.io.checkpoint import load_checkpoint
 from learch_torch.io.navigation_folder import write_split
 from learch_torch.tasks.navigation import GeneratedData, generate_split
 
-ROOT = Path(__file__).resolve().parents[1]
 LEARNERS = ("exp_learch", "additive", "loglinear", "linear_mmp", "mmpboost", "bundle")
 
 
 def run(script, *args):
-    proc = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / script), *args],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=300,
-        env={**os.environ, "OMP_NUM_THREADS": "1"},
-    )
-    if proc.returncode != 0:
-        raise AssertionError(f"{script} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
-    return proc
+    return run_script(script, *args, threads=1)
 
 
 @pytest.mark.slow

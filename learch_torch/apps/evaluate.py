@@ -34,6 +34,12 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
 
 
 def _drop_nulls(d: Any) -> Any:
-    if isinstance(d, dict):
-        return {k: _drop_nulls(v) for k, v in d.items() if v is not None and _drop_nulls(v) != {}}
-    return d
+    """Nested dict without None values and without the dicts that become empty."""
+    if not isinstance(d, dict):
+        return d
+    out = {}
+    for k, v in d.items():
+        v = _drop_nulls(v)
+        if v is not None and v != {}:
+            out[k] = v
+    return out

@@ -416,12 +416,12 @@ class FunctionalBundle:
     def _combination(
         self, model: CostFunction, data: IterationInput, b: np.ndarray, lam: float, rho: float
     ) -> tuple[Term, dict[str, float]]:
-        feats = [model.standardizer(ex.features.float()) for ex in data.examples]
         imp = build_impulses(
-            feats,
+            [ex.features for ex in data.examples],
             [ex.demo for ex in data.examples],
             [p.visitation for p in data.aug_plans],
             normalize=self.normalize,
+            transform=model.standardizer,
         )
         stats: dict[str, float] = {"impulses": float(len(imp))}
         if len(imp) > 0:

@@ -6,7 +6,7 @@ weighted least squares to targets sign(g) with weights |g| (the least-squares pr
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,6 +94,7 @@ def build_impulses(
     normalize: str = "none",
     scores: Sequence[np.ndarray] | None = None,
     l2: float = 0.0,
+    transform: Callable[[torch.Tensor], torch.Tensor] | None = None,
 ) -> ImpulseSet:
     """Collect the impulses of all examples into one :class:`ImpulseSet` (Eq. 6.2, summed over examples).
 
@@ -104,6 +105,8 @@ def build_impulses(
         normalize: see :func:`example_impulses`.
         scores: per example (M_i,) current function values, for ``l2``.
         l2: L2 functional regularisation constant.
+        transform: a row-wise map (e.g. the model's standardisation) applied to the float32 features of the
+            impulse rows only, so whole feature blocks are never transformed.
     """
     feats, coefs, ex_ids, elems = [], [], [], []
     for i, (f, demo, plan) in enumerate(zip(features, demos, plans, strict=True)):
@@ -117,6 +120,8 @@ def build_impulses(
     device = features[0].device if len(features) else torch.device("cpu")
     g = np.concatenate(coefs) if coefs else np.zeros(0)
     x = torch.cat(feats) if feats else torch.zeros(0, 0, device=device)
+    if transform is not None and feats:
+        x = transform(x.float())
     gt = torch.as_tensor(g, dtype=x.dtype, device=device)
     return ImpulseSet(
         features=x,

@@ -93,19 +93,19 @@ class FunctionalGradientLearch:
         return CostFunction(standardizer, link=self.link, min_cost=self.min_cost)
 
     def update(self, model: CostFunction, data: IterationInput) -> IterationOutput:
-        feats = [model.standardizer(ex.features.float()) for ex in data.examples]
         scores = [s.cpu().numpy() for s in data.scores] if self.l2 > 0 else None
         imp = build_impulses(
-            feats,
+            [ex.features for ex in data.examples],
             [ex.demo for ex in data.examples],
             [p.visitation for p in data.aug_plans],
             normalize=self.normalize,
             scores=scores,
             l2=self.l2,
+            transform=model.standardizer,
         )
         alpha = self.step_size(data.t)
         if len(imp) == 0:  # every demonstration already optimal with margin: nothing to correct
-            fn = _zero_like_regressor(feats[0].shape[1], self.regressor)
+            fn = _zero_like_regressor(data.examples[0].features.shape[1], self.regressor)
             return IterationOutput(Term(fn, 0.0), {"fit/loss": 0.0, "step_size": alpha, "impulses": 0.0}, imp)
         fn, fit_loss = self.regressor.fit(imp, data.generator)
         stats: dict[str, Any] = {"fit/loss": fit_loss, "step_size": alpha, "impulses": float(len(imp))}

@@ -107,12 +107,12 @@ class MmpBoost:
         w = total / n if self.inner_average else w
         # Lines 7-13: impulses under the stage's weights, a regressor on the base features, a new feature.
         plans = design.aug_plans(w)
-        base = [model.standardizer(ex.features.float()) for ex in data.examples]
         imp = build_impulses(
-            base,
+            [ex.features for ex in data.examples],
             [ex.demo for ex in data.examples],
             [p.visitation for p in plans],
             normalize=self.normalize,
+            transform=model.standardizer,
         )
         stats = {"mmp/risk": risk, "mmp/projection_steps": float(proj), "impulses": float(len(imp))}
         if len(imp) == 0:  # the demonstrations are optimal with margin: nothing left to learn

@@ -1,0 +1,439 @@
+"""The grasp-prediction task (thesis 6.5.2): objects and approach directions in, a Barrett-hand preshape out.
+
+Each example is one object with one approach direction: its M = 2,496 elements are the cells of the preshape
+grid, its features the PCA-projected ray features of each cell's resulting grasp configuration, its planner the
+argmin over cells, its demonstration the demonstrated cell and its loss field the permutation fingertip loss of
+Eq. 6.3 between every cell's configuration and the demonstrated one.
+
+The PCA (15 directions) is fitted on the training split's raw ray features. It is task state that prediction on
+new objects needs: :meth:`GraspTask.state_dict` / :meth:`GraspTask.load_state_dict` hold it (and the ``pca``
+config entry accepts the same record), and without either the task refits it from its training split, a
+deterministic function of the task config (exact, but it regenerates or rereads that split).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from learch_torch.core.example import Example, ExampleSet
+from learch_torch.planning.elements import ArgminPlanner, ElementPlan, Visitation
+from learch_torch.tasks.grasp.controller import GraspSet, PreshapeGrid, simulate_grasps
+from learch_torch.tasks.grasp.features import PCAProjection, RaySet, ray_features, ray_set
+from learch_torch.tasks.grasp.folder import SPLITS, Demonstration, GraspFolder, GraspRecord, check_grasp
+from learch_torch.tasks.grasp.hand import BarrettHand
+from learch_torch.tasks.grasp.loss import fingertip_loss
+from learch_torch.tasks.grasp.objects import KINDS, GraspObject, ObjectField, generate_object, load_mesh
+from learch_torch.tasks.grasp.quality import cell_epsilon, expert_choice
+from learch_torch.tasks.grasp.render import GREEN, RED, grasp_views, stack_rows
+
+__all__ = ["GeneratedData", "GraspTask", "random_approach"]
+
+GROUPS = ("palm", "f1", "f2", "f3")
+
+
+@dataclass(frozen=True)
+class GeneratedData:
+    """The default benchmark: generated objects, each with demonstrations from several approach directions.
+
+    Args:
+        num_train, num_val, num_test: objects per split (kinds cycle through :data:`KINDS`).
+        approaches_per_object: approach directions (examples) per object.
+        seed: the generator seed (each split uses its own stream).
+    """
+
+    num_train: int = 12
+    num_val: int = 3
+    num_test: int = 6
+    approaches_per_object: int = 2
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"task.data.generated.{f.name} must be a non-negative integer, got {v!r}")
+        if self.approaches_per_object < 1:
+            raise ValueError("task.data.generated.approaches_per_object must be at least 1")
+
+    def count(self, split: str) -> int:
+        return {"train": self.num_train, "val": self.num_val, "test": self.num_test}[split]
+
+
+def random_approach(rng: np.random.Generator) -> np.ndarray:
+    """A unit approach direction, uniform on the sphere."""
+    v = rng.normal(size=3)
+    return v / np.linalg.norm(v)
+
+
+@dataclass
+class _Simulation:
+    field: ObjectField
+    grasps: GraspSet
+    raw: torch.Tensor  # (C, R) raw ray features
+
+
+class GraspTask:
+    """Grasp prediction with a Barrett BH8-280 (thesis 6.5.2, issue 11).
+
+    Args:
+        data: ``root`` (a folder in the format of :mod:`learch_torch.tasks.grasp.folder`; null: generate) and
+            ``generated`` (:class:`GeneratedData` fields).
+        preshapes: :class:`~learch_torch.tasks.grasp.controller.PreshapeGrid` fields (24 x 13 x 8 = 2,496).
+        closing_steps: proximal angles of the controller's closing table.
+        contact_tolerance: clearance below which a link touches (m).
+        voxel, margin: the objects' signed distance grids (m).
+        rays: :func:`~learch_torch.tasks.grasp.features.ray_set` arguments.
+        ray_scale, max_range: the ray response ``exp(-distance / ray_scale)`` and the ray length (m).
+        pca_dim: PCA directions (15).
+        pca: a fitted PCA as ``{"mean", "components"}`` (what :meth:`state_dict` returns), or null.
+        loss_scale: multiplier of the Eq. 6.3 loss in metres (the margin in cost units; costs start at 1).
+        friction: friction coefficient of the quality measure.
+        expert: :func:`~learch_torch.tasks.grasp.quality.expert_choice` weights (``palm_weight``,
+            ``centre_weight``, ``candidates``).
+        device: torch device of the fields, the controller and the features.
+    """
+
+    name = "grasp"
+    query_keys = ("object", "approach")
+    headline_metrics = ("fingertip_loss_cm", "force_closure")
+
+    def __init__(
+        self,
+        data: dict[str, Any] | None = None,
+        preshapes: dict[str, Any] | None = None,
+        closing_steps: int = 97,
+        contact_tolerance: float = 0.004,
+        voxel: float = 0.004,
+        margin: float = 0.04,
+        rays: dict[str, Any] | None = None,
+        ray_scale: float = 0.02,
+        max_range: float = 0.15,
+        pca_dim: int = 15,
+        pca: dict[str, Any] | None = None,
+        loss_scale: float = 10.0,
+        friction: float = 0.5,
+        expert: dict[str, Any] | None = None,
+        device: str = "cpu",
+    ) -> None:
+        data = dict(data or {})
+        unknown = set(data) - {"root", "generated"}
+        if unknown:
+            raise ValueError(f"task.data has unknown keys {sorted(unknown)}; expected root and generated")
+        self.root = data.get("root")
+        gen = dict(data.get("generated") or {})
+        known = {f.name for f in fields(GeneratedData)}
+        if set(gen) - known:
+            raise ValueError(
+                f"task.data.generated has unknown keys {sorted(set(gen) - known)}; known: {sorted(known)}"
+            )
+        self.generated = GeneratedData(**gen)
+        pk = {f.name for f in fields(PreshapeGrid)}
+        if set(preshapes or {}) - pk:
+            raise ValueError(
+                f"task.preshapes has unknown keys {sorted(set(preshapes) - pk)}; known: {sorted(pk)}"
+            )
+        self.grid = PreshapeGrid(**dict(preshapes or {}))
+        for key, v in (
+            ("loss_scale", loss_scale),
+            ("ray_scale", ray_scale),
+            ("voxel", voxel),
+            ("max_range", max_range),
+        ):
+            if not (isinstance(v, (int, float)) and v > 0):
+                raise ValueError(f"task.{key} must be > 0, got {v!r}")
+        self.closing_steps = int(closing_steps)
+        self.contact_tolerance = float(contact_tolerance)
+        self.voxel, self.margin = float(voxel), float(margin)
+        self.rays: RaySet = ray_set(**dict(rays or {}))
+        self.ray_scale, self.max_range = float(ray_scale), float(max_range)
+        self.pca_dim = int(pca_dim)
+        self.loss_scale = float(loss_scale)
+        self.friction = float(friction)
+        self.expert = dict(expert or {})
+        self.device = torch.device(device)
+        self.hand = BarrettHand().to(self.device)
+        self._pca = PCAProjection.from_state_dict(pca) if pca else None
+        self._records: dict[str, list[GraspRecord]] = {}
+        self._sims: dict[tuple[str, str, int], _Simulation] = {}
+        self._fields: dict[tuple[str, str], ObjectField] = {}
+
+    # ------------------------------------------------------------------ protocol properties
+    @property
+    def data_format(self) -> GraspFolder:
+        return GraspFolder()
+
+    @property
+    def num_cells(self) -> int:
+        return self.grid.size
+
+    # ------------------------------------------------------------------ state (the PCA)
+    def state_dict(self) -> dict[str, Any]:
+        """``{"pca": {"mean", "components"}}`` once fitted (JSON-able), else ``{}``."""
+        return {} if self._pca is None else {"pca": self._pca.state_dict()}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        if state.get("pca"):
+            self._pca = PCAProjection.from_state_dict(state["pca"])
+
+    def projection(self) -> PCAProjection:
+        """The PCA, fitted on the training split's raw features if not given."""
+        if self._pca is None:
+            raw = [
+                self._simulation("train", rec, j).raw
+                for rec in self.records("train")
+                for j in range(len(rec.grasps))
+            ]
+            if not raw:
+                raise ValueError(
+                    "the grasp task needs training examples to fit its PCA (task.data: train/ split)"
+                )
+            self._pca = PCAProjection.fit(torch.cat(raw), self.pca_dim)
+        return self._pca
+
+    # ------------------------------------------------------------------ simulation
+    def field(self, obj: GraspObject) -> ObjectField:
+        return ObjectField(obj, self.voxel, self.margin, device=self.device)
+
+    def simulate(self, field: ObjectField, approach: np.ndarray) -> tuple[GraspSet, torch.Tensor]:
+        """Every cell's configuration and raw ray features for one object field and approach."""
+        with torch.no_grad():
+            gs = simulate_grasps(
+                self.hand, field, approach, self.grid, self.closing_steps, self.contact_tolerance
+            )
+            raw = ray_features(self.hand, field, gs, self.rays, self.ray_scale, self.max_range)
+        return gs, raw
+
+    def _field_of(self, split: str, rec: GraspRecord) -> ObjectField:
+        key = (split, rec.name)
+        if key not in self._fields:
+            self._fields[key] = self.field(rec.obj)
+        return self._fields[key]
+
+    def _simulation(self, split: str, rec: GraspRecord, j: int) -> _Simulation:
+        key = (split, rec.name, j)
+        if key not in self._sims:
+            f = self._field_of(split, rec)
+            gs, raw = self.simulate(f, rec.grasps[j].approach)
+            self._sims[key] = _Simulation(f, gs, raw)
+        return self._sims[key]
+
+    # ------------------------------------------------------------------ data
+    def records(self, split: str) -> list[GraspRecord]:
+        """Records of a split, read from ``data.root`` or generated (cached)."""
+        if split not in SPLITS:
+            raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+        if split not in self._records:
+            if self.root:
+                recs = self.data_format.read_split(self.root, split)
+                for rec in recs:
+                    for i, g in enumerate(rec.grasps):
+                        self.grid.nearest(
+                            g.roll, g.spread, g.standoff, f"{split}/{rec.name}.json grasps[{i}]"
+                        )
+                self._records[split] = recs
+            else:
+                self._records[split] = self.generate_split(split)
+        return self._records[split]
+
+    def generate_split(self, split: str) -> list[GraspRecord]:
+        """Generated objects with the hidden expert's grasps (deterministic in the seed and the split)."""
+        cfg = self.generated
+        rng = np.random.default_rng([cfg.seed, SPLITS.index(split)])
+        offset = int(rng.integers(len(KINDS)))
+        out = []
+        for k in range(cfg.count(split)):
+            kind = KINDS[(offset + k) % len(KINDS)]
+            obj = generate_object(kind, rng, name=f"{split}_{k:03d}_{kind}")
+            rec = GraspRecord(obj.name, obj, [], {"epsilon": []})
+            for j in range(cfg.approaches_per_object):
+                a = random_approach(rng)
+                rec.grasps.append(Demonstration(a, 0.0, 0.0, 0.0))  # placeholder until the expert chooses
+                sim = self._simulation(split, rec, j)
+                choice = self.choose(sim.grasps, obj)
+                roll, spread, standoff = (float(v) for v in self.grid.values()[choice.cell])
+                rec.grasps[j] = Demonstration(a, roll, spread, standoff)
+                rec.expert["epsilon"].append(float(choice.epsilon[choice.cell]))
+            out.append(rec)
+        return out
+
+    def choose(self, grasps: GraspSet, obj: GraspObject):
+        """The hidden expert's choice (:func:`~learch_torch.tasks.grasp.quality.expert_choice`)."""
+        return expert_choice(grasps, obj.center, obj.radius, self.friction, **self.expert)
+
+    def examples(self, split: str) -> ExampleSet:
+        """One argmin :class:`Example` per (object, approach); all cells of the split in one feature block."""
+        sims, infos = [], []
+        for rec in self.records(split):
+            for j, g in enumerate(rec.grasps):
+                sim = self._simulation(split, rec, j)
+                cell = self.grid.nearest(g.roll, g.spread, g.standoff, f"{split}/{rec.name}.json grasps[{j}]")
+                sims.append(sim)
+                infos.append(
+                    {
+                        "record": rec.name,
+                        "grasp": j,
+                        "demo_index": cell,
+                        "approach": g.approach,
+                        "obj": rec.obj,
+                    }
+                )
+        if not sims:
+            return ExampleSet([], [], [], [])
+        pca = self.projection()
+        feats = pca(torch.cat([s.raw for s in sims]).double()).float().to(self.device)
+        m = self.num_cells
+
+        def make(i: int, f: torch.Tensor) -> Example:
+            sim, info = sims[i], infos[i]
+            demo_tips = sim.grasps.tips[info["demo_index"]]
+            loss = fingertip_loss(demo_tips.double(), sim.grasps.tips.double()).cpu().numpy()
+            return Example(
+                features=f,
+                demo=Visitation(np.array([info["demo_index"]]), np.array([1.0])),
+                loss=self.loss_scale * loss,
+                planner=ArgminPlanner(m),
+                name=f"{info['record']}/{info['grasp']}",
+                info={**info, "grasps": sim.grasps, "tip_loss": loss, "epsilon": {}},
+            )
+
+        n = len(sims)
+        return ExampleSet.from_blocks([feats], [0] * n, [m * i for i in range(n)], make, [m] * n)
+
+    # ------------------------------------------------------------------ hooks for the trainer
+    def epsilon(self, example: Example, cell: int) -> float:
+        """Ferrari-Canny epsilon of one cell of an example (cached in its info)."""
+        cache = example.info["epsilon"]
+        if cell not in cache:
+            obj = example.info["obj"]
+            cache[cell] = cell_epsilon(example.info["grasps"], cell, obj.center, obj.radius, self.friction)
+        return cache[cell]
+
+    def metrics(
+        self, examples: Sequence[Example], costs: Sequence[np.ndarray], plans: Sequence[ElementPlan]
+    ) -> dict[str, float]:
+        """Mean and median Eq. 6.3 fingertip loss (cm) of the chosen cells against the demonstrations, the
+        fraction of chosen grasps that are force-closure, and their mean epsilon relative to the demonstrated
+        grasps' (over examples whose demonstration is force-closure)."""
+        if not examples:
+            return {}
+        loss = np.array(
+            [100 * ex.info["tip_loss"][int(p.path[0])] for ex, p in zip(examples, plans, strict=True)]
+        )
+        eps = np.array([self.epsilon(ex, int(p.path[0])) for ex, p in zip(examples, plans, strict=True)])
+        ref = np.array([self.epsilon(ex, ex.info["demo_index"]) for ex in examples])
+        good = ref > 0
+        out = {
+            "fingertip_loss_cm": float(loss.mean()),
+            "median_fingertip_loss_cm": float(np.median(loss)),
+            "force_closure": float(np.mean(eps > 0)),
+        }
+        if good.any():
+            out["quality_ratio"] = float(np.mean(eps[good] / ref[good]))
+        return out
+
+    def hand_points(self, grasps: GraspSet, cell: int) -> tuple[np.ndarray, np.ndarray]:
+        return grasps.points[cell].double().cpu().numpy(), self.hand.point_radius.cpu().numpy()
+
+    def picture(
+        self, obj: GraspObject, hands: Sequence[tuple[GraspSet, int, tuple]], label: str = ""
+    ) -> np.ndarray:
+        """Three views of the object with the given (grasps, cell, colour) hands."""
+        mesh = obj.mesh
+        drawn = [(*self.hand_points(g, c), col) for g, c, col in hands]
+        return grasp_views(np.asarray(mesh.vertices), np.asarray(mesh.faces), obj.center, drawn, label=label)
+
+    def render(
+        self, example: Example, costs: np.ndarray, aug_plan: ElementPlan | None, plan: ElementPlan | None
+    ) -> np.ndarray:
+        """Fig. 6.6: the demonstrated grasp (red, top row) and the learned one (green, bottom row), 3 views each."""
+        info = example.info
+        rows = [
+            self.picture(
+                info["obj"], [(info["grasps"], info["demo_index"], RED)], f"{example.name} demonstrated"
+            )
+        ]
+        if plan is not None:
+            rows.append(self.picture(info["obj"], [(info["grasps"], int(plan.path[0]), GREEN)], "learned"))
+        return stack_rows(rows)
+
+    # ------------------------------------------------------------------ inference
+    def parse_query(
+        self, query: Mapping[str, Any], base_dir: Path | None = None
+    ) -> tuple[GraspObject, np.ndarray]:
+        """The object (a mesh file) and unit approach of a query ``{"object": MESH, "approach": [x, y, z]}``."""
+        if "object" not in query or query["object"] is None:
+            raise ValueError("query object is required: give object=MESH.obj|stl|ply")
+        path = Path(str(query["object"]))
+        if not path.is_absolute() and base_dir is not None and (Path(base_dir) / path).exists():
+            path = Path(base_dir) / path
+        a = query.get("approach")
+        if a is None:
+            raise ValueError("query approach is required: give approach=[x,y,z] (towards the object centre)")
+        a = _plain(a)
+        g = check_grasp({"approach": a, "roll": 0.0, "spread": 0.0, "standoff": 0.0}, "query")
+        return load_mesh(path), g.approach
+
+    def predict(self, model: Any, query: Mapping[str, Any], base_dir: Path | None = None):
+        """The learned preshape for one object and approach.
+
+        Returns:
+            :class:`~learch_torch.core.task.Prediction` with answer ``{"object", "approach", "cell", "cost",
+            "preshape": {"roll", "spread", "standoff"}, "joints": {name: rad}, "fingertips": [[x, y, z]] * 3,
+            "contacts": [{"link", "point", "normal"}], "force_closure", "epsilon"}`` (object frame, metres,
+            radians) and the picture ``grasp`` (three views of the hand on the object).
+        """
+        from learch_torch.core.task import Prediction
+
+        obj, approach = self.parse_query(query, base_dir)
+        f = self.field(obj)
+        gs, raw = self.simulate(f, approach)
+        feats = self.projection()(raw.double()).float().to(self.device)
+        with torch.no_grad():
+            costs = model.costs(feats).detach().cpu().numpy()
+        cell = int(np.argmin(costs))
+        roll, spread, standoff = (float(v) for v in self.grid.values()[cell])
+        q = self.hand.expand(gs.actuated[cell].double()).cpu().numpy()
+        eps = cell_epsilon(gs, cell, obj.center, obj.radius, self.friction)
+        contacts = [
+            {
+                "link": GROUPS[k],
+                "point": gs.contact_points[cell, k].double().cpu().numpy().round(6).tolist(),
+                "normal": gs.contact_normals[cell, k].double().cpu().numpy().round(6).tolist(),
+            }
+            for k in range(4)
+            if bool(gs.contact[cell, k])
+        ]
+        answer = {
+            "object": str(query["object"]),
+            "approach": approach.round(9).tolist(),
+            "cell": cell,
+            "cost": float(costs[cell]),
+            "preshape": {"roll": roll, "spread": spread, "standoff": standoff},
+            "joints": {n: float(v) for n, v in zip(self.hand.joint_names, q, strict=True)},
+            "fingertips": gs.tips[cell].double().cpu().numpy().round(6).tolist(),
+            "contacts": contacts,
+            "force_closure": bool(eps > 0),
+            "epsilon": float(eps),
+        }
+        picture = self.picture(obj, [(gs, cell, GREEN)], f"{obj.name}: learned grasp")
+        return Prediction(answer, {"grasp": picture})
+
+
+def _plain(value: Any) -> Any:
+    """OmegaConf containers to plain lists (queries may come from Hydra overrides)."""
+    try:
+        from omegaconf import OmegaConf
+
+        if OmegaConf.is_config(value):
+            return OmegaConf.to_container(value)
+    except ImportError:  # pragma: no cover
+        pass
+    if isinstance(value, (list, tuple)):
+        return [float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v for v in value]
+    return value

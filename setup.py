@@ -1,4 +1,5 @@
-"""Build the compiled planner core and bundle the Hydra configs; everything else is in pyproject.toml."""
+"""Build the compiled planners (_core: A*/Dijkstra, _soft: MaxEnt) and bundle the Hydra configs; the rest
+is in pyproject.toml."""
 
 import shutil
 import sys
@@ -40,6 +41,13 @@ setup(
             depends=["learch_torch/planning/_search_grid.h"],
             extra_compile_args=extra_compile_args,
             extra_link_args=extra_link_args,
-        )
+        ),
+        Extension(
+            "learch_torch.planning._soft",
+            sources=["learch_torch/planning/_soft.c"],
+            # exp/log without errno (the kernels never read it): about a quarter faster soft backups
+            extra_compile_args=extra_compile_args + ([] if sys.platform == "win32" else ["-fno-math-errno"]),
+            extra_link_args=extra_link_args,
+        ),
     ],
 )

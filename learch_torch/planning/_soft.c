@@ -1,0 +1,1186 @@
+/*
+ * learch_torch.planning._soft: compiled soft (MaxEnt / Gibbs) planning kernels.
+ *
+ * Private module: learch_torch/planning/soft.py validates every input and is the API. Arrays arrive through
+ * the buffer protocol (C-contiguous float64 / int64), outputs are written into buffers the wrapper allocated.
+ * Every kernel runs with the GIL released; grid_soft_batch solves many problems on a pool of threads.
+ *
+ * Model (goal-absorbing, undiscounted, deterministic transitions). With step costs q(s, s') and temperature T:
+ *     V(goal) = 0,   V(s) = -T log sum_{s'} exp(-(q(s, s') + V(s')) / T)          (soft backup, Alg. 16)
+ *     pi(s' | s) = exp(-(q(s, s') + V(s') - V(s)) / T)                            (Gibbs policy, Eq. 9.1)
+ *     D = d0 + P^T D  (the goal has no out-flow)                                  (expected visits)
+ * so that exp(-V(s) / T) is the sum over all goal-reaching paths from s of exp(-cost / T) and
+ * dV(s0) / dq(e) is the expected number of traversals of edge e. Grids use the geometric edge model of the
+ * hard planner: q(u, v) = step_length * (costs[u] + costs[v]) / 2, 8- or 4-connected, inf blocks a cell.
+ *
+ * Solver: Dijkstra from the goal gives the hard cost-to-go J* and the cells in increasing J*. V starts at J*
+ * (a sub-solution: the soft-min is below the hard min, so the Gauss-Seidel iterates decrease monotonically
+ * to the fixed point when the path sum converges) and is swept in log space (log-sum-exp with the minimum
+ * subtracted), alternating increasing and decreasing J* order, until the largest change of a sweep is <= tol.
+ * The visit counts are swept the same way (decreasing J* first: flow runs toward the goal).
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include <math.h>
+#include <pthread.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define SQRT2 1.4142135623730951
+/* Terms with exp(-x), x > CUTOFF, are below 1e-17 of the largest (which is 1): skipped in sums. */
+#define CUTOFF 40.0
+
+enum { OK = 0, ERR_NOMEM = 2 };
+
+/* ------------------------------------------------------------------ binary min-heap (lazy deletion) */
+
+typedef struct {
+    double f;
+    int64_t idx;
+} HeapItem;
+
+typedef struct {
+    HeapItem *a;
+    size_t n, cap;
+} Heap;
+
+static int heap_push(Heap *h, double f, int64_t idx)
+{
+    if (h->n == h->cap) {
+        size_t cap = h->cap ? 2 * h->cap : 1024;
+        HeapItem *a = (HeapItem *)realloc(h->a, cap * sizeof(HeapItem));
+        if (!a) return 1;
+        h->a = a;
+        h->cap = cap;
+    }
+    size_t i = h->n++;
+    HeapItem *a = h->a;
+    while (i > 0) {
+        size_t p = (i - 1) >> 1;
+        if (a[p].f <= f) break;
+        a[i] = a[p];
+        i = p;
+    }
+    a[i].f = f;
+    a[i].idx = idx;
+    return 0;
+}
+
+static HeapItem heap_pop(Heap *h)
+{
+    HeapItem *a = h->a;
+    HeapItem top = a[0];
+    HeapItem last = a[--h->n];
+    size_t n = h->n, i = 0;
+    for (;;) {
+        size_t l = 2 * i + 1;
+        if (l >= n) break;
+        size_t m = (l + 1 < n && a[l + 1].f < a[l].f) ? l + 1 : l;
+        if (last.f <= a[m].f) break;
+        a[i] = a[m];
+        i = m;
+    }
+    if (n > 0) a[i] = last;
+    return top;
+}
+
+/* ------------------------------------------------------------------ random numbers (splitmix64) */
+
+static inline uint64_t splitmix64(uint64_t *state)
+{
+    uint64_t z = (*state += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    return z ^ (z >> 31);
+}
+
+static inline double uniform01(uint64_t *state) { return (double)(splitmix64(state) >> 11) * 0x1.0p-53; }
+
+/* Growable int64 buffer for sampled paths. */
+typedef struct {
+    int64_t *a;
+    size_t n, cap;
+} I64Buf;
+
+static int buf_push(I64Buf *b, int64_t x)
+{
+    if (b->n == b->cap) {
+        size_t cap = b->cap ? 2 * b->cap : 4096;
+        int64_t *a = (int64_t *)realloc(b->a, cap * sizeof(int64_t));
+        if (!a) return 1;
+        b->a = a;
+        b->cap = cap;
+    }
+    b->a[b->n++] = x;
+    return 0;
+}
+
+
+/* ------------------------------------------------------------------ divergence certificate
+ *
+ * With Z = exp(-V / T) the sweeps are an affine iteration Z <- H Z + c, where H is the symmetric
+ * Gauss-Seidel matrix of the regular splitting of I - M (M = exp(-q / T) over the non-goal states, >= 0).
+ * By Varga's theorem rho(H) < 1 exactly when rho(M) < 1, i.e. when the path sum is finite. The two-sweep
+ * increments w_k = Z_{k+2} - Z_k >= 0 obey w_{k+2} = H w_k, so w_{k+2} >= (1 + eps) w_k componentwise
+ * proves rho(H) > 1 (Collatz-Wielandt): the soft value does not exist and iterating further is pointless.
+ * Checked on sweeps k, k + 2, k + 4 of every DIVERGE_PERIOD, in log space, only where every state moved by
+ * a resolvable amount (so that rounding cannot fake it).
+ */
+#define DIVERGE_PERIOD 32
+
+static inline double log_gain(double old, double nv, double T)
+{
+    return -nv / T + log(-expm1(-(old - nv) / T)); /* log(exp(-nv / T) - exp(-old / T)), nv < old */
+}
+
+/* snap, lw: (N,) scratch. Call after sweep `it` (and with it = 0 before the first). 1: divergence proven. */
+static int divergence_step(double *snap, double *lw, const double *V, const int64_t *order, int64_t M,
+                           int64_t it, double T)
+{
+    const int64_t ph = it % DIVERGE_PERIOD;
+    if (ph == 0) {
+        for (int64_t j = 1; j < M; ++j) snap[order[j]] = V[order[j]];
+    } else if (ph == 2) {
+        for (int64_t j = 1; j < M; ++j) {
+            const int64_t s = order[j];
+            lw[s] = V[s] < snap[s] ? log_gain(snap[s], V[s], T) : -INFINITY;
+            snap[s] = V[s];
+        }
+    } else if (ph == 4) {
+        int any = 0;
+        for (int64_t j = 1; j < M; ++j) {
+            const int64_t s = order[j];
+            const double old = snap[s], nv = V[s];
+            if (!(old - nv > 1e-7 * (1.0 + fabs(nv)))) return 0;
+            if (lw[s] > -INFINITY) {
+                any = 1;
+                if (!(log_gain(old, nv, T) >= lw[s] + 1e-9)) return 0;
+            }
+        }
+        return any;
+    }
+    return 0;
+}
+
+/* ------------------------------------------------------------------ grid kernels */
+
+/* Neighbour offsets: the four axial ones first, then the diagonals; OPP[k] is the reverse step. */
+static const int DR[8] = {-1, 1, 0, 0, -1, -1, 1, 1};
+static const int DC[8] = {0, 0, -1, 1, -1, 1, -1, 1};
+static const int OPP[8] = {1, 0, 3, 2, 7, 6, 5, 4};
+static const double LEN[8] = {1.0, 1.0, 1.0, 1.0, SQRT2, SQRT2, SQRT2, SQRT2};
+
+typedef struct {
+    /* inputs */
+    const double *costs;
+    int64_t H, W, goal, start; /* start < 0: use d0 */
+    const double *d0;          /* (N,) start distribution or NULL */
+    int K;                     /* connectivity: 4 or 8 */
+    double T, tol;
+    int64_t max_iter;
+    /* outputs (value and hard always; the rest may be NULL) */
+    double *value, *hard, *visits, *grad, *policy;
+    int64_t iterations, visit_iterations;
+    double residual, visit_residual;
+    int diverged;
+} GridSoft;
+
+static inline int in_grid(int64_t r, int64_t c, int64_t H, int64_t W) { return r >= 0 && r < H && c >= 0 && c < W; }
+
+/* Dijkstra from the goal: hard[] (inf where unreachable) and the reachable cells in settling order. */
+static int grid_dijkstra(const GridSoft *p, int64_t *order, int64_t *count)
+{
+    const int64_t H = p->H, W = p->W, N = H * W;
+    double *g = p->hard;
+    uint8_t *done = (uint8_t *)calloc((size_t)N, 1);
+    Heap heap = {NULL, 0, 0};
+    if (!done) return ERR_NOMEM;
+    for (int64_t i = 0; i < N; ++i) g[i] = INFINITY;
+    g[p->goal] = 0.0;
+    int64_t m = 0;
+    if (heap_push(&heap, 0.0, p->goal)) goto nomem;
+    while (heap.n > 0) {
+        HeapItem top = heap_pop(&heap);
+        const int64_t u = top.idx;
+        if (done[u]) continue;
+        done[u] = 1;
+        order[m++] = u;
+        const int64_t r = u / W, c = u % W;
+        const double cu = p->costs[u], gu = g[u];
+        for (int k = 0; k < p->K; ++k) {
+            const int64_t nr = r + DR[k], nc = c + DC[k];
+            if (!in_grid(nr, nc, H, W)) continue;
+            const int64_t v = nr * W + nc;
+            const double cv = p->costs[v];
+            if (!(cv < INFINITY) || done[v]) continue;
+            const double gv = gu + LEN[k] * 0.5 * (cu + cv);
+            if (gv < g[v]) {
+                g[v] = gv;
+                if (heap_push(&heap, gv, v)) goto nomem;
+            }
+        }
+    }
+    free(heap.a);
+    free(done);
+    *count = m;
+    return OK;
+nomem:
+    free(heap.a);
+    free(done);
+    return ERR_NOMEM;
+}
+
+/* Bit k of mask[u] is set when the step k from u stays on the map and enters a cell with finite V (not
+ * blocked, able to reach the goal): the sweeps then need no bounds checks and no divisions. */
+static uint8_t *grid_mask(const double *V, int64_t H, int64_t W, int K)
+{
+    uint8_t *mask = (uint8_t *)malloc((size_t)(H * W));
+    if (!mask) return NULL;
+    for (int64_t r = 0; r < H; ++r)
+        for (int64_t c = 0; c < W; ++c) {
+            uint8_t m = 0;
+            for (int k = 0; k < K; ++k) {
+                const int64_t nr = r + DR[k], nc = c + DC[k];
+                if (in_grid(nr, nc, H, W) && V[nr * W + nc] < INFINITY) m |= (uint8_t)(1u << k);
+            }
+            mask[r * W + c] = m;
+        }
+    return mask;
+}
+
+static inline void grid_offsets(int64_t W, int64_t *off)
+{
+    for (int k = 0; k < 8; ++k) off[k] = (int64_t)DR[k] * W + DC[k];
+}
+
+/* Soft backup of cell u from its neighbours' current values; q[k] receives the Q-values (inf if invalid). */
+static inline double grid_backup(const double *costs, const double *V, int64_t u, unsigned mu, const int64_t *off,
+                                 int K, double T, double *q)
+{
+    const double cu = costs[u];
+    double m = INFINITY;
+    for (int k = 0; k < K; ++k) {
+        q[k] = INFINITY;
+        if (!((mu >> k) & 1u)) continue;
+        const int64_t v = u + off[k];
+        const double qk = LEN[k] * 0.5 * (cu + costs[v]) + V[v];
+        q[k] = qk;
+        if (qk < m) m = qk;
+    }
+    double s = 0.0;
+    for (int k = 0; k < K; ++k) {
+        const double x = (q[k] - m) / T;
+        if (x <= CUTOFF) s += exp(-x);
+    }
+    return m - T * log(s);
+}
+
+/* Gibbs policy of every reachable non-goal cell from V: P[u * K + k], normalised per cell (Eq. 9.1). */
+static void grid_policy_fill(const double *costs, const double *V, const uint8_t *mask, int64_t H, int64_t W,
+                             int K, double T, int64_t goal, double *P)
+{
+    const int64_t N = H * W;
+    int64_t off[8];
+    grid_offsets(W, off);
+    double q[8];
+    for (int64_t u = 0; u < N; ++u) {
+        double *pu = P + u * K;
+        for (int k = 0; k < K; ++k) pu[k] = 0.0;
+        if (u == goal || !(V[u] < INFINITY)) continue;
+        const double vu = grid_backup(costs, V, u, mask[u], off, K, T, q);
+        double s = 0.0;
+        for (int k = 0; k < K; ++k) {
+            if (q[k] < INFINITY) {
+                pu[k] = exp(-(q[k] - vu) / T);
+                s += pu[k];
+            }
+        }
+        if (s > 0)
+            for (int k = 0; k < K; ++k) pu[k] /= s;
+    }
+}
+
+static int grid_soft_run(GridSoft *p)
+{
+    const int64_t H = p->H, W = p->W, N = H * W;
+    const int K = p->K;
+    const double T = p->T;
+    double *V = p->value;
+    double q[8];
+    int64_t *order = (int64_t *)malloc((size_t)N * sizeof(int64_t));
+    if (!order) return ERR_NOMEM;
+    int64_t M = 0;
+    if (grid_dijkstra(p, order, &M)) {
+        free(order);
+        return ERR_NOMEM;
+    }
+    memcpy(V, p->hard, (size_t)N * sizeof(double));
+    int64_t off[8];
+    grid_offsets(W, off);
+    uint8_t *mask = grid_mask(p->hard, H, W, K);
+    double *snap = (double *)malloc((size_t)N * sizeof(double)), *lw = (double *)malloc((size_t)N * sizeof(double));
+    if (!snap || !lw || !mask) {
+        free(snap);
+        free(lw);
+        free(mask);
+        free(order);
+        return ERR_NOMEM;
+    }
+
+    /* Soft value: Gauss-Seidel sweeps, alternating increasing / decreasing J* order; order[0] is the goal. */
+    double res = 0.0;
+    int64_t it = 0;
+    p->diverged = 0;
+    divergence_step(snap, lw, V, order, M, 0, T);
+    while (it < p->max_iter) {
+        ++it;
+        res = 0.0;
+        const int fwd = (it & 1);
+        for (int64_t j = 1; j < M; ++j) {
+            const int64_t u = order[fwd ? j : M - j];
+            const double nv = grid_backup(p->costs, V, u, mask[u], off, K, T, q);
+            const double d = fabs(nv - V[u]);
+            if (d > res) res = d;
+            V[u] = nv;
+        }
+        if (!(res > p->tol)) break; /* also stops on NaN */
+        if (divergence_step(snap, lw, V, order, M, it, T)) {
+            p->diverged = 1;
+            break;
+        }
+    }
+    free(snap);
+    free(lw);
+    p->iterations = it;
+    p->residual = res;
+
+    if (!p->visits || p->diverged) {
+        /* No finite visitation exists when the path sum diverges. */
+        if (p->visits)
+            for (int64_t i = 0; i < N; ++i) p->visits[i] = NAN;
+        if (p->grad)
+            for (int64_t i = 0; i < N; ++i) p->grad[i] = NAN;
+        if (p->policy)
+            for (int64_t i = 0; i < N * K; ++i) p->policy[i] = NAN;
+        free(mask);
+        free(order);
+        return OK;
+    }
+
+    double *P = p->policy ? p->policy : (double *)malloc((size_t)N * K * sizeof(double));
+    if (!P) {
+        free(mask);
+        free(order);
+        return ERR_NOMEM;
+    }
+    grid_policy_fill(p->costs, V, mask, H, W, K, T, p->goal, P);
+
+    /* Expected visits: D(s) = d0(s) + sum_{u -> s, u != goal} D(u) pi(s | u), decreasing J* order first. */
+    double *D = p->visits;
+    double mass = 0.0;
+    for (int64_t i = 0; i < N; ++i) {
+        const double d0 = p->d0 ? p->d0[i] : (i == p->start ? 1.0 : 0.0);
+        D[i] = 0.0;
+        mass += d0;
+    }
+    if (!(mass > 0)) mass = 1.0;
+    it = 0;
+    res = 0.0;
+    while (it < p->max_iter) {
+        ++it;
+        res = 0.0;
+        const int bwd = (it & 1);
+        for (int64_t j = 0; j < M; ++j) {
+            const int64_t s = order[bwd ? M - 1 - j : j];
+            const unsigned ms = mask[s];
+            double acc = p->d0 ? p->d0[s] : (s == p->start ? 1.0 : 0.0);
+            for (int k = 0; k < K; ++k) {
+                if (!((ms >> k) & 1u)) continue;
+                const int64_t u = s + off[k];
+                if (u == p->goal) continue;
+                const double pk = P[u * K + OPP[k]];
+                if (pk > 0) acc += D[u] * pk;
+            }
+            const double d = fabs(acc - D[s]);
+            if (d > res) res = d;
+            D[s] = acc;
+        }
+        if (!(res > p->tol * mass)) break;
+    }
+    p->visit_iterations = it;
+    p->visit_residual = res / mass;
+
+    /* dV / dcosts: each expected traversal of (u, v) gives step_length / 2 to both cells. */
+    if (p->grad) {
+        double *G = p->grad;
+        for (int64_t i = 0; i < N; ++i) G[i] = 0.0;
+        for (int64_t j = 1; j < M; ++j) {
+            const int64_t u = order[j];
+            const double du = D[u];
+            if (du == 0.0) continue;
+            for (int k = 0; k < K; ++k) {
+                const double pk = P[u * K + k];
+                if (!(pk > 0)) continue;
+                const double n = du * pk * LEN[k] * 0.5;
+                G[u] += n;
+                G[u + off[k]] += n;
+            }
+        }
+    }
+    if (!p->policy) free(P);
+    free(mask);
+    free(order);
+    return OK;
+}
+
+/* ------------------------------------------------------------------ buffer helpers */
+
+static int get_buffer(PyObject *obj, Py_buffer *view, int64_t n, int writable, int is_int, const char *what)
+{
+    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(obj, view, flags) < 0) return -1;
+    const char *fmt = view->format ? view->format : "B";
+    if (*fmt == '<' || *fmt == '=' || *fmt == '@') ++fmt;
+    int ok = is_int ? (strcmp(fmt, "q") == 0 || strcmp(fmt, "l") == 0) : strcmp(fmt, "d") == 0;
+    if (!ok || view->itemsize != 8 || view->len != n * 8) {
+        PyBuffer_Release(view);
+        PyErr_Format(PyExc_ValueError, "%s must be a C-contiguous %s buffer of %lld items", what,
+                     is_int ? "int64" : "float64", (long long)n);
+        return -1;
+    }
+    return 0;
+}
+
+/* Up to 7 buffers per problem; `held` flags which are acquired. */
+typedef struct {
+    Py_buffer b[7];
+    int held[7];
+    GridSoft args;
+} GridProblem;
+
+static void grid_problem_release(GridProblem *gp)
+{
+    for (int i = 0; i < 7; ++i)
+        if (gp->held[i]) PyBuffer_Release(&gp->b[i]);
+    memset(gp->held, 0, sizeof(gp->held));
+}
+
+static int acquire_opt(GridProblem *gp, int slot, PyObject *obj, int64_t n, int writable, const char *what,
+                       double **ptr)
+{
+    *ptr = NULL;
+    if (obj == Py_None) return 0;
+    if (get_buffer(obj, &gp->b[slot], n, writable, 0, what) < 0) return -1;
+    gp->held[slot] = 1;
+    *ptr = (double *)gp->b[slot].buf;
+    return 0;
+}
+
+/* problem = (costs, H, W, goal, K, T, tol, max_iter, start, d0|None, value, hard, visits|None, grad|None,
+ *            policy|None) */
+static int grid_problem_acquire(PyObject *tuple, GridProblem *gp)
+{
+    memset(gp, 0, sizeof(*gp));
+    PyObject *costs_o, *d0_o, *value_o, *hard_o, *visits_o, *grad_o, *policy_o;
+    long long H, W, goal, max_iter, start;
+    int K;
+    double T, tol;
+    if (!PyTuple_Check(tuple)) {
+        PyErr_SetString(PyExc_TypeError, "problem must be a tuple");
+        return -1;
+    }
+    if (!PyArg_ParseTuple(tuple, "OLLLiddLLOOOOOO", &costs_o, &H, &W, &goal, &K, &T, &tol, &max_iter, &start,
+                          &d0_o, &value_o, &hard_o, &visits_o, &grad_o, &policy_o))
+        return -1;
+    if (K != 4 && K != 8) {
+        PyErr_SetString(PyExc_ValueError, "connectivity must be 4 or 8");
+        return -1;
+    }
+    const int64_t N = (int64_t)H * W;
+    GridSoft *a = &gp->args;
+    double *costs = NULL, *d0 = NULL;
+    if (acquire_opt(gp, 0, costs_o, N, 0, "costs", &costs) < 0 || !costs) goto fail;
+    if (acquire_opt(gp, 1, d0_o, N, 0, "start distribution", &d0) < 0) goto fail;
+    if (acquire_opt(gp, 2, value_o, N, 1, "value", &a->value) < 0 || !a->value) goto fail;
+    if (acquire_opt(gp, 3, hard_o, N, 1, "hard", &a->hard) < 0 || !a->hard) goto fail;
+    if (acquire_opt(gp, 4, visits_o, N, 1, "visits", &a->visits) < 0) goto fail;
+    if (acquire_opt(gp, 5, grad_o, N, 1, "grad", &a->grad) < 0) goto fail;
+    if (acquire_opt(gp, 6, policy_o, N * K, 1, "policy", &a->policy) < 0) goto fail;
+    a->costs = costs;
+    a->d0 = d0;
+    a->H = H;
+    a->W = W;
+    a->goal = goal;
+    a->start = start;
+    a->K = K;
+    a->T = T;
+    a->tol = tol;
+    a->max_iter = max_iter;
+    return 0;
+fail:
+    if (!PyErr_Occurred()) PyErr_SetString(PyExc_TypeError, "costs, value and hard buffers are required");
+    grid_problem_release(gp);
+    return -1;
+}
+
+static PyObject *grid_problem_result(const GridSoft *a)
+{
+    return Py_BuildValue("(LdLdi)", (long long)a->iterations, a->residual, (long long)a->visit_iterations,
+                         a->visit_residual, a->diverged);
+}
+
+PyDoc_STRVAR(grid_soft_doc,
+             "grid_soft(problem) -> (iterations, residual, visit_iterations, visit_residual, diverged)\n\n"
+             "problem = (costs, H, W, goal, K, T, tol, max_iter, start, d0|None, value, hard, visits|None,\n"
+             "           grad|None, policy|None); outputs are written into the given float64 buffers.");
+
+static PyObject *py_grid_soft(PyObject *self, PyObject *arg)
+{
+    (void)self;
+    GridProblem gp;
+    if (grid_problem_acquire(arg, &gp) < 0) return NULL;
+    int status;
+    Py_BEGIN_ALLOW_THREADS;
+    status = grid_soft_run(&gp.args);
+    Py_END_ALLOW_THREADS;
+    grid_problem_release(&gp);
+    if (status == ERR_NOMEM) return PyErr_NoMemory();
+    return grid_problem_result(&gp.args);
+}
+
+/* ------------------------------------------------------------------ grid_soft_batch */
+
+typedef struct {
+    GridProblem *problems;
+    int *status;
+    Py_ssize_t n;
+    Py_ssize_t next; /* guarded by lock */
+    pthread_mutex_t lock;
+} BatchQueue;
+
+static void *batch_worker(void *arg)
+{
+    BatchQueue *q = (BatchQueue *)arg;
+    for (;;) {
+        pthread_mutex_lock(&q->lock);
+        Py_ssize_t i = q->next++;
+        pthread_mutex_unlock(&q->lock);
+        if (i >= q->n) break;
+        q->status[i] = grid_soft_run(&q->problems[i].args);
+    }
+    return NULL;
+}
+
+PyDoc_STRVAR(grid_soft_batch_doc,
+             "grid_soft_batch(problems, threads) -> list of (iterations, residual, visit_iterations,\n"
+             "visit_residual, diverged)\n\nSolves every problem tuple (see grid_soft) on `threads` threads, GIL released.");
+
+static PyObject *py_grid_soft_batch(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *seq_obj;
+    int threads;
+    if (!PyArg_ParseTuple(args, "Oi", &seq_obj, &threads)) return NULL;
+    PyObject *seq = PySequence_Fast(seq_obj, "problems must be a sequence");
+    if (!seq) return NULL;
+    Py_ssize_t n = PySequence_Fast_GET_SIZE(seq);
+    GridProblem *problems = (GridProblem *)calloc((size_t)(n > 0 ? n : 1), sizeof(GridProblem));
+    int *status = (int *)calloc((size_t)(n > 0 ? n : 1), sizeof(int));
+    PyObject *result = NULL;
+    Py_ssize_t acquired = 0;
+    if (!problems || !status) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    for (; acquired < n; ++acquired)
+        if (grid_problem_acquire(PySequence_Fast_GET_ITEM(seq, acquired), &problems[acquired]) < 0) goto done;
+
+    if (threads < 1) threads = 1;
+    if (threads > n) threads = (int)(n > 0 ? n : 1);
+    BatchQueue q = {problems, status, n, 0, PTHREAD_MUTEX_INITIALIZER};
+    Py_BEGIN_ALLOW_THREADS;
+    pthread_t *tids = (pthread_t *)malloc((size_t)threads * sizeof(pthread_t));
+    int started = 0;
+    if (tids) {
+        for (int t = 1; t < threads; ++t) {
+            if (pthread_create(&tids[t], NULL, batch_worker, &q) != 0) break;
+            ++started;
+        }
+    }
+    batch_worker(&q); /* the calling thread works too */
+    for (int t = 1; t <= started; ++t) pthread_join(tids[t], NULL);
+    free(tids);
+    Py_END_ALLOW_THREADS;
+    pthread_mutex_destroy(&q.lock);
+
+    for (Py_ssize_t i = 0; i < n; ++i)
+        if (status[i] == ERR_NOMEM) {
+            PyErr_NoMemory();
+            goto done;
+        }
+    result = PyList_New(n);
+    if (!result) goto done;
+    for (Py_ssize_t i = 0; i < n; ++i) {
+        PyObject *item = grid_problem_result(&problems[i].args);
+        if (!item) {
+            Py_CLEAR(result);
+            break;
+        }
+        PyList_SET_ITEM(result, i, item);
+    }
+done:
+    for (Py_ssize_t i = 0; i < acquired; ++i) grid_problem_release(&problems[i]);
+    free(problems);
+    free(status);
+    Py_DECREF(seq);
+    return result;
+}
+
+/* ------------------------------------------------------------------ grid_policy, grid_sample */
+
+PyDoc_STRVAR(grid_policy_doc, "grid_policy(costs, value, H, W, K, T, goal, out): writes the (N, K) Gibbs policy.");
+
+static PyObject *py_grid_policy(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *costs_o, *value_o, *out_o;
+    long long H, W, goal;
+    int K;
+    double T;
+    if (!PyArg_ParseTuple(args, "OOLLidLO", &costs_o, &value_o, &H, &W, &K, &T, &goal, &out_o)) return NULL;
+    if (K != 4 && K != 8) return PyErr_Format(PyExc_ValueError, "connectivity must be 4 or 8");
+    const int64_t N = (int64_t)H * W;
+    Py_buffer cb, vb, ob;
+    if (get_buffer(costs_o, &cb, N, 0, 0, "costs") < 0) return NULL;
+    if (get_buffer(value_o, &vb, N, 0, 0, "value") < 0) {
+        PyBuffer_Release(&cb);
+        return NULL;
+    }
+    if (get_buffer(out_o, &ob, N * K, 1, 0, "out") < 0) {
+        PyBuffer_Release(&cb);
+        PyBuffer_Release(&vb);
+        return NULL;
+    }
+    uint8_t *mask;
+    Py_BEGIN_ALLOW_THREADS;
+    mask = grid_mask((const double *)vb.buf, H, W, K);
+    if (mask)
+        grid_policy_fill((const double *)cb.buf, (const double *)vb.buf, mask, H, W, K, T, goal, (double *)ob.buf);
+    free(mask);
+    Py_END_ALLOW_THREADS;
+    PyBuffer_Release(&cb);
+    PyBuffer_Release(&vb);
+    PyBuffer_Release(&ob);
+    if (!mask) return PyErr_NoMemory();
+    Py_RETURN_NONE;
+}
+
+/* Sample n walks of the Gibbs policy from `start` until the goal or max_length cells. Returns the flat cell
+ * indices of all walks concatenated and the length of each. */
+static int grid_sample_run(const double *costs, const double *V, int64_t H, int64_t W, int K, double T,
+                           int64_t goal, int64_t start, int64_t n, int64_t max_length, uint64_t seed,
+                           I64Buf *cells, int64_t *lengths)
+{
+    uint64_t state = seed;
+    double q[8], w[8];
+    int64_t off[8];
+    grid_offsets(W, off);
+    uint8_t *mask = grid_mask(V, H, W, K);
+    if (!mask) return ERR_NOMEM;
+    for (int64_t i = 0; i < n; ++i) {
+        int64_t u = start, len = 1;
+        if (buf_push(cells, u)) goto nomem;
+        while (u != goal && len < max_length) {
+            const double vu = grid_backup(costs, V, u, mask[u], off, K, T, q);
+            double s = 0.0;
+            for (int k = 0; k < K; ++k) {
+                w[k] = q[k] < INFINITY ? exp(-(q[k] - vu) / T) : 0.0;
+                s += w[k];
+            }
+            double x = uniform01(&state) * s;
+            int pick = -1;
+            for (int k = 0; k < K; ++k) {
+                if (w[k] <= 0) continue;
+                pick = k;
+                if (x < w[k]) break;
+                x -= w[k];
+            }
+            if (pick < 0) break; /* no successor (cannot happen for a reachable cell) */
+            u += off[pick];
+            if (buf_push(cells, u)) goto nomem;
+            ++len;
+        }
+        lengths[i] = len;
+    }
+    free(mask);
+    return OK;
+nomem:
+    free(mask);
+    return ERR_NOMEM;
+}
+
+static PyObject *sample_result(int status, I64Buf *cells, int64_t *lengths, int64_t n)
+{
+    PyObject *res = NULL;
+    if (status == ERR_NOMEM) {
+        PyErr_NoMemory();
+    } else {
+        res = Py_BuildValue("(y#y#)", (const char *)cells->a, (Py_ssize_t)(cells->n * sizeof(int64_t)),
+                            (const char *)lengths, (Py_ssize_t)(n * (int64_t)sizeof(int64_t)));
+    }
+    free(cells->a);
+    free(lengths);
+    return res;
+}
+
+PyDoc_STRVAR(grid_sample_doc,
+             "grid_sample(costs, value, H, W, K, T, goal, start, n, max_length, seed) -> (cells, lengths)\n\n"
+             "Both are bytes of int64: the flat cells of all walks concatenated, and each walk's length.");
+
+static PyObject *py_grid_sample(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *costs_o, *value_o;
+    long long H, W, goal, start, n, max_length;
+    unsigned long long seed;
+    int K;
+    double T;
+    if (!PyArg_ParseTuple(args, "OOLLidLLLLK", &costs_o, &value_o, &H, &W, &K, &T, &goal, &start, &n,
+                          &max_length, &seed))
+        return NULL;
+    if (K != 4 && K != 8) return PyErr_Format(PyExc_ValueError, "connectivity must be 4 or 8");
+    const int64_t N = (int64_t)H * W;
+    Py_buffer cb, vb;
+    if (get_buffer(costs_o, &cb, N, 0, 0, "costs") < 0) return NULL;
+    if (get_buffer(value_o, &vb, N, 0, 0, "value") < 0) {
+        PyBuffer_Release(&cb);
+        return NULL;
+    }
+    I64Buf cells = {NULL, 0, 0};
+    int64_t *lengths = (int64_t *)malloc((size_t)(n > 0 ? n : 1) * sizeof(int64_t));
+    int status = ERR_NOMEM;
+    Py_BEGIN_ALLOW_THREADS;
+    if (lengths)
+        status = grid_sample_run((const double *)cb.buf, (const double *)vb.buf, H, W, K, T, goal, start, n,
+                                 max_length, (uint64_t)seed, &cells, lengths);
+    Py_END_ALLOW_THREADS;
+    PyBuffer_Release(&cb);
+    PyBuffer_Release(&vb);
+    return sample_result(status, &cells, lengths, n);
+}
+
+/* ------------------------------------------------------------------ graph kernels (CSR) */
+
+typedef struct {
+    int64_t n, goal, start; /* start < 0: use d0 */
+    const int64_t *indptr, *indices;
+    const double *w, *d0;
+    double T, tol;
+    int64_t max_iter;
+    double *value, *hard, *visits, *edge_visits, *policy; /* policy: (E,) per edge */
+    int64_t iterations, visit_iterations;
+    double residual, visit_residual;
+    int diverged;
+} GraphSoft;
+
+/* Soft backup of node u over its out-edges. */
+static inline double graph_backup(const GraphSoft *a, const double *V, int64_t u)
+{
+    double m = INFINITY;
+    for (int64_t e = a->indptr[u]; e < a->indptr[u + 1]; ++e) {
+        const double q = a->w[e] + V[a->indices[e]];
+        if (q < m) m = q;
+    }
+    if (!(m < INFINITY)) return INFINITY;
+    double s = 0.0;
+    for (int64_t e = a->indptr[u]; e < a->indptr[u + 1]; ++e) {
+        const double x = (a->w[e] + V[a->indices[e]] - m) / a->T;
+        if (x <= CUTOFF) s += exp(-x);
+    }
+    return m - a->T * log(s);
+}
+
+static void graph_policy_fill(const GraphSoft *a, const double *V, double *P)
+{
+    for (int64_t u = 0; u < a->n; ++u) {
+        const int64_t e0 = a->indptr[u], e1 = a->indptr[u + 1];
+        for (int64_t e = e0; e < e1; ++e) P[e] = 0.0;
+        if (u == a->goal || !(V[u] < INFINITY)) continue;
+        const double vu = graph_backup(a, V, u);
+        double s = 0.0;
+        for (int64_t e = e0; e < e1; ++e) {
+            const double vv = V[a->indices[e]];
+            if (vv < INFINITY) {
+                P[e] = exp(-(a->w[e] + vv - vu) / a->T);
+                s += P[e];
+            }
+        }
+        if (s > 0)
+            for (int64_t e = e0; e < e1; ++e) P[e] /= s;
+    }
+}
+
+static int graph_soft_run(GraphSoft *a)
+{
+    const int64_t n = a->n, E = a->indptr[n];
+    int status = ERR_NOMEM;
+    int64_t *rptr = (int64_t *)calloc((size_t)(n + 1), sizeof(int64_t));
+    int64_t *rsrc = (int64_t *)malloc((size_t)(E > 0 ? E : 1) * sizeof(int64_t));
+    int64_t *reid = (int64_t *)malloc((size_t)(E > 0 ? E : 1) * sizeof(int64_t));
+    int64_t *order = (int64_t *)malloc((size_t)n * sizeof(int64_t));
+    uint8_t *done = (uint8_t *)calloc((size_t)n, 1);
+    double *Pown = NULL, *snap = NULL, *lw = NULL;
+    Heap heap = {NULL, 0, 0};
+    if (!rptr || !rsrc || !reid || !order || !done) goto out;
+
+    /* Reverse CSR: in-edges of every node (source node and edge id). */
+    for (int64_t e = 0; e < E; ++e) ++rptr[a->indices[e] + 1];
+    for (int64_t v = 0; v < n; ++v) rptr[v + 1] += rptr[v];
+    {
+        int64_t *fill = order; /* borrowed as a cursor array before the Dijkstra */
+        memcpy(fill, rptr, (size_t)n * sizeof(int64_t));
+        for (int64_t u = 0; u < n; ++u)
+            for (int64_t e = a->indptr[u]; e < a->indptr[u + 1]; ++e) {
+                const int64_t k = fill[a->indices[e]]++;
+                rsrc[k] = u;
+                reid[k] = e;
+            }
+    }
+
+    /* Dijkstra from the goal over the reversed edges: the hard cost-to-go. */
+    double *g = a->hard;
+    for (int64_t i = 0; i < n; ++i) g[i] = INFINITY;
+    g[a->goal] = 0.0;
+    int64_t M = 0;
+    if (heap_push(&heap, 0.0, a->goal)) goto out;
+    while (heap.n > 0) {
+        HeapItem top = heap_pop(&heap);
+        const int64_t v = top.idx;
+        if (done[v]) continue;
+        done[v] = 1;
+        order[M++] = v;
+        for (int64_t k = rptr[v]; k < rptr[v + 1]; ++k) {
+            const int64_t u = rsrc[k];
+            if (done[u]) continue;
+            const double gu = g[v] + a->w[reid[k]];
+            if (gu < g[u]) {
+                g[u] = gu;
+                if (heap_push(&heap, gu, u)) goto out;
+            }
+        }
+    }
+
+    double *V = a->value;
+    memcpy(V, g, (size_t)n * sizeof(double));
+    snap = (double *)malloc((size_t)(n > 0 ? n : 1) * sizeof(double));
+    lw = (double *)malloc((size_t)(n > 0 ? n : 1) * sizeof(double));
+    if (!snap || !lw) goto out;
+    double res = 0.0;
+    int64_t it = 0;
+    a->diverged = 0;
+    divergence_step(snap, lw, V, order, M, 0, a->T);
+    while (it < a->max_iter) {
+        ++it;
+        res = 0.0;
+        const int fwd = (it & 1);
+        for (int64_t j = 1; j < M; ++j) {
+            const int64_t u = order[fwd ? j : M - j];
+            const double nv = graph_backup(a, V, u);
+            const double d = fabs(nv - V[u]);
+            if (d > res) res = d;
+            V[u] = nv;
+        }
+        if (!(res > a->tol)) break;
+        if (divergence_step(snap, lw, V, order, M, it, a->T)) {
+            a->diverged = 1;
+            break;
+        }
+    }
+    a->iterations = it;
+    a->residual = res;
+
+    if (a->diverged) {
+        if (a->visits)
+            for (int64_t i = 0; i < n; ++i) a->visits[i] = NAN;
+        if (a->edge_visits)
+            for (int64_t e = 0; e < E; ++e) a->edge_visits[e] = NAN;
+        if (a->policy)
+            for (int64_t e = 0; e < E; ++e) a->policy[e] = NAN;
+    } else if (a->visits) {
+        double *P = a->policy;
+        if (!P) P = Pown = (double *)malloc((size_t)(E > 0 ? E : 1) * sizeof(double));
+        if (!P) goto out;
+        graph_policy_fill(a, V, P);
+        double *D = a->visits;
+        double mass = 0.0;
+        for (int64_t i = 0; i < n; ++i) {
+            D[i] = 0.0;
+            mass += a->d0 ? a->d0[i] : (i == a->start ? 1.0 : 0.0);
+        }
+        if (!(mass > 0)) mass = 1.0;
+        it = 0;
+        res = 0.0;
+        while (it < a->max_iter) {
+            ++it;
+            res = 0.0;
+            const int bwd = (it & 1);
+            for (int64_t j = 0; j < M; ++j) {
+                const int64_t v = order[bwd ? M - 1 - j : j];
+                double acc = a->d0 ? a->d0[v] : (v == a->start ? 1.0 : 0.0);
+                for (int64_t k = rptr[v]; k < rptr[v + 1]; ++k) {
+                    const int64_t u = rsrc[k];
+                    if (u == a->goal) continue;
+                    const double pe = P[reid[k]];
+                    if (pe > 0) acc += D[u] * pe;
+                }
+                const double d = fabs(acc - D[v]);
+                if (d > res) res = d;
+                D[v] = acc;
+            }
+            if (!(res > a->tol * mass)) break;
+        }
+        a->visit_iterations = it;
+        a->visit_residual = res / mass;
+        if (a->edge_visits) {
+            for (int64_t u = 0; u < n; ++u)
+                for (int64_t e = a->indptr[u]; e < a->indptr[u + 1]; ++e)
+                    a->edge_visits[e] = (u == a->goal) ? 0.0 : D[u] * P[e];
+        }
+    }
+    status = OK;
+out:
+    free(heap.a);
+    free(rptr);
+    free(rsrc);
+    free(reid);
+    free(order);
+    free(done);
+    free(Pown);
+    free(snap);
+    free(lw);
+    return status;
+}
+
+typedef struct {
+    Py_buffer b[9];
+    int held[9];
+    GraphSoft args;
+} GraphProblem;
+
+static void graph_problem_release(GraphProblem *gp)
+{
+    for (int i = 0; i < 9; ++i)
+        if (gp->held[i]) PyBuffer_Release(&gp->b[i]);
+    memset(gp->held, 0, sizeof(gp->held));
+}
+
+static int graph_acquire(GraphProblem *gp, int slot, PyObject *obj, int64_t n, int writable, int is_int,
+                         const char *what, void **ptr)
+{
+    *ptr = NULL;
+    if (obj == Py_None) return 0;
+    if (get_buffer(obj, &gp->b[slot], n, writable, is_int, what) < 0) return -1;
+    gp->held[slot] = 1;
+    *ptr = gp->b[slot].buf;
+    return 0;
+}
+
+PyDoc_STRVAR(graph_soft_doc,
+             "graph_soft(indptr, indices, weights, n, goal, T, tol, max_iter, start, d0|None, value, hard,\n"
+             "           visits|None, edge_visits|None, policy|None)\n"
+             "  -> (iterations, residual, visit_iterations, visit_residual, diverged)");
+
+static PyObject *py_graph_soft(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *ip_o, *ix_o, *w_o, *d0_o, *value_o, *hard_o, *visits_o, *ev_o, *pol_o;
+    long long n, goal, max_iter, start;
+    double T, tol;
+    if (!PyArg_ParseTuple(args, "OOOLLddLLOOOOOO", &ip_o, &ix_o, &w_o, &n, &goal, &T, &tol, &max_iter, &start,
+                          &d0_o, &value_o, &hard_o, &visits_o, &ev_o, &pol_o))
+        return NULL;
+    GraphProblem gp;
+    memset(&gp, 0, sizeof(gp));
+    GraphSoft *a = &gp.args;
+    void *ptr;
+    if (graph_acquire(&gp, 0, ip_o, n + 1, 0, 1, "indptr", &ptr) < 0) return NULL;
+    a->indptr = (const int64_t *)ptr;
+    const int64_t E = a->indptr ? a->indptr[n] : 0;
+    if (graph_acquire(&gp, 1, ix_o, E, 0, 1, "indices", &ptr) < 0) goto fail;
+    a->indices = (const int64_t *)ptr;
+    if (graph_acquire(&gp, 2, w_o, E, 0, 0, "weights", &ptr) < 0) goto fail;
+    a->w = (const double *)ptr;
+    if (graph_acquire(&gp, 3, d0_o, n, 0, 0, "start distribution", &ptr) < 0) goto fail;
+    a->d0 = (const double *)ptr;
+    if (graph_acquire(&gp, 4, value_o, n, 1, 0, "value", &ptr) < 0) goto fail;
+    a->value = (double *)ptr;
+    if (graph_acquire(&gp, 5, hard_o, n, 1, 0, "hard", &ptr) < 0) goto fail;
+    a->hard = (double *)ptr;
+    if (graph_acquire(&gp, 6, visits_o, n, 1, 0, "visits", &ptr) < 0) goto fail;
+    a->visits = (double *)ptr;
+    if (graph_acquire(&gp, 7, ev_o, E, 1, 0, "edge_visits", &ptr) < 0) goto fail;
+    a->edge_visits = (double *)ptr;
+    if (graph_acquire(&gp, 8, pol_o, E, 1, 0, "policy", &ptr) < 0) goto fail;
+    a->policy = (double *)ptr;
+    if (!a->indptr || !a->indices || !a->w || !a->value || !a->hard) {
+        PyErr_SetString(PyExc_TypeError, "indptr, indices, weights, value and hard buffers are required");
+        goto fail;
+    }
+    a->n = n;
+    a->goal = goal;
+    a->start = start;
+    a->T = T;
+    a->tol = tol;
+    a->max_iter = max_iter;
+    int status;
+    Py_BEGIN_ALLOW_THREADS;
+    status = graph_soft_run(a);
+    Py_END_ALLOW_THREADS;
+    graph_problem_release(&gp);
+    if (status == ERR_NOMEM) return PyErr_NoMemory();
+    return Py_BuildValue("(LdLdi)", (long long)a->iterations, a->residual, (long long)a->visit_iterations,
+                         a->visit_residual, a->diverged);
+fail:
+    graph_problem_release(&gp);
+    return NULL;
+}
+
+PyDoc_STRVAR(graph_policy_doc,
+             "graph_policy(indptr, indices, weights, n, goal, T, value, out): writes the (E,) Gibbs policy.");
+
+static PyObject *py_graph_policy(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *ip_o, *ix_o, *w_o, *value_o, *out_o;
+    long long n, goal;
+    double T;
+    if (!PyArg_ParseTuple(args, "OOOLLdOO", &ip_o, &ix_o, &w_o, &n, &goal, &T, &value_o, &out_o)) return NULL;
+    GraphProblem gp;
+    memset(&gp, 0, sizeof(gp));
+    GraphSoft *a = &gp.args;
+    void *ptr, *vptr, *optr;
+    PyObject *res = NULL;
+    if (graph_acquire(&gp, 0, ip_o, n + 1, 0, 1, "indptr", &ptr) < 0 || !ptr) goto done;
+    a->indptr = (const int64_t *)ptr;
+    const int64_t E = a->indptr[n];
+    if (graph_acquire(&gp, 1, ix_o, E, 0, 1, "indices", &ptr) < 0 || !ptr) goto done;
+    a->indices = (const int64_t *)ptr;
+    if (graph_acquire(&gp, 2, w_o, E, 0, 0, "weights", &ptr) < 0 || !ptr) goto done;
+    a->w = (const double *)ptr;
+    if (graph_acquire(&gp, 3, value_o, n, 0, 0, "value", &vptr) < 0 || !vptr) goto done;
+    if (graph_acquire(&gp, 4, out_o, E, 1, 0, "out", &optr) < 0 || !optr) goto done;
+    a->n = n;
+    a->goal = goal;
+    a->T = T;
+    Py_BEGIN_ALLOW_THREADS;
+    graph_policy_fill(a, (const double *)vptr, (double *)optr);
+    Py_END_ALLOW_THREADS;
+    res = Py_None;
+    Py_INCREF(res);
+done:
+    if (!res && !PyErr_Occurred()) PyErr_SetString(PyExc_TypeError, "graph_policy: a required buffer is None");
+    graph_problem_release(&gp);
+    return res;
+}
+
+static int graph_sample_run(const GraphSoft *a, const double *V, int64_t n_walks, int64_t max_length,
+                            uint64_t seed, I64Buf *nodes, int64_t *lengths)
+{
+    uint64_t state = seed;
+    for (int64_t i = 0; i < n_walks; ++i) {
+        int64_t u = a->start, len = 1;
+        if (buf_push(nodes, u)) return ERR_NOMEM;
+        while (u != a->goal && len < max_length) {
+            const double vu = graph_backup(a, V, u);
+            const int64_t e0 = a->indptr[u], e1 = a->indptr[u + 1];
+            double s = 0.0;
+            for (int64_t e = e0; e < e1; ++e) {
+                const double vv = V[a->indices[e]];
+                if (vv < INFINITY) s += exp(-(a->w[e] + vv - vu) / a->T);
+            }
+            double x = uniform01(&state) * s;
+            int64_t pick = -1;
+            for (int64_t e = e0; e < e1; ++e) {
+                const double vv = V[a->indices[e]];
+                if (!(vv < INFINITY)) continue;
+                const double we = exp(-(a->w[e] + vv - vu) / a->T);
+                if (!(we > 0)) continue;
+                pick = e;
+                if (x < we) break;
+                x -= we;
+            }
+            if (pick < 0) break;
+            u = a->indices[pick];
+            if (buf_push(nodes, u)) return ERR_NOMEM;
+            ++len;
+        }
+        lengths[i] = len;
+    }
+    return OK;
+}
+
+PyDoc_STRVAR(graph_sample_doc,
+             "graph_sample(indptr, indices, weights, n, goal, T, value, start, n_walks, max_length, seed)\n"
+             "  -> (nodes, lengths) as bytes of int64");
+
+static PyObject *py_graph_sample(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *ip_o, *ix_o, *w_o, *value_o;
+    long long n, goal, start, n_walks, max_length;
+    unsigned long long seed;
+    double T;
+    if (!PyArg_ParseTuple(args, "OOOLLdOLLLK", &ip_o, &ix_o, &w_o, &n, &goal, &T, &value_o, &start, &n_walks,
+                          &max_length, &seed))
+        return NULL;
+    GraphProblem gp;
+    memset(&gp, 0, sizeof(gp));
+    GraphSoft *a = &gp.args;
+    void *ptr, *vptr;
+    PyObject *res = NULL;
+    if (graph_acquire(&gp, 0, ip_o, n + 1, 0, 1, "indptr", &ptr) < 0 || !ptr) goto done;
+    a->indptr = (const int64_t *)ptr;
+    const int64_t E = a->indptr[n];
+    if (graph_acquire(&gp, 1, ix_o, E, 0, 1, "indices", &ptr) < 0 || !ptr) goto done;
+    a->indices = (const int64_t *)ptr;
+    if (graph_acquire(&gp, 2, w_o, E, 0, 0, "weights", &ptr) < 0 || !ptr) goto done;
+    a->w = (const double *)ptr;
+    if (graph_acquire(&gp, 3, value_o, n, 0, 0, "value", &vptr) < 0 || !vptr) goto done;
+    a->n = n;
+    a->goal = goal;
+    a->start = start;
+    a->T = T;
+    {
+        I64Buf nodes = {NULL, 0, 0};
+        int64_t *lengths = (int64_t *)malloc((size_t)(n_walks > 0 ? n_walks : 1) * sizeof(int64_t));
+        int status = ERR_NOMEM;
+        Py_BEGIN_ALLOW_THREADS;
+        if (lengths) status = graph_sample_run(a, (const double *)vptr, n_walks, max_length, seed, &nodes, lengths);
+        Py_END_ALLOW_THREADS;
+        res = sample_result(status, &nodes, lengths, n_walks);
+    }
+done:
+    if (!res && !PyErr_Occurred()) PyErr_SetString(PyExc_TypeError, "graph_sample: a required buffer is None");
+    graph_problem_release(&gp);
+    return res;
+}
+
+/* ------------------------------------------------------------------ module */
+
+static PyMethodDef methods[] = {
+    {"grid_soft", py_grid_soft, METH_O, grid_soft_doc},
+    {"grid_soft_batch", py_grid_soft_batch, METH_VARARGS, grid_soft_batch_doc},
+    {"grid_policy", py_grid_policy, METH_VARARGS, grid_policy_doc},
+    {"grid_sample", py_grid_sample, METH_VARARGS, grid_sample_doc},
+    {"graph_soft", py_graph_soft, METH_VARARGS, graph_soft_doc},
+    {"graph_policy", py_graph_policy, METH_VARARGS, graph_policy_doc},
+    {"graph_sample", py_graph_sample, METH_VARARGS, graph_sample_doc},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_soft", "Compiled soft (MaxEnt) planning kernels.",
+                                    -1, methods, NULL, NULL, NULL, NULL};
+
+PyMODINIT_FUNC PyInit__soft(void) { return PyModule_Create(&module); }

@@ -28,7 +28,7 @@ def _draw(
     normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-12)
     facing = np.abs(normal @ view.R[2])
     items = [(float(depth[i].mean()), 0, i) for i in range(len(faces))]
-    for k, (pts, radii, _color) in enumerate(hands):
+    for k, (pts, _radii, _color) in enumerate(hands):
         _, d = view.project(pts)
         items += [(float(d[j]), k + 1, j) for j in range(len(pts))]
     items.sort(key=lambda t: t[0])

@@ -116,7 +116,7 @@ class GraspTask:
         max_range: float = 0.15,
         pca_dim: int = 15,
         pca: dict[str, Any] | None = None,
-        loss_scale: float = 10.0,
+        loss_scale: float = 2.0,
         friction: float = 0.5,
         expert: dict[str, Any] | None = None,
         device: str = "cpu",
@@ -266,31 +266,38 @@ class GraspTask:
         """The hidden expert's choice (:func:`~learch_torch.tasks.grasp.quality.expert_choice`)."""
         return expert_choice(grasps, obj.center, obj.radius, self.friction, **self.expert)
 
-    def examples(self, split: str) -> ExampleSet:
-        """One argmin :class:`Example` per (object, approach); all cells of the split in one feature block."""
-        sims, infos = [], []
+    def items(self, split: str) -> list[tuple[_Simulation, dict[str, Any]]]:
+        """(simulation, info) of every (object, approach) of a split, the demonstration snapped to its cell."""
+        out = []
         for rec in self.records(split):
             for j, g in enumerate(rec.grasps):
                 sim = self._simulation(split, rec, j)
                 cell = self.grid.nearest(g.roll, g.spread, g.standoff, f"{split}/{rec.name}.json grasps[{j}]")
-                sims.append(sim)
-                infos.append(
-                    {
-                        "record": rec.name,
-                        "grasp": j,
-                        "demo_index": cell,
-                        "approach": g.approach,
-                        "obj": rec.obj,
-                    }
-                )
-        if not sims:
+                info = {
+                    "record": rec.name,
+                    "grasp": j,
+                    "demo_index": cell,
+                    "approach": g.approach,
+                    "obj": rec.obj,
+                }
+                out.append((sim, info))
+        return out
+
+    def examples(self, split: str) -> ExampleSet:
+        """One argmin :class:`Example` per (object, approach); all cells of the split in one feature block."""
+        return self.build_examples(self.items(split), self.projection() if self.items(split) else None)
+
+    def build_examples(
+        self, items: Sequence[tuple[_Simulation, dict[str, Any]]], pca: PCAProjection | None
+    ) -> ExampleSet:
+        """Examples of ``items`` (from :meth:`items`) with features projected by ``pca``."""
+        if not items:
             return ExampleSet([], [], [], [])
-        pca = self.projection()
-        feats = pca(torch.cat([s.raw for s in sims]).double()).float().to(self.device)
+        feats = pca(torch.cat([s.raw for s, _ in items]).double()).float().to(self.device)
         m = self.num_cells
 
         def make(i: int, f: torch.Tensor) -> Example:
-            sim, info = sims[i], infos[i]
+            sim, info = items[i]
             demo_tips = sim.grasps.tips[info["demo_index"]]
             loss = fingertip_loss(demo_tips.double(), sim.grasps.tips.double()).cpu().numpy()
             return Example(
@@ -302,7 +309,7 @@ class GraspTask:
                 info={**info, "grasps": sim.grasps, "tip_loss": loss, "epsilon": {}},
             )
 
-        n = len(sims)
+        n = len(items)
         return ExampleSet.from_blocks([feats], [0] * n, [m * i for i in range(n)], make, [m] * n)
 
     # ------------------------------------------------------------------ hooks for the trainer

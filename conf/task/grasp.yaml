@@ -1,0 +1,40 @@
+# Grasp prediction with a Barrett BH8-280 (learch_torch/tasks/grasp, thesis 6.5.2, docs/grasp.md). data.root: a
+# folder with train/ val/ [test/] of NAME.obj|stl|ply (metres) + NAME.json {"grasps": [{"approach": [x, y, z],
+# "roll": r, "spread": s, "standoff": d}, ...]}; null generates the default benchmark (objects of ten kinds with a
+# hidden force-closure expert's grasps).
+_target_: learch_torch.tasks.grasp.GraspTask
+data:
+  root: null
+  generated:
+    num_train: 12
+    num_val: 3
+    num_test: 6
+    approaches_per_object: 2
+    seed: 0
+preshapes:                # 24 rolls x 13 spreads x 8 standoffs = 2,496 cells (thesis)
+  rolls: 24
+  spreads: 13
+  standoffs: 8
+  max_spread: 3.141592653589793
+  min_standoff: 0.0
+  max_standoff: 0.07
+closing_steps: 97         # proximal angles of the closing table over [0, 2.44] rad
+contact_tolerance: 0.004  # m
+voxel: 0.004              # m, signed distance grid
+margin: 0.04              # m of free space around each object in its grid
+rays:
+  tip_rings: 2            # cones of rays about each fingertip's pad normal (25, 50 deg)
+  tip_ring_size: 6
+  palm_grid: 3            # 3 x 3 parallel rays over the palm face
+  palm_cone: 6            # rays at 30 deg about the palm normal
+ray_scale: 0.02           # feature exp(-hit distance / ray_scale)
+max_range: 0.15
+pca_dim: 15               # thesis: 15 principal directions of the training set
+pca: null                 # {"mean", "components"} of a fitted PCA; null: fitted on the training split
+loss_scale: 2.0           # Eq. 6.3 loss (m) times this = margin in cost units (costs start at 1)
+friction: 0.5
+expert:
+  palm_weight: 0.05
+  centre_weight: 0.05
+  candidates: 400
+device: ${device}

@@ -28,12 +28,12 @@ from learch_torch.core import (  # noqa: E402
     StepSize,
     Trainer,
 )
-from learch_torch.core.bundle import FunctionalBundle  # noqa: E402
 from learch_torch.core.distill import distill, parameter_count  # noqa: E402
 from learch_torch.core.evaluation import evaluate, example_costs  # noqa: E402
-from learch_torch.core.linear_mmp import LinearMMP, SubgradientStep  # noqa: E402
-from learch_torch.core.loglinear import LogLinearLearch  # noqa: E402
-from learch_torch.core.mmpboost import MmpBoost  # noqa: E402
+from learch_torch.core.learners.bundle import FunctionalBundle  # noqa: E402
+from learch_torch.core.learners.linear_mmp import LinearMMP, SubgradientStep  # noqa: E402
+from learch_torch.core.learners.loglinear import LogLinearLearch  # noqa: E402
+from learch_torch.core.learners.mmpboost import MmpBoost  # noqa: E402
 from learch_torch.core.regressors import LinearCombination, TreeRegressor  # noqa: E402
 
 

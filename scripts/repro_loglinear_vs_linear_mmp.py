@@ -35,8 +35,8 @@ from _repro import (  # noqa: E402
 
 from learch_torch.core import AdditiveLearch, StepSize, Trainer  # noqa: E402
 from learch_torch.core.evaluation import evaluate, example_costs  # noqa: E402
-from learch_torch.core.linear_mmp import LinearMMP, SubgradientStep  # noqa: E402
-from learch_torch.core.loglinear import LogLinearLearch  # noqa: E402
+from learch_torch.core.learners.linear_mmp import LinearMMP, SubgradientStep  # noqa: E402
+from learch_torch.core.learners.loglinear import LogLinearLearch  # noqa: E402
 from learch_torch.core.regressors import LinearRegressor  # noqa: E402
 from learch_torch.tasks.navigation.metrics import path_match  # noqa: E402
 

@@ -34,8 +34,8 @@ from _repro import (  # noqa: E402
 
 from learch_torch.core import MLPEnsembleRegressor, Trainer  # noqa: E402
 from learch_torch.core.evaluation import evaluate, example_costs  # noqa: E402
-from learch_torch.core.linear_mmp import LinearMMP, SubgradientStep  # noqa: E402
-from learch_torch.core.mmpboost import MmpBoost  # noqa: E402
+from learch_torch.core.learners.linear_mmp import LinearMMP, SubgradientStep  # noqa: E402
+from learch_torch.core.learners.mmpboost import MmpBoost  # noqa: E402
 from learch_torch.core.regressors import TreeRegressor  # noqa: E402
 
 HEADER = [

@@ -53,13 +53,16 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def run_script(
-    script: str, *args: str, check: bool = True, threads: int | None = None
+    script: str, *args: str, check: bool = True, threads: int | None = None, env: dict | None = None
 ) -> subprocess.CompletedProcess:
     """Run ``scripts/SCRIPT`` as a user would; fail with its output unless it succeeds (when ``check``).
 
-    ``threads`` caps OpenMP threads in the child (small fits are faster on one thread).
+    ``threads`` caps OpenMP threads in the child (small fits are faster on one thread); ``env`` adds
+    environment variables.
     """
-    env = dict(os.environ) if threads is None else {**os.environ, "OMP_NUM_THREADS": str(threads)}
+    env = {**os.environ, **(env or {})}
+    if threads is not None:
+        env["OMP_NUM_THREADS"] = str(threads)
     proc = subprocess.run(
         [sys.executable, str(ROOT / "scripts" / script), *args],
         capture_output=True,

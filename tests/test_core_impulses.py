@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import torch
 
-from learch_torch.core import build_impulses, example_impulses, loss_augment, mmp_objective
-from learch_torch.planning import ElementPlan, Visitation
+from learch_torch.core import Example, build_impulses, example_impulses, loss_augment, mmp_objective
+from learch_torch.planning import ArgminPlanner, ElementPlan, Visitation
 
 
 def test_loss_augment_floor_and_bounds():
@@ -59,7 +59,11 @@ def test_impulses_equal_brute_force():
         b = np.concatenate([a[:3], rng.choice(np.setdiff1d(np.arange(m), a), 5, replace=False)])
         demos.append(Visitation(a, rng.uniform(0.5, 1.5, 8)))
         plans.append(Visitation(b, rng.uniform(0.5, 1.5, 8)))
-    imp = build_impulses(feats, demos, plans)
+    examples = [
+        Example(features=f, demo=d, loss=np.zeros(m), planner=ArgminPlanner(m))
+        for f, d in zip(feats, demos, strict=True)
+    ]
+    imp = build_impulses(examples, plans)
     ref = brute_force_gradient(m, demos, plans)
     dense = [np.zeros(m) for _ in range(3)]
     for ex, el, g in zip(imp.example, imp.element, imp.signed.numpy(), strict=True):

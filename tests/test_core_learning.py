@@ -113,7 +113,7 @@ def test_score_cache_equals_replay_and_model_round_trips():
     for term in model.terms:
         cache.model.terms.append(term)
         cache.advance(term)
-    torch.testing.assert_close(cache.score(examples[0].features), model.score(examples[0].features))
+    torch.testing.assert_close(cache.score(0), model.score(examples[0].features))
     again = CostFunction.from_state_dict(model.state_dict())
     torch.testing.assert_close(again.costs(examples[1].features), model.costs(examples[1].features))
 

@@ -10,13 +10,8 @@ from learner_problems import nonlinear_terrain_examples
 from scipy.optimize import minimize
 
 from learch_torch.core import MLPEnsembleRegressor, Trainer
-from learch_torch.core.bundle import (
-    FunctionalBundle,
-    bundle_value,
-    combination_coefficients,
-    project_simplex,
-    solve_simplex_qp,
-)
+from learch_torch.core.learners.bundle import FunctionalBundle, bundle_value, combination_coefficients
+from learch_torch.core.qp import project_simplex, solve_simplex_qp
 from learch_torch.core.regressors import LinearCombination, TreeRegressor
 from learch_torch.tasks.navigation import NavigationTask
 

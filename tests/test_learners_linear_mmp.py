@@ -9,7 +9,12 @@ from learner_problems import argmin_examples, noisy_grid_examples
 from scipy.optimize import minimize
 
 from learch_torch.core import Standardizer, Trainer
-from learch_torch.core.linear_mmp import LinearDesign, LinearMMP, SubgradientStep, approximate_projection
+from learch_torch.core.learners.linear_mmp import (
+    LinearDesign,
+    LinearMMP,
+    SubgradientStep,
+    approximate_projection,
+)
 from learch_torch.planning import astar
 from learch_torch.tasks.navigation import NavigationTask
 

@@ -11,7 +11,7 @@ from learch_torch.core import Example, StepSize, Trainer
 from learch_torch.core.cost_function import Standardizer
 from learch_torch.core.evaluation import example_costs, loss_augmented
 from learch_torch.core.learners import IterationInput
-from learch_torch.core.loglinear import LogLinearLearch
+from learch_torch.core.learners.loglinear import LogLinearLearch
 from learch_torch.tasks.navigation import NavigationTask
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")

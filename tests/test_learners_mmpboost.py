@@ -8,8 +8,8 @@ from sklearn.tree import DecisionTreeRegressor
 
 from learch_torch.core import CostFunction, MLPEnsemble, ScoreCache, Standardizer, Trainer
 from learch_torch.core.impulses import ImpulseSet
-from learch_torch.core.linear_mmp import LinearMMP, SubgradientStep
-from learch_torch.core.mmpboost import MmpBoost
+from learch_torch.core.learners.linear_mmp import LinearMMP, SubgradientStep
+from learch_torch.core.learners.mmpboost import MmpBoost
 from learch_torch.core.regressors import (
     FUNCTIONS,
     LinearCombination,
@@ -69,8 +69,8 @@ def test_score_cache_reweights_cached_components_and_equals_replay(monkeypatch):
     assert calls["n"] == 2 * len(blocks), (
         "each component is evaluated once per block, however often re-weighted"
     )
-    for b in blocks:
-        torch.testing.assert_close(cache.score(b), model.score(b), rtol=0, atol=1e-12)
+    for i, b in enumerate(blocks):
+        torch.testing.assert_close(cache.score(i), model.score(b), rtol=0, atol=1e-12)
     monkeypatch.setitem(FUNCTIONS, "Counted", Counted)  # checkpoints restore registered kinds only
     restored = CostFunction.from_state_dict(model.state_dict())
     for b in blocks:

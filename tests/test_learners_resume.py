@@ -6,10 +6,10 @@ import torch
 from helpers import two_terrain_examples
 
 from learch_torch.core import MLPEnsembleRegressor, StepSize, Trainer
-from learch_torch.core.bundle import FunctionalBundle
-from learch_torch.core.linear_mmp import LinearMMP, SubgradientStep
-from learch_torch.core.loglinear import LogLinearLearch
-from learch_torch.core.mmpboost import MmpBoost
+from learch_torch.core.learners.bundle import FunctionalBundle
+from learch_torch.core.learners.linear_mmp import LinearMMP, SubgradientStep
+from learch_torch.core.learners.loglinear import LogLinearLearch
+from learch_torch.core.learners.mmpboost import MmpBoost
 from learch_torch.core.regressors import TreeRegressor
 from learch_torch.io.checkpoint import load_checkpoint
 from learch_torch.tasks.navigation import NavigationTask

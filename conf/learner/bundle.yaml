@@ -2,7 +2,7 @@
 # gradient, the dual QP on the simplex (Eq. 4.27-4.28) solved to gap_tol, and the hypothesis as a linear combination
 # of the fitted approximators (variant: combination), or one approximator fitted to the bundle's optimal function
 # values (variant: values, thesis 11.2).
-_target_: learch_torch.core.bundle.FunctionalBundle
+_target_: learch_torch.core.learners.bundle.FunctionalBundle
 l2: 2.0                 # lambda of the functional regulariser (per training element); values variant: ~50
 variant: combination    # combination | values
 gap_tol: 1.0e-09        # relative primal-dual gap of the dual QP

@@ -1,8 +1,8 @@
 # Linear MMP by the subgradient method (thesis 5.3, chapters 3 and 7): cost = w . [x, 1], Eq. 5.7-5.9, with the
 # approximate projection onto cost positivity of Algorithm 10. No regressor is fitted (the one configured is unused).
-_target_: learch_torch.core.linear_mmp.LinearMMP
+_target_: learch_torch.core.learners.linear_mmp.LinearMMP
 step_size:
-  _target_: learch_torch.core.linear_mmp.SubgradientStep
+  _target_: learch_torch.core.learners.linear_mmp.SubgradientStep
   schedule: sqrt        # constant | sqrt (r/sqrt(t), r = alpha0) | linear (alpha0/t) | inverse_lambda (1/(l2 t))
   alpha0: 0.3
 l2: 0.001               # lambda of Eq. 5.7

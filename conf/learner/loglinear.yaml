@@ -1,6 +1,6 @@
 # Log-linear LEARCH (thesis 6.4, Theorem 6.4.1): cost = exp(w . [x, 1]), whitened step w <- w - eta C^-1 g.
 # No regressor is fitted (the direction is the closed-form linear least-squares fit; the one configured is unused).
-_target_: learch_torch.core.loglinear.LogLinearLearch
+_target_: learch_torch.core.learners.loglinear.LogLinearLearch
 step_size:
   _target_: learch_torch.core.step_sizes.StepSize
   schedule: constant    # constant | sqrt (alpha0/sqrt(t)) | linear (alpha0/t)

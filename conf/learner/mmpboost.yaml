@@ -1,10 +1,10 @@
 # MmpBoost (thesis 6.6, Algorithm 12): per stage linear MMP on [x, 1, h_1(x), ...], then a regressor h_t fitted to
 # the impulses on the base features becomes a new feature. The stage regressor is the configured one: add
 # regressor=tree for the thesis's regression trees with 10 leaves (6.6.1), or keep the MLP ensemble.
-_target_: learch_torch.core.mmpboost.MmpBoost
+_target_: learch_torch.core.learners.mmpboost.MmpBoost
 inner_iterations: 10    # linear-MMP subgradient steps per stage
 step_size:
-  _target_: learch_torch.core.linear_mmp.SubgradientStep
+  _target_: learch_torch.core.learners.linear_mmp.SubgradientStep
   schedule: sqrt
   alpha0: 0.3
 l2: 0.001

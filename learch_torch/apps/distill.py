@@ -13,12 +13,7 @@ from omegaconf import DictConfig, OmegaConf
 from learch_torch.apps.common import load_trained
 from learch_torch.core.distill import distill as distill_model
 from learch_torch.core.evaluation import evaluate as evaluate_examples
-from learch_torch.core.evaluation import example_costs
 from learch_torch.io.checkpoint import save_checkpoint
-
-
-def _blocks(examples: list[Any]) -> list[torch.Tensor]:
-    return list({id(ex.features): ex.features for ex in examples}.values())
 
 
 def _inference_seconds(model: Any, blocks: list[torch.Tensor]) -> float:
@@ -41,8 +36,8 @@ def distill(cfg: DictConfig) -> dict[str, Any]:
     train, held = task.examples("train"), task.examples(cfg.split)
     student, report = distill_model(
         teacher,
-        _blocks(train),
-        _blocks(held),
+        train.blocks,
+        held.blocks,
         hidden=int(cfg.hidden),
         members=int(cfg.members),
         activation=str(cfg.activation),
@@ -51,12 +46,11 @@ def distill(cfg: DictConfig) -> dict[str, Any]:
         samples=int(cfg.samples),
         generator=torch.Generator().manual_seed(int(cfg.seed)),
     )
-    floor = float(trained.config.get("learner", {}).get("loss_floor", 0.05))
     metrics = {}
     for name, model in (("teacher", teacher), ("student", student)):
-        costs = example_costs(held, model.score, model.costs_from_score)
-        m, _, _ = evaluate_examples(held, costs, floor, task)
-        metrics[name] = {**m, "inference_seconds_per_map": _inference_seconds(model, _blocks(held))}
+        costs = held.costs(lambda _b, block, m=model: m.score(block), model.costs_from_score)
+        m, _, _ = evaluate_examples(held, costs, trained.objective, task)
+        metrics[name] = {**m, "inference_seconds_per_map": _inference_seconds(model, held.blocks)}
     config = dict(trained.config)
     config["distilled_from"] = {
         "checkpoint": str(Path(cfg.checkpoint).resolve()),
@@ -68,6 +62,7 @@ def distill(cfg: DictConfig) -> dict[str, Any]:
         {
             "config": config,
             "model": student.state_dict(),
+            "objective": trained.objective.state_dict(),
             "iteration": int(trained.checkpoint["iteration"]),
             "history": trained.checkpoint.get("history", []),
             "best": trained.checkpoint.get("best", {}),

@@ -1,4 +1,4 @@
-"""``learch-evaluate``: a checkpoint's metrics on a data split."""
+"""``learch-evaluate``: a checkpoint's metrics on a data split, for any task."""
 
 from __future__ import annotations
 
@@ -9,7 +9,6 @@ from omegaconf import DictConfig, OmegaConf
 
 from learch_torch.apps.common import load_trained
 from learch_torch.core.evaluation import evaluate as evaluate_examples
-from learch_torch.core.evaluation import example_costs
 
 
 def evaluate(cfg: DictConfig) -> dict[str, Any]:
@@ -18,12 +17,11 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     overrides = _drop_nulls(overrides)
     trained = load_trained(cfg.checkpoint, cfg.device, overrides)
     examples = trained.task.examples(cfg.split)
-    floor = float(trained.config.get("learner", {}).get("loss_floor", 0.05))
     model = trained.model
-    costs = example_costs(examples, model.score, model.costs_from_score)
-    metrics, _, _ = evaluate_examples(examples, costs, floor, trained.task, cfg.threads)
-    uniform = example_costs(examples, lambda f: torch.zeros(f.shape[0], dtype=torch.float64), torch.exp)
-    baseline, _, _ = evaluate_examples(examples, uniform, floor, trained.task, cfg.threads)
+    costs = examples.costs(lambda _b, block: model.score(block), model.costs_from_score)
+    metrics, _, _ = evaluate_examples(examples, costs, trained.objective, trained.task, cfg.threads)
+    uniform = examples.costs(lambda _b, block: torch.zeros(block.shape[0], dtype=torch.float64), torch.exp)
+    baseline, _, _ = evaluate_examples(examples, uniform, trained.objective, trained.task, cfg.threads)
     return {
         "split": cfg.split,
         "examples": len(examples),

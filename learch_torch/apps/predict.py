@@ -1,4 +1,9 @@
-"""``learch-predict``: plan on new images from a checkpoint alone."""
+"""``learch-predict``: answer a task's queries from a checkpoint alone, for any task.
+
+A query file ``queries=Q.json`` holds a list of the task's query records; single-query overrides (navigation:
+``image= start= goal=``) build one query from the command line. Answers go to ``prediction.json`` /
+``predictions.json`` in ``out_dir``, the task's pictures beside them as PNG files.
+"""
 
 from __future__ import annotations
 
@@ -7,68 +12,72 @@ from pathlib import Path
 from typing import Any
 
 import cv2
+import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from learch_torch.apps.common import load_trained
-from learch_torch.io.navigation_folder import read_image
-from learch_torch.tasks.navigation.render import costmap_image, overlay
+from learch_torch.core.task import Prediction
+
+APP_KEYS = ("checkpoint", "queries", "out_dir", "device")
 
 
-def _cell(value: Any, name: str) -> tuple[int, int]:
-    if value is None:
-        raise ValueError(f"{name} is required: give {name}=[row,col]")
-    v = OmegaConf.to_container(value) if not isinstance(value, (list, tuple)) else value
-    if not isinstance(v, (list, tuple)) or len(v) != 2 or not all(isinstance(x, int) for x in v):
-        raise ValueError(f"{name} must be [row,col] with two integers, got {v!r}")
-    return int(v[0]), int(v[1])
+def _write(out: Path, suffix: str, prediction: Prediction) -> None:
+    for name, picture in prediction.pictures.items():
+        img = np.ascontiguousarray(picture)
+        if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
+            raise TypeError(
+                f"the task's picture {name!r} must be (H, W, 3) uint8 RGB, got {img.dtype} {img.shape}"
+            )
+        cv2.imwrite(str(out / f"{name}{suffix}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
 
 
-def _write_pictures(out: Path, suffix: str, image, result) -> None:
-    cv2.imwrite(
-        str(out / f"costmap{suffix}.png"), cv2.cvtColor(costmap_image(result["costs"]), cv2.COLOR_RGB2BGR)
-    )
-    over = overlay(image, result["costs"], plan=result["path"])
-    cv2.imwrite(str(out / f"overlay{suffix}.png"), cv2.cvtColor(over, cv2.COLOR_RGB2BGR))
+def _read_queries(path: Path) -> list[dict[str, Any]]:
+    if not path.is_file():
+        raise FileNotFoundError(f"queries file {path} does not exist")
+    try:
+        queries = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: invalid JSON ({exc})") from None
+    if not isinstance(queries, list) or not all(isinstance(q, dict) for q in queries):
+        raise ValueError(f"{path}: expected a JSON list of query objects")
+    return queries
 
 
 def predict(cfg: DictConfig) -> Path:
-    """Answer one query (``image``, ``start``, ``goal``) or a ``queries`` JSON file; returns the JSON written."""
+    """Answer one query (the task's single-query keys) or a ``queries`` JSON file; returns the JSON written."""
     trained = load_trained(cfg.checkpoint, cfg.device)
+    task, model = trained.task, trained.model
+    single = {
+        str(k): OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v
+        for k, v in cfg.items()
+        if k not in APP_KEYS and v is not None
+    }
     out = Path(cfg.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"out_dir={out} is an existing file; give a folder")
     if cfg.queries is not None:
+        if single:
+            raise ValueError(f"give queries=Q.json or single-query keys, not both (got {sorted(single)})")
         qpath = Path(cfg.queries)
-        if not qpath.is_file():
-            raise FileNotFoundError(f"queries file {qpath} does not exist")
-        try:
-            queries = json.loads(qpath.read_text())
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{qpath}: invalid JSON ({exc})") from None
-        if not isinstance(queries, list) or not all(isinstance(q, dict) for q in queries):
-            raise ValueError(f'{qpath}: expected a list of {{"image": ..., "start": [r, c], "goal": [r, c]}}')
+        queries = _read_queries(qpath)
+        out.mkdir(parents=True, exist_ok=True)
         answers = []
         for i, q in enumerate(queries):
-            missing = {"image", "start", "goal"} - set(q)
-            if missing:
-                raise ValueError(f"{qpath}: query {i} lacks {sorted(missing)}")
-            img_path = Path(q["image"]) if Path(q["image"]).is_absolute() else qpath.parent / q["image"]
-            image = read_image(img_path if img_path.exists() else Path(q["image"]))
-            res = trained.task.predict(
-                trained.model,
-                image,
-                _cell(q["start"], f"query {i} start"),
-                _cell(q["goal"], f"query {i} goal"),
-            )
-            _write_pictures(out, f"_{i}", image, res)
-            answers.append({"image": str(q["image"]), "path": res["path"].tolist(), "cost": res["cost"]})
+            try:
+                pred = task.predict(model, q, base_dir=qpath.parent)
+            except ValueError as exc:
+                raise ValueError(f"{qpath}: query {i}: {exc}") from None
+            _write(out, f"_{i}", pred)
+            answers.append(pred.answer)
         target = out / "predictions.json"
         target.write_text(json.dumps(answers))
         return target
-    if cfg.image is None:
-        raise ValueError("give image=IMG.png start=[r,c] goal=[r,c], or queries=Q.json")
-    image = read_image(cfg.image)
-    res = trained.task.predict(trained.model, image, _cell(cfg.start, "start"), _cell(cfg.goal, "goal"))
-    _write_pictures(out, "", image, res)
+    if not single:
+        keys = " ".join(f"{k}=..." for k in task.query_keys)
+        raise ValueError(f"give the query as {keys}, or queries=Q.json" if keys else "give queries=Q.json")
+    pred = task.predict(model, single, base_dir=None)
+    out.mkdir(parents=True, exist_ok=True)
+    _write(out, "", pred)
     target = out / "prediction.json"
-    target.write_text(json.dumps({"path": res["path"].tolist(), "cost": res["cost"]}))
+    target.write_text(json.dumps(pred.answer))
     return target

@@ -8,6 +8,8 @@ from typing import Any
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
+from learch_torch.core.task import check_task
+
 
 def train(cfg: DictConfig, run_dir: str | Path = ".") -> dict[str, Any]:
     """Build task, learner, regressor, trainer and logger from ``cfg``, train, and return a summary.
@@ -18,7 +20,7 @@ def train(cfg: DictConfig, run_dir: str | Path = ".") -> dict[str, Any]:
     run_dir.mkdir(parents=True, exist_ok=True)
     resolved = OmegaConf.to_container(cfg, resolve=True)
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(resolved)))
-    task = instantiate(cfg.task, _convert_="all")
+    task = check_task(instantiate(cfg.task, _convert_="all"), f"task={cfg.task.get('name', '?')}")
     # The regressor is injected; passing it through instantiate() would turn it into a config node.
     learner = instantiate(cfg.learner, _partial_=True)(regressor=instantiate(cfg.regressor))
     trainer = instantiate(cfg.trainer)

@@ -1,15 +1,22 @@
 """Task-agnostic learning: examples, cost functions, impulses, regressors, learners and the training loop."""
 
-from learch_torch.core.bundle import FunctionalBundle
 from learch_torch.core.cost_function import CostFunction, ScoreCache, Standardizer, Term
 from learch_torch.core.distill import distill
-from learch_torch.core.example import Example
+from learch_torch.core.example import Example, ExampleSet
 from learch_torch.core.impulses import ImpulseSet, build_impulses, example_impulses
-from learch_torch.core.learners import AdditiveLearch, ExponentiatedLearch, FunctionalGradientLearch
-from learch_torch.core.linear_mmp import LinearMMP, SubgradientStep, approximate_projection
-from learch_torch.core.loglinear import LogLinearLearch
-from learch_torch.core.mmpboost import MmpBoost
-from learch_torch.core.objective import loss_augment, mmp_objective
+from learch_torch.core.learners import (
+    AdditiveLearch,
+    ExponentiatedLearch,
+    FunctionalBundle,
+    FunctionalGradientLearch,
+    Learner,
+    LinearMMP,
+    LogLinearLearch,
+    MmpBoost,
+    SubgradientStep,
+    approximate_projection,
+)
+from learch_torch.core.objective import MMPObjective, NLLObjective, loss_augment, mmp_objective
 from learch_torch.core.regressors import (
     LinearCombination,
     LinearFunction,
@@ -17,19 +24,24 @@ from learch_torch.core.regressors import (
     MLPEnsemble,
     MLPEnsembleRegressor,
     RegressionTree,
+    Regressor,
     TreeRegressor,
 )
 from learch_torch.core.step_sizes import StepSize
+from learch_torch.core.task import DataFormat, Prediction, Task, TaskHooks
 from learch_torch.core.trainer import Trainer, TrainResult
 
 __all__ = [
     "AdditiveLearch",
     "CostFunction",
+    "DataFormat",
     "Example",
+    "ExampleSet",
     "ExponentiatedLearch",
     "FunctionalBundle",
     "FunctionalGradientLearch",
     "ImpulseSet",
+    "Learner",
     "LinearCombination",
     "LinearFunction",
     "LinearMMP",
@@ -37,12 +49,18 @@ __all__ = [
     "LogLinearLearch",
     "MLPEnsemble",
     "MLPEnsembleRegressor",
+    "MMPObjective",
     "MmpBoost",
+    "NLLObjective",
+    "Prediction",
     "RegressionTree",
+    "Regressor",
     "ScoreCache",
     "Standardizer",
     "StepSize",
     "SubgradientStep",
+    "Task",
+    "TaskHooks",
     "Term",
     "TrainResult",
     "Trainer",

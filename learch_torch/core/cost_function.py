@@ -166,39 +166,46 @@ class CostFunction:
 class ScoreCache:
     """Cached scores s_t of fixed feature blocks, advanced one term at a time (no replay of the history).
 
-    Blocks are keyed by the identity of their feature tensor, so examples sharing one world share one entry.
-    A term whose function is a :class:`~learch_torch.core.regressors.LinearCombination` (MmpBoost, functional
-    bundle) re-weights components that earlier terms already used: their values are cached per block and only
-    components not seen before are evaluated, so such an iteration too evaluates only the newest regressor.
+    Blocks are indexed by position (an :class:`~learch_torch.core.example.ExampleSet`'s ``blocks``), so
+    examples sharing one world share one entry. A term whose function is a
+    :class:`~learch_torch.core.regressors.LinearCombination` (MmpBoost, functional bundle) re-weights components
+    that earlier terms already used: their values are cached per block and only components not seen before are
+    evaluated, so such an iteration too evaluates only the newest regressor.
+
+    Args:
+        model: the cost function whose scores are cached.
+        blocks: (M_b, d) feature blocks.
     """
 
     def __init__(self, model: CostFunction, blocks: Sequence[torch.Tensor]) -> None:
         self.model = model
-        self._blocks: dict[int, torch.Tensor] = {}
-        self._scores: dict[int, torch.Tensor] = {}
+        self._blocks = list(blocks)
+        self._scores = [model.score(b) for b in self._blocks]  # replays existing terms (on resume)
         # block -> id(component) -> (component, its (M,) float64 values); the module is kept to rule out id reuse
-        self._components: dict[int, dict[int, tuple[nn.Module, torch.Tensor]]] = {}
-        for b in blocks:
-            if id(b) not in self._blocks:
-                self._blocks[id(b)] = b
-                self._scores[id(b)] = model.score(b)  # replays existing terms (on resume)
+        self._components: list[dict[int, tuple[nn.Module, torch.Tensor]]] = [{} for _ in self._blocks]
 
-    def score(self, block: torch.Tensor) -> torch.Tensor:
-        return self._scores[id(block)]
+    def score(self, block: int) -> torch.Tensor:
+        """(M_b,) float64 s_t of block ``block``."""
+        return self._scores[block]
+
+    @property
+    def scores(self) -> list[torch.Tensor]:
+        """Per block (M_b,) float64 s_t."""
+        return list(self._scores)
 
     def advance(self, term: Term) -> None:
         """Apply ``term`` to every cached block (call right after ``model.append``)."""
         from learch_torch.core.regressors import LinearCombination
 
-        for key, b in self._blocks.items():
+        for b, block in enumerate(self._blocks):
             if isinstance(term.fn, LinearCombination) and len(term.fn.components) > 0:
-                h = self._combination(key, b, term.fn)
-                self._scores[key] = self.model.step(term, self._scores[key], h.to(self._scores[key]))
+                h = self._combination(b, block, term.fn)
+                self._scores[b] = self.model.step(term, self._scores[b], h.to(self._scores[b]))
             else:
-                self._scores[key] = self.model.apply_term(term, self._scores[key], b)
+                self._scores[b] = self.model.apply_term(term, self._scores[b], block)
 
-    def _combination(self, key: int, block: torch.Tensor, fn: nn.Module) -> torch.Tensor:
-        old = self._components.get(key, {})
+    def _combination(self, b: int, block: torch.Tensor, fn: nn.Module) -> torch.Tensor:
+        old = self._components[b]
         store: dict[int, tuple[nn.Module, torch.Tensor]] = {}
         values = []
         for comp in fn.components:
@@ -207,5 +214,5 @@ class ScoreCache:
                 hit = (comp, self.model.evaluate(comp, block))
             store[id(comp)] = hit
             values.append(hit[1])
-        self._components[key] = store  # components no longer used are dropped
+        self._components[b] = store  # components no longer used are dropped
         return fn.mix(self.model.evaluate(fn.linear_part, block), values)

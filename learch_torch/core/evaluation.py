@@ -1,4 +1,4 @@
-"""Evaluate a cost function on examples: costs, plans, the MMP objective and the task's metrics."""
+"""Evaluate a cost function on an example set: costs, plans, the objective and the task's metrics."""
 
 from __future__ import annotations
 
@@ -8,25 +8,18 @@ from typing import Any
 import numpy as np
 import torch
 
-from learch_torch.core.example import Example
-from learch_torch.core.objective import loss_augment, mmp_objective
+from learch_torch.core.example import Example, ExampleSet
+from learch_torch.core.objective import MMPObjective
 from learch_torch.planning.elements import ElementPlan, plan_many
 
 
 def example_costs(
-    examples: Sequence[Example],
+    examples: ExampleSet | Sequence[Example],
     score_of: Callable[[torch.Tensor], torch.Tensor],
     link: Callable[[torch.Tensor], torch.Tensor],
 ) -> list[np.ndarray]:
-    """Per example (M_i,) float64 costs ``link(score_of(features))``; shared feature blocks computed once."""
-    by_block: dict[int, np.ndarray] = {}
-    out = []
-    for ex in examples:
-        key = id(ex.features)
-        if key not in by_block:
-            by_block[key] = link(score_of(ex.features)).cpu().numpy()
-        out.append(by_block[key])
-    return out
+    """Per example (M_i,) float64 costs ``link(score_of(block))``, each feature block evaluated once."""
+    return ExampleSet.of(examples).costs(lambda _b, block: score_of(block), link)
 
 
 def plan_examples(
@@ -36,30 +29,46 @@ def plan_examples(
     return plan_many([ex.planner for ex in examples], costs, threads=threads)
 
 
+def _objective(objective: MMPObjective | float) -> MMPObjective:
+    return objective if isinstance(objective, MMPObjective) else MMPObjective(loss_floor=float(objective))
+
+
 def loss_augmented(
-    examples: Sequence[Example], costs: Sequence[np.ndarray], floor: float, threads: int | None = None
+    examples: Sequence[Example],
+    costs: Sequence[np.ndarray],
+    objective: MMPObjective | float,
+    threads: int | None = None,
 ) -> tuple[list[ElementPlan], list[float]]:
-    """Loss-augmented plans and each example's MMP objective term (Eq. 6.1)."""
-    aug = [loss_augment(c, ex.loss, floor) for ex, c in zip(examples, costs, strict=True)]
+    """Plans under the objective's augmented costs and each example's unnormalised term (Eq. 6.1 / 9.3).
+
+    Args:
+        examples: the examples.
+        costs: per example (M_i,) costs.
+        objective: the objective, or a loss floor for the MMP objective.
+        threads: planner threads.
+    """
+    obj = _objective(objective)
+    aug = [obj.augment(c, ex.loss) for ex, c in zip(examples, costs, strict=True)]
     plans = plan_examples(examples, aug, threads)
-    objective = [mmp_objective(c, ex.demo, p) for ex, c, p in zip(examples, costs, plans, strict=True)]
-    return plans, objective
+    terms = [obj.term(c, ex.demo, p) for ex, c, p in zip(examples, costs, plans, strict=True)]
+    return plans, terms
 
 
 def evaluate(
-    examples: Sequence[Example],
+    examples: ExampleSet | Sequence[Example],
     costs: Sequence[np.ndarray],
-    floor: float,
+    objective: MMPObjective | float,
     hooks: Any = None,
     threads: int | None = None,
     prefix: str = "",
 ) -> tuple[dict[str, float], list[ElementPlan], list[ElementPlan] | None]:
-    """Objective (mean of Eq. 6.1 terms) and, with task ``hooks``, the task's metrics on unaugmented plans.
+    """Objective (mean of the examples' terms) and, with task ``hooks``, the task's metrics on unaugmented plans.
 
     Returns:
-        (metrics keyed ``prefix + name``, loss-augmented plans, plans or None).
+        (metrics keyed ``prefix + name``, augmented plans, plans or None).
     """
-    aug_plans, obj = loss_augmented(examples, costs, floor, threads)
+    examples = ExampleSet.of(examples)
+    aug_plans, obj = loss_augmented(examples, costs, objective, threads)
     out = {f"{prefix}objective": float(np.mean(obj))}
     plans = None
     if hooks is not None:

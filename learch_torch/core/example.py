@@ -1,14 +1,21 @@
-"""The one interface every learner sees: an :class:`Example`.
+"""The one interface every learner sees: an :class:`Example`, grouped into an :class:`ExampleSet`.
 
-An example is a set of M *elements* (grid cells, candidate footholds, grasp cells, body points) with
-a feature matrix over them, a planner from positive per-element costs to an optimal visitation, the demonstrated
+An example is a set of M *elements* (grid cells, candidate footholds, grasp cells, body points) with a feature
+matrix over them, a planner from positive per-element costs to an optimal visitation, the demonstrated
 visitation and a loss field. Everything task-specific lives behind it (thesis 6.1-6.2).
+
+Examples that share a world share a feature *block*: every demonstrated path on one overhead image sees the same
+(H*W, d) features, and 10,000 footstep decisions of 961 candidates each can be one (10,000*961, d) block with
+each decision a row range of it. An :class:`ExampleSet` owns the distinct blocks and, per example, its block and
+row offset, so the cost function is evaluated once per block per iteration and every learner, cache and
+standardiser works on blocks, never on tensor identities.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 import torch
@@ -21,8 +28,7 @@ class Example:
     """One demonstration.
 
     Attributes:
-        features: (M, d) float tensor F_i; examples on one world may share the same tensor object, and the
-            learners then cache and evaluate it once.
+        features: (M, d) float tensor F_i: the example's rows of its feature block (a view, not a copy).
         demo: demonstrated visitation mu_i (sparse over the M elements).
         loss: (M,) float64 loss field l_i >= 0 (0 on the demonstration).
         planner: turns (M,) positive costs into the optimal visitation.
@@ -60,3 +66,158 @@ class Example:
     @property
     def num_elements(self) -> int:
         return int(self.features.shape[0])
+
+
+class ExampleSet(Sequence[Example]):
+    """Examples with their distinct feature blocks made explicit.
+
+    Example i owns rows ``offsets[i] : offsets[i] + M_i`` of block ``block_of[i]``; its ``features`` are that
+    row range (a view). Build one with :meth:`from_blocks` (explicit blocks and offsets) or :meth:`of` (examples
+    whose ``features`` are the very same tensor share a block at offset 0).
+
+    Args:
+        blocks: the distinct (M_b, d) feature tensors, one dimension d and one device for all.
+        examples: the examples, in order.
+        block_of: (N,) block index of each example.
+        offsets: (N,) first row of each example inside its block.
+    """
+
+    def __init__(
+        self,
+        blocks: Sequence[torch.Tensor],
+        examples: Sequence[Example],
+        block_of: Sequence[int],
+        offsets: Sequence[int],
+    ) -> None:
+        self.blocks = list(blocks)
+        self._examples = list(examples)
+        self.block_of = np.asarray(block_of, dtype=np.int64).reshape(-1)
+        self.offsets = np.asarray(offsets, dtype=np.int64).reshape(-1)
+        n = len(self._examples)
+        if self.block_of.shape != (n,) or self.offsets.shape != (n,):
+            raise ValueError(f"{n} examples need {n} block indices and offsets")
+        if self.blocks:
+            dims = {int(b.shape[1]) for b in self.blocks if b.ndim == 2}
+            if any(b.ndim != 2 for b in self.blocks) or len(dims) != 1:
+                raise ValueError("feature blocks must all be (M_b, d) with one feature dimension d")
+            if len({b.device for b in self.blocks}) != 1:
+                raise ValueError("feature blocks must all live on one device")
+        for i, ex in enumerate(self._examples):
+            b, off = int(self.block_of[i]), int(self.offsets[i])
+            if not 0 <= b < len(self.blocks):
+                raise ValueError(f"example {ex.name!r}: block {b} outside [0, {len(self.blocks)})")
+            block = self.blocks[b]
+            m = ex.num_elements
+            if off < 0 or off + m > block.shape[0]:
+                raise ValueError(
+                    f"example {ex.name!r}: rows [{off}, {off + m}) outside its block of {block.shape[0]} rows"
+                )
+            if m and (
+                ex.features.data_ptr() != block[off].data_ptr() or ex.features.stride() != block.stride()
+            ):
+                raise ValueError(
+                    f"example {ex.name!r}: its features are not rows [{off}, {off + m}) of its block"
+                )
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def of(cls, examples: Sequence[Example] | ExampleSet) -> ExampleSet:
+        """Group examples whose ``features`` are one tensor object into one block (each at offset 0)."""
+        if isinstance(examples, ExampleSet):
+            return examples
+        index: dict[int, int] = {}
+        blocks: list[torch.Tensor] = []
+        block_of = []
+        for ex in examples:
+            key = id(ex.features)
+            if key not in index:
+                index[key] = len(blocks)
+                blocks.append(ex.features)
+            block_of.append(index[key])
+        return cls(blocks, examples, block_of, [0] * len(block_of))
+
+    @classmethod
+    def from_blocks(
+        cls,
+        blocks: Sequence[torch.Tensor],
+        block_of: Sequence[int],
+        offsets: Sequence[int],
+        make: Callable[[int, torch.Tensor], Example],
+        sizes: Sequence[int],
+    ) -> ExampleSet:
+        """Build examples on explicit blocks: ``make(i, features_i)`` returns example i given its row view.
+
+        Args:
+            blocks: (M_b, d) feature tensors.
+            block_of, offsets, sizes: (N,) block, first row and number of elements of each example.
+            make: builds example i from its (sizes[i], d) feature view.
+        """
+        examples = [
+            make(i, blocks[int(b)][int(o) : int(o) + int(m)])
+            for i, (b, o, m) in enumerate(zip(block_of, offsets, sizes, strict=True))
+        ]
+        return cls(blocks, examples, block_of, offsets)
+
+    # ------------------------------------------------------------------ sequence protocol
+    def __len__(self) -> int:
+        return len(self._examples)
+
+    @overload
+    def __getitem__(self, i: int) -> Example: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> list[Example]: ...
+
+    def __getitem__(self, i: int | slice) -> Example | list[Example]:
+        return self._examples[i]
+
+    def __iter__(self) -> Iterator[Example]:
+        return iter(self._examples)
+
+    # ------------------------------------------------------------------ blocks
+    @property
+    def dim(self) -> int:
+        """Feature dimension d."""
+        return int(self.blocks[0].shape[1]) if self.blocks else 0
+
+    @property
+    def device(self) -> torch.device:
+        """Where the features live (and so where the model lives)."""
+        return self.blocks[0].device if self.blocks else torch.device("cpu")
+
+    @property
+    def num_rows(self) -> int:
+        """Rows of all blocks together."""
+        return int(sum(b.shape[0] for b in self.blocks))
+
+    @property
+    def block_rows(self) -> np.ndarray:
+        """(B + 1,) first row of each block in the concatenation of all blocks (and the total)."""
+        return np.concatenate([[0], np.cumsum([b.shape[0] for b in self.blocks])]).astype(np.int64)
+
+    def rows(self, i: int, elements: np.ndarray) -> np.ndarray:
+        """Global row indices (in the concatenation of all blocks) of example i's ``elements``."""
+        return self.block_rows[self.block_of[i]] + self.offsets[i] + np.asarray(elements, dtype=np.int64)
+
+    def split(self, block_values: Sequence[Any]) -> list[Any]:
+        """Per example its slice ``[offset : offset + M_i]`` of its block's values (views, not copies)."""
+        return [
+            block_values[int(b)][int(o) : int(o) + ex.num_elements]
+            for ex, b, o in zip(self._examples, self.block_of, self.offsets, strict=True)
+        ]
+
+    def costs(
+        self,
+        score_of: Callable[[int, torch.Tensor], torch.Tensor],
+        link: Callable[[torch.Tensor], torch.Tensor],
+    ) -> list[np.ndarray]:
+        """Per example (M_i,) float64 costs ``link(score_of(b, block_b))``, each block evaluated once."""
+        return self.split([link(score_of(b, blk)).cpu().numpy() for b, blk in enumerate(self.blocks)])
+
+    def max_loss(self) -> list[np.ndarray]:
+        """Per block (M_b,) the largest loss any of its examples puts on each row (0 where none)."""
+        out = [np.zeros(b.shape[0]) for b in self.blocks]
+        for ex, b, o in zip(self._examples, self.block_of, self.offsets, strict=True):
+            seg = out[int(b)][int(o) : int(o) + ex.num_elements]
+            np.maximum(seg, ex.loss, out=seg)
+        return out

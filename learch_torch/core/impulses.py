@@ -12,9 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from learch_torch.core.example import Example
+from learch_torch.core.objective import NORMALIZATIONS
 from learch_torch.planning.elements import Visitation
-
-NORMALIZATIONS = ("none", "path_length", "example")
 
 
 @dataclass(frozen=True)
@@ -87,8 +87,7 @@ def example_impulses(
 
 
 def build_impulses(
-    features: Sequence[torch.Tensor],
-    demos: Sequence[Visitation],
+    examples: Sequence[Example],
     plans: Sequence[Visitation],
     *,
     normalize: str = "none",
@@ -99,9 +98,8 @@ def build_impulses(
     """Collect the impulses of all examples into one :class:`ImpulseSet` (Eq. 6.2, summed over examples).
 
     Args:
-        features: per example the (M_i, d) feature tensor.
-        demos: per example mu_i.
-        plans: per example mu*_i (loss-augmented plan).
+        examples: the examples (their features F_i and demonstrations mu_i).
+        plans: per example mu*_i, the visitation of the loss-augmented plan.
         normalize: see :func:`example_impulses`.
         scores: per example (M_i,) current function values, for ``l2``.
         l2: L2 functional regularisation constant.
@@ -109,15 +107,16 @@ def build_impulses(
             impulse rows only, so whole feature blocks are never transformed.
     """
     feats, coefs, ex_ids, elems = [], [], [], []
-    for i, (f, demo, plan) in enumerate(zip(features, demos, plans, strict=True)):
+    for i, (ex, plan) in enumerate(zip(examples, plans, strict=True)):
         e, g = example_impulses(
-            demo, plan, normalize=normalize, score=None if scores is None else scores[i], l2=l2
+            ex.demo, plan, normalize=normalize, score=None if scores is None else scores[i], l2=l2
         )
+        f = ex.features
         feats.append(f[torch.as_tensor(e, device=f.device)])
         coefs.append(g)
         ex_ids.append(np.full(len(e), i, dtype=np.int64))
         elems.append(e)
-    device = features[0].device if len(features) else torch.device("cpu")
+    device = examples[0].features.device if len(examples) else torch.device("cpu")
     g = np.concatenate(coefs) if coefs else np.zeros(0)
     x = torch.cat(feats) if feats else torch.zeros(0, 0, device=device)
     if transform is not None and feats:

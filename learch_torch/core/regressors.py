@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import torch
 from torch import nn
@@ -245,6 +245,21 @@ def function_from_state(state: dict[str, Any], device: torch.device | str = "cpu
     return fn.to(device)
 
 
+@runtime_checkable
+class Regressor(Protocol):
+    """Fits the direction h_t of one functional-gradient step to an :class:`ImpulseSet` (4.1.1)."""
+
+    def fit(self, data: ImpulseSet, generator: torch.Generator) -> tuple[nn.Module, float]:
+        """The fitted function (N, d) -> (N,) and its weighted training loss; randomness only from
+        ``generator``."""
+        ...
+
+    def zero(self, dim: int) -> nn.Module:
+        """A function of this regressor's kind that is 0 everywhere on d = ``dim`` features (the step of an
+        iteration without impulses)."""
+        ...
+
+
 @dataclass
 class MLPEnsembleRegressor:
     """Fits an :class:`MLPEnsemble` to impulses by weighted least squares; all members in one batched program.
@@ -276,6 +291,10 @@ class MLPEnsembleRegressor:
                 raise ValueError(f"regressor.{name} must be a positive integer, got {value!r}")
         if not self.lr > 0:
             raise ValueError(f"regressor.lr must be > 0, got {self.lr!r}")
+
+    def zero(self, dim: int) -> MLPEnsemble:
+        """An all-zero ensemble (its output is 0 everywhere)."""
+        return MLPEnsemble(dim, self.members, self.hidden, self.activation).to(self.device)
 
     def fit(self, data: ImpulseSet, generator: torch.Generator) -> tuple[MLPEnsemble, float]:
         """Fit to ``data``; returns the ensemble and its final weighted training loss (mean over members).
@@ -336,6 +355,10 @@ class TreeRegressor:
                 f"regressor.max_samples must be a positive integer or null, got {self.max_samples!r}"
             )
 
+    def zero(self, dim: int) -> RegressionTree:
+        """A one-leaf tree predicting 0."""
+        return RegressionTree(dim)
+
     def fit(self, data: ImpulseSet, generator: torch.Generator) -> tuple[RegressionTree, float]:
         """Fit to ``data``; returns the tree (as a torch module) and its weighted training loss."""
         from sklearn.tree import DecisionTreeRegressor
@@ -375,6 +398,10 @@ class LinearRegressor:
     def __post_init__(self) -> None:
         if not self.ridge >= 0:
             raise ValueError(f"regressor.ridge must be >= 0, got {self.ridge!r}")
+
+    def zero(self, dim: int) -> LinearCombination:
+        """``0 + 0 . x``."""
+        return LinearCombination.of(dim, w=torch.zeros(dim))
 
     def fit(self, data: ImpulseSet, generator: torch.Generator) -> tuple[LinearCombination, float]:
         del generator  # deterministic

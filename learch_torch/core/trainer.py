@@ -1,8 +1,8 @@
 """The training loop shared by every learner and task: plan, collect impulses, fit, step, validate, log, save.
 
-Per iteration t (1-based): the cached scores give costs c_t for every training example; the loss-augmented
-costs are planned in one batched call; the learner fits its direction to the impulses and appends a term; the
-caches advance by that term alone; validation plans with the new model. Step 0 logs the initial model
+Per iteration t (1-based): the cached scores give costs c_t for every training example; the objective's
+augmented costs are planned in one batched call; the learner fits its direction to the impulses and appends a
+term; the caches advance by that term alone; validation plans with the new model. Step 0 logs the initial model
 (uniform costs under the exp link: straight-line paths), the baseline every run starts from.
 """
 
@@ -10,34 +10,23 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 import torch
 
 from learch_torch.core.cost_function import CostFunction, ScoreCache, Standardizer
-from learch_torch.core.evaluation import evaluate, example_costs, loss_augmented, plan_examples
-from learch_torch.core.example import Example
-from learch_torch.core.learners import IterationInput, Learner
+from learch_torch.core.evaluation import evaluate, loss_augmented, plan_examples
+from learch_torch.core.example import Example, ExampleSet
+from learch_torch.core.learners.base import IterationInput, Learner, state_of
+from learch_torch.core.objective import MMPObjective
+from learch_torch.core.task import TaskHooks
 from learch_torch.io.checkpoint import load_checkpoint, save_checkpoint
 from learch_torch.io.tensorboard import NullLogger
-from learch_torch.planning.elements import ElementPlan
 
 RESUME_MUST_MATCH = ("task", "learner", "regressor", "seed")
-
-
-class TaskHooks(Protocol):
-    """What a task offers the trainer (all optional beyond ``metrics``)."""
-
-    def metrics(
-        self, examples: Sequence[Example], costs: Sequence[np.ndarray], plans: Sequence[ElementPlan]
-    ) -> dict[str, float]: ...
-
-    def render(
-        self, example: Example, costs: np.ndarray, aug_plan: ElementPlan, plan: ElementPlan
-    ) -> np.ndarray: ...
 
 
 @dataclass
@@ -76,7 +65,6 @@ class Trainer:
     checkpoint_dir: str = "checkpoints"
     train_metrics: bool = True
     progress: bool = True
-    _history: list[dict[str, float]] = field(default_factory=list, init=False, repr=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.iterations, int) or self.iterations < 0:
@@ -86,154 +74,195 @@ class Trainer:
         if self.patience is not None and (not isinstance(self.patience, int) or self.patience < 1):
             raise ValueError(f"trainer.patience must be a positive integer or null, got {self.patience!r}")
 
-    def _costs(self, model: CostFunction, cache: ScoreCache, examples: Sequence[Example]) -> list[np.ndarray]:
-        return example_costs(examples, cache.score, model.costs_from_score)
-
     # ------------------------------------------------------------------ main loop
     def fit(
         self,
         learner: Learner,
-        train: Sequence[Example],
-        val: Sequence[Example] = (),
+        train: ExampleSet | Sequence[Example],
+        val: ExampleSet | Sequence[Example] = (),
         *,
         hooks: TaskHooks | None = None,
         logger: Any = None,
         config: dict[str, Any] | None = None,
         on_iteration: Callable[[int, dict[str, float]], None] | None = None,
     ) -> TrainResult:
-        """Train ``learner`` on ``train``, validating on ``val``; returns the final model and metric history."""
-        if not train:
+        """Train ``learner`` on ``train``, validating on ``val``; returns the final model and metric history.
+
+        Args:
+            learner: any :class:`~learch_torch.core.learners.base.Learner`.
+            train, val: the examples (an :class:`ExampleSet`, or examples grouped by :meth:`ExampleSet.of`).
+            hooks: the task's metrics and pictures (None: the objective only).
+            logger: scalars, images and histograms sink (None: nothing is logged).
+            config: the resolved run config, saved in checkpoints and compared on resume.
+            on_iteration: called with (t, metrics row) after each iteration.
+        """
+        train, val = ExampleSet.of(train), ExampleSet.of(val)
+        if not len(train):
             raise ValueError("no training examples: check the task's data (train/ split)")
-        logger = logger or NullLogger()
-        config = config or {}
-        ckdir = Path(self.checkpoint_dir) if self.checkpoint_dir else None
-        generator = torch.Generator().manual_seed(int(self.seed))
-        device = train[0].features.device  # the model lives where the features do
-        history: list[dict[str, float]] = []
-        best: dict[str, float] = {}
-        start, bad = 0, 0
-        resumed = self.resume and ckdir is not None and (ckdir / "last.pt").is_file()
-        if resumed:
-            ck = load_checkpoint(ckdir / "last.pt")
-            _check_resume_config(ck["config"], config)
-            model = CostFunction.from_state_dict(ck["model"], device)
-            start = int(ck["iteration"])
-            generator.set_state(ck["rng"]["torch"])
-            history, best, bad = list(ck["history"]), dict(ck["best"]), int(ck["bad"])
-            if hasattr(
-                learner, "load_state_dict"
-            ):  # learners with state of their own (iterate averages, ...)
-                learner.load_state_dict(ck.get("learner", {}))
-        else:
-            model = learner.init_model(Standardizer.fit(_unique_blocks(train)).to(device))
-        train_cache = ScoreCache(model, [ex.features for ex in train])
-        val_cache = ScoreCache(model, [ex.features for ex in val])
-        floor = learner.loss_floor
-
-        def save(name: str, t: int) -> None:
-            if ckdir is None:
-                return
-            save_checkpoint(
-                ckdir / name,
-                {
-                    "config": config,
-                    "model": model.state_dict(),
-                    "iteration": t,
-                    "rng": {"torch": generator.get_state()},
-                    "history": history,
-                    "best": best,
-                    "bad": bad,
-                    **({"learner": learner.state_dict()} if hasattr(learner, "state_dict") else {}),
-                },
-            )
-
-        if start == 0:
-            row = {"iteration": 0}
-            if val:
-                vals, _, _ = evaluate(
-                    val, self._costs(model, val_cache, val), floor, hooks, self.threads, "val/"
-                )
-                row.update(vals)
-            history.append(row)
-            logger.scalars({k: v for k, v in row.items() if k != "iteration"}, 0)
-            best = dict(row)
-            save("best.pt", 0)
-            save("last.pt", 0)
-
-        bar = _progress(self.progress, start, self.iterations)
+        run = _Run(self, learner, train, val, hooks, logger or NullLogger(), config or {})
+        if run.start == 0:
+            run.record_initial()
+        bar = _progress(self.progress, run.start, self.iterations, _progress_keys(hooks))
         stopped = False
-        for t in range(start + 1, self.iterations + 1):
-            row: dict[str, float] = {"iteration": t}
-            t0 = time.perf_counter()
-            costs = self._costs(model, train_cache, train)
-            t1 = time.perf_counter()
-            aug_plans, obj = loss_augmented(train, costs, floor, self.threads)
-            if self.train_metrics and hooks is not None:
-                plans = plan_examples(train, costs, self.threads)
-                row.update({f"train/{k}": v for k, v in hooks.metrics(train, costs, plans).items()})
-            t2 = time.perf_counter()
-            out = learner.update(
-                model,
-                IterationInput(
-                    t, train, [train_cache.score(ex.features) for ex in train], aug_plans, generator
-                ),
-            )
-            t3 = time.perf_counter()
-            model.append(out.term.fn, out.term.alpha, out.term.decay)
-            train_cache.advance(model.terms[-1])
-            val_cache.advance(model.terms[-1])
-            t4 = time.perf_counter()
-            row["train/objective"] = float(np.mean(obj))
-            row.update(out.stats)
-            row.update(
-                {"time/cost_eval": (t1 - t0) + (t4 - t3), "time/planning": t2 - t1, "time/fitting": t3 - t2}
-            )
-            if out.impulses is not None:
-                logger.histogram("impulses/weights", out.impulses.signed.cpu().numpy(), t)
-            if val and (t % self.eval_every == 0 or t == self.iterations):
-                t5 = time.perf_counter()
-                vcosts = self._costs(model, val_cache, val)
-                vals, vaug, vplans = evaluate(val, vcosts, floor, hooks, self.threads, "val/")
-                row.update(vals)
-                row["time/validation"] = time.perf_counter() - t5
-                if (
-                    hasattr(hooks, "render")
-                    and logger.images_every
-                    and t % logger.images_every == 0
-                    and vplans
-                ):
-                    for i in range(min(logger.num_images, len(val))):
-                        logger.image(
-                            f"val/costmap_{i}", hooks.render(val[i], vcosts[i], vaug[i], vplans[i]), t
-                        )
-                if self.monitor in row and (
-                    self.monitor not in best or row[self.monitor] < best[self.monitor]
-                ):
-                    best, bad = dict(row), 0
-                    save("best.pt", t)
-                else:
-                    bad += 1
-            elif not val:
-                best = dict(row)  # nothing to validate on: the newest model is the best we know
-                save("best.pt", t)
-            history.append(row)
-            logger.scalars({k: v for k, v in row.items() if k != "iteration"}, t)
-            save("last.pt", t)
+        for t in range(run.start + 1, self.iterations + 1):
+            row = run.iteration(t)
+            if len(val) and (t % self.eval_every == 0 or t == self.iterations):
+                run.validate(t, row)
+            elif not len(val):
+                run.best = dict(row)  # nothing to validate on: the newest model is the best we know
+                run.save("best.pt", t)
+            run.history.append(row)
+            run.logger.scalars({k: v for k, v in row.items() if k != "iteration"}, t)
+            run.save("last.pt", t)
             if on_iteration is not None:
                 on_iteration(t, row)
             bar.update(row)
-            if self.patience is not None and bad >= self.patience:
+            if self.patience is not None and run.bad >= self.patience:
                 stopped = True
                 break
         bar.close()
-        return TrainResult(model, history, best, history[-1]["iteration"] if history else start, stopped)
+        last = run.history[-1]["iteration"] if run.history else run.start
+        return TrainResult(run.model, run.history, run.best, int(last), stopped)
 
 
-def _unique_blocks(examples: Sequence[Example]) -> list[torch.Tensor]:
-    seen: dict[int, torch.Tensor] = {}
-    for ex in examples:
-        seen.setdefault(id(ex.features), ex.features)
-    return list(seen.values())
+class _Run:
+    """The state of one training run (model, score caches, history, best) and its steps."""
+
+    def __init__(
+        self,
+        trainer: Trainer,
+        learner: Learner,
+        train: ExampleSet,
+        val: ExampleSet,
+        hooks: TaskHooks | None,
+        logger: Any,
+        config: dict[str, Any],
+    ) -> None:
+        self.trainer, self.learner, self.train, self.val = trainer, learner, train, val
+        self.hooks, self.logger, self.config = hooks, logger, config
+        self.objective: MMPObjective = learner.objective
+        self.ckdir = Path(trainer.checkpoint_dir) if trainer.checkpoint_dir else None
+        self.generator = torch.Generator().manual_seed(int(trainer.seed))
+        self.history: list[dict[str, float]] = []
+        self.best: dict[str, float] = {}
+        self.start, self.bad = 0, 0
+        if trainer.resume and self.ckdir is not None and (self.ckdir / "last.pt").is_file():
+            self._resume(load_checkpoint(self.ckdir / "last.pt"))
+        else:
+            self.model = learner.init_model(Standardizer.fit(train.blocks).to(train.device))
+        self.train_cache = ScoreCache(self.model, train.blocks)
+        self.val_cache = ScoreCache(self.model, val.blocks)
+
+    def _resume(self, ck: dict[str, Any]) -> None:
+        _check_resume_config(ck["config"], self.config)
+        self.model = CostFunction.from_state_dict(ck["model"], self.train.device)
+        self.start = int(ck["iteration"])
+        self.generator.set_state(ck["rng"]["torch"])
+        self.history, self.best, self.bad = list(ck["history"]), dict(ck["best"]), int(ck["bad"])
+        if hasattr(
+            self.learner, "load_state_dict"
+        ):  # learners with state of their own (iterate averages, ...)
+            self.learner.load_state_dict(ck.get("learner", {}))
+
+    # ------------------------------------------------------------------ pieces of an iteration
+    @staticmethod
+    def costs(model: CostFunction, cache: ScoreCache, examples: ExampleSet) -> list[np.ndarray]:
+        """Per example (M_i,) costs from the cached per-block scores."""
+        return examples.costs(lambda b, _block: cache.score(b), model.costs_from_score)
+
+    def save(self, name: str, t: int) -> None:
+        """Write ``checkpoints/NAME`` atomically (no-op without a checkpoint directory)."""
+        if self.ckdir is None:
+            return
+        learner_state = state_of(self.learner)
+        save_checkpoint(
+            self.ckdir / name,
+            {
+                "config": self.config,
+                "model": self.model.state_dict(),
+                "objective": self.objective.state_dict(),
+                "iteration": t,
+                "rng": {"torch": self.generator.get_state()},
+                "history": self.history,
+                "best": self.best,
+                "bad": self.bad,
+                **({"learner": learner_state} if learner_state is not None else {}),
+            },
+        )
+
+    def record_initial(self) -> None:
+        """Iteration 0: the initial model's validation metrics, saved as both checkpoints."""
+        row: dict[str, float] = {"iteration": 0}
+        if len(self.val):
+            vals, _, _ = evaluate(
+                self.val,
+                self.costs(self.model, self.val_cache, self.val),
+                self.objective,
+                self.hooks,
+                self.trainer.threads,
+                "val/",
+            )
+            row.update(vals)
+        self.history.append(row)
+        self.logger.scalars({k: v for k, v in row.items() if k != "iteration"}, 0)
+        self.best = dict(row)
+        self.save("best.pt", 0)
+        self.save("last.pt", 0)
+
+    def iteration(self, t: int) -> dict[str, float]:
+        """Plan, let the learner step, advance the caches; returns the iteration's metrics row."""
+        trainer, train, model = self.trainer, self.train, self.model
+        row: dict[str, float] = {"iteration": t}
+        t0 = time.perf_counter()
+        costs = self.costs(model, self.train_cache, train)
+        t1 = time.perf_counter()
+        aug_plans, obj = loss_augmented(train, costs, self.objective, trainer.threads)
+        if trainer.train_metrics and self.hooks is not None:
+            plans = plan_examples(train, costs, trainer.threads)
+            row.update({f"train/{k}": v for k, v in self.hooks.metrics(train, costs, plans).items()})
+        t2 = time.perf_counter()
+        scores = train.split(self.train_cache.scores)
+        out = self.learner.update(model, IterationInput(t, train, scores, aug_plans, self.generator))
+        t3 = time.perf_counter()
+        model.append(out.term.fn, out.term.alpha, out.term.decay)
+        self.train_cache.advance(model.terms[-1])
+        self.val_cache.advance(model.terms[-1])
+        t4 = time.perf_counter()
+        row["train/objective"] = float(np.mean(obj))
+        row.update(out.stats)
+        row.update(
+            {"time/cost_eval": (t1 - t0) + (t4 - t3), "time/planning": t2 - t1, "time/fitting": t3 - t2}
+        )
+        if out.impulses is not None:
+            self.logger.histogram("impulses/weights", out.impulses.signed.cpu().numpy(), t)
+        return row
+
+    def validate(self, t: int, row: dict[str, float]) -> None:
+        """Validation metrics into ``row``, pictures, ``best.pt`` and the early-stopping count."""
+        t5 = time.perf_counter()
+        vcosts = self.costs(self.model, self.val_cache, self.val)
+        vals, vaug, vplans = evaluate(
+            self.val, vcosts, self.objective, self.hooks, self.trainer.threads, "val/"
+        )
+        row.update(vals)
+        row["time/validation"] = time.perf_counter() - t5
+        every = getattr(self.logger, "images_every", 0)
+        if self.hooks is not None and every and t % every == 0 and vplans:
+            for i in range(min(self.logger.num_images, len(self.val))):
+                self.logger.image(
+                    f"val/costmap_{i}", self.hooks.render(self.val[i], vcosts[i], vaug[i], vplans[i]), t
+                )
+        monitor = self.trainer.monitor
+        if monitor in row and (monitor not in self.best or row[monitor] < self.best[monitor]):
+            self.best, self.bad = dict(row), 0
+            self.save("best.pt", t)
+        else:
+            self.bad += 1
+
+
+def _progress_keys(hooks: TaskHooks | None) -> tuple[str, ...]:
+    headline = tuple(getattr(hooks, "headline_metrics", ())) if hooks is not None else ()
+    return ("train/objective", "val/objective", *(f"val/{k}" for k in headline))
 
 
 def _check_resume_config(saved: dict[str, Any], current: dict[str, Any]) -> None:
@@ -248,9 +277,8 @@ def _check_resume_config(saved: dict[str, Any], current: dict[str, Any]) -> None
 class _progress:
     """A tqdm bar showing iteration and key metrics (silent when disabled)."""
 
-    KEYS = ("train/objective", "val/objective", "val/cost_ratio", "val/path_match")
-
-    def __init__(self, enabled: bool, start: int, total: int) -> None:
+    def __init__(self, enabled: bool, start: int, total: int, keys: Sequence[str]) -> None:
+        self.keys = tuple(keys)
         self._bar = None
         if enabled:
             from tqdm import tqdm
@@ -262,7 +290,7 @@ class _progress:
             self._bar.set_postfix(
                 {
                     k.split("/", 1)[0][0] + ":" + k.split("/", 1)[1]: f"{row[k]:.3g}"
-                    for k in self.KEYS
+                    for k in self.keys
                     if k in row
                 }
             )

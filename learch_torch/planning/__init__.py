@@ -2,8 +2,10 @@
 
 from learch_torch.planning.elements import (
     ArgminPlanner,
+    BatchElementPlanner,
     ElementPlan,
     ElementPlanner,
+    GraphPathPlanner,
     GridPathPlanner,
     Visitation,
     plan_many,
@@ -15,8 +17,10 @@ from learch_torch.planning.grid import PlanProblem, PlanResult, astar, astar_bat
 
 __all__ = [
     "ArgminPlanner",
+    "BatchElementPlanner",
     "ElementPlan",
     "ElementPlanner",
+    "GraphPathPlanner",
     "GridPathPlanner",
     "Visitation",
     "plan_many",

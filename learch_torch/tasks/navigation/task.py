@@ -2,21 +2,24 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
-from learch_torch.core.example import Example
-from learch_torch.io.navigation_folder import SPLITS, NavigationRecord, read_split
+from learch_torch.core.cost_function import CostFunction
+from learch_torch.core.example import Example, ExampleSet
+from learch_torch.core.task import Prediction
+from learch_torch.io.navigation_folder import SPLITS, NavigationRecord, read_image, read_split, write_split
 from learch_torch.planning import ElementPlan, GridPathPlanner, astar, visitation_from_path
 from learch_torch.tasks.navigation.experts import EXPERTS, demonstrate, expert_costs, sample_endpoints
 from learch_torch.tasks.navigation.features import DEFAULT_SIGMAS, feature_names, feature_tensor
 from learch_torch.tasks.navigation.loss import hamming_loss_field
 from learch_torch.tasks.navigation.metrics import cost_ratio, path_match
-from learch_torch.tasks.navigation.render import overlay
+from learch_torch.tasks.navigation.render import costmap_image, overlay
 from learch_torch.tasks.navigation.world import generate_world
 
 
@@ -70,8 +73,35 @@ def generate_split(cfg: GeneratedData, split: str) -> list[NavigationRecord]:
     return records
 
 
+class NavigationFolder:
+    """The navigation user data format (:mod:`learch_torch.io.navigation_folder`) as a task's ``data_format``."""
+
+    def read_split(self, root: str | Path, split: str) -> list[NavigationRecord]:
+        return read_split(root, split)
+
+    def write_split(self, root: str | Path, split: str, records: Sequence[NavigationRecord]) -> Path:
+        return write_split(root, split, list(records))
+
+
+def _cell(value: Any, name: str) -> tuple[int, int]:
+    """A [row, col] pair of integers from a query value, or a ValueError naming ``name``."""
+    if value is None:
+        raise ValueError(f"{name} is required: give {name}=[row,col]")
+    v = value.tolist() if isinstance(value, np.ndarray) else value
+    if (
+        not isinstance(v, (list, tuple))
+        or len(v) != 2
+        or not all(isinstance(x, (int, np.integer)) and not isinstance(x, bool) for x in v)
+    ):
+        raise ValueError(f"{name} must be [row,col] with two integers, got {v!r}")
+    return int(v[0]), int(v[1])
+
+
 class NavigationTask:
     """Overhead navigation (thesis 5.6, 6.6.1).
+
+    Queries: ``{"image": PNG, "start": [r, c], "goal": [r, c]}``; answers ``{"image", "path": [[r, c], ...],
+    "cost"}`` with the pictures ``costmap`` (learned cost map) and ``overlay`` (image | cost map with the path).
 
     Args:
         data: ``root`` (a folder in the format of ``learch_torch.io.navigation_folder``; null: generate) and
@@ -85,6 +115,9 @@ class NavigationTask:
     """
 
     name = "navigation"
+    headline_metrics = ("cost_ratio", "path_match")
+    query_keys = ("image", "start", "goal")
+    data_format = NavigationFolder()
 
     def __init__(
         self,
@@ -136,8 +169,8 @@ class NavigationTask:
         """(H*W, d) features of an RGB image."""
         return feature_tensor(image, self.sigmas, self.device)
 
-    def examples(self, split: str) -> list[Example]:
-        """One :class:`Example` per demonstrated path; paths of one image share its feature tensor."""
+    def examples(self, split: str) -> ExampleSet:
+        """One :class:`Example` per demonstrated path; the paths of one image share its feature block."""
         out = []
         for rec in self.records(split):
             feats = self.featurize(rec.image)
@@ -159,11 +192,11 @@ class NavigationTask:
                         },
                     )
                 )
-        return out
+        return ExampleSet.of(out)
 
     # ------------------------------------------------------------------ hooks for the trainer
     def metrics(
-        self, examples: Sequence[Example], costs: Sequence[np.ndarray], plans: Sequence[ElementPlan]
+        self, examples: ExampleSet, costs: Sequence[np.ndarray], plans: Sequence[ElementPlan]
     ) -> dict[str, float]:
         """Mean path match, and mean cost ratio where hidden costs are known."""
         ratios, matches = [], []
@@ -190,10 +223,41 @@ class NavigationTask:
         )
 
     # ------------------------------------------------------------------ inference
-    def predict(
-        self, model: Any, image: np.ndarray, start: Sequence[int], goal: Sequence[int]
+    def plan_image(
+        self, model: CostFunction, image: np.ndarray, start: Sequence[int], goal: Sequence[int]
     ) -> dict[str, Any]:
-        """Plan on a new image with a learned cost function: path, cost and the cost map."""
+        """Plan on a new image with a learned cost function: path (K, 2), cost and the (H, W) cost map."""
         costs = model.costs(self.featurize(image)).cpu().numpy().reshape(image.shape[:2])
         res = astar(costs, tuple(start), tuple(goal), connectivity=self.connectivity)
         return {"path": res.path, "cost": res.cost, "costs": costs}
+
+    def predict(
+        self, model: CostFunction, query: Mapping[str, Any], base_dir: Path | None = None
+    ) -> Prediction:
+        """Answer ``{"image", "start", "goal"}``: the learned path and its cost, with the cost map pictures.
+
+        A relative ``image`` is looked up beside ``base_dir`` first, then as given.
+        """
+        missing = [k for k in self.query_keys if query.get(k) is None]
+        if missing:
+            raise ValueError(
+                f"the query lacks {missing}: give image=IMG.png start=[r,c] goal=[r,c], or queries=Q.json"
+            )
+        unknown = sorted(set(query) - set(self.query_keys))
+        if unknown:
+            raise ValueError(f"unknown query keys {unknown}; a navigation query has {list(self.query_keys)}")
+        name = query["image"]
+        if not isinstance(name, (str, Path)):
+            raise ValueError(f"image must be the file name of an image, got {name!r}")
+        path = Path(name)
+        if base_dir is not None and not path.is_absolute() and (Path(base_dir) / path).exists():
+            path = Path(base_dir) / path
+        image = read_image(path)
+        res = self.plan_image(model, image, _cell(query["start"], "start"), _cell(query["goal"], "goal"))
+        return Prediction(
+            answer={"image": str(name), "path": res["path"].tolist(), "cost": float(res["cost"])},
+            pictures={
+                "costmap": costmap_image(res["costs"]),
+                "overlay": overlay(image, res["costs"], plan=res["path"]),
+            },
+        )

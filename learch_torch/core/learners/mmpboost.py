@@ -15,14 +15,16 @@ from typing import Any
 import torch
 
 from learch_torch.core.cost_function import CostFunction, Standardizer
-from learch_torch.core.impulses import NORMALIZATIONS, build_impulses
-from learch_torch.core.learners import IterationInput, IterationOutput
-from learch_torch.core.linear_mmp import LinearDesign, SubgradientStep, _check_common
+from learch_torch.core.example import ExampleSet
+from learch_torch.core.impulses import build_impulses
+from learch_torch.core.learners.base import IterationInput, IterationOutput, ObjectiveSettings
+from learch_torch.core.learners.linear_mmp import LinearDesign, SubgradientStep, _check_common
+from learch_torch.core.objective import NORMALIZATIONS
 from learch_torch.core.regressors import LinearCombination, TreeRegressor
 
 
 @dataclass
-class MmpBoost:
+class MmpBoost(ObjectiveSettings):
     """Algorithm 12: per stage, linear MMP on the extended features, then one new learned feature.
 
     Args:
@@ -45,8 +47,6 @@ class MmpBoost:
     l2: float = 1e-3
     inner_average: bool = True
     positivity: str = "augmented"
-    loss_floor: float = 0.05
-    normalize: str = "path_length"
     min_cost: float = 1e-3
     projection_steps: int = 10000
 
@@ -78,7 +78,7 @@ class MmpBoost:
         ):  # first call, or resumed from a checkpoint: rebuild the learned columns from the model's components
             self._design = LinearDesign(
                 model.standardizer,
-                data.examples,
+                ExampleSet.of(data.examples),
                 loss_floor=self.loss_floor,
                 positivity=self.positivity,
                 min_cost=self.min_cost,
@@ -88,7 +88,7 @@ class MmpBoost:
             self._components = comps
         design = self._design
         if isinstance(current, LinearCombination):
-            w = torch.cat([current.w.cpu(), current.bias.cpu().reshape(1), current.gamma.cpu()])
+            w = torch.cat([current.w, current.bias.reshape(1), current.gamma]).to(design.device)
         else:
             w = design.initial_weights(model.init)
         return design, w
@@ -108,8 +108,7 @@ class MmpBoost:
         # Lines 7-13: impulses under the stage's weights, a regressor on the base features, a new feature.
         plans = design.aug_plans(w)
         imp = build_impulses(
-            [ex.features for ex in data.examples],
-            [ex.demo for ex in data.examples],
+            data.examples,
             [p.visitation for p in plans],
             normalize=self.normalize,
             transform=model.standardizer,
@@ -121,6 +120,8 @@ class MmpBoost:
         h.requires_grad_(False)
         design.add_column([model.evaluate(h, b) for b in design.block_features])
         self._components = [*self._components, h]
-        w = torch.cat([w, torch.zeros(1, dtype=w.dtype)])  # the new feature enters with weight 0
+        w = torch.cat(
+            [w, torch.zeros(1, dtype=w.dtype, device=w.device)]
+        )  # the new feature enters with weight 0
         stats.update({"fit/loss": fit_loss, "mmpboost/features": float(len(self._components))})
         return IterationOutput(design.term(w, self._components), stats, imp)

@@ -21,8 +21,9 @@ from typing import Any
 import torch
 
 from learch_torch.core.cost_function import CostFunction, Standardizer
-from learch_torch.core.learners import IterationInput, IterationOutput
-from learch_torch.core.linear_mmp import LinearDesign
+from learch_torch.core.example import ExampleSet
+from learch_torch.core.learners.base import IterationInput, IterationOutput, ObjectiveSettings
+from learch_torch.core.learners.linear_mmp import LinearDesign
 from learch_torch.core.regressors import LinearCombination
 from learch_torch.core.step_sizes import StepSize
 from learch_torch.planning.elements import ElementPlan
@@ -53,24 +54,28 @@ def whitened_step(
     if normalize not in ("none", "path_length"):
         raise ValueError(f"learner.normalize must be 'none' or 'path_length', got {normalize!r}")
     dim = design.dim
-    g = torch.zeros(dim, dtype=torch.float64)
-    c = torch.zeros(dim, dim, dtype=torch.float64)
+    g = torch.zeros(dim, dtype=torch.float64, device=design.device)
+    c = torch.zeros(dim, dim, dtype=torch.float64, device=design.device)
     for i, plan in enumerate(plans):
-        ex, x = design.examples[i], design.designs[design.block_of[i]]
+        ex = design.examples[i]
         scale = 1.0 / ex.demo.total if normalize == "path_length" else 1.0
-        xd, wd = x[ex.demo.indices], torch.from_numpy(ex.demo.weights)
-        xp, wp = x[plan.visitation.indices], torch.from_numpy(plan.visitation.weights)
+        xd, wd = (
+            design.example_design(i, ex.demo.indices),
+            torch.from_numpy(ex.demo.weights).to(design.device),
+        )
+        xp = design.example_design(i, plan.visitation.indices)
+        wp = torch.from_numpy(plan.visitation.weights).to(design.device)
         g += scale * (xd.T @ wd - xp.T @ wp)
         c += scale * (xd.T @ (wd[:, None] * xd) + xp.T @ (wp[:, None] * xp))
     n = max(len(plans), 1)
     g = g / n + l2 * w
     c = c / n
-    c = c + ridge * (c.trace() / dim).clamp_min(1e-12) * torch.eye(dim, dtype=torch.float64)
+    c = c + ridge * (c.trace() / dim).clamp_min(1e-12) * torch.eye(dim, dtype=torch.float64, device=c.device)
     return torch.linalg.solve(c, g), c, g
 
 
 @dataclass
-class LogLinearLearch:
+class LogLinearLearch(ObjectiveSettings):
     """Log-linear LEARCH: ``w <- w - eta_t C_t^{-1} g_t`` (Theorem 6.4.1), cost ``exp(w . [x, 1])``.
 
     Args:
@@ -84,18 +89,12 @@ class LogLinearLearch:
 
     step_size: StepSize = field(default_factory=lambda: StepSize("constant", 0.5))
     ridge: float = 1e-3
-    l2: float = 0.0
-    loss_floor: float = 0.05
-    normalize: str = "path_length"
     regressor: Any = None
 
     def __post_init__(self) -> None:
-        if not self.loss_floor > 0:
-            raise ValueError(f"learner.loss_floor must be > 0, got {self.loss_floor!r}")
+        _ = self.objective  # validates loss_floor, normalize, l2 and objective_kind
         if not self.ridge >= 0:
             raise ValueError(f"learner.ridge must be >= 0, got {self.ridge!r}")
-        if not self.l2 >= 0:
-            raise ValueError(f"learner.l2 must be >= 0, got {self.l2!r}")
         if self.normalize not in ("none", "path_length"):
             raise ValueError(f"learner.normalize must be 'none' or 'path_length', got {self.normalize!r}")
         self._design: LinearDesign | None = None
@@ -106,7 +105,10 @@ class LogLinearLearch:
     def update(self, model: CostFunction, data: IterationInput) -> IterationOutput:
         if self._design is None or not self._design.matches(data.examples):
             self._design = LinearDesign(
-                model.standardizer, data.examples, loss_floor=self.loss_floor, positivity="none"
+                model.standardizer,
+                ExampleSet.of(data.examples),
+                loss_floor=self.loss_floor,
+                positivity="none",
             )
         design = self._design
         w = design.initial_weights(model.init)
@@ -114,7 +116,7 @@ class LogLinearLearch:
             model.terms[-1].fn, LinearCombination
         ):  # the current log-linear weights
             fn = model.terms[-1].fn
-            w = torch.cat([fn.w.cpu(), fn.bias.cpu().reshape(1)])
+            w = torch.cat([fn.w, fn.bias.reshape(1)]).to(design.device)
         direction, c, g = whitened_step(
             design, data.aug_plans, w, normalize=self.normalize, ridge=self.ridge, l2=self.l2
         )

@@ -27,9 +27,9 @@ import numpy as np
 import torch
 
 from learch_torch.core.cost_function import CostFunction, Standardizer, Term
-from learch_torch.core.example import Example
-from learch_torch.core.learners import IterationInput, IterationOutput
-from learch_torch.core.objective import loss_augment
+from learch_torch.core.example import Example, ExampleSet
+from learch_torch.core.learners.base import IterationInput, IterationOutput, ObjectiveSettings
+from learch_torch.core.objective import MMPObjective
 from learch_torch.core.regressors import LinearCombination
 from learch_torch.core.step_sizes import SubgradientStep
 from learch_torch.planning.elements import ElementPlan, plan_many
@@ -80,8 +80,8 @@ def approximate_projection(
             f"projection shapes disagree: w {tuple(w.shape)}, features {tuple(features.shape)}, "
             f"min_costs {tuple(min_costs.shape)}"
         )
-    f = features.double()
-    c = min_costs.double()
+    f = features.double().cpu()  # a sequential algorithm: numpy on the CPU, the result on w's device
+    c = min_costs.double().cpu()
     norms = (f * f).sum(1)
     live = norms > 0
     if not bool(live.all()):
@@ -108,9 +108,10 @@ def approximate_projection(
 class LinearDesign:
     """The training examples as a linear cost model sees them.
 
-    Per distinct feature block b (examples on one world share it) the float64 design matrix
-    ``X_b = [standardised F_b, 1, extra columns]`` (M_b, D), and the per-element minimum costs of the positivity
-    constraints. Extra columns are MmpBoost's learned features.
+    Per feature block b of the example set the float64 design matrix ``X_b = [standardised F_b, 1, extra
+    columns]`` (M_b, D), on the features' device, and the per-row minimum costs of the positivity constraints.
+    Example i's elements are rows ``offsets[i] + j`` of its block's design. Extra columns are MmpBoost's learned
+    features.
 
     Args:
         standardizer: the model's feature standardisation.
@@ -123,7 +124,7 @@ class LinearDesign:
     def __init__(
         self,
         standardizer: Standardizer,
-        examples: Sequence[Example],
+        examples: ExampleSet | Sequence[Example],
         *,
         loss_floor: float,
         positivity: str = "augmented",
@@ -131,71 +132,78 @@ class LinearDesign:
     ) -> None:
         if positivity not in POSITIVITY:
             raise ValueError(f"learner.positivity must be one of {POSITIVITY}, got {positivity!r}")
-        self.examples = list(examples)
-        self.keys = tuple(id(ex.features) for ex in self.examples)
+        self.examples = ExampleSet.of(examples)
         self.loss_floor, self.min_cost, self.positivity = float(loss_floor), float(min_cost), positivity
-        index: dict[int, int] = {}
-        self.block_of: list[int] = []
+        self.device = self.examples.device
+        self.block_features = self.examples.blocks  # the raw (M_b, d) feature tensor of each block
         self.designs: list[torch.Tensor] = []
-        self.block_features: list[torch.Tensor] = []  # the raw (M_b, d) feature tensor of each block
-        max_loss: list[np.ndarray] = []
-        for ex in self.examples:
-            key = id(ex.features)
-            if key not in index:
-                index[key] = len(self.designs)
-                x = standardizer(ex.features.float()).double()
-                self.designs.append(torch.cat([x, torch.ones(x.shape[0], 1, dtype=x.dtype)], dim=1).cpu())
-                self.block_features.append(ex.features)
-                max_loss.append(ex.loss.copy())
-            b = index[key]
-            self.block_of.append(b)
-            max_loss[b] = np.maximum(max_loss[b], ex.loss)
+        for block in self.block_features:
+            x = standardizer(block.float()).double()
+            self.designs.append(
+                torch.cat([x, torch.ones(x.shape[0], 1, dtype=x.dtype, device=x.device)], dim=1)
+            )
         self.base_dim = self.designs[0].shape[1] - 1  # d; column d is the bias
         if positivity == "augmented":
-            self.min_costs = [torch.from_numpy(self.loss_floor + m) for m in max_loss]
+            self.min_costs = [
+                torch.from_numpy(self.loss_floor + m).to(self.device) for m in self.examples.max_loss()
+            ]
         elif positivity == "cost":
             self.min_costs = [
-                torch.full((x.shape[0],), self.min_cost, dtype=torch.float64) for x in self.designs
+                torch.full((x.shape[0],), self.min_cost, dtype=torch.float64, device=self.device)
+                for x in self.designs
             ]
         else:
             self.min_costs = []
         self._stacked: tuple[torch.Tensor, torch.Tensor] | None = None
 
     def matches(self, examples: Sequence[Example]) -> bool:
-        return tuple(id(ex.features) for ex in examples) == self.keys
+        """Whether ``examples`` are the examples this design was built on."""
+        return len(examples) == len(self.examples) and all(
+            a is b for a, b in zip(examples, self.examples, strict=True)
+        )
+
+    @property
+    def block_of(self) -> np.ndarray:
+        """(N,) the block (index into ``designs``) of each example."""
+        return self.examples.block_of
 
     @property
     def dim(self) -> int:
         """D: columns of the design (features, bias, extra columns)."""
         return int(self.designs[0].shape[1])
 
+    def example_design(self, i: int, elements: np.ndarray) -> torch.Tensor:
+        """(K, D) design rows of example i's ``elements``."""
+        rows = torch.as_tensor(self.examples.offsets[i] + elements, device=self.device)
+        return self.designs[int(self.examples.block_of[i])][rows]
+
     def add_column(self, columns: Sequence[torch.Tensor]) -> None:
         """Append one extra column: per block (M_b,) values."""
         self.designs = [
-            torch.cat([x, col.detach().double().cpu().reshape(-1, 1)], dim=1)
+            torch.cat([x, col.detach().double().to(x.device).reshape(-1, 1)], dim=1)
             for x, col in zip(self.designs, columns, strict=True)
         ]
         self._stacked = None
 
     def initial_weights(self, bias: float) -> torch.Tensor:
         """(D,) weights of the uniform cost ``bias``."""
-        w = torch.zeros(self.dim, dtype=torch.float64)
+        w = torch.zeros(self.dim, dtype=torch.float64, device=self.device)
         w[self.base_dim] = bias
         return w
 
-    def block_costs(self, w: torch.Tensor) -> list[np.ndarray]:
-        """Per block (M_b,) costs ``max(X_b w, min_cost)`` (the linear link)."""
-        return [(x @ w).clamp_min(self.min_cost).numpy() for x in self.designs]
+    def example_costs(self, w: torch.Tensor) -> list[np.ndarray]:
+        """Per example (M_i,) costs ``max(X w, min_cost)`` (the linear link), each block computed once."""
+        return self.examples.split([(x @ w).clamp_min(self.min_cost).cpu().numpy() for x in self.designs])
 
-    def aug_plans(self, w: torch.Tensor, which: Sequence[int] | None = None) -> list[ElementPlan]:
+    def aug_plans(
+        self, w: torch.Tensor, which: Sequence[int] | None = None, objective: MMPObjective | None = None
+    ) -> list[ElementPlan]:
         """Loss-augmented optimal plans of the examples ``which`` (default all) under ``w``."""
         which = range(len(self.examples)) if which is None else which
-        costs = self.block_costs(w)
+        objective = objective or MMPObjective(self.loss_floor)
+        costs = self.example_costs(w)
         exs = [self.examples[i] for i in which]
-        aug = [
-            loss_augment(costs[self.block_of[i]], ex.loss, self.loss_floor)
-            for i, ex in zip(which, exs, strict=True)
-        ]
+        aug = [objective.augment(costs[i], ex.loss) for i, ex in zip(which, exs, strict=True)]
         return plan_many([ex.planner for ex in exs], aug)
 
     def risk_terms(
@@ -205,16 +213,16 @@ class LinearDesign:
         ``F_i (mu_i - mu*_i) / B_i`` (Eq. 5.8 without the mean and the regulariser)."""
         if normalize not in ("none", "path_length"):
             raise ValueError(f"linear MMP normalize must be 'none' or 'path_length', got {normalize!r}")
-        costs = self.block_costs(w)
+        costs = self.example_costs(w)
         risks, grads = [], []
         for i, plan in zip(which, plans, strict=True):
-            ex, x = self.examples[i], self.designs[self.block_of[i]]
+            ex = self.examples[i]
             scale = 1.0 / ex.demo.total if normalize == "path_length" else 1.0
-            risks.append(scale * (ex.demo.dot(costs[self.block_of[i]]) - plan.cost))
+            risks.append(scale * (ex.demo.dot(costs[i]) - plan.value))
             v = plan.visitation
-            g = x[ex.demo.indices].T @ torch.from_numpy(ex.demo.weights) - x[v.indices].T @ torch.from_numpy(
-                v.weights
-            )
+            g = self.example_design(i, ex.demo.indices).T @ torch.from_numpy(ex.demo.weights).to(
+                self.device
+            ) - self.example_design(i, v.indices).T @ torch.from_numpy(v.weights).to(self.device)
             grads.append(scale * g)
         return np.asarray(risks), torch.stack(grads)
 
@@ -248,10 +256,7 @@ class LinearDesign:
 
 
 def _check_common(learner: Any) -> None:
-    if not learner.loss_floor > 0:
-        raise ValueError(f"learner.loss_floor must be > 0, got {learner.loss_floor!r}")
-    if not learner.l2 >= 0:
-        raise ValueError(f"learner.l2 must be >= 0, got {learner.l2!r}")
+    _ = learner.objective  # validates loss_floor, normalize, l2 and objective_kind
     if not learner.min_cost > 0:
         raise ValueError(f"learner.min_cost must be > 0, got {learner.min_cost!r}")
     if learner.positivity not in POSITIVITY:
@@ -267,7 +272,7 @@ def _check_common(learner: Any) -> None:
 
 
 @dataclass
-class LinearMMP:
+class LinearMMP(ObjectiveSettings):
     """Linear MMP by the subgradient method (5.3): batch or incremental, with the averaged iterate.
 
     ``mode="batch"``: one step per iteration along the full subgradient (Eq. 5.8). ``mode="incremental"``: one
@@ -294,8 +299,6 @@ class LinearMMP:
     mode: str = "batch"
     average: bool = True
     positivity: str = "augmented"
-    loss_floor: float = 0.05
-    normalize: str = "path_length"
     min_cost: float = 1e-3
     projection_steps: int = 10000
     regressor: Any = None
@@ -332,7 +335,7 @@ class LinearMMP:
         self._model_is_iterate = bool(state.get("model_is_iterate", False))
 
     # ------------------------------------------------------------------ one iteration
-    def _prepare(self, model: CostFunction, examples: Sequence[Example]) -> LinearDesign:
+    def _prepare(self, model: CostFunction, examples: ExampleSet) -> LinearDesign:
         if self._design is None or not self._design.matches(examples):
             self._design = LinearDesign(
                 model.standardizer,

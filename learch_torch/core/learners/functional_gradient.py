@@ -1,0 +1,72 @@
+"""Functional-gradient LEARCH, written once against the :class:`~learch_torch.core.example.Example` interface.
+
+A learner turns one iteration's loss-augmented plans into a new :class:`Term` of the cost function.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from learch_torch.core.cost_function import CostFunction, Standardizer, Term
+from learch_torch.core.impulses import build_impulses
+from learch_torch.core.learners.base import IterationInput, IterationOutput, ObjectiveSettings
+from learch_torch.core.regressors import MLPEnsembleRegressor, Regressor
+from learch_torch.core.step_sizes import StepSize
+
+
+@dataclass
+class FunctionalGradientLearch(ObjectiveSettings):
+    """LEARCH by functional gradient: fit a regressor to the impulses of Eq. 6.2, step along it.
+
+    ``link="exp"`` is exponentiated LEARCH (Algorithm 11: log-cost s += alpha_t h_t, cost = exp(s));
+    ``link="linear"`` is the additive variant (gradient boosting, 6.3) with costs truncated at ``min_cost``.
+
+    Args:
+        regressor: fits h_t to an :class:`ImpulseSet`.
+        step_size: alpha_t schedule.
+        link: ``exp`` or ``linear``.
+        min_cost: truncation of the linear link.
+        loss_floor, normalize, objective_kind: the objective (:class:`ObjectiveSettings`); impulse normalisation
+            ``none`` | ``path_length`` | ``example``.
+        l2: L2 functional regularisation lambda (4.3.1); 0 disables it (early stopping regularises instead).
+    """
+
+    regressor: Regressor = field(default_factory=MLPEnsembleRegressor)
+    step_size: StepSize = field(default_factory=StepSize)
+    link: str = "exp"
+    min_cost: float = 1e-3
+
+    def __post_init__(self) -> None:
+        _ = self.objective  # validates loss_floor, normalize, l2 and objective_kind
+
+    def init_model(self, standardizer: Standardizer) -> CostFunction:
+        return CostFunction(standardizer, link=self.link, min_cost=self.min_cost)
+
+    def update(self, model: CostFunction, data: IterationInput) -> IterationOutput:
+        scores = [s.cpu().numpy() for s in data.scores] if self.l2 > 0 else None
+        imp = build_impulses(
+            data.examples,
+            [p.visitation for p in data.aug_plans],
+            normalize=self.normalize,
+            scores=scores,
+            l2=self.l2,
+            transform=model.standardizer,
+        )
+        alpha = self.step_size(data.t)
+        if len(imp) == 0:  # every demonstration already optimal with margin: nothing to correct
+            fn = self.regressor.zero(data.examples.dim)
+            return IterationOutput(Term(fn, 0.0), {"fit/loss": 0.0, "step_size": alpha, "impulses": 0.0}, imp)
+        fn, fit_loss = self.regressor.fit(imp, data.generator)
+        stats: dict[str, Any] = {"fit/loss": fit_loss, "step_size": alpha, "impulses": float(len(imp))}
+        return IterationOutput(Term(fn, alpha), stats, imp)
+
+
+def ExponentiatedLearch(**kwargs: Any) -> FunctionalGradientLearch:  # noqa: N802 - a config target
+    """Exponentiated functional-gradient LEARCH (Algorithm 11)."""
+    return FunctionalGradientLearch(link="exp", **kwargs)
+
+
+def AdditiveLearch(**kwargs: Any) -> FunctionalGradientLearch:  # noqa: N802 - a config target
+    """Additive functional-gradient LEARCH (gradient boosting, 6.3), costs truncated at ``min_cost``."""
+    return FunctionalGradientLearch(link="linear", **kwargs)

@@ -1,0 +1,131 @@
+"""The :class:`Task` protocol: what a task module offers the trainer and the command-line applications.
+
+Core knows no task. A task (``learch_torch/tasks/NAME``, or any importable class) builds its examples per split
+from its data config, scores plans with its metrics, draws its pictures, reads and writes its user data format,
+and answers inference queries. The applications (``learch-train``, ``learch-predict``, ``learch-evaluate``,
+``learch-distill``) use only this protocol, so a new task is one class plus ``conf/task/NAME.yaml`` with its
+``_target_``; nothing else is registered.
+
+Queries and answers are the task's own JSON-able records (navigation: ``{"image", "start", "goal"}`` ->
+``{"path", "cost"}``); pictures are (H, W, 3) uint8 RGB arrays the application writes as PNG files.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from learch_torch.core.cost_function import CostFunction
+from learch_torch.core.example import Example, ExampleSet
+from learch_torch.planning.elements import ElementPlan
+
+SPLITS = ("train", "val", "test")
+
+
+@dataclass
+class Prediction:
+    """A task's answer to one query.
+
+    Attributes:
+        answer: JSON-able record (lists, numbers, strings), written to ``prediction.json``/``predictions.json``.
+        pictures: name -> (H, W, 3) uint8 RGB image, written as ``NAME.png`` (``NAME_i.png`` for query i).
+    """
+
+    answer: dict[str, Any]
+    pictures: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+@runtime_checkable
+class TaskHooks(Protocol):
+    """What the trainer needs of a task beyond its examples: metrics and pictures of plans."""
+
+    @property
+    def headline_metrics(self) -> Sequence[str]:
+        """Metric names (without split prefix) shown beside the objective in the progress bar."""
+        ...
+
+    def metrics(
+        self, examples: ExampleSet, costs: Sequence[np.ndarray], plans: Sequence[ElementPlan]
+    ) -> dict[str, float]:
+        """Task metrics of the (unaugmented) optimal ``plans`` under the learned ``costs``, one per example."""
+        ...
+
+    def render(
+        self, example: Example, costs: np.ndarray, aug_plan: ElementPlan | None, plan: ElementPlan | None
+    ) -> np.ndarray:
+        """(H, W, 3) uint8 RGB picture of one example: its demonstration, the loss-augmented and learned plans."""
+        ...
+
+
+@runtime_checkable
+class DataFormat(Protocol):
+    """A task's on-disk user data format: ``ROOT/{train,val,test}/...`` read and written as task records."""
+
+    def read_split(self, root: str | Path, split: str) -> list[Any]:
+        """Records of one split; bad files raise ``ValueError``/``FileNotFoundError`` naming the file."""
+        ...
+
+    def write_split(self, root: str | Path, split: str, records: Sequence[Any]) -> Path:
+        """Write records of one split; returns the split folder."""
+        ...
+
+
+@runtime_checkable
+class Task(TaskHooks, Protocol):
+    """A learning task, as the applications see it.
+
+    Attributes:
+        name: short name (the Hydra option ``task=NAME``).
+        data_format: its user data format.
+        query_keys: keys of a single query the predict application accepts as command-line overrides
+            (navigation: ``image``, ``start``, ``goal``); empty when queries come only from a JSON file.
+    """
+
+    name: str
+
+    @property
+    def data_format(self) -> DataFormat: ...
+
+    @property
+    def query_keys(self) -> Sequence[str]: ...
+
+    def examples(self, split: str) -> ExampleSet:
+        """The examples of ``split`` (``train``, ``val`` or ``test``), from its data config."""
+        ...
+
+    def predict(
+        self, model: CostFunction, query: Mapping[str, Any], base_dir: Path | None = None
+    ) -> Prediction:
+        """Answer one query with a learned cost function; relative file names resolve against ``base_dir``.
+
+        Bad queries raise ``ValueError`` naming the key and what is expected.
+        """
+        ...
+
+
+def check_task(task: object, where: str = "task") -> Task:
+    """``task`` if it implements :class:`Task`, else a ``TypeError`` naming what is missing."""
+    missing = [
+        name
+        for name in (
+            "name",
+            "data_format",
+            "query_keys",
+            "headline_metrics",
+            "examples",
+            "metrics",
+            "render",
+            "predict",
+        )
+        if not hasattr(task, name)
+    ]
+    if missing:
+        raise TypeError(
+            f"{where} {type(task).__module__}.{type(task).__qualname__} does not implement the Task protocol "
+            f"(learch_torch.core.task.Task): it lacks {missing}"
+        )
+    return task  # type: ignore[return-value]

@@ -176,3 +176,12 @@ def test_checkpoint_errors(tmp_path):
     with pytest.raises(CheckpointError, match="version 99"):
         load_checkpoint(tmp_path / "future.pt")
     assert not list(tmp_path.glob(".*.tmp")), "no temporary files left behind"
+
+
+def test_a_monitor_that_is_not_a_validation_metric_is_refused():
+    examples, _ = two_terrain_examples(n=2)
+    val, _ = two_terrain_examples(n=1, seed=5)
+    learner = ExponentiatedLearch(regressor=small_regressor())
+    trainer = Trainer(iterations=1, monitor="val/bogus", checkpoint_dir="", progress=False)
+    with pytest.raises(ValueError, match=r"trainer.monitor=val/bogus is not a validation metric.*val/objective"):
+        trainer.fit(learner, examples, val, hooks=NavigationTask())

@@ -8,6 +8,7 @@ term; the caches advance by that term alone; validation plans with the new model
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -203,6 +204,12 @@ class _Run:
                 "val/",
             )
             row.update(vals)
+            monitor = self.trainer.monitor
+            if monitor not in row:
+                known = sorted(k for k in row if k.startswith("val/"))
+                raise ValueError(
+                    f"trainer.monitor={monitor} is not a validation metric of this task; known: {known}"
+                )
         self.history.append(row)
         self.logger.scalars({k: v for k, v in row.items() if k != "iteration"}, 0)
         self.best = dict(row)
@@ -275,12 +282,13 @@ def _check_resume_config(saved: dict[str, Any], current: dict[str, Any]) -> None
 
 
 class _progress:
-    """A tqdm bar showing iteration and key metrics (silent when disabled)."""
+    """A tqdm bar showing iteration and key metrics (silent when disabled or when stderr is not a terminal, so
+    logs are not filled with bar redraws)."""
 
     def __init__(self, enabled: bool, start: int, total: int, keys: Sequence[str]) -> None:
         self.keys = tuple(keys)
         self._bar = None
-        if enabled:
+        if enabled and sys.stderr.isatty():
             from tqdm import tqdm
 
             self._bar = tqdm(total=total, initial=start, desc="LEARCH", unit="it", dynamic_ncols=True)

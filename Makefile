@@ -26,6 +26,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m ruff check learch_torch scripts tests
+	$(PY) -m mypy
 	$(PY) -m pytest -q
 
 lint: $(STAMP)

@@ -4,6 +4,7 @@ costs in accuracy."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -11,9 +12,14 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from learch_torch.apps.common import load_trained
+from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.distill import distill as distill_model
 from learch_torch.core.evaluation import evaluate as evaluate_examples
 from learch_torch.io.checkpoint import save_checkpoint
+
+
+def _scorer(model: CostFunction) -> Callable[[int, torch.Tensor], torch.Tensor]:
+    return lambda _b, block: model.score(block)
 
 
 def _inference_seconds(model: Any, blocks: list[torch.Tensor]) -> float:
@@ -48,7 +54,7 @@ def distill(cfg: DictConfig) -> dict[str, Any]:
     )
     metrics = {}
     for name, model in (("teacher", teacher), ("student", student)):
-        costs = held.costs(lambda _b, block, m=model: m.score(block), model.costs_from_score)
+        costs = held.costs(_scorer(model), model.costs_from_score)
         m, _, _ = evaluate_examples(held, costs, trained.objective, task)
         metrics[name] = {**m, "inference_seconds_per_map": _inference_seconds(model, held.blocks)}
     config = dict(trained.config)

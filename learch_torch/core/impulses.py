@@ -72,7 +72,7 @@ def example_impulses(
     idx = np.concatenate([plan.indices, demo.indices])
     coef = np.concatenate([plan.weights, -demo.weights])
     elements, inv = np.unique(idx, return_inverse=True)
-    g = np.bincount(inv, weights=coef, minlength=len(elements))
+    g: np.ndarray = np.bincount(inv, weights=coef, minlength=len(elements))
     if normalize == "path_length":
         g = g / max(demo.total, 1e-12)
     if l2 > 0:

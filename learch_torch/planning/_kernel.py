@@ -1,7 +1,7 @@
 """Import the compiled kernel module with an error that says how to build it."""
 
 try:
-    from learch_torch.planning import _core as core
+    from learch_torch.planning import _core as core  # type: ignore[attr-defined]
 except ImportError as exc:  # pragma: no cover - only without a build
     raise ImportError(
         "learch_torch's compiled planner (learch_torch.planning._core) is missing: install the package with "

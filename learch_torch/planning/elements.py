@@ -135,6 +135,7 @@ class GridPathPlanner:
         results = astar_batch([p.problem(c) for p, c in zip(planners, costs, strict=True)], threads=threads)
         out = []
         for p, r in zip(planners, results, strict=True):
+            assert r is not None  # astar_batch raises NoPathError instead of returning None here
             flat = r.path[:, 0] * p.shape[1] + r.path[:, 1]
             out.append(ElementPlan(Visitation(flat, r.path_weights), r.cost, r.path))  # value = path cost
         return out

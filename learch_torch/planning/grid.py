@@ -11,6 +11,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
@@ -116,7 +117,7 @@ def _kernel_args(
     return (costs, H, W, s[0] * W + s[1], g[0] * W + g[1], conn, mode, harr, w)
 
 
-def _to_result(raw: tuple, shape: tuple[int, int], start: object, goal: object) -> PlanResult:
+def _to_result(raw: tuple, shape: tuple[int, int], start: Any, goal: Any) -> PlanResult:
     cost, expanded, path_bytes = raw
     if path_bytes is None:
         raise NoPathError(f"no path from {tuple(start)} to {tuple(goal)}: blocked cells (inf) separate them")

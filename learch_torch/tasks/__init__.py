@@ -1,2 +1,14 @@
-"""Tasks: each owns its world generator, features, loss field, metrics and pictures, and builds
-:class:`~learch_torch.core.example.Example` objects for the task-agnostic learners."""
+"""Tasks: each owns its world generator, features, loss field, metrics, pictures, data format and inference,
+and builds :class:`~learch_torch.core.example.ExampleSet` objects for the task-agnostic learners.
+
+Every task class implements :class:`learch_torch.core.task.Task`; the type checker run by ``make test`` checks
+each one against the protocol below (no import at run time).
+"""
+
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # pragma: no cover - static protocol check only
+    from learch_torch.core.task import Task
+    from learch_torch.tasks.navigation import NavigationTask
+
+    TASKS: tuple[type[Task], ...] = (NavigationTask,)

@@ -130,6 +130,16 @@ def test_rollouts_of_the_expert_match_the_expert(task):
     )
     np.testing.assert_allclose(b.footholds[1], a.footholds[0])  # batched rollouts equal one at a time
 
+    class Centre:  # the nominal foothold as a model: the square's centre is cheapest
+        def costs(self, features):
+            c = torch.full((features.shape[0] // 961, 961), 2.0, dtype=torch.float64)
+            c[:, 480] = 1.0
+            return c.reshape(-1)
+
+    m = task.rollouts(Centre(), "test", steps=8, every=4)
+    assert m["expert_within_limits"] == 1.0 and 0 <= m["rollout_within_limits"] <= 1
+    assert m["rollout_distance_cm"] > 0 and m["rollout_regret"] > -0.5
+
 
 def test_exponentiated_learch_beats_the_nominal_foothold_on_regret(one_torch_thread):
     from learch_torch.core import ExponentiatedLearch, MLPEnsembleRegressor, Trainer

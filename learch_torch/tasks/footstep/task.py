@@ -19,7 +19,13 @@ import torch
 
 from learch_torch.core.example import Example, ExampleSet
 from learch_torch.planning.elements import ArgminPlanner, ElementPlan, Visitation
-from learch_torch.tasks.footstep.expert import ExpertParams, expert_costs, walk_board, within_limits
+from learch_torch.tasks.footstep.expert import (
+    ExpertParams,
+    expert_chooser,
+    expert_costs,
+    walk_board,
+    within_limits,
+)
 from learch_torch.tasks.footstep.features import decision_features, feature_names
 from learch_torch.tasks.footstep.folder import (
     SPLITS,
@@ -419,10 +425,11 @@ class FootstepTask:
         Returns:
             ``rollout_distance_cm`` (mean distance between predicted and expert footholds, step by step) and,
             with a hidden expert, ``rollout_within_limits`` (fraction of predicted steps whose reach and support
-            triangle stay within the expert's limits) and ``expert_within_limits``.
+            triangle stay within the expert's limits), ``expert_within_limits``, and ``rollout_regret`` (mean hidden
+            cost of the predicted steps, each in its own stance, minus that of the expert's rollout steps).
         """
         steps = self.rollout_steps if steps is None else int(steps)
-        dists, ok, ok_expert = [], [], []
+        dists, ok, ok_expert, cost, cost_expert = [], [], [], [], []
         for board in self.boards(split):
             rec = board.record
             starts = [
@@ -436,8 +443,6 @@ class FootstepTask:
             learned = rollout(self.robot, self.learned_chooser(model, board), stance, heading, foot, steps)
             if board.emaps is None:
                 continue
-            from learch_torch.tasks.footstep.expert import expert_chooser
-
             ref = rollout(
                 self.robot,
                 expert_chooser(self.robot, board.emaps, rec.cell_size, rec.expert),
@@ -447,17 +452,19 @@ class FootstepTask:
                 steps,
             )
             dists.append(np.linalg.norm(learned.footholds - ref.footholds, axis=-1).ravel())
-            for ro, sink in ((learned, ok), (ref, ok_expert)):
+            for ro, sink, paid in ((learned, ok, cost), (ref, ok_expert, cost_expert)):
                 k = ro.feet.size
-                sink.append(
-                    within_limits(
-                        self.robot,
-                        torch.from_numpy(ro.stances.reshape(k, 4, 2)),
-                        torch.from_numpy(np.repeat(ro.headings, ro.feet.shape[1])),
-                        torch.from_numpy(ro.feet.reshape(k)),
-                        torch.from_numpy(ro.footholds.reshape(k, 2)),
-                        rec.expert,
-                    ).numpy()
+                args = (
+                    torch.from_numpy(ro.stances.reshape(k, 4, 2)),
+                    torch.from_numpy(np.repeat(ro.headings, ro.feet.shape[1])),
+                    torch.from_numpy(ro.feet.reshape(k)),
+                )
+                hold = torch.from_numpy(ro.footholds.reshape(k, 2))
+                sink.append(within_limits(self.robot, *args, hold, rec.expert).numpy())
+                paid.append(
+                    expert_costs(self.robot, board.emaps, rec.cell_size, *args, hold[:, None], rec.expert)[
+                        :, 0
+                    ].numpy()
                 )
         if not dists:
             return {}
@@ -465,6 +472,7 @@ class FootstepTask:
             "rollout_distance_cm": float(100 * np.concatenate(dists).mean()),
             "rollout_within_limits": float(np.concatenate(ok).mean()),
             "expert_within_limits": float(np.concatenate(ok_expert).mean()),
+            "rollout_regret": float(np.concatenate(cost).mean() - np.concatenate(cost_expert).mean()),
         }
 
     # ------------------------------------------------------------------ inference

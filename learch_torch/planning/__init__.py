@@ -14,6 +14,23 @@ from learch_torch.planning.elements import (
 from learch_torch.planning.errors import NoPathError
 from learch_torch.planning.graph import GraphPlanResult, graph_astar, graph_dijkstra
 from learch_torch.planning.grid import PlanProblem, PlanResult, astar, astar_batch, cost_to_go, path_weights
+from learch_torch.planning.soft import (
+    GraphSoftPlan,
+    GraphSoftValue,
+    SampledPaths,
+    SoftPlan,
+    SoftPlanProblem,
+    SoftValue,
+    gibbs_policy,
+    graph_gibbs_policy,
+    graph_sample_paths,
+    graph_soft_cost_to_go,
+    graph_soft_plan,
+    sample_paths,
+    soft_cost_to_go,
+    soft_plan,
+    soft_plan_batch,
+)
 
 __all__ = [
     "ArgminPlanner",
@@ -35,4 +52,19 @@ __all__ = [
     "cost_to_go",
     "graph_astar",
     "graph_dijkstra",
+    "GraphSoftPlan",
+    "GraphSoftValue",
+    "SampledPaths",
+    "SoftPlan",
+    "SoftPlanProblem",
+    "SoftValue",
+    "gibbs_policy",
+    "graph_gibbs_policy",
+    "graph_sample_paths",
+    "graph_soft_cost_to_go",
+    "graph_soft_plan",
+    "sample_paths",
+    "soft_cost_to_go",
+    "soft_plan",
+    "soft_plan_batch",
 ]

@@ -1,0 +1,173 @@
+"""Soft (MaxEnt / Gibbs) element planners: the learner-facing side of :mod:`learch_torch.planning.soft`.
+
+A :class:`SoftGridPlanner` plans *by value and gradient* like every element planner (see
+:mod:`learch_torch.planning.elements`), but its value is the soft cost-to-go of the start,
+``-T log sum_xi exp(-cost(xi) / T)`` over every goal-reaching 8- (or 4-) connected path, and its visitation is
+the gradient of that value with respect to the per-element costs: the expected visitation of the MaxEnt path
+distribution in ``path_weights`` units (``SoftPlan.cost_gradient``). So with a learner's ``objective_kind=nll``
+one example's term ``mu . c - value`` is T times the negative log-likelihood of its demonstration (thesis
+Eq. 9.3 for the MaxEnt / soft cost-to-go model) and its impulses ``visitation - mu`` are minus the gradient.
+
+Elements are the cells of an (H, W) grid in row-major order, or only its ``free`` cells (blocked cells then get
+cost ``inf`` and no element). The plan's ``path`` is the most likely path, which under ``P(xi) ∝ exp(-cost /
+T)`` is the minimum-cost (A*) path.
+
+Existence: the soft value is finite only when the costs are large enough for the temperature (about
+``cost / T > 1.78`` on a uniform 8-connected grid); otherwise :class:`SoftPlanDivergedError` says so.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from learch_torch.planning.elements import ElementPlan, Visitation
+from learch_torch.planning.grid import PlanProblem, astar_batch
+from learch_torch.planning.soft import SoftPlan, SoftPlanProblem, soft_plan_batch
+
+EMPTY_PATH = np.zeros((0, 2), dtype=np.int64)
+EMPTY_PATH.flags.writeable = False
+
+
+class SoftPlanDivergedError(ValueError):
+    """The MaxEnt path sum is infinite: the costs are too small for the temperature."""
+
+
+@dataclass(frozen=True, eq=False)
+class SoftGridPlanner:
+    """MaxEnt path distribution between two cells of an (H, W) grid, as an element planner.
+
+    Args:
+        shape: (H, W).
+        start: (row, col) of the start.
+        goal: (row, col) of the absorbing goal.
+        temperature: T > 0 of ``P(xi) ∝ exp(-cost(xi) / T)``.
+        connectivity: 8 or 4.
+        free: optional (H, W) bool mask; the elements are then the free cells in row-major order and every
+            other cell is blocked. ``None``: every cell is an element.
+        most_likely_path: also return the most likely (minimum-cost) path as ``ElementPlan.path``; else an
+            empty (0, 2) array.
+    """
+
+    shape: tuple[int, int]
+    start: tuple[int, int]
+    goal: tuple[int, int]
+    temperature: float
+    connectivity: int = 8
+    free: np.ndarray | None = None
+    most_likely_path: bool = True
+
+    def __post_init__(self) -> None:
+        shape = tuple(int(s) for s in self.shape)
+        if len(shape) != 2 or min(shape) < 1:
+            raise ValueError(f"shape must be (H, W) with H, W >= 1, got {self.shape!r}")
+        object.__setattr__(self, "shape", shape)
+        object.__setattr__(self, "start", (int(self.start[0]), int(self.start[1])))
+        object.__setattr__(self, "goal", (int(self.goal[0]), int(self.goal[1])))
+        if not (np.isfinite(self.temperature) and self.temperature > 0):
+            raise ValueError(f"temperature must be finite and > 0, got {self.temperature!r}")
+        if self.free is None:
+            cells = None
+        else:
+            free = np.asarray(self.free)
+            if free.shape != shape or free.dtype != np.bool_:
+                raise ValueError(
+                    f"free must be a ({shape[0]}, {shape[1]}) bool mask, got {free.dtype} {free.shape}"
+                )
+            for name, cell in (("start", self.start), ("goal", self.goal)):
+                if not (0 <= cell[0] < shape[0] and 0 <= cell[1] < shape[1]) or not free[cell]:
+                    raise ValueError(f"{name} {cell} is not a free cell of the map")
+            cells = np.flatnonzero(free.ravel())
+        object.__setattr__(self, "_cells", cells)
+
+    @property
+    def num_elements(self) -> int:
+        cells = self._cells  # type: ignore[attr-defined]
+        return int(self.shape[0] * self.shape[1] if cells is None else len(cells))
+
+    def grid_costs(self, costs: np.ndarray) -> np.ndarray:
+        """(H, W) float64 grid costs of (M,) element costs: ``inf`` on blocked cells."""
+        c = np.asarray(costs, dtype=np.float64)
+        if c.shape != (self.num_elements,):
+            raise ValueError(f"costs must have shape ({self.num_elements},), got {c.shape}")
+        cells = self._cells  # type: ignore[attr-defined]
+        if cells is None:
+            return c.reshape(self.shape)
+        grid = np.full(self.shape[0] * self.shape[1], np.inf)
+        grid[cells] = c
+        return grid.reshape(self.shape)
+
+    def element_values(self, grid: np.ndarray) -> np.ndarray:
+        """(M,) the element entries of an (H, W) grid (the inverse of :meth:`grid_costs` on elements)."""
+        cells = self._cells  # type: ignore[attr-defined]
+        flat = np.asarray(grid).reshape(-1)
+        return flat.copy() if cells is None else flat[cells]
+
+    def plan(self, costs: np.ndarray) -> ElementPlan:
+        return self.plan_batch([self], [costs], threads=1)[0]
+
+    def plan_soft(self, costs: np.ndarray) -> SoftPlan:
+        """The full :class:`~learch_torch.planning.soft.SoftPlan` (value field, visits, Gibbs policy)."""
+        res = soft_plan_batch(
+            [
+                SoftPlanProblem(
+                    self.grid_costs(costs), self.start, self.goal, self.temperature, self.connectivity
+                )
+            ],
+            threads=1,
+        )[0]
+        assert res is not None
+        _check_diverged(res, self, 0)
+        return res
+
+    @staticmethod
+    def plan_batch(
+        planners: Sequence[SoftGridPlanner], costs: Sequence[np.ndarray], threads: int | None = None
+    ) -> list[ElementPlan]:
+        """Plan every problem in one threaded ``soft_plan_batch`` call (and one ``astar_batch`` for the most
+        likely paths). Planners given the same cost array (examples sharing a map) share one grid.
+
+        Raises:
+            SoftPlanDivergedError: a problem's path sum is infinite (temperature too high for its costs).
+        """
+        grids: dict[tuple, np.ndarray] = {}
+        problems = []
+        for p, c in zip(planners, costs, strict=True):
+            arr = np.asarray(c)
+            key = (arr.__array_interface__["data"][0], arr.shape, arr.strides, id(p.free), p.shape)
+            if key not in grids:
+                grids[key] = p.grid_costs(arr)
+            problems.append(SoftPlanProblem(grids[key], p.start, p.goal, p.temperature, p.connectivity))
+        results = soft_plan_batch(problems, threads=threads)
+        want = [i for i, p in enumerate(planners) if p.most_likely_path]
+        paths: dict[int, np.ndarray] = {}
+        if want:
+            hard = astar_batch(
+                [
+                    PlanProblem(
+                        problems[i].costs, planners[i].start, planners[i].goal, planners[i].connectivity
+                    )
+                    for i in want
+                ],
+                threads=threads,
+            )
+            paths = {i: r.path for i, r in zip(want, hard, strict=True) if r is not None}
+        out = []
+        for i, (p, res) in enumerate(zip(planners, results, strict=True)):
+            assert res is not None  # soft_plan_batch raises NoPathError for an unreachable goal
+            _check_diverged(res, p, i)
+            grad = p.element_values(res.cost_gradient)
+            out.append(ElementPlan(Visitation.from_dense(grad), res.soft_cost, paths.get(i, EMPTY_PATH)))
+        return out
+
+
+def _check_diverged(res: SoftPlan, planner: SoftGridPlanner, i: int) -> None:
+    if res.field.diverged or not np.isfinite(res.soft_cost) or not np.isfinite(res.cost_gradient).all():
+        finite = res.field.costs[np.isfinite(res.field.costs)]
+        raise SoftPlanDivergedError(
+            f"soft planning problem {i} ({planner.start} -> {planner.goal}) has no finite soft value: the "
+            f"costs (smallest {finite.min():.3g}) are too small for temperature T={planner.temperature:g} "
+            "(a uniform 8-connected grid needs cost / T > 1.78); lower the temperature or raise the costs"
+        )

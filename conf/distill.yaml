@@ -5,8 +5,9 @@ defaults:
   - override hydra/job_logging: disabled
   - override hydra/hydra_logging: disabled
 
-checkpoint: ???
-out: ???
+checkpoint: ???     # the checkpoint to compress (RUN/checkpoints/best.pt)
+out: ???            # where the distilled checkpoint goes (a .pt file; not overwritten unless overwrite=true)
+overwrite: false
 split: val          # held-out split the accuracy cost is measured on
 device: cpu
 threads: null       # torch threads (null: torch's default)

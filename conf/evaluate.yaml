@@ -5,14 +5,14 @@ defaults:
   - override hydra/job_logging: disabled
   - override hydra/hydra_logging: disabled
 
-checkpoint: ???
-split: test
-device: cpu
-threads: null
+checkpoint: ???     # a .pt file written by learch-train or learch-distill
+split: test         # train, val or test
+device: cpu         # where the cost function runs: cpu, cuda or cuda:N
+threads: null       # planner threads (null: all CPUs)
 # Overrides of the checkpoint's task config (null keeps the checkpoint's value).
 task:
   data:
-    root: null
+    root: null      # evaluate on this data folder instead of the checkpoint's
 
 hydra:
   output_subdir: null

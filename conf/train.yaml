@@ -7,9 +7,11 @@ defaults:
   - trainer: default
   - logger: tensorboard
   - _self_
+  - override hydra/job_logging: disabled   # no empty RUN/*.log: the tools print to the terminal
+  - override hydra/hydra_logging: disabled
 
-seed: 0
-device: cpu
+seed: 0               # seeds the regressor fits (the generated data has task.data.generated.seed)
+device: cpu           # where features, regressors and cost evaluation live: cpu, cuda or cuda:N
 
 hydra:
   run:

@@ -1,17 +1,37 @@
-"""Console entry points (``learch-train``, ``learch-predict``, ``learch-evaluate``; ``scripts/distill.py``):
-Hydra wrappers around ``learch_torch.apps``. User errors are printed as one line and exit with status 2, never a
-traceback."""
+"""Console entry points (``learch-train``, ``learch-predict``, ``learch-evaluate``, ``learch-distill``): Hydra
+wrappers around ``learch_torch.apps``.
+
+One rule for every tool: a bad input gets one line ``error: ...`` on stderr naming the file, key or value and
+what to do, with exit status 2, never a traceback; mistyped keys and config groups are caught before Hydra
+starts (same rule). What was converted or left out of the user's data is printed as ``note: ...`` lines.
+``--help`` lists the keys of the chosen config with their meaning, taken from the comments in ``conf/``.
+An interrupt (Ctrl-C or SIGTERM) ends with exit status 130 after the running step cleaned up its temporary
+files; a training run keeps its last finished iteration in ``checkpoints/last.pt``.
+"""
 
 from __future__ import annotations
 
 import json
+import re
+import signal
 import sys
+import warnings
 from pathlib import Path
+from typing import Any
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
+
+TOOLS = {"train": "learch-train", "predict": "learch-predict", "evaluate": "learch-evaluate"}
+TOOLS["distill"] = "learch-distill"
+EXAMPLES = {
+    "train": "learch-train task.data.root=DIR trainer.iterations=30 hydra.run.dir=RUN",
+    "predict": "learch-predict checkpoint=RUN/checkpoints/best.pt image=IMG.png start=[10,12] goal=[120,100]",
+    "evaluate": "learch-evaluate checkpoint=RUN/checkpoints/best.pt task.data.root=DIR split=test",
+    "distill": "learch-distill checkpoint=RUN/checkpoints/best.pt out=RUN/distilled.pt",
+}
 
 
 def _config_dir() -> str:
@@ -26,8 +46,27 @@ def _config_dir() -> str:
 CONFIG_DIR = _config_dir()
 
 
-def _guard(fn, cfg: DictConfig):
+def _one_line(exc: BaseException) -> str:
+    """An exception's message on one line (Hydra's wrapped errors reduced to their cause)."""
     from hydra.errors import InstantiationException
+
+    while isinstance(exc, InstantiationException) and exc.__cause__ is not None:
+        exc = exc.__cause__
+    text = str(exc).strip() or type(exc).__name__
+    if isinstance(exc, KeyError) and text.startswith("'"):
+        text = f"missing key {text}"
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    lines = [ln for ln in lines if not ln.startswith("Set the environment variable HYDRA_FULL_ERROR")]
+    return "; ".join(lines)
+
+
+def _fail(message: str, status: int = 2) -> None:
+    print(f"error: {message}", file=sys.stderr, flush=True)
+    sys.exit(status)
+
+
+def _guard(fn, cfg: DictConfig):
+    from hydra.errors import HydraException
 
     from learch_torch.io.checkpoint import CheckpointError
     from learch_torch.planning.errors import NoPathError
@@ -37,28 +76,250 @@ def _guard(fn, cfg: DictConfig):
     except (
         ValueError,
         TypeError,
-        FileNotFoundError,
+        OSError,
         CheckpointError,
         NoPathError,
-        InstantiationException,
+        HydraException,
         OmegaConfBaseException,
     ) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
+        _fail(_one_line(exc))
+    except KeyboardInterrupt:
+        _fail("interrupted", 130)
 
 
+# ---------------------------------------------------------------------- notes, signals
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    from learch_torch.io.notes import DataNote
+
+    if issubclass(category, DataNote):
+        print(f"note: {message}", file=sys.stderr, flush=True)
+    else:
+        _default_showwarning(message, category, filename, lineno, file, line)
+
+
+_default_showwarning = warnings.showwarning
+
+
+def _terminate(signum, frame) -> None:
+    raise KeyboardInterrupt  # runs the finally blocks (temporary checkpoint files are removed)
+
+
+def _setup() -> None:
+    from learch_torch.io.notes import DataNote
+
+    warnings.simplefilter("always", DataNote)
+    warnings.showwarning = _show_warning
+    try:
+        signal.signal(signal.SIGTERM, _terminate)
+    except ValueError:  # not the main thread (embedded use): leave signals alone
+        pass
+
+
+# ---------------------------------------------------------------------- composition check and --help
+def _overrides(argv: list[str]) -> list[str] | None:
+    """The KEY=VALUE overrides of a command line, or None when it has Hydra flags we leave to Hydra."""
+    if any(a.startswith("-") for a in argv):
+        return None
+    return list(argv)
+
+
+def _compose(name: str, overrides: list[str]) -> DictConfig:
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3", job_name=name):
+        return compose(config_name=name, overrides=overrides, return_hydra_config=True)
+
+
+def _precheck(name: str, argv: list[str]) -> None:
+    """Compose the config once with the command line's overrides: a mistyped key, group or value syntax gets
+    one line (exit 2) instead of Hydra's multi-line report."""
+    overrides = _overrides(argv)
+    if overrides is None:
+        return
+    from hydra.core.global_hydra import GlobalHydra
+
+    try:
+        _compose(name, overrides)
+    except Exception as exc:  # Hydra raises several types for bad overrides
+        text = _one_line(exc).replace("Could not override", "could not set")
+        _fail(f"{text} (see {TOOLS[name]} --help)")
+    finally:
+        GlobalHydra.instance().clear()
+
+
+_KEY = re.compile(r"^(\s*)(-\s+)?([A-Za-z_][\w]*)\s*:(.*)$")
+
+
+def _comments(path: Path, prefix: str) -> dict[str, str]:
+    """Dotted key -> its comment in one YAML file: the inline comment (with the comment lines aligned under it
+    that continue it), else a comment line just above the key at the key's indentation."""
+    out: dict[str, str] = {}
+    stack: list[tuple[int, str]] = []
+    above, last_key, last_col = "", None, -1
+    for raw in path.read_text().splitlines():
+        stripped = raw.strip()
+        if stripped.startswith("#"):
+            col = raw.index("#")
+            text = stripped.lstrip("#").strip()
+            if last_key is not None and col == last_col:
+                out[last_key] += " " + text
+            else:
+                above, last_key = (text, None) if not above else (above, None)
+                above_col = col
+            continue
+        m = _KEY.match(raw)
+        if not m or m.group(2):
+            above, last_key = "", None
+            continue
+        indent, key, rest = len(m.group(1)), m.group(3), m.group(4)
+        while stack and stack[-1][0] >= indent:
+            stack.pop()
+        dotted = f"{prefix}{'.'.join([*(k for _, k in stack), key])}"
+        stack.append((indent, key))
+        last_key, last_col = None, -1
+        if "#" in rest and rest.count('"') % 2 == 0:
+            out[dotted] = rest.split("#", 1)[1].strip()
+            last_key, last_col = dotted, raw.index("#", len(raw) - len(rest))
+        elif above and above_col == indent and key not in ("defaults", "_target_"):
+            out[dotted] = above
+        above = ""
+    return out
+
+
+def _docstring_args(target: str) -> dict[str, str]:
+    """Argument name -> description from the Google-style ``Args:`` of a ``_target_`` class (or function)."""
+    from hydra.utils import get_object
+
+    try:
+        obj = get_object(target)
+    except Exception:
+        return {}
+    doc = (obj.__doc__ or "") + "\n" + (getattr(getattr(obj, "__init__", None), "__doc__", None) or "")
+    out: dict[str, str] = {}
+    in_args, current, indent = False, None, 0
+    for line in doc.splitlines():
+        if line.strip() in ("Args:", "Arguments:", "Attributes:"):
+            in_args, current, indent = True, None, len(line) - len(line.lstrip()) + 4
+            continue
+        if not in_args:
+            continue
+        if not line.strip():
+            current = None
+            continue
+        lead = len(line) - len(line.lstrip())
+        if lead < indent:
+            in_args = False
+            continue
+        m = re.match(r"^([\w, ]+?)\s*(\([^)]*\))?:\s*(.*)$", line.strip())
+        if lead == indent and m:
+            current = [n.strip() for n in m.group(1).split(",")]
+            for n in current:
+                out[n] = m.group(3)
+        elif current is not None:
+            for n in current:
+                out[n] += " " + line.strip()
+    return out
+
+
+def _target_docs(node: Any, prefix: str = "") -> dict[str, str]:
+    """Dotted key -> description from the docstrings of every ``_target_`` in a config tree."""
+    out: dict[str, str] = {}
+    if isinstance(node, dict):
+        if isinstance(node.get("_target_"), str):
+            out.update({f"{prefix}{k}": v for k, v in _docstring_args(node["_target_"]).items()})
+        for k, v in node.items():
+            out.update(_target_docs(v, f"{prefix}{k}."))
+    return out
+
+
+def _flatten(node: Any, prefix: str = "") -> list[tuple[str, Any]]:
+    if isinstance(node, dict) and node:
+        items: list[tuple[str, Any]] = []
+        for k, v in node.items():
+            items += _flatten(v, f"{prefix}{k}.")
+        return items
+    return [(prefix[:-1], node)]
+
+
+def _help(name: str, argv: list[str]) -> None:
+    """Print what the tool does, its config groups and every key of the chosen config with its meaning."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    overrides = [a for a in argv if not a.startswith("-")]
+    try:
+        cfg = _compose(name, overrides)
+    except Exception as exc:
+        _fail(_one_line(exc))
+    finally:
+        GlobalHydra.instance().clear()
+    conf = Path(CONFIG_DIR)
+    head = (conf / f"{name}.yaml").read_text().splitlines()[0].lstrip("#").strip()
+    choices = {
+        k: v
+        for k, v in OmegaConf.to_container(cfg.hydra.runtime.choices).items()
+        if not k.startswith("hydra")
+    }
+    comments = _comments(conf / f"{name}.yaml", "")
+    lines = [head, "", f"usage: {TOOLS[name]} [KEY=VALUE ...]", f"  e.g. {EXAMPLES[name]}", ""]
+    if choices:
+        lines.append("config groups (GROUP=OPTION picks a file conf/GROUP/OPTION.yaml; chosen in brackets):")
+        for group, chosen in choices.items():
+            options = sorted(p.stem for p in (conf / group).glob("*.yaml"))
+            shown = ", ".join(f"[{o}]" if o == chosen else o for o in options)
+            lines.append(f"  {group}: {shown}")
+            if chosen and (conf / group / f"{chosen}.yaml").is_file():
+                comments.update(_comments(conf / group / f"{chosen}.yaml", f"{group}."))
+        lines.append("")
+    lines.append("keys of this config (KEY=VALUE sets one; ??? must be given):")
+    container = OmegaConf.to_container(cfg, resolve=False)
+    container.pop("hydra", None)
+    comments = {**_target_docs(container), **comments}
+    rows = [(k, json.dumps(v) if not isinstance(v, str) else v) for k, v in _flatten(container)]
+    width = min(40, max(len(f"{k}: {v}") for k, v in rows) + 4)
+    for key, value in rows:
+        if key.endswith("_target_"):
+            continue
+        text = f"  {key}: {value}"
+        comment = comments.get(key, "")
+        lines.append(f"{text:<{width}} # {comment}" if comment else text)
+    lines += ["", "Hydra's own options: --hydra-help; the composed config: --cfg job"]
+    print("\n".join(lines))
+
+
+def _entry(name: str, main) -> None:
+    _setup()
+    argv = sys.argv[1:]
+    if any(a in ("--help", "-h") for a in argv):
+        _help(name, argv)
+        return
+    _precheck(name, argv)
+    main()
+
+
+# ---------------------------------------------------------------------- the tools
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="train")
 def _train(cfg: DictConfig) -> None:
     from learch_torch.apps.train import train
 
     run_dir = HydraConfig.get().runtime.output_dir
-    summary = _guard(lambda c: train(c, run_dir), cfg)
+
+    def run(c: DictConfig) -> dict:
+        try:
+            return train(c, run_dir)
+        except KeyboardInterrupt:
+            last = Path(run_dir) / "checkpoints" / "last.pt"
+            hint = f"; {last} holds the last finished iteration: continue with trainer.resume=true"
+            _fail("interrupted" + (hint if last.is_file() else ""), 130)
+
+    summary = _guard(run, cfg)
     fin = summary["final"]
     print(json.dumps({k: v for k, v in fin.items() if not k.startswith("time/")}, indent=None))
-    print(
-        f"run directory: {run_dir}\n  checkpoints: {run_dir}/checkpoints/{{last,best}}.pt\n"
-        f"  TensorBoard: tensorboard --logdir {run_dir}/tb"
-    )
+    lines = [f"run directory: {run_dir}"]
+    if summary.get("checkpoint_dir"):
+        lines.append(f"  checkpoints: {summary['checkpoint_dir']}/{{last,best}}.pt")
+    if summary.get("tensorboard"):
+        lines.append(f"  TensorBoard: tensorboard --logdir {summary['tensorboard']}")
+    print("\n".join(lines))
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="predict")
@@ -84,16 +345,16 @@ def _distill(cfg: DictConfig) -> None:
 
 
 def train_main() -> None:
-    _train()
+    _entry("train", _train)
 
 
 def predict_main() -> None:
-    _predict()
+    _entry("predict", _predict)
 
 
 def evaluate_main() -> None:
-    _evaluate()
+    _entry("evaluate", _evaluate)
 
 
 def distill_main() -> None:
-    _distill()
+    _entry("distill", _distill)

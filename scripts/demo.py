@@ -3,7 +3,8 @@
     python scripts/demo.py [--out outputs/demo] [--iterations 30]
 
 Everything goes through the real command-line tools (learch-train, learch-predict, learch-evaluate), so the
-demo is also a recipe: the commands it runs are printed as it goes.
+demo is also a recipe: the commands it runs are printed as it goes. An earlier demo in --out is kept: the new one
+goes to --out-2 (-3, ...) and the demo says so.
 """
 
 from __future__ import annotations
@@ -38,6 +39,13 @@ def main() -> None:
     p.add_argument("--maps", type=int, default=4, help="held-out maps to predict on")
     a = p.parse_args()
     out = Path(a.out).resolve()
+    if out.exists():
+        # Never overwrite an earlier demo (its checkpoints may be someone's work): version the folder instead.
+        k = 2
+        while Path(f"{out}-{k}").exists():
+            k += 1
+        print(f"{out} holds an earlier demo; writing this one to {out}-{k} instead")
+        out = Path(f"{out}-{k}")
     run_dir = out / "run"
     print(run("train.py", f"trainer.iterations={a.iterations}", f"hydra.run.dir={run_dir}"), end="")
 
@@ -71,6 +79,7 @@ def main() -> None:
         f"{b['path_match']:.3f})"
     )
     print(f"pictures:    {out / 'predictions'}/overlay_*.png, costmap_*.png")
+    print(f"answers:     {out / 'predictions' / 'predictions.json'}")
     print(f"checkpoints: {run_dir / 'checkpoints'}")
     print(f"TensorBoard: tensorboard --logdir {run_dir / 'tb'}")
 

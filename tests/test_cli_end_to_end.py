@@ -105,7 +105,7 @@ def test_train_predict_evaluate(tiny_data, tmp_path):
         f"image={image}",
         "start=[0,0]",
         "goal=[99,99]",
-        f"out_dir={out}",
+        f"out_dir={tmp_path / 'bad'}",
         check=False,
     )
     assert bad.returncode == 2 and "outside the map" in bad.stderr and "Traceback" not in bad.stderr

@@ -1,10 +1,15 @@
-"""Pieces the applications share: loading a trained model with its task and objective from a checkpoint."""
+"""Pieces the applications share: loading a trained model with its task and objective from a checkpoint, and
+checking the keys every application has (device, seed, output paths) before any work starts."""
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
+import torch
+from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
@@ -25,10 +30,82 @@ class TrainedModel:
     checkpoint: dict[str, Any]
 
 
+def say(message: str) -> None:
+    """An informational line for the person running the tool (stderr, so stdout stays machine-readable)."""
+    print(message, file=sys.stderr, flush=True)
+
+
+def check_device(device: object, key: str = "device") -> str:
+    """``device`` as a torch device string that works here, or a ValueError saying why not and what to use."""
+    name = str(device)
+    try:
+        dev = torch.device(name)
+    except (RuntimeError, TypeError):
+        raise ValueError(
+            f"{key}={name} is not a device name; use {key}=cpu, {key}=cuda or {key}=cuda:N"
+        ) from None
+    if dev.type == "cuda":
+        if not torch.cuda.is_available():
+            why = (
+                "this torch is built without CUDA" if torch.version.cuda is None else "no CUDA GPU is visible"
+            )
+            raise ValueError(f"{key}={name}: CUDA is not available ({why}); use {key}=cpu")
+        if dev.index is not None and dev.index >= torch.cuda.device_count():
+            raise ValueError(
+                f"{key}={name}: there are {torch.cuda.device_count()} CUDA devices (0-based); use {key}=cuda:0"
+            )
+    elif dev.type == "mps":
+        if not torch.backends.mps.is_available():
+            raise ValueError(f"{key}={name}: MPS is not available here; use {key}=cpu")
+    elif dev.type != "cpu":
+        raise ValueError(f"{key}={name}: only cpu, cuda and mps devices are supported; use {key}=cpu")
+    return name
+
+
+def check_int(value: object, key: str, minimum: int | None = None) -> int:
+    """``value`` as an int (not a bool or a float), or a ValueError naming ``key``."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError(f"{key}={value} must be an integer")
+    if minimum is not None and value < minimum:
+        raise ValueError(f"{key}={value} must be at least {minimum}")
+    return value
+
+
+def check_out_file(path: object, key: str, overwrite: bool) -> Path:
+    """An output file that may be written: not a folder, and not an existing file unless ``overwrite``."""
+    p = Path(str(path))
+    if p.is_dir():
+        raise ValueError(f"{key}={p} is a folder; give a file name such as {p / 'out.pt'}")
+    if p.exists() and not overwrite:
+        raise ValueError(f"{key}={p} already exists; give another file name, or overwrite=true to replace it")
+    return p
+
+
+def resolve_data_root(task_cfg: Any) -> None:
+    """Store ``task.data.root`` as an absolute path (in place), so a checkpoint finds its data from any working
+    directory and a resumed run compares folders, not spellings."""
+    data = task_cfg.get("data") if task_cfg is not None else None
+    root = data.get("root") if data is not None and OmegaConf.is_dict(data) else None
+    if root is not None and str(root) != "":
+        data.root = str(Path(str(root)).expanduser().resolve())
+
+
+def build_task(task_cfg: Any, where: str) -> Task:
+    """Instantiate a task config; the task's own ValueError/TypeError come through unwrapped."""
+    try:
+        task = instantiate(task_cfg, _convert_="all")
+    except InstantiationException as exc:
+        if isinstance(exc.__cause__, (ValueError, TypeError, FileNotFoundError)):
+            raise exc.__cause__ from None
+        raise
+    return check_task(task, where)
+
+
 def load_trained(
     path: str, device: str = "cpu", task_overrides: dict[str, Any] | None = None
 ) -> TrainedModel:
     """Rebuild the task, the objective and the cost function from a checkpoint alone (no config file needed)."""
+    device = check_device(device)
     ck = load_checkpoint(path)
     cfg = ck["config"]
     if "task" not in cfg:
@@ -38,6 +115,18 @@ def load_trained(
             f"checkpoint {path} was written by an older learch-torch without its objective; retrain it"
         )
     task_cfg = OmegaConf.create(cfg["task"])
+    saved_root = (task_cfg.get("data") or {}).get("root") if OmegaConf.is_dict(task_cfg.get("data")) else None
+    override_root = ((task_overrides or {}).get("data") or {}).get("root")
+    if (
+        saved_root
+        and override_root is None
+        and not Path(saved_root).is_absolute()
+        and not Path(saved_root).exists()
+    ):
+        raise ValueError(
+            f"the checkpoint's task.data.root={saved_root} is a relative path (written by an older learch-torch) "
+            f"and is not found from {Path.cwd()}; give task.data.root=DIR"
+        )
     if "device" in task_cfg:
         task_cfg.device = device
     if task_overrides:
@@ -49,5 +138,13 @@ def load_trained(
         raise CheckpointError(
             f"checkpoint {path} holds an incompatible model ({type(exc).__name__}: {exc})"
         ) from None
-    task = check_task(instantiate(task_cfg, _convert_="all"), f"the checkpoint's task ({path})")
+    task = build_task(task_cfg, f"the checkpoint's task ({path})")
     return TrainedModel(model, task, objective, cfg, ck)
+
+
+def describe(task: Task, split: str, examples: Any) -> str:
+    """One line on what a split holds: the task's own description where it has one, else the example count."""
+    fn = getattr(task, "describe", None)
+    if callable(fn):
+        return fn(split)
+    return f"{split}: {len(examples)} examples"

@@ -11,7 +11,7 @@ from typing import Any
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from learch_torch.apps.common import load_trained
+from learch_torch.apps.common import check_device, check_int, check_out_file, load_trained
 from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.distill import distill as distill_model
 from learch_torch.core.evaluation import evaluate as evaluate_examples
@@ -35,8 +35,13 @@ def distill(cfg: DictConfig) -> dict[str, Any]:
     The written checkpoint holds the source's config (plus a ``distilled_from`` note), the student model, the
     source's iteration and history, and the report; ``learch-predict`` and ``learch-evaluate`` accept it.
     """
+    check_device(cfg.device)
+    out = check_out_file(cfg.out, "out", bool(cfg.get("overwrite", False)))
+    for key in ("hidden", "members", "steps", "samples"):
+        check_int(cfg[key], key, 1)
+    check_int(cfg.seed, "seed")
     if cfg.threads is not None:
-        torch.set_num_threads(int(cfg.threads))
+        torch.set_num_threads(check_int(cfg.threads, "threads", 1))
     trained = load_trained(cfg.checkpoint, cfg.device)
     task, teacher = trained.task, trained.model
     train, held = task.examples("train"), task.examples(cfg.split)
@@ -64,7 +69,7 @@ def distill(cfg: DictConfig) -> dict[str, Any]:
     }
     summary = {"split": cfg.split, "examples": len(held), **report.as_dict(), **metrics}
     save_checkpoint(
-        cfg.out,
+        out,
         {
             "config": config,
             "model": student.state_dict(),

@@ -7,14 +7,18 @@ from typing import Any
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from learch_torch.apps.common import load_trained
+from learch_torch.apps.common import check_int, load_trained, resolve_data_root
 from learch_torch.core.evaluation import evaluate as evaluate_examples
 
 
 def evaluate(cfg: DictConfig) -> dict[str, Any]:
     """Metrics of the learned costs on ``cfg.split``, and of uniform costs (the straight-line baseline)."""
+    if cfg.get("task") is not None:
+        resolve_data_root(cfg.task)
     overrides = OmegaConf.to_container(cfg.task, resolve=True) if cfg.get("task") is not None else {}
     overrides = _drop_nulls(overrides)
+    if cfg.threads is not None:
+        check_int(cfg.threads, "threads", 1)
     trained = load_trained(cfg.checkpoint, cfg.device, overrides)
     examples = trained.task.examples(cfg.split)
     model = trained.model

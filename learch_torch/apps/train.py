@@ -6,26 +6,100 @@ from pathlib import Path
 from typing import Any
 
 from hydra.utils import instantiate
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 
-from learch_torch.core.task import check_task
+from learch_torch.apps.common import build_task, check_device, check_int, describe, resolve_data_root, say
+
+
+def _checkpoint_dir(cfg: DictConfig, run_dir: Path) -> Path | None:
+    ck = cfg.trainer.get("checkpoint_dir", "checkpoints") if cfg.get("trainer") is not None else None
+    if ck is None or str(ck) == "":
+        return None
+    ck = Path(str(ck))
+    return ck if ck.is_absolute() else Path.cwd() / ck
+
+
+def _check_run_dir(run_dir: Path, ckdir: Path | None, resume: bool) -> None:
+    """Refuse to overwrite an earlier run's checkpoints unless it is resumed; clear stale temporary files.
+
+    A run directory is refused rather than versioned or silently resumed: the user named it (the default is a
+    new time-stamped folder), so either they mean to continue it (``trainer.resume=true``) or they mistyped it.
+    """
+    if run_dir.exists() and not run_dir.is_dir():
+        raise ValueError(f"hydra.run.dir={run_dir} is an existing file; give a folder for the run")
+    if ckdir is None:
+        return
+    if ckdir.exists() and not ckdir.is_dir():
+        raise ValueError(f"trainer.checkpoint_dir={ckdir} is an existing file; give a folder")
+    found = [n for n in ("last.pt", "best.pt") if (ckdir / n).is_file()]
+    if found and not resume:
+        raise ValueError(
+            f"{ckdir} already holds {' and '.join(found)} of an earlier run; continue it with trainer.resume=true, "
+            "or give a new hydra.run.dir=... (nothing was overwritten)"
+        )
+    if resume and not (ckdir / "last.pt").is_file():
+        say(f"note: trainer.resume=true but {ckdir / 'last.pt'} does not exist: starting a new run")
+    if ckdir.is_dir():
+        for tmp in sorted(ckdir.glob(".*.pt.*.tmp")):
+            tmp.unlink()
+            say(f"note: removed {tmp}, a partial checkpoint left by an interrupted run")
+
+
+def _hparams(resolved: dict[str, Any]) -> dict[str, Any]:
+    """Flat ``group.key`` -> scalar hyperparameters of a run (lists and None as text) for TensorBoard."""
+    out: dict[str, Any] = {}
+
+    def walk(prefix: str, node: Any) -> None:
+        if isinstance(node, dict):
+            for k, v in node.items():
+                walk(f"{prefix}.{k}" if prefix else str(k), v)
+        elif isinstance(node, (bool, int, float, str)):
+            out[prefix] = node
+        else:
+            out[prefix] = str(node)
+
+    for group in ("task", "learner", "regressor", "trainer"):
+        if group in resolved:
+            walk(group, resolved[group])
+    for key in ("seed", "device"):
+        if key in resolved:
+            out[key] = resolved[key]
+    return {k: v for k, v in out.items() if not k.endswith("_target_") and "checkpoint_dir" not in k}
 
 
 def train(cfg: DictConfig, run_dir: str | Path = ".") -> dict[str, Any]:
     """Build task, learner, regressor, trainer and logger from ``cfg``, train, and return a summary.
 
     The run directory gets ``config.yaml`` (resolved), TensorBoard events and ``checkpoints/{last,best}.pt``.
+    An existing run's checkpoints are never overwritten: without ``trainer.resume=true`` such a run directory
+    is refused.
     """
     run_dir = Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
+    if "seed" in cfg:
+        check_int(cfg.seed, "seed")
+    if "device" in cfg:
+        check_device(cfg.device, "device")
+    if cfg.get("task") is not None and "device" in cfg.task:
+        check_device(cfg.task.device, "task.device")
+    with open_dict(cfg):
+        resolve_data_root(cfg.task)
+    ckdir = _checkpoint_dir(cfg, run_dir)
+    resume = bool(cfg.trainer.get("resume", False))
+    _check_run_dir(run_dir, ckdir, resume)
     resolved = OmegaConf.to_container(cfg, resolve=True)
-    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(resolved)))
-    task = check_task(instantiate(cfg.task, _convert_="all"), f"task={cfg.task.get('name', '?')}")
+    task = build_task(cfg.task, f"task={cfg.task.get('name', '?')}")
     # The regressor is injected; passing it through instantiate() would turn it into a config node.
     learner = instantiate(cfg.learner, _partial_=True)(regressor=instantiate(cfg.regressor))
     trainer = instantiate(cfg.trainer)
-    logger = instantiate(cfg.logger)
     train_examples, val_examples = task.examples("train"), task.examples("val")
+    say(describe(task, "train", train_examples))
+    if len(val_examples) or getattr(task, "root", None) is None:
+        say(describe(task, "val", val_examples))
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(resolved)))
+    logger = instantiate(cfg.logger)
+    if hasattr(logger, "log_config"):
+        logger.log_config(resolved, _hparams(resolved), metrics=[trainer.monitor, "train/objective"])
     try:
         result = trainer.fit(
             learner, train_examples, val_examples, hooks=task, logger=logger, config=resolved
@@ -40,4 +114,6 @@ def train(cfg: DictConfig, run_dir: str | Path = ".") -> dict[str, Any]:
         "final": result.history[-1] if result.history else {},
         "best": result.best,
         "initial": initial,
+        "checkpoint_dir": None if ckdir is None else str(ckdir),
+        "tensorboard": getattr(logger, "log_dir", None),
     }

@@ -61,8 +61,13 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises several types for bad zip/pickle data
+        # torch's own message runs over many lines of advice about weights_only, which is not the user's
+        # problem here: the file is not a checkpoint we wrote. Keep the first line, shortened.
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        first = first if len(first) <= 120 else first[:117] + "..."
         raise CheckpointError(
-            f"checkpoint {path} is corrupt or truncated and cannot be read ({type(exc).__name__}: {exc}); "
+            f"checkpoint {path} is corrupt or truncated and cannot be read ({type(exc).__name__}"
+            f"{': ' + first if first and 'weights_only' not in first else ''}); "
             "use another checkpoint (e.g. checkpoints/best.pt or last.pt of the run)"
         ) from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -20,6 +22,11 @@ class NullLogger:
         pass
 
     def histogram(self, tag: str, values: np.ndarray, step: int) -> None:
+        pass
+
+    def log_config(
+        self, config: dict[str, Any], hparams: dict[str, Any], metrics: Sequence[str] = ()
+    ) -> None:
         pass
 
     def close(self) -> None:
@@ -60,6 +67,21 @@ class TensorBoardLogger(NullLogger):
     def histogram(self, tag: str, values: np.ndarray, step: int) -> None:
         if self.histograms and len(values):
             self._writer.add_histogram(tag, np.asarray(values), step)
+
+    def log_config(
+        self, config: dict[str, Any], hparams: dict[str, Any], metrics: Sequence[str] = ()
+    ) -> None:
+        """The resolved run config as text (``config``) and the hyperparameters for TensorBoard's HParams tab,
+        with ``metrics`` (scalar tags of this run, e.g. ``val/objective``) as its metric columns."""
+        from omegaconf import OmegaConf
+        from torch.utils.tensorboard.summary import hparams as hparams_summary
+
+        text = OmegaConf.to_yaml(OmegaConf.create(config))
+        self._writer.add_text("config", "```yaml\n" + text + "```", 0)  # markdown code block keeps the layout
+        clean = {k: (v if isinstance(v, (bool, int, float, str)) else str(v)) for k, v in hparams.items()}
+        for summary in hparams_summary(clean, {m: float("nan") for m in metrics}):
+            self._writer.file_writer.add_summary(summary)
+        self._writer.flush()
 
     def close(self) -> None:
         self._writer.close()

@@ -2,11 +2,15 @@
 
 Per cell: RGB and HSV channels (hue as cos/sin weighted by saturation), Gaussian smoothings of R, G, B, S, V at
 each sigma (default 1, 3, 5, 7, 9), gradient magnitude at two scales, a local-texture response, and a constant.
+
+Large images are featurised in tiles (:func:`feature_tiles`): each tile is computed from a crop with a halo as
+wide as the largest filter reaches, so its features equal those of the whole image (the tests check this to
+1e-6; on x86 with the halo a multiple of 16 columns they are bit for bit equal).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import cv2
 import numpy as np
@@ -19,6 +23,56 @@ def feature_names(sigmas: Sequence[float] = DEFAULT_SIGMAS) -> list[str]:
     base = ["r", "g", "b", "hue_cos", "hue_sin", "s", "v"]
     smooth = [f"{c}_blur{s:g}" for s in sigmas for c in ("r", "g", "b", "s", "v")]
     return base + smooth + ["grad1", "grad3", "texture", "const"]
+
+
+def check_sigmas(sigmas: object, key: str = "task.sigmas") -> tuple[float, ...]:
+    """``sigmas`` as a non-empty tuple of finite positive floats, or a ValueError naming ``key``."""
+    if isinstance(sigmas, (int, float)) and not isinstance(sigmas, bool):
+        sigmas = [sigmas]
+    if not isinstance(sigmas, Sequence) or isinstance(sigmas, str) or not sigmas:
+        raise ValueError(f"{key} must be a non-empty list of positive numbers (cells), got {sigmas!r}")
+    out = []
+    for s in sigmas:
+        if isinstance(s, bool) or not isinstance(s, (int, float)) or not np.isfinite(s) or s <= 0 or s > 1000:
+            raise ValueError(
+                f"{key} must hold positive numbers of at most 1000 cells, got {s!r} in {list(sigmas)}"
+            )
+        out.append(float(s))
+    return tuple(out)
+
+
+def _gauss_radius(sigma: float) -> int:
+    """Half-width of OpenCV's Gaussian kernel for float images (ksize = round(8 sigma + 1) | 1)."""
+    return (int(round(sigma * 8 + 1)) | 1) // 2
+
+
+def feature_halo(sigmas: Sequence[float] = DEFAULT_SIGMAS) -> int:
+    """Cells around a tile that :func:`image_features` reads: the widest Gaussian, the gradient (Sobel 3x3 then
+    a sigma-3 blur) and the 5x5 texture window, rounded up to a multiple of 16 (SIMD lanes line up)."""
+    reach = max(max(_gauss_radius(s) for s in sigmas), 1 + _gauss_radius(3.0), 2) + 1
+    return -(-reach // 16) * 16
+
+
+def feature_tiles(
+    image: np.ndarray, sigmas: Sequence[float] = DEFAULT_SIGMAS, tile: int = 256
+) -> Iterator[tuple[slice, slice, np.ndarray]]:
+    """Features of an image tile by tile: yields (rows, cols, (h, w, d) float32 features of image[rows, cols]).
+
+    Memory is bounded by one tile plus its halo: about (tile + 2 halo)^2 * d * 4 bytes of features (and a few
+    times that in OpenCV temporaries), whatever the image size.
+    """
+    if tile < 16 or tile % 16:
+        raise ValueError(f"tile must be a positive multiple of 16 cells, got {tile!r}")
+    h, w = image.shape[:2]
+    halo = feature_halo(sigmas)
+    for r0 in range(0, h, tile):
+        r1 = min(h, r0 + tile)
+        a, b = max(0, r0 - halo), min(h, r1 + halo)
+        for c0 in range(0, w, tile):
+            c1 = min(w, c0 + tile)
+            c, d = max(0, c0 - halo), min(w, c1 + halo)
+            f = image_features(image[a:b, c:d], sigmas)
+            yield slice(r0, r1), slice(c0, c1), f[r0 - a : r1 - a, c0 - c : c1 - c]
 
 
 def image_features(image: np.ndarray, sigmas: Sequence[float] = DEFAULT_SIGMAS) -> np.ndarray:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -16,10 +17,16 @@ from learch_torch.core.task import Prediction
 from learch_torch.io.navigation_folder import SPLITS, NavigationRecord, read_image, read_split, write_split
 from learch_torch.planning import ElementPlan, GridPathPlanner, astar, visitation_from_path
 from learch_torch.tasks.navigation.experts import EXPERTS, demonstrate, expert_costs, sample_endpoints
-from learch_torch.tasks.navigation.features import DEFAULT_SIGMAS, feature_names, feature_tensor
+from learch_torch.tasks.navigation.features import (
+    DEFAULT_SIGMAS,
+    check_sigmas,
+    feature_names,
+    feature_tensor,
+    feature_tiles,
+)
 from learch_torch.tasks.navigation.loss import hamming_loss_field
-from learch_torch.tasks.navigation.metrics import cost_ratio, path_match
-from learch_torch.tasks.navigation.render import costmap_image, overlay
+from learch_torch.tasks.navigation.metrics import cost_ratio, path_cost, path_match
+from learch_torch.tasks.navigation.render import costmap_picture, overlay
 from learch_torch.tasks.navigation.world import generate_world
 
 
@@ -49,10 +56,23 @@ class GeneratedData:
         if self.expert not in EXPERTS:
             raise ValueError(f"task.data.generated.expert must be one of {EXPERTS}, got {self.expert!r}")
         for f in ("num_train", "num_val", "num_test", "size", "paths_per_map"):
-            if not isinstance(getattr(self, f), int) or getattr(self, f) < 0:
-                raise ValueError(
-                    f"task.data.generated.{f} must be a non-negative integer, got {getattr(self, f)!r}"
-                )
+            v = getattr(self, f)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 0:
+                raise ValueError(f"task.data.generated.{f} must be a non-negative integer, got {v!r}")
+        if self.size < 16:
+            raise ValueError(f"task.data.generated.size must be at least 16 cells, got {self.size}")
+        if self.paths_per_map < 1:
+            raise ValueError(
+                "task.data.generated.paths_per_map must be at least 1: an image without demonstrations "
+                "teaches nothing"
+            )
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool):
+            raise ValueError(f"task.data.generated.seed must be an integer, got {self.seed!r}")
+        if not isinstance(self.min_distance, (int, float)) or not 0 <= self.min_distance <= 1.5:
+            raise ValueError(
+                f"task.data.generated.min_distance must be a fraction of the size in [0, 1.5], got "
+                f"{self.min_distance!r}"
+            )
 
     def count(self, split: str) -> int:
         return {"train": self.num_train, "val": self.num_val, "test": self.num_test}[split]
@@ -112,6 +132,9 @@ class NavigationTask:
         connectivity: planner neighbourhood, 8 or 4.
         match_radius: cells within which a learned-path cell counts as matching the expert's path.
         device: torch device for features.
+        tile: prediction evaluates costs in tiles of this many cells a side (plus a halo, see
+            :func:`~learch_torch.tasks.navigation.features.feature_tiles`), so memory stays bounded on large
+            images; the costs equal the untiled ones. Training featurises its (small) images whole.
     """
 
     name = "navigation"
@@ -128,6 +151,7 @@ class NavigationTask:
         connectivity: int = 8,
         match_radius: float = 3.0,
         device: str = "cpu",
+        tile: int = 256,
     ) -> None:
         data = dict(data or {})
         unknown = set(data) - {"root", "generated"}
@@ -141,13 +165,21 @@ class NavigationTask:
                 f"task.data.generated has unknown keys {sorted(set(gen) - known)}; known: {sorted(known)}"
             )
         self.generated = GeneratedData(**gen)
-        self.sigmas = tuple(float(s) for s in sigmas)
-        if loss_scale <= 0:
-            raise ValueError(f"task.loss_scale must be > 0, got {loss_scale!r}")
+        self.sigmas = check_sigmas(sigmas)
+        for key, value in (("loss_scale", loss_scale), ("loss_radius", loss_radius)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+                raise ValueError(f"task.{key} must be a number > 0, got {value!r}")
+        if isinstance(match_radius, bool) or not isinstance(match_radius, (int, float)) or match_radius < 0:
+            raise ValueError(f"task.match_radius must be a number >= 0, got {match_radius!r}")
+        if connectivity not in (4, 8) or isinstance(connectivity, bool):
+            raise ValueError(f"task.connectivity must be 4 or 8, got {connectivity!r}")
+        if isinstance(tile, bool) or not isinstance(tile, int) or tile < 16 or tile % 16:
+            raise ValueError(f"task.tile must be a positive multiple of 16 cells, got {tile!r}")
         self.loss_radius, self.loss_scale = float(loss_radius), float(loss_scale)
         self.connectivity = int(connectivity)
         self.match_radius = float(match_radius)
         self.device = device
+        self.tile = tile
         self._records: dict[str, list[NavigationRecord]] = {}
 
     # ------------------------------------------------------------------ data
@@ -164,6 +196,22 @@ class NavigationTask:
                 read_split(self.root, split) if self.root else generate_split(self.generated, split)
             )
         return self._records[split]
+
+    def describe(self, split: str) -> str:
+        """One line saying what a split holds, e.g. ``train: 32 images, 96 paths (generated: ...)``."""
+        recs = self.records(split)
+        n_paths = sum(len(r.paths) for r in recs)
+        shapes = sorted({r.image.shape[:2] for r in recs})
+        size = f"{shapes[0][0]}x{shapes[0][1]}" if len(shapes) == 1 else f"{len(shapes)} sizes"
+        ratio = sum(r.hidden_costs is not None for r in recs)
+        where = (
+            f"from {Path(self.root) / split}"
+            if self.root
+            else f"generated ({self.generated.expert} expert, seed {self.generated.seed})"
+        )
+        hidden = "hidden costs for all" if ratio == len(recs) else f"hidden costs for {ratio}"
+        images = f"{len(recs)} image{'s' if len(recs) != 1 else ''}"
+        return f"{split}: {images} ({size}), {n_paths} path{'s' if n_paths != 1 else ''}, {hidden} {where}"
 
     def featurize(self, image: np.ndarray) -> torch.Tensor:
         """(H*W, d) features of an RGB image."""
@@ -213,21 +261,65 @@ class NavigationTask:
     def render(
         self, example: Example, costs: np.ndarray, aug_plan: ElementPlan | None, plan: ElementPlan | None
     ) -> np.ndarray:
-        """Image | learned cost map with demonstration (red), loss-augmented plan (blue), learned plan (green)."""
+        """Image | learned cost map with the demonstration, the loss-augmented plan and the learned plan, start and
+        goal, a legend, the cost colour bar, and a title with their learned costs and the cost ratio (hidden
+        cost of the learned plan / the demonstration's) where hidden costs are known."""
+        shape = example.info["shape"]
+        grid = costs.reshape(shape)
+        demo = example.info["path"]
+        parts = [f"{example.name}: learned costs: demonstration {path_cost(grid, demo):.4g}"]
+        if plan is not None:
+            parts.append(f"learned plan {path_cost(grid, plan.path):.4g}")
+        if aug_plan is not None:
+            parts.append(f"loss-augmented plan {path_cost(grid, aug_plan.path):.4g}")
+        title = ", ".join(parts)
+        hidden = example.info.get("hidden_costs")
+        if hidden is not None and plan is not None:
+            title += f"; cost ratio {cost_ratio(hidden, plan.path, demo):.3f} (hidden costs)"
         return overlay(
             example.info["image"],
-            costs.reshape(example.info["shape"]),
-            example.info["path"],
+            grid,
+            demo,
             None if aug_plan is None else aug_plan.path,
             None if plan is None else plan.path,
+            title=title,
         )
 
     # ------------------------------------------------------------------ inference
+    def cost_map(self, model: CostFunction, image: np.ndarray, progress: bool | None = None) -> np.ndarray:
+        """(H, W) float64 learned costs of an image, evaluated tile by tile (``self.tile`` cells a side).
+
+        Memory beyond the image and the cost map is bounded by one tile's features and scores, about
+        (tile + 2 halo)^2 * 36 * 4 bytes (~18 MB at the default 256) plus OpenCV and torch temporaries; time is
+        linear in the pixels. The values equal those of ``model.costs(self.featurize(image))``.
+
+        Args:
+            progress: show a progress bar over the tiles (None: when stderr is a terminal and the image has
+                more than 16 tiles).
+        """
+        h, w = image.shape[:2]
+        out = np.empty((h, w), np.float64)
+        n_tiles = -(-h // self.tile) * -(-w // self.tile)
+        show = sys.stderr.isatty() and n_tiles > 16 if progress is None else progress
+        bar = None
+        if show:
+            from tqdm import tqdm
+
+            bar = tqdm(total=n_tiles, desc=f"costs {h}x{w}", unit="tile", file=sys.stderr)
+        for rows, cols, feats in feature_tiles(image, self.sigmas, self.tile):
+            x = torch.from_numpy(np.ascontiguousarray(feats).reshape(-1, feats.shape[-1])).to(self.device)
+            out[rows, cols] = model.costs(x).cpu().numpy().reshape(feats.shape[:2])
+            if bar is not None:
+                bar.update(1)
+        if bar is not None:
+            bar.close()
+        return out
+
     def plan_image(
         self, model: CostFunction, image: np.ndarray, start: Sequence[int], goal: Sequence[int]
     ) -> dict[str, Any]:
         """Plan on a new image with a learned cost function: path (K, 2), cost and the (H, W) cost map."""
-        costs = model.costs(self.featurize(image)).cpu().numpy().reshape(image.shape[:2])
+        costs = self.cost_map(model, image)
         res = astar(costs, tuple(start), tuple(goal), connectivity=self.connectivity)
         return {"path": res.path, "cost": res.cost, "costs": costs}
 
@@ -247,17 +339,22 @@ class NavigationTask:
         if unknown:
             raise ValueError(f"unknown query keys {unknown}; a navigation query has {list(self.query_keys)}")
         name = query["image"]
-        if not isinstance(name, (str, Path)):
+        if not isinstance(name, (str, Path)) or not str(name):
             raise ValueError(f"image must be the file name of an image, got {name!r}")
+        start, goal = _cell(query["start"], "start"), _cell(query["goal"], "goal")
         path = Path(name)
         if base_dir is not None and not path.is_absolute() and (Path(base_dir) / path).exists():
             path = Path(base_dir) / path
         image = read_image(path)
-        res = self.plan_image(model, image, _cell(query["start"], "start"), _cell(query["goal"], "goal"))
+        res = self.plan_image(model, image, start, goal)
+        title = (
+            f"{Path(str(name)).name} ({image.shape[0]}x{image.shape[1]}): learned path {start} -> {goal}, "
+            f"{len(res['path'])} cells, cost {res['cost']:.4g} (learned costs)"
+        )
         return Prediction(
             answer={"image": str(name), "path": res["path"].tolist(), "cost": float(res["cost"])},
             pictures={
-                "costmap": costmap_image(res["costs"]),
-                "overlay": overlay(image, res["costs"], plan=res["path"]),
+                "costmap": costmap_picture(res["costs"], res["path"], title=title),
+                "overlay": overlay(image, res["costs"], plan=res["path"], title=title),
             },
         )

@@ -1,0 +1,116 @@
+"""Install the package without extras into a fresh virtual environment and run every documented command-line
+option for one iteration: what a new user gets from ``pip install .`` must be enough (issue 15, item 4).
+
+Takes minutes (torch alone is ~200 MB; the CPU build is installed first, as ``make`` does), so it is a script to
+run before a release rather than a test; ``tests/test_dependencies.py`` checks the imports statically in seconds.
+
+    python scripts/check_plain_install.py [--venv DIR] [--keep] [--torch "torch==2.13.0"]
+
+Exit status 0 when every command succeeds; a failing command's output is printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "data" / "navigation_example"
+TORCH_CPU_INDEX = "https://download.pytorch.org/whl/cpu"
+
+# Every learner / regressor option the README and docs/learners.md document, one training iteration each.
+TRAIN_OPTIONS = (
+    [],
+    ["learner=additive"],
+    ["learner=additive", "regressor=linear"],
+    ["learner=loglinear"],
+    ["learner=linear_mmp"],
+    ["learner=linear_mmp", "learner.mode=incremental"],
+    ["learner=mmpboost"],
+    ["learner=mmpboost", "regressor=tree"],
+    ["learner=bundle"],
+    ["learner=bundle", "learner.variant=values", "learner.l2=50"],
+    ["learner.novelty=0"],
+)
+
+
+def run(cmd: list[str], log: list[str], env: dict[str, str] | None = None, timeout: int = 1800) -> bool:
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=timeout, cwd=ROOT)
+    ok = proc.returncode == 0
+    line = f"{'ok  ' if ok else 'FAIL'} {time.perf_counter() - t0:6.1f} s  {' '.join(cmd)}"
+    print(line, flush=True)
+    log.append(line)
+    if not ok:
+        print(proc.stdout[-3000:], proc.stderr[-3000:], sep="\n")
+    return ok
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument(
+        "--venv", default=None, help="where to create the environment (default: a temporary folder)"
+    )
+    p.add_argument("--keep", action="store_true", help="keep the environment afterwards")
+    p.add_argument("--torch", default="torch", help="torch requirement installed first from the CPU index")
+    a = p.parse_args()
+    venv = Path(a.venv or tempfile.mkdtemp(prefix="learch-plain-"))
+    log: list[str] = []
+    ok = run([sys.executable, "-m", "venv", str(venv)], log)
+    py = str(venv / ("Scripts" if os.name == "nt" else "bin") / "python")
+    ok = ok and run([py, "-m", "pip", "install", "-q", "--index-url", TORCH_CPU_INDEX, a.torch], log)
+    ok = ok and run([py, "-m", "pip", "install", "-q", str(ROOT)], log)  # no extras
+    if ok:
+        env = {**os.environ, "OMP_NUM_THREADS": "1", "MPLBACKEND": "Agg", "PYTHONPATH": ""}
+        bin_dir = Path(py).parent
+        with tempfile.TemporaryDirectory() as tmp:
+            base = [f"task.data.root={DATA}", "trainer.iterations=1", "trainer.progress=false"]
+            for i, options in enumerate(TRAIN_OPTIONS):
+                ok &= run(
+                    [str(bin_dir / "learch-train"), *base, *options, f"hydra.run.dir={tmp}/run{i}"], log, env
+                )
+            ck = f"{tmp}/run0/checkpoints/best.pt"
+            image = sorted((DATA / "test").glob("*.png"))[0]
+            ok &= run(
+                [
+                    str(bin_dir / "learch-predict"),
+                    f"checkpoint={ck}",
+                    f"image={image}",
+                    "start=[2,2]",
+                    "goal=[60,60]",
+                    f"out_dir={tmp}/pred",
+                ],
+                log,
+                env,
+            )
+            ok &= run(
+                [
+                    str(bin_dir / "learch-evaluate"),
+                    f"checkpoint={ck}",
+                    f"task.data.root={DATA}",
+                    "split=test",
+                ],
+                log,
+                env,
+            )
+            ok &= run(
+                [str(bin_dir / "learch-distill"), f"checkpoint={ck}", f"out={tmp}/distilled.pt", "steps=20"],
+                log,
+                env,
+            )
+    if not a.keep and a.venv is None:
+        shutil.rmtree(venv, ignore_errors=True)
+    print(
+        f"\n{sum(line.startswith('ok') for line in log)} ok, {sum(line.startswith('FAIL') for line in log)} failed"
+    )
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -3,7 +3,9 @@ iterations: 30
 patience: null            # early stopping after this many validations without improvement
 monitor: val/objective    # lower is better; also picks checkpoints/best.pt
 eval_every: 1
-threads: null             # planner threads; null = all CPUs
+threads: null             # CPU thread budget of the run (planner threads); null = the CPUs this process may use
+torch_threads: 1          # torch intra-op threads while training, within the budget; null = torch's default.
+                          # 1 keeps iterations fast when other jobs share the cores (torch's OpenMP workers spin)
 seed: ${seed}
 resume: false
 checkpoint_dir: ${hydra:runtime.output_dir}/checkpoints

@@ -3,6 +3,8 @@
 Scores follow the recursion ``s_{t+1}(x) = decay_t * s_t(x) + alpha_t * h_t(x)`` from ``s_0 = init``; costs are
 ``exp(s)`` (exponentiated LEARCH, Algorithm 11) or ``max(s, min_cost)`` (additive / gradient boosting, 6.3).
 ``decay = 1`` adds a boosting step; ``decay = 0`` replaces the function (linear models keep one term).
+An optional fixed *prior* term ``p(x)`` (e.g. the novelty of :class:`~learch_torch.core.regressors.NoveltyDistance`)
+is added outside the recursion, ``score = s_t(x) + prior_weight * p(x)``, so a replacing step keeps it.
 :class:`ScoreCache` keeps s_t for fixed feature blocks and applies only the newest term per iteration.
 """
 
@@ -80,6 +82,18 @@ class CostFunction:
         self.init = float(init if init is not None else (0.0 if link == "exp" else 1.0))
         self.min_cost = float(min_cost)
         self.terms: list[Term] = []
+        self.prior: Term | None = None
+
+    def set_prior(self, fn: nn.Module, weight: float) -> None:
+        """Add the fixed term ``weight * fn(standardised x)`` to every score, outside the recursion (a step with
+        ``decay = 0`` keeps it). Set it before scores are cached."""
+        self.prior = Term(fn.to(self.device), float(weight), 1.0)
+
+    def prior_score(self, features: torch.Tensor, chunk: int = 262144) -> torch.Tensor | None:
+        """(M,) float64 ``prior_weight * prior(x)``, or None without a prior."""
+        if self.prior is None:
+            return None
+        return self.prior.alpha * self.evaluate(self.prior.fn, features, chunk)
 
     @property
     def device(self) -> torch.device:
@@ -87,7 +101,7 @@ class CostFunction:
 
     def to(self, device: torch.device | str) -> CostFunction:
         self.standardizer.to(device)
-        for t in self.terms:
+        for t in self.terms + ([self.prior] if self.prior is not None else []):
             t.fn.to(device)
         return self
 
@@ -126,7 +140,14 @@ class CostFunction:
 
     @torch.no_grad()
     def score(self, features: torch.Tensor) -> torch.Tensor:
-        """s(x) for (M, d) features: replays every term, (M,) float64."""
+        """s(x) for (M, d) features: replays every term and adds the prior, (M,) float64."""
+        s = self.score_terms(features)
+        prior = self.prior_score(features)
+        return s if prior is None else s + prior
+
+    @torch.no_grad()
+    def score_terms(self, features: torch.Tensor) -> torch.Tensor:
+        """The recursion s_t(x) alone (no prior): (M, d) -> (M,) float64."""
         s = self.init_score(features.shape[0], features.device)
         for term in self.terms:
             s = self.apply_term(term, s, features)
@@ -151,6 +172,9 @@ class CostFunction:
             "min_cost": self.min_cost,
             "standardizer": {k: v.cpu() for k, v in self.standardizer.state_dict().items()},
             "terms": [{"fn": function_state(t.fn), "alpha": t.alpha, "decay": t.decay} for t in self.terms],
+            "prior": None
+            if self.prior is None
+            else {"fn": function_state(self.prior.fn), "alpha": self.prior.alpha},
         }
 
     @classmethod
@@ -160,6 +184,8 @@ class CostFunction:
         model = cls(std.to(device), state["link"], state["init"], state["min_cost"])
         for t in state["terms"]:
             model.terms.append(Term(function_from_state(t["fn"], device), t["alpha"], t["decay"]))
+        if state.get("prior") is not None:
+            model.set_prior(function_from_state(state["prior"]["fn"], device), state["prior"]["alpha"])
         return model
 
 
@@ -180,7 +206,11 @@ class ScoreCache:
     def __init__(self, model: CostFunction, blocks: Sequence[torch.Tensor]) -> None:
         self.model = model
         self._blocks = list(blocks)
-        self._scores = [model.score(b) for b in self._blocks]  # replays existing terms (on resume)
+        # the recursion s_t per block (replays existing terms on resume) and the prior, kept apart so that a
+        # replacing step (decay 0) keeps the prior; scores are their sum, exactly as CostFunction.score adds them
+        self._rec = [model.score_terms(b) for b in self._blocks]
+        self._priors = [model.prior_score(b) for b in self._blocks]
+        self._scores = [r if p is None else r + p for r, p in zip(self._rec, self._priors, strict=True)]
         # block -> id(component) -> (component, its (M,) float64 values); the module is kept to rule out id reuse
         self._components: list[dict[int, tuple[nn.Module, torch.Tensor]]] = [{} for _ in self._blocks]
 
@@ -198,11 +228,15 @@ class ScoreCache:
         from learch_torch.core.regressors import LinearCombination
 
         for b, block in enumerate(self._blocks):
+            s = self._rec[b]
             if isinstance(term.fn, LinearCombination) and len(term.fn.components) > 0:
                 h = self._combination(b, block, term.fn)
-                self._scores[b] = self.model.step(term, self._scores[b], h.to(self._scores[b]))
+                s = self.model.step(term, s, h.to(s))
             else:
-                self._scores[b] = self.model.apply_term(term, self._scores[b], block)
+                s = self.model.apply_term(term, s, block)
+            prior = self._priors[b]
+            self._rec[b] = s
+            self._scores[b] = s if prior is None else s + prior
 
     def _combination(self, b: int, block: torch.Tensor, fn: nn.Module) -> torch.Tensor:
         old = self._components[b]

@@ -214,11 +214,87 @@ class RegressionTree(nn.Module):
         return self.value[node].float()
 
 
+class NoveltyDistance(nn.Module):
+    """How unlike a reference set a feature vector is: ``min(cap, max(0, d(x) / scale - 1))`` with d(x) the
+    Euclidean distance from x to the nearest of K cluster centres of the reference rows, (N, d) -> (N,) float64.
+
+    0 on anything as close to the reference set as most of its own rows (d below ``scale``, a quantile of the
+    reference rows' own distances), rising linearly beyond, capped at ``cap``. Fitted by :func:`fit_novelty`.
+
+    Args:
+        in_dim: feature dimension d.
+        clusters: number of centres K.
+    """
+
+    def __init__(self, in_dim: int, clusters: int = 1) -> None:
+        super().__init__()
+        self.in_dim, self.clusters = int(in_dim), int(clusters)
+        self.register_buffer("centers", torch.zeros(self.clusters, self.in_dim))
+        self.register_buffer("scale", torch.ones((), dtype=torch.float64))
+        self.register_buffer("cap", torch.full((), 4.0, dtype=torch.float64))
+
+    def init_args(self) -> dict[str, Any]:
+        return {"in_dim": self.in_dim, "clusters": self.clusters}
+
+    def distance(self, x: torch.Tensor) -> torch.Tensor:
+        """(N, d) -> (N,) float64 distance to the nearest centre."""
+        return torch.cdist(x.float(), self.centers.to(x.device)).min(dim=1).values.double()
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return (self.distance(x) / self.scale - 1.0).clamp(0.0, float(self.cap))
+
+
+def fit_novelty(
+    x: torch.Tensor,
+    generator: torch.Generator,
+    *,
+    clusters: int = 32,
+    quantile: float = 0.9,
+    cap: float = 4.0,
+    iterations: int = 20,
+    max_samples: int = 20000,
+) -> NoveltyDistance:
+    """Fit a :class:`NoveltyDistance` to reference rows ``x`` (n, d) by Lloyd's k-means.
+
+    Args:
+        x: (n, d) reference rows (e.g. the standardised features of every demonstrated element).
+        generator: draws the subsample and the initial centres.
+        clusters: centres K (at most n).
+        quantile: ``scale`` is this quantile of the reference rows' distances to their nearest centre.
+        cap: largest novelty.
+        iterations: Lloyd iterations.
+        max_samples: rows used (a uniform subsample beyond this).
+    """
+    if x.ndim != 2 or x.shape[0] < 1:
+        raise ValueError(f"novelty needs (n, d) reference rows with n >= 1, got shape {tuple(x.shape)}")
+    if not 0.0 < quantile < 1.0:
+        raise ValueError(f"novelty quantile must be in (0, 1), got {quantile!r}")
+    if not cap > 0:
+        raise ValueError(f"novelty cap must be > 0, got {cap!r}")
+    x = x.detach().float()
+    if x.shape[0] > max_samples:
+        x = x[torch.randperm(x.shape[0], generator=generator)[:max_samples].to(x.device)]
+    k = max(1, min(int(clusters), x.shape[0]))
+    centers = x[torch.randperm(x.shape[0], generator=generator)[:k].to(x.device)].clone()
+    for _ in range(iterations):
+        assign = torch.cdist(x, centers).argmin(dim=1)
+        sums = torch.zeros_like(centers).index_add_(0, assign, x)
+        counts = torch.bincount(assign, minlength=k).to(x.dtype)
+        keep = counts > 0
+        centers[keep] = sums[keep] / counts[keep, None]
+    out = NoveltyDistance(x.shape[1], k).to(x.device)
+    out.centers.copy_(centers)
+    out.scale.fill_(float(torch.quantile(out.distance(x), quantile).clamp_min(1e-6)))
+    out.cap.fill_(float(cap))
+    return out
+
+
 FUNCTIONS: dict[str, type[nn.Module]] = {
     "MLPEnsemble": MLPEnsemble,
     "LinearFunction": LinearFunction,
     "LinearCombination": LinearCombination,
     "RegressionTree": RegressionTree,
+    "NoveltyDistance": NoveltyDistance,
 }
 
 

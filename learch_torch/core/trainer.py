@@ -8,6 +8,7 @@ term; the caches advance by that term alone; validation plans with the new model
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -48,7 +49,13 @@ class Trainer:
         patience: stop when ``monitor`` has not improved for this many validations (None: never).
         monitor: validation metric for early stopping and ``best.pt`` (lower is better).
         eval_every: validate every this many iterations.
-        threads: planner threads (None: all CPUs available).
+        threads: the run's CPU thread budget (None: the CPUs this process may use, ``os.sched_getaffinity``).
+            The batched planner uses up to ``threads`` threads; torch uses ``torch_threads`` of them. Planning and
+            fitting alternate, so the two share one budget instead of oversubscribing the cores.
+        torch_threads: torch intra-op threads while training (restored afterwards); ``1`` (default) keeps the
+            small per-iteration fits fast on a busy machine, where torch's spinning OpenMP workers wait on cores
+            another job holds (up to 5-10x slower per iteration with 2 threads on 2 shared cores); null leaves
+            torch's own setting, capped at ``threads``. GPU fits are unaffected.
         seed: seeds the regressor fits (the only randomness of training).
         resume: continue from ``checkpoint_dir/last.pt`` if it exists.
         checkpoint_dir: where ``last.pt`` and ``best.pt`` go ('' disables checkpoints).
@@ -61,6 +68,7 @@ class Trainer:
     monitor: str = "val/objective"
     eval_every: int = 1
     threads: int | None = None
+    torch_threads: int | None = 1
     seed: int = 0
     resume: bool = False
     checkpoint_dir: str = "checkpoints"
@@ -74,6 +82,26 @@ class Trainer:
             raise ValueError(f"trainer.eval_every must be a positive integer, got {self.eval_every!r}")
         if self.patience is not None and (not isinstance(self.patience, int) or self.patience < 1):
             raise ValueError(f"trainer.patience must be a positive integer or null, got {self.patience!r}")
+        for name in ("threads", "torch_threads"):
+            value = getattr(self, name)
+            if value is not None and (not isinstance(value, int) or isinstance(value, bool) or value < 1):
+                raise ValueError(f"trainer.{name} must be a positive integer or null, got {value!r}")
+
+    @property
+    def thread_budget(self) -> int:
+        """CPU threads the run may use: ``threads``, or the CPUs available to this process."""
+        if self.threads is not None:
+            return self.threads
+        try:
+            return max(1, len(os.sched_getaffinity(0)))
+        except AttributeError:  # not on Linux
+            return max(1, os.cpu_count() or 1)
+
+    @property
+    def torch_thread_count(self) -> int:
+        """Torch intra-op threads during training (see ``torch_threads``)."""
+        n = self.torch_threads if self.torch_threads is not None else torch.get_num_threads()
+        return max(1, min(n, self.thread_budget))
 
     # ------------------------------------------------------------------ main loop
     def fit(
@@ -100,6 +128,23 @@ class Trainer:
         train, val = ExampleSet.of(train), ExampleSet.of(val)
         if not len(train):
             raise ValueError("no training examples: check the task's data (train/ split)")
+        previous = torch.get_num_threads()
+        torch.set_num_threads(self.torch_thread_count)
+        try:
+            return self._fit(learner, train, val, hooks, logger, config, on_iteration)
+        finally:
+            torch.set_num_threads(previous)
+
+    def _fit(
+        self,
+        learner: Learner,
+        train: ExampleSet,
+        val: ExampleSet,
+        hooks: TaskHooks | None,
+        logger: Any,
+        config: dict[str, Any] | None,
+        on_iteration: Callable[[int, dict[str, float]], None] | None,
+    ) -> TrainResult:
         run = _Run(self, learner, train, val, hooks, logger or NullLogger(), config or {})
         if run.start == 0:
             run.record_initial()
@@ -151,6 +196,9 @@ class _Run:
             self._resume(load_checkpoint(self.ckdir / "last.pt"))
         else:
             self.model = learner.init_model(Standardizer.fit(train.blocks).to(train.device))
+            setup = getattr(learner, "setup", None)
+            if callable(setup):  # fixed parts of the model fitted to the data (the novelty prior)
+                setup(self.model, train, self.generator)
         self.train_cache = ScoreCache(self.model, train.blocks)
         self.val_cache = ScoreCache(self.model, val.blocks)
 
@@ -200,7 +248,7 @@ class _Run:
                 self.costs(self.model, self.val_cache, self.val),
                 self.objective,
                 self.hooks,
-                self.trainer.threads,
+                self.trainer.thread_budget,
                 "val/",
             )
             row.update(vals)
@@ -223,9 +271,9 @@ class _Run:
         t0 = time.perf_counter()
         costs = self.costs(model, self.train_cache, train)
         t1 = time.perf_counter()
-        aug_plans, obj = loss_augmented(train, costs, self.objective, trainer.threads)
+        aug_plans, obj = loss_augmented(train, costs, self.objective, trainer.thread_budget)
         if trainer.train_metrics and self.hooks is not None:
-            plans = plan_examples(train, costs, trainer.threads)
+            plans = plan_examples(train, costs, trainer.thread_budget)
             row.update({f"train/{k}": v for k, v in self.hooks.metrics(train, costs, plans).items()})
         t2 = time.perf_counter()
         scores = train.split(self.train_cache.scores)
@@ -249,7 +297,7 @@ class _Run:
         t5 = time.perf_counter()
         vcosts = self.costs(self.model, self.val_cache, self.val)
         vals, vaug, vplans = evaluate(
-            self.val, vcosts, self.objective, self.hooks, self.trainer.threads, "val/"
+            self.val, vcosts, self.objective, self.hooks, self.trainer.thread_budget, "val/"
         )
         row.update(vals)
         row["time/validation"] = time.perf_counter() - t5

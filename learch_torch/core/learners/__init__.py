@@ -22,6 +22,7 @@ from learch_torch.core.learners.linear_mmp import (
 )
 from learch_torch.core.learners.loglinear import LogLinearLearch
 from learch_torch.core.learners.mmpboost import MmpBoost
+from learch_torch.core.learners.novelty import NoveltySettings
 
 __all__ = [
     "AdditiveLearch",
@@ -35,6 +36,7 @@ __all__ = [
     "LinearMMP",
     "LogLinearLearch",
     "MmpBoost",
+    "NoveltySettings",
     "ObjectiveSettings",
     "SubgradientStep",
     "approximate_projection",

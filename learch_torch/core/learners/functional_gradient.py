@@ -11,12 +11,13 @@ from typing import Any
 from learch_torch.core.cost_function import CostFunction, Standardizer, Term
 from learch_torch.core.impulses import build_impulses
 from learch_torch.core.learners.base import IterationInput, IterationOutput, ObjectiveSettings
+from learch_torch.core.learners.novelty import NoveltySettings
 from learch_torch.core.regressors import MLPEnsembleRegressor, Regressor
 from learch_torch.core.step_sizes import StepSize
 
 
 @dataclass
-class FunctionalGradientLearch(ObjectiveSettings):
+class FunctionalGradientLearch(ObjectiveSettings, NoveltySettings):
     """LEARCH by functional gradient: fit a regressor to the impulses of Eq. 6.2, step along it.
 
     ``link="exp"`` is exponentiated LEARCH (Algorithm 11: log-cost s += alpha_t h_t, cost = exp(s));
@@ -30,6 +31,8 @@ class FunctionalGradientLearch(ObjectiveSettings):
         loss_floor, normalize, objective_kind: the objective (:class:`ObjectiveSettings`); impulse normalisation
             ``none`` | ``path_length`` | ``example``.
         l2: L2 functional regularisation lambda (4.3.1); 0 disables it (early stopping regularises instead).
+        novelty, novelty_clusters, novelty_quantile, novelty_cap: the novelty prior
+            (:class:`~learch_torch.core.learners.novelty.NoveltySettings`; 0 disables it).
     """
 
     regressor: Regressor = field(default_factory=MLPEnsembleRegressor)
@@ -39,6 +42,7 @@ class FunctionalGradientLearch(ObjectiveSettings):
 
     def __post_init__(self) -> None:
         _ = self.objective  # validates loss_floor, normalize, l2 and objective_kind
+        self._check_novelty()
 
     def init_model(self, standardizer: Standardizer) -> CostFunction:
         return CostFunction(standardizer, link=self.link, min_cost=self.min_cost)

@@ -24,6 +24,7 @@ from learch_torch.core.cost_function import CostFunction, Standardizer
 from learch_torch.core.example import ExampleSet
 from learch_torch.core.learners.base import IterationInput, IterationOutput, ObjectiveSettings
 from learch_torch.core.learners.linear_mmp import LinearDesign
+from learch_torch.core.learners.novelty import NoveltySettings
 from learch_torch.core.regressors import LinearCombination
 from learch_torch.core.step_sizes import StepSize
 from learch_torch.planning.elements import ElementPlan
@@ -75,7 +76,7 @@ def whitened_step(
 
 
 @dataclass
-class LogLinearLearch(ObjectiveSettings):
+class LogLinearLearch(ObjectiveSettings, NoveltySettings):
     """Log-linear LEARCH: ``w <- w - eta_t C_t^{-1} g_t`` (Theorem 6.4.1), cost ``exp(w . [x, 1])``.
 
     Args:
@@ -85,6 +86,8 @@ class LogLinearLearch(ObjectiveSettings):
         loss_floor: minimum of the loss-augmented costs.
         normalize: ``path_length`` or ``none``.
         regressor: accepted for the command line's uniform wiring; the direction is a closed-form linear fit.
+        novelty, novelty_clusters, novelty_quantile, novelty_cap: the novelty prior
+            (:class:`~learch_torch.core.learners.novelty.NoveltySettings`; 0 disables it).
     """
 
     step_size: StepSize = field(default_factory=lambda: StepSize("constant", 0.5))
@@ -93,6 +96,7 @@ class LogLinearLearch(ObjectiveSettings):
 
     def __post_init__(self) -> None:
         _ = self.objective  # validates loss_floor, normalize, l2 and objective_kind
+        self._check_novelty()
         if not self.ridge >= 0:
             raise ValueError(f"learner.ridge must be >= 0, got {self.ridge!r}")
         if self.normalize not in ("none", "path_length"):

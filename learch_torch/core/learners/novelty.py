@@ -1,0 +1,74 @@
+"""Caution where the demonstrations show nothing alike: a novelty prior on the score (issue 15).
+
+MMP only separates terrain as far as the training demonstrations need (thesis 5.6): terrain the experts never
+cross and the loss-augmented plans rarely reach keeps costs near the initial ones, and held-out plans cut
+through it. Field robots whose costs were learned by LEARCH met the same problem with online novelty detection
+(terrain unlike anything seen in training is treated as expensive until shown otherwise). Here the
+novelty of a feature vector is its distance to the demonstrated elements' features
+(:class:`~learch_torch.core.regressors.NoveltyDistance`: k-means centres of the standardised demonstrated rows,
+0 within the 90% quantile of their own distances, rising linearly beyond), and ``novelty * novelty(x)`` is added
+to every score as a fixed prior (:meth:`CostFunction.set_prior`): under the exp link a cost multiplier of up to
+``exp(novelty * cap)``, under the additive link a cost offset. The learner's steps then correct it wherever a
+loss-augmented plan shows the prior wrong, as any other part of the score.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from learch_torch.core.cost_function import CostFunction
+from learch_torch.core.example import ExampleSet
+from learch_torch.core.regressors import fit_novelty
+
+
+@dataclass
+class NoveltySettings:
+    """The novelty prior as learner config keys (``learner.novelty`` etc.).
+
+    Args:
+        novelty: weight of the prior on the score (0 disables it).
+        novelty_clusters: k-means centres of the demonstrated features.
+        novelty_quantile: distances up to this quantile of the demonstrated rows' own count as familiar.
+        novelty_cap: largest novelty (so the largest score offset is ``novelty * novelty_cap``).
+    """
+
+    novelty: float = 0.0
+    novelty_clusters: int = 32
+    novelty_quantile: float = 0.9
+    novelty_cap: float = 4.0
+
+    def _check_novelty(self) -> None:
+        if not (isinstance(self.novelty, (int, float)) and self.novelty >= 0):
+            raise ValueError(f"learner.novelty must be >= 0, got {self.novelty!r}")
+        if not isinstance(self.novelty_clusters, int) or self.novelty_clusters < 1:
+            raise ValueError(
+                f"learner.novelty_clusters must be a positive integer, got {self.novelty_clusters!r}"
+            )
+        if not 0.0 < self.novelty_quantile < 1.0:
+            raise ValueError(f"learner.novelty_quantile must be in (0, 1), got {self.novelty_quantile!r}")
+        if not self.novelty_cap > 0:
+            raise ValueError(f"learner.novelty_cap must be > 0, got {self.novelty_cap!r}")
+
+    def setup(self, model: CostFunction, train: ExampleSet, generator: torch.Generator) -> None:
+        """Fit the prior to the demonstrated elements of ``train`` and set it on ``model`` (the trainer calls
+        this once, on a fresh model; a resumed model has it in its checkpoint). No-op when ``novelty = 0``."""
+        if self.novelty == 0:
+            return
+        rows = torch.cat(
+            [
+                model.standardizer(
+                    ex.features[torch.as_tensor(ex.demo.indices, device=ex.features.device)].float()
+                )
+                for ex in train
+            ]
+        )
+        fn = fit_novelty(
+            rows,
+            generator,
+            clusters=self.novelty_clusters,
+            quantile=self.novelty_quantile,
+            cap=self.novelty_cap,
+        )
+        model.set_prior(fn, float(self.novelty))

@@ -104,24 +104,40 @@ class FootstepLattice:
             -1,
         )
 
+    @cached_property
+    def _base_csr(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """CSR over S + 1 nodes with one reserved goal slot per state (a zero-cost self-loop until a query points
+        it at the virtual goal node S), so a query only rewrites the slots of its goal region."""
+        s = self.num_states
+        targets = np.concatenate([self.targets, np.arange(s, dtype=np.int64)[:, None]], axis=1)
+        weights = np.concatenate([self.weights, np.zeros((s, 1))], axis=1)
+        valid = targets >= 0
+        counts = valid.sum(1)
+        indptr = np.zeros(s + 2, dtype=np.int64)
+        np.cumsum(counts, out=indptr[1 : s + 1])
+        indptr[s + 1] = indptr[s]
+        return (
+            indptr,
+            targets[valid],
+            weights[valid],
+            indptr[1 : s + 1] - 1,
+        )  # the slot is each row's last edge
+
     def csr(self, goal_states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """CSR adjacency over S + 1 nodes: the lattice's steps and a zero-cost edge from every goal state to the
-        virtual goal node S.
+        virtual goal node S (other states keep a zero-cost self-loop, which no search ever follows).
 
         Args:
             goal_states: (S,) bool mask of the goal region.
 
         Returns:
-            (indptr (S + 2,), indices (E,), weights (E,)).
+            (indptr (S + 2,), indices (E,), weights (E,)); ``indices`` is a fresh array, the others are shared
+            with the lattice (read-only use).
         """
-        s = self.num_states
-        targets = np.concatenate([self.targets, np.where(goal_states, s, -1)[:, None]], axis=1)
-        weights = np.concatenate([self.weights, np.zeros((s, 1))], axis=1)
-        valid = targets >= 0
-        indptr = np.zeros(s + 2, dtype=np.int64)
-        np.cumsum(valid.sum(1), out=indptr[1 : s + 1])
-        indptr[s + 1] = indptr[s]
-        return indptr, targets[valid], weights[valid]
+        indptr, indices, weights, slot = self._base_csr
+        out = indices.copy()
+        out[slot[np.asarray(goal_states, dtype=bool)]] = self.num_states
+        return indptr, out, weights
 
 
 def _action_table(

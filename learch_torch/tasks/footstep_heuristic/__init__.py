@@ -1,0 +1,36 @@
+"""Learning a footstep planner's heuristic (thesis 6.6.2): a 2-D navigation planner trained by MmpBoost to
+reproduce the footstep planner's body trajectories, whose cost-to-go guides the footstep search."""
+
+from learch_torch.tasks.footstep_heuristic.features import FEATURE_NAMES, engineered_costs, map_features
+from learch_torch.tasks.footstep_heuristic.learning import (
+    Demonstration,
+    NavigationHeuristic,
+    Query,
+    body_path,
+    demonstrate,
+    engineered_heuristic,
+    fit_scale,
+    goal_cell,
+    loss_field,
+    make_examples,
+    sample_query,
+    train_heuristic,
+)
+
+__all__ = [
+    "FEATURE_NAMES",
+    "Demonstration",
+    "NavigationHeuristic",
+    "Query",
+    "body_path",
+    "demonstrate",
+    "engineered_costs",
+    "engineered_heuristic",
+    "fit_scale",
+    "goal_cell",
+    "loss_field",
+    "make_examples",
+    "map_features",
+    "sample_query",
+    "train_heuristic",
+]

@@ -1,0 +1,254 @@
+"""Learning a footstep planner's heuristic from its own body trajectories (thesis 6.6.2).
+
+1. The footstep planner plans optimally on training boards; the body trajectory of each plan, rasterised into
+   an 8-connected path on the lattice's xy grid, is a demonstration for a 2-D grid planner.
+2. MmpBoost (thesis 6.6, Algorithm 12) with 10-leaf regression trees learns, through the ordinary
+   :class:`~learch_torch.core.Trainer`, a cost map of height-map features under which the 2-D planner
+   (:class:`~learch_torch.planning.GridPathPlanner`) reproduces those paths.
+3. The heuristic of a footstep state is the 2-D cost-to-go (:func:`~learch_torch.planning.cost_to_go`) to the
+   goal's cell at the state's body cell, times a scale in footstep-cost units per 2-D cost unit. The scale is
+   the least-squares fit ``sum(R g) / sum(g^2)`` of the footstep planner's true remaining cost R to the 2-D
+   cost-to-go g over every state of the training plans, so that the uninflated heuristic is the 2-D planner's
+   best estimate of the footstep cost-to-go (not a bound). The engineered map gets its scale the same way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from scipy import ndimage
+
+from learch_torch.core.cost_function import CostFunction
+from learch_torch.core.example import Example, ExampleSet
+from learch_torch.core.learners.linear_mmp import SubgradientStep
+from learch_torch.core.learners.mmpboost import MmpBoost
+from learch_torch.core.regressors import TreeRegressor
+from learch_torch.core.trainer import Trainer
+from learch_torch.planning import GridPathPlanner, cost_to_go, visitation_from_path
+from learch_torch.planning.footstep import (
+    FootstepLattice,
+    FootstepPlan,
+    body_cells,
+    euclidean_heuristic,
+    grid_heuristic,
+    plan_footsteps,
+)
+from learch_torch.tasks.footstep_heuristic.features import engineered_costs, map_features
+
+
+@dataclass(frozen=True)
+class Query:
+    """A planning query: start body pose (x, y, heading), goal point (x, y), goal radius (m)."""
+
+    start: tuple[float, float, float]
+    goal: tuple[float, float]
+    radius: float = 0.15
+
+
+def sample_query(extent: tuple[float, float], rng: np.random.Generator, margin: float = 0.3) -> Query:
+    """Start on the board's left flat end, goal on its right one (boards have 0.45 m of flat ground at each end).
+
+    Args:
+        extent: (length along x, width along y) of the board (m).
+        rng: the random generator.
+        margin: distance kept from the long sides (m).
+    """
+    length, width = extent
+    start = (
+        float(rng.uniform(0.15, 0.3)),
+        float(rng.uniform(margin, width - margin)),
+        float(rng.uniform(-0.4, 0.4)),
+    )
+    goal = (float(rng.uniform(length - 0.3, length - 0.15)), float(rng.uniform(margin, width - margin)))
+    return Query(start, goal)
+
+
+def body_path(lattice: FootstepLattice, plan: FootstepPlan) -> np.ndarray:
+    """(K, 2) int64 8-connected path on the lattice's xy grid through the plan's body cells (no repeats)."""
+    cells = body_cells(lattice, plan.states)
+    pieces = [cells[:1]]
+    for a, b in zip(cells[:-1], cells[1:], strict=True):  # one segment per footstep
+        n = int(np.abs(b - a).max())
+        if n:
+            t = np.arange(1, n + 1)[:, None] / n
+            pieces.append(np.rint(a + t * (b - a)).astype(np.int64))
+    path = np.concatenate(pieces)
+    keep = np.ones(len(path), dtype=bool)
+    keep[1:] = np.any(path[1:] != path[:-1], axis=1)
+    return path[keep]
+
+
+def loss_field(shape: tuple[int, int], path: np.ndarray, radius: float = 2.0) -> np.ndarray:
+    """(ny * nx,) float64 ``1 - exp(-d^2 / (2 radius^2))``, d the distance (cells) to the path (thesis 2.2)."""
+    mask = np.ones(shape, dtype=bool)
+    mask[path[:, 0], path[:, 1]] = False
+    d = ndimage.distance_transform_edt(mask)
+    return (1.0 - np.exp(-(d**2) / (2.0 * radius**2))).reshape(-1)
+
+
+def make_examples(
+    features: torch.Tensor, shape: tuple[int, int], paths: Sequence[np.ndarray], loss_scale: float, name: str
+) -> list[Example]:
+    """One grid example per demonstrated path; the paths of a board share its (ny * nx, d) feature block."""
+    return [
+        Example(
+            features=features,
+            demo=visitation_from_path(p, shape[1]),
+            loss=loss_scale * loss_field(shape, p),
+            planner=GridPathPlanner(shape, tuple(map(int, p[0])), tuple(map(int, p[-1]))),
+            name=f"{name}/{j}",
+            info={"path": p, "shape": shape},
+        )
+        for j, p in enumerate(paths)
+    ]
+
+
+def goal_cell(lattice: FootstepLattice, goal: Sequence[float]) -> tuple[int, int]:
+    """(row, col) of the lattice's xy grid nearest the goal point."""
+    ny, nx = lattice.shape
+    r, c = int(np.rint(goal[1] / lattice.cell)), int(np.rint(goal[0] / lattice.cell))
+    return min(max(r, 0), ny - 1), min(max(c, 0), nx - 1)
+
+
+@dataclass
+class NavigationHeuristic:
+    """A 2-D navigation planner used as the footstep planner's heuristic.
+
+    Args:
+        model: the learned cost function over :func:`map_features` (None: the engineered cost map).
+        scale: footstep-cost units per unit of 2-D cost-to-go.
+    """
+
+    model: CostFunction | None = None
+    scale: float = 1.0
+
+    def cost_map(self, heights: np.ndarray, cell_size: float, lattice: FootstepLattice) -> np.ndarray:
+        """(ny, nx) float64 positive costs of the 2-D planner on the lattice's xy grid."""
+        if self.model is None:
+            return engineered_costs(heights, cell_size, lattice.cell, lattice.shape)
+        feats = torch.from_numpy(map_features(heights, cell_size, lattice.cell, lattice.shape))
+        with torch.no_grad():
+            return self.model.costs(feats).cpu().numpy().astype(np.float64).reshape(lattice.shape)
+
+    def field(
+        self, heights: np.ndarray, cell_size: float, lattice: FootstepLattice, goal: Sequence[float]
+    ) -> np.ndarray:
+        """(ny, nx) unscaled 2-D cost-to-go to the goal's cell."""
+        return cost_to_go(self.cost_map(heights, cell_size, lattice), goal_cell(lattice, goal))
+
+    def __call__(
+        self, heights: np.ndarray, cell_size: float, lattice: FootstepLattice, goal: Sequence[float]
+    ) -> np.ndarray:
+        """(S,) heuristic over the lattice's states, in footstep-cost units."""
+        return grid_heuristic(lattice, self.field(heights, cell_size, lattice, goal), self.scale)
+
+    def save(self, path: str | Path) -> None:
+        torch.save(
+            {"model": None if self.model is None else self.model.state_dict(), "scale": self.scale}, path
+        )
+
+    @classmethod
+    def load(cls, path: str | Path) -> NavigationHeuristic:
+        state = torch.load(path, weights_only=False)
+        model = None if state["model"] is None else CostFunction.from_state_dict(state["model"])
+        return cls(model, float(state["scale"]))
+
+
+@dataclass
+class Demonstration:
+    """An optimal footstep plan on a board, with what learning needs from it."""
+
+    heights: np.ndarray
+    cell_size: float
+    lattice: FootstepLattice
+    query: Query
+    plan: FootstepPlan
+
+    @property
+    def remaining(self) -> np.ndarray:
+        """(K,) the plan's true cost-to-go at each of its states."""
+        return np.concatenate([np.cumsum(self.plan.step_costs[::-1])[::-1], [0.0]])
+
+
+def demonstrate(
+    heights: np.ndarray, cell_size: float, lattice: FootstepLattice, query: Query
+) -> Demonstration:
+    """The optimal footstep plan of a query (A* with the admissible Euclidean heuristic)."""
+    h = euclidean_heuristic(lattice, query.goal, query.radius)
+    plan = plan_footsteps(lattice, query.start, query.goal, radius=query.radius, heuristic=h)
+    return Demonstration(heights, cell_size, lattice, query, plan)
+
+
+def fit_scale(heuristic: NavigationHeuristic, demos: Sequence[Demonstration]) -> float:
+    """Least-squares footstep-cost units per 2-D cost unit over every state of the demonstrations."""
+    num = den = 0.0
+    for d in demos:
+        f = heuristic.field(d.heights, d.cell_size, d.lattice, d.query.goal)
+        rc = body_cells(d.lattice, d.plan.states)
+        g = f[rc[:, 0], rc[:, 1]]
+        ok = np.isfinite(g)
+        num += float((d.remaining[ok] * g[ok]).sum())
+        den += float((g[ok] ** 2).sum())
+    return num / den if den > 0 else 1.0
+
+
+def train_heuristic(
+    train: Sequence[Demonstration],
+    val: Sequence[Demonstration] = (),
+    *,
+    stages: int = 20,
+    inner_iterations: int = 10,
+    loss_scale: float = 1.0,
+    seed: int = 0,
+    threads: int | None = None,
+) -> tuple[NavigationHeuristic, dict[str, Any]]:
+    """MmpBoost with 10-leaf trees on the demonstrations' body paths; returns the scaled heuristic and a summary.
+
+    Args:
+        train, val: demonstrations (one optimal footstep plan each).
+        stages: MmpBoost stages (trainer iterations), one tree each.
+        inner_iterations: linear-MMP subgradient steps per stage.
+        loss_scale: margin of the Hamming loss field, in cost units.
+        seed: seeds the tree fits.
+        threads: planner threads.
+    """
+
+    def examples(demos: Sequence[Demonstration], tag: str) -> ExampleSet:
+        out: list[Example] = []
+        for i, d in enumerate(demos):
+            feats = torch.from_numpy(map_features(d.heights, d.cell_size, d.lattice.cell, d.lattice.shape))
+            out += make_examples(
+                feats, d.lattice.shape, [body_path(d.lattice, d.plan)], loss_scale, f"{tag}{i}"
+            )
+        return ExampleSet.of(out)
+
+    learner = MmpBoost(
+        regressor=TreeRegressor(max_leaf_nodes=10),
+        inner_iterations=inner_iterations,
+        step_size=SubgradientStep("sqrt", 0.3),
+    )
+    trainer = Trainer(
+        iterations=stages, checkpoint_dir="", progress=False, train_metrics=False, seed=seed, threads=threads
+    )
+    res = trainer.fit(learner, examples(train, "train"), examples(val, "val") if val else ())
+    heuristic = NavigationHeuristic(res.model)
+    heuristic.scale = fit_scale(heuristic, train)
+    summary = {
+        "history": res.history,
+        "train_objective": [r.get("train/objective") for r in res.history if "train/objective" in r],
+        "val_objective": [r.get("val/objective") for r in res.history if "val/objective" in r],
+        "scale": heuristic.scale,
+    }
+    return heuristic, summary
+
+
+def engineered_heuristic(train: Sequence[Demonstration]) -> NavigationHeuristic:
+    """The hand-engineered cost map's heuristic, its scale fitted like the learned one's."""
+    h = NavigationHeuristic(None)
+    h.scale = fit_scale(h, train)
+    return h

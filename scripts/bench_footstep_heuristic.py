@@ -1,0 +1,378 @@
+"""Thesis 6.6.2 (Figs. 6.9-6.10): a learned 2-D navigation heuristic makes a footstep planner fast.
+
+Per robot (biped, quadruped): plan optimally on training boards, train MmpBoost (10-leaf trees) so that a 2-D
+grid planner reproduces the body trajectories, then on held-out boards plan with three heuristics (Euclidean,
+engineered 2-D cost map, learned 2-D cost map) in three settings (uninflated, inflated 2.5, best-first) and
+report the speed-up (ratio of node expansions) and cost difference of learned vs each other heuristic.
+
+Resumable and chunked: trained heuristics go to OUT/ROBOT/{learned,engineered}.pt, each test board's results to
+one line of OUT/ROBOT/results.jsonl (boards already there are skipped; --chunk limits the boards per call);
+the table, histograms and pictures are rebuilt from the results every call.
+
+    python scripts/bench_footstep_heuristic.py                       # 40 train + 8 val + 90 test boards each
+    python scripts/bench_footstep_heuristic.py --test 10 --train 10  # a quick look
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from learch_torch.planning.errors import NoPathError
+from learch_torch.planning.footstep import (
+    BEST_FIRST_WEIGHT,
+    Biped,
+    Quadruped,
+    build_lattice,
+    euclidean_heuristic,
+    plan_footsteps,
+)
+from learch_torch.tasks.footstep.terrain import TerrainConfig, generate_board
+from learch_torch.tasks.footstep_heuristic import (
+    NavigationHeuristic,
+    body_path,
+    demonstrate,
+    engineered_heuristic,
+    sample_query,
+    train_heuristic,
+)
+
+SETTINGS = {"uninflated": 1.0, "inflated": 2.5, "best-first": BEST_FIRST_WEIGHT}
+HEURISTICS = ("euclidean", "engineered", "learned")
+SPLIT_ID = {"train": 1, "val": 2, "test": 3}
+TERRAINS = {"default": TerrainConfig(), "rough": TerrainConfig(rock_height=(0.03, 0.12), gap_fraction=0.3)}
+
+
+def make_robot(name: str) -> Biped | Quadruped:
+    return Biped() if name == "biped" else Quadruped()
+
+
+def board_and_query(args, split: str, i: int):
+    rng = np.random.default_rng([args.seed, SPLIT_ID[split], i])
+    cfg = TERRAINS[args.terrain]
+    board = generate_board(rng, cfg)
+    return board, sample_query((cfg.length, cfg.width), rng), cfg
+
+
+def demonstrations(args, robot, split: str, n: int) -> tuple[list, int]:
+    out, skipped, i = [], 0, 0
+    while len(out) < n and i < 4 * n:  # boards whose goal cannot be reached are replaced by the next
+        board, query, _ = board_and_query(args, split, i)
+        lat = build_lattice(robot, board.heights, board.cell_size, cell=args.cell, headings=args.headings)
+        try:
+            out.append(demonstrate(board.heights, board.cell_size, lat, query))
+        except NoPathError:
+            skipped += 1
+        i += 1
+    return out, skipped
+
+
+def train_stage(args, robot, rdir: Path) -> tuple[NavigationHeuristic, NavigationHeuristic]:
+    learned_p, eng_p = rdir / "learned.pt", rdir / "engineered.pt"
+    if learned_p.exists() and eng_p.exists():
+        return NavigationHeuristic.load(learned_p), NavigationHeuristic.load(eng_p)
+    t0, c0 = time.perf_counter(), time.process_time()
+    train, skip_tr = demonstrations(args, robot, "train", args.train)
+    val, skip_va = demonstrations(args, robot, "val", args.val)
+    t1 = time.perf_counter()
+    learned, summary = train_heuristic(train, val, stages=args.stages, seed=args.seed, threads=args.threads)
+    engineered = engineered_heuristic(train)
+    t2 = time.perf_counter()
+    learned.save(learned_p)
+    engineered.save(eng_p)
+    info = {
+        "train_boards": len(train),
+        "val_boards": len(val),
+        "skipped_unreachable": skip_tr + skip_va,
+        "demo_seconds": t1 - t0,
+        "train_seconds": t2 - t1,
+        "cpu_seconds": time.process_time() - c0,
+        "learned_scale": learned.scale,
+        "engineered_scale": engineered.scale,
+        "train_objective": summary["train_objective"],
+        "val_objective": summary["val_objective"],
+        "mean_demo_steps": float(np.mean([d.plan.num_steps for d in train])),
+        "lattice_states": train[0].lattice.num_states,
+        "lattice_shape": list(train[0].lattice.shape),
+    }
+    (rdir / "training.json").write_text(json.dumps(info, indent=1))
+    print(
+        f"[{robot.name}] trained on {len(train)} boards in {t2 - t1:.1f} s (demos {t1 - t0:.1f} s); "
+        f"scales learned {learned.scale:.3f}, engineered {engineered.scale:.3f}",
+        flush=True,
+    )
+    return learned, engineered
+
+
+def evaluate_board(args, robot, i: int, learned, engineered) -> dict:
+    board, q, _ = board_and_query(args, "test", i)
+    row: dict = {"board": i}
+    c0 = time.process_time()
+    t0 = time.perf_counter()
+    lat = build_lattice(robot, board.heights, board.cell_size, cell=args.cell, headings=args.headings)
+    row["build_seconds"] = time.perf_counter() - t0
+    row["states"], row["edges"] = lat.num_states, lat.num_edges
+    heur, row["heuristic_seconds"] = {}, {}
+    for name, make in (
+        ("euclidean", lambda: euclidean_heuristic(lat, q.goal, q.radius)),
+        ("engineered", lambda: engineered(board.heights, board.cell_size, lat, q.goal)),
+        ("learned", lambda: learned(board.heights, board.cell_size, lat, q.goal)),
+    ):
+        t0 = time.perf_counter()
+        heur[name] = make()
+        row["heuristic_seconds"][name] = time.perf_counter() - t0
+    row["plans"] = {}
+    try:
+        for setting, w in SETTINGS.items():
+            for name in HEURISTICS:
+                t0 = time.perf_counter()
+                p = plan_footsteps(lat, q.start, q.goal, radius=q.radius, heuristic=heur[name], weight=w)
+                row["plans"][f"{setting}/{name}"] = {
+                    "expanded": p.expanded,
+                    "cost": p.cost,
+                    "steps": p.num_steps,
+                    "search_seconds": p.seconds,
+                    "call_seconds": time.perf_counter() - t0,
+                }
+    except NoPathError as exc:
+        return {"board": i, "skipped": str(exc)}
+    row["cpu_seconds"] = time.process_time() - c0
+    return row
+
+
+def load_rows(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    rows = []
+    for line in path.read_text().splitlines():
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:  # a line cut short by an interrupted run: redo that board
+            continue
+    return rows
+
+
+def statistics(rows: list[dict]) -> dict:
+    ok = [r for r in rows if "plans" in r]
+    out: dict = {"boards": len(ok), "skipped": len(rows) - len(ok)}
+    for setting in SETTINGS:
+        for other in ("euclidean", "engineered"):
+            el = np.array([r["plans"][f"{setting}/learned"]["expanded"] for r in ok], dtype=np.float64)
+            eo = np.array([r["plans"][f"{setting}/{other}"]["expanded"] for r in ok], dtype=np.float64)
+            cl = np.array([r["plans"][f"{setting}/learned"]["cost"] for r in ok])
+            co = np.array([r["plans"][f"{setting}/{other}"]["cost"] for r in ok])
+            sp, cd, rel = eo / el, cl - co, 100 * (cl - co) / co
+            out[f"{setting}/{other}"] = {
+                "speedup_mean": float(sp.mean()),
+                "speedup_std": float(sp.std()),
+                "speedup_median": float(np.median(sp)),
+                "cost_diff_mean": float(cd.mean()),
+                "cost_diff_std": float(cd.std()),
+                "cost_diff_pct_mean": float(rel.mean()),
+                "cost_diff_pct_std": float(rel.std()),
+            }
+        for name in HEURISTICS:
+            key = f"{setting}/{name}"
+            out[f"{key}/expanded_mean"] = float(np.mean([r["plans"][key]["expanded"] for r in ok]))
+            out[f"{key}/search_ms_mean"] = 1e3 * float(
+                np.mean([r["plans"][key]["search_seconds"] for r in ok])
+            )
+            out[f"{key}/call_ms_mean"] = 1e3 * float(np.mean([r["plans"][key]["call_seconds"] for r in ok]))
+    out["build_ms_mean"] = 1e3 * float(np.mean([r["build_seconds"] for r in ok]))
+    for name in HEURISTICS:
+        out[f"heuristic_ms_mean/{name}"] = 1e3 * float(np.mean([r["heuristic_seconds"][name] for r in ok]))
+    out["cpu_seconds_per_board"] = float(np.mean([r["cpu_seconds"] for r in ok]))
+    out["states"], out["edges_mean"] = ok[0]["states"], float(np.mean([r["edges"] for r in ok]))
+    return out
+
+
+def table(stats: dict[str, dict]) -> str:
+    lines = [
+        "| robot | setting | learned vs | cost diff mean | std | cost diff % mean | speed-up mean | std | median |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for robot, st in stats.items():
+        for setting in SETTINGS:
+            for other in ("euclidean", "engineered"):
+                s = st[f"{setting}/{other}"]
+                lines.append(
+                    f"| {robot} | {setting} | {other} | {s['cost_diff_mean']:.2f} | {s['cost_diff_std']:.2f} | "
+                    f"{s['cost_diff_pct_mean']:.1f} | {s['speedup_mean']:.2f} | {s['speedup_std']:.2f} | "
+                    f"{s['speedup_median']:.2f} |"
+                )
+    lines += [
+        "",
+        "| robot | setting | heuristic | expansions (mean) | search ms (mean) | plan call ms (mean) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for robot, st in stats.items():
+        for setting in SETTINGS:
+            for name in HEURISTICS:
+                k = f"{setting}/{name}"
+                lines.append(
+                    f"| {robot} | {setting} | {name} | {st[k + '/expanded_mean']:.0f} | "
+                    f"{st[k + '/search_ms_mean']:.2f} | {st[k + '/call_ms_mean']:.1f} |"
+                )
+    lines += [
+        "",
+        "| robot | boards (skipped) | states | edges | lattice build ms | euclidean / engineered / learned "
+        "heuristic ms | CPU s per board (9 plans) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for robot, st in stats.items():
+        lines.append(
+            f"| {robot} | {st['boards']} ({st['skipped']}) | {st['states']} | {st['edges_mean']:.0f} | "
+            f"{st['build_ms_mean']:.0f} | {st['heuristic_ms_mean/euclidean']:.1f} / "
+            f"{st['heuristic_ms_mean/engineered']:.1f} / {st['heuristic_ms_mean/learned']:.1f} | "
+            f"{st['cpu_seconds_per_board']:.2f} |"
+        )
+    return "\n".join(lines)
+
+
+def histograms(rows: list[dict], path: Path, robot: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ok = [r for r in rows if "plans" in r]
+    fig, axes = plt.subplots(2, 1, figsize=(5, 5.5))
+    L = np.array([r["plans"]["uninflated/learned"]["expanded"] for r in ok], dtype=np.float64)
+    for ax, other in zip(axes, ("euclidean", "engineered"), strict=True):
+        sp = np.array([r["plans"][f"uninflated/{other}"]["expanded"] for r in ok]) / L
+        bins = np.logspace(np.log10(max(sp.min(), 1e-2)) - 0.05, np.log10(sp.max()) + 0.05, 25)
+        ax.hist(sp, bins=bins, color="tab:blue" if other == "euclidean" else "tab:orange")
+        ax.set_xscale("log")
+        ax.axvline(1.0, color="k", lw=0.8)
+        ax.set_title(
+            f"{robot}, uninflated: expansions {other} / learned (mean {sp.mean():.1f}, median {np.median(sp):.1f})",
+            fontsize=8,
+        )
+        ax.set_ylabel("boards")
+    axes[-1].set_xlabel("speed-up of the learned heuristic (ratio of node expansions)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def pictures(args, robot, learned, engineered, path: Path, board_index: int = 0) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    board, q, cfg = board_and_query(args, "test", board_index)
+    lat = build_lattice(robot, board.heights, board.cell_size, cell=args.cell, headings=args.headings)
+    ext = (0, cfg.length, cfg.width, 0)
+    heur = {
+        "euclidean": euclidean_heuristic(lat, q.goal, q.radius),
+        "engineered": engineered(board.heights, board.cell_size, lat, q.goal),
+        "learned": learned(board.heights, board.cell_size, lat, q.goal),
+    }
+    fig, axes = plt.subplots(3, 2, figsize=(12, 9))
+    axes[0, 0].imshow(board.heights, cmap="terrain", extent=ext)
+    axes[0, 0].set_title(f"height map ({robot.name}, held-out board {board_index})")
+    for ax, h, title in (
+        (axes[0, 1], learned, "learned (MmpBoost) cost map"),
+        (axes[1, 0], engineered, "engineered cost map"),
+    ):
+        im = ax.imshow(h.cost_map(board.heights, board.cell_size, lat), cmap="magma", extent=ext)
+        fig.colorbar(im, ax=ax, fraction=0.025)
+        ax.set_title(title)
+    opt = demonstrate(board.heights, board.cell_size, lat, q)
+    bp = body_path(lat, opt.plan) * lat.cell
+    axes[0, 1].plot(bp[:, 1], bp[:, 0], "c-", lw=1.5, label="optimal body path")
+    axes[0, 1].legend(fontsize=7, loc="lower right")
+    colours = {"euclidean": "tab:red", "engineered": "tab:orange", "learned": "tab:cyan"}
+    for ax, setting in ((axes[1, 1], "uninflated"), (axes[2, 0], "inflated"), (axes[2, 1], "best-first")):
+        ax.imshow(board.heights, cmap="gray", extent=ext)
+        for name in HEURISTICS:
+            p = plan_footsteps(
+                lat, q.start, q.goal, radius=q.radius, heuristic=heur[name], weight=SETTINGS[setting]
+            )
+            feet = p.footholds.reshape(-1, 2)
+            ax.plot(
+                p.body[:, 0],
+                p.body[:, 1],
+                "-",
+                color=colours[name],
+                lw=1,
+                label=f"{name}: cost {p.cost:.1f}, {p.expanded} expanded",
+            )
+            ax.plot(feet[:, 0], feet[:, 1], ".", color=colours[name], ms=3)
+        ax.add_patch(plt.Circle(q.goal, q.radius, fill=False, color="lime"))
+        ax.set_title(f"footstep plans, {setting}")
+        ax.legend(fontsize=7, loc="lower right")
+    for ax in axes.ravel():
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--robots", nargs="+", default=["biped", "quadruped"], choices=["biped", "quadruped"])
+    ap.add_argument("--train", type=int, default=40)
+    ap.add_argument("--val", type=int, default=8)
+    ap.add_argument("--test", type=int, default=90)
+    ap.add_argument(
+        "--chunk", type=int, default=None, help="at most this many new test boards per robot per call"
+    )
+    ap.add_argument("--stages", type=int, default=20, help="MmpBoost stages (one 10-leaf tree each)")
+    ap.add_argument("--cell", type=float, default=0.05, help="lattice cell (m)")
+    ap.add_argument("--headings", type=int, default=16)
+    ap.add_argument("--terrain", choices=sorted(TERRAINS), default="default")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--out", type=Path, default=Path("outputs/footstep_heuristic"))
+    args = ap.parse_args(argv)
+    torch.set_num_threads(1)
+    out = args.out / args.terrain
+    stats = {}
+    for name in args.robots:
+        robot = make_robot(name)
+        rdir = out / name
+        rdir.mkdir(parents=True, exist_ok=True)
+        learned, engineered = train_stage(args, robot, rdir)
+        res = rdir / "results.jsonl"
+        done = {r["board"] for r in load_rows(res)}
+        todo = [i for i in range(args.test) if i not in done][: args.chunk]
+        t0 = time.perf_counter()
+        with res.open("a") as f:
+            for k, i in enumerate(todo):
+                row = evaluate_board(args, robot, i, learned, engineered)
+                f.write(json.dumps(row) + "\n")
+                f.flush()
+                if (k + 1) % 10 == 0:
+                    print(
+                        f"[{name}] {k + 1}/{len(todo)} boards, {time.perf_counter() - t0:.0f} s", flush=True
+                    )
+        rows = [r for r in load_rows(res) if r["board"] < args.test]
+        if not any("plans" in r for r in rows):
+            continue
+        stats[name] = statistics(rows)
+        histograms(rows, rdir / "speedup_histograms.png", name)
+        pictures(args, robot, learned, engineered, rdir / "plans.png")
+    if stats:
+        text = table(stats)
+        (out / "table.md").write_text(text + "\n")
+        (out / "summary.json").write_text(json.dumps(stats, indent=1))
+        print(text)
+        print(
+            f"\nwritten: {out}/table.md, summary.json, */speedup_histograms.png, */plans.png "
+            f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -139,12 +139,15 @@ def _precheck(name: str, argv: list[str]) -> None:
     from hydra.core.global_hydra import GlobalHydra
 
     try:
-        _compose(name, overrides)
+        cfg = _compose(name, overrides)
+        run_dir = Path(str(cfg.hydra.run.dir))
     except Exception as exc:  # Hydra raises several types for bad overrides
         text = _one_line(exc).replace("Could not override", "could not set")
         _fail(f"{text} (see {TOOLS[name]} --help)")
     finally:
         GlobalHydra.instance().clear()
+    if run_dir.exists() and not run_dir.is_dir():
+        _fail(f"hydra.run.dir={run_dir} is an existing file; give a folder")
 
 
 _KEY = re.compile(r"^(\s*)(-\s+)?([A-Za-z_][\w]*)\s*:(.*)$")

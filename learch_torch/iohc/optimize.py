@@ -1,0 +1,199 @@
+"""Algorithm 15 (exponentiated gradient descent on the log-weights of the linear Gibbs / IOHC models) and the
+three-step strategy of 9.3, as a small trainer over :class:`~learch_torch.iohc.data.GridDemos`.
+
+Each iteration recomputes the optimal paths (F*) for the current cost weights, evaluates the chosen objective
+(the NLL of Eq. 9.3 or one of its convex approximations, per demonstrated step, plus ``l2/2 |w|^2``) and its
+gradient g by autograd, and updates ``log w <- log w - alpha_k g`` (``w = exp(log w)`` stays positive, so the
+costs ``F w_c`` stay positive for features >= 0). The history records the true per-step NLL on the training
+steps (whatever the objective) and, with validation demonstrations, on those.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from learch_torch.iohc.data import GridDemos
+from learch_torch.iohc.objectives import OBJECTIVES, nll
+
+MODELS = ("gibbs", "iohc")
+
+
+@dataclass
+class GibbsModel:
+    """Linear Gibbs (``w_v`` unused) or IOHC model weights.
+
+    Attributes:
+        kind: ``gibbs`` (Eq. 9.1, no value features) or ``iohc`` (Eq. 9.2).
+        w_c: (d,) positive cost weights.
+        w_v: (L,) positive value weights (ignored by ``gibbs``).
+        lags: momentum lags of the value features.
+    """
+
+    kind: str
+    w_c: np.ndarray
+    w_v: np.ndarray
+    lags: tuple[int, ...]
+
+    @property
+    def value_weights(self) -> np.ndarray | None:
+        return self.w_v if self.kind == "iohc" else None
+
+    def state_dict(self) -> dict:
+        return {
+            "kind": self.kind,
+            "w_c": self.w_c.tolist(),
+            "w_v": self.w_v.tolist(),
+            "lags": list(self.lags),
+        }
+
+    @classmethod
+    def from_state_dict(cls, s: dict) -> GibbsModel:
+        return cls(s["kind"], np.asarray(s["w_c"], float), np.asarray(s["w_v"], float), tuple(s["lags"]))
+
+
+@dataclass
+class FitResult:
+    """The fitted model and one record per iteration (``objective``, ``train_nll_per_step``,
+    ``val_nll_per_step``, ``seconds``, ``stage``)."""
+
+    model: GibbsModel
+    history: list[dict[str, float]] = field(default_factory=list)
+
+
+def per_step_nll(model: GibbsModel, demos: GridDemos) -> float:
+    """Mean NLL per demonstrated step of ``demos`` under ``model``."""
+    batch = demos.batch(model.w_c, value=model.kind == "iohc")
+    w_v = torch.from_numpy(model.w_v if model.kind == "iohc" else np.zeros(0))
+    return float(nll(batch, w_v, torch.from_numpy(model.w_c))) / max(batch.num_steps, 1)
+
+
+def algorithm15(
+    train: GridDemos,
+    *,
+    model: str = "iohc",
+    objective: str = "nll",
+    iterations: int = 50,
+    step: float = 0.1,
+    schedule: str = "sqrt",
+    l2: float = 0.0,
+    val: GridDemos | None = None,
+    init: GibbsModel | None = None,
+    update: str = "both",
+    stage: int = 0,
+    history: list[dict[str, float]] | None = None,
+    callback: Callable[[int, dict[str, float]], None] | None = None,
+) -> FitResult:
+    """Optimise a linear Gibbs / IOHC model by exponentiated gradient (Algorithm 15).
+
+    Args:
+        train: training demonstrations.
+        model: ``gibbs`` or ``iohc``.
+        objective: ``nll`` (Eq. 9.3), ``perceptron`` (9.6), ``expert_augmentation`` (9.4.2) or ``soft_backup``
+            (Algorithm 16).
+        iterations: K.
+        step: alpha_0.
+        schedule: ``constant`` or ``sqrt`` (alpha_k = alpha_0 / sqrt(k + 1)).
+        l2: lambda of ``lambda/2 |w|^2``.
+        val: validation demonstrations (their per-step NLL is recorded).
+        init: starting weights (default: log w = 0, all weights 1, as Algorithm 15).
+        update: ``both``, ``cost`` (w_v fixed) or ``value`` (w_c fixed): the stages of 9.3.
+        stage: recorded in the history.
+        history: continue this history list.
+        callback: called with (iteration, record) after each iteration.
+    """
+    if model not in MODELS:
+        raise ValueError(f"model must be one of {MODELS}, got {model!r}")
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {sorted(OBJECTIVES)}, got {objective!r}")
+    if schedule not in ("constant", "sqrt"):
+        raise ValueError(f"schedule must be constant or sqrt, got {schedule!r}")
+    L, d = train.dims
+    use_value = model == "iohc"
+    cur = init or GibbsModel(model, np.ones(d), np.ones(L), tuple(train.lags))
+    log_c, log_v = np.log(cur.w_c), np.log(cur.w_v)
+    hist = history if history is not None else []
+    fn = OBJECTIVES[objective]
+    for k in range(iterations):
+        t0 = time.perf_counter()
+        w_c = torch.tensor(np.exp(log_c), requires_grad=True)
+        w_v = torch.tensor(np.exp(log_v) if use_value else np.zeros(0), requires_grad=True)
+        batch = train.batch(w_c.detach().numpy(), value=use_value)
+        n = max(batch.num_steps, 1)
+        obj = fn(batch, w_v, w_c) / n + 0.5 * l2 * ((w_c**2).sum() + (w_v**2).sum())
+        obj.backward()
+        with torch.no_grad():
+            train_nll = float(nll(batch, w_v, w_c)) / n
+        alpha = step / np.sqrt(k + 1) if schedule == "sqrt" else step
+        if update in ("both", "cost"):
+            log_c = log_c - alpha * w_c.grad.numpy()
+        if use_value and update in ("both", "value"):
+            log_v = log_v - alpha * w_v.grad.numpy()
+        rec = {"objective": float(obj.detach()), "train_nll_per_step": train_nll, "stage": float(stage)}
+        cur = GibbsModel(model, np.exp(log_c), np.exp(log_v), tuple(train.lags))
+        rec["seconds"] = time.perf_counter() - t0
+        if val is not None:
+            rec["val_nll_per_step"] = per_step_nll(cur, val)
+        hist.append(rec)
+        if callback is not None:
+            callback(len(hist), rec)
+    return FitResult(cur, hist)
+
+
+def three_step(
+    train: GridDemos,
+    *,
+    iterations: tuple[int, int, int] = (30, 30, 30),
+    step: float = 0.1,
+    schedule: str = "sqrt",
+    l2: float = 0.0,
+    val: GridDemos | None = None,
+    callback: Callable[[int, dict[str, float]], None] | None = None,
+) -> FitResult:
+    """The strategy of 9.3: (1) the Gibbs model (w_v = 0), (2) w_c fixed, the value weights (convex in w_v),
+    (3) both jointly; each stage by Algorithm 15 on the NLL."""
+    first = algorithm15(
+        train,
+        model="gibbs",
+        iterations=iterations[0],
+        step=step,
+        schedule=schedule,
+        l2=l2,
+        val=val,
+        stage=1,
+        callback=callback,
+    )
+    L, _ = train.dims
+    start = GibbsModel("iohc", first.model.w_c, np.ones(L), tuple(train.lags))
+    second = algorithm15(
+        train,
+        model="iohc",
+        iterations=iterations[1],
+        step=step,
+        schedule=schedule,
+        l2=l2,
+        val=val,
+        init=start,
+        update="value",
+        stage=2,
+        history=first.history,
+        callback=callback,
+    )
+    return algorithm15(
+        train,
+        model="iohc",
+        iterations=iterations[2],
+        step=step,
+        schedule=schedule,
+        l2=l2,
+        val=val,
+        init=second.model,
+        update="both",
+        stage=3,
+        history=second.history,
+        callback=callback,
+    )

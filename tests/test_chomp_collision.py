@@ -18,8 +18,8 @@ def test_upsample_keeps_waypoints_and_interpolates_linearly():
 
 def test_clearance_is_exact_and_collisions_between_waypoints_are_caught():
     robot = ArmRobot.from_urdf()
-    q0 = torch.zeros(1, 7, dtype=torch.float64)  # straight up: the hand's last sphere is at z = 1.256 + 0.18
-    top = 0.346 + 0.55 + 0.3 + 0.06 + 0.18 + 0.06  # its top
+    q0 = torch.zeros(1, 7, dtype=torch.float64)  # straight up: the hand capsule ends at z = 1.256 + 0.18
+    top = 0.346 + 0.55 + 0.3 + 0.06 + 0.18 + 0.065  # its top (radius 0.065)
     scene = Scene((Box("ceiling", (0.0, 0.0, top + 0.1 + 0.05), (1.0, 1.0, 0.1)),))
     report = DenseCollisionChecker(scene, robot).check(torch.stack([q0, q0], 1))
     assert float(report.min_clearance[0]) == pytest.approx(0.1, abs=1e-6)

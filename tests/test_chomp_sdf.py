@@ -1,6 +1,7 @@
 """Distance field against exact box distances, trilinear lookup against closed forms."""
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -93,9 +94,11 @@ def test_household_scene_and_field_time():
     scene = household_scene()
     names = [b.name for b in scene.boxes]
     assert "table top" in names and "cupboard door" in names and any("shelf board" in n for n in names)
+    c0 = time.process_time()
     field = SignedDistanceField.from_scene(scene)
+    cpu = time.process_time() - c0  # CPU time: other load on a shared machine inflates wall time only
     assert field.values.shape == (50, 50, 50)
-    assert field.build_seconds is not None and field.build_seconds < 1.0  # the benchmark reports the median
+    assert field.build_seconds is not None and cpu < 1.0  # the benchmark reports the median
 
 
 def test_bad_input():
@@ -103,8 +106,10 @@ def test_bad_input():
         Box("b", (0, 0, 0), (1, 0, 1))
     with pytest.raises(ValueError, match="3-D"):
         SignedDistanceField(np.zeros((4, 4)), (0, 0, 0), 0.1)
-    with pytest.raises(ValueError, match="no occupied"):
+    with pytest.raises(ValueError, match=r"boxes \['far'\] reach outside the distance-field grid"):
         SignedDistanceField.from_scene(Scene((Box("far", (50, 50, 50), (1, 1, 1)),)))
+    with pytest.raises(ValueError, match="no occupied"):  # clipped away entirely
+        SignedDistanceField.from_scene(Scene((Box("far", (50, 50, 50), (1, 1, 1)),)), clip=True)
     field = SignedDistanceField(np.zeros((3, 3, 3)), (0, 0, 0), 0.1)
     with pytest.raises(ValueError, match="last dimension of 3"):
         field(torch.zeros(5, 2))

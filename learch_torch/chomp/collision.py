@@ -1,8 +1,10 @@
 """An independent dense collision check: body spheres against the exact boxes (10.3.2's success test).
 
 It shares nothing with the optimiser but the robot's body model: forward kinematics by pytorch-kinematics
-(not the optimiser's kernel), exact box distances (not the distance field), and the trajectory linearly
-interpolated in configuration space at ``upsample`` times the waypoint resolution.
+(not the optimiser's kernel), exact box distances (not the distance field), capsules tested as capsules (not
+as the optimiser's covering spheres), and the trajectory linearly interpolated in configuration space at
+``upsample`` times the waypoint resolution. A configuration is collision-free when every sphere and capsule
+clears every box by more than ``margin``.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ class CollisionReport:
         collision_free: ``(B,)`` every sphere clear of every box at every checked configuration.
         within_limits: ``(B,)`` every waypoint within the joint limits (with tolerance).
         success: ``(B,)`` both.
-        min_clearance: ``(B,)`` smallest sphere-to-box clearance (m), negative in collision.
+        min_clearance: ``(B,)`` smallest body-to-box clearance (m), negative in collision.
         worst_index: ``(B,)`` index of the dense configuration with the smallest clearance.
     """
 
@@ -56,13 +58,37 @@ class DenseCollisionChecker:
         robot: the arm (its pytorch-kinematics chain and body spheres are used).
         upsample: configurations checked per waypoint interval (4 in the benchmark).
         limit_tolerance: slack on the joint limits (rad).
+        margin: safety margin (m): a trajectory is collision-free only when its clearance exceeds it.
     """
 
-    def __init__(self, scene: Scene, robot: ArmRobot, upsample: int = 4, limit_tolerance: float = 1e-6):
+    def __init__(
+        self,
+        scene: Scene,
+        robot: ArmRobot,
+        upsample: int = 4,
+        limit_tolerance: float = 1e-6,
+        margin: float = 0.0,
+    ):
         if upsample < 1:
             raise ValueError(f"upsample must be >= 1, got {upsample}")
+        if not margin >= 0:
+            raise ValueError(f"margin must be >= 0, got {margin}")
         self.scene, self.robot, self.upsample = scene, robot, int(upsample)
         self.limit_tolerance = float(limit_tolerance)
+        self.margin = float(margin)
+
+    def clearance(self, q: Tensor, chunk: int = 4096) -> Tensor:
+        """Smallest clearance (m) of the body to the boxes at configurations ``(N, m) -> (N,)``."""
+        out = []
+        with torch.no_grad():
+            for i in range(0, q.shape[0], chunk):
+                centers, radii, a, b, r = self.robot.collision_bodies(q[i : i + chunk], backend="pk")
+                c = (self.scene.signed_distance(centers) - radii).amin(dim=-1) if radii.numel() else None
+                if r.numel():
+                    cap = (self.scene.segment_distance(a, b) - r).amin(dim=-1)
+                    c = cap if c is None else torch.minimum(c, cap)
+                out.append(c)
+        return torch.cat(out)
 
     def check(self, trajectory: Tensor, chunk: int = 4096) -> CollisionReport:
         """Check ``(B, T, m)`` trajectories (ends included).
@@ -80,14 +106,7 @@ class DenseCollisionChecker:
         within = ((trajectory >= lo - tol) & (trajectory <= hi + tol)).all(dim=-1).all(dim=-1)
         dense = upsample_trajectory(trajectory, self.upsample)  # (B, T', m)
         B, Td, m = dense.shape
-        flat = dense.reshape(-1, m)
-        radii = self.robot.radii(flat)
-        clear = []
-        with torch.no_grad():
-            for i in range(0, flat.shape[0], chunk):
-                pts = self.robot.body_points(flat[i : i + chunk], backend="pk")  # (c, P, 3)
-                clear.append((self.scene.signed_distance(pts) - radii).amin(dim=-1))
-        per_config = torch.cat(clear).reshape(B, Td)
+        per_config = self.clearance(dense.reshape(-1, m), chunk).reshape(B, Td)
         min_clearance, worst = per_config.min(dim=1)
-        free = min_clearance > 0
+        free = min_clearance > self.margin
         return CollisionReport(free, within, free & within, min_clearance, worst)

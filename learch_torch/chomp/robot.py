@@ -58,7 +58,11 @@ class ArmRobot(nn.Module):
         frame_names: names of the chain's frames, root first (length F).
         joint_names: names of the movable joints (length m).
         lower, upper: joint limits ``(m,)`` buffers.
-        point_radius: ``(P,)`` sphere radii of the body points, base first.
+        point_radius: ``(P,)`` sphere radii of the body points, base first (capsule points carry the radius
+            that makes their spheres cover the capsule).
+        point_is_sphere: ``(P,)`` bool, the point belongs to a ``spheres`` segment (its sphere is body).
+        capsule_start, capsule_end: ``(K, 3)`` capsule ends in their links' coordinates; ``capsule_radius``
+            ``(K,)``; ``capsule_frame`` ``(K,)`` frame indices.
     """
 
     def __init__(
@@ -114,6 +118,21 @@ class ArmRobot(nn.Module):
         self.register_buffer("point_frame", torch.tensor([self.frame_names.index(n) for n in links]))
         self.register_buffer("point_local", torch.tensor(local))  # (P, 3)
         self.register_buffer("point_radius", torch.tensor(radii))  # (P,)
+        self.register_buffer(
+            "point_is_sphere",
+            torch.tensor(np.concatenate([np.full(b.points, b.shape == "spheres") for b in self.body])),
+        )
+        caps = [b for b in self.body if b.shape == "capsule"]
+        self.register_buffer(
+            "capsule_frame", torch.tensor([self.frame_names.index(b.link) for b in caps], dtype=torch.int64)
+        )
+        self.register_buffer(
+            "capsule_start", torch.tensor([b.start for b in caps], dtype=torch.float64).view(-1, 3)
+        )
+        self.register_buffer(
+            "capsule_end", torch.tensor([b.end for b in caps], dtype=torch.float64).view(-1, 3)
+        )
+        self.register_buffer("capsule_radius", torch.tensor([b.radius for b in caps], dtype=torch.float64))
         frame_of = np.array([self.frame_names.index(n) for n in links])
         H = np.zeros((len(self.frame_names), 4, len(links)))  # homogeneous local point under its frame
         H[frame_of, :3, np.arange(len(links))] = local
@@ -267,6 +286,57 @@ class ArmRobot(nn.Module):
         Tp = T[..., self.point_frame.to(q.device), :, :]  # (..., P, 3, 4)
         local = self.point_local.to(dtype=q.dtype, device=q.device)
         return torch.einsum("...pij,pj->...pi", Tp[..., :3], local) + Tp[..., 3]
+
+    def reach(self) -> tuple[np.ndarray, float]:
+        """A ball that holds the whole body in every configuration: ``(center (3,), radius)`` (m).
+
+        The frames up to the first joint do not move; beyond it, by the triangle inequality, no body point is
+        farther from that joint's origin than the sum of the later frames' offsets plus its own distance from
+        its frame and its radius.
+        """
+        first = int(self._joint_frames[0])
+        offsets = self.offsets.numpy()
+        T = np.eye(4)
+        for f in range(first + 1):
+            T = T @ offsets[f]
+        center = T[:3, 3]
+        steps = np.array([np.linalg.norm(o[:3, 3]) if f > first else 0.0 for f, o in enumerate(offsets)])
+        upto = np.cumsum(steps)  # (F,) bound on a frame origin's distance from the first joint's origin
+        pf = self.point_frame.numpy()
+        far = upto[pf] + np.linalg.norm(self.point_local.numpy(), axis=1) + self.point_radius.numpy()
+        for f, s0, s1, r in zip(
+            self.capsule_frame.numpy(),
+            self.capsule_start.numpy(),
+            self.capsule_end.numpy(),
+            self.capsule_radius.numpy(),
+            strict=True,
+        ):
+            far = np.append(far, upto[f] + max(np.linalg.norm(s0), np.linalg.norm(s1)) + r)
+        return center, float(far.max())
+
+    def collision_bodies(
+        self, q: Tensor, backend: str = "pk"
+    ) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor]:
+        """The body as the dense check sees it: the spheres of ``spheres`` segments and the capsules.
+
+        Args:
+            q: joint angles ``(..., m)``.
+            backend: as for :meth:`link_frames` (the check uses ``"pk"``, independent of the optimiser's kernel).
+
+        Returns:
+            ``(centers, radii, a, b, r)``: sphere centres ``(..., S, 3)`` and radii ``(S,)``, capsule ends
+            ``(..., K, 3)`` each and capsule radii ``(K,)``, in the dtype and device of ``q``.
+        """
+        T = self.link_frames(q, backend=backend)[..., :3, :]  # (..., F, 3, 4)
+        kw = {"dtype": q.dtype, "device": q.device}
+        mask = self.point_is_sphere.to(q.device)
+        Tp = T[..., self.point_frame.to(q.device)[mask], :, :]
+        local = self.point_local.to(**kw)[mask]
+        centers = torch.einsum("...pij,pj->...pi", Tp[..., :3], local) + Tp[..., 3]
+        Tc = T[..., self.capsule_frame.to(q.device), :, :]  # (..., K, 3, 4)
+        a = torch.einsum("...kij,kj->...ki", Tc[..., :3], self.capsule_start.to(**kw)) + Tc[..., 3]
+        b = torch.einsum("...kij,kj->...ki", Tc[..., :3], self.capsule_end.to(**kw)) + Tc[..., 3]
+        return centers, self.point_radius.to(**kw)[mask], a, b, self.capsule_radius.to(**kw)
 
     def points_vjp_planar(self, frames: Tensor, points: Tensor, forces: Tensor) -> Tensor:
         """Sum of ``J_p(q)^T f_p`` over the body points: the Jacobian-transpose product of Eq. 10.9.

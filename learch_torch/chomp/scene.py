@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-__all__ = ["Box", "Scene", "household_scene", "scene_from_config"]
+__all__ = ["Box", "Scene", "household_scene", "scene_from_config", "load_scene"]
 
 
 @dataclass(frozen=True)
@@ -113,22 +113,152 @@ class Scene:
             out[i : i + chunk] = (outside + inside).min(dim=1).values
         return out.reshape(points.shape[:-1])
 
+    def segment_distance(self, a: Tensor, b: Tensor, iterations: int = 32, chunk: int = 1 << 15) -> Tensor:
+        """Signed distance from segments to the nearest box (capsule clearance is this minus the radius).
+
+        A box's signed distance is a convex function of position, so along a segment it has one minimum, found
+        by golden-section search. Only (segment, box) pairs that can hold the minimum are searched: a box whose
+        distance at the segment's midpoint, less half the segment's length, exceeds the smallest distance seen
+        at the segment's ends and midpoint is skipped (distances are 1-Lipschitz). The result is a lower bound
+        of the true minimum, below it by at most ``0.618^iterations`` times the segment's length (1e-7 of it at
+        the default): the bracket's width is subtracted, so a check built on it errs on the safe side.
+
+        Args:
+            a, b: ``(..., 3)`` segment ends, world coordinates.
+            iterations: golden-section steps.
+            chunk: segments per block.
+
+        Returns:
+            ``(...)`` distances (m), in the inputs' dtype and device.
+        """
+        if a.shape != b.shape or a.shape[-1:] != (3,):
+            raise ValueError(
+                f"segment ends need matching shapes (..., 3), got {tuple(a.shape)}, {tuple(b.shape)}"
+            )
+        fa, fb = a.reshape(-1, 3), b.reshape(-1, 3)
+        centers, halves, cos, sin = _box_tensors(self.boxes, fa)
+        out = torch.empty(fa.shape[0], dtype=fa.dtype, device=fa.device)
+        ratio = (math.sqrt(5.0) - 1.0) / 2.0
+
+        def sdf(p: Tensor, k: Tensor | None = None) -> Tensor:
+            """Points ``(n, K, 3)`` against every box, or points ``(P, 3)`` each against box ``k[i]``."""
+            c, h, co, si = (
+                (centers, halves, cos, sin) if k is None else (centers[k], halves[k], cos[k], sin[k])
+            )
+            r = p - c
+            local = torch.stack(
+                [co * r[..., 0] + si * r[..., 1], -si * r[..., 0] + co * r[..., 1], r[..., 2]], -1
+            )
+            q = local.abs() - h
+            return torch.linalg.vector_norm(q.clamp(min=0), dim=-1) + q.max(dim=-1).values.clamp(max=0)
+
+        for i in range(0, fa.shape[0], chunk):
+            pa, pb = fa[i : i + chunk], fb[i : i + chunk]
+            d = pb - pa
+            length = torch.linalg.vector_norm(d, dim=-1)  # (n,)
+            at_mid = sdf((pa + 0.5 * d).unsqueeze(1))  # (n, K)
+            seen = torch.minimum(torch.minimum(sdf(pa.unsqueeze(1)), sdf(pb.unsqueeze(1))), at_mid).amin(1)
+            seg, box = torch.nonzero(at_mid - 0.5 * length.unsqueeze(1) <= seen.unsqueeze(1), as_tuple=True)
+            qa, qd = pa[seg], d[seg]  # (P, 3) the pairs that may hold the minimum
+            lo = torch.zeros(seg.shape[0], 1, dtype=fa.dtype, device=fa.device)
+            hi = torch.ones_like(lo)
+            x1, x2 = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
+            f1, f2 = sdf(qa + x1 * qd, box), sdf(qa + x2 * qd, box)
+            for _ in range(iterations):
+                left = (f1 <= f2).unsqueeze(-1)  # the minimum lies in [lo, x2]
+                hi = torch.where(left, x2, hi)
+                lo = torch.where(left, lo, x1)
+                x1n = torch.where(left, hi - ratio * (hi - lo), x2)
+                x2n = torch.where(left, x1, lo + ratio * (hi - lo))
+                fn = sdf(qa + torch.where(left, x1n, x2n) * qd, box)
+                f1, f2 = torch.where(left[:, 0], fn, f2), torch.where(left[:, 0], f1, fn)
+                x1, x2 = x1n, x2n
+            found = torch.minimum(f1, f2) - (hi - lo)[:, 0] * length[seg]  # a lower bound of the minimum
+            best = seen.clone().scatter_reduce(0, seg, found, reduce="amin")
+            out[i : i + chunk] = best
+        return out.reshape(a.shape[:-1])
+
     def to_dict(self) -> list[dict]:
         """Plain form for JSON."""
         return [b.to_dict() for b in self.boxes]
 
 
-def scene_from_config(boxes: Iterable[Mapping]) -> Scene:
-    """Build a scene from mappings with keys ``name``, ``center``, ``size`` and optionally ``yaw``."""
-    out = []
-    for i, b in enumerate(boxes):
-        missing = {"center", "size"} - set(b)
-        if missing:
-            raise ValueError(f"box {i} lacks {sorted(missing)}")
-        out.append(
-            Box(str(b.get("name", f"box{i}")), tuple(b["center"]), tuple(b["size"]), float(b.get("yaw", 0.0)))
-        )
+def _box(i: int, b: Mapping) -> Box:
+    if not isinstance(b, Mapping):
+        raise ValueError(f"box {i} must be a mapping with center and size, got {b!r}")
+    unknown = set(b) - {"name", "center", "size", "yaw", "lower", "upper"}
+    if unknown:
+        raise ValueError(f"box {i} has unknown keys {sorted(unknown)}")
+    name = str(b.get("name", f"box{i}"))
+    try:
+        if "lower" in b or "upper" in b:  # corners instead of centre and size
+            if not {"lower", "upper"} <= set(b) or "center" in b or "size" in b:
+                raise ValueError(f"box {name!r}: give either lower and upper, or center and size")
+            lo, hi = [float(v) for v in b["lower"]], [float(v) for v in b["upper"]]
+            center = tuple((u + v) / 2 for u, v in zip(lo, hi, strict=True))
+            size = tuple(v - u for u, v in zip(lo, hi, strict=True))
+        else:
+            missing = {"center", "size"} - set(b)
+            if missing:
+                raise ValueError(f"box {name!r} lacks {sorted(missing)}")
+            center, size = tuple(float(v) for v in b["center"]), tuple(float(v) for v in b["size"])
+        return Box(name, center, size, float(b.get("yaw", 0.0)))
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"box {i} ({name!r}): {err}") from None
+
+
+def scene_from_config(boxes: Iterable[Mapping] | Mapping, base_dir: str | None = None) -> Scene:
+    """Build a scene from plain data (a Hydra config, or a parsed YAML/JSON file).
+
+    Args:
+        boxes: a list of boxes, or a mapping ``{"boxes": [...], "meshes": [...]}``. A box has ``center`` and
+            ``size`` (full side lengths, m) or ``lower`` and ``upper`` corners, and optionally ``name`` and
+            ``yaw`` (rad). A mesh (see :func:`learch_torch.chomp.mesh.mesh_boxes`) has ``path`` and optionally
+            ``name``, ``scale``, ``position``, ``yaw`` and ``pitch``.
+        base_dir: directory that relative mesh paths are read from.
+
+    Returns:
+        The scene.
+    """
+    meshes: list = []
+    if isinstance(boxes, Mapping):
+        unknown = set(boxes) - {"boxes", "meshes"}
+        if unknown:
+            raise ValueError(f"a scene has keys boxes and meshes, got unknown keys {sorted(unknown)}")
+        meshes = list(boxes.get("meshes") or [])
+        boxes = list(boxes.get("boxes") or [])
+    out = [_box(i, b) for i, b in enumerate(boxes)]
+    if meshes:
+        from learch_torch.chomp.mesh import mesh_boxes
+
+        for j, spec in enumerate(meshes):
+            out.extend(mesh_boxes(spec, index=j, base_dir=base_dir))
     return Scene(tuple(out))
+
+
+def load_scene(path: str) -> Scene:
+    """Read a scene from a YAML or JSON file: a list of boxes, or ``{boxes: [...], meshes: [...]}``.
+
+    See :func:`scene_from_config` for the entries. Relative mesh paths are read from the file's directory.
+    """
+    import json
+    from pathlib import Path
+
+    import yaml
+
+    file = Path(path)
+    if not file.is_file():
+        raise ValueError(f"scene file not found: {file}")
+    text = file.read_text()
+    try:
+        data = json.loads(text) if file.suffix.lower() == ".json" else yaml.safe_load(text)
+    except (json.JSONDecodeError, yaml.YAMLError) as err:
+        raise ValueError(
+            f"scene file {file} is not valid {file.suffix[1:].upper() or 'YAML'}: {err}"
+        ) from None
+    if not isinstance(data, (list, Mapping)):
+        raise ValueError(f"scene file {file} must hold a list of boxes or a mapping with boxes/meshes")
+    return scene_from_config(data, base_dir=str(file.parent))
 
 
 def _slab(name: str, lo: Sequence[float], hi: Sequence[float]) -> Box:

@@ -52,6 +52,53 @@ class VoxelGrid:
         """Voxel edge length h (m)."""
         return self.size / self.resolution
 
+    @property
+    def upper(self) -> tuple[float, float, float]:
+        """Maximum corner (m)."""
+        return tuple(v + self.size for v in self.lower)
+
+    @classmethod
+    def fit(
+        cls,
+        scene: Scene,
+        voxel: float = 0.044,
+        within: tuple[Sequence[float], Sequence[float]] | None = None,
+        pad: float = 0.0,
+    ) -> VoxelGrid:
+        """The smallest cubic grid of voxel edge ``voxel`` (or finer) that holds every box.
+
+        Args:
+            scene: the boxes.
+            voxel: largest voxel edge (m).
+            within: optional ``(lower, upper)`` corners of the region that matters (the robot's reach): boxes
+                are only held as far as they reach into it, so a large floor does not blow the grid up.
+            pad: margin (m) added around the boxes' extent.
+
+        Returns:
+            A grid whose domain contains the boxes (clipped to ``within``) plus ``pad``.
+        """
+        if not voxel > 0:
+            raise ValueError(f"voxel must be positive, got {voxel}")
+        corners = np.asarray([c for b in scene.boxes for c in b.corners()])
+        lo, hi = corners.min(0) - pad, corners.max(0) + pad
+        if within is not None:
+            wlo, whi = np.asarray(within[0], float), np.asarray(within[1], float)
+            lo, hi = np.maximum(lo, wlo), np.minimum(hi, whi)
+            if np.any(hi <= lo):
+                raise ValueError("no box comes within the region the grid must cover")
+        size = float((hi - lo).max())
+        resolution = max(2, int(np.ceil(size / voxel)))
+        center = (lo + hi) / 2
+        return cls(tuple(center - size / 2), size, resolution)
+
+    def contains_box(self, box, tolerance: float = 1e-9) -> bool:
+        """Whether the box lies entirely inside the grid's domain."""
+        c = np.asarray(box.corners())
+        return bool(
+            (c >= np.asarray(self.lower) - tolerance).all()
+            and (c <= np.asarray(self.upper) + tolerance).all()
+        )
+
     def centers(self) -> np.ndarray:
         """Voxel centres ``(R, R, R, 3)`` (float64), index order (x, y, z)."""
         r = self.resolution
@@ -59,14 +106,30 @@ class VoxelGrid:
         return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
 
 
-def occupancy_grid(scene: Scene, grid: VoxelGrid) -> np.ndarray:
+def occupancy_grid(scene: Scene, grid: VoxelGrid, clip: bool = False) -> np.ndarray:
     """Boolean voxel map: a voxel is occupied when its centre lies within h/2 of a box (so no board is missed).
 
     Each box is rasterised over the voxels of its bounding box only.
 
+    Args:
+        scene: the boxes.
+        grid: the voxel grid.
+        clip: keep only the part of each box inside the grid; otherwise a box reaching outside the grid is an
+            error (the field would not know it there).
+
     Returns:
         ``(R, R, R)`` bool array, index order (x, y, z).
+
+    Raises:
+        ValueError: a box reaches outside the grid and ``clip`` is False.
     """
+    if not clip:
+        outside = [b.name for b in scene.boxes if not grid.contains_box(b)]
+        if outside:
+            raise ValueError(
+                f"boxes {outside} reach outside the distance-field grid {grid.lower} + {grid.size} m; "
+                "enlarge the grid, or let the planner fit one to the scene (grid: null)"
+            )
     r, h = grid.resolution, grid.voxel
     lower = np.asarray(grid.lower)
     occ = np.zeros((r, r, r), dtype=bool)
@@ -151,11 +214,19 @@ class SignedDistanceField(nn.Module):
         self._cache: dict = {}
 
     @classmethod
-    def from_scene(cls, scene: Scene, grid: VoxelGrid | None = None) -> SignedDistanceField:
-        """Voxelise a scene and compute its field (10.2.4); the time taken goes to ``build_seconds``."""
+    def from_scene(
+        cls, scene: Scene, grid: VoxelGrid | None = None, clip: bool = False
+    ) -> SignedDistanceField:
+        """Voxelise a scene and compute its field (10.2.4); the time taken goes to ``build_seconds``.
+
+        Args:
+            scene: the boxes (and meshes, see :class:`learch_torch.chomp.scene.Scene`).
+            grid: the voxel grid (default :class:`VoxelGrid`'s).
+            clip: see :func:`occupancy_grid` (default: a box outside the grid is an error).
+        """
         grid = VoxelGrid() if grid is None else grid
         t0 = time.perf_counter()
-        occ = occupancy_grid(scene, grid)
+        occ = occupancy_grid(scene, grid, clip=clip)
         values = signed_distance_grid(occ, grid.voxel)
         field = cls(values, grid.lower, grid.voxel)
         field.build_seconds = time.perf_counter() - t0
@@ -183,7 +254,7 @@ class SignedDistanceField(nn.Module):
             }
         return self._cache[key]
 
-    def sample(self, points: Tensor) -> tuple[Tensor, Tensor]:
+    def sample(self, points: Tensor, need_grad: bool = True) -> tuple[Tensor, Tensor | None]:
         """Distance and gradient at points given coordinates first.
 
         Points outside the grid take the value at the nearest grid point plus their distance to it, with the
@@ -191,6 +262,7 @@ class SignedDistanceField(nn.Module):
 
         Args:
             points: ``(3, ...)`` world coordinates.
+            need_grad: also compute the gradient (False: ``grad`` is None, for collision tests).
 
         Returns:
             ``(d, grad)`` of shapes ``(...)`` and ``(3, ...)``.
@@ -215,14 +287,18 @@ class SignedDistanceField(nn.Module):
         vxy = torch.addcmul(vx[:2], fy, dy)  # (2, N) along x and y
         gz = vxy[1] - vxy[0]
         d = torch.addcmul(vxy[0], fz, gz)
+        excess = (u - uc) * self.voxel
+        e2 = (excess * excess).sum(0)
+        outside = e2 > 0
+        if not need_grad:  # distances only (collision tests)
+            if bool(outside.any()):
+                d = d + torch.sqrt(e2)
+            return d.reshape(shape), None
         gy = torch.addcmul(dy[0], fz, dy[1] - dy[0])
         dxy = torch.addcmul(dx[:2], fy, dx[2:] - dx[:2])
         gx = torch.addcmul(dxy[0], fz, dxy[1] - dxy[0])
         grad = torch.stack([gx, gy, gz]) * (1.0 / self.voxel)
         # outside the grid: add the distance to the grid and point away from it
-        excess = (u - uc) * self.voxel
-        e2 = (excess * excess).sum(0)
-        outside = e2 > 0
         if bool(outside.any()):
             far = torch.where(
                 outside, torch.sqrt(torch.where(outside, e2, torch.ones_like(e2))), torch.zeros_like(e2)

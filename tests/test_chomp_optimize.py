@@ -67,18 +67,24 @@ def test_covariant_update_uses_the_inverse_metric(world):
     assert float(d_cov @ d_eu / (d_cov.norm() * d_eu.norm())) < 0.99
 
 
-@pytest.mark.parametrize("method", ["covariant", "hmc", "euclidean"])
-def test_batch_equals_one_by_one(world, method):
+@pytest.mark.parametrize(
+    "method, budget", [("covariant", None), ("hmc", None), ("euclidean", None), ("covariant", 40), ("hmc", 40)]
+)
+def test_batch_equals_one_by_one(world, method, budget):
     obj = _objective(world)
     start, goal = torch.tensor(START, dtype=torch.float64), torch.tensor(GOAL, dtype=torch.float64)
     seeds = torch.tensor([11, 22, 33, 44])
-    cfg = ChompConfig(method=method, iterations=12, step=0.05, restart_every=5, temperature=0.5)
+    # with a budget past `iterations`, solved problems leave the batch while the others restart
+    cfg = ChompConfig(
+        method=method, iterations=12, max_iterations=budget, step=0.05, restart_every=5, temperature=0.5
+    )
     chomp = Chomp(obj, cfg)
     batch = chomp.plan(start, goal, seeds=seeds)
     for i in range(4):
         one = chomp.plan(start[i : i + 1], goal[i : i + 1], seeds=seeds[i : i + 1])
         assert torch.allclose(one.trajectory[0], batch.trajectory[i], atol=1e-9)
-        assert torch.allclose(one.history["objective"][:, 0], batch.history["objective"][:, i], atol=1e-9)
+        steps = one.history["objective"].shape[0]
+        assert torch.allclose(one.history["objective"][:, 0], batch.history["objective"][:steps, i], atol=1e-9)
         assert int(one.first_free[0]) == int(batch.first_free[i]) and int(one.restarts[0]) == int(
             batch.restarts[i]
         )

@@ -12,7 +12,7 @@ import math
 import torch
 from torch import Tensor
 
-__all__ = ["counter_normal"]
+__all__ = ["counter_normal", "counter_uniform"]
 
 _MASK = 0xFFFFFFFF
 
@@ -59,3 +59,27 @@ def counter_normal(seeds: Tensor, draw: int | Tensor, shape: tuple[int, ...], dt
     u2 = (h2.double() + 0.5) / 4294967296.0
     z = torch.sqrt(-2.0 * torch.log(u1)) * torch.cos(2.0 * math.pi * u2)
     return z.to(dtype).reshape(seeds.shape[0], *shape)
+
+
+def counter_uniform(seeds: Tensor, draw: int | Tensor, shape: tuple[int, ...], dtype: torch.dtype) -> Tensor:
+    """Uniform noise in (0, 1), ``(B, *shape)``, from the same per-problem counter hash as :func:`counter_normal`.
+
+    Args:
+        seeds: ``(B,)`` integer seeds.
+        draw: draw index, an int or a ``(B,)`` integer tensor.
+        shape: shape of each problem's sample.
+        dtype: floating dtype of the result (device follows ``seeds``).
+
+    Returns:
+        ``(B, *shape)`` tensor with values in (0, 1).
+    """
+    if seeds.ndim != 1 or seeds.is_floating_point():
+        raise ValueError(
+            f"seeds must be a 1-D integer tensor, got {seeds.dtype} of shape {tuple(seeds.shape)}"
+        )
+    dev = seeds.device
+    draw = torch.as_tensor(draw, dtype=torch.int64, device=dev).expand(seeds.shape[0])
+    key = _hash32(_hash32(seeds.to(torch.int64) + 0x5BD1E995) + _hash32(draw * 2))
+    idx = torch.arange(math.prod(shape), dtype=torch.int64, device=dev)
+    h = _hash32(key.view(-1, 1) ^ _hash32(idx))
+    return ((h.double() + 0.5) / 4294967296.0).to(dtype).reshape(seeds.shape[0], *shape)

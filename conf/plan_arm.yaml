@@ -1,15 +1,18 @@
 # scripts/plan_arm.py: plan one arm motion with CHOMP and write its trajectory, pictures and curves.
 #   python scripts/plan_arm.py start=table_near goal=shelf_high
-#   python scripts/plan_arm.py start=[0,0,0,0,0,0,0] goal=cupboard_low task.planner.config.method=hmc
+#   python scripts/plan_arm.py start=[0,0,0,0,0,0,0] goal=cupboard_low arm.planner.config.method=hmc
+#   python scripts/plan_arm.py start=table_near goal=shelf_high scene=my_scene.yaml
 defaults:
-  - task: arm
+  - arm: wam                    # conf/arm/wam.yaml: the planner (robot, scene, field, CHOMP, RRT, checks)
   - _self_
 
-start: table_near               # a name from task.planner.configurations, or a list of joint angles
+start: table_near               # a name from arm.planner.configurations, or a list of joint angles
 goal: shelf_high
-seed: 0                         # HMC noise seed
+init: null                      # line, rrt or auto (null: arm.planner.init)
+scene: null                     # a YAML/JSON scene file (boxes, meshes) instead of arm.planner.scene
+seed: 0                         # seed of the HMC noise, restart perturbations and RRT
 frames: 9                       # arm poses drawn along the trajectory
-threads: 0                      # torch CPU threads (0: torch's default)
+threads: null                   # torch CPU threads while planning (null: arm.planner.threads)
 out_dir: ${hydra:runtime.output_dir}
 
 hydra:

@@ -1,4 +1,4 @@
-"""The task=arm configs compose, their end configurations are valid, and the planning script runs."""
+"""The arm planner configs (conf/arm/wam.yaml via plan_arm.yaml) compose, their end configurations are valid, and the planning script runs."""
 
 import json
 import sys
@@ -9,7 +9,19 @@ import torch
 from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 
+from learch_torch.chomp import torch_threads
+from tests.helpers import run_script
+
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def _plan_arm():
+    sys.path.insert(0, str(ROOT / "scripts"))
+    try:
+        import plan_arm
+    finally:
+        sys.path.pop(0)
+    return plan_arm
 
 
 def _compose(overrides):
@@ -18,8 +30,8 @@ def _compose(overrides):
 
 
 def test_benchmark_end_configurations_are_collision_free_and_within_limits():
-    cfg = _compose(["task.planner.config.iterations=1"])
-    planner = instantiate(cfg.task.planner)
+    cfg = _compose(["arm.planner.config.iterations=1"])
+    planner = instantiate(cfg.arm.planner)
     assert len(planner.configurations) == 15
     ends = torch.stack([planner.configuration(n) for n in planner.configurations])
     report = planner.checker.check(ends.unsqueeze(1).repeat(1, 2, 1).double())
@@ -32,18 +44,14 @@ def test_benchmark_end_configurations_are_collision_free_and_within_limits():
 
 @pytest.mark.slow
 def test_plan_script_writes_trajectory_pictures_and_curves(tmp_path):
-    sys.path.insert(0, str(ROOT / "scripts"))
-    try:
-        import plan_arm
-    finally:
-        sys.path.pop(0)
+    plan_arm = _plan_arm()
     cfg = _compose(
         [
             "start=table_near",
             "goal=[0.0,0.3,0.0,1.0,0.0,0.0,0.0]",
-            "task.planner.config.iterations=5",
-            "task.planner.config.method=hmc",
-            "task.planner.prior.waypoints=12",
+            "arm.planner.config.iterations=5",
+            "arm.planner.config.method=hmc",
+            "arm.planner.prior.waypoints=12",
             f"out_dir={tmp_path}",
         ]
     )
@@ -55,3 +63,48 @@ def test_plan_script_writes_trajectory_pictures_and_curves(tmp_path):
     for name in ("poses.png", "joints.png"):
         assert (tmp_path / name).stat().st_size > 1000
     assert list((tmp_path / "tb").glob("events.out.tfevents.*"))
+
+
+def test_the_arm_settings_are_not_a_learning_task():
+    assert not (ROOT / "conf" / "task" / "arm.yaml").exists()
+    cfg = _compose([])
+    assert "task" not in cfg and cfg.arm.planner.init == "auto" and cfg.arm.planner.threads == 1
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("start=kitchen_sink", "unknown configuration 'kitchen_sink'"),
+        ("start=[0,0,0]", "needs 7 values, got 3"),
+        ("goal=[3,0,0,0,0,0,0]", r"joint 0 \(wam/j1\) = 3.0000 is outside its limits"),
+        ("start=[nan,0,0,0,0,0,0]", "not finite"),
+        ("threads=-1", "threads must be a non-negative integer"),
+        ("init=sideways", "init must be one of"),
+        ("scene=/no/such/scene.yaml", "scene file not found"),
+    ],
+)
+def test_bad_plan_inputs_raise_one_clear_error(override, message, tmp_path):
+    cfg = _compose([override, f"out_dir={tmp_path}", "arm.planner.config.iterations=1"])
+    with pytest.raises(ValueError, match=message):
+        _plan_arm().plan(cfg)
+
+
+@pytest.mark.slow
+def test_plan_script_bad_input_is_one_line_and_exit_status_2():
+    proc = run_script(
+        "plan_arm.py", "start=[0,0,0,0,0,0,nan]", "hydra.run.dir=/tmp/learch_plan_arm_bad", check=False
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        "error: start has a value that is not finite: [0, 0, 0, 0, 0, 0, nan]"
+    ]
+
+
+def test_thread_setting_is_scoped():
+    before = torch.get_num_threads()
+    with torch_threads(1):
+        assert torch.get_num_threads() == 1
+    assert torch.get_num_threads() == before
+    with pytest.raises(ValueError, match="non-negative integer"):
+        with torch_threads(-1):
+            pass

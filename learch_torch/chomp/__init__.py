@@ -1,10 +1,11 @@
 """CHOMP for a 7-DOF arm (thesis chapter 10): robot model on pytorch-kinematics, a scene of boxes, its signed
-distance field, the covariant and Hamiltonian optimisers, the Euclidean baseline and a dense collision check.
+distance field, the covariant and Hamiltonian optimisers with restarts and chains, the Euclidean baseline, an RRT-Connect
+initialiser and a dense collision check.
 
 This package knows nothing of the learners (``learch_torch.core``), tasks or planners.
 """
 
-from learch_torch.chomp.body import WAM_BODY, BodySegment, sample_segments, segments_from_config
+from learch_torch.chomp.body import SHAPES, WAM_BODY, BodySegment, sample_segments, segments_from_config
 from learch_torch.chomp.collision import CollisionReport, DenseCollisionChecker, upsample_trajectory
 from learch_torch.chomp.hmc import drift, kick, leapfrog
 from learch_torch.chomp.limits import smooth_project
@@ -18,16 +19,18 @@ from learch_torch.chomp.optimize import (
     covariant_step,
     straight_line,
 )
-from learch_torch.chomp.planner import ArmPlanner, resolve_device
+from learch_torch.chomp.planner import INITS, ArmPlanner, resolve_device, torch_threads
 from learch_torch.chomp.potential import smooth_potential
 from learch_torch.chomp.prior import Metric, SmoothnessPrior, difference_matrices, metric_matrix
 from learch_torch.chomp.render import View, joint_traces, pose_picture
-from learch_torch.chomp.rng import counter_normal
+from learch_torch.chomp.rng import counter_normal, counter_uniform
 from learch_torch.chomp.robot import ArmRobot, default_urdf_path
-from learch_torch.chomp.scene import Box, Scene, household_scene, scene_from_config
+from learch_torch.chomp.rrt import RRTConfig, RRTResult, resample_path, rrt_connect, shortcut
+from learch_torch.chomp.scene import Box, Scene, household_scene, load_scene, scene_from_config
 from learch_torch.chomp.sdf import SignedDistanceField, VoxelGrid, occupancy_grid, signed_distance_grid
 
 __all__ = [
+    "SHAPES",
     "WAM_BODY",
     "BodySegment",
     "sample_segments",
@@ -51,13 +54,21 @@ __all__ = [
     "covariant_step",
     "straight_line",
     "ArmPlanner",
+    "INITS",
     "resolve_device",
+    "torch_threads",
     "smooth_potential",
     "Metric",
     "SmoothnessPrior",
     "difference_matrices",
     "metric_matrix",
     "counter_normal",
+    "counter_uniform",
+    "RRTConfig",
+    "RRTResult",
+    "resample_path",
+    "rrt_connect",
+    "shortcut",
     "ArmRobot",
     "default_urdf_path",
     "View",
@@ -67,6 +78,7 @@ __all__ = [
     "Scene",
     "household_scene",
     "scene_from_config",
+    "load_scene",
     "SignedDistanceField",
     "VoxelGrid",
     "occupancy_grid",

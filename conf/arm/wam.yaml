@@ -1,19 +1,24 @@
-# The arm task (thesis chapter 10): a 7-DOF Barrett WAM among household furniture, planned by CHOMP.
-# Everything is built by one object, learch_torch.chomp.ArmPlanner, from the entries below.
-name: arm
+# Arm planner settings (thesis chapter 10): a 7-DOF Barrett WAM among household furniture, planned by CHOMP.
+# Everything is built by one object, learch_torch.chomp.ArmPlanner, from the entries below. Used by
+# conf/plan_arm.yaml (defaults: arm: wam) and scripts/bench_chomp.py. Not a learning task: there is no task=arm.
+name: wam
 planner:
   _target_: learch_torch.chomp.ArmPlanner
   dtype: float32                # float32 or float64
   device: auto                  # auto (CUDA where present), cpu, cuda, ...
   upsample: 4                   # dense check: configurations per waypoint interval
+  margin: 0.0                   # dense check: success needs a clearance above this (m)
+  init: auto                    # line, rrt (RRT-Connect + shortcuts) or auto (line; RRT for the restarts)
+  threads: 1                    # torch CPU threads while planning (0: torch's default); 1 is robust, see docs/arm.md
+  voxel: 0.044                  # voxel edge of a fitted grid (grid: null)
   robot:
     _target_: learch_torch.chomp.ArmRobot.from_urdf
     path: null                  # null: the shipped data/urdf/wam.urdf
     end_link: wam/hand
-    body: null                  # null: learch_torch.chomp.WAM_BODY (list of {link, start, end, radius, points})
-  scene:
+    body: null                  # null: learch_torch.chomp.WAM_BODY (list of {link, start, end, radius, points, shape})
+  scene:                        # or {_target_: learch_torch.chomp.load_scene, path: my_scene.yaml}
     _target_: learch_torch.chomp.household_scene
-  grid:                         # voxel grid of the signed distance field (50^3 as in the thesis)
+  grid:                         # voxel grid of the signed distance field (50^3 as in the thesis); null: fitted
     _target_: learch_torch.chomp.VoxelGrid
     lower: [-0.7, -1.1, -0.8]
     size: 2.2
@@ -31,7 +36,9 @@ planner:
   config:
     _target_: learch_torch.chomp.ChompConfig
     method: covariant           # covariant, hmc or euclidean
-    iterations: 400
+    iterations: 400             # every problem gets these
+    max_iterations: 2000        # total budget: restarts go on past iterations until every problem is solved
+    chains: 1                   # chains per problem in the batch; the best collision-free one is returned
     step: 0.01                  # 1/lambda
     solver: cholesky            # cholesky, banded or dense
     projection_iterations: 10
@@ -39,9 +46,18 @@ planner:
     temperature: 1.0
     anneal: 0.98
     resample_every: 5
-    restart_every: 200
+    restart_every: 200          # a chain still colliding after this many iterations restarts (0: never)
+    perturbation: 0.5           # temperature of the smooth noise a restarted descent chain starts from
     free_margin: 0.01
     keep_best: true
+  rrt:
+    _target_: learch_torch.chomp.RRTConfig
+    max_iterations: 2000
+    step: 0.5                   # rad
+    resolution: 0.04            # rad between tested configurations along an edge
+    connect_steps: 8
+    shortcut_rounds: 60
+    samples: 121
   configurations:               # the 15 end configurations of the benchmark (rad), collision-free, within limits
     home: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     table_near: [0.24, 0.857, -0.39, 2.343, -1.367, -0.293, 0.306]

@@ -61,3 +61,24 @@ class ArgminTask:
     def predict(self, model, query, base_dir=None):
         x = torch.as_tensor(np.asarray(query["features"], dtype=np.float32))
         return Prediction({"choice": int(model.costs(x).argmin())})
+
+
+class StatefulArgminTask(ArgminTask):
+    """The argmin task with state fitted at training time (the mean feature of the training split), which
+    prediction needs: saved in checkpoints as ``task_state``."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.fitted: list[float] | None = None
+
+    def examples(self, split: str) -> ExampleSet:
+        out = super().examples(split)
+        if split == "train":
+            self.fitted = out.blocks[0].mean(0).tolist()
+        return out
+
+    def state_dict(self) -> dict:
+        return {"fitted": self.fitted}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.fitted = state["fitted"]

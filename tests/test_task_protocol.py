@@ -89,3 +89,19 @@ def test_every_regressor_survives_iterations_without_impulses(tmp_path, regresso
     )
     model = load_checkpoint(tmp_path / "checkpoints" / "last.pt")["model"]
     assert len(model["terms"]) == 2 and all(t["alpha"] == 0.0 for t in model["terms"])
+
+
+def test_what_a_task_fits_on_its_training_data_travels_in_the_checkpoint(tmp_path):
+    from argmin_task import StatefulArgminTask
+
+    from learch_torch.apps.common import load_trained
+    from learch_torch.core import ExponentiatedLearch, MLPEnsembleRegressor, Trainer
+
+    task = StatefulArgminTask()
+    learner = ExponentiatedLearch(regressor=MLPEnsembleRegressor(members=2, hidden=3, steps=5))
+    config = {"task": {"_target_": "argmin_task.StatefulArgminTask"}}
+    Trainer(iterations=1, checkpoint_dir=str(tmp_path), progress=False).fit(
+        learner, task.examples("train"), task.examples("val"), hooks=task, config=config
+    )
+    restored = load_trained(str(tmp_path / "last.pt")).task
+    assert restored.fitted is not None and restored.fitted == task.fitted  # never rebuilt: it was restored

@@ -139,6 +139,8 @@ def load_trained(
             f"checkpoint {path} holds an incompatible model ({type(exc).__name__}: {exc})"
         ) from None
     task = build_task(task_cfg, f"the checkpoint's task ({path})")
+    if "task_state" in ck and hasattr(task, "load_state_dict"):
+        task.load_state_dict(ck["task_state"])  # what the task fitted on its training data (e.g. a PCA)
     return TrainedModel(model, task, objective, cfg, ck)
 
 

@@ -74,6 +74,9 @@ def distill(cfg: DictConfig) -> dict[str, Any]:
             "config": config,
             "model": student.state_dict(),
             "objective": trained.objective.state_dict(),
+            **(
+                {"task_state": trained.checkpoint["task_state"]} if "task_state" in trained.checkpoint else {}
+            ),
             "iteration": int(trained.checkpoint["iteration"]),
             "history": trained.checkpoint.get("history", []),
             "best": trained.checkpoint.get("best", {}),

@@ -78,6 +78,10 @@ class DataFormat(Protocol):
 class Task(TaskHooks, Protocol):
     """A learning task, as the applications see it.
 
+    A task that fits something on its training data that prediction needs (e.g. a feature projection) also
+    offers ``state_dict() -> dict`` and ``load_state_dict(dict)``: the trainer saves that state in every
+    checkpoint (``"task_state"``) and the applications restore it, so a checkpoint alone predicts.
+
     Attributes:
         name: short name (the Hydra option ``task=NAME``).
         data_format: its user data format.

@@ -224,6 +224,7 @@ class _Run:
         if self.ckdir is None:
             return
         learner_state = state_of(self.learner)
+        task_state = state_of(self.hooks) if self.hooks is not None else None
         save_checkpoint(
             self.ckdir / name,
             {
@@ -236,6 +237,7 @@ class _Run:
                 "best": self.best,
                 "bad": self.bad,
                 **({"learner": learner_state} if learner_state is not None else {}),
+                **({"task_state": task_state} if task_state is not None else {}),
             },
         )
 

@@ -9,6 +9,8 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # pragma: no cover - static protocol check only
     from learch_torch.core.task import Task
+    from learch_torch.tasks.footstep.task import FootstepTask
+    from learch_torch.tasks.grasp.task import GraspTask
     from learch_torch.tasks.navigation import NavigationTask
 
-    TASKS: tuple[type[Task], ...] = (NavigationTask,)
+    TASKS: tuple[type[Task], ...] = (NavigationTask, FootstepTask, GraspTask)

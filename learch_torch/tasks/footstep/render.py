@@ -135,7 +135,7 @@ def sequence_picture(
     candidates: np.ndarray | None = None,
     costs: Sequence[np.ndarray] | None = None,
     expert: np.ndarray | None = None,
-    scale: int = 3,
+    scale: int = 4,
 ) -> np.ndarray:
     """Fig. 6.4: the predicted steps (green, numbered stance outlines) over the terrain | with each step's cost
     region; the expert's footholds from the same start in purple. Returns (h, 2w, 3) uint8.

@@ -361,7 +361,8 @@ def main(argv: list[str] | None = None) -> int:
             continue
         stats[name] = statistics(rows)
         histograms(rows, rdir / "speedup_histograms.png", name)
-        pictures(args, robot, learned, engineered, rdir / "plans.png")
+        first = min(r["board"] for r in rows if "plans" in r)  # boards with an unreachable goal have no plans
+        pictures(args, robot, learned, engineered, rdir / "plans.png", first)
     if stats:
         text = table(stats)
         (out / "table.md").write_text(text + "\n")

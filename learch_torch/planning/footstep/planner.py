@@ -219,7 +219,7 @@ def plan_footsteps(
     n = lattice.num_states
     if not region.any():
         raise GoalUnreachableError(
-            f"the goal region (radius {radius} m around {tuple(np.round(_pose(goal, 'goal', 2), 3))}) holds no "
+            f"the goal region (radius {radius} m around ({_pose(goal, 'goal', 2)[0]:.3f}, {_pose(goal, 'goal', 2)[1]:.3f})) holds no "
             "feasible stance"
         )
     h = None
@@ -236,7 +236,7 @@ def plan_footsteps(
     except NoPathError:
         raise GoalUnreachableError(
             f"no footstep sequence reaches the goal region (radius {radius} m around "
-            f"{tuple(np.round(_pose(goal, 'goal', 2), 3))}) from the start: infeasible terrain separates them"
+            f"({_pose(goal, 'goal', 2)[0]:.3f}, {_pose(goal, 'goal', 2)[1]:.3f})) from the start: infeasible terrain separates them"
         ) from None
     seconds = time.perf_counter() - t0
     states = res.path[:-1]  # drop the virtual goal node

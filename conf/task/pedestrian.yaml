@@ -1,0 +1,29 @@
+# Pedestrian prediction (learch_torch/tasks/pedestrian, thesis 9.5.3; docs/pedestrian.md). Train the MaxEnt model
+# with learch-train task=pedestrian learner.objective_kind=nll (learner=exp_learch: the nonlinear MLP-ensemble
+# version; learner=loglinear: linear MaxEnt); the linear Gibbs / IOHC models with scripts/train_iohc.py.
+# data.root: a folder with train/ val/ [test/] of NAME.png (0 obstacle, 255 free) + NAME.json {"cell_size",
+# "tracks": [{"goal": [r, c], "cells": [[r, c], ...]}]}; null: data.source.
+_target_: learch_torch.tasks.pedestrian.PedestrianTask
+model: maxent           # maxent (learch-train) | gibbs | iohc (scripts/train_iohc.py)
+data:
+  root: null
+  source: example       # example: data/pedestrian_example (shipped) | generated: simulate (needs jupedsim)
+  generated:
+    num_train: 20
+    num_val: 20
+    num_test: 20
+    seed: 0
+    width: 12.0
+    height: 9.0
+    cell_size: 0.15
+    waypoints: [0, 1]
+temperature: 0.25       # MaxEnt T: costs start at 1, soft values need cost / T > ~1.78 (8-connected)
+sigmas: [1.0, 2.0, 4.0, 8.0]
+lags: [1, 2, 4, 8]
+horizon: 20
+cut_every: 10
+samples: 100
+coverage_mass: 0.9
+futures: 10
+seed: ${seed}
+device: ${device}

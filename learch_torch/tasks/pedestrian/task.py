@@ -1,0 +1,389 @@
+"""The pedestrian prediction task (thesis 9.5.3): office floor plans, tracks of people, where they go next.
+
+``task.model=maxent`` trains through ``learch-train`` (any learner with ``learner.objective_kind=nll``): each
+track is an example whose planner is the MaxEnt soft planner toward the track's goal over the free cells
+(:class:`~learch_torch.planning.soft_elements.SoftGridPlanner`), so the objective is T x the track's NLL and
+``learner=exp_learch`` fits its functional gradient with the MLP ensemble (the nonlinear model), ``loglinear``
+the linear MaxEnt model. ``task.model=gibbs|iohc`` are the linear Gibbs (Eq. 9.1) and IOHC (Eq. 9.2) models,
+their own optimiser (Algorithm 15, :mod:`learch_torch.iohc`), trained by ``scripts/train_iohc.py``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from learch_torch.core.cost_function import CostFunction
+from learch_torch.core.example import Example, ExampleSet
+from learch_torch.core.task import Prediction
+from learch_torch.iohc.data import GridDemos
+from learch_torch.iohc.grid import DEFAULT_LAGS, NEIGHBOURS
+from learch_torch.iohc.rollout import GridPolicy, occupancy, sample_futures, summarize, track_metrics
+from learch_torch.planning import ElementPlan, visitation_from_path
+from learch_torch.planning.soft import soft_cost_to_go
+from learch_torch.planning.soft_elements import SoftGridPlanner, SoftPlanDivergedError
+from learch_torch.tasks.pedestrian.features import DEFAULT_SIGMAS, feature_names, state_features
+from learch_torch.tasks.pedestrian.floorplan import generate_floorplan
+from learch_torch.tasks.pedestrian.folder import (
+    SPLITS,
+    PedestrianFolder,
+    PedestrianRecord,
+    read_occupancy,
+    read_split,
+)
+from learch_torch.tasks.pedestrian.render import costmap_picture, occupancy_picture
+from learch_torch.tasks.pedestrian.simulate import CrowdConfig, simulate_tracks
+from learch_torch.tasks.pedestrian.tracks import check_track
+
+MODELS = ("maxent", "gibbs", "iohc")
+SOURCES = ("example", "generated")
+EXAMPLE_ROOT = Path(__file__).resolve().parents[3] / "data" / "pedestrian_example"
+
+
+@dataclass(frozen=True)
+class GeneratedData:
+    """Simulated default data: one generated office per ``seed``, tracks split in order of entry.
+
+    Args:
+        num_train, num_val, num_test: tracks per split (thesis: 20 and 20).
+        seed: floor plan and crowd seed.
+        width, height: the office in metres.
+        cell_size: metres per cell (thesis: 0.15).
+        waypoints: (min, max) intermediate waypoints per person.
+    """
+
+    num_train: int = 20
+    num_val: int = 20
+    num_test: int = 20
+    seed: int = 0
+    width: float = 12.0
+    height: float = 9.0
+    cell_size: float = 0.15
+    waypoints: tuple[int, int] = (0, 1)
+
+    def count(self, split: str) -> int:
+        return {"train": self.num_train, "val": self.num_val, "test": self.num_test}[split]
+
+
+def generate_records(cfg: GeneratedData) -> dict[str, list[PedestrianRecord]]:
+    """Simulate one office with jupedsim and split its tracks into train / val / test (needs the extra)."""
+    rng = np.random.default_rng([cfg.seed, 12])
+    plan = generate_floorplan(rng, cfg.width, cfg.height, cfg.cell_size)
+    need = cfg.num_train + cfg.num_val + cfg.num_test
+    crowd = CrowdConfig(people=int(need * 1.3) + 5, waypoints=tuple(cfg.waypoints))
+    tracks = simulate_tracks(plan, crowd, rng)
+    while len(tracks) < need:  # top up (people who did not arrive in time are dropped)
+        tracks += simulate_tracks(
+            plan, CrowdConfig(people=need - len(tracks) + 5, waypoints=crowd.waypoints), rng
+        )
+    out, k = {}, 0
+    for split in SPLITS:
+        n = cfg.count(split)
+        out[split] = [PedestrianRecord(f"office_{cfg.seed:03d}", plan.free, cfg.cell_size, tracks[k : k + n])]
+        k += n
+    return out
+
+
+def _cell(value: Any, name: str) -> np.ndarray:
+    v = value.tolist() if isinstance(value, np.ndarray) else value
+    if (
+        not isinstance(v, (list, tuple))
+        or len(v) != 2
+        or not all(isinstance(x, int) and not isinstance(x, bool) for x in v)
+    ):
+        raise ValueError(f"{name} must be [row, col] with two integers, got {v!r}")
+    return np.array(v, dtype=np.int64)
+
+
+class PedestrianTask:
+    """Pedestrian prediction on office floor plans.
+
+    Queries: ``{"map": PNG, "observed": [[r, c], ...], "goal": [r, c], "horizon": H}``; answers the next-step
+    distribution from the last observed cell, the H-step occupancy probabilities and sampled futures, with the
+    pictures ``occupancy`` (heatmap over the floor plan) and ``costmap``.
+
+    Args:
+        model: ``maxent`` (through learch-train), ``gibbs`` or ``iohc`` (scripts/train_iohc.py).
+        data: ``root`` (a folder in the pedestrian format; null: ``source``), ``source`` (``example``: the
+            shipped ``data/pedestrian_example``; ``generated``: simulate with jupedsim) and ``generated``
+            (:class:`GeneratedData` fields).
+        temperature: T of the MaxEnt model. The exp link's costs start at 1; 8-connected soft values exist only
+            for cost / T above about 1.78, so T = 0.25 leaves a factor 2.2 of room for costs to fall.
+        sigmas: Gaussian smoothing scales (cells) of the obstacle-map features.
+        lags: momentum lags of the IOHC value features.
+        horizon: moves ahead of the occupancy metric and of predictions by default.
+        cut_every: the occupancy metric predicts from every ``cut_every``-th step of each track.
+        samples: sampled futures per occupancy estimate.
+        coverage_mass: probability mass of the predicted region the coverage metric checks.
+        futures: sampled futures returned by predict.
+        seed: seed of the metric's and predict's sampling.
+        device: torch device of the features.
+    """
+
+    name = "pedestrian"
+    headline_metrics = ("nll_per_step", "next_step_accuracy")
+    query_keys = ("map", "observed", "goal", "horizon")
+    data_format = PedestrianFolder()
+
+    def __init__(
+        self,
+        model: str = "maxent",
+        data: dict[str, Any] | None = None,
+        temperature: float = 0.25,
+        sigmas: Sequence[float] = DEFAULT_SIGMAS,
+        lags: Sequence[int] = DEFAULT_LAGS,
+        horizon: int = 20,
+        cut_every: int = 10,
+        samples: int = 100,
+        coverage_mass: float = 0.9,
+        futures: int = 10,
+        seed: int = 0,
+        device: str = "cpu",
+    ) -> None:
+        if model not in MODELS:
+            raise ValueError(f"task.model must be one of {MODELS}, got {model!r}")
+        data = dict(data or {})
+        unknown = set(data) - {"root", "source", "generated"}
+        if unknown:
+            raise ValueError(
+                f"task.data has unknown keys {sorted(unknown)}; expected root, source and generated"
+            )
+        self.root = data.get("root")
+        self.source = data.get("source") or "example"
+        if self.source not in SOURCES:
+            raise ValueError(f"task.data.source must be one of {SOURCES}, got {self.source!r}")
+        gen = dict(data.get("generated") or {})
+        known = {f.name for f in fields(GeneratedData)}
+        if set(gen) - known:
+            raise ValueError(
+                f"task.data.generated has unknown keys {sorted(set(gen) - known)}; known: {sorted(known)}"
+            )
+        if "waypoints" in gen:
+            gen["waypoints"] = tuple(gen["waypoints"])
+        self.generated = GeneratedData(**gen)
+        if not (np.isfinite(temperature) and temperature > 0):
+            raise ValueError(f"task.temperature must be > 0, got {temperature!r}")
+        self.model = model
+        self.temperature = float(temperature)
+        self.sigmas = tuple(float(s) for s in sigmas)
+        self.lags = tuple(int(k) for k in lags)
+        self.horizon, self.cut_every, self.samples = int(horizon), int(cut_every), int(samples)
+        self.coverage_mass, self.futures, self.seed = float(coverage_mass), int(futures), int(seed)
+        self.device = device
+        self._records: dict[str, list[PedestrianRecord]] = {}
+
+    # ------------------------------------------------------------------ data
+    @property
+    def feature_names(self) -> list[str]:
+        return feature_names(self.sigmas)
+
+    def records(self, split: str) -> list[PedestrianRecord]:
+        """Records of a split: from ``data.root``, the shipped example, or simulated (cached)."""
+        if split not in SPLITS:
+            raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+        if split not in self._records:
+            if self.root:
+                self._records[split] = read_split(self.root, split)
+            elif self.source == "example":
+                if not EXAMPLE_ROOT.is_dir():
+                    raise FileNotFoundError(
+                        f"the shipped pedestrian example {EXAMPLE_ROOT} is not here (not a source checkout); "
+                        "give task.data.root=DIR or task.data.source=generated"
+                    )
+                self._records[split] = read_split(EXAMPLE_ROOT, split)
+            else:
+                self._records.update(generate_records(self.generated))
+        return self._records[split]
+
+    def describe(self, split: str) -> str:
+        recs = self.records(split)
+        n = sum(len(r.tracks) for r in recs)
+        steps = sum(t.steps for r in recs for t in r.tracks)
+        return f"{split}: {n} tracks ({steps} steps) on {len(recs)} floor plan(s)"
+
+    def grid_features(self, free: np.ndarray) -> np.ndarray:
+        """(H, W, d) float64 state features of a floor plan."""
+        return state_features(free, self.sigmas)
+
+    def grid_demos(self, split: str) -> GridDemos:
+        """The split's tracks for the linear Gibbs / IOHC models of :mod:`learch_torch.iohc`."""
+        recs = self.records(split)
+        feats = [self.grid_features(r.free) for r in recs]
+        tracks = [(m, t.cells) for m, r in enumerate(recs) for t in r.tracks]
+        return GridDemos(feats, [r.free for r in recs], tracks, self.lags)
+
+    def examples(self, split: str) -> ExampleSet:
+        """One MaxEnt example per track; the tracks of one floor plan share its (free cells, d) block."""
+        if self.model != "maxent":
+            raise ValueError(
+                f"task.model={self.model} is a linear Gibbs / IOHC model with its own optimiser (Algorithm 15): "
+                "train it with `python scripts/train_iohc.py task.model="
+                + self.model
+                + "`; learch-train trains "
+                "task.model=maxent"
+            )
+        out = []
+        for rec in self.records(split):
+            free = rec.free
+            H, W = free.shape
+            grid = self.grid_features(free)
+            feats = torch.from_numpy(grid.reshape(H * W, -1)[free.ravel()].astype(np.float32)).to(self.device)
+            element = np.full(H * W, -1, dtype=np.int64)
+            element[np.flatnonzero(free.ravel())] = np.arange(int(free.sum()))
+            for j, tr in enumerate(rec.tracks):
+                vis = visitation_from_path(tr.cells, W)
+                demo = type(vis)(element[vis.indices], vis.weights)
+                planner = SoftGridPlanner(
+                    (H, W), tuple(tr.cells[0]), tuple(tr.goal), self.temperature, free=free
+                )
+                out.append(
+                    Example(
+                        feats,
+                        demo,
+                        np.zeros(feats.shape[0]),
+                        planner,
+                        f"{rec.name}/{j}",
+                        {"cells": tr.cells, "goal": tr.goal, "free": free},
+                    )
+                )
+        return ExampleSet.of(out)
+
+    # ------------------------------------------------------------------ models as policies
+    def maxent_policy(self, grid_costs: np.ndarray, goal: Sequence[int]) -> GridPolicy:
+        """The Gibbs policy of the MaxEnt model: energy (q + V_soft(next)) / T."""
+        field = soft_cost_to_go(grid_costs, tuple(int(g) for g in goal), temperature=self.temperature)
+        if field.diverged:
+            raise SoftPlanDivergedError(
+                f"the learned costs are too small for task.temperature={self.temperature}: no finite soft value"
+            )
+        return GridPolicy(
+            grid_costs, field.value, tuple(int(g) for g in goal), self.temperature, None, self.lags
+        )
+
+    def policy_metrics(
+        self, policies: Sequence[GridPolicy], tracks: Sequence[np.ndarray]
+    ) -> dict[str, float]:
+        """``nll_per_step``, ``next_step_accuracy`` and ``coverage`` of policies on their tracks."""
+        rng = np.random.default_rng(self.seed)
+        per = [
+            track_metrics(
+                p,
+                c,
+                horizon=self.horizon,
+                cut_every=self.cut_every,
+                samples=self.samples,
+                mass=self.coverage_mass,
+                rng=rng,
+            )
+            for p, c in zip(policies, tracks, strict=True)
+        ]
+        return summarize(per)
+
+    # ------------------------------------------------------------------ hooks for the trainer
+    def metrics(
+        self, examples: ExampleSet, costs: Sequence[np.ndarray], plans: Sequence[ElementPlan]
+    ) -> dict[str, float]:
+        """Per-step NLL and next-step accuracy of the MaxEnt policy on the tracks, and the coverage of the true
+        next ``horizon`` cells by the ``coverage_mass`` region of the predicted occupancy."""
+        policies = [
+            self.maxent_policy(ex.planner.grid_costs(c), ex.info["goal"])  # type: ignore[attr-defined]
+            for ex, c in zip(examples, costs, strict=True)
+        ]
+        return self.policy_metrics(policies, [ex.info["cells"] for ex in examples])
+
+    def render(
+        self, example: Example, costs: np.ndarray, aug_plan: ElementPlan | None, plan: ElementPlan | None
+    ) -> np.ndarray:
+        """Learned cost map with the track (cyan), the most likely path (green) and the goal."""
+        grid = example.planner.grid_costs(costs)  # type: ignore[attr-defined]
+        return costmap_picture(
+            example.info["free"],
+            grid,
+            [example.info["cells"]],
+            None if plan is None else plan.path,
+            example.info["goal"],
+        )
+
+    # ------------------------------------------------------------------ inference
+    def predict(
+        self, model: CostFunction, query: Mapping[str, Any], base_dir: Path | None = None
+    ) -> Prediction:
+        """Answer ``{"map", "observed", "goal", "horizon"}``: next-step distribution, occupancy, futures."""
+        missing = [k for k in ("map", "observed", "goal") if query.get(k) is None]
+        if missing:
+            raise ValueError(
+                f"the query lacks {missing}: give map=MAP.png observed=[[r,c],...] goal=[r,c] [horizon=H], "
+                "or queries=Q.json"
+            )
+        unknown = sorted(set(query) - set(self.query_keys))
+        if unknown:
+            raise ValueError(f"unknown query keys {unknown}; a pedestrian query has {list(self.query_keys)}")
+        name = query["map"]
+        if not isinstance(name, (str, Path)):
+            raise ValueError(f"map must be the file name of an occupancy PNG, got {name!r}")
+        path = Path(name)
+        if base_dir is not None and not path.is_absolute() and (Path(base_dir) / path).exists():
+            path = Path(base_dir) / path
+        free = read_occupancy(path)
+        goal = _cell(query["goal"], "goal")
+        obs = query["observed"]
+        if not isinstance(obs, (list, tuple)) or not obs:
+            raise ValueError("observed must be a non-empty list of [row, col] cells")
+        observed = np.stack([_cell(c, f"observed[{i}]") for i, c in enumerate(obs)])
+        # the observed cells must lie on the map, on free cells and be 8-connected; the goal must be free
+        if len(observed) > 1:
+            check_track(observed, observed[-1], free, "observed")
+        for what, cell in (("observed cell", observed[-1]), ("goal", goal)):
+            if not (0 <= cell[0] < free.shape[0] and 0 <= cell[1] < free.shape[1]) or not free[tuple(cell)]:
+                raise ValueError(
+                    f"{what} {cell.tolist()} is outside the {free.shape[0]}x{free.shape[1]} map or in an obstacle"
+                )
+        horizon = query.get("horizon", self.horizon)
+        if horizon is None:
+            horizon = self.horizon
+        if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
+            raise ValueError(f"horizon must be a positive integer, got {horizon!r}")
+        H, W = free.shape
+        feats = self.grid_features(free).reshape(H * W, -1)[free.ravel()].astype(np.float32)
+        c = model.costs(torch.from_numpy(feats).to(model.device)).cpu().numpy()
+        grid = np.full(H * W, np.inf)
+        grid[free.ravel()] = c
+        grid = grid.reshape(H, W)
+        policy = self.maxent_policy(grid, goal)
+        return self.answer(policy, free, observed, horizon, str(name))
+
+    def answer(
+        self, policy: GridPolicy, free: np.ndarray, observed: np.ndarray, horizon: int, name: str = ""
+    ) -> Prediction:
+        """The prediction record and pictures of any grid policy (MaxEnt, Gibbs, IOHC) from ``observed``."""
+        from learch_torch.iohc.rollout import history_of
+
+        rng = np.random.default_rng(self.seed)
+        logp = policy.log_probs(history_of(observed, max(policy.lags))[None])[0]
+        p = np.exp(logp)
+        cur = observed[-1]
+        next_step = [
+            {"cell": (cur + NEIGHBOURS[a]).tolist(), "probability": float(p[a])}
+            for a in np.argsort(-p)
+            if p[a] > 0
+        ]
+        many = sample_futures(policy, observed, horizon, max(self.samples, 10 * self.futures), rng)
+        occ = occupancy(many, free.shape)
+        shown = [f for f in many[: self.futures]]
+        answer = {
+            "map": name,
+            "next_step": next_step,
+            "horizon": int(horizon),
+            "occupancy": np.round(occ, 4).tolist(),
+            "futures": [f.tolist() for f in shown],
+        }
+        pictures = {
+            "occupancy": occupancy_picture(free, occ, observed, policy.goal, None, shown),
+            "costmap": costmap_picture(free, policy.costs, [observed], None, policy.goal),
+        }
+        return Prediction(answer, pictures)

@@ -1,0 +1,196 @@
+"""The pedestrian task: floor plans, discretised tracks, the folder format and its errors, jupedsim (optional
+extra), the MaxEnt examples against soft_plan, metrics against hand-computed policies, and predict."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import cv2
+import numpy as np
+import pytest
+
+from learch_torch.core.cost_function import CostFunction, Standardizer
+from learch_torch.iohc.grid import action_index
+from learch_torch.planning import plan_many, soft_cost_to_go, soft_plan
+from learch_torch.tasks.pedestrian import PedestrianTask
+from learch_torch.tasks.pedestrian.floorplan import generate_floorplan, largest_component
+from learch_torch.tasks.pedestrian.folder import PedestrianRecord, read_split, write_split
+from learch_torch.tasks.pedestrian.tracks import Track, check_track, discretize
+
+
+def tiny_map():
+    free = np.ones((12, 14), bool)
+    free[0, :] = free[-1, :] = free[:, 0] = free[:, -1] = False
+    free[3:9, 6] = False
+    return free
+
+
+def straight(r0, c0, r1, c1):
+    n = max(abs(r1 - r0), abs(c1 - c0))
+    return np.stack([np.round(np.linspace(r0, r1, n + 1)), np.round(np.linspace(c0, c1, n + 1))], 1).astype(
+        int
+    )
+
+
+def poly(*points):
+    """An 8-connected track through the given corners."""
+    segs = [straight(*a, *b) for a, b in zip(points[:-1], points[1:], strict=True)]
+    return np.concatenate([segs[0]] + [s[1:] for s in segs[1:]])
+
+
+def tiny_root(tmp_path, n_train=3, n_val=2):
+    free = tiny_map()  # the wall occupies rows 3-8 of column 6
+    paths = [
+        poly((2, 2), (2, 11), (10, 11)),
+        poly((10, 2), (9, 3), (9, 7), (2, 12)),
+        poly((5, 3), (9, 4), (9, 7), (10, 10)),
+        poly((2, 12), (2, 6), (4, 4), (9, 4)),
+    ]
+    recs = lambda ps: [PedestrianRecord("office", free, 0.15, [Track(p, p[-1]) for p in ps])]  # noqa: E731
+    write_split(tmp_path, "train", recs(paths[:n_train]))
+    write_split(tmp_path, "val", recs(paths[-n_val:]))
+    write_split(tmp_path, "test", recs(paths[-n_val:]))
+    return tmp_path
+
+
+def test_generated_floor_plans_are_connected_offices():
+    for seed in range(3):
+        plan = generate_floorplan(np.random.default_rng(seed))
+        assert plan.shape == (60, 80)
+        assert 0.6 < plan.free.mean() < 0.95
+        assert (largest_component(plan.free) == plan.free).all()
+        assert not plan.free[0].any() and not plan.free[:, 0].any()  # outer walls
+
+
+def test_discretised_positions_are_8_connected_free_tracks():
+    free = tiny_map()
+    t = np.linspace(0, 1, 200)
+    # metres: along row 2, brushing into the wall cell (3, 6) (y >= 0.45) as it passes, then down to row 10
+    xy = np.concatenate([np.stack([0.3 + 1.5 * t, 0.44 + 0.02 * np.sin(20 * t)], 1), [[1.8, 1.55]]])
+    track = discretize(xy, free, 0.15)
+    assert track is not None
+    assert track.cells[0].tolist() == [2, 2] and track.goal.tolist() == [10, 12]
+    check_track(track.cells, track.goal, free, "t")
+    assert free[track.cells[:, 0], track.cells[:, 1]].all()
+
+
+@pytest.mark.parametrize(
+    "cells,goal,match",
+    [
+        ([[2, 2], [2, 3], [2, 14]], [2, 14], r"track 0: goal \[2, 14\] is outside the 12x14 map"),
+        ([[2, 2], [2, 3], [-1, 3]], [2, 3], r"track 0: cell 2 \[-1, 3\] leaves the 12x14 map"),
+        ([[4, 5], [4, 6], [4, 7]], [4, 7], r"track 0: cell 1 \[4, 6\] enters an obstacle"),
+        ([[2, 2], [2, 4], [2, 5]], [2, 5], r"cells 0 \[2, 2\] and 1 \[2, 4\] are not 8-connected"),
+        ([[2, 2], [2, 3]], [5, 6], r"track 0: goal \[5, 6\] is in an obstacle"),
+        ([[2, 2], [2, 3]], [2, 4], r"ends at \[2, 3\], not at its goal \[2, 4\]"),
+    ],
+)
+def test_bad_tracks_in_the_folder_format_get_clear_errors(tmp_path, cells, goal, match):
+    tiny_root(tmp_path)
+    (tmp_path / "train" / "office.json").write_text(
+        json.dumps({"cell_size": 0.15, "tracks": [{"goal": goal, "cells": cells}]})
+    )
+    with pytest.raises(ValueError, match=match):
+        read_split(tmp_path, "train")
+
+
+def test_folder_round_trip_and_missing_files(tmp_path):
+    root = tiny_root(tmp_path)
+    recs = read_split(root, "train")
+    assert len(recs) == 1 and len(recs[0].tracks) == 3 and recs[0].cell_size == 0.15
+    np.testing.assert_array_equal(recs[0].free, tiny_map())
+    (root / "val" / "office.json").unlink()
+    with pytest.raises(FileNotFoundError, match=r"office.json is missing"):
+        read_split(root, "val")
+    cv2.imwrite(str(root / "test" / "office.png"), np.zeros((4, 4), np.uint16))
+    with pytest.raises(ValueError, match=r"office.png has uint16 pixels; give an 8-bit occupancy PNG"):
+        read_split(root, "test")
+
+
+def test_simulating_without_jupedsim_names_the_extra(monkeypatch):
+    from learch_torch.tasks.pedestrian.simulate import CrowdConfig, simulate_tracks
+
+    monkeypatch.setitem(sys.modules, "jupedsim", None)
+    plan = generate_floorplan(np.random.default_rng(0))
+    with pytest.raises(ImportError, match=r"needs jupedsim.*learch-torch\[pedestrian\]"):
+        simulate_tracks(plan, CrowdConfig(people=2), np.random.default_rng(0))
+
+
+def test_jupedsim_walks_people_to_their_destinations():
+    pytest.importorskip("jupedsim")
+    from learch_torch.tasks.pedestrian.simulate import CrowdConfig, simulate_tracks
+
+    plan = generate_floorplan(np.random.default_rng(3))
+    tracks = simulate_tracks(
+        plan, CrowdConfig(people=4, waypoints=(0, 0), max_seconds=120), np.random.default_rng(1)
+    )
+    assert len(tracks) >= 2
+    for t in tracks:
+        check_track(t.cells, t.goal, plan.free, "simulated")
+
+
+def test_maxent_examples_are_the_tracks_nll_under_the_soft_planner(tmp_path):
+    task = PedestrianTask(data={"root": str(tiny_root(tmp_path))}, temperature=0.3, samples=20, cut_every=3)
+    ex = task.examples("train")
+    assert len(ex) == 3 and len(ex.blocks) == 1  # tracks of one map share its block
+    rng = np.random.default_rng(0)
+    free = tiny_map()
+    costs = [rng.uniform(1.0, 2.0, int(free.sum()))] * 3
+    plans = plan_many([e.planner for e in ex], costs)
+    for e, c, p in zip(ex, costs, plans, strict=True):
+        grid = np.full(free.shape, np.inf)
+        grid[free] = c
+        cells = e.info["cells"]
+        ref = soft_plan(grid, tuple(cells[0]), tuple(cells[-1]), temperature=0.3)
+        assert p.value == pytest.approx(ref.soft_cost, rel=1e-12)
+        # T x NLL of the track = demo cost - soft value = T x sum of -log pi over its steps
+        policy = task.maxent_policy(grid, cells[-1])
+        from learch_torch.iohc.grid import track_histories
+
+        lp = policy.log_probs(track_histories(cells, 8))
+        step_nll = -lp[np.arange(len(cells) - 1), action_index(np.diff(cells, axis=0))].sum()
+        assert e.demo.dot(c) - p.value == pytest.approx(0.3 * step_nll, rel=1e-8)
+    m = task.metrics(ex, costs, plans)
+    assert set(m) == {"nll_per_step", "next_step_accuracy", "coverage"} and 0 <= m["coverage"] <= 1
+
+
+def test_gibbs_models_are_refused_by_the_trainer_with_the_script_to_use(tmp_path):
+    task = PedestrianTask(model="iohc", data={"root": str(tiny_root(tmp_path))})
+    with pytest.raises(ValueError, match=r"task.model=iohc .* scripts/train_iohc.py"):
+        task.examples("train")
+    with pytest.raises(ValueError, match="task.model must be one of"):
+        PedestrianTask(model="cnn")
+
+
+def test_predict_answers_next_step_occupancy_and_futures(tmp_path):
+    root = tiny_root(tmp_path)
+    task = PedestrianTask(data={"root": str(root)}, samples=50, futures=3)
+    model = CostFunction(Standardizer(len(task.feature_names)))  # all costs 1
+    q = {
+        "map": str(root / "train" / "office.png"),
+        "observed": [[2, 2], [3, 3]],
+        "goal": [10, 11],
+        "horizon": 5,
+    }
+    pred = task.predict(model, q)
+    probs = [s["probability"] for s in pred.answer["next_step"]]
+    assert sum(probs) == pytest.approx(1.0)
+    # oracle: the Gibbs policy of the soft cost-to-go at uniform costs 1 (T = 0.25), from cell (3, 3)
+    free = tiny_map()
+    grid = np.where(free, 1.0, np.inf)
+    V = soft_cost_to_go(grid, (10, 11), temperature=0.25).value
+    best = min(
+        ((3 + dr, 3 + dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if (dr or dc) and free[3 + dr, 3 + dc]),
+        key=lambda n: np.hypot(n[0] - 3, n[1] - 3) + V[n],
+    )
+    assert pred.answer["next_step"][0]["cell"] == list(best)
+    assert np.asarray(pred.answer["occupancy"]).shape == (12, 14) and len(pred.answer["futures"]) == 3
+    assert all(len(f) == 6 for f in pred.answer["futures"])
+    assert pred.pictures["occupancy"].dtype == np.uint8
+    with pytest.raises(ValueError, match=r"observed: cells 0 \[2, 2\] and 1 \[5, 5\] are not 8-connected"):
+        task.predict(model, {**q, "observed": [[2, 2], [5, 5]]})
+    with pytest.raises(ValueError, match=r"goal \[4, 6\] is outside the 12x14 map or in an obstacle"):
+        task.predict(model, {**q, "goal": [4, 6]})
+    with pytest.raises(ValueError, match="unknown query keys"):
+        task.predict(model, {**q, "start": [1, 1]})

@@ -23,7 +23,7 @@ fit_radii: [0.02, 0.05]            # the two local quadratic fits (m)
 radius_scale: 0.03
 loss: squared             # squared: 0.5 |v - v_i|^2 / sigma^2 (thesis) | bounded: 1 - exp(-...) in [0, 1]
 loss_sigma: 0.02
-loss_scale: 1.0
+loss_scale: 0.3         # chosen on validation seed 100 for exponentiated LEARCH with the squared loss (docs/footstep.md)
 within: 0.02
 rollout_steps: 20
 cell_size: 0.01

@@ -86,5 +86,5 @@ def test_train_resume_evaluate_predict(tiny, tmp_path):
     assert np.linalg.norm(np.array(pred["foothold"]) - np.array(step["chosen"])) < 0.25  # inside the square
     assert (out / "decision.png").is_file() and (out / "sequence.png").is_file()
 
-    bad = run_script("predict.py", *args[:-1], "foot=9", f"out_dir={out}", check=False)
+    bad = run_script("predict.py", *args[:-2], "foot=9", f"out_dir={out}_bad", check=False)
     assert bad.returncode == 2 and "foot must be an index 0-3" in bad.stderr and "Traceback" not in bad.stderr

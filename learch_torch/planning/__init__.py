@@ -12,6 +12,20 @@ from learch_torch.planning.elements import (
     visitation_from_path,
 )
 from learch_torch.planning.errors import NoPathError
+from learch_torch.planning.footstep import (
+    BEST_FIRST_WEIGHT,
+    Biped,
+    FootstepLattice,
+    FootstepPlan,
+    GoalUnreachableError,
+    InfeasibleStartError,
+    Quadruped,
+    StepCosts,
+    build_lattice,
+    euclidean_heuristic,
+    grid_heuristic,
+    plan_footsteps,
+)
 from learch_torch.planning.graph import GraphPlanResult, graph_astar, graph_dijkstra
 from learch_torch.planning.grid import PlanProblem, PlanResult, astar, astar_batch, cost_to_go, path_weights
 from learch_torch.planning.soft import (
@@ -33,6 +47,18 @@ from learch_torch.planning.soft import (
 )
 
 __all__ = [
+    "BEST_FIRST_WEIGHT",
+    "Biped",
+    "FootstepLattice",
+    "FootstepPlan",
+    "GoalUnreachableError",
+    "InfeasibleStartError",
+    "Quadruped",
+    "StepCosts",
+    "build_lattice",
+    "euclidean_heuristic",
+    "grid_heuristic",
+    "plan_footsteps",
     "ArgminPlanner",
     "BatchElementPlanner",
     "ElementPlan",

@@ -48,6 +48,8 @@ def test_the_prior_survives_replacing_steps_the_score_cache_and_a_state_round_tr
     lin = model.terms[-1].fn(model.standardizer(feats)).double()
     torch.testing.assert_close(cache.score(0), lin + prior)
     torch.testing.assert_close(model.score(feats), cache.score(0), rtol=0, atol=0)
+    bare = ScoreCache(model, [feats], prior=False)  # what a learner training without its prior sees
+    torch.testing.assert_close(bare.score(0), lin, rtol=0, atol=1e-12)
     again = CostFunction.from_state_dict(model.state_dict())
     torch.testing.assert_close(again.score(feats), model.score(feats), rtol=0, atol=0)
     assert function_state(again.prior.fn)["kind"] == "NoveltyDistance"
@@ -113,6 +115,10 @@ def test_only_the_novelty_prior_keeps_held_out_plans_off_terrain_no_demonstratio
     grass_road = [plain.costs(torch.tensor([[v, 1.0]])).item() for v in (1.0, 0.0)]
     assert grass_road[0] > grass_road[1]  # the learned ordering on familiar terrain is right in both
     assert cautious.prior is not None and plain.prior is None
+    # by default the prior is not seen in training: the learned recursion is the plain run's, term for term
+    torch.testing.assert_close(cautious.score_terms(test[0].features), plain.score(test[0].features))
+    trained_in = LogLinearLearch(step_size=StepSize("constant", 0.5), novelty=2.0, novelty_in_training=True)
+    assert _swamp_cells(trainer.fit(trained_in, train).model, test) == 0
 
 
 def test_the_trainer_runs_torch_on_its_thread_budget_and_restores_it():

@@ -201,15 +201,17 @@ class ScoreCache:
     Args:
         model: the cost function whose scores are cached.
         blocks: (M_b, d) feature blocks.
+        prior: include the model's prior in the scores (False: the recursion alone, for learners that train
+            without it and apply it on held-out data only).
     """
 
-    def __init__(self, model: CostFunction, blocks: Sequence[torch.Tensor]) -> None:
+    def __init__(self, model: CostFunction, blocks: Sequence[torch.Tensor], prior: bool = True) -> None:
         self.model = model
         self._blocks = list(blocks)
         # the recursion s_t per block (replays existing terms on resume) and the prior, kept apart so that a
         # replacing step (decay 0) keeps the prior; scores are their sum, exactly as CostFunction.score adds them
         self._rec = [model.score_terms(b) for b in self._blocks]
-        self._priors = [model.prior_score(b) for b in self._blocks]
+        self._priors = [model.prior_score(b) if prior else None for b in self._blocks]
         self._scores = [r if p is None else r + p for r, p in zip(self._rec, self._priors, strict=True)]
         # block -> id(component) -> (component, its (M,) float64 values); the module is kept to rule out id reuse
         self._components: list[dict[int, tuple[nn.Module, torch.Tensor]]] = [{} for _ in self._blocks]

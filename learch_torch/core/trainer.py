@@ -199,7 +199,10 @@ class _Run:
             setup = getattr(learner, "setup", None)
             if callable(setup):  # fixed parts of the model fitted to the data (the novelty prior)
                 setup(self.model, train, self.generator)
-        self.train_cache = ScoreCache(self.model, train.blocks)
+        # a learner may train without its prior and apply it to validation and held-out maps only
+        self.train_cache = ScoreCache(
+            self.model, train.blocks, prior=bool(getattr(learner, "train_with_prior", True))
+        )
         self.val_cache = ScoreCache(self.model, val.blocks)
 
     def _resume(self, ck: dict[str, Any]) -> None:

@@ -8,8 +8,13 @@ novelty of a feature vector is its distance to the demonstrated elements' featur
 (:class:`~learch_torch.core.regressors.NoveltyDistance`: k-means centres of the standardised demonstrated rows,
 0 within the 90% quantile of their own distances, rising linearly beyond), and ``novelty * novelty(x)`` is added
 to every score as a fixed prior (:meth:`CostFunction.set_prior`): under the exp link a cost multiplier of up to
-``exp(novelty * cap)``, under the additive link a cost offset. The learner's steps then correct it wherever a
-loss-augmented plan shows the prior wrong, as any other part of the score.
+``exp(novelty * cap)``, under the additive link a cost offset.
+
+By default (``novelty_in_training=false``) the training plans do not see the prior: the learner fits the
+demonstrations exactly as without it, and the prior acts where the model is validated, checkpointed and used
+(validation, ``best.pt``, ``learch-predict``), as a novelty detector does on a deployed robot. With
+``novelty_in_training=true`` the training plans see it too and the steps correct it wherever a loss-augmented plan
+shows it wrong; on the selection seeds that undid much of the caution (docs/learners.md).
 """
 
 from __future__ import annotations
@@ -32,12 +37,19 @@ class NoveltySettings:
         novelty_clusters: k-means centres of the demonstrated features.
         novelty_quantile: distances up to this quantile of the demonstrated rows' own count as familiar.
         novelty_cap: largest novelty (so the largest score offset is ``novelty * novelty_cap``).
+        novelty_in_training: whether the training plans see the prior (default: only validation and use do).
     """
 
     novelty: float = 0.0
     novelty_clusters: int = 32
     novelty_quantile: float = 0.9
     novelty_cap: float = 4.0
+    novelty_in_training: bool = False
+
+    @property
+    def train_with_prior(self) -> bool:
+        """Whether the trainer's training scores include the prior."""
+        return bool(self.novelty_in_training)
 
     def _check_novelty(self) -> None:
         if not (isinstance(self.novelty, (int, float)) and self.novelty >= 0):
@@ -64,9 +76,11 @@ class NoveltySettings:
                 for ex in train
             ]
         )
+        own = torch.Generator(device=generator.device)
+        own.set_state(generator.get_state())  # a copy: training draws the same numbers as without the prior
         fn = fit_novelty(
             rows,
-            generator,
+            own,
             clusters=self.novelty_clusters,
             quantile=self.novelty_quantile,
             cap=self.novelty_cap,

@@ -6,11 +6,19 @@ evaluated. For contrast it also times re-evaluating the whole ensemble history a
 without the cache would pay per iteration).
 
     python scripts/bench_learch.py [--maps 16] [--size 256] [--iterations 30]
+    python scripts/bench_learch.py --load [--load-iterations 8]
+
+``--load`` measures the thread policy (issue 15): the median time per iteration with ``trainer.torch_threads``
+1 (the default) and 2 (torch's own default on a 2-core machine, the old behaviour), each on the machine as it is
+and with one competing CPU-bound process (a busy loop in a subprocess) for the whole run.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
+import sys
 import time
 
 import torch
@@ -27,6 +35,9 @@ def main() -> None:
     p.add_argument("--size", type=int, default=256)
     p.add_argument("--paths", type=int, default=3)
     p.add_argument("--iterations", type=int, default=30)
+    p.add_argument("--load", action="store_true", help="time iterations idle and with a competing process")
+    p.add_argument("--load-iterations", type=int, default=8)
+    p.add_argument("--torch-threads", type=int, nargs="+", default=[1, 2])
     a = p.parse_args()
     t0 = time.perf_counter()
     task = NavigationTask(
@@ -45,11 +56,15 @@ def main() -> None:
     print(
         f"{a.maps} maps of {a.size}^2, {len(train)} demonstrations, "
         f"{train[0].features.shape[1]} features; data in {time.perf_counter() - t0:.1f} s; "
-        f"torch threads {torch.get_num_threads()}"
+        f"torch threads outside training {torch.get_num_threads()}"
     )
+    if a.load:
+        load_table(train, a.load_iterations, a.torch_threads)
+        return
     rows: dict[int, dict[str, float]] = {}
     learner = ExponentiatedLearch(regressor=MLPEnsembleRegressor(), step_size=StepSize("sqrt", 1.0))
     trainer = Trainer(iterations=a.iterations, checkpoint_dir="", progress=False, train_metrics=False)
+    print(f"trainer.torch_threads={trainer.torch_threads}, planner threads {trainer.thread_budget}")
     result = trainer.fit(learner, train, on_iteration=lambda t, row: rows.__setitem__(t, row))
     print(f"\n{'iteration':>9} {'cost eval':>10} {'planning':>9} {'fitting':>8} {'total':>7}  (seconds)")
     for t in (2, a.iterations):
@@ -71,6 +86,48 @@ def main() -> None:
         f"without the cache, re-evaluating all {len(result.model.terms)} terms would cost "
         f"{time.perf_counter() - t1:.2f} s per iteration at iteration {a.iterations}"
     )
+
+
+def iteration_seconds(train, iterations: int, torch_threads: int) -> list[float]:
+    """Per-iteration seconds (cost evaluation + planning + fitting) of a fresh exponentiated-LEARCH run."""
+    rows: dict[int, dict[str, float]] = {}
+    learner = ExponentiatedLearch(regressor=MLPEnsembleRegressor(), step_size=StepSize("sqrt", 1.0))
+    trainer = Trainer(
+        iterations=iterations,
+        checkpoint_dir="",
+        progress=False,
+        train_metrics=False,
+        torch_threads=torch_threads,
+    )
+    trainer.fit(learner, train, on_iteration=lambda t, row: rows.__setitem__(t, row))
+    return [sum(rows[t][k] for k in PHASES) for t in sorted(rows)]
+
+
+class Competitor:
+    """One CPU-bound process (a Python busy loop) running for the duration of a ``with`` block."""
+
+    def __enter__(self) -> Competitor:
+        self.proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        time.sleep(0.5)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.proc.kill()
+        self.proc.wait()
+
+
+def load_table(train, iterations: int, thread_counts: list[int]) -> None:
+    """Median iteration time (iterations 2..N) per torch thread count, without and with a competitor."""
+    print(
+        f"\nCPUs available: {len(os.sched_getaffinity(0))}; {iterations} iterations per run; medians of 2..N"
+    )
+    print(f"{'torch threads':>13} {'as is (s)':>10} {'+1 busy process (s)':>20} {'slowdown':>9}")
+    for n in thread_counts:
+        quiet = iteration_seconds(train, iterations, n)[1:]
+        with Competitor():
+            busy = iteration_seconds(train, iterations, n)[1:]
+        mq, mb = sorted(quiet)[len(quiet) // 2], sorted(busy)[len(busy) // 2]
+        print(f"{n:>13} {mq:10.3f} {mb:20.3f} {mb / mq:8.2f}x", flush=True)
 
 
 if __name__ == "__main__":

@@ -122,7 +122,7 @@ def main() -> None:
     a = p.parse_args()
     set_threads(a.threads)
     out = out_dir(a.out)
-    pairs, iterations = (PAIRS[:1], 3) if a.quick else (PAIRS, 25)
+    pairs, iterations = (PAIRS[:1], 16) if a.quick else (PAIRS, 25)
     methods = ["bundle", "bundle, function values (11.2)"] + [f"step {s}" for s in STEPS]
     acc = {m: [] for m in methods}
     final_obj = {m: [] for m in methods}

@@ -38,3 +38,4 @@ expert:
   centre_weight: 0.05
   candidates: 400
 device: ${device}
+cache_dir: null           # a folder for simulations and expert choices on disk (reruns skip them); null: memory only

@@ -205,6 +205,10 @@ def _approach_distance(
 ) -> Tensor:
     """Largest t <= start where spheres at ``c + rel - t a`` first touch the object, by sphere tracing.
 
+    Pairs whose clearance has converged (below 0.2 mm) or that passed ``stop`` leave the batch, so later steps
+    look up only the pairs still moving. The start is lowered to the first t at which some sphere of a pair
+    could reach the object's bounding sphere (nothing closer can touch), which changes no answer.
+
     Args:
         rel: (N, P, 3) sphere centres relative to the palm-face centre placed at the object centre.
         radii: (P,) radii.
@@ -215,15 +219,24 @@ def _approach_distance(
         (N,) contact distances t (``stop`` where nothing is touched).
     """
     c = field.center.to(rel)
-    t = torch.full(rel.shape[:1], start, dtype=rel.dtype, device=rel.device)
+    # |c + rel - t a - c| >= t - rel . a, so no sphere touches while t > radius + r + rel . a (+ 1 cm)
+    safe = ((rel @ a) + radii).amax(dim=1) + field.radius + 0.01
+    t = torch.clamp(safe, max=start)
     base = c + rel  # (N, P, 3)
+    active = torch.arange(rel.shape[0], device=rel.device)
     for _ in range(iters):
-        d = field.distance(base - t[:, None, None] * a)  # (N, P)
+        ta = t[active]
+        d = field.distance(base[active] - ta[:, None, None] * a)  # (n, P)
         clear = (d - radii).min(dim=1).values
         step = torch.clamp(clear, min=0.0, max=0.02) * (clear > 2e-4)
-        if not bool((step > 0).any()):
+        moving = step > 0
+        if not bool(moving.any()):
             break
-        t = torch.clamp(t - 0.98 * step, min=stop)
+        tn = torch.clamp(ta - 0.98 * step, min=stop)
+        t[active] = tn
+        active = active[moving & (tn > stop)]
+        if active.numel() == 0:
+            break
     return t
 
 
@@ -293,12 +306,18 @@ def simulate_grasps(
     big = torch.finfo(dt).max
     C = R * S * D
 
-    def finger_clearance(cells: Tensor, steps: Tensor) -> Tensor:
-        """(c, k, 3) clearance of each finger at table steps (c, k) or (k,)."""
+    table_f = table.points.to(dt)
+
+    def finger_clearance(cells: Tensor, steps: Tensor, finger: int | None = None) -> Tensor:
+        """(c, k, 3) clearance of each finger at table steps (c, k) or (k,); (c, k) of one ``finger`` only
+        (its spheres alone are looked up)."""
         s_idx = spread_of[cells]
         st = steps if steps.ndim == 2 else steps.expand(len(s_idx), -1)
-        local = table.points[s_idx[:, None], st][:, :, finger_pts]  # (c, k, Pf, 3)
-        world = torch.einsum("cij,ckpj->ckpi", rot_c[cells], local.to(dt)) + origin[cells, None, None]
+        pts = finger_pts if finger is None else finger_pts[fgroup == finger]
+        local = table_f[s_idx[:, None], st][:, :, pts]  # (c, k, Pf, 3)
+        world = torch.einsum("cij,ckpj->ckpi", rot_c[cells], local) + origin[cells, None, None]
+        if finger is not None:
+            return (field.distance(world) - radii[pts]).amin(dim=2)
         clear = field.distance(world) - r_f
         return torch.where(fmask[None, None], clear[..., None], big).amin(dim=2)
 
@@ -314,7 +333,7 @@ def simulate_grasps(
         sub = sub.clamp(max=K - 1)
         out = torch.empty(len(cells), 3, dtype=dt, device=dev)
         for f in range(3):
-            pf = finger_clearance(cells, sub[:, f])[..., f]  # (c, COARSE + 1)
+            pf = finger_clearance(cells, sub[:, f], f)  # (c, COARSE + 1)
             t_hit = pf <= 0
             j = torch.where(t_hit.any(1), t_hit.float().argmax(1), COARSE)
             jp = (j - 1).clamp(min=0)

@@ -254,36 +254,22 @@ class ObjectField:
     def distance(self, points: Tensor) -> Tensor:
         """Signed distance only, ``(...)`` at ``(..., 3)``: the trilinear interpolant of the field's voxel values
         (equal to :meth:`__call__`'s value), outside the grid the value at the nearest grid point plus the
-        distance to it; a lean gather-and-blend kernel for the controller's and the rays' many lookups."""
+        distance to it; one ``grid_sample`` call for the controller's and the rays' many lookups."""
         key = (points.dtype, points.device)
         if key not in self._tables:
             vals = self.sdf.values.to(dtype=points.dtype, device=points.device)
             X, Y, Z = vals.shape
-            self._tables[key] = (
-                vals.reshape(-1),
-                self.sdf.lower.to(points),
-                torch.tensor([X - 1, Y - 1, Z - 1], dtype=points.dtype, device=points.device),
-                torch.tensor([Y * Z, Z, 1], dtype=torch.int64, device=points.device),
-            )
-        flat, lower, top, strides = self._tables[key]
+            top = torch.tensor([X - 1, Y - 1, Z - 1], dtype=points.dtype, device=points.device)
+            # grid_sample reads (x, y, z) as (W, H, D): the field's (X, Y, Z) axes in reverse order
+            self._tables[key] = (vals[None, None], self.sdf.lower.to(points), top, 2.0 / top.clamp(min=1))
+        vol, lower, top, scale = self._tables[key]
         shape = points.shape[:-1]
         p = points.reshape(-1, 3)
-        u = (p - lower) * (1.0 / self.voxel) - 0.5
+        u = (p - lower) * (1.0 / self.voxel) - 0.5  # continuous voxel index, centres at integers
         uc = torch.minimum(torch.clamp(u, min=0.0), top)
-        i0 = torch.minimum(uc.floor(), top - 1)
-        f = uc - i0
-        base = (i0.long() * strides).sum(1)
-        sy, sz = int(strides[1]), 1
-        sx = int(strides[0])
-        fx, fy, fz = f.unbind(1)
-        v000, v001 = flat[base], flat[base + sz]
-        v010, v011 = flat[base + sy], flat[base + sy + sz]
-        v100, v101 = flat[base + sx], flat[base + sx + sz]
-        v110, v111 = flat[base + sx + sy], flat[base + sx + sy + sz]
-        c00 = torch.lerp(v000, v001, fz)
-        c01 = torch.lerp(v010, v011, fz)
-        c10 = torch.lerp(v100, v101, fz)
-        c11 = torch.lerp(v110, v111, fz)
-        d = torch.lerp(torch.lerp(c00, c01, fy), torch.lerp(c10, c11, fy), fx)
-        d = d + (u - uc).norm(dim=1) * self.voxel
+        g = (uc * scale - 1.0).flip(-1).reshape(1, -1, 1, 1, 3)
+        d = torch.nn.functional.grid_sample(
+            vol, g, mode="bilinear", padding_mode="border", align_corners=True
+        )
+        d = d.reshape(-1) + (u - uc).norm(dim=1) * self.voxel
         return d.reshape(shape)

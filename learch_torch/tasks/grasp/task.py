@@ -13,8 +13,11 @@ deterministic function of the task config (exact, but it regenerates or rereads 
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +38,7 @@ from learch_torch.tasks.grasp.render import GREEN, RED, grasp_views, stack_rows
 __all__ = ["GeneratedData", "GraspTask", "random_approach"]
 
 GROUPS = ("palm", "f1", "f2", "f3")
+CACHE_VERSION = 2  # bump when the controller or the features change what a cached simulation holds
 
 
 @dataclass(frozen=True)
@@ -73,7 +77,7 @@ def random_approach(rng: np.random.Generator) -> np.ndarray:
 
 @dataclass
 class _Simulation:
-    field: ObjectField
+    field: ObjectField | None  # None when read from the disk cache
     grasps: GraspSet
     raw: torch.Tensor  # (C, R) raw ray features
 
@@ -97,6 +101,9 @@ class GraspTask:
         expert: :func:`~learch_torch.tasks.grasp.quality.expert_choice` weights (``palm_weight``,
             ``centre_weight``, ``candidates``).
         device: torch device of the fields, the controller and the features.
+        cache_dir: a folder where every (object, approach) simulation and expert choice is stored, keyed by a
+            hash of the mesh, the approach and every setting that changes them (null: memory only). Reruns
+            then skip the controller, the rays and the expert.
     """
 
     name = "grasp"
@@ -120,6 +127,7 @@ class GraspTask:
         friction: float = 0.5,
         expert: dict[str, Any] | None = None,
         device: str = "cpu",
+        cache_dir: str | None = None,
     ) -> None:
         data = dict(data or {})
         unknown = set(data) - {"root", "generated"}
@@ -162,6 +170,7 @@ class GraspTask:
         self._records: dict[str, list[GraspRecord]] = {}
         self._sims: dict[tuple[str, str, int], _Simulation] = {}
         self._fields: dict[tuple[str, str], ObjectField] = {}
+        self.cache_dir = Path(cache_dir) if cache_dir else None
 
     # ------------------------------------------------------------------ protocol properties
     @property
@@ -218,10 +227,55 @@ class GraspTask:
     def _simulation(self, split: str, rec: GraspRecord, j: int) -> _Simulation:
         key = (split, rec.name, j)
         if key not in self._sims:
-            f = self._field_of(split, rec)
-            gs, raw = self.simulate(f, rec.grasps[j].approach)
-            self._sims[key] = _Simulation(f, gs, raw)
+            approach = rec.grasps[j].approach
+            stored = self._load(self._cache_key(rec.obj, approach))
+            if stored is not None:
+                gs = GraspSet(**{f.name: stored[f.name].to(self.device) for f in fields(GraspSet)})
+                self._sims[key] = _Simulation(None, gs, stored["raw"].to(self.device))
+            else:
+                f = self._field_of(split, rec)
+                gs, raw = self.simulate(f, approach)
+                self._store(self._cache_key(rec.obj, approach), {**asdict(gs), "raw": raw})
+                self._sims[key] = _Simulation(f, gs, raw)
         return self._sims[key]
+
+    # ------------------------------------------------------------------ the disk cache
+    def _cache_key(self, obj: GraspObject, approach: np.ndarray, *extra: Any) -> str | None:
+        """Hash of the mesh, the approach and every setting the simulation depends on (None: no cache)."""
+        if self.cache_dir is None:
+            return None
+        h = hashlib.sha1(f"grasp-sim-v{CACHE_VERSION}".encode())
+        mesh = obj.mesh
+        h.update(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes())
+        h.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
+        a = np.asarray(approach, dtype=np.float64)
+        h.update((a / np.linalg.norm(a)).tobytes())
+        settings = [asdict(self.grid), self.closing_steps, self.contact_tolerance, self.voxel, self.margin]
+        settings += [self.ray_scale, self.max_range, str(self.device), *extra]
+        h.update(json.dumps(settings, sort_keys=True, default=str).encode())
+        for arr in (self.rays.tip_dirs, self.rays.palm_origins, self.rays.palm_dirs):
+            h.update(np.ascontiguousarray(arr, dtype=np.float64).tobytes())
+        return h.hexdigest()
+
+    def _load(self, key: str | None) -> dict[str, Any] | None:
+        if key is None or self.cache_dir is None:
+            return None
+        path = self.cache_dir / f"{key}.pt"
+        if not path.is_file():
+            return None
+        try:
+            return torch.load(path, map_location="cpu", weights_only=True)
+        except Exception:  # a truncated file from an interrupted run: recompute it
+            return None
+
+    def _store(self, key: str | None, record: dict[str, Any]) -> None:
+        if key is None or self.cache_dir is None:
+            return
+        self.cache_dir.mkdir(parents=True, exist_ok=True)
+        path = self.cache_dir / f"{key}.pt"
+        tmp = path.with_suffix(f".tmp{os.getpid()}")
+        torch.save({k: (v.cpu() if isinstance(v, torch.Tensor) else v) for k, v in record.items()}, tmp)
+        os.replace(tmp, path)  # atomic: readers never see half a file
 
     # ------------------------------------------------------------------ data
     def records(self, split: str) -> list[GraspRecord]:
@@ -255,10 +309,15 @@ class GraspTask:
                 a = random_approach(rng)
                 rec.grasps.append(Demonstration(a, 0.0, 0.0, 0.0))  # placeholder until the expert chooses
                 sim = self._simulation(split, rec, j)
-                choice = self.choose(sim.grasps, obj)
-                roll, spread, standoff = (float(v) for v in self.grid.values()[choice.cell])
+                ekey = self._cache_key(obj, a, "expert", self.friction, self.expert)
+                stored = self._load(ekey)
+                if stored is None:
+                    choice = self.choose(sim.grasps, obj)
+                    stored = {"cell": int(choice.cell), "epsilon": float(choice.epsilon[choice.cell])}
+                    self._store(ekey, stored)
+                roll, spread, standoff = (float(v) for v in self.grid.values()[int(stored["cell"])])
                 rec.grasps[j] = Demonstration(a, roll, spread, standoff)
-                rec.expert["epsilon"].append(float(choice.epsilon[choice.cell]))
+                rec.expert["epsilon"].append(float(stored["epsilon"]))
             out.append(rec)
         return out
 

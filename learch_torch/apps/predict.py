@@ -95,8 +95,9 @@ def predict(cfg: DictConfig) -> Path:
     if not single:
         keys = " ".join(f"{k}=..." for k in trained.task.query_keys)
         raise ValueError(f"give the query as {keys}, or queries=Q.json" if keys else "give queries=Q.json")
-    _refuse_existing(target, overwrite)
-    pred = trained.task.predict(trained.model, single, base_dir=None)
+    pred = trained.task.predict(trained.model, single, base_dir=None)  # a bad query is reported first
+    for path in (target, *(out / f"{name}.png" for name in pred.pictures)):
+        _refuse_existing(path, overwrite)
     out.mkdir(parents=True, exist_ok=True)
     _write(out, "", pred, overwrite)
     target.write_text(json.dumps(pred.answer))

@@ -86,7 +86,7 @@ def algorithm15(
     update: str = "both",
     stage: int = 0,
     history: list[dict[str, float]] | None = None,
-    callback: Callable[[int, dict[str, float]], None] | None = None,
+    callback: Callable[[int, dict[str, float], GibbsModel], None] | None = None,
 ) -> FitResult:
     """Optimise a linear Gibbs / IOHC model by exponentiated gradient (Algorithm 15).
 
@@ -104,7 +104,7 @@ def algorithm15(
         update: ``both``, ``cost`` (w_v fixed) or ``value`` (w_c fixed): the stages of 9.3.
         stage: recorded in the history.
         history: continue this history list.
-        callback: called with (iteration, record) after each iteration.
+        callback: called with (iteration, record, model) after each iteration.
     """
     if model not in MODELS:
         raise ValueError(f"model must be one of {MODELS}, got {model!r}")
@@ -140,7 +140,7 @@ def algorithm15(
             rec["val_nll_per_step"] = per_step_nll(cur, val)
         hist.append(rec)
         if callback is not None:
-            callback(len(hist), rec)
+            callback(len(hist), rec, cur)
     return FitResult(cur, hist)
 
 
@@ -152,7 +152,7 @@ def three_step(
     schedule: str = "sqrt",
     l2: float = 0.0,
     val: GridDemos | None = None,
-    callback: Callable[[int, dict[str, float]], None] | None = None,
+    callback: Callable[[int, dict[str, float], GibbsModel], None] | None = None,
 ) -> FitResult:
     """The strategy of 9.3: (1) the Gibbs model (w_v = 0), (2) w_c fixed, the value weights (convex in w_v),
     (3) both jointly; each stage by Algorithm 15 on the NLL."""

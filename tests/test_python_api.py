@@ -6,7 +6,6 @@ import os
 import re
 
 import numpy as np
-import pytest
 from helpers import ROOT
 
 # Kept character for character equal to the README's block that starts with this comment (checked below).
@@ -76,6 +75,5 @@ def test_readme_holds_the_same_example():
     readme = (ROOT / "README.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", readme, flags=re.S)
     ours = [b for b in blocks if b.startswith(EXAMPLE.splitlines()[0])]
-    if not ours:
-        pytest.skip("README.md has no Python API section yet (the lead merges it)")
+    assert ours, "README.md lost its Python API example"
     assert ours[0] == EXAMPLE

@@ -86,7 +86,7 @@ def resolve_data_root(task_cfg: Any) -> None:
     directory and a resumed run compares folders, not spellings."""
     data = task_cfg.get("data") if task_cfg is not None else None
     root = data.get("root") if data is not None and OmegaConf.is_dict(data) else None
-    if root is not None and str(root) != "":
+    if data is not None and root is not None and str(root) != "":
         data.root = str(Path(str(root)).expanduser().resolve())
 
 

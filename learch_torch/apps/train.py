@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf, open_dict
@@ -86,7 +86,7 @@ def train(cfg: DictConfig, run_dir: str | Path = ".") -> dict[str, Any]:
     ckdir = _checkpoint_dir(cfg, run_dir)
     resume = bool(cfg.trainer.get("resume", False))
     _check_run_dir(run_dir, ckdir, resume)
-    resolved = OmegaConf.to_container(cfg, resolve=True)
+    resolved = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
     task = build_task(cfg.task, f"task={cfg.task.get('name', '?')}")
     # The regressor is injected; passing it through instantiate() would turn it into a config node.
     learner = instantiate(cfg.learner, _partial_=True)(regressor=instantiate(cfg.regressor))

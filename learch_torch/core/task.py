@@ -80,7 +80,9 @@ class Task(TaskHooks, Protocol):
 
     A task that fits something on its training data that prediction needs (e.g. a feature projection) also
     offers ``state_dict() -> dict`` and ``load_state_dict(dict)``: the trainer saves that state in every
-    checkpoint (``"task_state"``) and the applications restore it, so a checkpoint alone predicts.
+    checkpoint (``"task_state"``) and the applications restore it, so a checkpoint alone predicts. An optional
+    ``describe(split) -> str`` gives the one line ``learch-train`` prints about what a split holds (navigation:
+    ``train: 32 images (128x128), 96 paths``); without it the example count is printed.
 
     Attributes:
         name: short name (the Hydra option ``task=NAME``).

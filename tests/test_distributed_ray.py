@@ -1,0 +1,183 @@
+"""trainer.backend=ray (issue 14): a Ray run on a local 2-worker cluster equals the local run, its checkpoint
+predicts through the local application path, resume works, and a worker killed mid-iteration is replaced with
+its shard recomputed and the run unchanged.
+
+Navigation's loss field comes from ``cv2.distanceTransform``, whose float32 output differs by one ulp between
+calls now and then (in any process, local runs included), so values are compared to 1e-9 relative, not bitwise.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from learch_torch.apps.common import load_trained
+from learch_torch.core.cost_function import Standardizer
+from learch_torch.core.learners.functional_gradient import AdditiveLearch, ExponentiatedLearch
+from learch_torch.core.learners.linear_mmp import LinearMMP
+from learch_torch.core.regressors import MLPEnsembleRegressor
+from learch_torch.core.trainer import Trainer
+from learch_torch.distributed import RAY_LEARNERS_ERROR, assign_blocks, combine_metrics, fit_ray, require_ray
+from learch_torch.distributed.ray_backend import take_shard
+from learch_torch.tasks.navigation import NavigationTask
+
+ROOT = Path(__file__).resolve().parents[1] / "data" / "navigation_example"
+TASK = {
+    "_target_": "learch_torch.tasks.navigation.NavigationTask",
+    "data": {"root": str(ROOT)},
+    "loss_scale": 0.1,
+}
+CONFIG = {"task": TASK, "learner": "exp_learch", "regressor": "mlp_small", "seed": 0}
+ITERATIONS = 4
+
+
+def make_task() -> NavigationTask:
+    return NavigationTask(data={"root": str(ROOT)}, loss_scale=0.1)
+
+
+def make_learner():
+    return ExponentiatedLearch(regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30))
+
+
+def trainer(ckdir: Path | str, iterations: int = ITERATIONS, resume: bool = False) -> Trainer:
+    return Trainer(iterations=iterations, checkpoint_dir=str(ckdir), progress=False, resume=resume, seed=0)
+
+
+def assert_same_history(local: list[dict], remote: list[dict]) -> None:
+    assert len(local) == len(remote)
+    for a, b in zip(local, remote, strict=True):
+        for k, v in a.items():
+            if not k.startswith("time/"):
+                assert b[k] == pytest.approx(v, rel=1e-9, abs=1e-12), (a["iteration"], k)
+
+
+@pytest.fixture(scope="module")
+def ray_cluster():
+    ray = pytest.importorskip("ray", reason="trainer.backend=ray needs the ray extra (pip install ray)")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+@pytest.fixture(scope="module")
+def pool(ray_cluster):
+    from learch_torch.distributed import RayPool
+
+    p = RayPool(TASK, workers=2)
+    yield p
+    p.close()
+
+
+@pytest.fixture(scope="module")
+def local_run(tmp_path_factory):
+    torch.manual_seed(0)
+    task = make_task()
+    ckdir = tmp_path_factory.mktemp("local") / "checkpoints"
+    result = trainer(ckdir).fit(
+        make_learner(), task.examples("train"), task.examples("val"), hooks=task, config=CONFIG
+    )
+    return result, ckdir
+
+
+# ---------------------------------------------------------------------------------------------- no cluster
+def test_unsupported_learners_get_one_line():
+    with pytest.raises(
+        ValueError, match=r"trainer.backend=ray supports learner=exp_learch\|additive for now"
+    ):
+        fit_ray(trainer(""), LinearMMP(), TASK)
+    assert "\n" not in RAY_LEARNERS_ERROR
+
+
+def test_missing_ray_names_the_extra(monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)
+    with pytest.raises(ImportError, match=r"learch-torch\[ray\]"):
+        require_ray()
+
+
+def test_blocks_are_assigned_in_contiguous_balanced_runs():
+    owner = assign_blocks([1, 1, 1, 1, 1, 1, 1, 1], 3)
+    assert np.all(np.diff(owner) >= 0) and set(owner.tolist()) == {0, 1, 2}
+    assert np.bincount(owner).max() - np.bincount(owner).min() <= 1
+    assert assign_blocks([5.0], 4).tolist() == [0]
+    task = make_task()
+    train = task.examples("train")
+    ids = np.concatenate([take_shard(train, s, 2)[1] for s in range(2)])
+    assert ids.tolist() == list(range(len(train)))  # every example in exactly one shard, in order
+
+
+def test_metrics_combine_as_the_task_would():
+    records = [{"a": 1.0, "median_b": 1.0}, {"a": 2.0, "median_b": 5.0}, {"median_b": 2.0}]
+    assert combine_metrics(records) == {"a": 1.5, "median_b": 2.0}
+
+
+# ---------------------------------------------------------------------------------------------- on Ray
+def test_standardizer_from_shard_moments_equals_the_local_fit(pool):
+    ref = Standardizer.fit(make_task().examples("train").blocks)
+    got = pool.fit_standardizer()
+    assert torch.equal(got.mean, ref.mean) and torch.equal(got.std, ref.std)
+
+
+def test_ray_run_equals_local_run_and_its_checkpoint_predicts_locally(pool, local_run, tmp_path):
+    local, local_ck = local_run
+    result = fit_ray(
+        trainer(tmp_path / "ck"), make_learner(), TASK, hooks=make_task(), config=CONFIG, pool=pool
+    )
+    assert_same_history(local.history, result.history)
+    assert result.best["iteration"] == local.best["iteration"]
+    assert result.history[-1]["ray/bytes_in"] > 0 and result.history[-1]["ray/bytes_out"] > 0
+    feats = make_task().examples("val").blocks[0]
+    np.testing.assert_allclose(result.model.score(feats).numpy(), local.model.score(feats).numpy(), rtol=1e-9)
+
+    image = sorted((ROOT / "val").glob("*.png"))[0]
+    path = json.loads(image.with_suffix(".json").read_text())["paths"][0]
+    query = {"image": str(image), "start": path[0], "goal": path[-1]}
+    answers = []
+    for ck in (tmp_path / "ck" / "best.pt", local_ck / "best.pt"):
+        trained = load_trained(str(ck))
+        answers.append(trained.task.predict(trained.model, query).answer)
+    assert answers[0]["path"] == answers[1]["path"]
+    assert answers[0]["cost"] == pytest.approx(answers[1]["cost"], rel=1e-9)
+
+
+def test_resumed_ray_run_equals_the_uninterrupted_local_run(pool, local_run, tmp_path):
+    local, _ = local_run
+    fit_ray(
+        trainer(tmp_path, iterations=2), make_learner(), TASK, hooks=make_task(), config=CONFIG, pool=pool
+    )
+    result = fit_ray(
+        trainer(tmp_path, resume=True), make_learner(), TASK, hooks=make_task(), config=CONFIG, pool=pool
+    )
+    assert_same_history(local.history, result.history)
+
+
+def test_a_worker_killed_mid_iteration_is_replaced_and_the_run_is_unchanged(pool, local_run, tmp_path):
+    local, _ = local_run
+    before = pool.infos[0]["pid"]
+    replacements = pool.replacements
+
+    def kill(t, method, p):
+        if t == 2 and method == "iterate":
+            p.ray.kill(p.actors[0], no_restart=True)  # its iterate call is in flight
+
+    result = fit_ray(
+        trainer(tmp_path), make_learner(), TASK, hooks=make_task(), config=CONFIG, pool=pool, fault=kill
+    )
+    assert pool.replacements == replacements + 1
+    assert pool.infos[0]["pid"] != before  # a new worker process rebuilt shard 0
+    assert_same_history(local.history, result.history)
+
+
+def test_additive_learch_runs_on_ray_as_locally(pool, tmp_path):
+    task = make_task()
+
+    def learner():
+        return AdditiveLearch(regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30))
+
+    local = trainer("", 2).fit(learner(), task.examples("train"), task.examples("val"), hooks=task)
+    result = fit_ray(trainer("", 2), learner(), TASK, hooks=make_task(), pool=pool)
+    assert_same_history(local.history, result.history)

@@ -26,6 +26,10 @@ steps: null           # closed-loop rollout steps K (null or 0: only the next fo
 # grasp
 object: null          # the object's mesh file (.obj, .stl or .ply)
 approach: null        # approach direction of the hand [x, y, z], towards the object centre
+# pedestrian (goal: the [row, col] cell the person walks to, as above)
+map: null             # occupancy map PNG (0 obstacle, 255 free)
+observed: null        # the observed track prefix [[r, c], ...], 8-connected
+horizon: null         # steps of the predicted occupancy and sampled futures
 
 hydra:
   output_subdir: null

@@ -35,11 +35,11 @@ def test_train_evaluate_predict_maxent(tmp_path):
     run_script(
         "predict.py",
         f"checkpoint={ck}",
-        # conf/predict.yaml declares goal; map, observed and horizon are appended until it declares them too
-        f"+map={root / 'test' / 'office.png'}",
-        "+observed=[[2,2],[3,3]]",
+        # the pedestrian single-query keys of conf/predict.yaml
+        f"map={root / 'test' / 'office.png'}",
+        "observed=[[2,2],[3,3]]",
         "goal=[10,11]",
-        "+horizon=6",
+        "horizon=6",
         f"out_dir={out}",
         threads=1,
     )

@@ -45,6 +45,7 @@ from learch_torch.planning.soft import (
     soft_plan,
     soft_plan_batch,
 )
+from learch_torch.planning.soft_elements import SoftGridPlanner, SoftPlanDivergedError
 
 __all__ = [
     "BEST_FIRST_WEIGHT",
@@ -81,7 +82,9 @@ __all__ = [
     "GraphSoftPlan",
     "GraphSoftValue",
     "SampledPaths",
+    "SoftGridPlanner",
     "SoftPlan",
+    "SoftPlanDivergedError",
     "SoftPlanProblem",
     "SoftValue",
     "gibbs_policy",

@@ -12,5 +12,6 @@ if TYPE_CHECKING:  # pragma: no cover - static protocol check only
     from learch_torch.tasks.footstep.task import FootstepTask
     from learch_torch.tasks.grasp.task import GraspTask
     from learch_torch.tasks.navigation import NavigationTask
+    from learch_torch.tasks.pedestrian.task import PedestrianTask
 
-    TASKS: tuple[type[Task], ...] = (NavigationTask, FootstepTask, GraspTask)
+    TASKS: tuple[type[Task], ...] = (NavigationTask, FootstepTask, GraspTask, PedestrianTask)

@@ -24,7 +24,8 @@ from learch_torch.tasks.pedestrian.tracks import Track, discretize
 
 INSTALL_HINT = (
     "simulating new pedestrian tracks needs jupedsim, which is not installed: "
-    "`pip install 'learch-torch[pedestrian]'` (or `pip install --no-deps jupedsim shapely deprecated`); "
+    "`pip install 'learch-torch[pedestrian]' && pip install --no-deps jupedsim` (its declared GUI dependencies "
+    "are not needed); "
     "the shipped data set (task.data.source=example) needs nothing extra"
 )
 

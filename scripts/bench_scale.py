@@ -1,0 +1,201 @@
+"""Iteration time against data size: local threads vs Ray on a local cluster (issue 14).
+
+For each data size (generated navigation maps, 3 demonstrations each) the script trains exponentiated LEARCH
+with the default 8 x 15 MLP ensemble for a few iterations twice on the same cores: the local trainer with
+``threads=WORKERS`` planner threads, and :func:`~learch_torch.distributed.fit_ray` on a local Ray cluster of
+``WORKERS`` one-CPU workers. It reports the median wall and CPU seconds per iteration (iterations 2..N; the
+first carries start-up), the bytes that move per iteration, the memory of each worker, and a projection to more
+machines from the measured per-shard time and traffic. Both runs share one torch thread (``torch_threads=1``).
+
+    python scripts/bench_scale.py                       # 16 and 64 maps of 128^2, 2 workers
+    python scripts/bench_scale.py --maps 16 64 256 --size 256 --iterations 5 --out scale.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import statistics
+import sys
+import time
+from typing import Any
+
+import torch
+
+from learch_torch.core.learners.functional_gradient import ExponentiatedLearch
+from learch_torch.core.trainer import Trainer
+from learch_torch.distributed import RayPool, fit_ray, require_ray
+from learch_torch.tasks.navigation import NavigationTask
+
+
+def task_config(maps: int, size: int) -> dict[str, Any]:
+    gen = {"num_train": maps, "num_val": 0, "num_test": 0, "size": size, "paths_per_map": 3, "seed": 0}
+    return {
+        "_target_": "learch_torch.tasks.navigation.NavigationTask",
+        "data": {"generated": gen},
+        "loss_scale": 0.1,
+    }
+
+
+def rss() -> int:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+def trainer(iterations: int, threads: int) -> Trainer:
+    return Trainer(
+        iterations=iterations, threads=threads, checkpoint_dir="", progress=False, train_metrics=False, seed=0
+    )
+
+
+class Clock:
+    """Wall and CPU seconds between iterations (the driver's CPU plus, for Ray, the workers')."""
+
+    def __init__(self) -> None:
+        self.wall: list[float] = []
+        self.cpu: list[float] = []
+        self.rows: list[dict[str, float]] = []
+        self.reset()
+
+    def reset(self) -> None:
+        self.t, self.c = time.perf_counter(), time.process_time()
+
+    def __call__(self, t: int, row: dict[str, float]) -> None:
+        now, cpu = time.perf_counter(), time.process_time()
+        self.wall.append(now - self.t)
+        self.cpu.append(cpu - self.c + row.get("ray/worker_cpu", 0.0))
+        self.rows.append(dict(row))
+        self.t, self.c = now, cpu
+
+
+def med(values: list[float]) -> float:
+    return float(statistics.median(values[1:] if len(values) > 1 else values))
+
+
+def run_local(maps: int, size: int, iterations: int, threads: int) -> dict[str, Any]:
+    cfg = task_config(maps, size)
+    task = NavigationTask(data=cfg["data"], loss_scale=0.1)
+    t0 = time.perf_counter()
+    train = task.examples("train")
+    setup = time.perf_counter() - t0
+    clock = Clock()
+    trainer(iterations, threads).fit(ExponentiatedLearch(), train, (), hooks=task, on_iteration=clock)
+    return {
+        "setup_s": setup,
+        "iteration_s": med(clock.wall),
+        "cpu_s": med(clock.cpu),
+        "fitting_s": med([r["time/fitting"] for r in clock.rows]),
+        "rss_mb": rss() / 2**20,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "cells": int(train.num_rows),
+        "examples": len(train),
+    }
+
+
+def run_ray(maps: int, size: int, iterations: int, workers: int) -> dict[str, Any]:
+    cfg = task_config(maps, size)
+    t0 = time.perf_counter()
+    pool = RayPool(cfg, workers)
+    setup = time.perf_counter() - t0
+    try:
+        clock = Clock()
+        fit_ray(
+            trainer(iterations, workers),
+            ExponentiatedLearch(),
+            cfg,
+            hooks=None,
+            pool=pool,
+            on_iteration=clock,
+        )
+        memory = pool.memory()
+    finally:
+        pool.close()
+    rows = clock.rows[1:] or clock.rows
+    shard = [r["time/cost_eval"] + r["time/planning"] for r in rows]
+    return {
+        "setup_s": setup,
+        "iteration_s": med(clock.wall),
+        "cpu_s": med(clock.cpu),
+        "fitting_s": med([r["time/fitting"] for r in clock.rows]),
+        "shard_s": float(statistics.median(shard)),
+        "round_trip_s": float(statistics.median(r["time/ray"] for r in rows)),
+        "bytes_out": float(statistics.median(r["ray/bytes_out"] for r in rows)),
+        "bytes_in": float(statistics.median(r["ray/bytes_in"] for r in rows)),
+        "worker_rss_mb": [m / 2**20 for m in memory],
+        "driver_rss_mb": rss() / 2**20,
+    }
+
+
+def project(results: list[dict[str, Any]], workers: int, bandwidth: float) -> list[str]:
+    """Iteration time on M machines of ``workers`` cores from the largest measured size: per-map shard time
+    (one core), the fit on the driver (measured) and the traffic over a ``bandwidth`` bytes/s link."""
+    big = results[-1]
+    maps, ray = big["maps"], big["ray"]
+    per_map = ray["shard_s"] * workers / maps  # core-seconds per map per iteration
+    bytes_per_map = ray["bytes_in"] / maps
+    lines = [
+        "| maps | machines (2 cores) | shard time | fit | traffic | projected iteration |",
+        "|---|---|---|---|---|---|",
+    ]
+    for total in (1024, 4096):
+        for machines in (1, 4, 16, 64):
+            shard = per_map * total / (machines * workers)
+            traffic = bytes_per_map * total / bandwidth
+            fit = ray["fitting_s"]
+            lines.append(
+                f"| {total} | {machines} | {shard:.2f} s | {fit:.2f} s | {traffic:.3f} s "
+                f"({bytes_per_map * total / 2**20:.0f} MB) | {shard + fit + traffic:.2f} s |"
+            )
+    return lines
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--maps", type=int, nargs="+", default=[16, 64])
+    ap.add_argument("--size", type=int, default=128)
+    ap.add_argument("--iterations", type=int, default=4)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument(
+        "--bandwidth", type=float, default=125e6, help="bytes/s of the projected network (1 Gb/s)"
+    )
+    ap.add_argument("--out", default=None, help="write the results as JSON here")
+    args = ap.parse_args(argv)
+    ray = require_ray()
+    torch.set_num_threads(1)
+    ray.init(num_cpus=args.workers, include_dashboard=False, log_to_driver=False)
+    results = []
+    try:
+        for maps in args.maps:
+            local = run_local(maps, args.size, args.iterations, args.workers)
+            remote = run_ray(maps, args.size, args.iterations, args.workers)
+            results.append({"maps": maps, "size": args.size, "local": local, "ray": remote})
+            print(json.dumps(results[-1]), file=sys.stderr, flush=True)
+    finally:
+        ray.shutdown()
+    print(f"\n{os.cpu_count()} CPUs (load average now {os.getloadavg()[0]:.2f}); {args.workers} Ray workers")
+    print(
+        "| maps | cells | local s/it (CPU s) | Ray s/it (CPU s) | Ray/local | shard | fit | round trip | "
+        "bytes out/in per it | worker RSS MB |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for r in results:
+        lo, ra = r["local"], r["ray"]
+        print(
+            f"| {r['maps']} x {r['size']}^2 | {lo['cells']:,} | {lo['iteration_s']:.3f} ({lo['cpu_s']:.3f}) | "
+            f"{ra['iteration_s']:.3f} ({ra['cpu_s']:.3f}) | {ra['iteration_s'] / lo['iteration_s']:.2f} | "
+            f"{ra['shard_s']:.3f} | {ra['fitting_s']:.3f} | {ra['round_trip_s']:.3f} | "
+            f"{ra['bytes_out'] / 1e3:.0f} KB / {ra['bytes_in'] / 1e6:.2f} MB | "
+            f"{', '.join(f'{m:.0f}' for m in ra['worker_rss_mb'])} |"
+        )
+    print("\nprojection from the largest size:")
+    print("\n".join(project(results, args.workers, args.bandwidth)))
+    if args.out:
+        with open(args.out, "w") as f:
+            json.dump(results, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -91,19 +91,37 @@ def train(cfg: DictConfig, run_dir: str | Path = ".") -> dict[str, Any]:
     # The regressor is injected; passing it through instantiate() would turn it into a config node.
     learner = instantiate(cfg.learner, _partial_=True)(regressor=instantiate(cfg.regressor))
     trainer = instantiate(cfg.trainer)
-    train_examples, val_examples = task.examples("train"), task.examples("val")
-    say(describe(task, "train", train_examples))
-    if len(val_examples) or getattr(task, "root", None) is None:
-        say(describe(task, "val", val_examples))
+    distributed = getattr(trainer, "backend", "local") == "ray"
+    if distributed:  # the workers build their shards of the examples where they live (docs/scale.md)
+        from learch_torch.distributed import check_ray_learner, require_ray
+
+        try:
+            require_ray()
+        except ImportError as exc:  # one line, as every user error
+            raise ValueError(str(exc)) from None
+        check_ray_learner(learner)
+    else:
+        train_examples, val_examples = task.examples("train"), task.examples("val")
+        say(describe(task, "train", train_examples))
+        if len(val_examples) or getattr(task, "root", None) is None:
+            say(describe(task, "val", val_examples))
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(resolved)))
     logger = instantiate(cfg.logger)
     if hasattr(logger, "log_config"):
         logger.log_config(resolved, _hparams(resolved), metrics=[trainer.monitor, "train/objective"])
     try:
-        result = trainer.fit(
-            learner, train_examples, val_examples, hooks=task, logger=logger, config=resolved
-        )
+        if distributed:
+            from learch_torch.distributed import fit_ray
+
+            ray_cfg = dict(getattr(trainer, "ray", None) or {})
+            result = fit_ray(
+                trainer, learner, resolved["task"], hooks=task, logger=logger, config=resolved, **ray_cfg
+            )
+        else:
+            result = trainer.fit(
+                learner, train_examples, val_examples, hooks=task, logger=logger, config=resolved
+            )
     finally:
         logger.close()
     initial = result.history[0] if result.history and result.history[0]["iteration"] == 0 else {}

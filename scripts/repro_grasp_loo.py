@@ -2,19 +2,26 @@
 
 For each data seed: 23 generated objects (kinds cycling), one random approach direction each, demonstrations by
 the hidden force-closure expert. Each fold holds one example out, fits the PCA (15 directions) on the other 22
-examples' ray features, trains on them, and predicts the held-out preshape. Reported per learner: mean and median
-Eq. 6.3 fingertip loss (cm), the fraction of predicted grasps that are force-closure, and their epsilon relative to
-the expert's. Baselines: a fixed "average" preshape (circular mean roll, mean spread and standoff of the 22
-demonstrations, snapped to the grid), the nearest-neighbour demonstration's preshape (nearest by the mean raw ray
-feature vector over all cells, a descriptor of object and approach), and log-linear LEARCH.
+examples' ray features, trains on them, and predicts the held-out preshape. Reported per predictor: mean, median
+and worst-fold Eq. 6.3 fingertip loss (cm), the fraction of predicted grasps that are force-closure, and their
+epsilon relative to the expert's (over folds whose demonstration is force-closure). Predictors: exponentiated
+LEARCH (ensembles of 3-sigmoid-unit networks), log-linear LEARCH, a fixed "average" preshape (circular mean roll,
+mean spread and standoff of the 22 demonstrations, snapped to the grid) and the nearest-neighbour
+demonstration's preshape (nearest by the mean raw ray feature vector over all cells, a descriptor of object and
+approach). ``train_loss_cm`` is the exponentiated learner's loss on its own 22 training examples (a fit check).
 
-    python scripts/repro_grasp_loo.py --seeds 0 1 2 --iterations 20 --out outputs/grasp_loo
+Simulations and expert choices are cached on disk (``--cache``), so reruns skip them; each fold's result is
+appended to ``OUT/seedS.jsonl`` as it finishes and a rerun resumes after the last finished fold. Settings are
+chosen on validation seeds (100, 101) and reported on others (0, 1, 2): never tune on the reported seeds.
+
+    python scripts/repro_grasp_loo.py --seeds 0 1 2 --out outputs/grasp_loo
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
 
@@ -24,129 +31,205 @@ import torch
 
 from learch_torch.core.learners import ExponentiatedLearch, LogLinearLearch
 from learch_torch.core.regressors import MLPEnsembleRegressor
+from learch_torch.core.step_sizes import StepSize
 from learch_torch.core.trainer import Trainer
-from learch_torch.tasks.grasp import GraspTask, PCAProjection, fingertip_loss
+from learch_torch.tasks.grasp import GraspTask, PCAProjection
 from learch_torch.tasks.grasp.render import GREEN, RED, stack_rows
+
+PREDICTORS = ("exp_learch", "loglinear", "fixed_average", "nearest_neighbour")
 
 
 def fold_metrics(task, ex, cell):
     loss = 100 * float(ex.info["tip_loss"][cell])
     eps = task.epsilon(ex, cell)
     ref = task.epsilon(ex, ex.info["demo_index"])
-    return {"loss_cm": loss, "fc": float(eps > 0), "ratio": (eps / ref) if ref > 0 else float("nan")}
+    return {
+        "cell": int(cell),
+        "loss_cm": loss,
+        "fc": float(eps > 0),
+        "ratio": (eps / ref) if ref > 0 else None,
+    }
 
 
 def summarise(rows):
     loss = np.array([r["loss_cm"] for r in rows])
-    ratio = np.array([r["ratio"] for r in rows])
+    ratio = np.array([r["ratio"] for r in rows if r["ratio"] is not None])
     return {
+        "folds": len(rows),
         "mean_loss_cm": float(loss.mean()),
         "median_loss_cm": float(np.median(loss)),
+        "worst_loss_cm": float(loss.max()),
         "force_closure": float(np.mean([r["fc"] for r in rows])),
-        "quality_ratio": float(np.nanmean(ratio)),
+        "quality_ratio": float(ratio.mean()) if len(ratio) else float("nan"),
     }
 
 
-def run_seed(seed, args, out):
-    t0 = time.perf_counter()
-    task = GraspTask(
-        data={
-            "generated": {
-                "num_train": 23,
-                "num_val": 0,
-                "num_test": 0,
-                "approaches_per_object": 1,
-                "seed": seed,
-            }
-        }
+def make_task(seed, args):
+    gen = {"num_train": 23, "num_val": 0, "num_test": 0, "approaches_per_object": 1, "seed": seed}
+    rays = dict(zip(("tip_rings", "tip_ring_size", "palm_grid", "palm_cone"), args.rays, strict=True))
+    return GraspTask(
+        data={"generated": gen},
+        cache_dir=args.cache,
+        loss_scale=args.loss_scale,
+        rays=rays,
+        ray_scale=args.ray_scale,
+        pca_dim=args.pca_dim,
     )
+
+
+def exp_learner(args):
+    return ExponentiatedLearch(
+        regressor=MLPEnsembleRegressor(hidden=args.hidden, members=args.members, steps=args.steps),
+        step_size=StepSize(args.schedule, args.alpha0),
+        loss_floor=args.loss_floor,
+    )
+
+
+def run_fold(task, items, i, args, seed):
+    grid = task.grid.values()
+    train_items = [it for j, it in enumerate(items) if j != i]
+    pca = PCAProjection.fit(torch.cat([s.raw for s, _ in train_items]), task.pca_dim)
+    train = task.build_examples(train_items, pca)
+    held = task.build_examples([items[i]], pca)[0]
+    row = {"fold": i, "name": held.name}
+    for name in ("exp_learch", "loglinear"):
+        if name not in args.learners:
+            continue
+        learner = exp_learner(args) if name == "exp_learch" else LogLinearLearch()
+        res = Trainer(
+            iterations=args.iterations, checkpoint_dir="", progress=False, train_metrics=False, seed=seed
+        ).fit(learner, train, [])
+        row[name] = fold_metrics(task, held, int(np.argmin(res.model.costs(held.features).cpu().numpy())))
+        if name == "exp_learch":
+            costs = res.model.costs(train.blocks[0]).cpu().numpy().reshape(len(train), -1)
+            row[name]["train_loss_cm"] = float(
+                np.mean(
+                    [100 * ex.info["tip_loss"][int(np.argmin(c))] for ex, c in zip(train, costs, strict=True)]
+                )
+            )
+    demo = grid[[info["demo_index"] for _, info in train_items]]
+    roll = float(np.arctan2(np.sin(demo[:, 0]).mean(), np.cos(demo[:, 0]).mean()))
+    row["fixed_average"] = fold_metrics(
+        task, held, task.grid.nearest(roll, float(demo[:, 1].mean()), float(demo[:, 2].mean()))
+    )
+    desc = torch.stack([s.raw.double().mean(0) for s, _ in train_items])
+    j = int(torch.argmin((desc - items[i][0].raw.double().mean(0)).norm(dim=1)))
+    r, s, d = grid[train_items[j][1]["demo_index"]]
+    row["nearest_neighbour"] = fold_metrics(task, held, task.grid.nearest(r, s, d))
+    return row
+
+
+def figure(task, items, rows, path, count=10):
+    """Fig. 6.6: held-out demonstrations (red) above the learner's predictions (green), two columns."""
+    panels = []
+    for row in rows[:count]:
+        sim, info = items[row["fold"]]
+        obj, g = info["obj"], sim.grasps
+        panels.append(
+            stack_rows(
+                [
+                    task.picture(obj, [(g, info["demo_index"], RED)], f"{row['name']} demonstrated"),
+                    task.picture(
+                        obj,
+                        [(g, row["exp_learch"]["cell"], GREEN)],
+                        f"predicted (held out): {row['exp_learch']['loss_cm']:.1f} cm",
+                    ),
+                ]
+            )
+        )
+    half = (len(panels) + 1) // 2
+    cols = [stack_rows(panels[:half]), stack_rows(panels[half:] or panels[:1])]
+    h = max(c.shape[0] for c in cols)
+    cols = [np.pad(c, ((0, h - c.shape[0]), (0, 6), (0, 0)), constant_values=255) for c in cols]
+    img = np.concatenate(cols, 1)
+    scale = min(1.0, 1600 / img.shape[1])
+    if scale < 1:
+        img = cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+    cv2.imwrite(str(path), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+
+
+def run_seed(seed, args, out):
+    t0, c0 = time.perf_counter(), time.process_time()
+    task = make_task(seed, args)
     items = task.items("train")
     print(
-        f"seed {seed}: 23 examples simulated with the expert in {time.perf_counter() - t0:.0f} s", flush=True
+        f"seed {seed}: 23 examples ready in {time.perf_counter() - t0:.0f} s wall "
+        f"({time.process_time() - c0:.0f} s CPU)",
+        flush=True,
     )
-    grid = task.grid.values()
-    rows = {k: [] for k in ("exp_learch", "loglinear", "fixed_average", "nearest_neighbour")}
-    pictures = []
-    for i in range(len(items)):
-        train_items = [it for j, it in enumerate(items) if j != i]
-        pca = PCAProjection.fit(torch.cat([s.raw for s, _ in train_items]), task.pca_dim)
-        train = task.build_examples(train_items, pca)
-        held = task.build_examples([items[i]], pca)[0]
-        for name, learner in (
-            (
-                "exp_learch",
-                ExponentiatedLearch(
-                    regressor=MLPEnsembleRegressor(hidden=3, members=args.members, steps=args.steps)
-                ),
-            ),
-            ("loglinear", LogLinearLearch()),
-        ):
-            res = Trainer(
-                iterations=args.iterations, checkpoint_dir="", progress=False, train_metrics=False, seed=seed
-            ).fit(learner, train, [])
-            cell = int(np.argmin(res.model.costs(held.features).cpu().numpy()))
-            rows[name].append(fold_metrics(task, held, cell))
-            if name == "exp_learch" and len(pictures) < 10:
-                g = held.info["grasps"]
-                pictures.append(
-                    stack_rows(
-                        [
-                            task.picture(
-                                held.info["obj"], [(g, held.info["demo_index"], RED)], f"{held.name} demo"
-                            ),
-                            task.picture(held.info["obj"], [(g, cell, GREEN)], "predicted (held out)"),
-                        ]
-                    )
-                )
-        # fixed average preshape of the training demonstrations
-        demo = grid[[info["demo_index"] for _, info in train_items]]
-        roll = float(np.arctan2(np.sin(demo[:, 0]).mean(), np.cos(demo[:, 0]).mean()))
-        cell = task.grid.nearest(roll, float(demo[:, 1].mean()), float(demo[:, 2].mean()))
-        rows["fixed_average"].append(fold_metrics(task, held, cell))
-        # nearest neighbour by the mean raw ray features
-        desc = torch.stack([s.raw.double().mean(0) for s, _ in train_items])
-        j = int(torch.argmin((desc - items[i][0].raw.double().mean(0)).norm(dim=1)))
-        r, s, d = grid[train_items[j][1]["demo_index"]]
-        rows["nearest_neighbour"].append(fold_metrics(task, held, task.grid.nearest(r, s, d)))
-        print(f"  fold {i}: " + ", ".join(f"{k} {v[-1]['loss_cm']:.1f}" for k, v in rows.items()), flush=True)
-    summary = {k: summarise(v) for k, v in rows.items()}
-    summary["seconds"] = time.perf_counter() - t0
-    (out / f"seed{seed}.json").write_text(json.dumps({"summary": summary, "folds": rows}, indent=1))
-    if pictures:
-        half = (len(pictures) + 1) // 2
-        cols = [stack_rows(pictures[:half]), stack_rows(pictures[half:] or pictures[:1])]
-        h = max(c.shape[0] for c in cols)
-        cols = [np.pad(c, ((0, h - c.shape[0]), (0, 6), (0, 0)), constant_values=255) for c in cols]
-        cv2.imwrite(
-            str(out / f"fig6_6_seed{seed}.png"), cv2.cvtColor(np.concatenate(cols, 1), cv2.COLOR_RGB2BGR)
+    log = out / f"seed{seed}.jsonl"
+    rows = [json.loads(line) for line in log.read_text().splitlines()] if log.is_file() else []
+    done = {r["fold"] for r in rows}
+    folds = range(len(items)) if args.folds is None else args.folds
+    for i in folds:
+        if i in done:
+            continue
+        tf = time.perf_counter()
+        row = run_fold(task, items, i, args, seed)
+        row["seconds"] = time.perf_counter() - tf
+        with log.open("a") as fh:
+            fh.write(json.dumps(row) + "\n")
+        rows.append(row)
+        print(
+            f"  fold {i} ({row['seconds']:.0f} s): "
+            + ", ".join(f"{k} {row[k]['loss_cm']:.1f}" for k in PREDICTORS if k in row),
+            flush=True,
         )
+    rows.sort(key=lambda r: r["fold"])
+    summary = {k: summarise([r[k] for r in rows]) for k in PREDICTORS if all(k in r for r in rows)}
+    if "exp_learch" in summary:
+        summary["exp_learch"]["train_loss_cm"] = float(
+            np.mean([r["exp_learch"]["train_loss_cm"] for r in rows])
+        )
+        figure(task, items, rows, out / f"fig6_6_seed{seed}.png")
+    (out / f"seed{seed}.json").write_text(json.dumps({"args": vars(args), "summary": summary}, indent=1))
     return summary
+
+
+def table(summaries):
+    """Across seeds: mean of the per-seed values and the worst seed (largest loss, smallest fraction)."""
+    out = {}
+    first = next(iter(summaries.values()))
+    for name in first:
+        vals = {k: [summaries[s][name][k] for s in summaries] for k in first[name] if k != "folds"}
+        out[name] = {
+            k: {"mean": float(np.mean(v)), "worst": float(max(v) if "loss" in k else min(v))}
+            for k, v in vals.items()
+        }
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--folds", type=int, nargs="+", default=None, help="a subset of folds (default: all 23)")
+    ap.add_argument("--learners", nargs="+", default=["exp_learch", "loglinear"])
     ap.add_argument("--iterations", type=int, default=20)
     ap.add_argument("--members", type=int, default=8)
+    ap.add_argument("--hidden", type=int, default=3)
     ap.add_argument("--steps", type=int, default=150)
-    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--schedule", default="sqrt")
+    ap.add_argument("--alpha0", type=float, default=1.0)
+    ap.add_argument("--loss-scale", type=float, default=2.0)
+    ap.add_argument("--loss-floor", type=float, default=0.05)
+    ap.add_argument(
+        "--rays", type=int, nargs=4, default=[2, 6, 3, 6], help="tip_rings tip_ring_size palm_grid palm_cone"
+    )
+    ap.add_argument("--ray-scale", type=float, default=0.02)
+    ap.add_argument("--pca-dim", type=int, default=15)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--cache", default="outputs/grasp_cache")
     ap.add_argument("--out", default="outputs/grasp_loo")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
+    os.environ.setdefault("OMP_NUM_THREADS", str(args.threads))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     summaries = {s: run_seed(s, args, out) for s in args.seeds}
-    table = {}
-    for name in ("exp_learch", "loglinear", "fixed_average", "nearest_neighbour"):
-        vals = {k: [summaries[s][name][k] for s in summaries] for k in summaries[args.seeds[0]][name]}
-        table[name] = {
-            k: {"mean": float(np.mean(v)), "worst": float(max(v) if "loss" in k else min(v))}
-            for k, v in vals.items()
-        }
-    (out / "summary.json").write_text(json.dumps({"seeds": args.seeds, "table": table}, indent=1))
-    print(json.dumps(table, indent=1))
+    result = {"seeds": args.seeds, "args": vars(args), "per_seed": summaries, "table": table(summaries)}
+    (out / "summary.json").write_text(json.dumps(result, indent=1))
+    print(json.dumps(result["table"], indent=1))
 
 
 if __name__ == "__main__":
-    del fingertip_loss
     main()

@@ -22,9 +22,9 @@ SMALL = {
 }
 
 
-def small_task(**data):
+def small_task(cache_dir=None, **data):
     gen = {"num_train": 2, "num_val": 1, "num_test": 1, "approaches_per_object": 1, "seed": 3}
-    return GraspTask(data={"generated": gen, **data}, **SMALL)
+    return GraspTask(data={"generated": gen, **data}, cache_dir=cache_dir, **SMALL)
 
 
 @pytest.fixture(scope="module")
@@ -111,3 +111,44 @@ def test_train_metrics_render_and_predict_from_the_pca_state(task, folder):
         fresh.predict(res.model, {"object": str(mesh), "approach": [0, 0, 0]})
     with pytest.raises(ValueError, match="query approach is required"):
         fresh.predict(res.model, {"object": str(mesh)})
+
+
+def test_the_disk_cache_returns_the_same_examples_without_simulating(tmp_path, monkeypatch):
+    import learch_torch.tasks.grasp.task as grasp_task
+
+    first = small_task(cache_dir=str(tmp_path / "cache"))
+    a = first.examples("train")
+    assert len(list((tmp_path / "cache").glob("*.pt"))) == 6  # 2 simulations, their 2 ray features, 2 choices
+
+    def no_simulation(*args, **kwargs):
+        raise AssertionError("simulated although the cache holds it")
+
+    monkeypatch.setattr(grasp_task, "simulate_grasps", no_simulation)
+    monkeypatch.setattr(grasp_task, "ray_features", no_simulation)
+    again = small_task(cache_dir=str(tmp_path / "cache"))
+    monkeypatch.setattr(again, "choose", no_simulation)
+    b = again.examples("train")
+    torch.testing.assert_close(a.blocks[0], b.blocks[0])
+    assert [x.demo.indices[0] for x in a] == [x.demo.indices[0] for x in b]
+    np.testing.assert_array_equal(a[1].loss, b[1].loss)
+    # a setting that changes the simulation changes its key (a finer voxel simulates again) ...
+    other = small_task(cache_dir=str(tmp_path / "cache"))
+    other.voxel = 0.005
+    with pytest.raises(AssertionError, match="simulated although"):
+        other.examples("train")
+    # ... and other rays recompute only the features, reusing the configurations and the expert's choices
+    calls = []
+    monkeypatch.setattr(grasp_task, "ray_features", lambda *a, **k: calls.append(1) or torch.zeros(24, 3))
+    rays = GraspTask(
+        data={
+            "generated": {"num_train": 2, "num_val": 1, "num_test": 1, "approaches_per_object": 1, "seed": 3}
+        },
+        cache_dir=str(tmp_path / "cache"),
+        **{
+            **SMALL,
+            "rays": {"tip_rings": 0, "tip_ring_size": 4, "palm_grid": 1, "palm_cone": 0},
+            "pca_dim": 2,
+        },
+    )
+    monkeypatch.setattr(rays, "choose", no_simulation)
+    assert rays.examples("train").dim == 2 and len(calls) == 2

@@ -228,20 +228,40 @@ class GraspTask:
         key = (split, rec.name, j)
         if key not in self._sims:
             approach = rec.grasps[j].approach
-            stored = self._load(self._cache_key(rec.obj, approach))
+            skey = self._cache_key(rec.obj, approach)
+            rkey = self._cache_key(rec.obj, approach, "rays", *self._ray_settings())
+            stored, raw = self._load(skey), self._load(rkey)
+            f = None
             if stored is not None:
                 gs = GraspSet(**{f.name: stored[f.name].to(self.device) for f in fields(GraspSet)})
-                self._sims[key] = _Simulation(None, gs, stored["raw"].to(self.device))
             else:
                 f = self._field_of(split, rec)
-                gs, raw = self.simulate(f, approach)
-                self._store(self._cache_key(rec.obj, approach), {**asdict(gs), "raw": raw})
-                self._sims[key] = _Simulation(f, gs, raw)
+                with torch.no_grad():
+                    gs = simulate_grasps(
+                        self.hand, f, approach, self.grid, self.closing_steps, self.contact_tolerance
+                    )
+                self._store(skey, asdict(gs))
+            if raw is None:
+                f = f or self._field_of(split, rec)
+                with torch.no_grad():
+                    features = ray_features(self.hand, f, gs, self.rays, self.ray_scale, self.max_range)
+                self._store(rkey, {"raw": features})
+            else:
+                features = raw["raw"].to(self.device)
+            self._sims[key] = _Simulation(f, gs, features)
         return self._sims[key]
 
     # ------------------------------------------------------------------ the disk cache
+    def _ray_settings(self) -> list[Any]:
+        rays = (self.rays.tip_dirs, self.rays.palm_origins, self.rays.palm_dirs)
+        return [np.asarray(r, dtype=np.float64).round(12).tolist() for r in rays] + [
+            self.ray_scale,
+            self.max_range,
+        ]
+
     def _cache_key(self, obj: GraspObject, approach: np.ndarray, *extra: Any) -> str | None:
-        """Hash of the mesh, the approach and every setting the simulation depends on (None: no cache)."""
+        """Hash of the mesh, the approach and every controller setting (plus ``extra``: the rays of features,
+        the expert's settings of its choice); None without a cache folder."""
         if self.cache_dir is None:
             return None
         h = hashlib.sha1(f"grasp-sim-v{CACHE_VERSION}".encode())
@@ -251,10 +271,8 @@ class GraspTask:
         a = np.asarray(approach, dtype=np.float64)
         h.update((a / np.linalg.norm(a)).tobytes())
         settings = [asdict(self.grid), self.closing_steps, self.contact_tolerance, self.voxel, self.margin]
-        settings += [self.ray_scale, self.max_range, str(self.device), *extra]
+        settings += [str(self.device), *extra]
         h.update(json.dumps(settings, sort_keys=True, default=str).encode())
-        for arr in (self.rays.tip_dirs, self.rays.palm_origins, self.rays.palm_dirs):
-            h.update(np.ascontiguousarray(arr, dtype=np.float64).tobytes())
         return h.hexdigest()
 
     def _load(self, key: str | None) -> dict[str, Any] | None:

@@ -7,3 +7,12 @@ step_size:
 loss_floor: 0.05
 normalize: path_length   # none | path_length | example
 l2: 0.0
+# Caution on terrain unlike any demonstrated element (learch_torch/core/learners/novelty.py): score +=
+# novelty * min(cap, max(0, d(x)/d_q - 1)), d the distance to k-means centres of the demonstrated features, d_q its
+# novelty_quantile over those rows. Applied where the model is validated and used, not in the training plans unless
+# novelty_in_training. 1.0 / 0.9 chosen by a post-hoc scan on data seeds 3-4 (disjoint from the reported seeds).
+novelty: 1.0
+novelty_clusters: 32
+novelty_quantile: 0.9
+novelty_cap: 4.0
+novelty_in_training: false

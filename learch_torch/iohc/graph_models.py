@@ -1,0 +1,403 @@
+"""Gibbs (Eq. 9.1) and IOHC (Eq. 9.2) action models on directed graphs in CSR form (thesis 9.5.2, route / turn
+prediction), the graph counterpart of :mod:`learch_torch.iohc.grid` / :mod:`learch_torch.iohc.data`.
+
+The low-dimensional MDP M has the graph's nodes as states and its out-edges as actions; a trip is a node
+sequence ``v_0 .. v_K`` (``v_K`` its destination) along edges ``e_1 .. e_K``. At decision t (node ``v_t``) the
+actions are the out-edges ``a`` of ``v_t`` and, with per-edge features ``f`` (E, d) >= 0 and costs
+``c = f w_c``,
+
+    E(o_t, a) = w_v . f_v(o_t, a) + w_c . F*(o_t, a),     F*(o_t, a) = f[a] + F*_M(head(a)),
+
+where ``F*_M(v)`` sums the edge features along the optimal (hard, Dijkstra) path from v to the destination
+(:func:`optimal_path_features`, pointer doubling on the shortest-path tree), so ``w_c . F*(o_t, a) = c(a) +
+J(head(a))``. :class:`GraphDemos` turns trips into the :class:`~learch_torch.iohc.objectives.StepBatch` of the
+shared objectives (NLL Eq. 9.3 and its convex approximations), so Algorithm 15
+(:func:`~learch_torch.iohc.optimize.algorithm15`) runs on it unchanged; :func:`fit_graph_model` is the same
+log-weight parametrisation with per-coordinate Adam steps, needed when some features are sparse (a cost per
+edge: the "Full" models).
+
+Value features of the trip so far (:func:`trip_value_features`): "has the driver driven this road segment (in
+either direction) before on this trip" and "does this segment lead to an intersection already visited".
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from learch_torch.iohc.objectives import StepBatch, nll
+from learch_torch.iohc.optimize import GibbsModel
+from learch_torch.planning.graph import _as_csr, graph_dijkstra
+
+VALUE_FEATURES = ("driven_before", "leads_to_visited")
+
+
+@dataclass(frozen=True)
+class CSRGraph:
+    """A directed graph: node u's out-edges are ``indptr[u]:indptr[u+1]`` (sources sorted).
+
+    Attributes:
+        indptr: (n + 1,) int64.
+        head: (E,) int64 target node of each edge.
+        road: (E,) int64 undirected road segment of each edge (an edge and its reverse share one).
+    """
+
+    indptr: np.ndarray
+    head: np.ndarray
+    road: np.ndarray
+
+    def __post_init__(self) -> None:
+        ip, ix, _, _ = _as_csr(self.indptr, self.head, np.zeros(len(np.asarray(self.head))))
+        object.__setattr__(self, "indptr", ip)
+        object.__setattr__(self, "head", ix)
+        rd = np.asarray(self.road, dtype=np.int64)
+        if rd.shape != ix.shape:
+            raise ValueError(f"road must have one entry per edge ({ix.size}), got shape {rd.shape}")
+        object.__setattr__(self, "road", rd)
+        tail = np.repeat(np.arange(self.num_nodes), np.diff(ip))
+        order = np.argsort(ix, kind="stable")  # the transposed graph: edges grouped by head
+        object.__setattr__(self, "tail", tail)
+        object.__setattr__(self, "_t_order", order)
+        object.__setattr__(self, "_t_indptr", np.r_[0, np.cumsum(np.bincount(ix, minlength=self.num_nodes))])
+
+    @property
+    def num_nodes(self) -> int:
+        return int(self.indptr.size - 1)
+
+    @property
+    def num_edges(self) -> int:
+        return int(self.head.size)
+
+    @property
+    def degree(self) -> np.ndarray:
+        """(n,) out-degree."""
+        return np.diff(self.indptr)
+
+    def out_edges(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N, A) out-edge indices of (N,) nodes, padded with 0, and the (N, A) bool mask of real ones
+        (A = the graph's maximum out-degree)."""
+        nodes = np.asarray(nodes, dtype=np.int64)
+        A = int(self.degree.max())
+        slot = np.arange(A)[None]
+        valid = slot < self.degree[nodes][:, None]
+        return np.where(valid, self.indptr[nodes][:, None] + slot, 0), valid
+
+    def edge_between(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """(K,) index of the edge u -> v for each pair, -1 where there is none."""
+        u, v = np.asarray(u, dtype=np.int64), np.asarray(v, dtype=np.int64)
+        edges, valid = self.out_edges(u)
+        hit = valid & (self.head[edges] == v[:, None])
+        return np.where(hit.any(axis=1), edges[np.arange(len(u)), np.argmax(hit, axis=1)], -1)
+
+    def cost_to_go(self, costs: np.ndarray, goal: int) -> np.ndarray:
+        """(n,) hard cost-to-go J to ``goal`` along the directed edges (Dijkstra on the transposed graph)."""
+        o = self._t_order  # type: ignore[attr-defined]
+        return graph_dijkstra(self._t_indptr, self.tail[o], np.asarray(costs, float)[o], int(goal))  # type: ignore[attr-defined]
+
+
+def best_edges(graph: CSRGraph, costs: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """(n,) the out-edge of each node on an optimal path to the goal (``argmin_a c(a) + J(head(a))``), -1 at the
+    goal (``J == 0``), at nodes without out-edges and where the goal is unreachable."""
+    q = np.asarray(costs, float) + J[graph.head]
+    n = graph.num_nodes
+    order = np.lexsort((q, graph.tail))  # edges by source, cheapest first
+    first = np.full(n, -1, dtype=np.int64)
+    has = graph.degree > 0
+    first[has] = order[graph.indptr[:-1][has]]
+    bad = ~np.isfinite(J) | (J == 0) | (first < 0)
+    first[bad] = -1
+    return first
+
+
+def optimal_path_features(
+    graph: CSRGraph, costs: np.ndarray, features: np.ndarray, goal: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Hard cost-to-go J and the features F*_M summed along the optimal path from every node to ``goal``.
+
+    With ``costs = features @ w``, ``J == F*_M @ w`` wherever the goal is reachable.
+
+    Args:
+        graph: the graph.
+        costs: (E,) positive edge costs.
+        features: (E, d) edge features.
+        goal: goal node.
+
+    Returns:
+        J (n,) float64 (inf where unreachable) and F*_M (n, d) float64 (0 at the goal and where unreachable).
+    """
+    J = graph.cost_to_go(costs, goal)
+    best = best_edges(graph, costs, J)
+    n = graph.num_nodes
+    live = best >= 0
+    f = np.asarray(features, dtype=np.float64)
+    acc = np.zeros((n, f.shape[1]))
+    acc[live] = f[best[live]]
+    ptr = np.arange(n)
+    ptr[live] = graph.head[best[live]]
+    while True:  # pointer doubling: acc[v] = features from v to ptr[v]
+        nxt = ptr[ptr]
+        if np.array_equal(nxt, ptr):
+            break
+        acc = acc + acc[ptr]
+        ptr = nxt
+    return J, acc
+
+
+def trip_value_features(graph: CSRGraph, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The decisions of one trip and their value features.
+
+    Args:
+        graph: the graph.
+        nodes: (K + 1,) node sequence ``v_0 .. v_K`` (consecutive nodes joined by an edge).
+
+    Returns:
+        actions (K, A) out-edges of ``v_t`` (padded), valid (K, A) bool, and the (K, A, 2) float64 value
+        features ``[road(a) driven at a decision < t, head(a) in {v_0 .. v_t}]``.
+    """
+    nodes = np.asarray(nodes, dtype=np.int64)
+    K = len(nodes) - 1
+    taken = graph.edge_between(nodes[:-1], nodes[1:])
+    actions, valid = graph.out_edges(nodes[:-1])
+    t = np.arange(K)[:, None]
+    first_node = np.full(graph.num_nodes, K + 1)
+    first_node[nodes[::-1]] = np.arange(K, -1, -1)  # first visit time of each node
+    first_road = np.full(int(graph.road.max()) + 1, K + 1)
+    first_road[graph.road[taken[::-1]]] = np.arange(K - 1, -1, -1)  # first decision that drove each road
+    driven = first_road[graph.road[actions]] < t
+    visited = first_node[graph.head[actions]] <= t
+    phi_v = np.stack([driven, visited], axis=-1).astype(np.float64) * valid[..., None]
+    return actions, valid, phi_v
+
+
+def check_trip(graph: CSRGraph, nodes: np.ndarray, what: str = "trip") -> np.ndarray:
+    """(K + 1,) int64 nodes of a trip after checking them: at least one move, nodes in range, every consecutive
+    pair joined by an edge; else ``ValueError`` naming the first bad step."""
+    arr = np.asarray(nodes)
+    if arr.ndim != 1 or arr.size < 2 or (arr.dtype.kind not in "iu"):
+        raise ValueError(f"{what} must be a list of at least 2 integer node ids, got {nodes!r}")
+    arr = arr.astype(np.int64)
+    bad = (arr < 0) | (arr >= graph.num_nodes)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise ValueError(f"{what}: node {k} ({arr[k]}) is not in [0, {graph.num_nodes})")
+    e = graph.edge_between(arr[:-1], arr[1:])
+    if (e < 0).any():
+        k = int(np.argmax(e < 0))
+        raise ValueError(f"{what}: no road segment from node {arr[k]} to node {arr[k + 1]} (step {k})")
+    return arr
+
+
+class GraphDemos:
+    """Trips on one graph for the linear Gibbs / IOHC models, with the interface of
+    :class:`~learch_torch.iohc.data.GridDemos` that :func:`~learch_torch.iohc.optimize.algorithm15` uses
+    (``dims``, ``lags``, ``num_steps``, ``batch``).
+
+    Args:
+        graph: the road graph.
+        features: (E, d) edge cost features >= 0 (basic, or with per-edge indicators for the Full models).
+        trips: (K + 1,) node sequences, each ending at its destination.
+    """
+
+    lags: tuple[int, ...] = ()
+
+    def __init__(self, graph: CSRGraph, features: np.ndarray, trips: Sequence[np.ndarray]) -> None:
+        self.graph = graph
+        self.features = np.ascontiguousarray(features, dtype=np.float64)
+        if self.features.ndim != 2 or self.features.shape[0] != graph.num_edges:
+            raise ValueError(f"features must be ({graph.num_edges}, d), got {self.features.shape}")
+        self.trips = [check_trip(graph, t, f"trip {i}") for i, t in enumerate(trips)]
+        parts = [trip_value_features(graph, t) for t in self.trips]
+        self.actions = np.concatenate([p[0] for p in parts])
+        self.valid = np.concatenate([p[1] for p in parts])
+        self.phi_v = np.concatenate([p[2] for p in parts])
+        taken = np.concatenate([graph.edge_between(t[:-1], t[1:]) for t in self.trips])
+        self.taken = taken
+        self.chosen = np.argmax(self.actions == taken[:, None], axis=1)
+        dests = np.array([t[-1] for t in self.trips])
+        self.goals, inv = np.unique(dests, return_inverse=True)
+        lengths = np.array([len(t) - 1 for t in self.trips])
+        self.track = np.repeat(np.arange(len(self.trips)), lengths)
+        self.goal_index = np.repeat(inv, lengths)
+        self.node = np.concatenate([t[:-1] for t in self.trips])
+        self.last_edge = np.concatenate([np.r_[-1, graph.edge_between(t[:-2], t[1:-1])] for t in self.trips])
+
+    @property
+    def num_steps(self) -> int:
+        return int(self.chosen.size)
+
+    @property
+    def dims(self) -> tuple[int, int]:
+        """(L value features, d cost features)."""
+        return len(VALUE_FEATURES), int(self.features.shape[1])
+
+    def batch(self, w_c: np.ndarray, value: bool = True) -> StepBatch:
+        """The step batch for cost weights ``w_c``: one Dijkstra and F*_M per destination."""
+        costs = self.features @ np.asarray(w_c, dtype=np.float64)
+        fstar = np.stack(
+            [optimal_path_features(self.graph, costs, self.features, int(g))[1] for g in self.goals]
+        )
+        heads = self.graph.head[self.actions]  # (N, A)
+        phi_c = self.features[self.actions] + fstar[self.goal_index[:, None], heads]  # (N, A, d)
+        phi_c = np.where(self.valid[..., None], phi_c, 0.0)
+        n = self.num_steps
+        phi_v = self.phi_v if value else np.zeros((n, self.actions.shape[1], 0))
+        return StepBatch(
+            torch.from_numpy(phi_c),
+            torch.from_numpy(np.ascontiguousarray(phi_v)),
+            torch.from_numpy(self.valid),
+            torch.from_numpy(self.chosen),
+            torch.from_numpy(self.features[self.taken]),
+            torch.from_numpy(self.track),
+        )
+
+
+def log_probs(demos: GraphDemos, model: GibbsModel) -> np.ndarray:
+    """(N, A) log p(a | o_t) of every decision of ``demos`` under a Gibbs / IOHC model, ``-inf`` on padding."""
+    from learch_torch.iohc.objectives import step_log_probs
+
+    use_v = model.kind == "iohc"
+    b = demos.batch(model.w_c, value=use_v)
+    w_v = torch.from_numpy(np.asarray(model.w_v if use_v else np.zeros(0), float))
+    with torch.no_grad():
+        return step_log_probs(b, w_v, torch.from_numpy(np.asarray(model.w_c, float))).numpy()
+
+
+def turn_metrics(logp: np.ndarray, chosen: np.ndarray) -> dict[str, float]:
+    """``accuracy`` (the most likely action is the one taken) and ``log_prob`` (mean log p of the taken action)
+    of (N, A) log-probabilities."""
+    lp = logp[np.arange(len(chosen)), chosen]
+    return {
+        "accuracy": float((np.argmax(logp, axis=1) == chosen).mean()),
+        "log_prob": float(lp.mean()),
+    }
+
+
+def random_guess_metrics(demos: GraphDemos) -> dict[str, float]:
+    """The uniform policy: expected accuracy ``mean 1/|A_t|`` (a random tie-break) and ``mean -log |A_t|``."""
+    k = demos.valid.sum(axis=1)
+    return {"accuracy": float(np.mean(1.0 / k)), "log_prob": float(np.mean(-np.log(k)))}
+
+
+@dataclass
+class MarkovModel:
+    """Next segment given the current segment (counts from training trips, additive smoothing ``alpha``); the
+    first decision of a trip is conditioned on its start node. States: edge e (0..E-1) or E + start node.
+
+    Attributes:
+        counts: (E + n, A) action-slot counts per state.
+        alpha: pseudo-count per valid action.
+    """
+
+    counts: np.ndarray
+    alpha: float = 1.0
+
+    @staticmethod
+    def states(demos: GraphDemos) -> np.ndarray:
+        return np.where(demos.last_edge >= 0, demos.last_edge, demos.graph.num_edges + demos.node)
+
+    @classmethod
+    def fit(cls, demos: GraphDemos, alpha: float = 1.0) -> MarkovModel:
+        g = demos.graph
+        counts = np.zeros((g.num_edges + g.num_nodes, demos.actions.shape[1]))
+        np.add.at(counts, (cls.states(demos), demos.chosen), 1.0)
+        return cls(counts, float(alpha))
+
+    def log_probs(self, demos: GraphDemos) -> np.ndarray:
+        c = self.counts[self.states(demos)][:, : demos.valid.shape[1]] + self.alpha
+        c = np.where(demos.valid, c, 0.0)
+        with np.errstate(divide="ignore"):
+            return np.log(c / c.sum(axis=1, keepdims=True))
+
+
+@dataclass
+class GraphFit:
+    """A fitted graph model, its best validation iteration and one record per iteration."""
+
+    model: GibbsModel
+    best_iteration: int
+    history: list[dict[str, float]] = field(default_factory=list)
+
+
+def per_step_nll(model: GibbsModel, demos: GraphDemos) -> float:
+    """Mean NLL per decision of ``demos`` under ``model``."""
+    use_v = model.kind == "iohc"
+    b = demos.batch(model.w_c, value=use_v)
+    w_v = torch.from_numpy(np.asarray(model.w_v if use_v else np.zeros(0), float))
+    with torch.no_grad():
+        return float(nll(b, w_v, torch.from_numpy(np.asarray(model.w_c, float)))) / max(b.num_steps, 1)
+
+
+def fit_graph_model(
+    train: GraphDemos,
+    *,
+    model: str = "iohc",
+    iterations: int = 100,
+    lr: float = 0.1,
+    l2: float = 0.0,
+    l2_mask: np.ndarray | None = None,
+    init_c: np.ndarray | None = None,
+    init_v: np.ndarray | None = None,
+    val: GraphDemos | None = None,
+    callback: Callable[[int, dict[str, float], GibbsModel], None] | None = None,
+) -> GraphFit:
+    """Fit a linear Gibbs (Eq. 9.1) or IOHC (Eq. 9.2) model by minimising the per-decision NLL (Eq. 9.3).
+
+    As Algorithm 15 the weights are ``w = exp(theta)`` (positive, so costs ``f w_c`` stay positive) and F* is
+    recomputed for the current ``w_c`` every iteration; the step on ``theta`` is Adam's per-coordinate one
+    (step ``lr``), so rarely-seen features (a cost per edge) move as fast as common ones.
+
+    Args:
+        train: training trips.
+        model: ``gibbs`` (no value features) or ``iohc``.
+        iterations: optimiser steps.
+        lr: Adam step on the log-weights.
+        l2: ``l2/2 |w_c[l2_mask]|^2`` added to the mean NLL.
+        l2_mask: (d,) bool cost weights the penalty applies to (default all).
+        init_c: (d,) starting cost weights (default 1).
+        init_v: (2,) starting value weights (default 1).
+        val: validation trips; the returned model is the iterate with the lowest validation NLL.
+        callback: called with (iteration, record, model).
+
+    Returns:
+        The :class:`GraphFit` (the last iterate without ``val``).
+    """
+    if model not in ("gibbs", "iohc"):
+        raise ValueError(f"model must be gibbs or iohc, got {model!r}")
+    L, d = train.dims
+    use_v = model == "iohc"
+    th_c = torch.tensor(np.log(init_c if init_c is not None else np.ones(d)), requires_grad=True)
+    th_v = torch.tensor(np.log(init_v if init_v is not None else np.ones(L)), requires_grad=True)
+    mask = torch.ones(d, dtype=torch.bool) if l2_mask is None else torch.from_numpy(np.asarray(l2_mask, bool))
+    opt = torch.optim.Adam([th_c, th_v] if use_v else [th_c], lr=lr)
+    hist: list[dict[str, float]] = []
+
+    def current() -> GibbsModel:
+        return GibbsModel(model, np.exp(th_c.detach().numpy()), np.exp(th_v.detach().numpy()), ())
+
+    best, best_it, best_val = current(), 0, np.inf
+    for k in range(iterations):
+        t0 = time.perf_counter()
+        w_c, w_v = th_c.exp(), th_v.exp() if use_v else torch.zeros(0, dtype=torch.float64)
+        b = train.batch(w_c.detach().numpy(), value=use_v)
+        data = nll(b, w_v, w_c) / max(b.num_steps, 1)
+        obj = data + 0.5 * l2 * (w_c[mask] ** 2).sum()
+        opt.zero_grad()
+        obj.backward()
+        opt.step()
+        rec = {"objective": float(obj.detach()), "train_nll_per_step": float(data.detach())}
+        cur = current()
+        if val is not None:
+            rec["val_nll_per_step"] = per_step_nll(cur, val)
+            if rec["val_nll_per_step"] < best_val:
+                best, best_it, best_val = cur, k + 1, rec["val_nll_per_step"]
+        else:
+            best, best_it = cur, k + 1
+        rec["seconds"] = time.perf_counter() - t0
+        hist.append(rec)
+        if callback is not None:
+            callback(k + 1, rec, cur)
+    return GraphFit(best, best_it, hist)

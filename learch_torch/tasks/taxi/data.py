@@ -1,0 +1,112 @@
+"""Taxi data: generation (network, hidden world, trips split into train / val / test) and the folder format.
+
+Folder format::
+
+    ROOT/network.json            RoadNetwork.to_dict(): xy, indptr, head, length, speed, category, lanes, road
+    ROOT/{train,val,test}.json   {"trips": [{"driver": d, "nodes": [v0, v1, ..., destination]}, ...]}
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from learch_torch.iohc.graph_models import check_trip
+from learch_torch.tasks.taxi.drivers import DriverConfig, World, make_world, simulate_trips
+from learch_torch.tasks.taxi.network import RoadNetwork, generate_network
+
+SPLITS = ("train", "val", "test")
+
+
+@dataclass
+class TaxiData:
+    """A road network with trips per split (``(driver, nodes)``) and, when generated, the hidden world."""
+
+    network: RoadNetwork
+    trips: dict[str, list[tuple[int, np.ndarray]]]
+    world: World | None = None
+
+
+@dataclass(frozen=True)
+class GeneratedTaxi:
+    """Settings of a generated data set (one network and driver population per seed).
+
+    Args:
+        seed: data seed.
+        rows, cols: intersections of the grid city.
+        num_train, num_val, num_test: trips per split.
+        drivers: :class:`~learch_torch.tasks.taxi.drivers.DriverConfig` overrides.
+    """
+
+    seed: int = 0
+    rows: int = 9
+    cols: int = 9
+    num_train: int = 250
+    num_val: int = 100
+    num_test: int = 250
+    drivers: dict = field(default_factory=dict)
+
+
+def generate(cfg: GeneratedTaxi) -> TaxiData:
+    rng = np.random.default_rng([cfg.seed, 95])
+    net = generate_network(rng, cfg.rows, cfg.cols)
+    dcfg = DriverConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg.drivers.items()})
+    world = make_world(net, dcfg, rng)
+    counts = {"train": cfg.num_train, "val": cfg.num_val, "test": cfg.num_test}
+    trips = simulate_trips(net, world, dcfg, sum(counts.values()), rng)
+    out, k = {}, 0
+    for s in SPLITS:
+        out[s] = trips[k : k + counts[s]]
+        k += counts[s]
+    return TaxiData(net, out, world)
+
+
+def write(data: TaxiData, root: str | Path) -> Path:
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    (root / "network.json").write_text(json.dumps(data.network.to_dict()))
+    for s, trips in data.trips.items():
+        recs = [{"driver": int(d), "nodes": n.tolist()} for d, n in trips]
+        (root / f"{s}.json").write_text(json.dumps({"trips": recs}))
+    return root
+
+
+def read_network(root: str | Path) -> RoadNetwork:
+    path = Path(root) / "network.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} does not exist (a taxi data folder has network.json and SPLIT.json)")
+    try:
+        return RoadNetwork.from_dict(json.loads(path.read_text()))
+    except (KeyError, TypeError, ValueError) as err:
+        raise ValueError(f"{path}: not a road network ({err})") from err
+
+
+def read_split(root: str | Path, split: str, network: RoadNetwork) -> list[tuple[int, np.ndarray]]:
+    path = Path(root) / f"{split}.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} does not exist")
+    doc = json.loads(path.read_text())
+    if not isinstance(doc, dict) or not isinstance(doc.get("trips"), list):
+        raise ValueError(f'{path}: expected {{"trips": [{{"driver": d, "nodes": [...]}}, ...]}}')
+    out = []
+    for i, t in enumerate(doc["trips"]):
+        nodes = check_trip(network.graph, np.asarray(t.get("nodes", [])), f"{path}: trip {i}")
+        out.append((int(t.get("driver", 0)), nodes))
+    return out
+
+
+class TaxiFolder:
+    """The task's data format (``DataFormat``): records are ``{"driver", "nodes"}`` dicts per trip."""
+
+    def read_split(self, root: str | Path, split: str) -> list[dict]:
+        net = read_network(root)
+        return [{"driver": d, "nodes": n.tolist()} for d, n in read_split(root, split, net)]
+
+    def write_split(self, root: str | Path, split: str, records: list[dict]) -> Path:
+        root = Path(root)
+        root.mkdir(parents=True, exist_ok=True)
+        (root / f"{split}.json").write_text(json.dumps({"trips": list(records)}))
+        return root

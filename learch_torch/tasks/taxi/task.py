@@ -1,0 +1,294 @@
+"""The taxi turn prediction task (thesis 9.5.2): a road network, trips of drivers with known destinations, which
+segment the driver takes at the next intersection.
+
+``task.model=maxent`` trains through ``learch-train`` (``learner.objective_kind=nll``): each trip is an example
+over the network's directed segments whose planner is :class:`SoftGraphPlanner`, the MaxEnt soft planner from
+the trip's origin to its destination, so the objective is T x the trip's NLL under the MaxEnt path
+distribution. ``task.model=gibbs|iohc`` are the linear Gibbs (Eq. 9.1) and IOHC (Eq. 9.2) models with their own
+optimiser (:mod:`learch_torch.iohc.graph_models`): ``scripts/repro_taxi.py`` trains and compares them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import torch
+
+from learch_torch.core.cost_function import CostFunction
+from learch_torch.core.example import Example, ExampleSet
+from learch_torch.core.task import Prediction
+from learch_torch.iohc.graph_models import check_trip, trip_value_features
+from learch_torch.planning.elements import ElementPlan, Visitation
+from learch_torch.planning.graph import graph_astar
+from learch_torch.planning.soft import graph_gibbs_policy, graph_soft_cost_to_go, graph_soft_plan
+from learch_torch.tasks.taxi.data import (
+    SPLITS,
+    GeneratedTaxi,
+    TaxiData,
+    TaxiFolder,
+    generate,
+    read_network,
+    read_split,
+)
+from learch_torch.tasks.taxi.network import RoadNetwork
+
+MODELS = ("maxent", "gibbs", "iohc")
+
+
+class SoftPlanDivergedError(ValueError):
+    """The MaxEnt path sum over the road graph is infinite: costs too small for the temperature."""
+
+
+@dataclass(frozen=True, eq=False)
+class SoftGraphPlanner:
+    """MaxEnt path distribution between two nodes of a CSR graph; the elements are its (E,) directed edges.
+
+    ``plan(costs)``: value = soft cost ``-T log sum_xi exp(-cost(xi) / T)`` from ``start`` to ``goal``, visitation
+    = its gradient (expected edge traversals, ``graph_soft_plan``), path = the most likely (min-cost) node path.
+    """
+
+    indptr: np.ndarray
+    head: np.ndarray
+    start: int
+    goal: int
+    temperature: float
+
+    @property
+    def num_elements(self) -> int:
+        return int(self.head.size)
+
+    def plan(self, costs: np.ndarray) -> ElementPlan:
+        c = np.asarray(costs, dtype=np.float64)
+        res = graph_soft_plan(self.indptr, self.head, c, self.start, self.goal, temperature=self.temperature)
+        if res.field.diverged or not np.isfinite(res.soft_cost):
+            raise SoftPlanDivergedError(
+                f"the costs are too small for task.temperature={self.temperature}: no finite soft value"
+            )
+        path = graph_astar(self.indptr, self.head, c, self.start, self.goal).path
+        return ElementPlan(Visitation.from_dense(res.edge_visits), float(res.soft_cost), path)
+
+
+class TaxiTask:
+    """Taxi turn prediction on a road network.
+
+    Queries: ``{"trip": [v0, ..., v_t], "destination": v}`` (intersection ids of the trip so far); answers the
+    distribution over the out-segments of ``v_t`` (``next_turn``: segment, next intersection, probability).
+
+    Args:
+        model: ``maxent`` (learch-train), ``gibbs`` or ``iohc`` (scripts/repro_taxi.py).
+        data: ``root`` (a taxi data folder, see :mod:`learch_torch.tasks.taxi.data`; null: generate) and
+            ``generated`` (:class:`~learch_torch.tasks.taxi.data.GeneratedTaxi` fields).
+        temperature: T of the MaxEnt model (costs of the exp link start at 1 per feature unit).
+        device: torch device of the features.
+    """
+
+    name = "taxi"
+    headline_metrics = ("turn_accuracy", "turn_log_prob")
+    query_keys = ("trip", "destination")
+    data_format = TaxiFolder()
+
+    def __init__(
+        self,
+        model: str = "maxent",
+        data: dict[str, Any] | None = None,
+        temperature: float = 0.5,
+        device: str = "cpu",
+    ) -> None:
+        if model not in MODELS:
+            raise ValueError(f"task.model must be one of {MODELS}, got {model!r}")
+        data = dict(data or {})
+        unknown = set(data) - {"root", "generated"}
+        if unknown:
+            raise ValueError(f"task.data has unknown keys {sorted(unknown)}; expected root and generated")
+        gen = dict(data.get("generated") or {})
+        known = {f.name for f in fields(GeneratedTaxi)}
+        if set(gen) - known:
+            raise ValueError(
+                f"task.data.generated has unknown keys {sorted(set(gen) - known)}; known: {sorted(known)}"
+            )
+        if not (np.isfinite(temperature) and temperature > 0):
+            raise ValueError(f"task.temperature must be > 0, got {temperature!r}")
+        self.model, self.root, self.temperature, self.device = (
+            model,
+            data.get("root"),
+            float(temperature),
+            device,
+        )
+        self.generated = GeneratedTaxi(**gen)
+        self._data: TaxiData | None = None
+
+    # ------------------------------------------------------------------ data
+    @property
+    def data(self) -> TaxiData:
+        if self._data is None:
+            if self.root:
+                net = read_network(self.root)
+                self._data = TaxiData(
+                    net,
+                    {
+                        s: read_split(self.root, s, net)
+                        for s in SPLITS
+                        if (Path(self.root) / f"{s}.json").is_file()
+                    },
+                )
+            else:
+                self._data = generate(self.generated)
+        return self._data
+
+    @property
+    def network(self) -> RoadNetwork:
+        return self.data.network
+
+    def trips(self, split: str) -> list[np.ndarray]:
+        if split not in SPLITS:
+            raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+        if split not in self.data.trips:
+            raise FileNotFoundError(f"{self.root}/{split}.json does not exist")
+        return [n for _, n in self.data.trips[split]]
+
+    def describe(self, split: str) -> str:
+        t = self.trips(split)
+        return f"{split}: {len(t)} trips ({sum(len(x) - 1 for x in t)} turns) on {self.network.num_nodes} intersections, {self.network.num_edges} segments"
+
+    def examples(self, split: str) -> ExampleSet:
+        """One MaxEnt example per trip; all share the network's (E, 6) segment feature block."""
+        if self.model != "maxent":
+            raise ValueError(
+                f"task.model={self.model} is a linear Gibbs / IOHC model with its own optimiser: train it with "
+                "`python scripts/repro_taxi.py`; learch-train trains task.model=maxent"
+            )
+        net = self.network
+        feats = torch.from_numpy(net.features().astype(np.float32)).to(self.device)
+        out = []
+        for j, nodes in enumerate(self.trips(split)):
+            e = net.graph.edge_between(nodes[:-1], nodes[1:])
+            idx, cnt = np.unique(e, return_counts=True)
+            planner = SoftGraphPlanner(net.indptr, net.head, int(nodes[0]), int(nodes[-1]), self.temperature)
+            out.append(
+                Example(
+                    feats,
+                    Visitation(idx, cnt.astype(np.float64)),
+                    np.zeros(net.num_edges),
+                    planner,
+                    f"{split}/{j}",
+                    {"nodes": nodes},
+                )
+            )
+        return ExampleSet.of(out)
+
+    # ------------------------------------------------------------------ policy
+    def turn_log_probs(
+        self, costs: np.ndarray, nodes: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """MaxEnt turn log-probabilities of the decisions of one trip: (K, A) log p, (K,) chosen slot, (K, A) out-edges."""
+        net = self.network
+        field = graph_soft_cost_to_go(
+            net.indptr, net.head, costs, int(nodes[-1]), temperature=self.temperature
+        )
+        if field.diverged:
+            raise SoftPlanDivergedError(
+                f"the learned costs are too small for task.temperature={self.temperature}"
+            )
+        pol = graph_gibbs_policy(field)
+        acts, valid, _ = trip_value_features(net.graph, nodes)
+        with np.errstate(divide="ignore"):
+            logp = np.where(valid, np.log(pol[acts]), -np.inf)
+        taken = net.graph.edge_between(nodes[:-1], nodes[1:])
+        return logp, np.argmax(acts == taken[:, None], axis=1), acts
+
+    def metrics(
+        self, examples: ExampleSet, costs: Sequence[np.ndarray], plans: Sequence[ElementPlan]
+    ) -> dict[str, float]:
+        """``turn_accuracy`` (most likely out-segment is the driver's) and ``turn_log_prob`` (mean log p of the
+        driver's turns) of the MaxEnt policy over all decisions."""
+        correct, lp, n = 0.0, 0.0, 0
+        for ex, c in zip(examples, costs, strict=True):
+            logp, chosen, _ = self.turn_log_probs(np.asarray(c, float), ex.info["nodes"])
+            correct += float((np.argmax(logp, axis=1) == chosen).sum())
+            lp += float(logp[np.arange(len(chosen)), chosen].sum())
+            n += len(chosen)
+        return {"turn_accuracy": correct / max(n, 1), "turn_log_prob": lp / max(n, 1)}
+
+    def render(
+        self, example: Example, costs: np.ndarray, aug_plan: ElementPlan | None, plan: ElementPlan | None
+    ) -> np.ndarray:
+        """The network (segments shaded by learned cost), the trip (cyan) and the most likely path (green)."""
+        return self.picture(
+            np.asarray(costs, float), example.info["nodes"], None if plan is None else plan.path
+        )
+
+    def picture(
+        self, costs: np.ndarray, trip: np.ndarray, path: np.ndarray | None, size: int = 400
+    ) -> np.ndarray:
+        net = self.network
+        lo, hi = net.xy.min(0), net.xy.max(0)
+        px = ((net.xy - lo) / np.maximum(hi - lo, 1e-9) * (size - 40) + 20).astype(int)
+        img = np.full((size, size, 3), 255, np.uint8)
+        rel = costs / np.maximum(net.length, 1e-9)
+        shade = (200 * (1 - (rel - rel.min()) / max(np.ptp(rel), 1e-9))).astype(int)
+        for u, v, s in zip(net.tail, net.head, shade, strict=True):
+            cv2.line(img, tuple(px[u]), tuple(px[v]), (int(s), int(s), int(s)), 2)
+        for nodes, col, w in ((trip, (0, 200, 255), 5), (path, (0, 180, 0), 2)):
+            if nodes is not None:
+                for a, b in zip(nodes[:-1], nodes[1:], strict=True):
+                    cv2.line(img, tuple(px[a]), tuple(px[b]), col, w)
+        cv2.circle(img, tuple(px[trip[-1]]), 6, (255, 0, 0), -1)
+        return img
+
+    def predict(
+        self, model: CostFunction, query: Mapping[str, Any], base_dir: Path | None = None
+    ) -> Prediction:
+        """Answer ``{"trip": [v0, ..., v_t], "destination": v}`` with the MaxEnt next-turn distribution."""
+        unknown = sorted(set(query) - set(self.query_keys))
+        if unknown:
+            raise ValueError(f"unknown query keys {unknown}; a taxi query has {list(self.query_keys)}")
+        if query.get("trip") is None or query.get("destination") is None:
+            raise ValueError("the query needs trip=[v0,...,vt] (at least one intersection) and destination=V")
+        net = self.network
+        trip = np.asarray(query["trip"])
+        if trip.ndim != 1 or trip.size < 1 or trip.dtype.kind not in "iu":
+            raise ValueError(f"trip must be a non-empty list of intersection ids, got {query['trip']!r}")
+        if trip.size > 1:
+            trip = check_trip(net.graph, trip, "trip")
+        dest = query["destination"]
+        if isinstance(dest, bool) or not isinstance(dest, (int, np.integer)) or not 0 <= dest < net.num_nodes:
+            raise ValueError(f"destination must be an intersection id in [0, {net.num_nodes}), got {dest!r}")
+        if not 0 <= int(trip[-1]) < net.num_nodes:
+            raise ValueError(f"trip: node {trip[-1]} is not in [0, {net.num_nodes})")
+        if int(trip[-1]) == int(dest):
+            raise ValueError("the trip already ends at its destination: there is no next turn")
+        feats = torch.from_numpy(net.features().astype(np.float32)).to(model.device)
+        costs = model.costs(feats).detach().cpu().numpy().astype(np.float64)
+        nodes = np.r_[trip, int(dest)]  # a dummy last node: the decision at trip[-1] is the trip's last one
+        logp, _, acts = self.turn_log_probs_for(costs, trip, int(dest))
+        p = np.exp(logp)
+        order = np.argsort(-p)
+        turns = [
+            {"segment": int(acts[a]), "to": int(net.head[acts[a]]), "probability": float(p[a])}
+            for a in order
+            if p[a] > 0
+        ]
+        pic = self.picture(costs, nodes[:-1] if len(trip) > 1 else np.r_[trip, trip], None)
+        return Prediction(
+            {"trip": trip.tolist(), "destination": int(dest), "next_turn": turns}, {"network": pic}
+        )
+
+    def turn_log_probs_for(
+        self, costs: np.ndarray, trip: np.ndarray, dest: int
+    ) -> tuple[np.ndarray, None, np.ndarray]:
+        """(A,) log p of the out-segments of the trip's last node toward ``dest`` and the (A,) segments."""
+        net = self.network
+        field = graph_soft_cost_to_go(net.indptr, net.head, costs, dest, temperature=self.temperature)
+        if field.diverged:
+            raise SoftPlanDivergedError(
+                f"the learned costs are too small for task.temperature={self.temperature}"
+            )
+        pol = graph_gibbs_policy(field)
+        acts, valid = net.graph.out_edges(np.array([int(trip[-1])]))
+        with np.errstate(divide="ignore"):
+            return np.where(valid[0], np.log(pol[acts[0]]), -np.inf), None, acts[0]

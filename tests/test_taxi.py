@@ -1,0 +1,232 @@
+"""Taxi turn prediction: graph Gibbs / IOHC models against scipy Dijkstra, brute-force energies and finite
+differences of the NLL; value features and the Markov baseline against hand counts; the generated data, the
+folder format and its errors; the task's MaxEnt examples, metrics and predict."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from learch_torch.core.cost_function import CostFunction, Standardizer
+from learch_torch.iohc.graph_models import (
+    CSRGraph,
+    GraphDemos,
+    MarkovModel,
+    check_trip,
+    fit_graph_model,
+    log_probs,
+    optimal_path_features,
+    per_step_nll,
+    random_guess_metrics,
+    trip_value_features,
+    turn_metrics,
+)
+from learch_torch.iohc.objectives import nll
+from learch_torch.iohc.optimize import GibbsModel
+from learch_torch.tasks.taxi import SoftGraphPlanner, TaxiTask
+from learch_torch.tasks.taxi.data import GeneratedTaxi, generate, read_split, write
+from learch_torch.tasks.taxi.network import generate_network
+
+
+@pytest.fixture(scope="module")
+def small():
+    return generate(GeneratedTaxi(seed=3, rows=5, cols=5, num_train=40, num_val=20, num_test=20))
+
+
+def scipy_J(net, costs, goal):
+    m = csr_matrix((costs, net.head, net.indptr), shape=(net.num_nodes,) * 2)
+    return dijkstra(m.T.tocsr(), indices=goal)
+
+
+def test_network_connected_features_positive():
+    net = generate_network(np.random.default_rng(0), 6, 7)
+    assert net.num_nodes == 42
+    f = net.features(True)
+    assert f.shape == (net.num_edges, 6 + net.num_edges) and (f >= 0).all() and (net.length > 0).all()
+    J = scipy_J(net, net.length, 0)
+    assert np.isfinite(J).all()  # strongly connected (two-way roads)
+    rev = net.graph.edge_between(net.head, net.tail)
+    assert (rev >= 0).all() and (net.road[rev] == net.road).all()
+
+
+def test_optimal_path_features_against_scipy(small):
+    net = small.network
+    f = net.features(True)
+    w = np.random.default_rng(1).uniform(0.1, 2.0, f.shape[1])
+    c = f @ w
+    for goal in (0, 7, net.num_nodes - 1):
+        J, Fs = optimal_path_features(net.graph, c, f, goal)
+        np.testing.assert_allclose(J, scipy_J(net, c, goal), rtol=1e-10)
+        np.testing.assert_allclose(Fs @ w, J, rtol=1e-9, atol=1e-12)  # J == F*_M w
+
+
+def test_value_features_by_hand():
+    # a 4-cycle 0-1-2-3-0 with both directions, driven once round and one segment again
+    ip = np.array([0, 2, 4, 6, 8])
+    head = np.array([1, 3, 0, 2, 1, 3, 0, 2])
+    road = np.array([0, 3, 0, 1, 1, 2, 3, 2])
+    g = CSRGraph(ip, head, road)
+    nodes = np.array([0, 1, 2, 3, 0, 1])
+    acts, valid, fv = trip_value_features(g, nodes)
+    for t in range(len(nodes) - 1):
+        taken_roads = {road[g.edge_between(nodes[k : k + 1], nodes[k + 1 : k + 2])[0]] for k in range(t)}
+        for a in range(2):
+            e = acts[t, a]
+            assert fv[t, a, 0] == float(road[e] in taken_roads)
+            assert fv[t, a, 1] == float(head[e] in set(nodes[: t + 1].tolist()))
+    assert valid.all()
+    with pytest.raises(ValueError, match=r"no road segment from node 0 to node 2 \(step 1\)"):
+        check_trip(g, [1, 0, 2], "trip")
+    with pytest.raises(ValueError, match=r"node 1 \(9\) is not in \[0, 4\)"):
+        check_trip(g, [1, 9], "trip")
+
+
+def test_gibbs_iohc_probabilities_brute_force(small):
+    net = small.network
+    trips = [n for _, n in small.trips["train"][:6]]
+    d = GraphDemos(net.graph, net.features(), trips)
+    rng = np.random.default_rng(2)
+    m = GibbsModel("iohc", rng.uniform(0.5, 2, 6), np.array([0.7, 1.3]), ())
+    lp = log_probs(d, m)
+    c = net.features() @ m.w_c
+    row = 0
+    for nodes in trips:
+        J = scipy_J(net, c, nodes[-1])
+        for t in range(len(nodes) - 1):
+            out = np.arange(net.indptr[nodes[t]], net.indptr[nodes[t] + 1])
+            driven = {
+                net.road[net.graph.edge_between(nodes[k : k + 1], nodes[k + 1 : k + 2])[0]] for k in range(t)
+            }
+            e = np.array(
+                [
+                    c[a]
+                    + J[net.head[a]]
+                    + 0.7 * (net.road[a] in driven)
+                    + 1.3 * (net.head[a] in nodes[: t + 1])
+                    for a in out
+                ]
+            )
+            p = np.exp(-e) / np.exp(-e).sum()
+            np.testing.assert_allclose(np.exp(lp[row, : len(out)]), p, rtol=1e-9)
+            assert np.isneginf(lp[row, len(out) :]).all()
+            row += 1
+
+
+def test_nll_gradient_finite_differences(small):
+    net = small.network
+    d = GraphDemos(net.graph, net.features(), [n for _, n in small.trips["train"][:10]])
+    rng = np.random.default_rng(4)
+    wc, wv = rng.uniform(0.5, 2, 6), np.array([1.0, 0.5])
+    b = d.batch(wc)
+    tc, tv = torch.tensor(wc, requires_grad=True), torch.tensor(wv, requires_grad=True)
+    nll(b, tv, tc).backward()
+
+    def f(wc_, wv_):
+        return float(nll(d.batch(wc_), torch.tensor(wv_), torch.tensor(wc_)))
+
+    eps = 1e-6
+    for i in range(6):
+        e = np.zeros(6)
+        e[i] = eps
+        assert (f(wc + e, wv) - f(wc - e, wv)) / (2 * eps) == pytest.approx(
+            float(tc.grad[i]), rel=1e-4, abs=1e-6
+        )
+    for i in range(2):
+        e = np.zeros(2)
+        e[i] = eps
+        assert (f(wc, wv + e) - f(wc, wv - e)) / (2 * eps) == pytest.approx(
+            float(tv.grad[i]), rel=1e-4, abs=1e-6
+        )
+
+
+def test_markov_and_random_by_hand(small):
+    net = small.network
+    tr = GraphDemos(net.graph, net.features(), [n for _, n in small.trips["train"]])
+    te = GraphDemos(net.graph, net.features(), [n for _, n in small.trips["test"]])
+    mk = MarkovModel.fit(tr, alpha=0.5)
+    lp = mk.log_probs(te)
+    k = 3  # a test decision with a previous segment: counts of (that segment -> each out-segment) in train
+    while te.last_edge[k] < 0:
+        k += 1
+    prev, acts = te.last_edge[k], te.actions[k][te.valid[k]]
+    cnt = np.array(
+        [sum(1 for j in range(tr.num_steps) if tr.last_edge[j] == prev and tr.taken[j] == a) for a in acts]
+    )
+    np.testing.assert_allclose(np.exp(lp[k, : len(acts)]), (cnt + 0.5) / (cnt + 0.5).sum())
+    r = random_guess_metrics(te)
+    assert r["accuracy"] == pytest.approx(np.mean(1 / te.valid.sum(1)))
+    uniform = np.where(te.valid, -np.log(te.valid.sum(1, keepdims=True)), -np.inf)
+    assert turn_metrics(uniform, te.chosen)["log_prob"] == pytest.approx(r["log_prob"])
+
+
+def test_fit_iohc_beats_gibbs_on_held_out(small):
+    net = small.network
+    demos = {s: GraphDemos(net.graph, net.features(), [n for _, n in t]) for s, t in small.trips.items()}
+    fits = {
+        k: fit_graph_model(demos["train"], model=k, iterations=12, lr=0.3, val=demos["val"])
+        for k in ("gibbs", "iohc")
+    }
+    for f in fits.values():
+        assert min(r["val_nll_per_step"] for r in f.history) < f.history[0]["val_nll_per_step"] + 1e-12
+    assert per_step_nll(fits["iohc"].model, demos["test"]) < per_step_nll(fits["gibbs"].model, demos["test"])
+    assert (fits["iohc"].model.w_v > 1).all()  # drivers avoid revisits: value weights grow
+    with pytest.raises(ValueError, match="model must be gibbs or iohc"):
+        fit_graph_model(demos["train"], model="maxent")
+
+
+def test_data_roundtrip_and_errors(small, tmp_path):
+    write(small, tmp_path)
+    trips = read_split(tmp_path, "train", small.network)
+    assert all(
+        (a == b).all() and d1 == d2 for (d1, a), (d2, b) in zip(trips, small.trips["train"], strict=True)
+    )
+    doc = json.loads((tmp_path / "val.json").read_text())
+    doc["trips"][2]["nodes"] = [0, 0]
+    (tmp_path / "val.json").write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match=r"val.json: trip 2: no road segment from node 0 to node 0"):
+        read_split(tmp_path, "val", small.network)
+    with pytest.raises(FileNotFoundError, match="network.json does not exist"):
+        _ = TaxiTask(data={"root": str(tmp_path / "nope")}).network
+
+
+def test_soft_graph_planner_gradient_is_visitation(small):
+    net = small.network
+    c = net.features() @ np.ones(6) + 0.5
+    p = SoftGraphPlanner(net.indptr, net.head, 0, net.num_nodes - 1, 0.5)
+    plan = p.plan(c)
+    dense = plan.visitation.dense(net.num_edges)
+    for e in np.argsort(-dense)[:3]:
+        d = np.zeros_like(c)
+        d[e] = 1e-6
+        fd = (p.plan(c + d).value - p.plan(c - d).value) / 2e-6
+        assert fd == pytest.approx(dense[e], rel=1e-4)
+    assert plan.path[0] == 0 and plan.path[-1] == net.num_nodes - 1
+
+
+def test_task_examples_metrics_predict():
+    gen = {"seed": 1, "rows": 4, "cols": 4, "num_train": 8, "num_val": 4, "num_test": 4}
+    task = TaxiTask(data={"generated": gen})
+    ex = task.examples("train")
+    assert len(ex) == 8 and "8 trips" in task.describe("train")
+    model = CostFunction(Standardizer(6))  # all costs 1
+    costs = [np.ones(task.network.num_edges)] * len(ex)
+    m = task.metrics(ex, costs, [e.planner.plan(c) for e, c in zip(ex, costs, strict=True)])
+    assert 0 <= m["turn_accuracy"] <= 1 and m["turn_log_prob"] < 0
+    trip = task.trips("test")[0]
+    out = task.predict(model, {"trip": trip[:2].tolist(), "destination": int(trip[-1])})
+    probs = [t["probability"] for t in out.answer["next_turn"]]
+    assert sum(probs) == pytest.approx(1.0) and probs == sorted(probs, reverse=True)
+    assert out.pictures["network"].shape == (400, 400, 3)
+    with pytest.raises(ValueError, match=r"unknown query keys \['goal'\]"):
+        task.predict(model, {"trip": [0], "destination": 3, "goal": 1})
+    with pytest.raises(ValueError, match="destination must be an intersection id"):
+        task.predict(model, {"trip": [0], "destination": 99})
+    with pytest.raises(ValueError, match="scripts/repro_taxi.py"):
+        TaxiTask(model="iohc", data={"generated": gen}).examples("train")
+    with pytest.raises(ValueError, match="task.model must be one of"):
+        TaxiTask(model="markov")

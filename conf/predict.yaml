@@ -30,6 +30,9 @@ approach: null        # approach direction of the hand [x, y, z], towards the ob
 map: null             # occupancy map PNG (0 obstacle, 255 free)
 observed: null        # the observed track prefix [[r, c], ...], 8-connected
 horizon: null         # steps of the predicted occupancy and sampled futures
+# taxi
+trip: null            # the intersections driven so far [i, j, ...]
+destination: null     # the destination intersection
 
 hydra:
   output_subdir: null

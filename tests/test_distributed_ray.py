@@ -181,3 +181,28 @@ def test_additive_learch_runs_on_ray_as_locally(pool, tmp_path):
     local = trainer("", 2).fit(learner(), task.examples("train"), task.examples("val"), hooks=task)
     result = fit_ray(trainer("", 2), learner(), TASK, hooks=make_task(), pool=pool)
     assert_same_history(local.history, result.history)
+
+
+@pytest.mark.slow
+def test_learch_train_with_the_ray_backend(tmp_path):
+    pytest.importorskip("ray", reason="trainer.backend=ray needs the ray extra (pip install ray)")
+    from helpers import ROOT, run_script
+
+    data = ROOT / "data" / "navigation_example"
+    common = [f"task.data.root={data}", "trainer.backend=ray", "logger=none", "regressor.members=2"]
+    run_script(
+        "train.py",
+        *common,
+        "++learner.novelty=0",
+        "trainer.iterations=1",
+        "regressor.steps=10",
+        f"hydra.run.dir={tmp_path / 'a'}",
+    )
+    from learch_torch.io.checkpoint import load_checkpoint
+
+    assert load_checkpoint(tmp_path / "a" / "checkpoints" / "last.pt")["iteration"] == 1
+    bad = run_script(
+        "train.py", *common, "learner=linear_mmp", f"hydra.run.dir={tmp_path / 'b'}", check=False
+    )
+    assert bad.returncode == 2 and "supports learner=exp_learch|additive" in bad.stderr
+    assert "Traceback" not in bad.stderr

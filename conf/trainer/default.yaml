@@ -11,3 +11,8 @@ resume: false
 checkpoint_dir: ${hydra:runtime.output_dir}/checkpoints
 train_metrics: true
 progress: true
+backend: local            # local | ray (examples sharded over Ray workers; pip install 'learch-torch[ray]', docs/scale.md)
+ray:
+  address: null           # null: a local cluster (or the running Ray); auto: the cluster of `ray start`
+  workers: 2
+  threads_per_worker: 1

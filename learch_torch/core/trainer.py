@@ -61,6 +61,10 @@ class Trainer:
         checkpoint_dir: where ``last.pt`` and ``best.pt`` go ('' disables checkpoints).
         train_metrics: also plan the unaugmented training problems for train metrics (cost ratio, match).
         progress: show a console progress bar.
+        backend: ``local`` (this process, threads) or ``ray`` (examples sharded over Ray workers;
+            ``learch_torch.distributed.fit_ray``, run by ``learch-train``; docs/scale.md).
+        ray: Ray settings for ``backend=ray``: ``address`` (null: a local cluster; ``auto``: the running one),
+            ``workers``, ``threads_per_worker``.
     """
 
     iterations: int = 30
@@ -74,8 +78,12 @@ class Trainer:
     checkpoint_dir: str = "checkpoints"
     train_metrics: bool = True
     progress: bool = True
+    backend: str = "local"
+    ray: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
+        if self.backend not in ("local", "ray"):
+            raise ValueError(f"trainer.backend must be local or ray, got {self.backend!r}")
         if not isinstance(self.iterations, int) or self.iterations < 0:
             raise ValueError(f"trainer.iterations must be a non-negative integer, got {self.iterations!r}")
         if not isinstance(self.eval_every, int) or self.eval_every < 1:

@@ -13,5 +13,6 @@ if TYPE_CHECKING:  # pragma: no cover - static protocol check only
     from learch_torch.tasks.grasp.task import GraspTask
     from learch_torch.tasks.navigation import NavigationTask
     from learch_torch.tasks.pedestrian.task import PedestrianTask
+    from learch_torch.tasks.taxi.task import TaxiTask
 
-    TASKS: tuple[type[Task], ...] = (NavigationTask, FootstepTask, GraspTask, PedestrianTask)
+    TASKS: tuple[type[Task], ...] = (NavigationTask, FootstepTask, GraspTask, PedestrianTask, TaxiTask)

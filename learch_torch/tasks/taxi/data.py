@@ -9,6 +9,7 @@ Folder format::
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -105,7 +106,7 @@ class TaxiFolder:
         net = read_network(root)
         return [{"driver": d, "nodes": n.tolist()} for d, n in read_split(root, split, net)]
 
-    def write_split(self, root: str | Path, split: str, records: list[dict]) -> Path:
+    def write_split(self, root: str | Path, split: str, records: Sequence[dict]) -> Path:
         root = Path(root)
         root.mkdir(parents=True, exist_ok=True)
         (root / f"{split}.json").write_text(json.dumps({"trips": list(records)}))

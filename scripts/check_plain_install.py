@@ -4,7 +4,7 @@ option for one iteration: what a new user gets from ``pip install .`` must be en
 Takes minutes (torch alone is ~200 MB; the CPU build is installed first, as ``make`` does), so it is a script to
 run before a release rather than a test; ``tests/test_dependencies.py`` checks the imports statically in seconds.
 
-    python scripts/check_plain_install.py [--venv DIR] [--keep] [--torch "torch==2.13.0"]
+    python scripts/check_plain_install.py [--venv DIR] [--keep] [--torch "torch==2.13.0"] [--torch-index URL]
 
 Exit status 0 when every command succeeds; a failing command's output is printed.
 """
@@ -58,20 +58,31 @@ def main() -> int:
         "--venv", default=None, help="where to create the environment (default: a temporary folder)"
     )
     p.add_argument("--keep", action="store_true", help="keep the environment afterwards")
-    p.add_argument("--torch", default="torch", help="torch requirement installed first from the CPU index")
+    p.add_argument("--reuse", action="store_true", help="--venv already holds the plain install: only run")
+    p.add_argument("--skip", type=int, default=0, help="skip the first N training options (with --reuse)")
+    p.add_argument("--torch", default="torch", help="torch requirement installed first (as make does)")
+    p.add_argument(
+        "--torch-index", default=None, help=f"index for torch, e.g. the CPU builds' {TORCH_CPU_INDEX}"
+    )
     a = p.parse_args()
     venv = Path(a.venv or tempfile.mkdtemp(prefix="learch-plain-"))
     log: list[str] = []
-    ok = run([sys.executable, "-m", "venv", str(venv)], log)
     py = str(venv / ("Scripts" if os.name == "nt" else "bin") / "python")
-    ok = ok and run([py, "-m", "pip", "install", "-q", "--index-url", TORCH_CPU_INDEX, a.torch], log)
-    ok = ok and run([py, "-m", "pip", "install", "-q", str(ROOT)], log)  # no extras
+    if a.reuse:
+        ok = Path(py).exists()
+    else:
+        ok = run([sys.executable, "-m", "venv", str(venv)], log)
+        index = ["--index-url", a.torch_index] if a.torch_index else []
+        ok = ok and run([py, "-m", "pip", "install", "-q", *index, a.torch], log)
+        ok = ok and run([py, "-m", "pip", "install", "-q", str(ROOT)], log)  # no extras
     if ok:
         env = {**os.environ, "OMP_NUM_THREADS": "1", "MPLBACKEND": "Agg", "PYTHONPATH": ""}
         bin_dir = Path(py).parent
         with tempfile.TemporaryDirectory() as tmp:
             base = [f"task.data.root={DATA}", "trainer.iterations=1", "trainer.progress=false"]
             for i, options in enumerate(TRAIN_OPTIONS):
+                if i < a.skip and i > 0:  # run0 is needed by predict / evaluate / distill
+                    continue
                 ok &= run(
                     [str(bin_dir / "learch-train"), *base, *options, f"hydra.run.dir={tmp}/run{i}"], log, env
                 )

@@ -1,5 +1,7 @@
 """Task-agnostic learning: examples, cost functions, impulses, regressors, learners and the training loop."""
 
+from typing import TYPE_CHECKING
+
 from learch_torch.core.cost_function import CostFunction, ScoreCache, Standardizer, Term
 from learch_torch.core.distill import distill
 from learch_torch.core.example import Example, ExampleSet
@@ -72,3 +74,13 @@ __all__ = [
     "loss_augment",
     "mmp_objective",
 ]
+
+if TYPE_CHECKING:  # pragma: no cover - static protocol checks (mypy in `make test`), nothing at run time
+    LEARNERS: tuple[type[Learner], ...] = (
+        FunctionalGradientLearch,
+        LinearMMP,
+        LogLinearLearch,
+        MmpBoost,
+        FunctionalBundle,
+    )
+    REGRESSORS: tuple[type[Regressor], ...] = (MLPEnsembleRegressor, TreeRegressor, LinearRegressor)

@@ -82,6 +82,8 @@ def exp_learner(args):
         regressor=MLPEnsembleRegressor(hidden=args.hidden, members=args.members, steps=args.steps),
         step_size=StepSize(args.schedule, args.alpha0),
         loss_floor=args.loss_floor,
+        novelty=args.novelty,
+        novelty_clusters=args.novelty_clusters,
     )
 
 
@@ -209,9 +211,13 @@ def main() -> None:
     ap.add_argument("--hidden", type=int, default=3)
     ap.add_argument("--steps", type=int, default=150)
     ap.add_argument("--schedule", default="sqrt")
-    ap.add_argument("--alpha0", type=float, default=1.0)
+    ap.add_argument("--alpha0", type=float, default=0.3)
     ap.add_argument("--loss-scale", type=float, default=2.0)
     ap.add_argument("--loss-floor", type=float, default=0.05)
+    ap.add_argument(
+        "--novelty", type=float, default=0.0, help="weight of the learner's novelty prior (0: off)"
+    )
+    ap.add_argument("--novelty-clusters", type=int, default=8)
     ap.add_argument(
         "--rays", type=int, nargs=4, default=[2, 6, 3, 6], help="tip_rings tip_ring_size palm_grid palm_cone"
     )

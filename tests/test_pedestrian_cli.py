@@ -17,7 +17,7 @@ def test_train_evaluate_predict_maxent(tmp_path):
         "train.py",
         "task=pedestrian",
         f"task.data.root={root}",
-        "+learner.objective_kind=nll",
+        "learner.objective_kind=nll",
         "task.samples=10",
         "regressor.steps=20",
         "regressor.members=2",

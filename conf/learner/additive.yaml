@@ -5,6 +5,7 @@ step_size:
   schedule: sqrt
   alpha0: 0.5
 loss_floor: 0.05
+objective_kind: mmp     # mmp (Eq. 6.1, loss-augmented) | nll (Eq. 9.3, for soft planners: task=pedestrian, taxi)
 normalize: path_length
 l2: 0.0
 min_cost: 0.01

@@ -9,6 +9,7 @@ gap_tol: 1.0e-09        # relative primal-dual gap of the dual QP
 max_qp_iterations: 20000
 ridge: 1.0e-10
 loss_floor: 0.05
+objective_kind: mmp     # mmp (Eq. 6.1, loss-augmented) | nll (Eq. 9.3, for soft planners: task=pedestrian, taxi)
 normalize: path_length
 min_cost: 0.01
 background: 1.0         # values variant: cut-free points added to the fit, per point with a cut

@@ -5,6 +5,7 @@ step_size:
   schedule: sqrt     # constant | sqrt (alpha0/sqrt(t)) | linear (alpha0/t)
   alpha0: 1.0
 loss_floor: 0.05
+objective_kind: mmp     # mmp (Eq. 6.1, loss-augmented) | nll (Eq. 9.3, for soft planners: task=pedestrian, taxi)
 normalize: path_length   # none | path_length | example
 l2: 0.0
 # Caution on terrain unlike any demonstrated element (learch_torch/core/learners/novelty.py): score +=

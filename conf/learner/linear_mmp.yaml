@@ -10,6 +10,7 @@ mode: batch             # batch (one step on the full subgradient) | incremental
 average: true           # validate, checkpoint and predict with the averaged iterate
 positivity: augmented   # augmented (w.x >= floor + loss: Eq. 5.7 exactly) | cost (w.x >= min_cost) | none
 loss_floor: 0.05
+objective_kind: mmp     # mmp (Eq. 6.1, loss-augmented) | nll (Eq. 9.3, for soft planners: task=pedestrian, taxi)
 normalize: path_length  # path_length (1/B_i of Eq. 7.4) | none
 min_cost: 0.001         # truncation of the linear link on maps the constraints never saw
 projection_steps: 10000

@@ -8,4 +8,5 @@ step_size:
 ridge: 0.001            # C + ridge * trace(C)/D * I
 l2: 0.0
 loss_floor: 0.05
+objective_kind: mmp     # mmp (Eq. 6.1, loss-augmented) | nll (Eq. 9.3, for soft planners: task=pedestrian, taxi)
 normalize: path_length  # path_length | none

@@ -11,6 +11,7 @@ l2: 0.001
 inner_average: true
 positivity: augmented
 loss_floor: 0.05
+objective_kind: mmp     # mmp (Eq. 6.1, loss-augmented) | nll (Eq. 9.3, for soft planners: task=pedestrian, taxi)
 normalize: path_length
 min_cost: 0.001
 projection_steps: 10000

@@ -5,6 +5,9 @@ import torch
 
 from learch_torch.chomp import ArmRobot, Box, DenseCollisionChecker, Scene, upsample_trajectory
 
+# one torch thread: the batches are small, and a second thread only waits on a busy machine
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
 
 def test_upsample_keeps_waypoints_and_interpolates_linearly():
     traj = torch.tensor([[[0.0, 0.0], [1.0, 2.0], [1.0, -2.0]]])

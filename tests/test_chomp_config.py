@@ -12,6 +12,9 @@ from hydra.utils import instantiate
 from learch_torch.chomp import torch_threads
 from tests.helpers import run_script
 
+# one torch thread: the batches are small, and a second thread only waits on a busy machine
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -101,10 +104,29 @@ def test_plan_script_bad_input_is_one_line_and_exit_status_2():
 
 
 def test_thread_setting_is_scoped():
-    before = torch.get_num_threads()
-    with torch_threads(1):
-        assert torch.get_num_threads() == 1
+    before = torch.get_num_threads()  # 1 (the module's fixture)
+    with torch_threads(2):
+        assert torch.get_num_threads() == 2
     assert torch.get_num_threads() == before
     with pytest.raises(ValueError, match="non-negative integer"):
         with torch_threads(-1):
             pass
+
+
+@pytest.mark.slow
+def test_plan_with_a_scene_file_fits_the_grid_to_it(tmp_path):
+    cfg = _compose(
+        [
+            "start=home",
+            "goal=[0.0,0.3,0.0,1.0,0.0,0.0,0.0]",
+            "scene=conf/arm/scenes/pillar_shelf.yaml",
+            "init=line",
+            "arm.planner.config.iterations=3",
+            "arm.planner.prior.waypoints=8",
+            f"out_dir={tmp_path}",
+        ]
+    )
+    summary = _plan_arm().plan(cfg)
+    record = json.loads((tmp_path / "trajectory.json").read_text())
+    assert summary["init"] == "line" and summary["threads"] == 1
+    assert [b["name"] for b in record["boxes"]][-1] == "pillar" and len(record["boxes"]) == 15

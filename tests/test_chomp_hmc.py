@@ -1,5 +1,6 @@
 """Leapfrog with the metric as mass (10.2.3) and per-problem noise streams."""
 
+import pytest
 import torch
 
 from learch_torch.chomp import (
@@ -14,6 +15,9 @@ from learch_torch.chomp import (
     leapfrog,
     straight_line,
 )
+
+# one torch thread: the batches are small, and a second thread only waits on a busy machine
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 class SphereField(torch.nn.Module):

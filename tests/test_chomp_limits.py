@@ -1,8 +1,12 @@
 """Smooth joint-limit projection (Algorithm 17)."""
 
+import pytest
 import torch
 
 from learch_torch.chomp import SmoothnessPrior, smooth_project
+
+# one torch thread: the batches are small, and a second thread only waits on a busy machine
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def test_projection_removes_violations_along_smooth_directions():

@@ -18,6 +18,9 @@ from learch_torch.chomp import (
     straight_line,
 )
 
+# one torch thread: the batches are small, and a second thread only waits on a busy machine
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
 
 @pytest.fixture(scope="module")
 def world():

@@ -18,6 +18,9 @@ from learch_torch.chomp import (
     straight_line,
 )
 
+# one torch thread: the batches are small, and a second thread only waits on a busy machine
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
 SCENE = Scene(
     (Box("block", (0.55, 0.0, 0.55), (0.3, 0.6, 0.3)), Box("slab", (0.3, -0.5, 0.2), (0.5, 0.05, 0.8)))
 )
@@ -68,7 +71,8 @@ def test_covariant_update_uses_the_inverse_metric(world):
 
 
 @pytest.mark.parametrize(
-    "method, budget", [("covariant", None), ("hmc", None), ("euclidean", None), ("covariant", 40), ("hmc", 40)]
+    "method, budget",
+    [("covariant", None), ("hmc", None), ("euclidean", None), ("covariant", 40), ("hmc", 40)],
 )
 def test_batch_equals_one_by_one(world, method, budget):
     obj = _objective(world)
@@ -84,7 +88,9 @@ def test_batch_equals_one_by_one(world, method, budget):
         one = chomp.plan(start[i : i + 1], goal[i : i + 1], seeds=seeds[i : i + 1])
         assert torch.allclose(one.trajectory[0], batch.trajectory[i], atol=1e-9)
         steps = one.history["objective"].shape[0]
-        assert torch.allclose(one.history["objective"][:, 0], batch.history["objective"][:steps, i], atol=1e-9)
+        assert torch.allclose(
+            one.history["objective"][:, 0], batch.history["objective"][:steps, i], atol=1e-9
+        )
         assert int(one.first_free[0]) == int(batch.first_free[i]) and int(one.restarts[0]) == int(
             batch.restarts[i]
         )

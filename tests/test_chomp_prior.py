@@ -6,6 +6,9 @@ import torch
 
 from learch_torch.chomp import Metric, SmoothnessPrior, difference_matrices
 
+# one torch thread: the batches are small, and a second thread only waits on a busy machine
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
 
 def prior_value_numpy(xi: np.ndarray, q0: np.ndarray, q1: np.ndarray, weights) -> float:
     """f_prior written out from its definition: sum_d w_d dt / 2 sum ||d-th difference / dt^d||^2."""

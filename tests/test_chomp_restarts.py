@@ -17,6 +17,9 @@ from learch_torch.chomp import (
     straight_line,
 )
 
+# one torch thread: the batches are small, and a second thread only waits on a busy machine
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
 SCENE = Scene((Box("block", (0.55, 0.0, 0.55), (0.3, 0.6, 0.3)),))
 START = [[-0.46, 0.2, -0.71, 0.55, -2.22, -0.28, 0.44], [0.21, 0.58, -1.67, 0.86, -0.81, -0.87, -1.21]]
 GOAL = [[1.1, 1.03, -0.43, 1.71, 0.19, -0.46, -1.42], [1.06, 0.93, 0.22, 1.84, -0.49, -0.3, 0.9]]

@@ -8,6 +8,9 @@ import torch
 
 from learch_torch.chomp import WAM_BODY, ArmRobot, BodySegment
 
+# one torch thread: the batches are small, and a second thread only waits on a busy machine
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
 DH = [  # a, alpha, d, lower, upper (FACTS.md)
     (0.0, -math.pi / 2, 0.0, -2.6, 2.6),
     (0.0, math.pi / 2, 0.0, -2.0, 2.0),

@@ -7,6 +7,9 @@ import torch
 
 from learch_torch.chomp import RRTConfig, counter_uniform, resample_path, rrt_connect, shortcut
 
+# one torch thread: the batches are small, and a second thread only waits on a busy machine
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
 LO, HI = torch.zeros(2, dtype=torch.float64), torch.ones(2, dtype=torch.float64)
 
 

@@ -23,6 +23,9 @@ from learch_torch.chomp import (
     scene_from_config,
 )
 
+# one torch thread: the batches are small, and a second thread only waits on a busy machine
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
 
 @pytest.fixture(scope="module")
 def robot():

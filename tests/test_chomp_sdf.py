@@ -9,6 +9,9 @@ import torch
 
 from learch_torch.chomp import Box, Scene, SignedDistanceField, VoxelGrid, household_scene, occupancy_grid
 
+# one torch thread: the batches are small, and a second thread only waits on a busy machine
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
 
 def box_distance(p: np.ndarray, center, size) -> np.ndarray:
     """Closed-form signed distance to an axis-aligned box."""

@@ -115,7 +115,8 @@ class ArmPlanner:
         else:
             clip = False
         self.grid = grid
-        self.field = SignedDistanceField.from_scene(scene, grid, clip=clip).to(self.device)
+        with torch_threads(int(threads)):
+            self.field = SignedDistanceField.from_scene(scene, grid, clip=clip).to(self.device)
         self.objective = ChompObjective(self.robot, self.field, prior.to(self.device), **objective)
         self.config = ChompConfig() if config is None else config
         self.checker = DenseCollisionChecker(scene, self.robot, upsample=upsample, margin=margin)

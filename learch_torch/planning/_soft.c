@@ -34,57 +34,7 @@
 
 enum { OK = 0, ERR_NOMEM = 2 };
 
-/* ------------------------------------------------------------------ binary min-heap (lazy deletion) */
-
-typedef struct {
-    double f;
-    int64_t idx;
-} HeapItem;
-
-typedef struct {
-    HeapItem *a;
-    size_t n, cap;
-} Heap;
-
-static int heap_push(Heap *h, double f, int64_t idx)
-{
-    if (h->n == h->cap) {
-        size_t cap = h->cap ? 2 * h->cap : 1024;
-        HeapItem *a = (HeapItem *)realloc(h->a, cap * sizeof(HeapItem));
-        if (!a) return 1;
-        h->a = a;
-        h->cap = cap;
-    }
-    size_t i = h->n++;
-    HeapItem *a = h->a;
-    while (i > 0) {
-        size_t p = (i - 1) >> 1;
-        if (a[p].f <= f) break;
-        a[i] = a[p];
-        i = p;
-    }
-    a[i].f = f;
-    a[i].idx = idx;
-    return 0;
-}
-
-static HeapItem heap_pop(Heap *h)
-{
-    HeapItem *a = h->a;
-    HeapItem top = a[0];
-    HeapItem last = a[--h->n];
-    size_t n = h->n, i = 0;
-    for (;;) {
-        size_t l = 2 * i + 1;
-        if (l >= n) break;
-        size_t m = (l + 1 < n && a[l + 1].f < a[l].f) ? l + 1 : l;
-        if (last.f <= a[m].f) break;
-        a[i] = a[m];
-        i = m;
-    }
-    if (n > 0) a[i] = last;
-    return top;
-}
+#include "_heap.h"
 
 /* ------------------------------------------------------------------ random numbers (splitmix64) */
 

@@ -138,7 +138,7 @@ def main() -> None:
     parser.add_argument("--budget", type=int, default=2000, help="total iterations with restarts")
     parser.add_argument("--chains", type=int, default=1)
     parser.add_argument(
-        "--configurations", type=int, default=9, help="end configurations per generated scene"
+        "--configurations", type=int, default=10, help="end configurations per generated scene"
     )
     parser.add_argument(
         "--cache", default="hard_family.json", help="generated configurations (reused if present)"

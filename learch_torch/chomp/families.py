@@ -166,7 +166,7 @@ def _end_configurations(planner, layout: Layout, count: int, samples: int, seed:
     lo, hi = robot.lower.double(), robot.upper.double()
     hand_frame = robot.frame_names.index("wam/hand")
     chosen, names = [], []
-    per_region = max(1, math.ceil(1.5 * count / max(1, len(layout.regions))))
+    per_region = max(1, math.ceil(3 * count / max(1, len(layout.regions))))  # spares for the RRT filter
     for region, (rlo, rhi) in layout.regions.items():
         rlo_t, rhi_t = torch.tensor(rlo, dtype=torch.float64), torch.tensor(rhi, dtype=torch.float64)
         # pull random configurations' palms to random points of the region, away from the boxes (a small
@@ -215,13 +215,22 @@ def _end_configurations(planner, layout: Layout, count: int, samples: int, seed:
     # connect every configuration to the hub with the RRT, checked densely
     hub = ends[:1].expand(ends.shape[0] - 1, -1)
     seeds = torch.arange(ends.shape[0] - 1) + 1000 * seed
-    res = planner.rrt_path(hub, ends[1:], seeds)
+    import dataclasses
+
+    from learch_torch.chomp.rrt import rrt_connect
+
+    cfg = dataclasses.replace(planner.rrt, max_iterations=max(planner.rrt.max_iterations, 6000))
+    res = rrt_connect(hub, ends[1:], planner.is_free, lo.to(hub), hi.to(hub), seeds=seeds, config=cfg)
     lengths = torch.full((res.path.shape[0],), res.path.shape[1], dtype=torch.int64)
     from learch_torch.chomp.rrt import resample_path
 
     dense = resample_path(res.path, lengths, 4 * res.path.shape[1])
     path_ok = res.success & checker.check(dense.double()).success
     keep = torch.cat([torch.ones(1, dtype=torch.bool), path_ok])
-    ends = ends[keep][:count]
-    names = [n for n, k in zip(names, keep.tolist(), strict=True) if k][:count]
+    kept = [i for i, k in enumerate(keep.tolist()) if k]
+    # round-robin over the regions (the i-th pick of every region before any (i+1)-th), hub first
+    order = sorted(kept, key=lambda i: (i > 0, int(names[i].rsplit(" ", 1)[1]) if i else 0, i))[:count]
+    order.sort()
+    ends = ends[order]
+    names = [names[i] for i in order]
     return names, ends, torch.ones(len(names), dtype=torch.bool)

@@ -103,18 +103,19 @@ def test_restart_base_is_asked_once_per_problem_and_used_unperturbed(objective):
     asked = []
     detour = straight_line(start, goal, n) + 0.05
 
-    def base(idx):
+    def base(idx):  # finds nothing for problem 1 the first time it is asked
         asked.append(idx.tolist())
-        return detour[idx], torch.ones(idx.numel(), dtype=torch.bool)
+        return detour[idx], (idx == 0) | (len(asked) > 1)
 
     cfg = ChompConfig(iterations=2, max_iterations=9, restart_every=2, step=1e-12, keep_best=False)
     never = lambda traj: torch.zeros(traj.shape[0], dtype=torch.bool)  # noqa: E731
     res = Chomp(objective, cfg).plan(start, goal, verify=never, restart_base=base)
-    assert asked == [[0, 1]] and res.rebased.all()
+    assert asked == [[0, 1], [1]] and res.rebased.all()  # asked again at problem 1's next restart
     h = res.history["objective"]
     ev = objective.evaluate(detour, start, goal, objective.prior.linear_term(start, goal), need_grad=False)
-    assert torch.allclose(h[2], ev.value, rtol=1e-9)  # the first restart starts exactly on the new base
-    assert not torch.allclose(h[4], ev.value, rtol=1e-6)  # later restarts perturb it
+    # a restart onto a new base starts exactly there; later restarts perturb it
+    assert torch.allclose(h[2, 0], ev.value[0], rtol=1e-9) and torch.allclose(h[4, 1], ev.value[1], rtol=1e-9)
+    assert not torch.isclose(h[4, 0], ev.value[0], rtol=1e-6)
 
 
 def test_bad_settings():

@@ -52,7 +52,7 @@ planner:
     keep_best: true
   rrt:
     _target_: learch_torch.chomp.RRTConfig
-    max_iterations: 2000
+    max_iterations: 5000         # extend-connect rounds
     step: 0.5                   # rad
     resolution: 0.04            # rad between tested configurations along an edge
     connect_steps: 8

@@ -219,8 +219,9 @@ class Chomp(nn.Module):
             verify: ``(N, n+2, m) trajectories -> (N,) bool``, the test of collision-free used at restart
                 boundaries and for the returned chains (default: the distance field with ``free_margin``).
             restart_base: ``(R,) problem indices -> ((R, n, m) new initial trajectories, (R,) bool found)``,
-                called once per problem at its first restart; where ``found``, later (re)starts begin there
-                (the planner passes a sampling-based initialiser, 10.3.3).
+                called at a problem's first restart, and again at later ones until it returns ``found``; from
+                then on the problem's (re)starts begin there (the planner passes a sampling-based initialiser,
+                10.3.3, with a new seed at every call).
 
         Returns:
             A :class:`ChompResult`.
@@ -337,6 +338,7 @@ class Chomp(nn.Module):
                         found = found.to(device=dev, dtype=torch.bool)
                         base[idx] = torch.where(found.view(-1, 1, 1), new.to(base), base[idx])
                         rebased[idx] = found
+                        need[idx] = found  # where none was found, ask again at the problem's next restart
                     asked = asked | need
                     p = st["problem"]
                     fresh = need[p] & rebased[p]  # the first start from a new base is unperturbed

@@ -217,7 +217,8 @@ class ArmPlanner:
             seeds: ``(B,)`` integer seeds of the HMC noise, the restart perturbations and the RRT.
             init: ``"line"`` (the straight line), ``"rrt"`` (RRT-Connect plus shortcutting for every problem),
                 ``"auto"`` (the straight line, and the RRT path for the restarts of a problem whose first
-                attempt stays in collision), or ``(B, n, m)`` free waypoints. Default: the planner's ``init``.
+                attempt stays in collision; an RRT that finds nothing is run again, with a new seed, at the
+                problem's next restart), or ``(B, n, m)`` free waypoints. Default: the planner's ``init``.
             **overrides: :class:`ChompConfig` fields to replace.
 
         Returns:
@@ -246,9 +247,11 @@ class ArmPlanner:
             elif init == "rrt":
                 xi0, _ = self.sample_init(start, goal, seeds)
             elif init == "auto":
+                tries = torch.zeros(B, dtype=torch.int64, device=self.device)
 
                 def restart_base(idx: Tensor) -> tuple[Tensor, Tensor]:
-                    return self.sample_init(start[idx], goal[idx], seeds[idx])
+                    tries[idx] += 1  # a fresh RRT seed for every call on a problem
+                    return self.sample_init(start[idx], goal[idx], seeds[idx] + 100_003 * tries[idx])
 
             verify = self.verify if optimizer.config.restart_every else None
             result = optimizer.plan(

@@ -39,7 +39,7 @@ class RRTConfig:
         samples: points of the resampled path the shortcuts work on.
     """
 
-    max_iterations: int = 2000
+    max_iterations: int = 5000
     step: float = 0.5
     resolution: float = 0.04
     connect_steps: int = 8

@@ -69,10 +69,10 @@ class ArmPlanner:
         init: default initialisation of :meth:`plan` (``line``, ``rrt`` or ``auto``).
         rrt: settings of the RRT-Connect initialiser.
         threads: torch CPU threads while planning (0: torch's setting). The default 1 is robust: the batch's
-            tensors are small (a few thousand elements per operation), so a second intra-op thread buys at most
-            about 1.4x on an idle 2-core machine, while on a machine whose cores are busy it can cost 10x
-            (OpenMP threads spin-waiting for a descheduled partner at every one of the ~50 operations per
-            iteration).
+            operations are small (about fifty per iteration, thousands to a hundred thousand elements each), so
+            on an idle 2-core machine a second intra-op thread makes a batch 1.7x faster, while on a machine
+            whose cores are busy it made the same batch 12x slower (its threads wait for a descheduled partner
+            at every operation; docs/arm.md has the measurements).
         voxel: voxel edge (m) of a fitted grid.
         dtype: ``"float32"`` or ``"float64"``.
         device: ``"auto"``, ``"cpu"``, ``"cuda"``, ...

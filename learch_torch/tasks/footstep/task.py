@@ -19,6 +19,7 @@ import torch
 
 from learch_torch.core.example import Example, ExampleSet
 from learch_torch.planning.elements import ArgminPlanner, ElementPlan, Visitation
+from learch_torch.tasks.data_config import parse_data_config
 from learch_torch.tasks.footstep.expert import (
     ExpertParams,
     expert_chooser,
@@ -181,18 +182,7 @@ class FootstepTask:
         cell_size: float = 0.01,
         device: str = "cpu",
     ) -> None:
-        data = dict(data or {})
-        unknown = set(data) - {"root", "generated"}
-        if unknown:
-            raise ValueError(f"task.data has unknown keys {sorted(unknown)}; expected root and generated")
-        self.root = data.get("root")
-        gen = dict(data.get("generated") or {})
-        known = {f.name for f in fields(GeneratedData)}
-        if set(gen) - known:
-            raise ValueError(
-                f"task.data.generated has unknown keys {sorted(set(gen) - known)}; known: {sorted(known)}"
-            )
-        self.generated = GeneratedData(**gen)
+        self.root, self.generated = parse_data_config(data, GeneratedData)
         rb = dict(robot or {})
         rknown = {f.name for f in fields(Robot)}
         if set(rb) - rknown:

@@ -26,6 +26,7 @@ import torch
 
 from learch_torch.core.example import Example, ExampleSet
 from learch_torch.planning.elements import ArgminPlanner, ElementPlan, Visitation
+from learch_torch.tasks.data_config import parse_data_config
 from learch_torch.tasks.grasp.controller import GraspSet, PreshapeGrid, simulate_grasps
 from learch_torch.tasks.grasp.features import PCAProjection, RaySet, ray_features, ray_set
 from learch_torch.tasks.grasp.folder import SPLITS, Demonstration, GraspFolder, GraspRecord, check_grasp
@@ -129,18 +130,7 @@ class GraspTask:
         device: str = "cpu",
         cache_dir: str | None = None,
     ) -> None:
-        data = dict(data or {})
-        unknown = set(data) - {"root", "generated"}
-        if unknown:
-            raise ValueError(f"task.data has unknown keys {sorted(unknown)}; expected root and generated")
-        self.root = data.get("root")
-        gen = dict(data.get("generated") or {})
-        known = {f.name for f in fields(GeneratedData)}
-        if set(gen) - known:
-            raise ValueError(
-                f"task.data.generated has unknown keys {sorted(set(gen) - known)}; known: {sorted(known)}"
-            )
-        self.generated = GeneratedData(**gen)
+        self.root, self.generated = parse_data_config(data, GeneratedData)
         pk = {f.name for f in fields(PreshapeGrid)}
         if set(preshapes or {}) - pk:
             raise ValueError(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +16,7 @@ from learch_torch.core.example import Example, ExampleSet
 from learch_torch.core.task import Prediction
 from learch_torch.io.navigation_folder import SPLITS, NavigationRecord, read_image, read_split, write_split
 from learch_torch.planning import ElementPlan, GridPathPlanner, astar, visitation_from_path
+from learch_torch.tasks.data_config import parse_data_config
 from learch_torch.tasks.navigation.experts import EXPERTS, demonstrate, expert_costs, sample_endpoints
 from learch_torch.tasks.navigation.features import (
     DEFAULT_SIGMAS,
@@ -153,18 +154,7 @@ class NavigationTask:
         device: str = "cpu",
         tile: int = 256,
     ) -> None:
-        data = dict(data or {})
-        unknown = set(data) - {"root", "generated"}
-        if unknown:
-            raise ValueError(f"task.data has unknown keys {sorted(unknown)}; expected root and generated")
-        self.root = data.get("root")
-        gen = dict(data.get("generated") or {})
-        known = {f.name for f in fields(GeneratedData)}
-        if set(gen) - known:
-            raise ValueError(
-                f"task.data.generated has unknown keys {sorted(set(gen) - known)}; known: {sorted(known)}"
-            )
-        self.generated = GeneratedData(**gen)
+        self.root, self.generated = parse_data_config(data, GeneratedData)
         self.sigmas = check_sigmas(sigmas)
         for key, value in (("loss_scale", loss_scale), ("loss_radius", loss_radius)):
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:

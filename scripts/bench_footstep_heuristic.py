@@ -11,6 +11,7 @@ the table, histograms and pictures are rebuilt from the results every call.
 
     python scripts/bench_footstep_heuristic.py                       # 40 train + 8 val + 90 test boards each
     python scripts/bench_footstep_heuristic.py --test 10 --train 10  # a quick look
+    python scripts/bench_footstep_heuristic.py --terrain walls --fill # boards with walls across the way
 """
 
 from __future__ import annotations
@@ -34,7 +35,12 @@ from learch_torch.planning.footstep import (
     euclidean_heuristic,
     plan_footsteps,
 )
-from learch_torch.tasks.footstep.terrain import TerrainConfig, generate_board
+from learch_torch.tasks.footstep.terrain import (
+    ObstacleConfig,
+    TerrainConfig,
+    generate_board,
+    generate_obstacle_board,
+)
 from learch_torch.tasks.footstep_heuristic import (
     NavigationHeuristic,
     body_path,
@@ -45,9 +51,16 @@ from learch_torch.tasks.footstep_heuristic import (
 )
 
 SETTINGS = {"uninflated": 1.0, "inflated": 2.5, "best-first": BEST_FIRST_WEIGHT}
+# weighted A* with w = 1e6 (path costs break ties, closed states are reopened): the earlier stand-in for
+# best-first, kept as a diagnostic; it is not one of Fig. 6.10's settings
+DIAGNOSTIC = {"weighted-1e6": 1e6}
 HEURISTICS = ("euclidean", "engineered", "learned")
 SPLIT_ID = {"train": 1, "val": 2, "test": 3}
-TERRAINS = {"default": TerrainConfig(), "rough": TerrainConfig(rock_height=(0.03, 0.12), gap_fraction=0.3)}
+TERRAINS = {
+    "default": TerrainConfig(),
+    "rough": TerrainConfig(rock_height=(0.03, 0.12), gap_fraction=0.3),
+    "walls": ObstacleConfig(),  # default boards with impassable rock walls and pockets across the way
+}
 
 
 def make_robot(name: str) -> Biped | Quadruped:
@@ -57,8 +70,21 @@ def make_robot(name: str) -> Biped | Quadruped:
 def board_and_query(args, split: str, i: int):
     rng = np.random.default_rng([args.seed, SPLIT_ID[split], i])
     cfg = TERRAINS[args.terrain]
-    board = generate_board(rng, cfg)
+    if isinstance(cfg, ObstacleConfig):
+        board, cfg = generate_obstacle_board(rng, cfg), cfg.base
+    else:
+        board = generate_board(rng, cfg)
     return board, sample_query((cfg.length, cfg.width), rng), cfg
+
+
+def line_blocked(board, query) -> bool | None:
+    """Whether the straight segment from the start to the goal crosses a wall (None on boards without walls)."""
+    if board.walls is None:
+        return None
+    t = np.linspace(0.0, 1.0, 400)[:, None]
+    pts = np.asarray(query.start[:2]) + t * (np.asarray(query.goal) - np.asarray(query.start[:2]))
+    rc = np.clip(np.rint(pts[:, ::-1] / board.cell_size).astype(np.int64), 0, np.array(board.walls.shape) - 1)
+    return bool(board.walls[rc[:, 0], rc[:, 1]].any())
 
 
 def demonstrations(args, robot, split: str, n: int) -> tuple[list, int]:
@@ -113,7 +139,7 @@ def train_stage(args, robot, rdir: Path) -> tuple[NavigationHeuristic, Navigatio
 
 def evaluate_board(args, robot, i: int, learned, engineered) -> dict:
     board, q, _ = board_and_query(args, "test", i)
-    row: dict = {"board": i}
+    row: dict = {"board": i, "line_blocked": line_blocked(board, q)}
     c0 = time.process_time()
     t0 = time.perf_counter()
     lat = build_lattice(robot, board.heights, board.cell_size, cell=args.cell, headings=args.headings)
@@ -130,7 +156,7 @@ def evaluate_board(args, robot, i: int, learned, engineered) -> dict:
         row["heuristic_seconds"][name] = time.perf_counter() - t0
     row["plans"] = {}
     try:
-        for setting, w in SETTINGS.items():
+        for setting, w in {**SETTINGS, **DIAGNOSTIC}.items():
             for name in HEURISTICS:
                 t0 = time.perf_counter()
                 p = plan_footsteps(lat, q.start, q.goal, radius=q.radius, heuristic=heur[name], weight=w)
@@ -162,7 +188,11 @@ def load_rows(path: Path) -> list[dict]:
 def statistics(rows: list[dict]) -> dict:
     ok = [r for r in rows if "plans" in r]
     out: dict = {"boards": len(ok), "skipped": len(rows) - len(ok)}
-    for setting in SETTINGS:
+    blocked = [r.get("line_blocked") for r in ok]
+    if any(b is not None for b in blocked):
+        out["line_blocked_fraction"] = float(np.mean([bool(b) for b in blocked]))
+    settings = [s for s in (*SETTINGS, *DIAGNOSTIC) if all(f"{s}/learned" in r["plans"] for r in ok)]
+    for setting in settings:
         for other in ("euclidean", "engineered"):
             el = np.array([r["plans"][f"{setting}/learned"]["expanded"] for r in ok], dtype=np.float64)
             eo = np.array([r["plans"][f"{setting}/{other}"]["expanded"] for r in ok], dtype=np.float64)
@@ -193,13 +223,17 @@ def statistics(rows: list[dict]) -> dict:
     return out
 
 
+def _settings(st: dict) -> list[str]:
+    return [s for s in (*SETTINGS, *DIAGNOSTIC) if f"{s}/euclidean" in st]
+
+
 def table(stats: dict[str, dict]) -> str:
     lines = [
         "| robot | setting | learned vs | cost diff mean | std | cost diff % mean | speed-up mean | std | median |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for robot, st in stats.items():
-        for setting in SETTINGS:
+        for setting in _settings(st):
             for other in ("euclidean", "engineered"):
                 s = st[f"{setting}/{other}"]
                 lines.append(
@@ -213,7 +247,7 @@ def table(stats: dict[str, dict]) -> str:
         "|---|---|---|---|---|---|",
     ]
     for robot, st in stats.items():
-        for setting in SETTINGS:
+        for setting in _settings(st):
             for name in HEURISTICS:
                 k = f"{setting}/{name}"
                 lines.append(
@@ -222,13 +256,14 @@ def table(stats: dict[str, dict]) -> str:
                 )
     lines += [
         "",
-        "| robot | boards (skipped) | states | edges | lattice build ms | euclidean / engineered / learned "
-        "heuristic ms | CPU s per board (9 plans) |",
-        "|---|---|---|---|---|---|---|",
+        "| robot | boards (skipped) | line blocked | states | edges | lattice build ms | euclidean / engineered / "
+        "learned heuristic ms | CPU s per board (all plans) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for robot, st in stats.items():
+        blocked = f"{100 * st['line_blocked_fraction']:.0f} %" if "line_blocked_fraction" in st else "-"
         lines.append(
-            f"| {robot} | {st['boards']} ({st['skipped']}) | {st['states']} | {st['edges_mean']:.0f} | "
+            f"| {robot} | {st['boards']} ({st['skipped']}) | {blocked} | {st['states']} | {st['edges_mean']:.0f} | "
             f"{st['build_ms_mean']:.0f} | {st['heuristic_ms_mean/euclidean']:.1f} / "
             f"{st['heuristic_ms_mean/engineered']:.1f} / {st['heuristic_ms_mean/learned']:.1f} | "
             f"{st['cpu_seconds_per_board']:.2f} |"
@@ -236,7 +271,7 @@ def table(stats: dict[str, dict]) -> str:
     return "\n".join(lines)
 
 
-def histograms(rows: list[dict], path: Path, robot: str) -> None:
+def histograms(rows: list[dict], path: Path, robot: str, setting: str = "uninflated") -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -244,15 +279,15 @@ def histograms(rows: list[dict], path: Path, robot: str) -> None:
 
     ok = [r for r in rows if "plans" in r]
     fig, axes = plt.subplots(2, 1, figsize=(5, 5.5))
-    L = np.array([r["plans"]["uninflated/learned"]["expanded"] for r in ok], dtype=np.float64)
+    L = np.array([r["plans"][f"{setting}/learned"]["expanded"] for r in ok], dtype=np.float64)
     for ax, other in zip(axes, ("euclidean", "engineered"), strict=True):
-        sp = np.array([r["plans"][f"uninflated/{other}"]["expanded"] for r in ok]) / L
+        sp = np.array([r["plans"][f"{setting}/{other}"]["expanded"] for r in ok]) / L
         bins = np.logspace(np.log10(max(sp.min(), 1e-2)) - 0.05, np.log10(sp.max()) + 0.05, 25)
         ax.hist(sp, bins=bins, color="tab:blue" if other == "euclidean" else "tab:orange")
         ax.set_xscale("log")
         ax.axvline(1.0, color="k", lw=0.8)
         ax.set_title(
-            f"{robot}, uninflated: expansions {other} / learned (mean {sp.mean():.1f}, median {np.median(sp):.1f})",
+            f"{robot}, {setting}: expansions {other} / learned (mean {sp.mean():.1f}, median {np.median(sp):.1f})",
             fontsize=8,
         )
         ax.set_ylabel("boards")
@@ -331,6 +366,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cell", type=float, default=0.05, help="lattice cell (m)")
     ap.add_argument("--headings", type=int, default=16)
     ap.add_argument("--terrain", choices=sorted(TERRAINS), default="default")
+    ap.add_argument(
+        "--fill",
+        action="store_true",
+        help="replace test boards whose goal is unreachable by the next ones until --test boards have plans",
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--out", type=Path, default=Path("outputs/footstep_heuristic"))
@@ -344,24 +384,36 @@ def main(argv: list[str] | None = None) -> int:
         rdir.mkdir(parents=True, exist_ok=True)
         learned, engineered = train_stage(args, robot, rdir)
         res = rdir / "results.jsonl"
-        done = {r["board"] for r in load_rows(res)}
-        todo = [i for i in range(args.test) if i not in done][: args.chunk]
+        done = {r["board"]: r for r in load_rows(res)}
+        # test boards 0, 1, ...: --test of them, or with --fill as many as give --test reachable queries
+        limit = 3 * args.test if args.fill else args.test
+        i = reached = new = 0
         t0 = time.perf_counter()
         with res.open("a") as f:
-            for k, i in enumerate(todo):
-                row = evaluate_board(args, robot, i, learned, engineered)
-                f.write(json.dumps(row) + "\n")
-                f.flush()
-                if (k + 1) % 10 == 0:
-                    print(
-                        f"[{name}] {k + 1}/{len(todo)} boards, {time.perf_counter() - t0:.0f} s", flush=True
-                    )
-        rows = [r for r in load_rows(res) if r["board"] < args.test]
+            while i < limit and (reached < args.test if args.fill else True):
+                if i not in done:
+                    if args.chunk is not None and new >= args.chunk:
+                        break
+                    done[i] = evaluate_board(args, robot, i, learned, engineered)
+                    f.write(json.dumps(done[i]) + "\n")
+                    f.flush()
+                    new += 1
+                    if new % 10 == 0:
+                        print(f"[{name}] {new} new boards, {time.perf_counter() - t0:.0f} s", flush=True)
+                reached += "plans" in done[i]
+                i += 1
+        rows = [done[j] for j in range(i)]
         if not any("plans" in r for r in rows):
             continue
         stats[name] = statistics(rows)
-        histograms(rows, rdir / "speedup_histograms.png", name)
-        first = min(r["board"] for r in rows if "plans" in r)  # boards with an unreachable goal have no plans
+        blocked = [r for r in rows if r.get("line_blocked")]
+        if blocked and len(blocked) < len(rows) and any("plans" in r for r in blocked):
+            stats[f"{name} (line blocked)"] = statistics(blocked)
+        for setting in ("uninflated", "best-first"):
+            suffix = "" if setting == "uninflated" else "_best_first"
+            histograms(rows, rdir / f"speedup_histograms{suffix}.png", name, setting)
+        ok = [r for r in rows if "plans" in r]  # boards with an unreachable goal have no plans
+        first = next((r for r in ok if r.get("line_blocked")), ok[0])["board"]
         pictures(args, robot, learned, engineered, rdir / "plans.png", first)
     if stats:
         text = table(stats)

@@ -123,6 +123,11 @@ class FootstepLattice:
             indptr[1 : s + 1] - 1,
         )  # the slot is each row's last edge
 
+    @cached_property
+    def zero_weights(self) -> np.ndarray:
+        """(E,) zeros shaped like :meth:`csr`'s weights: the edge weights of greedy best-first search."""
+        return np.zeros_like(self._base_csr[2])
+
     def csr(self, goal_states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """CSR adjacency over S + 1 nodes: the lattice's steps and a zero-cost edge from every goal state to the
         virtual goal node S (other states keep a zero-cost self-loop, which no search ever follows).

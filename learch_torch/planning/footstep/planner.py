@@ -4,8 +4,13 @@
 (every feasible state whose body lies within ``radius`` of the goal point), joins it to one virtual goal node by
 zero-cost edges and runs the compiled :func:`~learch_torch.planning.graph_astar` over the lattice's CSR arrays.
 The three settings of Fig. 6.10 are ``weight=1`` (uninflated), ``weight=2.5`` (inflated) and best-first,
-expansion by the heuristic alone, approximated by ``weight=BEST_FIRST_WEIGHT`` (1e6: the path cost only breaks
-ties between states of equal heuristic).
+``weight=BEST_FIRST_WEIGHT`` (infinity): greedy best-first search, which expands states in the order of the
+heuristic alone with a closed list and no reopening (each state is expanded at most once; a state keeps the
+parent that first generated it). It runs on the same compiled search with every edge weight set to 0, so that
+``f = h`` exactly and no state is ever reopened; the plan's cost is then the sum of its true step costs. A large
+finite weight (say 1e6) is weighted A* instead: path costs break ties, but a state reached again by a cheaper
+path is reopened and expanded again, which in a local minimum of the heuristic re-expands the whole basin
+many times over.
 
 Heuristics are (S,) or (S + 1,) arrays over the lattice's states: :func:`euclidean_heuristic` (admissible and
 consistent: the lattice's smallest cost per metre of body motion times the distance to the goal region) and
@@ -26,7 +31,7 @@ from learch_torch.planning.footstep.lattice import FootstepLattice
 from learch_torch.planning.footstep.robots import Biped
 from learch_torch.planning.graph import graph_astar
 
-BEST_FIRST_WEIGHT = 1e6
+BEST_FIRST_WEIGHT = float("inf")
 FOOT_NAMES = ("left", "right")
 
 
@@ -49,7 +54,8 @@ class FootstepPlan:
         stance: (K,) int64 stance foot, 0 left and 1 right (biped), -1 (quadruped).
         step_costs: (K - 1,) float64 cost of each step.
         cost: total cost (the sum of ``step_costs``).
-        expanded: node expansions of the search.
+        expanded: node expansions of the search: states taken off the open list and closed, the virtual goal
+            node included (re-expansions of reopened states count again; best-first never reopens).
         seconds: wall time of the search (CSR assembly and heuristic excluded).
     """
 
@@ -204,16 +210,26 @@ def plan_footsteps(
         foot: the biped's stance foot at the start.
         heuristic: (S,) or (S + 1,) per-state estimates (>= 0, finite); ``None`` is Dijkstra. Goal-region
             states get 0. Optimal for admissible heuristics with ``weight <= 1``.
-        weight: inflation: 1 uninflated, 2.5 inflated, :data:`BEST_FIRST_WEIGHT` best-first.
+        weight: inflation: 1 uninflated, 2.5 inflated, :data:`BEST_FIRST_WEIGHT` (``inf``) greedy best-first
+            search (order by the heuristic alone, closed list, no reopening; needs a heuristic).
 
     Returns:
         The :class:`FootstepPlan`.
 
     Raises:
-        ValueError: bad start, goal or heuristic shape.
+        ValueError: bad start, goal, weight or heuristic shape, or best-first without a heuristic.
         InfeasibleStartError: the start stance is infeasible.
         GoalUnreachableError: the goal region is empty or unreachable.
     """
+    if isinstance(weight, bool) or not isinstance(weight, (int, float, np.integer, np.floating)):
+        raise TypeError(f"weight must be a real number, got {weight!r}")
+    best_first = bool(weight == BEST_FIRST_WEIGHT)
+    if not (best_first or (np.isfinite(weight) and weight >= 0)):
+        raise ValueError(f"weight must be finite and >= 0, or BEST_FIRST_WEIGHT (inf), got {weight!r}")
+    if best_first and heuristic is None:
+        raise ValueError(
+            "best-first search (weight=inf) orders states by the heuristic alone: pass a heuristic"
+        )
     s = start_state(lattice, start, foot)
     region = goal_region(lattice, goal, radius)
     n = lattice.num_states
@@ -229,10 +245,17 @@ def plan_footsteps(
             raise ValueError(f"heuristic must have shape ({n},) or ({n + 1},), got {harr.shape}")
         h = np.zeros(n + 1)
         h[:n] = np.where(region, 0.0, harr[:n])
+        if best_first:  # same order, but the virtual goal (0) before goal states (1) before the rest (2 + h):
+            h[:n] = np.where(
+                region, 1.0, 2.0 + h[:n]
+            )  # with f = h alone, ties at 0 would be broken arbitrarily
     indptr, indices, weights = lattice.csr(region)
     t0 = time.perf_counter()
     try:
-        res = graph_astar(indptr, indices, weights, s, n, heuristic=h, weight=weight)
+        if best_first:  # f = h exactly: zero edge weights leave g = 0, so no state is ever reopened
+            res = graph_astar(indptr, indices, lattice.zero_weights, s, n, heuristic=h, weight=1.0)
+        else:
+            res = graph_astar(indptr, indices, weights, s, n, heuristic=h, weight=float(weight))
     except NoPathError:
         raise GoalUnreachableError(
             f"no footstep sequence reaches the goal region (radius {radius} m around "
@@ -252,7 +275,7 @@ def plan_footsteps(
         footholds=lattice.foot_positions(states),
         stance=stance,
         step_costs=step_costs,
-        cost=float(res.cost),
+        cost=float(step_costs.sum()) if best_first else float(res.cost),
         expanded=int(res.expanded),
         seconds=seconds,
     )

@@ -57,11 +57,13 @@ class Board:
         heights: (H, W) float32 heights (m).
         cell_size: metres per cell.
         sections: (kind, x0, x1) of each section along x (m).
+        walls: (H, W) bool cells of impassable walls (:func:`generate_obstacle_board`), None on other boards.
     """
 
     heights: np.ndarray
     cell_size: float
     sections: tuple[tuple[str, float, float], ...]
+    walls: np.ndarray | None = None
 
 
 def _rocks(shape: tuple[int, int], cs: float, cfg: TerrainConfig, rng: np.random.Generator) -> np.ndarray:
@@ -122,3 +124,166 @@ def generate_board(rng: np.random.Generator, cfg: TerrainConfig = TerrainConfig(
         x0 = x1
     z += ndimage.gaussian_filter(rng.normal(0, 1, (h, w)), 1.0) * 0.002
     return Board(z.astype(np.float32), cs, tuple(sections))
+
+
+# --- boards with obstacles the robot must go around (thesis 6.6.2's best-first setting) ---------------------
+
+OBSTACLES = ("side_wall", "hook", "pocket", "bar")
+
+
+@dataclass(frozen=True)
+class ObstacleConfig:
+    """Boards of the default family with impassable rock walls across the way (:func:`generate_obstacle_board`).
+
+    Every wall is far higher than any robot can step up (``wall_height``, against step limits of 6-8 cm) and
+    thicker than any step can clear (``wall_thickness``, against 8 cm between the biped's heel and toe at its
+    longest step and 15 cm per crawl cycle), so the only way past it is around it.
+
+    Args:
+        base: the terrain under and between the walls (the default footstep boards).
+        count: (min, max) number of obstacles along x.
+        weights: relative frequency of ``OBSTACLES``: a wall from one long side that leaves one opening on the
+            other (``side_wall``); the same with an arm back toward the start at its free end (``hook``: with the
+            board's side it closes a cul-de-sac up to 1 m wide); a U-shaped pocket open toward the start
+            (``pocket``); a free-standing wall with openings on both sides (``bar``). Pockets and hooks are traps
+            for a search that heads straight at the goal.
+        span: (min, max) x range (m) that obstacles occupy (inside the flat ends).
+        gap: smallest free distance (m) along x between two obstacles, so the way between them is real.
+        opening: (min, max) width (m) of the free passage beside a wall.
+        wall_height: (min, max) height (m) of a wall above the ground.
+        wall_thickness: (min, max) thickness (m) of a wall.
+        tilt: largest turn (rad) of a wall away from square across the board.
+        pocket_depth: (min, max) length (m) of a pocket's or a hook's arms toward the start.
+        pocket_width: (min, max) inner width (m) of a pocket's mouth (narrowed where the openings beside the
+            pocket would fall below ``opening[0]``).
+        bar_length: (min, max) length (m) of a free-standing wall.
+    """
+
+    base: TerrainConfig = TerrainConfig()
+    count: tuple[int, int] = (1, 3)
+    weights: tuple[float, float, float, float] = (0.25, 0.3, 0.3, 0.15)
+    span: tuple[float, float] = (0.75, 2.25)
+    gap: float = 0.35
+    opening: tuple[float, float] = (0.35, 0.55)
+    wall_height: tuple[float, float] = (0.15, 0.3)
+    wall_thickness: tuple[float, float] = (0.12, 0.18)
+    tilt: float = 0.25
+    pocket_depth: tuple[float, float] = (0.35, 0.7)
+    pocket_width: tuple[float, float] = (0.35, 0.6)
+    bar_length: tuple[float, float] = (0.3, 0.8)
+
+    def __post_init__(self) -> None:
+        lo, hi = self.count
+        if not (isinstance(lo, int) and isinstance(hi, int) and 0 <= lo <= hi):
+            raise ValueError(f"ObstacleConfig.count must be integers 0 <= min <= max, got {self.count!r}")
+        if len(self.weights) != len(OBSTACLES) or min(self.weights) < 0 or sum(self.weights) <= 0:
+            raise ValueError(
+                f"ObstacleConfig.weights must be {len(OBSTACLES)} numbers >= 0 ({', '.join(OBSTACLES)}) with a "
+                f"positive sum, got {self.weights!r}"
+            )
+        a, b = self.span
+        if not (self.base.margin <= a < b <= self.base.length - self.base.margin):
+            raise ValueError(
+                f"ObstacleConfig.span must lie inside the flat ends [{self.base.margin}, "
+                f"{self.base.length - self.base.margin}] m, got {self.span!r}"
+            )
+
+
+def _segment_mask(
+    shape: tuple[int, int], cs: float, p0: np.ndarray, p1: np.ndarray, half_thickness: float
+) -> np.ndarray:
+    """(H, W) bool cells within ``half_thickness`` (m) of the segment p0-p1 (map-frame (x, y) metres)."""
+    h, w = shape
+    ys, xs = np.mgrid[0:h, 0:w] * cs
+    d = p1 - p0
+    t = np.clip(((xs - p0[0]) * d[0] + (ys - p0[1]) * d[1]) / max(float(d @ d), 1e-12), 0.0, 1.0)
+    return np.hypot(xs - (p0[0] + t * d[0]), ys - (p0[1] + t * d[1])) <= half_thickness
+
+
+def _obstacle(
+    kind: str, cfg: ObstacleConfig, rng: np.random.Generator
+) -> tuple[list[tuple[np.ndarray, np.ndarray]], float]:
+    """Segments (p0, p1) of one obstacle relative to its anchor (x = 0, y = 0 at the board's lower side), and
+    the wall's half thickness. The caller shifts it along x (and, for pockets and bars, along y)."""
+    width = cfg.base.width
+    half = rng.uniform(*cfg.wall_thickness) / 2
+    angle = rng.uniform(-cfg.tilt, cfg.tilt)
+    along = np.array([np.sin(angle), np.cos(angle)])  # unit vector along the wall (mostly +y)
+    back = np.array([-np.cos(angle), np.sin(angle)])  # toward the start, square to the wall
+    if kind in ("side_wall", "hook"):
+        opening = rng.uniform(*cfg.opening)
+        # the wall's ends: one beyond a long side, the other `opening` (plus the wall's rounded end) from the other
+        lower = rng.random() < 0.5
+        y0, y1 = (-0.1, width - opening - half) if lower else (opening + half, width + 0.1)
+        p0 = np.array([np.tan(angle) * (y0 - width / 2), y0])
+        p1 = np.array([np.tan(angle) * (y1 - width / 2), y1])
+        segments = [(p0, p1)]
+        if kind == "hook":  # an arm back toward the start from the free end, along the opening
+            free = p1 if lower else p0
+            segments.append((free, free + np.array([-rng.uniform(*cfg.pocket_depth), 0.0])))
+        return segments, half
+    inner = rng.uniform(*(cfg.pocket_width if kind == "pocket" else cfg.bar_length))
+    if kind == "pocket":  # keep the openings on both sides (the walls' ends are rounded: + half)
+        inner = min(inner, max(width - 2 * cfg.opening[0] - 4 * half, 0.1))
+    a0, a1 = -along * (inner / 2 + half), along * (inner / 2 + half)
+    segments = [(a0, a1)]
+    if kind == "pocket":
+        depth = rng.uniform(*cfg.pocket_depth)
+        segments += [(e, e + back * depth) for e in (-along * inner / 2, along * inner / 2)]
+    return segments, half
+
+
+def generate_obstacle_board(rng: np.random.Generator, cfg: ObstacleConfig = ObstacleConfig()) -> Board:
+    """A default footstep board (:func:`generate_board`) with impassable rock walls placed across the way.
+
+    Between one and three obstacles (``cfg.count``; fewer when they do not fit) sit one after another along x
+    inside ``cfg.span``, at least ``cfg.gap`` apart; each is one of ``OBSTACLES`` (see :class:`ObstacleConfig`),
+    turned by up to ``cfg.tilt`` from square across the board, and always leaves a passage at least
+    ``cfg.opening[0]`` wide beside it, so a board is crossable (unless its rocks close the passage) while the
+    straight line from the left end to the right end is usually blocked. Wall tops are rough rock (up to 3 cm
+    of relief on top of the wall's height). The base board is drawn first from ``rng``, so a seed gives the
+    same terrain under the walls as :func:`generate_board` with ``cfg.base``.
+
+    Returns:
+        A :class:`Board` whose ``sections`` are the base board's followed by one ``(kind, x0, x1)`` per
+        obstacle (its x extent, m), and whose ``walls`` marks the wall cells.
+    """
+    base = generate_board(rng, cfg.base)
+    bc = cfg.base
+    shape, cs, width = base.heights.shape, bc.cell_size, bc.width
+    n = int(rng.integers(cfg.count[0], cfg.count[1] + 1))
+    p = np.asarray(cfg.weights, dtype=np.float64) / np.sum(cfg.weights)
+    drawn = []
+    for _ in range(n):
+        kind = OBSTACLES[rng.choice(len(OBSTACLES), p=p)]
+        segs, half = _obstacle(kind, cfg, rng)
+        pts = np.array([q for s in segs for q in s])
+        if kind in ("pocket", "bar"):  # place across the board, keeping the opening on both sides
+            y_lo, y_hi = pts[:, 1].min() - half, pts[:, 1].max() + half
+            low, high = cfg.opening[0] - y_lo, width - cfg.opening[0] - y_hi
+            dy = rng.uniform(low, high) if high > low else (low + high) / 2
+            segs = [(a + [0.0, dy], b + [0.0, dy]) for a, b in segs]
+        x_lo = min(min(a[0], b[0]) for a, b in segs) - half
+        x_hi = max(max(a[0], b[0]) for a, b in segs) + half
+        drawn.append((kind, segs, half, x_lo, x_hi, rng.uniform(*cfg.wall_height)))
+    lo, hi = cfg.span
+    while drawn and sum(d[4] - d[3] for d in drawn) + cfg.gap * (len(drawn) - 1) > hi - lo:
+        drawn.pop()  # the last obstacle does not fit
+    slack = hi - lo - sum(d[4] - d[3] for d in drawn) - cfg.gap * max(len(drawn) - 1, 0)
+    offsets = np.sort(rng.uniform(0.0, max(slack, 0.0), len(drawn)))  # free x before each obstacle
+    texture = ndimage.gaussian_filter(rng.normal(0, 1, shape), 3.0)
+    texture *= 0.03 / max(np.abs(texture).max(), 1e-9)
+    walls = np.zeros(shape)
+    extra = []
+    x = lo
+    for (kind, segs, half, x_lo, x_hi, height), off in zip(drawn, np.diff(offsets, prepend=0.0), strict=True):
+        shift = x + off - x_lo
+        mask = np.zeros(shape, dtype=bool)
+        for a, b in segs:
+            mask |= _segment_mask(shape, cs, a + [shift, 0.0], b + [shift, 0.0], half)
+        walls = np.where(mask, np.maximum(walls, height), walls)
+        extra.append((kind, float(x_lo + shift), float(x_hi + shift)))
+        x = x_hi + shift + cfg.gap
+    z = base.heights.astype(np.float64)
+    z = np.where(walls > 0, np.maximum(z, 0.0) + walls + np.abs(texture), z)
+    return Board(z.astype(np.float32), cs, base.sections + tuple(extra), walls > 0)

@@ -155,12 +155,39 @@ def test_maxent_examples_are_the_tracks_nll_under_the_soft_planner(tmp_path):
     assert set(m) == {"nll_per_step", "next_step_accuracy", "coverage"} and 0 <= m["coverage"] <= 1
 
 
-def test_gibbs_models_are_refused_by_the_trainer_with_the_script_to_use(tmp_path):
-    task = PedestrianTask(model="iohc", data={"root": str(tiny_root(tmp_path))})
-    with pytest.raises(ValueError, match=r"task.model=iohc .* scripts/train_iohc.py"):
+def test_gibbs_models_are_fitted_by_the_task_not_by_a_learner(tmp_path):
+    from learch_torch.core.task import FitRun, SelfFitting, fits_itself
+
+    root = str(tiny_root(tmp_path))
+    task = PedestrianTask(model="iohc", data={"root": root}, samples=5)
+    assert isinstance(task, SelfFitting) and fits_itself(task)
+    assert not fits_itself(PedestrianTask(data={"root": root}))
+    with pytest.raises(ValueError, match=r"task.model=iohc .* fits itself .* no LEARCH examples"):
         task.examples("train")
+    rows = []
+    last = task.fit(FitRun(3, 0, 1, lambda t, row, model: rows.append((t, row, model))))
+    assert [t for t, _, _ in rows] == [0, 1, 2, 3] and rows[-1][2] is last
+    # the reported validation NLL is the NLL of Eq. 9.3 per step, recomputed independently here
+    from learch_torch.iohc import per_step_nll
+
+    val = task.grid_demos("val")
+    for _, row, model in rows:
+        assert row["val/objective"] == pytest.approx(per_step_nll(model, val), rel=1e-10)
+        assert 0 <= row["val/next_step_accuracy"] <= 1
+    restored = task.fitted_from_state(last.state_dict())
+    assert np.array_equal(restored.w_c, last.w_c) and restored.kind == "iohc"
+    with pytest.raises(
+        ValueError, match="10 cost / 4 value entries; this task config has 10 cost features and 2 lags"
+    ):
+        PedestrianTask(model="iohc", data={"root": root}, lags=(1, 2)).fitted_from_state(last.state_dict())
     with pytest.raises(ValueError, match="task.model must be one of"):
         PedestrianTask(model="cnn")
+    with pytest.raises(ValueError, match=r"task.fit has unknown keys \['lr'\]"):
+        PedestrianTask(model="iohc", fit={"lr": 0.1})
+    with pytest.raises(ValueError, match="task.fit.strategy=three_step fits the IOHC model"):
+        PedestrianTask(model="gibbs", fit={"strategy": "three_step"})
+    with pytest.raises(ValueError, match="task.fit.step must be > 0"):
+        PedestrianTask(model="gibbs", fit={"step": 0})
 
 
 def test_predict_answers_next_step_occupancy_and_futures(tmp_path):

@@ -226,7 +226,54 @@ def test_task_examples_metrics_predict():
         task.predict(model, {"trip": [0], "destination": 3, "goal": 1})
     with pytest.raises(ValueError, match="destination must be an intersection id"):
         task.predict(model, {"trip": [0], "destination": 99})
-    with pytest.raises(ValueError, match="scripts/repro_taxi.py"):
+    with pytest.raises(ValueError, match="fits itself .* no LEARCH examples"):
         TaxiTask(model="iohc", data={"generated": gen}).examples("train")
+    with pytest.raises(ValueError, match="task.features must be one of"):
+        TaxiTask(features="all")
+    with pytest.raises(ValueError, match=r"task.fit has unknown keys \['step'\]"):
+        TaxiTask(model="iohc", fit={"step": 0.1})
     with pytest.raises(ValueError, match="task.model must be one of"):
         TaxiTask(model="markov")
+
+
+def test_next_turn_of_a_trip_so_far_equals_the_decision_inside_the_trip(small):
+    """The prediction-time distribution (trip so far + destination) is the training-time one of that decision."""
+    from learch_torch.iohc.graph_models import next_turn_log_probs
+    from learch_torch.iohc.optimize import GibbsModel
+
+    net, trips = small.network, [n for _, n in small.trips["train"]]
+    rng = np.random.default_rng(3)
+    for kind in ("gibbs", "iohc"):
+        model = GibbsModel(kind, rng.uniform(0.5, 2, 6), rng.uniform(0.5, 3, 2), ())
+        demos = GraphDemos(net.graph, net.features(), trips[:5])
+        lp = log_probs(demos, model)
+        row = 0
+        for trip in demos.trips:
+            for t in range(len(trip) - 1):
+                acts, got = next_turn_log_probs(
+                    net.graph, net.features(), model, trip[: t + 1], int(trip[-1])
+                )
+                k = len(acts)
+                assert np.array_equal(acts, demos.actions[row, :k])
+                np.testing.assert_allclose(got, lp[row, :k], rtol=1e-10, atol=1e-12)
+                row += 1
+
+
+def test_task_fit_reports_validation_metrics_and_restores(small):
+    from learch_torch.core.task import FitRun
+
+    gen = {"seed": 1, "rows": 4, "cols": 4, "num_train": 10, "num_val": 5, "num_test": 5}
+    task = TaxiTask(model="iohc", features="full", data={"generated": gen})
+    rows = []
+    last = task.fit(FitRun(3, 0, 1, lambda t, row, model: rows.append((t, row, model))))
+    val = task.demos("val")
+    assert [t for t, _, _ in rows] == [0, 1, 2, 3]
+    for _, row, model in rows:
+        lp = log_probs(val, model)
+        assert row["val/nll_per_step"] == pytest.approx(-lp[np.arange(val.num_steps), val.chosen].mean())
+        assert row["val/objective"] == row["val/nll_per_step"] == -row["val/turn_log_prob"]
+    assert rows[0][2].w_c[6:] == pytest.approx(0.01)  # task.fit.init_segment
+    m = task.evaluate_fitted(task.fitted_from_state(last.state_dict()), "test")
+    assert m["next_step_accuracy"] == m["turn_accuracy"] and m["turns"] > 0
+    with pytest.raises(ValueError, match="task.features=basic has 6 cost features"):
+        TaxiTask(model="iohc", data={"generated": gen}).fitted_from_state(last.state_dict())

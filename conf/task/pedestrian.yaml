@@ -1,10 +1,11 @@
 # Pedestrian prediction (learch_torch/tasks/pedestrian, thesis 9.5.3; docs/pedestrian.md). Train the MaxEnt model
 # with learch-train task=pedestrian learner.objective_kind=nll (learner=exp_learch: the nonlinear MLP-ensemble
-# version; learner=loglinear: linear MaxEnt); the linear Gibbs / IOHC models with scripts/train_iohc.py.
+# version; learner=loglinear: linear MaxEnt); the linear Gibbs / IOHC models with learch-train task=pedestrian
+# task.model=gibbs|iohc (the task fits them by Algorithm 15 with task.fit; trainer.iterations iterations).
 # data.root: a folder with train/ val/ [test/] of NAME.png (0 obstacle, 255 free) + NAME.json {"cell_size",
 # "tracks": [{"goal": [r, c], "cells": [[r, c], ...]}]}; null: data.source.
 _target_: learch_torch.tasks.pedestrian.PedestrianTask
-model: maxent           # maxent (learch-train) | gibbs | iohc (scripts/train_iohc.py)
+model: maxent           # maxent (a LEARCH cost function: the learner) | gibbs | iohc (fitted by the task: task.fit)
 data:
   root: null
   source: example       # example: data/pedestrian_example (shipped) | generated: simulate (needs jupedsim)
@@ -27,3 +28,9 @@ coverage_mass: 0.9
 futures: 10
 seed: ${seed}
 device: ${device}
+fit:                    # Algorithm 15 of task.model=gibbs|iohc (the learner and regressor are then unused)
+  step: 0.5             # alpha_0 of the exponentiated-gradient step on the log-weights
+  schedule: sqrt        # sqrt: alpha_0 / sqrt(k + 1) | constant
+  objective: nll        # nll (Eq. 9.3) | perceptron | expert_augmentation | soft_backup (convex approximations)
+  l2: 0.0               # lambda/2 |w|^2
+  strategy: joint       # joint | three_step (9.3: Gibbs, then the value weights, then both; task.model=iohc)

@@ -1,9 +1,11 @@
 # Taxi turn prediction (learch_torch/tasks/taxi, thesis 9.5.2; docs/taxi.md). learch-train trains the MaxEnt
 # per-segment cost (task.model=maxent, with learner.objective_kind=nll) through SoftGraphPlanner; the linear
-# Gibbs / IOHC models (task.model=gibbs|iohc) have their own optimiser: python scripts/repro_taxi.py.
+# Gibbs / IOHC models (task.model=gibbs|iohc) are fitted by the task itself (task.fit; trainer.iterations
+# iterations; the learner is then unused). python scripts/repro_taxi.py compares them all (Table 9.2).
 # data.root: a folder with network.json and {train,val,test}.json (scripts/make_taxi_data.py); null: generate.
 _target_: learch_torch.tasks.taxi.TaxiTask
-model: maxent           # maxent (learch-train) | gibbs | iohc (scripts/repro_taxi.py)
+model: maxent           # maxent (a LEARCH cost function: the learner) | gibbs | iohc (fitted by the task: task.fit)
+features: basic         # basic: 6 per segment | full: plus a unique cost per segment (the thesis' Full models)
 data:
   root: null
   generated:
@@ -15,3 +17,7 @@ data:
     num_test: 250
 temperature: 0.5
 device: ${device}
+fit:                    # the fit of task.model=gibbs|iohc: log-weights, Adam steps on the per-decision NLL
+  lr: 0.3               # Adam step
+  l2: 0.0               # l2/2 |w|^2 on the per-segment weights (features=full)
+  init_segment: 0.01    # starting per-segment weight (features=full)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import torch
 from hydra.errors import InstantiationException
@@ -15,7 +15,7 @@ from omegaconf import OmegaConf
 
 from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.objective import MMPObjective, objective_from_state
-from learch_torch.core.task import Task, check_task
+from learch_torch.core.task import FittedModel, SelfFitting, Task, check_task, fits_itself
 from learch_torch.io.checkpoint import CheckpointError, load_checkpoint
 
 
@@ -26,6 +26,16 @@ class TrainedModel:
     model: CostFunction
     task: Task
     objective: MMPObjective
+    config: dict[str, Any]
+    checkpoint: dict[str, Any]
+
+
+@dataclass
+class TaskFittedModel:
+    """A checkpoint of a model its task fitted itself (:class:`~learch_torch.core.task.SelfFitting`)."""
+
+    model: FittedModel
+    task: SelfFitting
     config: dict[str, Any]
     checkpoint: dict[str, Any]
 
@@ -105,12 +115,28 @@ def load_trained(
     path: str, device: str = "cpu", task_overrides: dict[str, Any] | None = None
 ) -> TrainedModel:
     """Rebuild the task, the objective and the cost function from a checkpoint alone (no config file needed)."""
+    loaded = load_model(path, device, task_overrides)
+    if isinstance(loaded, TaskFittedModel):
+        model = loaded.config.get("task", {}).get("model", "?")
+        raise CheckpointError(
+            f"checkpoint {path} holds a model its task fitted itself (task.model={model}), not a LEARCH cost "
+            "function; use it with learch-evaluate or learch-predict"
+        )
+    return loaded
+
+
+def load_model(
+    path: str, device: str = "cpu", task_overrides: dict[str, Any] | None = None
+) -> TrainedModel | TaskFittedModel:
+    """A checkpoint's model with its task: a LEARCH cost function (:class:`TrainedModel`) or a model the task
+    fitted itself (:class:`TaskFittedModel`)."""
     device = check_device(device)
     ck = load_checkpoint(path)
     cfg = ck["config"]
     if "task" not in cfg:
         raise CheckpointError(f"checkpoint {path} has no task config; it was not written by learch-train")
-    if "objective" not in ck:
+    by_task = ck.get("fitted_by") == "task"
+    if "objective" not in ck and not by_task:
         raise CheckpointError(
             f"checkpoint {path} was written by an older learch-torch without its objective; retrain it"
         )
@@ -131,6 +157,23 @@ def load_trained(
         task_cfg.device = device
     if task_overrides:
         task_cfg = OmegaConf.merge(task_cfg, OmegaConf.create(task_overrides))
+    if by_task:
+        task = build_task(task_cfg, f"the checkpoint's task ({path})")
+        if not fits_itself(task):
+            raise CheckpointError(
+                f"checkpoint {path} holds a model fitted by its task, but the task config does not fit one "
+                f"(task.model={task_cfg.get('model', '?')})"
+            )
+        if "task_state" in ck and hasattr(task, "load_state_dict"):
+            task.load_state_dict(ck["task_state"])
+        self_fitting = cast(SelfFitting, task)
+        try:
+            fitted = self_fitting.fitted_from_state(ck["model"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise CheckpointError(
+                f"checkpoint {path} holds an incompatible model ({type(exc).__name__}: {exc})"
+            ) from None
+        return TaskFittedModel(fitted, self_fitting, cfg, ck)
     try:
         model = CostFunction.from_state_dict(ck["model"], device)
         objective = objective_from_state(ck["objective"])

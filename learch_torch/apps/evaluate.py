@@ -7,7 +7,7 @@ from typing import Any
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from learch_torch.apps.common import check_int, load_trained, resolve_data_root
+from learch_torch.apps.common import TaskFittedModel, check_int, load_model, resolve_data_root
 from learch_torch.core.evaluation import evaluate as evaluate_examples
 
 
@@ -19,7 +19,13 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     overrides = _drop_nulls(overrides)
     if cfg.threads is not None:
         check_int(cfg.threads, "threads", 1)
-    trained = load_trained(cfg.checkpoint, cfg.device, overrides)
+    trained = load_model(cfg.checkpoint, cfg.device, overrides)
+    if isinstance(trained, TaskFittedModel):  # a model its task fitted itself: the task's own metrics
+        return {
+            "split": cfg.split,
+            "iteration": int(trained.checkpoint["iteration"]),
+            **trained.task.evaluate_fitted(trained.model, cfg.split),
+        }
     examples = trained.task.examples(cfg.split)
     model = trained.model
     costs = examples.costs(lambda _b, block: model.score(block), model.costs_from_score)

@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from learch_torch.apps.common import check_device, load_trained
+from learch_torch.apps.common import TaskFittedModel, TrainedModel, check_device, load_model
 from learch_torch.core.task import Prediction
 
 APP_KEYS = ("checkpoint", "queries", "out_dir", "device", "overwrite")
@@ -57,6 +57,14 @@ def _read_queries(path: Path) -> list[dict[str, Any]]:
     return queries
 
 
+def _answer(
+    trained: TrainedModel | TaskFittedModel, query: dict[str, Any], base_dir: Path | None
+) -> Prediction:
+    if isinstance(trained, TaskFittedModel):
+        return trained.task.predict_fitted(trained.model, query, base_dir=base_dir)
+    return trained.task.predict(trained.model, query, base_dir=base_dir)
+
+
 def predict(cfg: DictConfig) -> Path:
     """Answer one query (the task's single-query keys) or a ``queries`` JSON file; returns the JSON written."""
     check_device(cfg.device)
@@ -78,12 +86,12 @@ def predict(cfg: DictConfig) -> Path:
         queries = _read_queries(qpath)
         target = out / "predictions.json"
         _refuse_existing(target, overwrite)
-        trained = load_trained(cfg.checkpoint, cfg.device)
+        trained = load_model(cfg.checkpoint, cfg.device)
         out.mkdir(parents=True, exist_ok=True)
         answers = []
         for i, q in enumerate(queries):
             try:
-                pred = trained.task.predict(trained.model, q, base_dir=qpath.parent)
+                pred = _answer(trained, q, qpath.parent)
             except (ValueError, FileNotFoundError) as exc:
                 raise type(exc)(f"{qpath}: query {i}: {exc}") from None
             _write(out, f"_{i}", pred, overwrite)
@@ -91,11 +99,11 @@ def predict(cfg: DictConfig) -> Path:
         target.write_text(json.dumps(answers))
         return target
     target = out / "prediction.json"
-    trained = load_trained(cfg.checkpoint, cfg.device)
+    trained = load_model(cfg.checkpoint, cfg.device)
     if not single:
-        keys = " ".join(f"{k}=..." for k in trained.task.query_keys)
+        keys = " ".join(f"{k}=..." for k in getattr(trained.task, "query_keys", ()))
         raise ValueError(f"give the query as {keys}, or queries=Q.json" if keys else "give queries=Q.json")
-    pred = trained.task.predict(trained.model, single, base_dir=None)  # a bad query is reported first
+    pred = _answer(trained, single, None)  # a bad query is reported first
     for path in (target, *(out / f"{name}.png" for name in pred.pictures)):
         _refuse_existing(path, overwrite)
     out.mkdir(parents=True, exist_ok=True)

@@ -9,6 +9,9 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from learch_torch.apps.common import build_task, check_device, check_int, describe, resolve_data_root, say
+from learch_torch.core.learners.base import state_of
+from learch_torch.core.task import FitRun, FittedModel, SelfFitting, Task, fits_itself
+from learch_torch.io.checkpoint import save_checkpoint
 
 
 def _checkpoint_dir(cfg: DictConfig, run_dir: Path) -> Path | None:
@@ -88,6 +91,8 @@ def train(cfg: DictConfig, run_dir: str | Path = ".") -> dict[str, Any]:
     _check_run_dir(run_dir, ckdir, resume)
     resolved = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
     task = build_task(cfg.task, f"task={cfg.task.get('name', '?')}")
+    if fits_itself(task):  # the task's model is not a LEARCH cost function: the task fits it (SelfFitting)
+        return _train_by_task(cast(SelfFitting, task), cfg, resolved, run_dir, ckdir, resume)
     # The regressor is injected; passing it through instantiate() would turn it into a config node.
     learner = instantiate(cfg.learner, _partial_=True)(regressor=instantiate(cfg.regressor))
     trainer = instantiate(cfg.trainer)
@@ -131,6 +136,89 @@ def train(cfg: DictConfig, run_dir: str | Path = ".") -> dict[str, Any]:
         "stopped_early": result.stopped_early,
         "final": result.history[-1] if result.history else {},
         "best": result.best,
+        "initial": initial,
+        "checkpoint_dir": None if ckdir is None else str(ckdir),
+        "tensorboard": getattr(logger, "log_dir", None),
+    }
+
+
+def _train_by_task(
+    task: SelfFitting,
+    cfg: DictConfig,
+    resolved: dict[str, Any],
+    run_dir: Path,
+    ckdir: Path | None,
+    resume: bool,
+) -> dict[str, Any]:
+    """Train a :class:`~learch_torch.core.task.SelfFitting` task's own model: the task optimises, this logs
+    every reported iteration (TensorBoard scalars) and writes ``checkpoints/{last,best}.pt`` with the config."""
+    trainer = instantiate(cfg.trainer)
+    what = f"task={getattr(task, 'name', '?')} with task.model={cfg.task.get('model', '?')}"
+    if getattr(trainer, "backend", "local") != "local":
+        raise ValueError(f"trainer.backend={trainer.backend}: {what} fits its own model, only locally")
+    if resume and ckdir is not None and (ckdir / "last.pt").is_file():
+        raise ValueError(
+            f"trainer.resume=true is not supported for {what} (a model the task fits itself); "
+            "give a new hydra.run.dir=..."
+        )
+    if trainer.patience is not None:
+        say(
+            f"note: trainer.patience is ignored for {what}; best.pt is the iterate with the best {trainer.monitor}"
+        )
+    if callable(getattr(task, "describe", None)):
+        for split in ("train", "val"):
+            say(describe(cast(Task, task), split, None))
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(resolved)))
+    logger = instantiate(cfg.logger)
+    monitor = str(trainer.monitor)
+    if hasattr(logger, "log_config"):
+        logger.log_config(resolved, _hparams(resolved), metrics=[monitor, "train/objective"])
+    history: list[dict[str, float]] = []
+    best: dict[str, float] = {}
+    task_state = state_of(task)
+
+    def save(name: str, t: int, model: FittedModel) -> None:
+        if ckdir is None:
+            return
+        save_checkpoint(
+            ckdir / name,
+            {
+                "config": resolved,
+                "fitted_by": "task",
+                "model": model.state_dict(),
+                "iteration": t,
+                "history": history,
+                "best": best,
+                **({"task_state": task_state} if task_state is not None else {}),
+            },
+        )
+
+    def report(t: int, row: dict[str, float], model: FittedModel) -> None:
+        nonlocal best
+        if t == 0 and monitor not in row:
+            known = sorted(k for k in row if k.startswith("val/"))
+            raise ValueError(
+                f"trainer.monitor={monitor} is not a validation metric of {what}; known: {known}"
+            )
+        history.append({"iteration": t, **row})
+        logger.scalars({k: v for k, v in row.items() if v is not None}, t)
+        if monitor in row and (monitor not in best or row[monitor] < best[monitor]):
+            best = {"iteration": t, **row}
+            save("best.pt", t, model)
+        save("last.pt", t, model)
+
+    try:
+        task.fit(FitRun(int(trainer.iterations), int(trainer.seed), int(trainer.thread_budget), report))
+    finally:
+        logger.close()
+    initial = history[0] if history and history[0]["iteration"] == 0 else {}
+    return {
+        "run_dir": str(run_dir),
+        "iterations": int(history[-1]["iteration"]) if history else 0,
+        "stopped_early": False,
+        "final": history[-1] if history else {},
+        "best": best,
         "initial": initial,
         "checkpoint_dir": None if ckdir is None else str(ckdir),
         "tensorboard": getattr(logger, "log_dir", None),

@@ -12,7 +12,7 @@ Queries and answers are the task's own JSON-able records (navigation: ``{"image"
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
@@ -20,7 +20,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from learch_torch.core.cost_function import CostFunction
-from learch_torch.core.example import Example, ExampleSet
+from learch_torch.core.example import Example, ExampleSet, ExampleShard, take_shard
 from learch_torch.planning.elements import ElementPlan
 
 SPLITS = ("train", "val", "test")
@@ -111,6 +111,92 @@ class Task(TaskHooks, Protocol):
         Bad queries raise ``ValueError`` naming the key and what is expected.
         """
         ...
+
+
+@runtime_checkable
+class FittedModel(Protocol):
+    """A model a task fits itself (not a LEARCH cost function), saved in checkpoints by its state."""
+
+    def state_dict(self) -> dict[str, Any]: ...
+
+
+@dataclass
+class FitRun:
+    """What ``learch-train`` hands a :class:`SelfFitting` task's ``fit``.
+
+    Attributes:
+        iterations: optimiser iterations (``trainer.iterations``).
+        seed: the run's seed (``trainer.seed``).
+        threads: CPU threads the fit may use.
+        report: ``report(t, row, model)`` after iteration t (t = 0: the initial model, before any step), with
+            ``row`` the metrics (``train/...``, ``val/...``, ``time/...`` keys; ``val/objective`` is what
+            ``trainer.monitor`` selects ``best.pt`` by by default) and ``model`` the current iterate; the
+            application logs the row (TensorBoard) and writes ``checkpoints/last.pt`` and ``best.pt``.
+    """
+
+    iterations: int
+    seed: int
+    threads: int
+    report: Callable[[int, dict[str, float], FittedModel], None]
+
+
+@runtime_checkable
+class SelfFitting(Protocol):
+    """Optional task hook: a task whose configured model is not a LEARCH cost function fits it itself.
+
+    ``learch-train`` calls :meth:`fit` instead of the LEARCH trainer when :meth:`fits_itself` is true (the
+    learner and regressor configs are then unused); ``learch-evaluate`` and ``learch-predict`` rebuild the model
+    from a checkpoint with :meth:`fitted_from_state` and call :meth:`evaluate_fitted` / :meth:`predict_fitted`.
+    (Pedestrian and taxi ``task.model=gibbs|iohc``: the linear Gibbs / IOHC models of thesis chapter 9 and
+    their own optimiser.)
+    """
+
+    def fits_itself(self) -> bool:
+        """True when the configured model is fitted by :meth:`fit`, not by a LEARCH learner."""
+        ...
+
+    def fit(self, run: FitRun) -> FittedModel:
+        """Fit the model on the train split, reporting every iteration (validation metrics included) through
+        ``run.report``; returns the last iterate."""
+        ...
+
+    def fitted_from_state(self, state: dict[str, Any]) -> FittedModel:
+        """The model saved by ``state_dict()`` (``ValueError`` if it does not fit this task's config)."""
+        ...
+
+    def evaluate_fitted(self, model: FittedModel, split: str) -> dict[str, Any]:
+        """The task's metrics of ``model`` on ``split``."""
+        ...
+
+    def predict_fitted(
+        self, model: FittedModel, query: Mapping[str, Any], base_dir: Path | None = None
+    ) -> Prediction:
+        """Answer one query with ``model`` (as :meth:`Task.predict`)."""
+        ...
+
+
+def fits_itself(task: object) -> bool:
+    """Whether ``task`` implements :class:`SelfFitting` and its configured model is fitted by the task."""
+    return isinstance(task, SelfFitting) and bool(task.fits_itself())
+
+
+@runtime_checkable
+class ShardedTask(Protocol):
+    """Optional: a task that builds one shard of a split without building the rest (the Ray backend's workers,
+    docs/scale.md). Use :func:`examples_shard`, which falls back to slicing ``examples(split)``."""
+
+    def examples_shard(self, split: str, shard_index: int, num_shards: int) -> ExampleShard:
+        """Shard ``shard_index`` of ``num_shards`` of ``split``: the same examples, blocks, ids and order as
+        ``take_shard(self.examples(split), shard_index, num_shards)``, building only the shard's blocks."""
+        ...
+
+
+def examples_shard(task: Any, split: str, shard_index: int, num_shards: int) -> ExampleShard:
+    """The task's ``examples_shard`` when it has one, else :func:`take_shard` of ``task.examples(split)``."""
+    fn = getattr(task, "examples_shard", None)
+    if callable(fn):
+        return fn(split, int(shard_index), int(num_shards))
+    return take_shard(task.examples(split), int(shard_index), int(num_shards))
 
 
 def check_task(task: object, where: str = "task") -> Task:

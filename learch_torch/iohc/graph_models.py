@@ -401,3 +401,32 @@ def fit_graph_model(
         if callback is not None:
             callback(k + 1, rec, cur)
     return GraphFit(best, best_it, hist)
+
+
+def next_turn_log_probs(
+    graph: CSRGraph, features: np.ndarray, model: GibbsModel, trip: np.ndarray, destination: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The Gibbs / IOHC distribution over the out-edges of a trip's last node toward ``destination``.
+
+    ``E(a) = w_v . f_v(a) + c(a) + J(head a)`` with ``c = f w_c``, J the hard cost-to-go to the destination and
+    the value features of :func:`trip_value_features` for the trip so far (``trip`` checked by the caller:
+    consecutive nodes joined by edges; one node: no history).
+
+    Returns:
+        (A,) out-edges of ``trip[-1]`` and their (A,) log-probabilities (``-inf`` where the destination cannot
+        be reached).
+    """
+    trip = np.asarray(trip, dtype=np.int64)
+    costs = np.asarray(features, float) @ np.asarray(model.w_c, float)
+    J = graph.cost_to_go(costs, int(destination))
+    acts = np.arange(graph.indptr[trip[-1]], graph.indptr[trip[-1] + 1])
+    e = costs[acts] + J[graph.head[acts]]
+    if model.kind == "iohc":
+        taken = graph.edge_between(trip[:-1], trip[1:]) if len(trip) > 1 else np.zeros(0, np.int64)
+        driven = np.isin(graph.road[acts], graph.road[taken])
+        visited = np.isin(graph.head[acts], trip)
+        e = e + np.stack([driven, visited], axis=-1).astype(float) @ np.asarray(model.w_v, float)
+    neg = np.where(np.isfinite(e), -e, -np.inf)
+    m = neg.max() if np.isfinite(neg).any() else 0.0
+    with np.errstate(divide="ignore"):
+        return acts, neg - m - np.log(np.exp(neg - m).sum())

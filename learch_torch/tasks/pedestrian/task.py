@@ -4,8 +4,11 @@
 track is an example whose planner is the MaxEnt soft planner toward the track's goal over the free cells
 (:class:`~learch_torch.planning.soft_elements.SoftGridPlanner`), so the objective is T x the track's NLL and
 ``learner=exp_learch`` fits its functional gradient with the MLP ensemble (the nonlinear model), ``loglinear``
-the linear MaxEnt model. ``task.model=gibbs|iohc`` are the linear Gibbs (Eq. 9.1) and IOHC (Eq. 9.2) models,
-their own optimiser (Algorithm 15, :mod:`learch_torch.iohc`), trained by ``scripts/train_iohc.py``.
+the linear MaxEnt model. ``task.model=gibbs|iohc`` are the linear Gibbs (Eq. 9.1) and IOHC (Eq. 9.2) models
+with their own optimiser (Algorithm 15, :mod:`learch_torch.iohc`): the task fits them itself
+(:class:`~learch_torch.core.task.SelfFitting`), so ``learch-train task.model=iohc`` runs Algorithm 15 with the
+settings of ``task.fit`` and ``learch-evaluate`` / ``learch-predict`` use its checkpoints (as does
+``scripts/train_iohc.py``).
 """
 
 from __future__ import annotations
@@ -20,9 +23,11 @@ import torch
 
 from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.example import Example, ExampleSet
-from learch_torch.core.task import Prediction
+from learch_torch.core.task import FitRun, FittedModel, Prediction
 from learch_torch.iohc.data import GridDemos
-from learch_torch.iohc.grid import DEFAULT_LAGS, NEIGHBOURS
+from learch_torch.iohc.grid import DEFAULT_LAGS, NEIGHBOURS, optimal_path_features
+from learch_torch.iohc.objectives import OBJECTIVES, nll, step_log_probs
+from learch_torch.iohc.optimize import GibbsModel, algorithm15, three_step
 from learch_torch.iohc.rollout import GridPolicy, occupancy, sample_futures, summarize, track_metrics
 from learch_torch.planning import ElementPlan, visitation_from_path
 from learch_torch.planning.soft import soft_cost_to_go
@@ -42,6 +47,43 @@ from learch_torch.tasks.pedestrian.tracks import check_track
 
 MODELS = ("maxent", "gibbs", "iohc")
 SOURCES = ("example", "generated")
+STRATEGIES = ("joint", "three_step")
+
+
+@dataclass(frozen=True)
+class FitSettings:
+    """Algorithm 15 settings of the linear Gibbs / IOHC models (``task.fit``; iterations: trainer.iterations).
+
+    Args:
+        step: alpha_0 of the exponentiated-gradient step on the log-weights.
+        schedule: ``sqrt`` (alpha_k = alpha_0 / sqrt(k + 1)) or ``constant``.
+        objective: ``nll`` (Eq. 9.3) or a convex approximation (``perceptron``, ``expert_augmentation``,
+            ``soft_backup``).
+        l2: lambda of ``lambda/2 |w|^2``.
+        strategy: ``joint`` (all weights at once) or ``three_step`` (9.3: Gibbs, then w_v, then both; iohc).
+    """
+
+    step: float = 0.5
+    schedule: str = "sqrt"
+    objective: str = "nll"
+    l2: float = 0.0
+    strategy: str = "joint"
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.step, (int, float)) and np.isfinite(self.step) and self.step > 0):
+            raise ValueError(f"task.fit.step must be > 0, got {self.step!r}")
+        if self.schedule not in ("sqrt", "constant"):
+            raise ValueError(f"task.fit.schedule must be sqrt or constant, got {self.schedule!r}")
+        if self.objective not in OBJECTIVES:
+            raise ValueError(
+                f"task.fit.objective must be one of {sorted(OBJECTIVES)}, got {self.objective!r}"
+            )
+        if not (isinstance(self.l2, (int, float)) and self.l2 >= 0):
+            raise ValueError(f"task.fit.l2 must be >= 0, got {self.l2!r}")
+        if self.strategy not in STRATEGIES:
+            raise ValueError(f"task.fit.strategy must be one of {STRATEGIES}, got {self.strategy!r}")
+
+
 EXAMPLE_ROOT = Path(__file__).resolve().parents[3] / "data" / "pedestrian_example"
 
 
@@ -108,7 +150,8 @@ class PedestrianTask:
     pictures ``occupancy`` (heatmap over the floor plan) and ``costmap``.
 
     Args:
-        model: ``maxent`` (through learch-train), ``gibbs`` or ``iohc`` (scripts/train_iohc.py).
+        model: ``maxent`` (a LEARCH cost function through the learner), ``gibbs`` or ``iohc`` (fitted by the task,
+            Algorithm 15 with ``fit``).
         data: ``root`` (a folder in the pedestrian format; null: ``source``), ``source`` (``example``: the
             shipped ``data/pedestrian_example``; ``generated``: simulate with jupedsim) and ``generated``
             (:class:`GeneratedData` fields).
@@ -123,6 +166,7 @@ class PedestrianTask:
         futures: sampled futures returned by predict.
         seed: seed of the metric's and predict's sampling.
         device: torch device of the features.
+        fit: :class:`FitSettings` of the gibbs / iohc models.
     """
 
     name = "pedestrian"
@@ -144,6 +188,7 @@ class PedestrianTask:
         futures: int = 10,
         seed: int = 0,
         device: str = "cpu",
+        fit: dict[str, Any] | None = None,
     ) -> None:
         if model not in MODELS:
             raise ValueError(f"task.model must be one of {MODELS}, got {model!r}")
@@ -175,6 +220,17 @@ class PedestrianTask:
         self.horizon, self.cut_every, self.samples = int(horizon), int(cut_every), int(samples)
         self.coverage_mass, self.futures, self.seed = float(coverage_mass), int(futures), int(seed)
         self.device = device
+        fit_cfg = dict(fit or {})
+        known_fit = {f.name for f in fields(FitSettings)}
+        if set(fit_cfg) - known_fit:
+            raise ValueError(
+                f"task.fit has unknown keys {sorted(set(fit_cfg) - known_fit)}; known: {sorted(known_fit)}"
+            )
+        self.fit_settings = FitSettings(**fit_cfg)
+        if self.fit_settings.strategy == "three_step" and model != "iohc":
+            raise ValueError(
+                f"task.fit.strategy=three_step fits the IOHC model; give task.model=iohc, not {model}"
+            )
         self._records: dict[str, list[PedestrianRecord]] = {}
 
     # ------------------------------------------------------------------ data
@@ -221,11 +277,8 @@ class PedestrianTask:
         """One MaxEnt example per track; the tracks of one floor plan share its (free cells, d) block."""
         if self.model != "maxent":
             raise ValueError(
-                f"task.model={self.model} is a linear Gibbs / IOHC model with its own optimiser (Algorithm 15): "
-                "train it with `python scripts/train_iohc.py task.model="
-                + self.model
-                + "`; learch-train trains "
-                "task.model=maxent"
+                f"task.model={self.model} is a linear Gibbs / IOHC model the task fits itself (Algorithm 15, "
+                "PedestrianTask.fit, as learch-train does): it has no LEARCH examples; task.model=maxent has"
             )
         out = []
         for rec in self.records(split):
@@ -314,6 +367,20 @@ class PedestrianTask:
         self, model: CostFunction, query: Mapping[str, Any], base_dir: Path | None = None
     ) -> Prediction:
         """Answer ``{"map", "observed", "goal", "horizon"}``: next-step distribution, occupancy, futures."""
+        free, observed, goal, horizon, name = self.parse_query(query, base_dir)
+        H, W = free.shape
+        feats = self.grid_features(free).reshape(H * W, -1)[free.ravel()].astype(np.float32)
+        c = model.costs(torch.from_numpy(feats).to(model.device)).cpu().numpy()
+        grid = np.full(H * W, np.inf)
+        grid[free.ravel()] = c
+        grid = grid.reshape(H, W)
+        policy = self.maxent_policy(grid, goal)
+        return self.answer(policy, free, observed, horizon, name)
+
+    def parse_query(
+        self, query: Mapping[str, Any], base_dir: Path | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, str]:
+        """(H, W) free map, (K, 2) observed cells, (2,) goal, horizon and map name of a checked query."""
         missing = [k for k in ("map", "observed", "goal") if query.get(k) is None]
         if missing:
             raise ValueError(
@@ -348,14 +415,7 @@ class PedestrianTask:
             horizon = self.horizon
         if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
             raise ValueError(f"horizon must be a positive integer, got {horizon!r}")
-        H, W = free.shape
-        feats = self.grid_features(free).reshape(H * W, -1)[free.ravel()].astype(np.float32)
-        c = model.costs(torch.from_numpy(feats).to(model.device)).cpu().numpy()
-        grid = np.full(H * W, np.inf)
-        grid[free.ravel()] = c
-        grid = grid.reshape(H, W)
-        policy = self.maxent_policy(grid, goal)
-        return self.answer(policy, free, observed, horizon, str(name))
+        return free, observed, goal, int(horizon), str(name)
 
     def answer(
         self, policy: GridPolicy, free: np.ndarray, observed: np.ndarray, horizon: int, name: str = ""
@@ -387,3 +447,107 @@ class PedestrianTask:
             "costmap": costmap_picture(free, policy.costs, [observed], None, policy.goal),
         }
         return Prediction(answer, pictures)
+
+    # ------------------------------------------------------------------ the linear Gibbs / IOHC models (SelfFitting)
+    def fits_itself(self) -> bool:
+        """gibbs / iohc are fitted by :meth:`fit` (Algorithm 15), not by a LEARCH learner."""
+        return self.model != "maxent"
+
+    def gibbs_policy(self, model: GibbsModel, free: np.ndarray, goal: Sequence[int]) -> GridPolicy:
+        """The Gibbs / IOHC policy on a floor plan: linear costs ``F w_c``, their hard cost-to-go, T = 1."""
+        F = self.grid_features(free)
+        costs = np.where(free, F @ model.w_c, np.inf)
+        J, _ = optimal_path_features(costs, F, tuple(int(g) for g in goal))
+        return GridPolicy(costs, J, tuple(int(g) for g in goal), 1.0, model.value_weights, model.lags)
+
+    def fitted_policies(self, model: GibbsModel, split: str) -> tuple[list[GridPolicy], list[np.ndarray]]:
+        """The policy of every track of ``split`` and the tracks' cells."""
+        pols, cells = [], []
+        for rec in self.records(split):
+            for tr in rec.tracks:
+                pols.append(self.gibbs_policy(model, rec.free, tr.goal))
+                cells.append(tr.cells)
+        return pols, cells
+
+    @staticmethod
+    def step_metrics(model: GibbsModel, demos: GridDemos) -> dict[str, float]:
+        """``nll_per_step`` and ``next_step_accuracy`` of ``model`` on every demonstrated step (no sampling)."""
+        use_v = model.kind == "iohc"
+        batch = demos.batch(model.w_c, value=use_v)
+        w_c = torch.from_numpy(np.asarray(model.w_c, float))
+        w_v = torch.from_numpy(np.asarray(model.w_v if use_v else np.zeros(0), float))
+        n = max(batch.num_steps, 1)
+        with torch.no_grad():
+            total = float(nll(batch, w_v, w_c))
+            acc = float((step_log_probs(batch, w_v, w_c).argmax(1) == batch.chosen).double().sum())
+        return {"nll_per_step": total / n, "next_step_accuracy": acc / n}
+
+    def fit(self, run: FitRun) -> FittedModel:
+        """Algorithm 15 (or the three-step strategy) on the train tracks, the validation tracks' per-step NLL
+        (``val/objective`` = ``val/nll_per_step``) and next-step accuracy reported after every iteration."""
+        fs = self.fit_settings
+        train, val = self.grid_demos("train"), self.grid_demos("val")
+        L, d = train.dims
+        init = GibbsModel(self.model, np.ones(d), np.ones(L), tuple(train.lags))
+
+        def row(rec: dict[str, float] | None, model: GibbsModel) -> dict[str, float]:
+            out: dict[str, float] = {}
+            if rec is None:
+                out["train/nll_per_step"] = self.step_metrics(model, train)["nll_per_step"]
+            else:
+                out["train/objective"] = rec["objective"]
+                out["train/nll_per_step"] = rec["train_nll_per_step"]
+                out["time/iteration"] = rec["seconds"]
+                out["train/stage"] = rec["stage"]
+            v = self.step_metrics(model, val) if val.num_steps else {}
+            out.update({f"val/{k}": x for k, x in v.items()})
+            if v:
+                out["val/objective"] = v["nll_per_step"]
+            return out
+
+        run.report(0, row(None, init), init)
+
+        def callback(t: int, rec: dict[str, float], model: GibbsModel) -> None:
+            run.report(t, row(rec, model), model)
+
+        common = dict(step=fs.step, schedule=fs.schedule, l2=fs.l2, callback=callback)
+        if fs.strategy == "three_step":
+            k = run.iterations // 3
+            result = three_step(train, iterations=(k, k, run.iterations - 2 * k), **common)  # type: ignore[arg-type]
+        else:
+            result = algorithm15(
+                train,
+                model=self.model,
+                objective=fs.objective,
+                iterations=run.iterations,
+                **common,  # type: ignore[arg-type]
+            )
+        return result.model
+
+    def fitted_from_state(self, state: dict[str, Any]) -> GibbsModel:
+        model = GibbsModel.from_state_dict(state)
+        d = len(self.feature_names)
+        if model.w_c.shape != (d,) or model.w_v.shape != (len(self.lags),):
+            raise ValueError(
+                f"the saved weights have {model.w_c.size} cost / {model.w_v.size} value entries; this task config "
+                f"has {d} cost features and {len(self.lags)} lags"
+            )
+        return model
+
+    def evaluate_fitted(self, model: FittedModel, split: str) -> dict[str, Any]:
+        """``nll_per_step``, ``next_step_accuracy``, ``coverage`` of the Gibbs / IOHC policy on ``split``, and
+        the same of the initial weights (all 1) as ``baseline_initial``."""
+        assert isinstance(model, GibbsModel)
+        pols, cells = self.fitted_policies(model, split)
+        out: dict[str, Any] = {"tracks": len(cells), **self.policy_metrics(pols, cells)}
+        start = GibbsModel(model.kind, np.ones_like(model.w_c), np.ones_like(model.w_v), model.lags)
+        out["baseline_initial"] = self.policy_metrics(*self.fitted_policies(start, split))
+        return out
+
+    def predict_fitted(
+        self, model: FittedModel, query: Mapping[str, Any], base_dir: Path | None = None
+    ) -> Prediction:
+        """Answer a query (as :meth:`predict`) with the Gibbs / IOHC policy."""
+        assert isinstance(model, GibbsModel)
+        free, observed, goal, horizon, name = self.parse_query(query, base_dir)
+        return self.answer(self.gibbs_policy(model, free, goal), free, observed, horizon, name)

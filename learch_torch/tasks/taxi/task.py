@@ -5,7 +5,10 @@ segment the driver takes at the next intersection.
 over the network's directed segments whose planner is :class:`SoftGraphPlanner`, the MaxEnt soft planner from
 the trip's origin to its destination, so the objective is T x the trip's NLL under the MaxEnt path
 distribution. ``task.model=gibbs|iohc`` are the linear Gibbs (Eq. 9.1) and IOHC (Eq. 9.2) models with their own
-optimiser (:mod:`learch_torch.iohc.graph_models`): ``scripts/repro_taxi.py`` trains and compares them.
+optimiser (:func:`~learch_torch.iohc.graph_models.fit_graph_model`): the task fits them itself
+(:class:`~learch_torch.core.task.SelfFitting`), so ``learch-train task=taxi task.model=iohc`` trains them and
+``learch-evaluate`` / ``learch-predict`` use the checkpoints; ``scripts/repro_taxi.py`` compares them all.
+``task.features=full`` adds a unique cost per segment (the thesis' Full models) to the 6 basic features.
 """
 
 from __future__ import annotations
@@ -21,8 +24,18 @@ import torch
 
 from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.example import Example, ExampleSet
-from learch_torch.core.task import Prediction
-from learch_torch.iohc.graph_models import check_trip, trip_value_features
+from learch_torch.core.task import FitRun, FittedModel, Prediction
+from learch_torch.iohc.graph_models import (
+    GraphDemos,
+    check_trip,
+    fit_graph_model,
+    log_probs,
+    next_turn_log_probs,
+    per_step_nll,
+    trip_value_features,
+    turn_metrics,
+)
+from learch_torch.iohc.optimize import GibbsModel
 from learch_torch.planning.elements import ElementPlan, Visitation
 from learch_torch.planning.graph import graph_astar
 from learch_torch.planning.soft import graph_gibbs_policy, graph_soft_cost_to_go, graph_soft_plan
@@ -35,9 +48,33 @@ from learch_torch.tasks.taxi.data import (
     read_network,
     read_split,
 )
-from learch_torch.tasks.taxi.network import RoadNetwork
+from learch_torch.tasks.taxi.network import BASE_FEATURES, RoadNetwork
 
 MODELS = ("maxent", "gibbs", "iohc")
+FEATURES = ("basic", "full")
+
+
+@dataclass(frozen=True)
+class FitSettings:
+    """Settings of the linear Gibbs / IOHC fit (``task.fit``; iterations: trainer.iterations).
+
+    Args:
+        lr: Adam step on the log-weights (:func:`~learch_torch.iohc.graph_models.fit_graph_model`).
+        l2: ``l2/2 |w|^2`` on the per-segment weights (``task.features=full``).
+        init_segment: starting per-segment weight (full).
+    """
+
+    lr: float = 0.3
+    l2: float = 0.0
+    init_segment: float = 0.01
+
+    def __post_init__(self) -> None:
+        for key in ("lr", "init_segment"):
+            v = getattr(self, key)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+                raise ValueError(f"task.fit.{key} must be > 0, got {v!r}")
+        if not (isinstance(self.l2, (int, float)) and self.l2 >= 0):
+            raise ValueError(f"task.fit.l2 must be >= 0, got {self.l2!r}")
 
 
 class SoftPlanDivergedError(ValueError):
@@ -80,11 +117,14 @@ class TaxiTask:
     distribution over the out-segments of ``v_t`` (``next_turn``: segment, next intersection, probability).
 
     Args:
-        model: ``maxent`` (learch-train), ``gibbs`` or ``iohc`` (scripts/repro_taxi.py).
+        model: ``maxent`` (a LEARCH cost function through the learner), ``gibbs`` or ``iohc`` (fitted by the
+            task with ``fit``).
         data: ``root`` (a taxi data folder, see :mod:`learch_torch.tasks.taxi.data`; null: generate) and
             ``generated`` (:class:`~learch_torch.tasks.taxi.data.GeneratedTaxi` fields).
         temperature: T of the MaxEnt model (costs of the exp link start at 1 per feature unit).
         device: torch device of the features.
+        features: ``basic`` (6 per segment) or ``full`` (plus a unique cost per segment).
+        fit: :class:`FitSettings` of the gibbs / iohc models.
     """
 
     name = "taxi"
@@ -98,6 +138,8 @@ class TaxiTask:
         data: dict[str, Any] | None = None,
         temperature: float = 0.5,
         device: str = "cpu",
+        features: str = "basic",
+        fit: dict[str, Any] | None = None,
     ) -> None:
         if model not in MODELS:
             raise ValueError(f"task.model must be one of {MODELS}, got {model!r}")
@@ -120,6 +162,16 @@ class TaxiTask:
             device,
         )
         self.generated = GeneratedTaxi(**gen)
+        if features not in FEATURES:
+            raise ValueError(f"task.features must be one of {FEATURES}, got {features!r}")
+        self.features = features
+        fit_cfg = dict(fit or {})
+        known_fit = {f.name for f in fields(FitSettings)}
+        if set(fit_cfg) - known_fit:
+            raise ValueError(
+                f"task.fit has unknown keys {sorted(set(fit_cfg) - known_fit)}; known: {sorted(known_fit)}"
+            )
+        self.fit_settings = FitSettings(**fit_cfg)
         self._data: TaxiData | None = None
 
     # ------------------------------------------------------------------ data
@@ -144,6 +196,10 @@ class TaxiTask:
     def network(self) -> RoadNetwork:
         return self.data.network
 
+    def segment_features(self) -> np.ndarray:
+        """(E, 6) basic or (E, 6 + E) full segment cost features (``task.features``)."""
+        return self.network.features(self.features == "full")
+
     def trips(self, split: str) -> list[np.ndarray]:
         if split not in SPLITS:
             raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
@@ -156,14 +212,14 @@ class TaxiTask:
         return f"{split}: {len(t)} trips ({sum(len(x) - 1 for x in t)} turns) on {self.network.num_nodes} intersections, {self.network.num_edges} segments"
 
     def examples(self, split: str) -> ExampleSet:
-        """One MaxEnt example per trip; all share the network's (E, 6) segment feature block."""
+        """One MaxEnt example per trip; all share the network's (E, d) segment feature block."""
         if self.model != "maxent":
             raise ValueError(
-                f"task.model={self.model} is a linear Gibbs / IOHC model with its own optimiser: train it with "
-                "`python scripts/repro_taxi.py`; learch-train trains task.model=maxent"
+                f"task.model={self.model} is a linear Gibbs / IOHC model the task fits itself (TaxiTask.fit, as "
+                "learch-train does): it has no LEARCH examples; task.model=maxent has"
             )
         net = self.network
-        feats = torch.from_numpy(net.features().astype(np.float32)).to(self.device)
+        feats = torch.from_numpy(self.segment_features().astype(np.float32)).to(self.device)
         out = []
         for j, nodes in enumerate(self.trips(split)):
             e = net.graph.edge_between(nodes[:-1], nodes[1:])
@@ -212,7 +268,7 @@ class TaxiTask:
             correct += float((np.argmax(logp, axis=1) == chosen).sum())
             lp += float(logp[np.arange(len(chosen)), chosen].sum())
             n += len(chosen)
-        return {"turn_accuracy": correct / max(n, 1), "turn_log_prob": lp / max(n, 1)}
+        return _with_aliases({"turn_accuracy": correct / max(n, 1), "turn_log_prob": lp / max(n, 1)})
 
     def render(
         self, example: Example, costs: np.ndarray, aug_plan: ElementPlan | None, plan: ElementPlan | None
@@ -244,25 +300,9 @@ class TaxiTask:
         self, model: CostFunction, query: Mapping[str, Any], base_dir: Path | None = None
     ) -> Prediction:
         """Answer ``{"trip": [v0, ..., v_t], "destination": v}`` with the MaxEnt next-turn distribution."""
-        unknown = sorted(set(query) - set(self.query_keys))
-        if unknown:
-            raise ValueError(f"unknown query keys {unknown}; a taxi query has {list(self.query_keys)}")
-        if query.get("trip") is None or query.get("destination") is None:
-            raise ValueError("the query needs trip=[v0,...,vt] (at least one intersection) and destination=V")
         net = self.network
-        trip = np.asarray(query["trip"])
-        if trip.ndim != 1 or trip.size < 1 or trip.dtype.kind not in "iu":
-            raise ValueError(f"trip must be a non-empty list of intersection ids, got {query['trip']!r}")
-        if trip.size > 1:
-            trip = check_trip(net.graph, trip, "trip")
-        dest = query["destination"]
-        if isinstance(dest, bool) or not isinstance(dest, (int, np.integer)) or not 0 <= dest < net.num_nodes:
-            raise ValueError(f"destination must be an intersection id in [0, {net.num_nodes}), got {dest!r}")
-        if not 0 <= int(trip[-1]) < net.num_nodes:
-            raise ValueError(f"trip: node {trip[-1]} is not in [0, {net.num_nodes})")
-        if int(trip[-1]) == int(dest):
-            raise ValueError("the trip already ends at its destination: there is no next turn")
-        feats = torch.from_numpy(net.features().astype(np.float32)).to(model.device)
+        trip, dest = self.parse_query(query)
+        feats = torch.from_numpy(self.segment_features().astype(np.float32)).to(model.device)
         costs = model.costs(feats).detach().cpu().numpy().astype(np.float64)
         nodes = np.r_[trip, int(dest)]  # a dummy last node: the decision at trip[-1] is the trip's last one
         logp, _, acts = self.turn_log_probs_for(costs, trip, int(dest))
@@ -292,3 +332,131 @@ class TaxiTask:
         acts, valid = net.graph.out_edges(np.array([int(trip[-1])]))
         with np.errstate(divide="ignore"):
             return np.where(valid[0], np.log(pol[acts[0]]), -np.inf), None, acts[0]
+
+    def parse_query(self, query: Mapping[str, Any]) -> tuple[np.ndarray, int]:
+        """The checked (K,) trip so far and the destination of a query."""
+        net = self.network
+        unknown = sorted(set(query) - set(self.query_keys))
+        if unknown:
+            raise ValueError(f"unknown query keys {unknown}; a taxi query has {list(self.query_keys)}")
+        if query.get("trip") is None or query.get("destination") is None:
+            raise ValueError("the query needs trip=[v0,...,vt] (at least one intersection) and destination=V")
+        trip = np.asarray(query["trip"])
+        if trip.ndim != 1 or trip.size < 1 or trip.dtype.kind not in "iu":
+            raise ValueError(f"trip must be a non-empty list of intersection ids, got {query['trip']!r}")
+        if trip.size > 1:
+            trip = check_trip(net.graph, trip, "trip")
+        dest = query["destination"]
+        if isinstance(dest, bool) or not isinstance(dest, (int, np.integer)) or not 0 <= dest < net.num_nodes:
+            raise ValueError(f"destination must be an intersection id in [0, {net.num_nodes}), got {dest!r}")
+        if not 0 <= int(trip[-1]) < net.num_nodes:
+            raise ValueError(f"trip: node {trip[-1]} is not in [0, {net.num_nodes})")
+        if int(trip[-1]) == int(dest):
+            raise ValueError("the trip already ends at its destination: there is no next turn")
+        return trip.astype(np.int64), int(dest)
+
+    # ------------------------------------------------------------------ the linear Gibbs / IOHC models (SelfFitting)
+    def fits_itself(self) -> bool:
+        """gibbs / iohc are fitted by :meth:`fit`, not by a LEARCH learner."""
+        return self.model != "maxent"
+
+    def demos(self, split: str) -> GraphDemos:
+        """The trips of ``split`` for the linear models, on ``task.features``."""
+        return GraphDemos(self.network.graph, self.segment_features(), self.trips(split))
+
+    def initial_model(self) -> GibbsModel:
+        d = self.segment_features().shape[1]
+        w_c = np.ones(d)
+        w_c[len(BASE_FEATURES) :] = self.fit_settings.init_segment
+        return GibbsModel(self.model if self.model != "maxent" else "gibbs", w_c, np.ones(2), ())
+
+    def fit(self, run: FitRun) -> FittedModel:
+        """``fit_graph_model`` (log-weights, Adam steps on the per-decision NLL) on the train trips; the validation
+        NLL per decision (``val/objective``) and turn accuracy reported after every iteration."""
+        fs = self.fit_settings
+        train, val = self.demos("train"), self.demos("val")
+        k = len(BASE_FEATURES)
+        mask = np.zeros(train.dims[1], bool)
+        mask[k:] = True
+        init = self.initial_model()
+
+        def row(rec: dict[str, float] | None, model: GibbsModel) -> dict[str, float]:
+            out: dict[str, float] = {}
+            if rec is None:
+                out["train/nll_per_step"] = per_step_nll(model, train)
+            else:
+                out["train/objective"] = rec["objective"]
+                out["train/nll_per_step"] = rec["train_nll_per_step"]
+                out["time/iteration"] = rec["seconds"]
+            if val.num_steps:
+                m = _with_aliases(_turns(log_probs(val, model), val.chosen))
+                out.update({f"val/{key}": v for key, v in m.items()})
+                out["val/objective"] = m["nll_per_step"]
+            return out
+
+        run.report(0, row(None, init), init)
+        fit = fit_graph_model(
+            train,
+            model=self.model,
+            iterations=run.iterations,
+            lr=fs.lr,
+            l2=fs.l2,
+            l2_mask=mask,
+            init_c=init.w_c,
+            callback=lambda t, rec, model: run.report(t, row(rec, model), model),
+        )
+        return fit.model
+
+    def fitted_from_state(self, state: dict[str, Any]) -> GibbsModel:
+        model = GibbsModel.from_state_dict(state)
+        d = self.segment_features().shape[1]
+        if model.w_c.shape != (d,) or model.w_v.shape != (2,):
+            raise ValueError(
+                f"the saved weights have {model.w_c.size} cost / {model.w_v.size} value entries; this network with "
+                f"task.features={self.features} has {d} cost features and 2 value features"
+            )
+        return model
+
+    def evaluate_fitted(self, model: FittedModel, split: str) -> dict[str, Any]:
+        """``turn_accuracy`` / ``next_step_accuracy`` and ``turn_log_prob`` / ``nll_per_step`` on ``split``, and
+        the same of the uniform guess over out-segments (``baseline_random``)."""
+        from learch_torch.iohc.graph_models import random_guess_metrics
+
+        assert isinstance(model, GibbsModel)
+        demos = self.demos(split)
+        out: dict[str, Any] = {"trips": len(demos.trips), "turns": demos.num_steps}
+        out.update(_with_aliases(_turns(log_probs(demos, model), demos.chosen)))
+        out["baseline_random"] = _with_aliases(_turns_from(random_guess_metrics(demos)))
+        return out
+
+    def predict_fitted(
+        self, model: FittedModel, query: Mapping[str, Any], base_dir: Path | None = None
+    ) -> Prediction:
+        """Answer ``{"trip", "destination"}`` (as :meth:`predict`) with the Gibbs / IOHC next-turn distribution."""
+        assert isinstance(model, GibbsModel)
+        net = self.network
+        trip, dest = self.parse_query(query)
+        acts, logp = next_turn_log_probs(net.graph, self.segment_features(), model, trip, dest)
+        p = np.exp(logp)
+        turns = [
+            {"segment": int(acts[a]), "to": int(net.head[acts[a]]), "probability": float(p[a])}
+            for a in np.argsort(-p)
+            if p[a] > 0
+        ]
+        costs = self.segment_features() @ model.w_c
+        pic = self.picture(costs, trip if len(trip) > 1 else np.r_[trip, trip], None)
+        return Prediction({"trip": trip.tolist(), "destination": dest, "next_turn": turns}, {"network": pic})
+
+
+def _turns(logp: np.ndarray, chosen: np.ndarray) -> dict[str, float]:
+    return _turns_from(turn_metrics(logp, chosen))
+
+
+def _turns_from(m: dict[str, float]) -> dict[str, float]:
+    return {"turn_accuracy": m["accuracy"], "turn_log_prob": m["log_prob"]}
+
+
+def _with_aliases(m: dict[str, float]) -> dict[str, float]:
+    """Turn metrics with the pedestrian task's names beside them: ``nll_per_step`` = -``turn_log_prob`` (mean
+    -log p per decision), ``next_step_accuracy`` = ``turn_accuracy``."""
+    return {**m, "nll_per_step": -m["turn_log_prob"], "next_step_accuracy": m["turn_accuracy"]}

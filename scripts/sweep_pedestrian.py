@@ -1,0 +1,162 @@
+"""Choose the pedestrian models' temperature and step sizes on validation tracks of tuning seeds (never the
+reported ones), and print the table docs/pedestrian.md quotes.
+
+* ``--kind linear``: the Gibbs (Eq. 9.1) and IOHC (Eq. 9.2) models by Algorithm 15. Their energy is
+  ``w . F / T``, so a temperature only rescales the weights; what it changes is the start of the exponentiated
+  gradient, ``w_0 = 1 / T`` (Algorithm 15 starts at ``w_0 = 1``, T = 1). Swept: T at alpha_0 = 0.5, then alpha_0 at
+  T = 1; score: the lowest
+  validation NLL per step over the iterations (the iterate learch-train keeps as ``best.pt``).
+* ``--kind maxent``: the nonlinear MaxEnt model (``learch-train task=pedestrian learner=exp_learch
+  learner.objective_kind=nll``, the MLP ensemble). Swept: ``task.temperature`` at ``alpha0 = 1``, then
+  ``learner.step_size.alpha0`` at the best temperature; score: validation NLL per step of ``best.pt``.
+
+    python scripts/sweep_pedestrian.py --kind linear --roots DIR4 DIR5 --out OUT
+    python scripts/sweep_pedestrian.py --kind maxent --roots DIR4 DIR5 --out OUT
+
+DIRs are data folders of ``scripts/make_pedestrian_data.py --seed S``; OUT gets ``sweep_KIND.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from learch_torch.iohc import GibbsModel, algorithm15
+from learch_torch.tasks.pedestrian import PedestrianTask
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def linear(roots: list[str], temps: list[float], steps: list[float], iterations: int) -> dict:
+    """T over ``temps`` at alpha_0 = 0.5, then alpha_0 over ``steps`` at T = 1, for both models."""
+    out: dict = {}
+    grid = [(T, 0.5) for T in temps] + [(1.0, a) for a in steps if a != 0.5]
+    for root in roots:
+        task = PedestrianTask(model="iohc", data={"root": root})
+        train, val = task.grid_demos("train"), task.grid_demos("val")
+        L, d = train.dims
+        for kind in ("gibbs", "iohc"):
+            for T, step in grid:
+                t0 = time.process_time()
+                init = GibbsModel(kind, np.full(d, 1.0 / T), np.full(L, 1.0 / T), tuple(train.lags))
+                fit = algorithm15(train, model=kind, iterations=iterations, step=step, val=val, init=init)
+                v = [h["val_nll_per_step"] for h in fit.history]
+                key = f"{kind} T={T} step={step}"
+                out.setdefault(key, {})[root] = {"best_val": min(v), "final_val": v[-1]}
+                print(
+                    f"{Path(root).name} {key}: best val NLL/step {min(v):.4f} (it {int(np.argmin(v)) + 1}), "
+                    f"final {v[-1]:.4f}, {time.process_time() - t0:.0f} s CPU",
+                    flush=True,
+                )
+    return out
+
+
+def maxent_run(root: str, T: float, alpha0: float, iterations: int, run_dir: Path) -> float:
+    if (run_dir / "checkpoints" / "best.pt").is_file():  # finished before: reuse it
+        ck = torch.load(run_dir / "checkpoints" / "best.pt", weights_only=True)
+        if (
+            ck["config"]["trainer"]["iterations"] == iterations
+            and (run_dir / "checkpoints" / "last.pt").is_file()
+        ):
+            last = torch.load(run_dir / "checkpoints" / "last.pt", weights_only=True)
+            if last["iteration"] == iterations:
+                return float(ck["best"].get("val/nll_per_step", float("nan")))
+        shutil.rmtree(run_dir)
+    args = [
+        sys.executable,
+        str(ROOT / "scripts" / "train.py"),
+        "task=pedestrian",
+        f"task.data.root={root}",
+        "learner.objective_kind=nll",
+        f"task.temperature={T}",
+        f"learner.step_size.alpha0={alpha0}",
+        f"trainer.iterations={iterations}",
+        "task.samples=20",
+        "trainer.train_metrics=false",
+        "logger=none",
+        f"hydra.run.dir={run_dir}",
+    ]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.run(args, capture_output=True, text=True, env=env)
+    if proc.returncode != 0:
+        print(proc.stderr[-2000:], flush=True)
+        return float("nan")
+    ck = torch.load(run_dir / "checkpoints" / "best.pt", weights_only=True)
+    return float(ck["best"].get("val/nll_per_step", float("nan")))
+
+
+def maxent(roots: list[str], temps: list[float], alphas: list[float], iterations: int, out_dir: Path) -> dict:
+    out: dict = {}
+
+    def score(T: float, a: float) -> float:
+        key = f"maxent T={T} alpha0={a}"
+        if key not in out:
+            out[key] = {}
+            for root in roots:
+                t0 = time.perf_counter()
+                run = out_dir / "runs" / f"{Path(root).name}_T{T}_a{a}"
+                v = maxent_run(root, T, a, iterations, run)
+                out[key][root] = {"best_val": v}
+                print(
+                    f"{Path(root).name} {key}: best val NLL/step {v:.4f} ({time.perf_counter() - t0:.0f} s wall)",
+                    flush=True,
+                )
+        return float(np.mean([r["best_val"] for r in out[key].values()]))
+
+    best_T = min(temps, key=lambda T: score(T, 1.0))
+    for a in alphas:
+        score(best_T, a)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--kind", choices=["linear", "maxent"], required=True)
+    ap.add_argument("--roots", nargs="+", required=True)
+    ap.add_argument("--temps", type=float, nargs="+", default=None)
+    ap.add_argument("--steps", type=float, nargs="+", default=None, help="alpha_0 values")
+    ap.add_argument("--iterations", type=int, default=None)
+    ap.add_argument("--out", type=Path, required=True)
+    args = ap.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(1)
+    if args.kind == "linear":
+        res = linear(
+            args.roots, args.temps or [0.5, 1.0, 2.0], args.steps or [0.25, 1.0], args.iterations or 40
+        )
+    else:
+        res = maxent(
+            args.roots,
+            args.temps or [0.125, 0.25, 0.4],
+            args.steps or [0.5, 2.0],
+            args.iterations or 10,
+            args.out,
+        )
+    lines = [
+        "| setting | " + " | ".join(Path(r).name for r in args.roots) + " | mean |",
+        "|---" * (len(args.roots) + 2) + "|",
+    ]
+    for key, per in res.items():
+        v = [per[r]["best_val"] for r in args.roots]
+        lines.append(f"| {key} | " + " | ".join(f"{x:.4f}" for x in v) + f" | {np.mean(v):.4f} |")
+    print("\n".join(lines))
+    for kind in {k.split()[0] for k in res}:
+        best = min(
+            (k for k in res if k.startswith(kind + " ")),
+            key=lambda k: np.mean([x["best_val"] for x in res[k].values()]),
+        )
+        print(f"chosen for {kind}: {best}")
+    (args.out / f"sweep_{args.kind}.json").write_text(json.dumps(res, indent=1))
+
+
+if __name__ == "__main__":
+    main()

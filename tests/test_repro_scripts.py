@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -117,3 +118,55 @@ CHECKS = {
 @pytest.mark.parametrize("script", sorted(CHECKS))
 def test_quick_reproduction_reproduces_its_result(script, tmp_path):
     CHECKS[script](run_quick(script, tmp_path))
+
+
+def _sweep_module():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "sweep_rare_terrain", ROOT / "scripts" / "sweep_rare_terrain.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_sweep_selection_rules():
+    """scripts/sweep_rare_terrain.py's selection rules against a hand-worked validation history: best.pt is the
+    lowest objective, patience K stops after K validations without a lower one and keeps the best so far."""
+    mod = _sweep_module()
+    obj = [10.0, 6.0, 7.0, 5.0, 5.5, 5.2, 5.1, 4.0]  # iterations 0..7
+    row = {
+        "val_objective": obj,
+        "val_cost_ratio": [3.0, 1.2, 1.1, 1.3, 1.3, 1.3, 1.3, 1.4],
+        "curve": [{"val_plan_loss": v, "cost_ratio": 1.0} for v in (0.3, 0.2, 0.25, 0.1, 0.3, 0.3, 0.3)],
+    }
+    assert mod.select(row, "objective") == 7
+    assert mod.select(row, "last") == 7
+    assert mod.select(row, "val_ratio") == 2
+    assert mod.select(row, "plan_loss") == 4  # curve rows are iterations 1..7
+    assert mod.select(row, "patience3") == 3  # 4, 5, 6 do not beat 5.0: stop at 6, keep 3
+    assert mod.select(row, "patience5") == 7
+    assert mod.select(row, "patience1") == 1  # 7.0 > 6.0 at iteration 2
+    with pytest.raises(ValueError, match="nope"):
+        mod.select(row, "nope")
+
+
+def test_sweep_plan_loss_scale_free():
+    """The validation plan loss of the sweep is the loss field along the unaugmented plan per demonstrated cell:
+    0 when the costs make the demonstration optimal, unchanged when all costs are scaled (unlike the objective)."""
+    from learner_problems import noisy_grid_examples
+
+    mod = _sweep_module()
+    examples = noisy_grid_examples(n=3, size=10, seed=4)
+    rng = np.random.default_rng(0)
+    costs = [rng.uniform(0.5, 2.0, ex.num_elements) for ex in examples]
+    base = mod.plan_loss(examples, costs)
+    assert base > 0
+    assert mod.plan_loss(examples, [7.0 * c for c in costs]) == pytest.approx(base, rel=1e-12)
+    demo_cheap = []
+    for ex in examples:
+        c = np.full(ex.num_elements, 1e3)
+        c[ex.demo.indices] = 1.0
+        demo_cheap.append(c)
+    assert mod.plan_loss(examples, demo_cheap) == pytest.approx(0.0, abs=1e-12)

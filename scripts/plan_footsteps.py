@@ -3,10 +3,14 @@
     python scripts/plan_footsteps.py --heights board.npy --robot biped --start 0.2,0.75,0 --goal 2.8,0.75
     python scripts/plan_footsteps.py --board-seed 3 --robot quadruped --start 0.2,0.7,0 --goal 2.7,0.8 \\
         --heuristic learned --model outputs/footstep_heuristic/default/quadruped/learned.pt --weight 2.5
+    python scripts/plan_footsteps.py --board-seed 3 --terrain walls --robot biped --start 0.2,0.7,0 \\
+        --goal 2.7,0.8 --heuristic learned --model outputs/footstep_heuristic/walls/biped/learned.pt \\
+        --weight best-first
 
 ``--heights`` is an (H, W) .npy of heights in metres (x along columns, y along rows, ``--cell-size`` metres per
-cell); ``--board-seed`` generates a footstep-task board instead. Writes OUT/plan.json (footholds, body poses,
-step costs, cost, expansions) and OUT/plan.png (height map with the steps). Errors are one line on stderr
+cell); ``--board-seed`` generates a footstep-task board instead (``--terrain walls``: one with impassable walls).
+Writes OUT/plan.json (footholds, body poses, step costs, cost, expansions) and OUT/plan.png (height map with the
+steps). Errors are one line on stderr
 (``error: ...``) with exit status 2: an infeasible start stance and an unreachable goal say which.
 """
 
@@ -51,9 +55,10 @@ def run(args: argparse.Namespace) -> dict:
             raise ValueError(f"--heights {path}: not a .npy array ({exc})") from None
         cell_size = args.cell_size
     else:
-        from learch_torch.tasks.footstep.terrain import generate_board
+        from learch_torch.tasks.footstep.terrain import generate_board, generate_obstacle_board
 
-        board = generate_board(np.random.default_rng(args.board_seed))
+        rng = np.random.default_rng(args.board_seed)
+        board = generate_obstacle_board(rng) if args.terrain == "walls" else generate_board(rng)
         heights, cell_size = board.heights, board.cell_size
     start = _floats(args.start, (2, 3), "start")
     start = start if len(start) == 3 else (*start, 0.0)
@@ -143,6 +148,12 @@ def main(argv: list[str] | None = None) -> int:
     src = ap.add_mutually_exclusive_group(required=True)
     src.add_argument("--heights", help="(H, W) .npy heights in metres")
     src.add_argument("--board-seed", type=int, help="generate a footstep-task board with this seed")
+    ap.add_argument(
+        "--terrain",
+        choices=["default", "walls"],
+        default="default",
+        help="board family of --board-seed: the footstep task's boards, or the same with impassable walls",
+    )
     ap.add_argument("--cell-size", type=float, default=0.01, help="metres per height-map cell")
     ap.add_argument("--robot", choices=["biped", "quadruped"], default="biped")
     ap.add_argument("--start", required=True, help="x,y[,heading] body pose (m, rad)")

@@ -223,14 +223,17 @@ def _obstacle(
             segments.append((free, free + np.array([-rng.uniform(*cfg.pocket_depth), 0.0])))
         return segments, half
     inner = rng.uniform(*(cfg.pocket_width if kind == "pocket" else cfg.bar_length))
-    if kind == "pocket":  # keep the openings on both sides (the walls' ends are rounded: + half)
-        inner = min(inner, max(width - 2 * cfg.opening[0] - 4 * half, 0.1))
-    a0, a1 = -along * (inner / 2 + half), along * (inner / 2 + half)
-    segments = [(a0, a1)]
-    if kind == "pocket":
-        depth = rng.uniform(*cfg.pocket_depth)
-        segments += [(e, e + back * depth) for e in (-along * inner / 2, along * inner / 2)]
-    return segments, half
+    depth = rng.uniform(*cfg.pocket_depth)
+    room = width - 2 * cfg.opening[0]  # the y extent that leaves the opening on both sides
+    while True:  # narrow the obstacle until it leaves the openings
+        a0, a1 = -along * (inner / 2 + half), along * (inner / 2 + half)
+        segments = [(a0, a1)]
+        if kind == "pocket":
+            segments += [(e, e + back * depth) for e in (-along * inner / 2, along * inner / 2)]
+        ys = np.array([q[1] for seg in segments for q in seg])
+        if ys.max() - ys.min() + 2 * half <= room or inner < 0.05:
+            return segments, half
+        inner *= 0.9
 
 
 def generate_obstacle_board(rng: np.random.Generator, cfg: ObstacleConfig = ObstacleConfig()) -> Board:

@@ -5,6 +5,9 @@ evaluate on the test trips, with every setting chosen on the validation trips on
 
 * Random guess (uniform over the intersection's out-segments),
 * Markov model (next segment given the current segment, counts from the training trips; smoothing on val),
+* MaxEnt IOC (Full) (Ziebart et al.: the MaxEnt path distribution of linear costs over the basic + per-segment
+  features, soft cost-to-go by the compiled soft planner, :func:`~learch_torch.iohc.graph_models.fit_graph_maxent`;
+  T = 1, which the linear weights absorb; no value features),
 * Gibbs (Basic / Full) (Eq. 9.1: cost features only; Full adds a unique cost per segment),
 * IOHC (Basic / Full) (Eq. 9.2: plus the value features "driven this segment before on this trip" and "leads to
   an intersection already visited"),
@@ -29,18 +32,29 @@ import numpy as np
 from learch_torch.iohc.graph_models import (
     GraphDemos,
     MarkovModel,
+    fit_graph_maxent,
     fit_graph_model,
     log_probs,
+    maxent_log_probs,
     random_guess_metrics,
     turn_metrics,
 )
 from learch_torch.tasks.taxi.data import GeneratedTaxi, generate
 from learch_torch.tasks.taxi.network import BASE_FEATURES
 
-ROWS = ("Random Guess", "Markov Model", "Gibbs (Basic)", "IOHC (Basic)", "Gibbs (Full)", "IOHC (Full)")
+ROWS = (
+    "Random Guess",
+    "Markov Model",
+    "MaxEnt IOC (Full)",
+    "Gibbs (Basic)",
+    "IOHC (Basic)",
+    "Gibbs (Full)",
+    "IOHC (Full)",
+)
 THESIS = {
     "Random Guess": (46.4, -0.781),
     "Markov Model": (86.2, -0.319),
+    "MaxEnt IOC (Full)": (91.0, -0.240),
     "Gibbs (Basic)": (88.8, -0.319),
     "IOHC (Basic)": (90.8, -0.246),
     "Gibbs (Full)": (89.9, -0.294),
@@ -68,6 +82,41 @@ def run_seed(seed: int, args: argparse.Namespace) -> dict[str, dict]:
     }
     full = {s: GraphDemos(net.graph, net.features(True), t) for s, t in trips.items()}
     k = len(BASE_FEATURES)
+    d = full["train"].dims[1]
+    init = np.ones(d)
+    init[k:] = args.init_segment
+    mask = np.zeros(d, bool)
+    mask[k:] = True
+    t0 = time.perf_counter()
+    fits = []
+    for lr in args.lrs:
+        for l2 in args.l2s:
+            f = fit_graph_maxent(
+                full["train"],
+                iterations=args.iterations,
+                lr=lr,
+                l2=l2,
+                l2_mask=mask,
+                init_c=init,
+                val=full["val"],
+            )
+            fits.append((min(r["val_nll_per_step"] for r in f.history), lr, l2, f))
+    v, lr, l2, f = min(fits, key=lambda x: x[0])
+    m = turn_metrics(maxent_log_probs(full["test"], f.model.w_c), full["test"].chosen)
+    out["MaxEnt IOC (Full)"] = {
+        **m,
+        "lr": lr,
+        "l2": l2,
+        "best_iteration": f.best_iteration,
+        "val_nll": v,
+        "w_c_basic": f.model.w_c[:k].tolist(),
+        "seconds": time.perf_counter() - t0,
+    }
+    print(
+        f"  seed {seed} MaxEnt IOC (Full): {m} (lr {lr}, l2 {l2}, it {f.best_iteration}, "
+        f"{time.perf_counter() - t0:.0f} s)",
+        flush=True,
+    )
     for variant, demos in (("Basic", basic), ("Full", full)):
         d = demos["train"].dims[1]
         init = np.ones(d)

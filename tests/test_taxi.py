@@ -277,3 +277,23 @@ def test_task_fit_reports_validation_metrics_and_restores(small):
     assert m["next_step_accuracy"] == m["turn_accuracy"] and m["turns"] > 0
     with pytest.raises(ValueError, match="task.features=basic has 6 cost features"):
         TaxiTask(model="iohc", data={"generated": gen}).fitted_from_state(last.state_dict())
+
+
+def test_maxent_trip_nll_is_the_sum_of_its_turns_and_its_gradient_matches_finite_differences(small):
+    """-log P(trip) under the MaxEnt path distribution = sum of -log p(turn) of the soft-value policy, and the
+    gradient from expected traversals equals central differences."""
+    from learch_torch.iohc.graph_models import maxent_log_probs, maxent_nll_and_gradient
+
+    net = small.network
+    demos = GraphDemos(net.graph, net.features(), [n for _, n in small.trips["train"][:8]])
+    w = np.random.default_rng(0).uniform(0.5, 2.0, 6)
+    for T in (1.0, 0.5):
+        total, grad = maxent_nll_and_gradient(demos, w, T)
+        lp = maxent_log_probs(demos, w, T)
+        assert total == pytest.approx(-lp[np.arange(demos.num_steps), demos.chosen].sum(), rel=1e-8)
+        for j in range(6):
+            e = np.zeros(6)
+            e[j] = 1e-6
+            fd = (maxent_nll_and_gradient(demos, w + e, T)[0] - maxent_nll_and_gradient(demos, w - e, T)[0]) / 2e-6
+            assert grad[j] == pytest.approx(fd, rel=1e-4, abs=1e-6)
+    assert maxent_nll_and_gradient(demos, w * 1e-3, 1.0) is None  # costs too small: the path sum diverges

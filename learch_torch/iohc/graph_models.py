@@ -430,3 +430,131 @@ def next_turn_log_probs(
     m = neg.max() if np.isfinite(neg).any() else 0.0
     with np.errstate(divide="ignore"):
         return acts, neg - m - np.log(np.exp(neg - m).sum())
+
+
+def maxent_log_probs(demos: GraphDemos, w_c: np.ndarray, temperature: float = 1.0) -> np.ndarray:
+    """(N, A) log p(a | v_t) of every decision under the MaxEnt path distribution (soft cost-to-go) of costs
+    ``c = f w_c``: ``p(a | v) = exp(-(c(a) + V(head a) - V(v)) / T)``, ``-inf`` on padding.
+
+    Raises:
+        ValueError: the path sum is infinite for some destination (costs too small for ``temperature``).
+    """
+    from learch_torch.planning.soft import graph_gibbs_policy, graph_soft_cost_to_go
+
+    g = demos.graph
+    costs = demos.features @ np.asarray(w_c, dtype=np.float64)
+    out = np.full(demos.actions.shape, -np.inf)
+    for k, goal in enumerate(demos.goals):
+        field = graph_soft_cost_to_go(g.indptr, g.head, costs, int(goal), temperature=temperature)
+        if field.diverged:
+            raise ValueError(f"the MaxEnt path sum to node {goal} is infinite at temperature {temperature}")
+        pol = graph_gibbs_policy(field)
+        rows = demos.goal_index == k
+        with np.errstate(divide="ignore"):
+            out[rows] = np.where(demos.valid[rows], np.log(pol[demos.actions[rows]]), -np.inf)
+    return out
+
+
+def maxent_nll_and_gradient(
+    demos: GraphDemos, w_c: np.ndarray, temperature: float = 1.0
+) -> tuple[float, np.ndarray] | None:
+    """Total NLL of the trips under the MaxEnt path distribution and its gradient with respect to ``w_c``.
+
+    ``-log P(xi) = (c(xi) - V(v_0)) / T`` with V the soft cost-to-go to the trip's destination; ``d V(v_0) / d c``
+    is the expected edge traversals, so ``d NLL / d c = (demo counts - expected counts) / T`` and ``d / d w_c =
+    f^T`` of that. One soft plan per destination (its trips' origins as the start distribution).
+
+    Returns:
+        (NLL, (d,) gradient), or None when a path sum is infinite (costs too small for the temperature).
+    """
+    from learch_torch.planning.soft import graph_soft_plan
+
+    g = demos.graph
+    costs = demos.features @ np.asarray(w_c, dtype=np.float64)
+    demo_counts = np.bincount(demos.taken, minlength=g.num_edges).astype(np.float64)
+    expected = np.zeros(g.num_edges)
+    origins = np.array([t[0] for t in demos.trips])
+    dests = np.array([t[-1] for t in demos.trips])
+    soft = 0.0
+    for goal in demos.goals:
+        d0 = np.bincount(origins[dests == goal], minlength=g.num_nodes).astype(np.float64)
+        plan = graph_soft_plan(
+            g.indptr, g.head, costs, None, int(goal), temperature=temperature, start_distribution=d0
+        )
+        if plan.field.diverged or not np.isfinite(plan.soft_cost):
+            return None
+        soft += plan.soft_cost
+        expected += plan.edge_visits
+    total = (float(demo_counts @ costs) - soft) / temperature
+    grad_c = (demo_counts - expected) / temperature
+    return total, demos.features.T @ grad_c
+
+
+def fit_graph_maxent(
+    train: GraphDemos,
+    *,
+    iterations: int = 100,
+    lr: float = 0.1,
+    temperature: float = 1.0,
+    l2: float = 0.0,
+    l2_mask: np.ndarray | None = None,
+    init_c: np.ndarray | None = None,
+    val: GraphDemos | None = None,
+    callback: Callable[[int, dict[str, float], GibbsModel], None] | None = None,
+) -> GraphFit:
+    """Linear MaxEnt IOC (Ziebart et al.; the thesis' "MaxEnt IOC" row of Table 9.2) on a road graph: costs
+    ``c = f w_c`` with ``w_c = exp(theta)``, the trips' NLL under the MaxEnt path distribution (soft cost-to-go,
+    the compiled soft planner), per-coordinate Adam steps on theta as :func:`fit_graph_model`. A step that makes a
+    path sum infinite is undone and the step size halved. The returned model (``kind="maxent"``) is the iterate
+    with the lowest validation NLL per decision (the last without ``val``).
+    """
+    L, d = train.dims
+    th = torch.tensor(np.log(init_c if init_c is not None else np.ones(d)), requires_grad=True)
+    mask = np.ones(d, bool) if l2_mask is None else np.asarray(l2_mask, bool)
+    opt = torch.optim.Adam([th], lr=lr)
+    n = max(train.num_steps, 1)
+
+    def model_of(theta: np.ndarray) -> GibbsModel:
+        return GibbsModel("maxent", np.exp(theta), np.zeros(L), ())
+
+    def val_nll(m: GibbsModel) -> float:
+        assert val is not None
+        lp = maxent_log_probs(val, m.w_c, temperature)
+        return float(-lp[np.arange(val.num_steps), val.chosen].mean())
+
+    hist: list[dict[str, float]] = []
+    best, best_it, best_val = model_of(th.detach().numpy()), 0, np.inf
+    k = 0
+    while k < iterations:
+        t0 = time.perf_counter()
+        theta = th.detach().numpy().copy()
+        w = np.exp(theta)
+        res = maxent_nll_and_gradient(train, w, temperature)
+        if res is None:
+            raise ValueError(f"the initial MaxEnt costs are too small for temperature {temperature}")
+        total, grad_w = res
+        obj = total / n + 0.5 * l2 * float((w[mask] ** 2).sum())
+        g = grad_w / n + l2 * np.where(mask, w, 0.0)
+        opt.zero_grad()
+        th.grad = torch.from_numpy(g * w)  # chain rule through w = exp(theta)
+        opt.step()
+        if maxent_nll_and_gradient(train, np.exp(th.detach().numpy()), temperature) is None:
+            with torch.no_grad():  # the step made the path sum infinite: undo it, smaller steps from here
+                th.copy_(torch.from_numpy(theta))
+            for group in opt.param_groups:
+                group["lr"] *= 0.5
+            continue
+        k += 1
+        cur = model_of(th.detach().numpy())
+        rec = {"objective": obj, "train_nll_per_step": total / n}
+        if val is not None:
+            rec["val_nll_per_step"] = val_nll(cur)
+            if rec["val_nll_per_step"] < best_val:
+                best, best_it, best_val = cur, k, rec["val_nll_per_step"]
+        else:
+            best, best_it = cur, k
+        rec["seconds"] = time.perf_counter() - t0
+        hist.append(rec)
+        if callback is not None:
+            callback(k, rec, cur)
+    return GraphFit(best, best_it, hist)

@@ -18,12 +18,17 @@ import torch
 
 from learch_torch.apps.common import load_trained
 from learch_torch.core.cost_function import Standardizer
-from learch_torch.core.learners.functional_gradient import AdditiveLearch, ExponentiatedLearch
-from learch_torch.core.learners.linear_mmp import LinearMMP
+from learch_torch.core.example import take_shard
+from learch_torch.core.learners.bundle import FunctionalBundle
+from learch_torch.core.learners.functional_gradient import (
+    AdditiveLearch,
+    ExponentiatedLearch,
+    FunctionalGradientLearch,
+)
 from learch_torch.core.regressors import MLPEnsembleRegressor
+from learch_torch.core.task import examples_shard
 from learch_torch.core.trainer import Trainer
-from learch_torch.distributed import RAY_LEARNERS_ERROR, assign_blocks, combine_metrics, fit_ray, require_ray
-from learch_torch.distributed.ray_backend import take_shard
+from learch_torch.distributed import RAY_BUNDLE_ERROR, assign_blocks, combine_metrics, fit_ray, require_ray
 from learch_torch.tasks.navigation import NavigationTask
 
 ROOT = Path(__file__).resolve().parents[1] / "data" / "navigation_example"
@@ -86,11 +91,16 @@ def local_run(tmp_path_factory):
 
 # ---------------------------------------------------------------------------------------------- no cluster
 def test_unsupported_learners_get_one_line():
-    with pytest.raises(
-        ValueError, match=r"trainer.backend=ray supports learner=exp_learch\|additive for now"
-    ):
-        fit_ray(trainer(""), LinearMMP(), TASK)
-    assert "\n" not in RAY_LEARNERS_ERROR
+    with pytest.raises(ValueError, match=r"does not support learner=bundle: it keeps every approximator"):
+        fit_ray(trainer(""), FunctionalBundle(), TASK)
+    assert "\n" not in RAY_BUNDLE_ERROR
+
+    class Custom(FunctionalGradientLearch):
+        def update(self, model, data):  # an update the backend cannot see into
+            return super().update(model, data)
+
+    with pytest.raises(ValueError, match=r"does not know how to shard the learner Custom"):
+        fit_ray(trainer(""), Custom(), TASK)
 
 
 def test_missing_ray_names_the_extra(monkeypatch):
@@ -106,8 +116,44 @@ def test_blocks_are_assigned_in_contiguous_balanced_runs():
     assert assign_blocks([5.0], 4).tolist() == [0]
     task = make_task()
     train = task.examples("train")
-    ids = np.concatenate([take_shard(train, s, 2)[1] for s in range(2)])
+    ids = np.concatenate([take_shard(train, s, 2).ids for s in range(2)])
     assert ids.tolist() == list(range(len(train)))  # every example in exactly one shard, in order
+
+
+class _NoShardHook:
+    """A task without ``examples_shard``: the fallback slices ``examples(split)``."""
+
+    def __init__(self, task):
+        self.task = task
+
+    def examples(self, split):
+        return self.task.examples(split)
+
+
+@pytest.mark.parametrize("num_shards", [1, 2, 3, 7])
+def test_navigation_builds_only_its_shard_and_equals_the_sliced_split(num_shards, monkeypatch):
+    task = make_task()
+    whole = task.examples("train")
+    built = []
+    featurize = task.featurize
+    monkeypatch.setattr(task, "featurize", lambda image: built.append(1) or featurize(image))
+    seen = []
+    for s in range(num_shards):
+        built.clear()
+        got = examples_shard(task, "train", s, num_shards)
+        ref = examples_shard(_NoShardHook(make_task()), "train", s, num_shards)  # the fallback
+        assert len(built) == len(ref.blocks)  # only the shard's images were featurised
+        assert got.ids.tolist() == ref.ids.tolist() and got.blocks.tolist() == ref.blocks.tolist()
+        assert (got.total_examples, got.total_blocks) == (len(whole), len(whole.blocks))
+        for a, b in zip(got.examples, ref.examples, strict=True):
+            assert a.name == b.name and torch.equal(a.features, b.features)
+            np.testing.assert_array_equal(a.demo.indices, b.demo.indices)
+            np.testing.assert_allclose(a.loss, b.loss, rtol=1e-6)
+        assert got.examples.block_of.tolist() == ref.examples.block_of.tolist()
+        seen += got.ids.tolist()
+    assert seen == list(range(len(whole)))
+    with pytest.raises(ValueError, match=r"shard index must be in \[0, 2\), got 2"):
+        task.examples_shard("train", 2, 2)
 
 
 def test_metrics_combine_as_the_task_would():
@@ -193,7 +239,6 @@ def test_learch_train_with_the_ray_backend(tmp_path):
     run_script(
         "train.py",
         *common,
-        "++learner.novelty=0",
         "trainer.iterations=1",
         "regressor.steps=10",
         f"hydra.run.dir={tmp_path / 'a'}",
@@ -201,8 +246,6 @@ def test_learch_train_with_the_ray_backend(tmp_path):
     from learch_torch.io.checkpoint import load_checkpoint
 
     assert load_checkpoint(tmp_path / "a" / "checkpoints" / "last.pt")["iteration"] == 1
-    bad = run_script(
-        "train.py", *common, "learner=linear_mmp", f"hydra.run.dir={tmp_path / 'b'}", check=False
-    )
-    assert bad.returncode == 2 and "supports learner=exp_learch|additive" in bad.stderr
+    bad = run_script("train.py", *common, "learner=bundle", f"hydra.run.dir={tmp_path / 'b'}", check=False)
+    assert bad.returncode == 2 and "does not support learner=bundle" in bad.stderr
     assert "Traceback" not in bad.stderr

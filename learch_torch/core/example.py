@@ -221,3 +221,71 @@ class ExampleSet(Sequence[Example]):
             seg = out[int(b)][int(o) : int(o) + ex.num_elements]
             np.maximum(seg, ex.loss, out=seg)
         return out
+
+
+# ---------------------------------------------------------------------------------------------- shards
+def assign_blocks(weights: Sequence[float] | np.ndarray, num_shards: int) -> np.ndarray:
+    """Owner shard of each block: contiguous runs of blocks with about equal total weight.
+
+    Block b goes to shard ``floor(num_shards * W_<b / W)`` (W_<b: the weight before it, W: the total):
+    deterministic, contiguous in block order and balanced to within one block.
+
+    Args:
+        weights: (B,) non-negative work per block (:func:`block_work`).
+        num_shards: number of shards (>= 1).
+
+    Returns:
+        (B,) int64 shard index of each block.
+    """
+    if num_shards < 1:
+        raise ValueError(f"num_shards must be >= 1, got {num_shards}")
+    w = np.asarray(weights, dtype=np.float64).reshape(-1)
+    if len(w) == 0:
+        return np.zeros(0, np.int64)
+    if w.sum() <= 0:
+        w = np.ones_like(w)
+    before = np.cumsum(w) - w
+    return np.minimum((num_shards * before / w.sum()).astype(np.int64), num_shards - 1)
+
+
+def block_work(rows: Sequence[int] | np.ndarray, problems: Sequence[int] | np.ndarray) -> np.ndarray:
+    """(B,) work of each block per iteration: its rows times (1 + the planning problems on it)."""
+    return np.asarray(rows, dtype=np.float64) * (1.0 + np.asarray(problems, dtype=np.float64))
+
+
+@dataclass
+class ExampleShard:
+    """One shard of a split: whole feature blocks, and where they sit in the whole split.
+
+    Attributes:
+        examples: the shard's examples on its blocks.
+        ids: (n,) indices of its examples in the whole split (ascending).
+        blocks: (b,) indices of its blocks among the whole split's blocks (ascending).
+        total_examples: examples of the whole split.
+        total_blocks: blocks of the whole split.
+    """
+
+    examples: ExampleSet
+    ids: np.ndarray
+    blocks: np.ndarray
+    total_examples: int
+    total_blocks: int
+
+
+def take_shard(examples: ExampleSet, shard: int, num_shards: int) -> ExampleShard:
+    """Shard ``shard`` of ``num_shards`` of an example set, on whole blocks (:func:`assign_blocks` of
+    :func:`block_work`): what a task's ``examples_shard`` must return for the same split."""
+    if not 0 <= shard < num_shards:
+        raise ValueError(f"shard index must be in [0, {num_shards}), got {shard}")
+    counts = np.bincount(examples.block_of, minlength=len(examples.blocks))
+    owner = assign_blocks(block_work([b.shape[0] for b in examples.blocks], counts), num_shards)
+    blocks = np.flatnonzero(owner == shard).astype(np.int64)
+    local = {int(b): k for k, b in enumerate(blocks)}
+    ids = np.flatnonzero(np.isin(examples.block_of, blocks)).astype(np.int64)
+    sub = ExampleSet(
+        [examples.blocks[int(b)] for b in blocks],
+        [examples[int(i)] for i in ids],
+        [local[int(examples.block_of[i])] for i in ids],
+        examples.offsets[ids].tolist(),
+    )
+    return ExampleShard(sub, ids, blocks, len(examples), len(examples.blocks))

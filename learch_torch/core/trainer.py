@@ -154,15 +154,24 @@ class Trainer:
         on_iteration: Callable[[int, dict[str, float]], None] | None,
     ) -> TrainResult:
         run = _Run(self, learner, train, val, hooks, logger or NullLogger(), config or {})
+        return self._loop(run, hooks, on_iteration)
+
+    def _loop(
+        self,
+        run: _Run,
+        hooks: TaskHooks | None,
+        on_iteration: Callable[[int, dict[str, float]], None] | None,
+    ) -> TrainResult:
+        """Iterations ``run.start + 1 .. iterations`` of ``run`` (a :class:`_Run`, or the Ray backend's)."""
         if run.start == 0:
             run.record_initial()
         bar = _progress(self.progress, run.start, self.iterations, _progress_keys(hooks))
         stopped = False
         for t in range(run.start + 1, self.iterations + 1):
             row = run.iteration(t)
-            if len(val) and (t % self.eval_every == 0 or t == self.iterations):
+            if run.n_val and (t % self.eval_every == 0 or t == self.iterations):
                 run.validate(t, row)
-            elif not len(val):
+            elif not run.n_val:
                 run.best = dict(row)  # nothing to validate on: the newest model is the best we know
                 run.save("best.pt", t)
             run.history.append(row)
@@ -192,17 +201,9 @@ class _Run:
         logger: Any,
         config: dict[str, Any],
     ) -> None:
-        self.trainer, self.learner, self.train, self.val = trainer, learner, train, val
-        self.hooks, self.logger, self.config = hooks, logger, config
-        self.objective: MMPObjective = learner.objective
-        self.ckdir = Path(trainer.checkpoint_dir) if trainer.checkpoint_dir else None
-        self.generator = torch.Generator().manual_seed(int(trainer.seed))
-        self.history: list[dict[str, float]] = []
-        self.best: dict[str, float] = {}
-        self.start, self.bad = 0, 0
-        if trainer.resume and self.ckdir is not None and (self.ckdir / "last.pt").is_file():
-            self._resume(load_checkpoint(self.ckdir / "last.pt"))
-        else:
+        self._init_run(trainer, learner, hooks, logger, config, len(val))
+        self.train, self.val = train, val
+        if not self._resume_if_asked(train.device):
             self.model = learner.init_model(Standardizer.fit(train.blocks).to(train.device))
             setup = getattr(learner, "setup", None)
             if callable(setup):  # fixed parts of the model fitted to the data (the novelty prior)
@@ -213,9 +214,35 @@ class _Run:
         )
         self.val_cache = ScoreCache(self.model, val.blocks)
 
-    def _resume(self, ck: dict[str, Any]) -> None:
+    def _init_run(
+        self,
+        trainer: Trainer,
+        learner: Learner,
+        hooks: TaskHooks | None,
+        logger: Any,
+        config: dict[str, Any],
+        n_val: int,
+    ) -> None:
+        """The state every run starts with (shared with the Ray backend's run)."""
+        self.trainer, self.learner, self.n_val = trainer, learner, int(n_val)
+        self.hooks, self.logger, self.config = hooks, logger, config
+        self.objective: MMPObjective = learner.objective
+        self.ckdir = Path(trainer.checkpoint_dir) if trainer.checkpoint_dir else None
+        self.generator = torch.Generator().manual_seed(int(trainer.seed))
+        self.history: list[dict[str, float]] = []
+        self.best: dict[str, float] = {}
+        self.start, self.bad = 0, 0
+
+    def _resume_if_asked(self, device: torch.device | str) -> bool:
+        """Continue from ``last.pt`` when ``trainer.resume`` and it exists (returns whether it did)."""
+        if self.trainer.resume and self.ckdir is not None and (self.ckdir / "last.pt").is_file():
+            self._resume(load_checkpoint(self.ckdir / "last.pt"), device)
+            return True
+        return False
+
+    def _resume(self, ck: dict[str, Any], device: torch.device | str = "cpu") -> None:
         _check_resume_config(ck["config"], self.config)
-        self.model = CostFunction.from_state_dict(ck["model"], self.train.device)
+        self.model = CostFunction.from_state_dict(ck["model"], device)
         self.start = int(ck["iteration"])
         self.generator.set_state(ck["rng"]["torch"])
         self.history, self.best, self.bad = list(ck["history"]), dict(ck["best"]), int(ck["bad"])
@@ -255,15 +282,8 @@ class _Run:
     def record_initial(self) -> None:
         """Iteration 0: the initial model's validation metrics, saved as both checkpoints."""
         row: dict[str, float] = {"iteration": 0}
-        if len(self.val):
-            vals, _, _ = evaluate(
-                self.val,
-                self.costs(self.model, self.val_cache, self.val),
-                self.objective,
-                self.hooks,
-                self.trainer.thread_budget,
-                "val/",
-            )
+        if self.n_val:
+            vals, _ = self.evaluate_val(())
             row.update(vals)
             monitor = self.trainer.monitor
             if monitor not in row:
@@ -305,21 +325,31 @@ class _Run:
             self.logger.histogram("impulses/weights", out.impulses.signed.cpu().numpy(), t)
         return row
 
-    def validate(self, t: int, row: dict[str, float]) -> None:
-        """Validation metrics into ``row``, pictures, ``best.pt`` and the early-stopping count."""
-        t5 = time.perf_counter()
+    def evaluate_val(self, render: Sequence[int]) -> tuple[dict[str, float], dict[int, np.ndarray]]:
+        """``val/`` metrics of the current model and the pictures of the validation examples ``render``."""
         vcosts = self.costs(self.model, self.val_cache, self.val)
         vals, vaug, vplans = evaluate(
             self.val, vcosts, self.objective, self.hooks, self.trainer.thread_budget, "val/"
         )
+        pictures = {}
+        if self.hooks is not None and vplans:
+            for i in render:
+                pictures[i] = self.hooks.render(self.val[i], vcosts[i], vaug[i], vplans[i])
+        return vals, pictures
+
+    def validate(self, t: int, row: dict[str, float]) -> None:
+        """Validation metrics into ``row``, pictures, ``best.pt`` and the early-stopping count."""
+        t5 = time.perf_counter()
+        every = getattr(self.logger, "images_every", 0)
+        render: Sequence[int] = ()
+        if self.hooks is not None and every and t % every == 0:
+            render = range(min(self.logger.num_images, self.n_val))
+        vals, pictures = self.evaluate_val(render)
         row.update(vals)
         row["time/validation"] = time.perf_counter() - t5
-        every = getattr(self.logger, "images_every", 0)
-        if self.hooks is not None and every and t % every == 0 and vplans:
-            for i in range(min(self.logger.num_images, len(self.val))):
-                self.logger.image(
-                    f"val/costmap_{i}", self.hooks.render(self.val[i], vcosts[i], vaug[i], vplans[i]), t
-                )
+        for i in render:
+            if i in pictures:
+                self.logger.image(f"val/costmap_{i}", pictures[i], t)
         monitor = self.trainer.monitor
         if monitor in row and (monitor not in self.best or row[monitor] < self.best[monitor]):
             self.best, self.bad = dict(row), 0

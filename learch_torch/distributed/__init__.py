@@ -2,16 +2,17 @@
 
 The training and validation examples are sharded over Ray actors that build their shard from the task config
 where they live; per iteration only the newest term of the cost function goes out and only the impulse rows,
-objective terms and metrics come back (see ``docs/scale.md``). Ray is an optional dependency (the ``ray``
+objective terms, metrics and the linear learners' per-example vectors come back (see ``docs/scale.md``). Ray is an optional dependency (the ``ray``
 extra), imported only when the backend is used.
 """
 
 from __future__ import annotations
 
+from learch_torch.core.example import assign_blocks
 from learch_torch.distributed.ray_backend import (
-    RAY_LEARNERS_ERROR,
+    RAY_BUNDLE_ERROR,
+    RAY_LEARNERS,
     RayPool,
-    assign_blocks,
     check_ray_learner,
     combine_metrics,
     fit_ray,
@@ -19,7 +20,8 @@ from learch_torch.distributed.ray_backend import (
 )
 
 __all__ = [
-    "RAY_LEARNERS_ERROR",
+    "RAY_BUNDLE_ERROR",
+    "RAY_LEARNERS",
     "RayPool",
     "assign_blocks",
     "check_ray_learner",

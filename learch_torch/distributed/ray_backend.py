@@ -1,13 +1,22 @@
-"""The Ray backend: shards of examples on Ray actors, one functional-gradient fit on the driver.
+"""The Ray backend: shards of examples on Ray actors, the learner's step on the driver.
 
-Each actor (:class:`ShardWorker`) instantiates the task from its config and builds the split's examples itself,
-keeping the feature blocks of its shard only (whole blocks: the paths of one image stay together), so features
-are computed where they live and never shipped. Per iteration the driver puts the newest :class:`Term` (its
-``function_state``) in the object store once; every actor advances its :class:`ScoreCache` by that term alone
-(as the local cache does), plans its loss-augmented problems with the compiled planner and returns only what the
-learner needs: the impulse rows (raw features of the touched elements), their coefficients, the per-example
-objective terms and per-example metrics. The driver concatenates the impulses in global example order and
-standardises them with the model's standardiser, so the fitted regressor equals the local one bit for bit.
+Each actor (:class:`ShardWorker`) instantiates the task from its config and builds only its shard of each split
+(the task's optional ``examples_shard`` hook, :func:`~learch_torch.core.task.examples_shard`; whole feature
+blocks, so the paths of one image stay together), so features are computed where they live and never shipped.
+Per iteration the driver puts the newest :class:`Term` (its ``function_state``) in the object store once; every
+actor advances its :class:`ScoreCache` by that term alone (as the local cache does), plans its loss-augmented
+problems with the compiled planner and returns what the learner needs, and nothing per cell:
+
+- functional-gradient LEARCH (``exp_learch``, ``additive``): the impulse rows (raw features of the touched
+  elements), their coefficients, the per-example objective terms and metrics; the driver concatenates them in
+  global example order, standardises them and fits the regressor (:meth:`FunctionalGradientLearch.fit_impulses`).
+  The novelty prior is fitted once on the driver from the demonstrated rows the actors send at setup.
+- the linear learners (``loglinear``, ``linear_mmp``, ``mmpboost``) run their own step on the driver against a
+  :class:`ShardedDesign`, which answers what the step asks of its :class:`LinearDesign` from the actors: per
+  example D-vectors (risk subgradients) and D x D matrices (log-linear's whitening), the most violated
+  positivity constraints of Algorithm 10 (at most 512 rows of D values per actor and refresh), impulse rows
+  under given weights, and plans under given weights (which stay on the actors).
+- ``bundle`` is refused with a one-line error (:data:`RAY_BUNDLE_ERROR`).
 
 The standardiser is fitted from per-block sums and sums of squared deviations computed on the actors and added
 in block order, the same two passes and the same additions as :meth:`Standardizer.fit` (bitwise equal).
@@ -28,32 +37,43 @@ import pickle
 import resource
 import time
 from collections.abc import Callable, Mapping, Sequence
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any, cast
 
 import numpy as np
 import torch
 
-from learch_torch.core.cost_function import CostFunction, ScoreCache, Standardizer, Term
+from learch_torch.core.cost_function import CostFunction, ScoreCache, Standardizer
 from learch_torch.core.evaluation import loss_augmented, plan_examples
 from learch_torch.core.example import ExampleSet
-from learch_torch.core.impulses import ImpulseSet, example_impulses
-from learch_torch.core.learners.base import IterationOutput, state_of
+from learch_torch.core.impulses import ImpulseSet, build_impulses
+from learch_torch.core.learners.base import IterationInput, IterationOutput, state_of
+from learch_torch.core.learners.bundle import FunctionalBundle
 from learch_torch.core.learners.functional_gradient import FunctionalGradientLearch
-from learch_torch.core.regressors import function_from_state, function_state
-from learch_torch.core.trainer import (
-    Trainer,
-    TrainResult,
-    _check_resume_config,
-    _progress,
-    _progress_keys,
-    _Run,
+from learch_torch.core.learners.linear_mmp import (
+    PROJECTION_TOL,
+    LinearDesign,
+    LinearMMP,
+    ProjectionInfo,
+    Violations,
+    merge_violations,
+    projection_loop,
+    top_violations,
 )
-from learch_torch.io.checkpoint import load_checkpoint
+from learch_torch.core.learners.loglinear import LogLinearLearch
+from learch_torch.core.learners.mmpboost import MmpBoost
+from learch_torch.core.learners.novelty import NoveltySettings, demo_rows
+from learch_torch.core.regressors import LinearCombination, function_from_state, function_state
+from learch_torch.core.task import examples_shard
+from learch_torch.core.trainer import Trainer, TrainResult, _Run
 from learch_torch.io.tensorboard import NullLogger
 
 RAY_EXTRA_ERROR = "trainer.backend=ray needs Ray: pip install 'learch-torch[ray]' (or pip install 'ray>=2.9')"
-RAY_LEARNERS_ERROR = "trainer.backend=ray supports learner=exp_learch|additive for now"
+RAY_LEARNERS = "exp_learch, additive, loglinear, linear_mmp, mmpboost"
+RAY_BUNDLE_ERROR = (
+    "trainer.backend=ray does not support learner=bundle: it keeps every approximator's values at every "
+    "training element and every cut on the driver (not sharded yet); use trainer.backend=local"
+)
 MAX_REPLACEMENTS = 3
 
 
@@ -66,71 +86,27 @@ def require_ray() -> Any:
     return ray
 
 
-def check_ray_learner(learner: Any) -> FunctionalGradientLearch:
-    """``learner`` if the Ray backend can train it (functional-gradient LEARCH without a novelty prior).
+def check_ray_learner(learner: Any) -> str:
+    """How the Ray backend trains ``learner``: ``functional``, ``loglinear``, ``linear_mmp`` or ``mmpboost``.
 
     Raises:
-        ValueError: one line naming the supported learners (or the unsupported setting).
+        ValueError: one line naming the learner and why it cannot (bundle; learners the backend does not know).
     """
-    if (
-        not isinstance(learner, FunctionalGradientLearch)
-        or type(learner).update is not FunctionalGradientLearch.update
-    ):
-        raise ValueError(RAY_LEARNERS_ERROR)
-    if learner.novelty:
-        raise ValueError(
-            "trainer.backend=ray does not support learner.novelty > 0 yet (the prior is fitted on every "
-            "demonstrated row); use trainer.backend=local"
-        )
-    return learner
-
-
-# ---------------------------------------------------------------------------------------------- sharding
-def assign_blocks(weights: Sequence[float], num_shards: int) -> np.ndarray:
-    """Owner shard of each block: contiguous runs of blocks with about equal total weight.
-
-    Block b goes to shard ``floor(num_shards * W_<b / W)`` (W_<b: the weight before it): deterministic, contiguous in block order
-    and balanced to within one block.
-
-    Args:
-        weights: (B,) non-negative work per block (rows times the planning problems on them).
-        num_shards: number of shards (>= 1).
-
-    Returns:
-        (B,) int64 shard index of each block.
-    """
-    if num_shards < 1:
-        raise ValueError(f"num_shards must be >= 1, got {num_shards}")
-    w = np.asarray(weights, dtype=np.float64).reshape(-1)
-    if len(w) == 0:
-        return np.zeros(0, np.int64)
-    if w.sum() <= 0:
-        w = np.ones_like(w)
-    before = np.cumsum(w) - w
-    return np.minimum((num_shards * before / w.sum()).astype(np.int64), num_shards - 1)
-
-
-def take_shard(
-    examples: ExampleSet, shard: int, num_shards: int
-) -> tuple[ExampleSet, np.ndarray, np.ndarray]:
-    """The examples of one shard, on whole feature blocks.
-
-    Returns:
-        (the shard's ExampleSet on its blocks, (n,) global example indices, (b,) global block indices).
-    """
-    counts = np.bincount(examples.block_of, minlength=len(examples.blocks))
-    work = [b.shape[0] * (1 + int(c)) for b, c in zip(examples.blocks, counts, strict=True)]
-    owner = assign_blocks(work, num_shards)
-    blocks = np.flatnonzero(owner == shard).astype(np.int64)
-    local = {int(b): k for k, b in enumerate(blocks)}
-    ids = np.flatnonzero(np.isin(examples.block_of, blocks)).astype(np.int64)
-    sub = ExampleSet(
-        [examples.blocks[int(b)] for b in blocks],
-        [examples[int(i)] for i in ids],
-        [local[int(examples.block_of[i])] for i in ids],
-        examples.offsets[ids].tolist(),
+    if isinstance(learner, FunctionalBundle):
+        raise ValueError(RAY_BUNDLE_ERROR)
+    kinds = (
+        (FunctionalGradientLearch, "functional"),
+        (LogLinearLearch, "loglinear"),
+        (LinearMMP, "linear_mmp"),
+        (MmpBoost, "mmpboost"),
     )
-    return sub, ids, blocks
+    for cls, kind in kinds:
+        if isinstance(learner, cls) and type(learner).update is cls.update:
+            return kind
+    raise ValueError(
+        f"trainer.backend=ray does not know how to shard the learner {type(learner).__name__} (its update "
+        f"sees every example); supported: {RAY_LEARNERS}"
+    )
 
 
 def combine_metrics(records: Sequence[Mapping[str, float]], hooks: Any = None) -> dict[str, float]:
@@ -152,6 +128,31 @@ def combine_metrics(records: Sequence[Mapping[str, float]], hooks: Any = None) -
     return out
 
 
+def gather_impulses(parts: Sequence[tuple[np.ndarray, ImpulseSet]], dim: int, transform: Any) -> ImpulseSet:
+    """The shards' impulses (raw rows, shard-local example indices) as :func:`build_impulses` makes them locally
+    for the whole set: in global example order, rows through ``transform`` (the model's standardiser).
+
+    Args:
+        parts: per shard (its (n_s,) global example ids, its ImpulseSet on raw float32 rows).
+        dim: feature dimension d.
+        transform: row-wise map of the float32 rows.
+    """
+    sets = [imp for _, imp in parts]
+    example = np.concatenate([ids[imp.example] for ids, imp in parts] or [np.zeros(0, np.int64)])
+    order = np.argsort(example, kind="stable")
+    x = torch.cat([s.features for s in sets]) if sets else torch.zeros(0, dim)
+    if len(order):
+        x = transform(x[torch.from_numpy(order)].float())
+    idx = torch.from_numpy(order)
+    return ImpulseSet(
+        features=x,
+        targets=torch.cat([s.targets for s in sets])[idx] if sets else torch.zeros(0),
+        weights=torch.cat([s.weights for s in sets])[idx] if sets else torch.zeros(0),
+        example=example[order].astype(np.int64),
+        element=np.concatenate([s.element for s in sets])[order].astype(np.int64) if sets else np.zeros(0),
+    )
+
+
 def _rss_bytes() -> int:
     """Resident memory of this process now (bytes)."""
     try:
@@ -159,6 +160,31 @@ def _rss_bytes() -> int:
             return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
     except (OSError, ValueError, IndexError):  # not on Linux: the peak instead
         return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) * 1024
+
+
+def _nbytes(value: Any) -> int:
+    return len(pickle.dumps(value, protocol=5))
+
+
+def _same_module(a: torch.nn.Module, b: torch.nn.Module) -> bool:
+    sa, sb = a.state_dict(), b.state_dict()
+    return (
+        type(a) is type(b)
+        and sa.keys() == sb.keys()
+        and all(sa[k].shape == sb[k].shape and torch.equal(sa[k], sb[k]) for k in sa)
+    )
+
+
+@dataclass(frozen=True)
+class RemotePlans:
+    """Loss-augmented plans that stay on the actors: under the model (``w`` None: the iteration's plans) or
+    under linear weights ``w`` for the examples ``which`` (global indices; None: all)."""
+
+    w: torch.Tensor | None = None
+    which: tuple[int, ...] | None = None
+
+
+MODEL_PLANS = RemotePlans()
 
 
 # ---------------------------------------------------------------------------------------------- the actor
@@ -189,19 +215,19 @@ class ShardWorker:
         t0 = time.perf_counter()
         self.shard, self.plan_threads = int(shard), int(plan_threads)
         self.task = build_task(OmegaConf.create(dict(task_config)), "task")
-        full = self.task.examples("train")
-        self.n_train, self.n_train_blocks = len(full), len(full.blocks)
-        self.train, self.train_ids, self.train_blocks = take_shard(full, shard, num_shards)
-        del full
-        full = self.task.examples("val")
-        self.n_val = len(full)
-        self.val, self.val_ids, _ = take_shard(full, shard, num_shards)
-        del full
+        train = examples_shard(self.task, "train", shard, num_shards)
+        self.n_train, self.n_train_blocks = train.total_examples, train.total_blocks
+        self.train, self.train_ids, self.train_blocks = train.examples, train.ids, train.blocks
+        val = examples_shard(self.task, "val", shard, num_shards)
+        self.n_val, self.val, self.val_ids = val.total_examples, val.examples, val.ids
         self.task_state = state_of(self.task) if shard == 0 else None
         self.setup_seconds = time.perf_counter() - t0
         self.model: CostFunction | None = None
         self.version = -1
-        self.recomputed = 0
+        self._plans: tuple[list[Any], list[float]] | None = None
+        self._design: LinearDesign | None = None
+        self._design_comps: list[torch.nn.Module] = []
+        self._constraints: tuple[int, torch.Tensor, torch.Tensor, torch.Tensor] | None = None
 
     # ------------------------------------------------------------------ setup
     def info(self) -> dict[str, Any]:
@@ -235,17 +261,26 @@ class ShardWorker:
             for g, b in zip(self.train_blocks, self.train.blocks, strict=True)
         ]
 
+    def demo_rows(self) -> dict[str, Any]:
+        """Raw features of the demonstrated elements, per example in order (the novelty prior's data)."""
+        return {
+            "ids": self.train_ids,
+            "counts": np.asarray([len(ex.demo.indices) for ex in self.train], np.int64),
+            "rows": demo_rows(self.train),
+        }
+
     def load(self, model_state: Any, version: int, settings: Mapping[str, Any]) -> int:
         """Take the driver's model (replaying its terms on the cached scores) at ``version``."""
         ray = require_ray()
         if isinstance(model_state, list):  # a boxed object ref: fetched here, not resolved by Ray
             model_state = ray.get(model_state[0])
         self.model = CostFunction.from_state_dict(model_state)
+        self.settings = dict(settings)
         self.objective = settings["objective"]
-        self.normalize, self.l2 = settings["normalize"], float(settings["l2"])
         self.train_cache = ScoreCache(self.model, self.train.blocks, prior=bool(settings["train_with_prior"]))
         self.val_cache = ScoreCache(self.model, self.val.blocks)
-        self.version = int(version)
+        self.version, self._plans = int(version), None
+        self._design, self._design_comps = None, []
         return self.version
 
     def _sync(self, version: int, term_box: list[Any] | None) -> int:
@@ -257,10 +292,16 @@ class ShardWorker:
         if self.version != version - 1 or term_box is None:
             raise RuntimeError(f"shard {self.shard} is at model version {self.version}, asked for {version}")
         state = require_ray().get(term_box[0])
-        self.model.append(function_from_state(state["fn"]), state["alpha"], state["decay"])
+        fn = function_from_state(state["fn"])
+        prev = self.model.terms[-1].fn if self.model.terms else None
+        if isinstance(fn, LinearCombination) and isinstance(prev, LinearCombination):
+            for k in range(min(len(fn.components), len(prev.components))):  # keep the cached components
+                if _same_module(fn.components[k], prev.components[k]):
+                    fn.components[k] = prev.components[k]
+        self.model.append(fn, state["alpha"], state["decay"])
         self.train_cache.advance(self.model.terms[-1])
         self.val_cache.advance(self.model.terms[-1])
-        self.version = version
+        self.version, self._plans = version, None
         return int(state["bytes"])
 
     def _metrics(self, examples: ExampleSet, costs: Sequence[np.ndarray], plans: Sequence[Any]) -> list[dict]:
@@ -269,47 +310,49 @@ class ShardWorker:
             for ex, c, p in zip(examples, costs, plans, strict=True)
         ]
 
+    def _model_plans(self) -> list[Any]:
+        """This version's loss-augmented training plans (planned by ``iterate``, or here after a restart)."""
+        assert self.model is not None
+        if self._plans is None:
+            costs = _Run.costs(self.model, self.train_cache, self.train)
+            self._plans = loss_augmented(self.train, costs, self.objective, self.plan_threads)
+        return self._plans[0]
+
     # ------------------------------------------------------------------ per iteration
     def iterate(self, version: int, term_box: list[Any] | None, train_metrics: bool) -> dict[str, Any]:
-        """Costs, loss-augmented plans, impulses, objective terms and metrics of this training shard."""
+        """Loss-augmented plans, objective terms, metrics and (functional gradient) impulses of this shard."""
         t0, c0 = time.perf_counter(), time.process_time()
         fetched = self._sync(version, term_box)
         assert self.model is not None
         costs = _Run.costs(self.model, self.train_cache, self.train)
         t1 = time.perf_counter()
-        aug_plans, obj = loss_augmented(self.train, costs, self.objective, self.plan_threads)
+        self._plans = loss_augmented(self.train, costs, self.objective, self.plan_threads)
+        aug_plans, obj = self._plans
         metrics = None
         if train_metrics:
             metrics = self._metrics(self.train, costs, plan_examples(self.train, costs, self.plan_threads))
-        scores = [s.cpu().numpy() for s in self.train.split(self.train_cache.scores)] if self.l2 > 0 else None
-        counts, elements, coefs, rows = [], [], [], []
-        for i, (ex, plan) in enumerate(zip(self.train, aug_plans, strict=True)):
-            e, g = example_impulses(
-                ex.demo,
-                plan.visitation,
-                normalize=self.normalize,
-                score=None if scores is None else scores[i],
-                l2=self.l2,
+        imp = None
+        if self.settings["impulses"]:
+            l2 = float(self.settings["l2"])
+            scores = [s.cpu().numpy() for s in self.train.split(self.train_cache.scores)] if l2 > 0 else None
+            imp = build_impulses(
+                self.train,
+                [p.visitation for p in aug_plans],
+                normalize=self.settings["normalize"],
+                scores=scores,
+                l2=l2,
             )
-            rows.append(ex.features[torch.as_tensor(e, device=ex.features.device)].cpu().numpy())
-            counts.append(len(e))
-            elements.append(e)
-            coefs.append(g)
         t2 = time.perf_counter()
-        d = self.train.dim
         out = {
             "ids": self.train_ids,
             "objective": np.asarray(obj, dtype=np.float64),
             "metrics": metrics,
-            "counts": np.asarray(counts, dtype=np.int64),
-            "elements": np.concatenate(elements) if elements else np.zeros(0, np.int64),
-            "coefs": np.concatenate(coefs) if coefs else np.zeros(0),
-            "rows": np.concatenate(rows) if rows else np.zeros((0, d), np.float32),
+            "impulses": imp,
             "time": {"cost_eval": t1 - t0, "planning": t2 - t1, "cpu": time.process_time() - c0},
             "fetched": fetched,
             "rss": _rss_bytes(),
         }
-        out["bytes"] = len(pickle.dumps(out, protocol=5))
+        out["bytes"] = _nbytes(out)
         return out
 
     def validate(
@@ -337,7 +380,79 @@ class ShardWorker:
             "time": {"total": time.perf_counter() - t0, "cpu": time.process_time() - c0},
             "fetched": fetched,
         }
-        out["bytes"] = len(pickle.dumps(out, protocol=5))
+        out["bytes"] = _nbytes(out)
+        return out
+
+    # ------------------------------------------------------------------ the linear learners' design
+    def _linear_design(self) -> LinearDesign:
+        """This shard's :class:`LinearDesign`, with one column per learned component of the model (MmpBoost)."""
+        assert self.model is not None
+        spec = self.settings["design"]
+        current = self.model.terms[-1].fn if self.model.terms else None
+        comps = list(current.components) if spec["columns"] and isinstance(current, LinearCombination) else []
+        if (
+            self._design is None
+            or len(comps) < len(self._design_comps)
+            or any(a is not b for a, b in zip(self._design_comps, comps, strict=False))
+        ):
+            self._design = LinearDesign(
+                self.model.standardizer,
+                self.train,
+                loss_floor=spec["loss_floor"],
+                positivity=spec["positivity"],
+                min_cost=spec["min_cost"],
+            )
+            self._design_comps, self._constraints = [], None
+        for comp in comps[len(self._design_comps) :]:  # learned features added since: one column each
+            self._design.add_learned(self.model, comp)
+            self._design_comps.append(comp)
+        return self._design
+
+    def _plans_for(self, design: LinearDesign, spec: RemotePlans, which: Sequence[int]) -> list[Any]:
+        if spec.w is None:
+            plans = self._model_plans()
+            return [plans[i] for i in which]
+        return design.aug_plans(spec.w, which)
+
+    def linear(self, version: int, term_box: list[Any] | None, op: str, args: Mapping[str, Any]) -> dict:
+        """One question of :class:`ShardedDesign` about this shard (``op``: ``risk_terms``, ``visit_terms``,
+        ``violations`` or ``impulses``), answered from its :class:`LinearDesign`."""
+        c0 = time.process_time()
+        fetched = self._sync(version, term_box)
+        design = self._linear_design()
+        n = len(self.train)
+        which = list(range(n)) if args.get("which") is None else [int(i) for i in args["which"]]
+        out: dict[str, Any] = {"ids": self.train_ids[which] if n else np.zeros(0, np.int64)}
+        d = design.dim
+        if op == "risk_terms":
+            plans = self._plans_for(design, args["plans"], which)
+            if which:
+                risks, grads = design.risk_terms(args["w"], plans, which, args["normalize"])
+                out.update(risks=np.asarray(risks, np.float64), grads=grads.cpu().numpy())
+            else:
+                out.update(risks=np.zeros(0), grads=np.zeros((0, d)))
+        elif op == "visit_terms":
+            plans = self._plans_for(design, args["plans"], range(n))
+            terms = design.visit_terms(plans, args["normalize"])
+            out["g"] = np.stack([g.cpu().numpy() for g, _ in terms]) if terms else np.zeros((0, d))
+            out["c"] = np.stack([c.cpu().numpy() for _, c in terms]) if terms else np.zeros((0, d, d))
+        elif op == "violations":
+            if self._constraints is None or self._constraints[0] != d:
+                f, c = design.stacked()
+                f, c = f.double().cpu(), c.double().cpu()
+                norms = (f * f).sum(1)
+                live = norms > 0
+                self._constraints = (d, f[live], c[live], norms[live])
+            _, f, c, norms = self._constraints
+            out["violations"] = top_violations(f, c, norms, args["x"], int(args["k"]), float(args["tol"]))
+        elif op == "impulses":
+            plans = self._plans_for(design, args["plans"], range(n))
+            out["impulses"] = design.impulses(plans, args["normalize"], lambda x: x)
+        else:
+            raise ValueError(f"unknown linear design question {op!r}")
+        out["fetched"] = fetched
+        out["cpu"] = time.process_time() - c0
+        out["bytes"] = _nbytes(out)
         return out
 
     def kill_self(self) -> None:
@@ -385,9 +500,15 @@ class RayPool:
         self.replacements = 0
         self.reload: Callable[[], tuple[Any, int, dict[str, Any]]] | None = None
         self.actors = [self._spawn(s) for s in range(workers)]
-        self.infos = self._gather([a.info.remote() for a in self.actors], "info", ())
+        self.infos = self._gather([a.info.remote() for a in self.actors], range(workers), "info", ())
         self.n_train, self.n_val = self.infos[0]["n_train"], self.infos[0]["n_val"]
         self.dim = max(i["dim"] for i in self.infos)
+        # (N,) owner shard and index within it of every training example
+        self.owner = np.zeros(self.n_train, np.int64)
+        self.local = np.zeros(self.n_train, np.int64)
+        for s, info in enumerate(self.infos):
+            self.owner[info["train_ids"]] = s
+            self.local[info["train_ids"]] = np.arange(len(info["train_ids"]))
 
     def _spawn(self, shard: int) -> Any:
         return self._actor_cls.options(
@@ -408,7 +529,7 @@ class RayPool:
             state, version, settings = self.reload()
             self.ray.get(actor.load.remote(state, version, settings))
 
-    def _gather(self, futures: list[Any], method: str, args: tuple) -> list[Any]:
+    def _gather(self, futures: list[Any], shards: Sequence[int], method: str, args: tuple) -> list[Any]:
         """Results of one call per shard; a dead worker is replaced and its call repeated."""
         dead = (self.ray.exceptions.RayActorError,) + (
             (self.ray.exceptions.ActorUnavailableError,)
@@ -416,7 +537,7 @@ class RayPool:
             else ()
         )
         out = []
-        for shard, fut in enumerate(futures):
+        for shard, fut in zip(shards, futures, strict=True):
             for attempt in range(MAX_REPLACEMENTS + 1):
                 try:
                     out.append(self.ray.get(fut))
@@ -431,12 +552,20 @@ class RayPool:
                     fut = getattr(self.actors[shard], method).remote(*args)
         return out
 
-    def call(self, method: str, *args: Any, before_get: Callable[[], None] | None = None) -> list[Any]:
-        """``method(*args)`` on every shard, in shard order (``before_get`` runs after dispatch)."""
-        futures = [getattr(a, method).remote(*args) for a in self.actors]
+    def call(
+        self,
+        method: str,
+        *args: Any,
+        before_get: Callable[[], None] | None = None,
+        shards: Sequence[int] | None = None,
+    ) -> list[Any]:
+        """``method(*args)`` on every shard (or on ``shards``), in shard order (``before_get`` runs after
+        dispatch)."""
+        shards = range(self.workers) if shards is None else shards
+        futures = [getattr(self.actors[s], method).remote(*args) for s in shards]
         if before_get is not None:
             before_get()
-        return self._gather(futures, method, args)
+        return self._gather(futures, shards, method, args)
 
     def put(self, value: Any) -> list[Any]:
         """``value`` in the object store, boxed so that actors fetch it only when they need it."""
@@ -457,6 +586,15 @@ class RayPool:
         out.mean.copy_(mean.float())  # type: ignore[operator]
         out.std.copy_(std.float())  # type: ignore[operator]
         return out
+
+    def demo_rows(self) -> torch.Tensor:
+        """(n, d) raw demonstrated feature rows of every training example, in global example order."""
+        per: list[torch.Tensor] = [torch.zeros(0, self.dim)] * self.n_train
+        for r in self.call("demo_rows"):
+            ends = np.concatenate([[0], np.cumsum(r["counts"])])
+            for j, gid in enumerate(r["ids"].tolist()):
+                per[gid] = r["rows"][int(ends[j]) : int(ends[j + 1])]
+        return torch.cat(per) if per else torch.zeros(0, self.dim)
 
     def memory(self) -> list[int]:
         """Resident bytes of each worker now."""
@@ -486,62 +624,163 @@ def _plain(cfg: Any) -> dict[str, Any]:
     return dict(cfg)
 
 
+# ---------------------------------------------------------------------------------------------- linear design
+class ShardedDesign(LinearDesign):
+    """A :class:`LinearDesign` whose rows live on the Ray actors: what the linear learners' steps ask of their
+    design (plans under weights, risk terms and subgradients, log-linear's whitening terms, Algorithm 10's most
+    violated constraints, impulses) is answered by the shards, per example D-vectors and D x D matrices, never
+    per cell. ``initial_weights``, ``term`` and ``risk_and_subgradient`` are the local ones.
+
+    Args:
+        run: the Ray run (its pool, model version and newest term).
+        positivity, loss_floor, min_cost: as :class:`LinearDesign`.
+        columns: learned feature columns so far (MmpBoost).
+    """
+
+    def __init__(
+        self, run: _RayRun, *, positivity: str, loss_floor: float, min_cost: float, columns: int = 0
+    ) -> None:  # no super().__init__: the rows are on the actors
+        self.run = run
+        self.positivity, self.loss_floor, self.min_cost = positivity, float(loss_floor), float(min_cost)
+        self.device = torch.device("cpu")
+        self.base_dim = int(run.pool.dim)
+        self.columns = int(columns)
+
+    @property
+    def dim(self) -> int:
+        return self.base_dim + 1 + self.columns
+
+    @property
+    def num_examples(self) -> int:
+        return int(self.run.pool.n_train)
+
+    def matches(self, examples: Sequence[Any]) -> bool:
+        return True
+
+    def add_learned(self, model: CostFunction, fn: torch.nn.Module) -> None:
+        self.columns += 1  # the actors add the column when the model's newest term carries ``fn``
+
+    def aug_plans(self, w: torch.Tensor, which: Sequence[int] | None = None, objective: Any = None) -> Any:
+        return RemotePlans(w.detach().clone(), None if which is None else tuple(int(i) for i in which))
+
+    def _ask(self, op: str, args: dict[str, Any], shards: Sequence[int] | None = None) -> list[dict]:
+        return self.run.ask(op, args, shards)
+
+    def risk_terms(
+        self, w: torch.Tensor, plans: Any, which: Sequence[int], normalize: str
+    ) -> tuple[np.ndarray, torch.Tensor]:
+        pool, which = self.run.pool, np.asarray(list(which), np.int64)
+        spec = plans if plans.w is None else RemotePlans(plans.w, None)
+        risks, grads = np.zeros(len(which)), np.zeros((len(which), self.dim))
+        for s in np.unique(pool.owner[which]).tolist():
+            mine = np.flatnonzero(pool.owner[which] == s)
+            args = {"w": w, "plans": spec, "which": pool.local[which[mine]].tolist(), "normalize": normalize}
+            (r,) = self._ask("risk_terms", args, [s])
+            risks[mine], grads[mine] = r["risks"], r["grads"]
+        return risks, torch.from_numpy(grads)
+
+    def visit_terms(self, plans: Any, normalize: str) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        g, c = np.zeros((self.num_examples, self.dim)), np.zeros((self.num_examples, self.dim, self.dim))
+        for r in self._ask("visit_terms", {"plans": plans, "normalize": normalize}):
+            g[r["ids"]], c[r["ids"]] = r["g"], r["c"]
+        return [(torch.from_numpy(a), torch.from_numpy(b)) for a, b in zip(g, c, strict=True)]
+
+    def impulses(
+        self, plans: Any, normalize: str, transform: Callable[[torch.Tensor], torch.Tensor]
+    ) -> ImpulseSet:
+        res = self._ask("impulses", {"plans": plans, "normalize": normalize})
+        return gather_impulses([(r["ids"], r["impulses"]) for r in res], self.base_dim, transform)
+
+    def project(self, w: torch.Tensor, max_steps: int) -> tuple[torch.Tensor, ProjectionInfo]:
+        if self.positivity == "none":
+            return w, ProjectionInfo(0, 0.0)
+
+        def violations(x: np.ndarray, k: int) -> Violations:
+            res = self._ask("violations", {"x": x, "k": k, "tol": PROJECTION_TOL})
+            return merge_violations([r["violations"] for r in res], k)
+
+        return projection_loop(w, violations, max_steps=max_steps)
+
+
 # ---------------------------------------------------------------------------------------------- the run
 class _RayRun(_Run):
-    """A training run whose examples live on a :class:`RayPool` (checkpoints by :meth:`_Run.save`)."""
+    """A training run whose examples live on a :class:`RayPool`; everything but the data-touching pieces
+    (iteration, validation metrics, setup) is the local :class:`_Run`'s."""
 
     def __init__(
         self,
         trainer: Trainer,
-        learner: FunctionalGradientLearch,
+        learner: Any,
         pool: RayPool,
         hooks: Any,
         logger: Any,
         config: dict[str, Any],
         fault: Callable[[int, str, RayPool], None] | None,
     ) -> None:
-        self.trainer, self.learner, self.pool = trainer, learner, pool
-        self.hooks, self.logger, self.config, self.fault = hooks, logger, config, fault
-        self.objective = learner.objective
-        self.ckdir = Path(trainer.checkpoint_dir) if trainer.checkpoint_dir else None
-        self.generator = torch.Generator().manual_seed(int(trainer.seed))
-        self.history: list[dict[str, float]] = []
-        self.best: dict[str, float] = {}
-        self.start, self.bad = 0, 0
-        self.n_val = pool.n_val
+        self.kind = check_ray_learner(learner)
+        self._init_run(trainer, learner, hooks, logger, config, pool.n_val)
+        self.pool, self.fault = pool, fault
         state = pool.infos[0]["task_state"]
         if state is not None and hooks is not None and hasattr(hooks, "load_state_dict"):
             hooks.load_state_dict(state)  # what the task fitted on its training data, for checkpoints
-        if trainer.resume and self.ckdir is not None and (self.ckdir / "last.pt").is_file():
-            ck = load_checkpoint(self.ckdir / "last.pt")
-            _check_resume_config(ck["config"], self.config)
-            self.model = CostFunction.from_state_dict(ck["model"])
-            self.start = int(ck["iteration"])
-            self.generator.set_state(ck["rng"]["torch"])
-            self.history, self.best, self.bad = list(ck["history"]), dict(ck["best"]), int(ck["bad"])
-            if hasattr(self.learner, "load_state_dict"):
-                self.learner.load_state_dict(ck.get("learner", {}))
-        else:
+        if not self._resume_if_asked("cpu"):
             self.model = learner.init_model(pool.fit_standardizer())
+            if isinstance(learner, NoveltySettings) and learner.novelty:  # the prior, from the shards' rows
+                learner.fit_prior(self.model, pool.demo_rows(), self.generator)
         self.settings = {
             "objective": self.objective,
             "normalize": learner.normalize,
             "l2": learner.l2,
             "train_with_prior": bool(getattr(learner, "train_with_prior", True)),
+            "impulses": self.kind == "functional",
+            "design": None
+            if self.kind == "functional"
+            else {
+                "loss_floor": learner.loss_floor,
+                "positivity": "none" if self.kind == "loglinear" else learner.positivity,
+                "min_cost": getattr(learner, "min_cost", 1e-3),
+                "columns": self.kind == "mmpboost",
+            },
         }
-        self.version = 0
+        self.design = (
+            None
+            if self.settings["design"] is None
+            else ShardedDesign(self, **{k: v for k, v in self.settings["design"].items() if k != "columns"})
+        )
+        self.version, self.t = 0, 0
         self.term_box: list[Any] | None = None
-        self.term_bytes = 0
+        self.traffic = {"out": 0, "in": 0, "cpu": 0.0}
         state_box = pool.put(self.model.state_dict())
         pool.reload = lambda: (self.model.state_dict(), self.version, self.settings)
         pool.call("load", state_box, 0, self.settings)
 
-    def _dispatch(self, t: int, method: str, *args: Any) -> list[dict[str, Any]]:
+    # ------------------------------------------------------------------ calls to the shards
+    def _dispatch(self, method: str, *args: Any, shards: Sequence[int] | None = None) -> list[dict[str, Any]]:
+        t = self.t
         hook = None if self.fault is None else (lambda: self.fault(t, method, self.pool))  # type: ignore[misc]
-        return self.pool.call(method, self.version, self.term_box, *args, before_get=hook)
+        res = self.pool.call(method, self.version, self.term_box, *args, before_get=hook, shards=shards)
+        n = len(res)
+        self.traffic["out"] += sum(int(r["fetched"]) for r in res) + (_nbytes(args) * n if args else 0)
+        self.traffic["in"] += sum(int(r["bytes"]) for r in res)
+        self.traffic["cpu"] += sum(float(r.get("cpu", r.get("time", {}).get("cpu", 0.0))) for r in res)
+        return res
 
-    def _validation(self, t: int, render: Sequence[int]) -> tuple[dict[str, float], dict[int, Any], list]:
-        res = self._dispatch(t, "validate", self.hooks is not None, list(render))
+    def ask(self, op: str, args: dict[str, Any], shards: Sequence[int] | None = None) -> list[dict[str, Any]]:
+        """One :class:`ShardedDesign` question to the shards (all, or ``shards``)."""
+        return self._dispatch("linear", op, args, shards=shards)
+
+    def _traffic_row(self) -> dict[str, float]:
+        out = {
+            "ray/bytes_out": float(self.traffic["out"]),
+            "ray/bytes_in": float(self.traffic["in"]),
+            "ray/worker_cpu": float(self.traffic["cpu"]),
+        }
+        self.traffic = {"out": 0, "in": 0, "cpu": 0.0}
+        return out
+
+    # ------------------------------------------------------------------ validation
+    def evaluate_val(self, render: Sequence[int]) -> tuple[dict[str, float], dict[int, np.ndarray]]:
+        res = self._dispatch("validate", self.hooks is not None, list(render))
         obj = np.zeros(self.n_val)
         records: list[dict[str, float]] = [{} for _ in range(self.n_val)]
         pictures: dict[int, Any] = {}
@@ -553,77 +792,54 @@ class _RayRun(_Run):
         out = {"val/objective": float(np.mean(obj.tolist()))}
         if self.hooks is not None:
             out.update({f"val/{k}": v for k, v in combine_metrics(records, self.hooks).items()})
-        return out, pictures, res
+        return out, pictures
 
     def record_initial(self) -> None:
-        """Iteration 0: the initial model's validation metrics, saved as both checkpoints."""
-        row: dict[str, float] = {"iteration": 0}
-        if self.n_val:
-            vals, _, _ = self._validation(0, ())
-            row.update(vals)
-            monitor = self.trainer.monitor
-            if monitor not in row:
-                known = sorted(k for k in row if k.startswith("val/"))
-                raise ValueError(
-                    f"trainer.monitor={monitor} is not a validation metric of this task; known: {known}"
-                )
-        self.history.append(row)
-        self.logger.scalars({k: v for k, v in row.items() if k != "iteration"}, 0)
-        self.best = dict(row)
-        self.save("best.pt", 0)
-        self.save("last.pt", 0)
+        super().record_initial()
+        self._traffic_row()
 
-    def impulses(self, results: Sequence[dict[str, Any]]) -> ImpulseSet:
-        """The shards' impulses in global example order, as :func:`build_impulses` makes them locally."""
-        n = self.pool.n_train
-        feats: list[np.ndarray] = [np.zeros((0, self.pool.dim), np.float32)] * n
-        coefs: list[np.ndarray] = [np.zeros(0)] * n
-        elems: list[np.ndarray] = [np.zeros(0, np.int64)] * n
-        for r in results:
-            ends = np.concatenate([[0], np.cumsum(r["counts"])])
-            for j, gid in enumerate(r["ids"].tolist()):
-                a, b = int(ends[j]), int(ends[j + 1])
-                feats[gid], coefs[gid], elems[gid] = r["rows"][a:b], r["coefs"][a:b], r["elements"][a:b]
-        x = torch.from_numpy(np.concatenate(feats))
-        if n:
-            x = self.model.standardizer(x.float())
-        g = np.concatenate(coefs)
-        gt = torch.as_tensor(g, dtype=x.dtype)
-        return ImpulseSet(
-            features=x,
-            targets=torch.sign(gt),
-            weights=gt.abs(),
-            example=np.concatenate([np.full(len(e), i, dtype=np.int64) for i, e in enumerate(elems)]),
-            element=np.concatenate(elems),
-        )
+    def validate(self, t: int, row: dict[str, float]) -> None:
+        self.t = t
+        super().validate(t, row)
+        for k, v in self._traffic_row().items():
+            row[k] = row.get(k, 0.0) + v
 
-    def step(self, t: int, imp: ImpulseSet) -> IterationOutput:
-        """The functional-gradient step of :meth:`FunctionalGradientLearch.update` on gathered impulses."""
-        learner = cast(FunctionalGradientLearch, self.learner)
-        alpha = learner.step_size(t)
-        if len(imp) == 0:
-            fn = learner.regressor.zero(self.pool.dim)
-            return IterationOutput(Term(fn, 0.0), {"fit/loss": 0.0, "step_size": alpha, "impulses": 0.0}, imp)
-        fn, fit_loss = learner.regressor.fit(imp, self.generator)
-        stats: dict[str, Any] = {"fit/loss": fit_loss, "step_size": alpha, "impulses": float(len(imp))}
-        return IterationOutput(Term(fn, alpha), stats, imp)
+    # ------------------------------------------------------------------ one iteration
+    def step(self, t: int, res: Sequence[dict[str, Any]]) -> IterationOutput:
+        """The learner's step of iteration t: on the gathered impulses (functional gradient) or against the
+        :class:`ShardedDesign` (the linear learners' own ``step``)."""
+        learner = self.learner
+        if self.kind == "functional":
+            imp = gather_impulses(
+                [(r["ids"], r["impulses"]) for r in res], self.pool.dim, self.model.standardizer
+            )
+            return cast(FunctionalGradientLearch, learner).fit_impulses(imp, t, self.generator, self.pool.dim)
+        data = IterationInput(t, cast(ExampleSet, None), (), cast(Any, MODEL_PLANS), self.generator)
+        design = cast(ShardedDesign, self.design)
+        if self.kind == "mmpboost":
+            boost = cast(MmpBoost, learner)
+            current = self.model.terms[-1].fn if self.model.terms else None
+            boost._components = list(current.components) if isinstance(current, LinearCombination) else []
+            design.columns = len(boost._components)
+            return boost.step(self.model, design, boost._weights(self.model, design), data)
+        return cast(Any, learner).step(self.model, design, data)
 
     def append(self, out: IterationOutput) -> None:
         """Append the newest term to the driver's model and put it in the object store for the actors."""
         self.model.append(out.term.fn, out.term.alpha, out.term.decay)
         term = self.model.terms[-1]
         state = {"fn": function_state(term.fn), "alpha": term.alpha, "decay": term.decay}
-        self.term_bytes = len(pickle.dumps(state, protocol=5))
-        state["bytes"] = self.term_bytes
+        state["bytes"] = _nbytes(state)
         self.term_box = self.pool.put(state)
         self.version += 1
 
     def iteration(self, t: int) -> dict[str, float]:
         """One iteration over every shard; returns the same metrics row as the local trainer (plus traffic)."""
+        self.t = t
         row: dict[str, float] = {"iteration": t}
         t0 = time.perf_counter()
         metrics = bool(self.trainer.train_metrics and self.hooks is not None)
-        res = self._dispatch(t, "iterate", metrics)
+        res = self._dispatch("iterate", metrics)
         t1 = time.perf_counter()
         obj = np.zeros(self.pool.n_train)
         records: list[dict[str, float]] = [{} for _ in range(self.pool.n_train)]
@@ -633,9 +849,7 @@ class _RayRun(_Run):
                 records[i] = rec
         if metrics:
             row.update({f"train/{k}": v for k, v in combine_metrics(records, self.hooks).items()})
-        imp = self.impulses(res)
-        out = self.step(t, imp)
-        fetched = sum(r["fetched"] for r in res)
+        out = self.step(t, res)
         self.append(out)
         t2 = time.perf_counter()
         row["train/objective"] = float(np.mean(obj.tolist()))
@@ -646,9 +860,7 @@ class _RayRun(_Run):
                 "time/planning": max(r["time"]["planning"] for r in res),
                 "time/fitting": t2 - t1,
                 "time/ray": t1 - t0,
-                "ray/bytes_out": float(fetched),
-                "ray/bytes_in": float(sum(r["bytes"] for r in res)),
-                "ray/worker_cpu": float(sum(r["time"]["cpu"] for r in res)),
+                **self._traffic_row(),
                 "ray/worker_rss_max": float(max(r["rss"] for r in res)),
                 "ray/replacements": float(self.pool.replacements),
             }
@@ -656,28 +868,6 @@ class _RayRun(_Run):
         if out.impulses is not None:
             self.logger.histogram("impulses/weights", out.impulses.signed.cpu().numpy(), t)
         return row
-
-    def validate(self, t: int, row: dict[str, float]) -> None:
-        """Validation metrics into ``row``, pictures, ``best.pt`` and the early-stopping count."""
-        t5 = time.perf_counter()
-        every = getattr(self.logger, "images_every", 0)
-        render: Sequence[int] = ()
-        if self.hooks is not None and every and t % every == 0:
-            render = range(min(self.logger.num_images, self.n_val))
-        vals, pictures, res = self._validation(t, render)
-        row.update(vals)
-        row["time/validation"] = time.perf_counter() - t5
-        row["ray/bytes_out"] = row.get("ray/bytes_out", 0.0) + float(sum(r["fetched"] for r in res))
-        row["ray/bytes_in"] = row.get("ray/bytes_in", 0.0) + float(sum(r["bytes"] for r in res))
-        for i in render:
-            if i in pictures:
-                self.logger.image(f"val/costmap_{i}", pictures[i], t)
-        monitor = self.trainer.monitor
-        if monitor in row and (monitor not in self.best or row[monitor] < self.best[monitor]):
-            self.best, self.bad = dict(row), 0
-            self.save("best.pt", t)
-        else:
-            self.bad += 1
 
 
 def fit_ray(
@@ -697,13 +887,14 @@ def fit_ray(
 ) -> TrainResult:
     """Train like :meth:`Trainer.fit`, with the examples sharded over Ray actors.
 
-    Same contract as :meth:`Trainer.fit` (the same :class:`TrainResult`, history rows, checkpoints and resume),
-    but the examples are built on the workers from ``task_config``; rows also carry ``time/ray`` and ``ray/*``
-    traffic figures (bytes out: the newest term as fetched by the workers; bytes in: what they return).
+    Same contract as :meth:`Trainer.fit` (the same :class:`TrainResult`, history rows, checkpoints and resume;
+    the loop is the trainer's own), but the examples are built on the workers from ``task_config``; rows also
+    carry ``time/ray`` and ``ray/*`` traffic figures (bytes out: the newest term as fetched by the workers and
+    the arguments of the linear learners' questions; bytes in: what the workers return).
 
     Args:
         trainer: the run's settings (iterations, seed, checkpoints, resume, ...).
-        learner: ``exp_learch`` or ``additive`` (:class:`FunctionalGradientLearch`).
+        learner: one of :data:`RAY_LEARNERS` (:func:`check_ray_learner`).
         task_config: the task's resolved config (``_target_`` and arguments).
         hooks: the task on the driver (headline metrics, ``combine_metrics``, state for checkpoints); None:
             the objective only, as the local trainer without hooks.
@@ -739,41 +930,9 @@ def fit_ray(
     torch.set_num_threads(trainer.torch_thread_count)
     try:
         run = _RayRun(trainer, learner, pool, hooks, logger or NullLogger(), config or {}, fault)
-        return _loop(trainer, run, hooks, on_iteration)
+        return trainer._loop(run, hooks, on_iteration)
     finally:
         torch.set_num_threads(previous)
         pool.reload = None
         if own:
             pool.close()
-
-
-def _loop(
-    trainer: Trainer,
-    run: _RayRun,
-    hooks: Any,
-    on_iteration: Callable[[int, dict[str, float]], None] | None,
-) -> TrainResult:
-    """The loop of :meth:`Trainer._fit` over a :class:`_RayRun`."""
-    if run.start == 0:
-        run.record_initial()
-    bar = _progress(trainer.progress, run.start, trainer.iterations, _progress_keys(hooks))
-    stopped = False
-    for t in range(run.start + 1, trainer.iterations + 1):
-        row = run.iteration(t)
-        if run.n_val and (t % trainer.eval_every == 0 or t == trainer.iterations):
-            run.validate(t, row)
-        elif not run.n_val:
-            run.best = dict(row)
-            run.save("best.pt", t)
-        run.history.append(row)
-        run.logger.scalars({k: v for k, v in row.items() if k != "iteration"}, t)
-        run.save("last.pt", t)
-        if on_iteration is not None:
-            on_iteration(t, row)
-        bar.update(row)
-        if trainer.patience is not None and run.bad >= trainer.patience:
-            stopped = True
-            break
-    bar.close()
-    last = run.history[-1]["iteration"] if run.history else run.start
-    return TrainResult(run.model, run.history, run.best, int(last), stopped)

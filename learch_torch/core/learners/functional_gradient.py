@@ -8,8 +8,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+import torch
+
 from learch_torch.core.cost_function import CostFunction, Standardizer, Term
-from learch_torch.core.impulses import build_impulses
+from learch_torch.core.impulses import ImpulseSet, build_impulses
 from learch_torch.core.learners.base import IterationInput, IterationOutput, ObjectiveSettings
 from learch_torch.core.learners.novelty import NoveltySettings
 from learch_torch.core.regressors import MLPEnsembleRegressor, Regressor
@@ -57,11 +59,22 @@ class FunctionalGradientLearch(ObjectiveSettings, NoveltySettings):
             l2=self.l2,
             transform=model.standardizer,
         )
-        alpha = self.step_size(data.t)
+        return self.fit_impulses(imp, data.t, data.generator, data.examples.dim)
+
+    def fit_impulses(self, imp: ImpulseSet, t: int, generator: torch.Generator, dim: int) -> IterationOutput:
+        """The step of iteration t on gathered impulses (standardised rows): fit h_t, term ``alpha_t h_t``.
+
+        Args:
+            imp: the impulses of every training example (what the Ray workers send back).
+            t: iteration number (the step size alpha_t).
+            generator: the run's generator (the fit's bootstrap).
+            dim: feature dimension d (for the zero function when there is no impulse).
+        """
+        alpha = self.step_size(t)
         if len(imp) == 0:  # every demonstration already optimal with margin: nothing to correct
-            fn = self.regressor.zero(data.examples.dim)
+            fn = self.regressor.zero(dim)
             return IterationOutput(Term(fn, 0.0), {"fit/loss": 0.0, "step_size": alpha, "impulses": 0.0}, imp)
-        fn, fit_loss = self.regressor.fit(imp, data.generator)
+        fn, fit_loss = self.regressor.fit(imp, generator)
         stats: dict[str, Any] = {"fit/loss": fit_loss, "step_size": alpha, "impulses": float(len(imp))}
         return IterationOutput(Term(fn, alpha), stats, imp)
 

@@ -19,7 +19,7 @@ planner sees are positive without flooring, and the objective the method descend
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -28,6 +28,7 @@ import torch
 
 from learch_torch.core.cost_function import CostFunction, Standardizer, Term
 from learch_torch.core.example import Example, ExampleSet
+from learch_torch.core.impulses import ImpulseSet, build_impulses
 from learch_torch.core.learners.base import IterationInput, IterationOutput, ObjectiveSettings
 from learch_torch.core.objective import MMPObjective
 from learch_torch.core.regressors import LinearCombination
@@ -36,6 +37,8 @@ from learch_torch.planning.elements import ElementPlan, plan_many
 
 POSITIVITY = ("augmented", "cost", "none")
 MODES = ("batch", "incremental")
+PROJECTION_TOL = 1e-9  # a constraint counts as satisfied when violated by at most this
+PROJECTION_WORKING_SET = 512  # rows Algorithm 10 searches between refreshes
 
 
 @dataclass(frozen=True)
@@ -51,9 +54,9 @@ def approximate_projection(
     features: torch.Tensor,
     min_costs: torch.Tensor,
     *,
-    tol: float = 1e-9,
+    tol: float = PROJECTION_TOL,
     max_steps: int = 10000,
-    working_set: int = 512,
+    working_set: int = PROJECTION_WORKING_SET,
 ) -> tuple[torch.Tensor, ProjectionInfo]:
     """Algorithm 10: approximate projection onto the cost-positivity constraints ``features @ w >= min_costs``.
 
@@ -86,16 +89,65 @@ def approximate_projection(
     live = norms > 0
     if not bool(live.all()):
         f, c, norms = f[live], c[live], norms[live]
+    return projection_loop(
+        w,
+        lambda x, k: top_violations(f, c, norms, x, k, tol),
+        tol=tol,
+        max_steps=max_steps,
+        working_set=working_set,
+    )
+
+
+Violations = tuple[float | None, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def top_violations(
+    f: torch.Tensor, c: torch.Tensor, norms: torch.Tensor, x: np.ndarray, k: int, tol: float
+) -> Violations:
+    """The constraints ``f @ x >= c`` at x: (largest violation or None without rows, rows violated by more than
+    ``tol``, and the values (k',), rows (k', D), minimum costs (k',) and squared norms (k',) of the k' = min(k,
+    violated) most violated, most violated first). A shard of the rows answers for its own rows (Ray)."""
+    v = c - f @ torch.from_numpy(x)
+    if not v.numel():
+        return None, 0, np.zeros(0), np.zeros((0, f.shape[1])), np.zeros(0), np.zeros(0)
+    count = int((v > tol).sum())
+    idx = torch.topk(v, min(k, count)).indices
+    return float(v.max()), count, v[idx].numpy(), f[idx].numpy(), c[idx].numpy(), norms[idx].numpy()
+
+
+def merge_violations(parts: Sequence[Violations], k: int) -> Violations:
+    """One :data:`Violations` answer from those of disjoint row sets (the k most violated of their union)."""
+    vmaxes = [p[0] for p in parts if p[0] is not None]
+    count = sum(p[1] for p in parts)
+    vals = np.concatenate([p[2] for p in parts])
+    order = torch.topk(torch.from_numpy(vals), min(k, len(vals))).indices.numpy()
+    return (
+        max(vmaxes) if vmaxes else None,
+        count,
+        vals[order],
+        np.concatenate([p[3] for p in parts])[order],
+        np.concatenate([p[4] for p in parts])[order],
+        np.concatenate([p[5] for p in parts])[order],
+    )
+
+
+def projection_loop(
+    w: torch.Tensor,
+    violations: Callable[[np.ndarray, int], Violations],
+    *,
+    tol: float = PROJECTION_TOL,
+    max_steps: int = 10000,
+    working_set: int = PROJECTION_WORKING_SET,
+) -> tuple[torch.Tensor, ProjectionInfo]:
+    """Algorithm 10's loop (see :func:`approximate_projection`) over any source of the most violated
+    constraints: ``violations(x, working_set)`` (:func:`top_violations`, or the merged answers of the shards)."""
     x = w.detach().double().cpu().numpy().copy()
     steps = 0
     while True:
-        v = c - f @ torch.from_numpy(x)
-        vmax = float(v.max()) if v.numel() else 0.0
+        vmax_or_none, _, _, fs, cs, ns = violations(x, working_set)
+        vmax = 0.0 if vmax_or_none is None else vmax_or_none
         if vmax <= tol or steps >= max_steps:
             return torch.from_numpy(x).to(w.device), ProjectionInfo(steps, max(vmax, 0.0))
-        k = min(working_set, int((v > tol).sum()))
-        idx = torch.topk(v, k).indices
-        fs, cs, ns = f[idx].numpy(), c[idx].numpy(), norms[idx].numpy()
         while steps < max_steps:
             vs = cs - fs @ x
             j = int(np.argmax(vs))
@@ -163,6 +215,11 @@ class LinearDesign:
         )
 
     @property
+    def num_examples(self) -> int:
+        """N: the training examples."""
+        return len(self.examples)
+
+    @property
     def block_of(self) -> np.ndarray:
         """(N,) the block (index into ``designs``) of each example."""
         return self.examples.block_of
@@ -184,6 +241,41 @@ class LinearDesign:
             for x, col in zip(self.designs, columns, strict=True)
         ]
         self._stacked = None
+
+    def add_learned(self, model: CostFunction, fn: torch.nn.Module) -> None:
+        """Append the column of a learned feature: ``fn``'s values (through the model's standardisation)."""
+        self.add_column([model.evaluate(fn, b) for b in self.block_features])
+
+    def visit_terms(
+        self, plans: Sequence[ElementPlan], normalize: str
+    ) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """Per example i, scaled by 1/B_i (``path_length``) or 1: ``(X_d^T w_d - X_p^T w_p, X_d^T diag(w_d) X_d
+        + X_p^T diag(w_p) X_p)`` of its demonstration d and its plan p, (D,) and (D, D) (Theorem 6.4.1)."""
+        out = []
+        for i, plan in enumerate(plans):
+            ex = self.examples[i]
+            scale = 1.0 / ex.demo.total if normalize == "path_length" else 1.0
+            xd, wd = (
+                self.example_design(i, ex.demo.indices),
+                torch.from_numpy(ex.demo.weights).to(self.device),
+            )
+            xp = self.example_design(i, plan.visitation.indices)
+            wp = torch.from_numpy(plan.visitation.weights).to(self.device)
+            out.append(
+                (
+                    scale * (xd.T @ wd - xp.T @ wp),
+                    scale * (xd.T @ (wd[:, None] * xd) + xp.T @ (wp[:, None] * xp)),
+                )
+            )
+        return out
+
+    def impulses(
+        self, plans: Sequence[ElementPlan], normalize: str, transform: Callable[[torch.Tensor], torch.Tensor]
+    ) -> ImpulseSet:
+        """The impulses of Eq. 6.2 of every example under ``plans`` (their features through ``transform``)."""
+        return build_impulses(
+            self.examples, [p.visitation for p in plans], normalize=normalize, transform=transform
+        )
 
     def initial_weights(self, bias: float) -> torch.Tensor:
         """(D,) weights of the uniform cost ``bias``."""
@@ -230,7 +322,7 @@ class LinearDesign:
         self, w: torch.Tensor, l2: float, normalize: str, plans: Sequence[ElementPlan] | None = None
     ) -> tuple[float, torch.Tensor]:
         """R(w) of Eq. 5.7 (with 1/B_i when ``normalize="path_length"``) and its subgradient, Eq. 5.8."""
-        which = list(range(len(self.examples)))
+        which = list(range(self.num_examples))
         plans = self.aug_plans(w) if plans is None else plans
         risks, grads = self.risk_terms(w, plans, which, normalize)
         return float(risks.mean() + 0.5 * l2 * float(w @ w)), grads.mean(0) + l2 * w
@@ -344,23 +436,31 @@ class LinearMMP(ObjectiveSettings):
                 positivity=self.positivity,
                 min_cost=self.min_cost,
             )
+        return self._design
+
+    def _start(self, model: CostFunction, design: LinearDesign) -> None:
+        """The first iterate: the initial weights projected onto the constraints."""
         if self._w is None:
-            w0 = self._design.initial_weights(model.init)
-            w, _ = self._design.project(w0, self.projection_steps)
+            w0 = design.initial_weights(model.init)
+            w, _ = design.project(w0, self.projection_steps)
             self._w = w
             self._model_is_iterate = bool(torch.equal(w, w0))
-        return self._design
 
     def _record(self, w: torch.Tensor) -> None:
         self._avg_sum = w.clone() if self._avg_sum is None else self._avg_sum + w
         self._avg_n += 1
 
     def update(self, model: CostFunction, data: IterationInput) -> IterationOutput:
-        design = self._prepare(model, data.examples)
+        return self.step(model, self._prepare(model, data.examples), data)
+
+    def step(self, model: CostFunction, design: LinearDesign, data: IterationInput) -> IterationOutput:
+        """One iteration on ``design`` (the local :class:`LinearDesign`, or the Ray backend's sharded one);
+        ``data.aug_plans`` are the trainer's plans under the model, used when the model is the iterate."""
+        self._start(model, design)
         w = self._w if self._w is not None else design.initial_weights(model.init)
         steps0, proj_steps, violation = self._steps, 0, 0.0
         if self.mode == "batch":
-            plans = list(data.aug_plans) if self._model_is_iterate else design.aug_plans(w)
+            plans = data.aug_plans if self._model_is_iterate else design.aug_plans(w)
             risk, grad = design.risk_and_subgradient(w, self.l2, self.normalize, plans)
             self._steps += 1
             alpha = self.step_size(self._steps, self.l2)
@@ -369,7 +469,7 @@ class LinearMMP(ObjectiveSettings):
             self._record(w)
             grad_norm = float(grad.norm())
         else:
-            order = torch.randperm(len(data.examples), generator=data.generator).tolist()
+            order = torch.randperm(design.num_examples, generator=data.generator).tolist()
             risks, norms = [], []
             for i in order:
                 plan = design.aug_plans(w, [i])

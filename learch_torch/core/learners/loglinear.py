@@ -57,18 +57,10 @@ def whitened_step(
     dim = design.dim
     g = torch.zeros(dim, dtype=torch.float64, device=design.device)
     c = torch.zeros(dim, dim, dtype=torch.float64, device=design.device)
-    for i, plan in enumerate(plans):
-        ex = design.examples[i]
-        scale = 1.0 / ex.demo.total if normalize == "path_length" else 1.0
-        xd, wd = (
-            design.example_design(i, ex.demo.indices),
-            torch.from_numpy(ex.demo.weights).to(design.device),
-        )
-        xp = design.example_design(i, plan.visitation.indices)
-        wp = torch.from_numpy(plan.visitation.weights).to(design.device)
-        g += scale * (xd.T @ wd - xp.T @ wp)
-        c += scale * (xd.T @ (wd[:, None] * xd) + xp.T @ (wp[:, None] * xp))
-    n = max(len(plans), 1)
+    for gi, ci in design.visit_terms(plans, normalize):
+        g += gi
+        c += ci
+    n = max(design.num_examples, 1)
     g = g / n + l2 * w
     c = c / n
     c = c + ridge * (c.trace() / dim).clamp_min(1e-12) * torch.eye(dim, dtype=torch.float64, device=c.device)
@@ -114,7 +106,10 @@ class LogLinearLearch(ObjectiveSettings, NoveltySettings):
                 loss_floor=self.loss_floor,
                 positivity="none",
             )
-        design = self._design
+        return self.step(model, self._design, data)
+
+    def step(self, model: CostFunction, design: LinearDesign, data: IterationInput) -> IterationOutput:
+        """One whitened step on ``design`` (local, or the Ray backend's sharded one) with the trainer's plans."""
         w = design.initial_weights(model.init)
         if model.terms and isinstance(
             model.terms[-1].fn, LinearCombination

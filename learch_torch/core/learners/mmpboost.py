@@ -16,7 +16,6 @@ import torch
 
 from learch_torch.core.cost_function import CostFunction, Standardizer
 from learch_torch.core.example import ExampleSet
-from learch_torch.core.impulses import build_impulses
 from learch_torch.core.learners.base import IterationInput, IterationOutput, ObjectiveSettings
 from learch_torch.core.learners.linear_mmp import LinearDesign, SubgradientStep, _check_common
 from learch_torch.core.objective import NORMALIZATIONS
@@ -84,20 +83,30 @@ class MmpBoost(ObjectiveSettings):
                 min_cost=self.min_cost,
             )
             for comp in comps:
-                self._design.add_column([model.evaluate(comp, b) for b in self._design.block_features])
+                self._design.add_learned(model, comp)
             self._components = comps
-        design = self._design
+        return self._design, self._weights(model, self._design)
+
+    def _weights(self, model: CostFunction, design: LinearDesign) -> torch.Tensor:
+        """The current weights [w, bias, gamma] (from the model's combination, else the initial ones)."""
+        current = model.terms[-1].fn if model.terms else None
         if isinstance(current, LinearCombination):
             w = torch.cat([current.w, current.bias.reshape(1), current.gamma]).to(design.device)
         else:
             w = design.initial_weights(model.init)
-        return design, w
+        return w
 
     def update(self, model: CostFunction, data: IterationInput) -> IterationOutput:
         design, w = self._prepare(model, data)
+        return self.step(model, design, w, data)
+
+    def step(
+        self, model: CostFunction, design: LinearDesign, w: torch.Tensor, data: IterationInput
+    ) -> IterationOutput:
+        """One stage on ``design`` (local, or the Ray backend's sharded one) from weights ``w``."""
         # Line 6 of Algorithm 12: linear MMP on the current features, warm-started at the current weights.
         total, n, risk, proj = torch.zeros_like(w), 0, 0.0, 0
-        plans = list(data.aug_plans)
+        plans = data.aug_plans
         for k in range(1, self.inner_iterations + 1):
             if k > 1:
                 plans = design.aug_plans(w)
@@ -106,19 +115,13 @@ class MmpBoost(ObjectiveSettings):
             total, n, proj = total + w, n + 1, proj + info.steps
         w = total / n if self.inner_average else w
         # Lines 7-13: impulses under the stage's weights, a regressor on the base features, a new feature.
-        plans = design.aug_plans(w)
-        imp = build_impulses(
-            data.examples,
-            [p.visitation for p in plans],
-            normalize=self.normalize,
-            transform=model.standardizer,
-        )
+        imp = design.impulses(design.aug_plans(w), self.normalize, model.standardizer)
         stats = {"mmp/risk": risk, "mmp/projection_steps": float(proj), "impulses": float(len(imp))}
         if len(imp) == 0:  # the demonstrations are optimal with margin: nothing left to learn
             return IterationOutput(design.term(w, self._components), {**stats, "fit/loss": 0.0}, imp)
         h, fit_loss = self.regressor.fit(imp, data.generator)
         h.requires_grad_(False)
-        design.add_column([model.evaluate(h, b) for b in design.block_features])
+        design.add_learned(model, h)
         self._components = [*self._components, h]
         w = torch.cat(
             [w, torch.zeros(1, dtype=w.dtype, device=w.device)]

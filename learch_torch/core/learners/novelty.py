@@ -68,21 +68,27 @@ class NoveltySettings:
         this once, on a fresh model; a resumed model has it in its checkpoint). No-op when ``novelty = 0``."""
         if self.novelty == 0:
             return
-        rows = torch.cat(
-            [
-                model.standardizer(
-                    ex.features[torch.as_tensor(ex.demo.indices, device=ex.features.device)].float()
-                )
-                for ex in train
-            ]
-        )
+        self.fit_prior(model, demo_rows(train), generator)
+
+    def fit_prior(self, model: CostFunction, rows: torch.Tensor, generator: torch.Generator) -> None:
+        """Fit the prior to (n, d) raw demonstrated feature rows (:func:`demo_rows`, in example order) and set
+        it on ``model``; the Ray backend gathers the rows from its workers."""
         own = torch.Generator(device=generator.device)
         own.set_state(generator.get_state())  # a copy: training draws the same numbers as without the prior
         fn = fit_novelty(
-            rows,
+            model.standardizer(rows.float()),
             own,
             clusters=self.novelty_clusters,
             quantile=self.novelty_quantile,
             cap=self.novelty_cap,
         )
         model.set_prior(fn, float(self.novelty))
+
+
+def demo_rows(examples: ExampleSet) -> torch.Tensor:
+    """(n, d) raw features of every demonstrated element of ``examples``, in example order."""
+    if not len(examples):
+        return torch.zeros(0, examples.dim)
+    return torch.cat(
+        [ex.features[torch.as_tensor(ex.demo.indices, device=ex.features.device)] for ex in examples]
+    )

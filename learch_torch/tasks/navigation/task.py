@@ -12,7 +12,7 @@ import numpy as np
 import torch
 
 from learch_torch.core.cost_function import CostFunction
-from learch_torch.core.example import Example, ExampleSet
+from learch_torch.core.example import Example, ExampleSet, ExampleShard, assign_blocks, block_work
 from learch_torch.core.task import Prediction
 from learch_torch.io.navigation_folder import SPLITS, NavigationRecord, read_image, read_split, write_split
 from learch_torch.planning import ElementPlan, GridPathPlanner, astar, visitation_from_path
@@ -209,28 +209,52 @@ class NavigationTask:
 
     def examples(self, split: str) -> ExampleSet:
         """One :class:`Example` per demonstrated path; the paths of one image share its feature block."""
+        return ExampleSet.of([ex for rec in self.records(split) for ex in self._record_examples(rec)])
+
+    def examples_shard(self, split: str, shard_index: int, num_shards: int) -> ExampleShard:
+        """Shard ``shard_index`` of ``split`` (the optional :class:`~learch_torch.core.task.ShardedTask` hook):
+        only the shard's images are featurised; equal to ``take_shard(examples(split), ...)``. The records
+        (images, paths, hidden costs) of the whole split are still read or generated (a few bytes per cell,
+        against 4 d = 144 bytes per cell of features)."""
+        if not 0 <= shard_index < num_shards:
+            raise ValueError(f"shard index must be in [0, {num_shards}), got {shard_index}")
+        recs = [r for r in self.records(split) if len(r.paths)]  # an image without paths has no block
+        owner = assign_blocks(
+            block_work([r.image.shape[0] * r.image.shape[1] for r in recs], [len(r.paths) for r in recs]),
+            num_shards,
+        )
+        first = np.concatenate([[0], np.cumsum([len(r.paths) for r in recs])]).astype(np.int64)
+        blocks = np.flatnonzero(owner == shard_index).astype(np.int64)
+        examples = [ex for b in blocks for ex in self._record_examples(recs[int(b)])]
+        ids = [np.arange(first[b], first[b + 1], dtype=np.int64) for b in blocks]
+        return ExampleShard(
+            ExampleSet.of(examples),
+            np.concatenate(ids) if ids else np.zeros(0, np.int64),
+            blocks,
+            int(first[-1]),
+            len(recs),
+        )
+
+    def _record_examples(self, rec: NavigationRecord) -> list[Example]:
+        """The examples of one image: one per path, all on the image's (H*W, d) feature block."""
+        if not len(rec.paths):
+            return []
+        feats = self.featurize(rec.image)
+        shape = rec.image.shape[:2]
         out = []
-        for rec in self.records(split):
-            feats = self.featurize(rec.image)
-            shape = rec.image.shape[:2]
-            for j, path in enumerate(rec.paths):
-                start, goal = tuple(map(int, path[0])), tuple(map(int, path[-1]))
-                out.append(
-                    Example(
-                        features=feats,
-                        demo=visitation_from_path(path, shape[1]),
-                        loss=self.loss_scale * hamming_loss_field(shape, path, self.loss_radius).ravel(),
-                        planner=GridPathPlanner(shape, start, goal, self.connectivity),
-                        name=f"{rec.name}/{j}",
-                        info={
-                            "image": rec.image,
-                            "path": path,
-                            "shape": shape,
-                            "hidden_costs": rec.hidden_costs,
-                        },
-                    )
+        for j, path in enumerate(rec.paths):
+            start, goal = tuple(map(int, path[0])), tuple(map(int, path[-1]))
+            out.append(
+                Example(
+                    features=feats,
+                    demo=visitation_from_path(path, shape[1]),
+                    loss=self.loss_scale * hamming_loss_field(shape, path, self.loss_radius).ravel(),
+                    planner=GridPathPlanner(shape, start, goal, self.connectivity),
+                    name=f"{rec.name}/{j}",
+                    info={"image": rec.image, "path": path, "shape": shape, "hidden_costs": rec.hidden_costs},
                 )
-        return ExampleSet.of(out)
+            )
+        return out
 
     # ------------------------------------------------------------------ hooks for the trainer
     def metrics(

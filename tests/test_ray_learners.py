@@ -1,0 +1,78 @@
+"""Every learner through trainer.backend=ray (issue 14): a Ray run on a local 2-worker cluster equals the local
+run of the same learner (2 iterations on the shipped navigation example, same seeds) to floating-point tolerance,
+history row by row and the learned scores. The linear learners' steps run on the driver against
+:class:`~learch_torch.distributed.ray_backend.ShardedDesign`; exp_learch with its default novelty prior fits the
+prior on the driver from the shards' demonstrated rows.
+
+Navigation's loss field comes from ``cv2.distanceTransform``, whose float32 output differs by one ulp between
+calls now and then, so values are compared to 1e-8 relative, not bitwise.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+
+from learch_torch.core.learners.functional_gradient import ExponentiatedLearch
+from learch_torch.core.learners.linear_mmp import LinearMMP
+from learch_torch.core.learners.loglinear import LogLinearLearch
+from learch_torch.core.learners.mmpboost import MmpBoost
+from learch_torch.core.regressors import MLPEnsembleRegressor, TreeRegressor
+from learch_torch.core.trainer import Trainer
+from learch_torch.distributed import fit_ray
+from learch_torch.tasks.navigation import NavigationTask
+
+ROOT = Path(__file__).resolve().parents[1] / "data" / "navigation_example"
+TASK = {
+    "_target_": "learch_torch.tasks.navigation.NavigationTask",
+    "data": {"root": str(ROOT)},
+    "loss_scale": 0.1,
+}
+
+LEARNERS = {
+    "loglinear": lambda: LogLinearLearch(),
+    "linear_mmp": lambda: LinearMMP(),
+    "linear_mmp_incremental": lambda: LinearMMP(mode="incremental"),
+    "mmpboost": lambda: MmpBoost(regressor=TreeRegressor(), inner_iterations=3),
+    "exp_learch_novelty": lambda: ExponentiatedLearch(
+        regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30), novelty=1.0, novelty_clusters=8
+    ),
+}
+
+
+def make_task() -> NavigationTask:
+    return NavigationTask(data={"root": str(ROOT)}, loss_scale=0.1)
+
+
+def trainer() -> Trainer:
+    return Trainer(iterations=2, checkpoint_dir="", progress=False, seed=0)
+
+
+@pytest.fixture(scope="module")
+def pool():
+    ray = pytest.importorskip("ray", reason="trainer.backend=ray needs the ray extra (pip install ray)")
+    from learch_torch.distributed import RayPool
+
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    p = RayPool(TASK, workers=2)
+    yield p
+    p.close()
+    ray.shutdown()
+
+
+@pytest.mark.parametrize("name", sorted(LEARNERS))
+def test_ray_run_equals_local_run(name, pool):
+    task = make_task()
+    torch.manual_seed(0)
+    local = trainer().fit(LEARNERS[name](), task.examples("train"), task.examples("val"), hooks=task)
+    remote = fit_ray(trainer(), LEARNERS[name](), TASK, hooks=make_task(), pool=pool)
+    assert len(local.history) == len(remote.history) == 3
+    for a, b in zip(local.history, remote.history, strict=True):
+        for k, v in a.items():
+            if not k.startswith("time/"):
+                assert b[k] == pytest.approx(v, rel=1e-8, abs=1e-10), (name, a["iteration"], k)
+    assert remote.history[-1]["ray/bytes_in"] > 0
+    feats = task.examples("val").blocks[0]
+    torch.testing.assert_close(remote.model.score(feats), local.model.score(feats), rtol=1e-8, atol=1e-10)

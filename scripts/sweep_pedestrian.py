@@ -131,7 +131,7 @@ def main() -> None:
     torch.set_num_threads(1)
     if args.kind == "linear":
         res = linear(
-            args.roots, args.temps or [0.5, 1.0, 2.0], args.steps or [0.25, 1.0], args.iterations or 40
+            args.roots, args.temps or [0.5, 1.0, 2.0], args.steps or [0.25, 1.0, 2.0], args.iterations or 60
         )
     else:
         res = maxent(

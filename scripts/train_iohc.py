@@ -4,6 +4,9 @@ the true future by the 90% mass of the predicted occupancy on the test split.
 
     python scripts/train_iohc.py [--root DIR] [--models gibbs iohc] [--iterations 60] [--step 0.5] --out OUT
 
+(``learch-train task=pedestrian task.model=gibbs|iohc`` runs the same Algorithm 15 with checkpoints; this script
+trains several models on one data set and draws Fig. 9.3.)
+
 Without ``--root`` the shipped ``data/pedestrian_example`` is used. OUT gets ``results.json`` (per model the
 history and the test metrics), ``fig9_3.png`` (validation NLL per step of each model), ``MODEL.json`` (weights)
 and ``MODEL_costmap.png`` / ``MODEL_occupancy.png`` pictures on the first test track.
@@ -19,23 +22,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from learch_torch.iohc import GibbsModel, GridPolicy, algorithm15, optimal_path_features, three_step
+from learch_torch.iohc import GibbsModel, algorithm15, three_step
 from learch_torch.tasks.pedestrian import PedestrianTask
-
-
-def policies(
-    task: PedestrianTask, model: GibbsModel, split: str
-) -> tuple[list[GridPolicy], list[np.ndarray]]:
-    """The Gibbs / IOHC policy of every track of ``split`` (hard cost-to-go of the linear costs, T = 1)."""
-    pols, cells = [], []
-    for rec in task.records(split):
-        F = task.grid_features(rec.free)
-        costs = np.where(rec.free, F @ model.w_c, np.inf)
-        for tr in rec.tracks:
-            J, _ = optimal_path_features(costs, F, tr.goal)
-            pols.append(GridPolicy(costs, J, tuple(tr.goal), 1.0, model.value_weights, model.lags))
-            cells.append(tr.cells)
-    return pols, cells
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -44,6 +32,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--models", nargs="+", default=["gibbs", "iohc"], choices=["gibbs", "iohc", "iohc3"])
     ap.add_argument("--iterations", type=int, default=60)
     ap.add_argument("--step", type=float, default=0.5)
+    ap.add_argument(
+        "--temperature",
+        type=float,
+        default=1.0,
+        help="T of w.F/T: Algorithm 15 starts at w_0 = 1/T (1: all 1)",
+    )
     ap.add_argument("--eval-split", default="test")
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)
@@ -51,16 +45,23 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     task = PedestrianTask(model="iohc", data={"root": args.root})
     train, val = task.grid_demos("train"), task.grid_demos("val")
+    L, d = train.dims
+    w0 = 1.0 / args.temperature
     results = {}
     for name in args.models:
         t0 = time.perf_counter()
         if name == "iohc3":  # the three-step strategy of 9.3
             k = args.iterations // 3
-            fit = three_step(train, iterations=(k, k, args.iterations - 2 * k), step=args.step, val=val)
+            fit = three_step(
+                train, iterations=(k, k, args.iterations - 2 * k), step=args.step, val=val, w0=w0
+            )
         else:
-            fit = algorithm15(train, model=name, iterations=args.iterations, step=args.step, val=val)
+            init = GibbsModel(name, np.full(d, w0), np.full(L, w0), tuple(train.lags))
+            fit = algorithm15(
+                train, model=name, iterations=args.iterations, step=args.step, val=val, init=init
+            )
         seconds = time.perf_counter() - t0
-        pols, cells = policies(task, fit.model, args.eval_split)
+        pols, cells = task.fitted_policies(fit.model, args.eval_split)
         metrics = task.policy_metrics(pols, cells)
         results[name] = {
             "history": fit.history,

@@ -34,3 +34,4 @@ fit:                    # Algorithm 15 of task.model=gibbs|iohc (the learner and
   objective: nll        # nll (Eq. 9.3) | perceptron | expert_augmentation | soft_backup (convex approximations)
   l2: 0.0               # lambda/2 |w|^2
   strategy: joint       # joint | three_step (9.3: Gibbs, then the value weights, then both; task.model=iohc)
+  temperature: 1.0      # T of w.F/T: the weights absorb it; Algorithm 15 starts at w_0 = 1/T

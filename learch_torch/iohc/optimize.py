@@ -153,9 +153,11 @@ def three_step(
     l2: float = 0.0,
     val: GridDemos | None = None,
     callback: Callable[[int, dict[str, float], GibbsModel], None] | None = None,
+    w0: float = 1.0,
 ) -> FitResult:
     """The strategy of 9.3: (1) the Gibbs model (w_v = 0), (2) w_c fixed, the value weights (convex in w_v),
-    (3) both jointly; each stage by Algorithm 15 on the NLL."""
+    (3) both jointly; each stage by Algorithm 15 on the NLL, starting from weights ``w0`` (Algorithm 15: 1)."""
+    L, d = train.dims
     first = algorithm15(
         train,
         model="gibbs",
@@ -164,11 +166,11 @@ def three_step(
         schedule=schedule,
         l2=l2,
         val=val,
+        init=GibbsModel("gibbs", np.full(d, w0), np.full(L, w0), tuple(train.lags)),
         stage=1,
         callback=callback,
     )
-    L, _ = train.dims
-    start = GibbsModel("iohc", first.model.w_c, np.ones(L), tuple(train.lags))
+    start = GibbsModel("iohc", first.model.w_c, np.full(L, w0), tuple(train.lags))
     second = algorithm15(
         train,
         model="iohc",

@@ -61,6 +61,8 @@ class FitSettings:
             ``soft_backup``).
         l2: lambda of ``lambda/2 |w|^2``.
         strategy: ``joint`` (all weights at once) or ``three_step`` (9.3: Gibbs, then w_v, then both; iohc).
+        temperature: T of the energy ``w . F / T``; the weights absorb it, so it sets only where Algorithm 15
+            starts: ``w_0 = 1 / T`` (the thesis: all weights 1).
     """
 
     step: float = 0.5
@@ -68,8 +70,12 @@ class FitSettings:
     objective: str = "nll"
     l2: float = 0.0
     strategy: str = "joint"
+    temperature: float = 1.0
 
     def __post_init__(self) -> None:
+        t = self.temperature
+        if not (isinstance(t, (int, float)) and np.isfinite(t) and t > 0):
+            raise ValueError(f"task.fit.temperature must be > 0, got {t!r}")
         if not (isinstance(self.step, (int, float)) and np.isfinite(self.step) and self.step > 0):
             raise ValueError(f"task.fit.step must be > 0, got {self.step!r}")
         if self.schedule not in ("sqrt", "constant"):
@@ -488,7 +494,8 @@ class PedestrianTask:
         fs = self.fit_settings
         train, val = self.grid_demos("train"), self.grid_demos("val")
         L, d = train.dims
-        init = GibbsModel(self.model, np.ones(d), np.ones(L), tuple(train.lags))
+        w0 = 1.0 / fs.temperature
+        init = GibbsModel(self.model, np.full(d, w0), np.full(L, w0), tuple(train.lags))
 
         def row(rec: dict[str, float] | None, model: GibbsModel) -> dict[str, float]:
             out: dict[str, float] = {}
@@ -513,13 +520,14 @@ class PedestrianTask:
         common = dict(step=fs.step, schedule=fs.schedule, l2=fs.l2, callback=callback)
         if fs.strategy == "three_step":
             k = run.iterations // 3
-            result = three_step(train, iterations=(k, k, run.iterations - 2 * k), **common)  # type: ignore[arg-type]
+            result = three_step(train, iterations=(k, k, run.iterations - 2 * k), w0=w0, **common)  # type: ignore[arg-type]
         else:
             result = algorithm15(
                 train,
                 model=self.model,
                 objective=fs.objective,
                 iterations=run.iterations,
+                init=init,
                 **common,  # type: ignore[arg-type]
             )
         return result.model

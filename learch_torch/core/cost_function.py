@@ -21,6 +21,18 @@ from learch_torch.core.regressors import function_from_state, function_state
 
 LINKS = ("exp", "linear")
 
+# Rows per chunk when a fitted function is evaluated over a feature block. On the CPU a chunk whose hidden
+# activations fit in the cache (4,096 rows x 120 units of the default ensemble = 2 MB) is about 5x faster than one
+# of 262,144 rows, whose 126 MB of activations go to memory and back (scripts/bench_footstep.py, 1.95M rows); an
+# accelerator wants large chunks (few kernel launches). Results do not depend on the chunking (rows are independent).
+CPU_CHUNK_ROWS = 4096
+DEVICE_CHUNK_ROWS = 262144
+
+
+def chunk_rows(device: torch.device) -> int:
+    """Rows per evaluation chunk on ``device``: cache-sized on the CPU, large elsewhere."""
+    return CPU_CHUNK_ROWS if device.type == "cpu" else DEVICE_CHUNK_ROWS
+
 
 class Standardizer(nn.Module):
     """Per-feature affine standardisation fitted on training features; constant columns pass unchanged."""
@@ -89,7 +101,7 @@ class CostFunction:
         ``decay = 0`` keeps it). Set it before scores are cached."""
         self.prior = Term(fn.to(self.device), float(weight), 1.0)
 
-    def prior_score(self, features: torch.Tensor, chunk: int = 262144) -> torch.Tensor | None:
+    def prior_score(self, features: torch.Tensor, chunk: int | None = None) -> torch.Tensor | None:
         """(M,) float64 ``prior_weight * prior(x)``, or None without a prior."""
         if self.prior is None:
             return None
@@ -117,10 +129,12 @@ class CostFunction:
 
     @torch.no_grad()
     def evaluate(
-        self, fn: Callable[[torch.Tensor], torch.Tensor], features: torch.Tensor, chunk: int = 262144
+        self, fn: Callable[[torch.Tensor], torch.Tensor], features: torch.Tensor, chunk: int | None = None
     ) -> torch.Tensor:
-        """``fn(standardised features)`` for (M, d) features, in chunks: (M,) float64."""
+        """``fn(standardised features)`` for (M, d) features, in chunks of ``chunk`` rows (None: :func:`chunk_rows`
+        of the model's device): (M,) float64."""
         h = torch.empty(features.shape[0], dtype=torch.float64, device=features.device)
+        chunk = chunk or chunk_rows(self.device)
         for i in range(0, features.shape[0], chunk):
             x = self.standardizer(features[i : i + chunk].to(self.device, torch.float32))
             h[i : i + chunk] = fn(x).to(h)
@@ -133,7 +147,7 @@ class CostFunction:
 
     @torch.no_grad()
     def apply_term(
-        self, term: Term, score: torch.Tensor, features: torch.Tensor, chunk: int = 262144
+        self, term: Term, score: torch.Tensor, features: torch.Tensor, chunk: int | None = None
     ) -> torch.Tensor:
         """One recursion step on a cached score: (M,) float64, features (M, d) -> (M,) float64."""
         return self.step(term, score, self.evaluate(term.fn, features, chunk).to(score))

@@ -19,6 +19,8 @@ from torch import nn
 from learch_torch.core.impulses import ImpulseSet
 
 _ACTIVATIONS = {"sigmoid": torch.sigmoid, "tanh": torch.tanh, "relu": torch.relu}
+# in-place versions, for a fresh (N, k*h) pre-activation that nothing else reads (saves one (N, k*h) tensor)
+_ACTIVATIONS_ = {"sigmoid": torch.sigmoid_, "tanh": torch.tanh_, "relu": torch.relu_}
 
 
 class MLPEnsemble(nn.Module):
@@ -70,9 +72,8 @@ class MLPEnsemble(nn.Module):
         """Ensemble mean h(x): (N, d) -> (N,)."""
         k, d, h = self.w1.shape
         x = x.to(self.w1.dtype)
-        a = _ACTIVATIONS[self.activation](
-            x @ self.w1.permute(1, 0, 2).reshape(d, k * h) + self.b1.reshape(k * h)
-        )
+        pre = torch.addmm(self.b1.reshape(k * h), x, self.w1.permute(1, 0, 2).reshape(d, k * h))  # (N, k*h)
+        a = _ACTIVATIONS_[self.activation](pre)  # in place: autograd-safe (addmm's backward needs no output)
         return a @ (self.w2.reshape(k * h) / k) + self.b2.mean()
 
 

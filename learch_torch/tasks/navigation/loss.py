@@ -2,15 +2,20 @@
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
+from scipy import ndimage
 
 
 def path_distance(shape: tuple[int, int], path: np.ndarray) -> np.ndarray:
-    """(H, W) float32 Euclidean distance of every cell to the nearest cell of ``path`` (K, 2)."""
+    """(H, W) float64 exact Euclidean distance of every cell to the nearest cell of ``path`` (K, 2).
+
+    scipy's exact transform, not ``cv2.distanceTransform``: OpenCV's multi-threaded float32 transform differed by
+    one ulp (1.9e-6 at 30 cells) between processes, and LEARCH amplified that into different runs of the same
+    command (argmin ties of the loss-augmented plans flip).
+    """
     mask = np.ones(shape, np.uint8)
     mask[path[:, 0], path[:, 1]] = 0
-    return cv2.distanceTransform(mask, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return ndimage.distance_transform_edt(mask)
 
 
 def hamming_loss_field(shape: tuple[int, int], path: np.ndarray, radius: float = 3.0) -> np.ndarray:

@@ -16,3 +16,4 @@ ray:
   address: null           # null: a local cluster (or the running Ray); auto: the cluster of `ray start`
   workers: 2
   threads_per_worker: 1
+feature_cache: null       # out-of-core: a folder (or auto: RUN_DIR/feature_cache) for memory-mapped features (docs/scale.md)

@@ -105,8 +105,20 @@ def train(cfg: DictConfig, run_dir: str | Path = ".") -> dict[str, Any]:
         except ImportError as exc:  # one line, as every user error
             raise ValueError(str(exc)) from None
         check_ray_learner(learner)
+        if getattr(trainer, "feature_cache", None):
+            raise ValueError(
+                "trainer.feature_cache is for trainer.backend=local (each Ray worker keeps its shard in memory)"
+            )
     else:
-        train_examples, val_examples = task.examples("train"), task.examples("val")
+        if getattr(trainer, "feature_cache", None):  # out of core: built shard by shard, memory-mapped
+            from learch_torch.core.feature_cache import cached_examples
+
+            cache = str(trainer.feature_cache)
+            where = run_dir / "feature_cache" if cache == "auto" else Path(cache)
+            say(f"feature cache: {where} (memory-mapped .npy files, docs/scale.md)")
+            train_examples, val_examples = (cached_examples(task, s, where / s) for s in ("train", "val"))
+        else:
+            train_examples, val_examples = task.examples("train"), task.examples("val")
         say(describe(task, "train", train_examples))
         if len(val_examples) or getattr(task, "root", None) is None:
             say(describe(task, "val", val_examples))

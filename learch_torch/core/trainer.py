@@ -65,6 +65,9 @@ class Trainer:
             ``learch_torch.distributed.fit_ray``, run by ``learch-train``; docs/scale.md).
         ray: Ray settings for ``backend=ray``: ``address`` (null: a local cluster; ``auto``: the running one),
             ``workers``, ``threads_per_worker``.
+        feature_cache: a folder for out-of-core example sets (``learch-train`` builds the splits shard by shard
+            and memory-maps their features from ``.npy`` files there; ``auto``: ``RUN_DIR/feature_cache``;
+            null: in memory; :mod:`learch_torch.core.feature_cache`, docs/scale.md).
     """
 
     iterations: int = 30
@@ -80,6 +83,7 @@ class Trainer:
     progress: bool = True
     backend: str = "local"
     ray: dict[str, Any] | None = None
+    feature_cache: str | None = None
 
     def __post_init__(self) -> None:
         if self.backend not in ("local", "ray"):

@@ -1,0 +1,103 @@
+"""Out-of-core example sets: feature blocks computed shard by shard, written to disk and memory-mapped.
+
+``trainer.feature_cache=PATH`` (docs/scale.md): instead of holding every feature block of a split in memory,
+``learch-train`` builds the split one shard at a time through the task's optional ``examples_shard`` hook
+(:func:`~learch_torch.core.task.examples_shard`), writes each block's (M_b, d) features and its examples' loss
+fields as ``.npy`` files under ``PATH/SPLIT/`` and replaces them by memory maps of those files. The trainer then
+reads feature rows from the page cache or the disk when it evaluates a new term (once per block per iteration,
+:class:`~learch_torch.core.cost_function.ScoreCache`) and gathers impulse rows; the operating system keeps what
+fits in memory and reads the rest back, so a data set whose features exceed the memory trains at the cost of disk
+reads.
+
+Size on disk: ``4 d`` bytes per cell for the features (float32; 144 bytes with navigation's 36 features) plus 8
+bytes per cell per example for the loss fields (float64), for the train and validation splits. The files are
+written afresh at the start of every run (a resumed run rewrites them too) and are not removed afterwards.
+
+What stays in memory: per block the cached float64 scores (8 bytes per cell), each iteration's float64 costs,
+the planners and the task's own records (navigation: the images and hidden costs). A task without the
+``examples_shard`` hook is built whole once (peak memory: the whole split) and then spilled. The linear learners
+(``linear_mmp``, ``loglinear``, ``mmpboost``) build a float64 design of every block in memory, so they are not
+out of core.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from learch_torch.core.example import ExampleSet, ExampleShard, take_shard
+
+MANY_SHARDS = 1 << 20  # asking for shard 0 of this many gives one block and the split's block count
+
+
+def _spill_shard(
+    shard: ExampleShard, directory: Path, blocks: dict[int, torch.Tensor], examples: dict[int, tuple]
+) -> None:
+    """Write a shard's blocks and loss fields; put its blocks (by global index) and its examples on the memory
+    maps (by global id, with their block and row offset) into ``blocks`` and ``examples``."""
+    ex_set = shard.examples
+    for b, g in enumerate(shard.blocks.tolist()):
+        path = directory / f"block_{g:07d}.npy"
+        np.save(path, ex_set.blocks[b].detach().cpu().contiguous().numpy())
+        mapped = torch.from_numpy(np.load(path, mmap_mode="c"))  # copy-on-write: the file is never written
+        blocks[g] = mapped
+        mine = np.flatnonzero(ex_set.block_of == b)
+        loss_path = directory / f"loss_{g:07d}.npy"
+        np.save(loss_path, np.concatenate([ex_set[int(i)].loss for i in mine]) if len(mine) else np.zeros(0))
+        losses = np.load(loss_path, mmap_mode="r")
+        start = 0
+        for i in mine.tolist():
+            ex, off = ex_set[i], int(ex_set.offsets[i])
+            m = ex.num_elements
+            view = dataclasses.replace(ex, features=mapped[off : off + m], loss=losses[start : start + m])
+            examples[int(shard.ids[i])] = (view, g, off)
+            start += m
+
+
+def cached_examples(task: Any, split: str, directory: str | os.PathLike[str]) -> ExampleSet:
+    """The examples of ``split`` on memory-mapped feature blocks under ``directory`` (written here).
+
+    With the task's ``examples_shard`` hook the split is built one block (shard) at a time, so at most about one
+    block's features are in memory at once (block 0 is featurised twice: once to learn the block count); without
+    it, ``task.examples(split)`` is built whole and spilled. The result equals ``task.examples(split)`` (same
+    blocks, rows, examples and order), its features and loss fields read from the files.
+
+    Args:
+        task: the task.
+        split: ``train``, ``val`` or ``test``.
+        directory: where the ``.npy`` files go (created; existing files of this split are overwritten).
+    """
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    blocks: dict[int, torch.Tensor] = {}
+    examples: dict[int, tuple] = {}
+    if callable(getattr(task, "examples_shard", None)):
+        first = task.examples_shard(split, 0, MANY_SHARDS)
+        total_examples, n_shards = first.total_examples, max(first.total_blocks, 1)
+        del first
+        for k in range(n_shards):
+            _spill_shard(task.examples_shard(split, k, n_shards), out, blocks, examples)
+    else:
+        whole = task.examples(split)
+        total_examples = len(whole)
+        _spill_shard(take_shard(whole, 0, 1), out, blocks, examples)
+        del whole
+    if sorted(examples) != list(range(total_examples)) or sorted(blocks) != list(range(len(blocks))):
+        raise RuntimeError(f"feature cache: the shards of split {split!r} do not cover it exactly once")
+    ordered = [examples[i] for i in range(total_examples)]
+    return ExampleSet(
+        [blocks[g] for g in range(len(blocks))],
+        [ex for ex, _, _ in ordered],
+        [g for _, g, _ in ordered],
+        [off for _, _, off in ordered],
+    )
+
+
+def cache_bytes(directory: str | os.PathLike[str]) -> int:
+    """Bytes of the ``.npy`` files under ``directory`` (all splits)."""
+    return sum(p.stat().st_size for p in Path(directory).rglob("*.npy"))

@@ -9,8 +9,9 @@ without the cache would pay per iteration).
     python scripts/bench_learch.py --load [--load-iterations 8]
 
 ``--load`` measures the thread policy (issue 15): the median time per iteration with ``trainer.torch_threads``
-1 (the default) and 2 (torch's own default on a 2-core machine, the old behaviour), each on the machine as it is
-and with one competing CPU-bound process (a busy loop in a subprocess) for the whole run.
+``auto`` (the default: the cores other processes left free), 1 and 2 (torch's own default on a 2-core machine),
+each on the machine as it is and with one competing CPU-bound process (a busy loop in a subprocess) for the whole
+run, and the thread counts ``auto`` chose.
 """
 
 from __future__ import annotations
@@ -37,7 +38,12 @@ def main() -> None:
     p.add_argument("--iterations", type=int, default=30)
     p.add_argument("--load", action="store_true", help="time iterations idle and with a competing process")
     p.add_argument("--load-iterations", type=int, default=8)
-    p.add_argument("--torch-threads", type=int, nargs="+", default=[1, 2])
+    p.add_argument(
+        "--torch-threads",
+        nargs="+",
+        default=["auto", "1", "2"],
+        help="trainer.torch_threads values: auto or N",
+    )
     a = p.parse_args()
     t0 = time.perf_counter()
     task = NavigationTask(
@@ -59,7 +65,7 @@ def main() -> None:
         f"torch threads outside training {torch.get_num_threads()}"
     )
     if a.load:
-        load_table(train, a.load_iterations, a.torch_threads)
+        load_table(train, a.load_iterations, [v if v == "auto" else int(v) for v in a.torch_threads])
         return
     rows: dict[int, dict[str, float]] = {}
     learner = ExponentiatedLearch(regressor=MLPEnsembleRegressor(), step_size=StepSize("sqrt", 1.0))
@@ -88,8 +94,9 @@ def main() -> None:
     )
 
 
-def iteration_seconds(train, iterations: int, torch_threads: int) -> list[float]:
-    """Per-iteration seconds (cost evaluation + planning + fitting) of a fresh exponentiated-LEARCH run."""
+def iteration_seconds(train, iterations: int, torch_threads: int | str) -> tuple[list[float], list[int]]:
+    """Per-iteration seconds (cost evaluation + planning + fitting) of a fresh exponentiated-LEARCH run, and the
+    torch thread count of each iteration."""
     rows: dict[int, dict[str, float]] = {}
     learner = ExponentiatedLearch(regressor=MLPEnsembleRegressor(), step_size=StepSize("sqrt", 1.0))
     trainer = Trainer(
@@ -100,7 +107,8 @@ def iteration_seconds(train, iterations: int, torch_threads: int) -> list[float]
         torch_threads=torch_threads,
     )
     trainer.fit(learner, train, on_iteration=lambda t, row: rows.__setitem__(t, row))
-    return [sum(rows[t][k] for k in PHASES) for t in sorted(rows)]
+    seconds = [sum(rows[t][k] for k in PHASES) for t in sorted(rows)]
+    return seconds, [int(rows[t]["time/torch_threads"]) for t in sorted(rows)]
 
 
 class Competitor:
@@ -116,18 +124,31 @@ class Competitor:
         self.proc.wait()
 
 
-def load_table(train, iterations: int, thread_counts: list[int]) -> None:
+def load_table(train, iterations: int, thread_counts: list[int | str]) -> None:
     """Median iteration time (iterations 2..N) per torch thread count, without and with a competitor."""
     print(
-        f"\nCPUs available: {len(os.sched_getaffinity(0))}; {iterations} iterations per run; medians of 2..N"
+        f"\nCPUs available: {len(os.sched_getaffinity(0))}; {iterations} iterations per run; medians of 2..N; "
+        f"load average before: {os.getloadavg()[0]:.1f}"
     )
-    print(f"{'torch threads':>13} {'as is (s)':>10} {'+1 busy process (s)':>20} {'slowdown':>9}")
+    print(
+        f"{'torch threads':>13} {'as is (s)':>10} {'+1 busy process (s)':>20} {'slowdown':>9}  threads used"
+    )
     for n in thread_counts:
-        quiet = iteration_seconds(train, iterations, n)[1:]
+        quiet, used_quiet = iteration_seconds(train, iterations, n)
         with Competitor():
-            busy = iteration_seconds(train, iterations, n)[1:]
-        mq, mb = sorted(quiet)[len(quiet) // 2], sorted(busy)[len(busy) // 2]
-        print(f"{n:>13} {mq:10.3f} {mb:20.3f} {mb / mq:8.2f}x", flush=True)
+            busy, used_busy = iteration_seconds(train, iterations, n)
+        mq, mb = _median(quiet[1:]), _median(busy[1:])
+        used = f"{_counts(used_quiet)} / {_counts(used_busy)}"
+        print(f"{n!s:>13} {mq:10.3f} {mb:20.3f} {mb / mq:8.2f}x  {used}", flush=True)
+
+
+def _median(values: list[float]) -> float:
+    return sorted(values)[len(values) // 2]
+
+
+def _counts(threads: list[int]) -> str:
+    """e.g. '2x7 1x1': how many iterations ran on each thread count."""
+    return " ".join(f"{n}x{threads.count(n)}" for n in sorted(set(threads), reverse=True))
 
 
 if __name__ == "__main__":

@@ -130,7 +130,7 @@ def test_the_trainer_runs_torch_on_its_thread_budget_and_restores_it():
     )
     assert seen == [1] and torch.get_num_threads() == before
     assert Trainer(threads=3, torch_threads=8).torch_thread_count == 3
-    with pytest.raises(ValueError, match="trainer.torch_threads must be a positive integer or null"):
+    with pytest.raises(ValueError, match="trainer.torch_threads must be a positive integer, auto or null"):
         Trainer(torch_threads=0)
     with pytest.raises(ValueError, match="trainer.threads must be a positive integer or null"):
         Trainer(threads=-2)

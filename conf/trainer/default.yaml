@@ -4,8 +4,9 @@ patience: null            # early stopping after this many validations without i
 monitor: val/objective    # lower is better; also picks checkpoints/best.pt
 eval_every: 1
 threads: null             # CPU thread budget of the run (planner threads); null = the CPUs this process may use
-torch_threads: 1          # torch intra-op threads while training, within the budget; null = torch's default.
-                          # 1 keeps iterations fast when other jobs share the cores (torch's OpenMP workers spin)
+torch_threads: auto       # torch intra-op threads while training, within the budget. auto: before each iteration,
+                          # the budget's cores other processes left free (all when idle, fewer when shared);
+                          # an integer fixes it (bitwise-repeatable runs whatever the load); null = torch's default
 seed: ${seed}
 resume: false
 checkpoint_dir: ${hydra:runtime.output_dir}/checkpoints

@@ -25,6 +25,7 @@ from learch_torch.core.example import Example, ExampleSet
 from learch_torch.core.learners.base import IterationInput, Learner, state_of
 from learch_torch.core.objective import MMPObjective
 from learch_torch.core.task import TaskHooks
+from learch_torch.core.threads import ThreadGovernor
 from learch_torch.io.checkpoint import load_checkpoint, save_checkpoint
 from learch_torch.io.tensorboard import NullLogger
 
@@ -52,10 +53,14 @@ class Trainer:
         threads: the run's CPU thread budget (None: the CPUs this process may use, ``os.sched_getaffinity``).
             The batched planner uses up to ``threads`` threads; torch uses ``torch_threads`` of them. Planning and
             fitting alternate, so the two share one budget instead of oversubscribing the cores.
-        torch_threads: torch intra-op threads while training (restored afterwards); ``1`` (default) keeps the
-            small per-iteration fits fast on a busy machine, where torch's spinning OpenMP workers wait on cores
-            another job holds (up to 5-10x slower per iteration with 2 threads on 2 shared cores); null leaves
-            torch's own setting, capped at ``threads``. GPU fits are unaffected.
+        torch_threads: torch intra-op threads while training (restored afterwards). ``auto`` (default): before
+            each iteration, the cores of the budget that other processes left free over the last iteration
+            (:class:`~learch_torch.core.threads.ThreadGovernor`): all of them on an idle machine (1.6x faster per
+            iteration than one thread on 2 cores), one when another job holds a core (two threads were then 1.6x
+            slower than one: an OpenMP region waits for the thread whose core is taken). An integer fixes the
+            count (capped at ``threads``) and makes runs bitwise repeatable whatever the load (torch's float32
+            reductions split by thread: different counts differ in the last bits); null leaves torch's own
+            setting, capped at ``threads``. GPU fits are unaffected.
         seed: seeds the regressor fits (the only randomness of training).
         resume: continue from ``checkpoint_dir/last.pt`` if it exists.
         checkpoint_dir: where ``last.pt`` and ``best.pt`` go ('' disables checkpoints).
@@ -75,7 +80,7 @@ class Trainer:
     monitor: str = "val/objective"
     eval_every: int = 1
     threads: int | None = None
-    torch_threads: int | None = 1
+    torch_threads: int | str | None = "auto"
     seed: int = 0
     resume: bool = False
     checkpoint_dir: str = "checkpoints"
@@ -96,8 +101,11 @@ class Trainer:
             raise ValueError(f"trainer.patience must be a positive integer or null, got {self.patience!r}")
         for name in ("threads", "torch_threads"):
             value = getattr(self, name)
+            if name == "torch_threads" and value == "auto":
+                continue
             if value is not None and (not isinstance(value, int) or isinstance(value, bool) or value < 1):
-                raise ValueError(f"trainer.{name} must be a positive integer or null, got {value!r}")
+                extra = ", auto" if name == "torch_threads" else ""
+                raise ValueError(f"trainer.{name} must be a positive integer{extra} or null, got {value!r}")
 
     @property
     def thread_budget(self) -> int:
@@ -111,8 +119,11 @@ class Trainer:
 
     @property
     def torch_thread_count(self) -> int:
-        """Torch intra-op threads during training (see ``torch_threads``)."""
-        n = self.torch_threads if self.torch_threads is not None else torch.get_num_threads()
+        """Torch intra-op threads during training (see ``torch_threads``); with ``auto``, 1 (the count of the
+        setup and of Ray's actors; the local loop then chooses per iteration)."""
+        if self.torch_threads == "auto":
+            return 1
+        n = self.torch_threads if isinstance(self.torch_threads, int) else torch.get_num_threads()
         return max(1, min(n, self.thread_budget))
 
     # ------------------------------------------------------------------ main loop
@@ -167,12 +178,16 @@ class Trainer:
         on_iteration: Callable[[int, dict[str, float]], None] | None,
     ) -> TrainResult:
         """Iterations ``run.start + 1 .. iterations`` of ``run`` (a :class:`_Run`, or the Ray backend's)."""
+        governor = ThreadGovernor(self.thread_budget) if self.torch_threads == "auto" else None
         if run.start == 0:
             run.record_initial()
         bar = _progress(self.progress, run.start, self.iterations, _progress_keys(hooks))
         stopped = False
         for t in range(run.start + 1, self.iterations + 1):
+            if governor is not None:
+                torch.set_num_threads(governor.choose())
             row = run.iteration(t)
+            row["time/torch_threads"] = float(torch.get_num_threads())
             if run.n_val and (t % self.eval_every == 0 or t == self.iterations):
                 run.validate(t, row)
             elif not run.n_val:

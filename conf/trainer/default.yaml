@@ -17,4 +17,5 @@ ray:
   address: null           # null: a local cluster (or the running Ray); auto: the cluster of `ray start`
   workers: 2
   threads_per_worker: 1
+  gpus_per_worker: 0       # GPUs each worker reserves (0.5: two workers share one) when task.device is cuda
 feature_cache: null       # out-of-core: a folder (or auto: RUN_DIR/feature_cache) for memory-mapped features (docs/scale.md)

@@ -128,7 +128,9 @@ def combine_metrics(records: Sequence[Mapping[str, float]], hooks: Any = None) -
     return out
 
 
-def gather_impulses(parts: Sequence[tuple[np.ndarray, ImpulseSet]], dim: int, transform: Any) -> ImpulseSet:
+def gather_impulses(
+    parts: Sequence[tuple[np.ndarray, ImpulseSet]], dim: int, transform: Any, device: Any = "cpu"
+) -> ImpulseSet:
     """The shards' impulses (raw rows, shard-local example indices) as :func:`build_impulses` makes them locally
     for the whole set: in global example order, rows through ``transform`` (the model's standardiser).
 
@@ -136,18 +138,23 @@ def gather_impulses(parts: Sequence[tuple[np.ndarray, ImpulseSet]], dim: int, tr
         parts: per shard (its (n_s,) global example ids, its ImpulseSet on raw float32 rows).
         dim: feature dimension d.
         transform: row-wise map of the float32 rows.
+        device: where the result goes (the driver's fit device).
     """
     sets = [imp for _, imp in parts]
     example = np.concatenate([ids[imp.example] for ids, imp in parts] or [np.zeros(0, np.int64)])
     order = np.argsort(example, kind="stable")
-    x = torch.cat([s.features for s in sets]) if sets else torch.zeros(0, dim)
+    x = torch.cat([s.features for s in sets]).to(device) if sets else torch.zeros(0, dim, device=device)
+    idx = torch.from_numpy(order).to(x.device)
     if len(order):
-        x = transform(x[torch.from_numpy(order)].float())
-    idx = torch.from_numpy(order)
+        x = transform(x[idx].float())
     return ImpulseSet(
         features=x,
-        targets=torch.cat([s.targets for s in sets])[idx] if sets else torch.zeros(0),
-        weights=torch.cat([s.weights for s in sets])[idx] if sets else torch.zeros(0),
+        targets=torch.cat([s.targets for s in sets]).to(device)[idx]
+        if sets
+        else torch.zeros(0, device=device),
+        weights=torch.cat([s.weights for s in sets]).to(device)[idx]
+        if sets
+        else torch.zeros(0, device=device),
         example=example[order].astype(np.int64),
         element=np.concatenate([s.element for s in sets])[order].astype(np.int64) if sets else np.zeros(0),
     )
@@ -164,6 +171,21 @@ def _rss_bytes() -> int:
 
 def _nbytes(value: Any) -> int:
     return len(pickle.dumps(value, protocol=5))
+
+
+def to_cpu(value: Any) -> Any:
+    """``value`` with every tensor in it (dicts, lists, tuples, ImpulseSets) moved to the CPU, for the wire."""
+    if isinstance(value, torch.Tensor):
+        return value.cpu()
+    if isinstance(value, dict):
+        return {k: to_cpu(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return type(value)(to_cpu(v) for v in value)
+    if isinstance(value, ImpulseSet):
+        return ImpulseSet(
+            to_cpu(value.features), to_cpu(value.targets), to_cpu(value.weights), value.example, value.element
+        )
+    return value
 
 
 def _same_module(a: torch.nn.Module, b: torch.nn.Module) -> bool:
@@ -250,14 +272,14 @@ class ShardWorker:
     def block_sums(self) -> list[tuple[int, int, torch.Tensor]]:
         """(global block, rows, float64 column sums) of each training block (the standardiser's first pass)."""
         return [
-            (int(g), int(b.shape[0]), b.double().sum(0))
+            (int(g), int(b.shape[0]), b.double().sum(0).cpu())
             for g, b in zip(self.train_blocks, self.train.blocks, strict=True)
         ]
 
     def block_sqdev(self, mean: torch.Tensor) -> list[tuple[int, torch.Tensor]]:
         """(global block, float64 column sums of (x - mean)^2) of each training block (the second pass)."""
         return [
-            (int(g), ((b.double() - mean) ** 2).sum(0))
+            (int(g), ((b.double() - mean.to(b.device)) ** 2).sum(0).cpu())
             for g, b in zip(self.train_blocks, self.train.blocks, strict=True)
         ]
 
@@ -266,7 +288,7 @@ class ShardWorker:
         return {
             "ids": self.train_ids,
             "counts": np.asarray([len(ex.demo.indices) for ex in self.train], np.int64),
-            "rows": demo_rows(self.train),
+            "rows": demo_rows(self.train).cpu(),
         }
 
     def load(self, model_state: Any, version: int, settings: Mapping[str, Any]) -> int:
@@ -274,7 +296,7 @@ class ShardWorker:
         ray = require_ray()
         if isinstance(model_state, list):  # a boxed object ref: fetched here, not resolved by Ray
             model_state = ray.get(model_state[0])
-        self.model = CostFunction.from_state_dict(model_state)
+        self.model = CostFunction.from_state_dict(model_state, self.train.device)
         self.settings = dict(settings)
         self.objective = settings["objective"]
         self.train_cache = ScoreCache(self.model, self.train.blocks, prior=bool(settings["train_with_prior"]))
@@ -292,7 +314,7 @@ class ShardWorker:
         if self.version != version - 1 or term_box is None:
             raise RuntimeError(f"shard {self.shard} is at model version {self.version}, asked for {version}")
         state = require_ray().get(term_box[0])
-        fn = function_from_state(state["fn"])
+        fn = function_from_state(state["fn"], self.model.device)
         prev = self.model.terms[-1].fn if self.model.terms else None
         if isinstance(fn, LinearCombination) and isinstance(prev, LinearCombination):
             for k in range(min(len(fn.components), len(prev.components))):  # keep the cached components
@@ -347,7 +369,7 @@ class ShardWorker:
             "ids": self.train_ids,
             "objective": np.asarray(obj, dtype=np.float64),
             "metrics": metrics,
-            "impulses": imp,
+            "impulses": None if imp is None else to_cpu(imp),
             "time": {"cost_eval": t1 - t0, "planning": t2 - t1, "cpu": time.process_time() - c0},
             "fetched": fetched,
             "rss": _rss_bytes(),
@@ -412,7 +434,7 @@ class ShardWorker:
         if spec.w is None:
             plans = self._model_plans()
             return [plans[i] for i in which]
-        return design.aug_plans(spec.w, which)
+        return design.aug_plans(spec.w.to(design.device), which)
 
     def linear(self, version: int, term_box: list[Any] | None, op: str, args: Mapping[str, Any]) -> dict:
         """One question of :class:`ShardedDesign` about this shard (``op``: ``risk_terms``, ``visit_terms``,
@@ -427,7 +449,8 @@ class ShardWorker:
         if op == "risk_terms":
             plans = self._plans_for(design, args["plans"], which)
             if which:
-                risks, grads = design.risk_terms(args["w"], plans, which, args["normalize"])
+                w = args["w"].to(design.device)
+                risks, grads = design.risk_terms(w, plans, which, args["normalize"])
                 out.update(risks=np.asarray(risks, np.float64), grads=grads.cpu().numpy())
             else:
                 out.update(risks=np.zeros(0), grads=np.zeros((0, d)))
@@ -447,7 +470,7 @@ class ShardWorker:
             out["violations"] = top_violations(f, c, norms, args["x"], int(args["k"]), float(args["tol"]))
         elif op == "impulses":
             plans = self._plans_for(design, args["plans"], range(n))
-            out["impulses"] = design.impulses(plans, args["normalize"], lambda x: x)
+            out["impulses"] = to_cpu(design.impulses(plans, args["normalize"], lambda x: x))
         else:
             raise ValueError(f"unknown linear design question {op!r}")
         out["fetched"] = fetched
@@ -471,6 +494,7 @@ class RayPool:
             ``workers * threads_per_worker`` CPUs unless Ray is already initialised.
         threads_per_worker: CPUs each actor reserves and its planner threads.
         torch_threads: torch intra-op threads of each actor.
+        gpus_per_worker: GPUs each actor reserves (fractions share one; for a task on ``device=cuda``).
     """
 
     def __init__(
@@ -481,6 +505,7 @@ class RayPool:
         address: str | None = None,
         threads_per_worker: int = 1,
         torch_threads: int = 1,
+        gpus_per_worker: float = 0.0,
     ) -> None:
         ray = require_ray()
         for name, value in (("workers", workers), ("threads_per_worker", threads_per_worker)):
@@ -489,6 +514,13 @@ class RayPool:
         self.ray = ray
         self.task_config = _plain(task_config)
         self.workers, self.threads_per_worker, self.torch_threads = workers, threads_per_worker, torch_threads
+        if (
+            isinstance(gpus_per_worker, bool)
+            or not isinstance(gpus_per_worker, (int, float))
+            or gpus_per_worker < 0
+        ):
+            raise ValueError(f"trainer.ray.gpus_per_worker must be a number >= 0, got {gpus_per_worker!r}")
+        self.gpus_per_worker = float(gpus_per_worker)
         self._owns_ray = False
         if not ray.is_initialized():
             if address:
@@ -512,7 +544,11 @@ class RayPool:
 
     def _spawn(self, shard: int) -> Any:
         return self._actor_cls.options(
-            num_cpus=self.threads_per_worker, max_restarts=0, max_task_retries=0, scheduling_strategy="SPREAD"
+            num_cpus=self.threads_per_worker,
+            num_gpus=self.gpus_per_worker,
+            max_restarts=0,
+            max_task_retries=0,
+            scheduling_strategy="SPREAD",
         ).remote(self.task_config, shard, self.workers, self.torch_threads, self.threads_per_worker)
 
     def _replace(self, shard: int) -> None:
@@ -642,7 +678,7 @@ class ShardedDesign(LinearDesign):
     ) -> None:  # no super().__init__: the rows are on the actors
         self.run = run
         self.positivity, self.loss_floor, self.min_cost = positivity, float(loss_floor), float(min_cost)
-        self.device = torch.device("cpu")
+        self.device = run.device
         self.base_dim = int(run.pool.dim)
         self.columns = int(columns)
 
@@ -677,19 +713,24 @@ class ShardedDesign(LinearDesign):
             args = {"w": w, "plans": spec, "which": pool.local[which[mine]].tolist(), "normalize": normalize}
             (r,) = self._ask("risk_terms", args, [s])
             risks[mine], grads[mine] = r["risks"], r["grads"]
-        return risks, torch.from_numpy(grads)
+        return risks, torch.from_numpy(grads).to(self.device)
 
     def visit_terms(self, plans: Any, normalize: str) -> list[tuple[torch.Tensor, torch.Tensor]]:
         g, c = np.zeros((self.num_examples, self.dim)), np.zeros((self.num_examples, self.dim, self.dim))
         for r in self._ask("visit_terms", {"plans": plans, "normalize": normalize}):
             g[r["ids"]], c[r["ids"]] = r["g"], r["c"]
-        return [(torch.from_numpy(a), torch.from_numpy(b)) for a, b in zip(g, c, strict=True)]
+        return [
+            (torch.from_numpy(a).to(self.device), torch.from_numpy(b).to(self.device))
+            for a, b in zip(g, c, strict=True)
+        ]
 
     def impulses(
         self, plans: Any, normalize: str, transform: Callable[[torch.Tensor], torch.Tensor]
     ) -> ImpulseSet:
         res = self._ask("impulses", {"plans": plans, "normalize": normalize})
-        return gather_impulses([(r["ids"], r["impulses"]) for r in res], self.base_dim, transform)
+        return gather_impulses(
+            [(r["ids"], r["impulses"]) for r in res], self.base_dim, transform, self.device
+        )
 
     def project(self, w: torch.Tensor, max_steps: int) -> tuple[torch.Tensor, ProjectionInfo]:
         if self.positivity == "none":
@@ -716,17 +757,19 @@ class _RayRun(_Run):
         logger: Any,
         config: dict[str, Any],
         fault: Callable[[int, str, RayPool], None] | None,
+        device: torch.device | str = "cpu",
     ) -> None:
         self.kind = check_ray_learner(learner)
+        self.device = torch.device(device)
         self._init_run(trainer, learner, hooks, logger, config, pool.n_val)
         self.pool, self.fault = pool, fault
         state = pool.infos[0]["task_state"]
         if state is not None and hooks is not None and hasattr(hooks, "load_state_dict"):
             hooks.load_state_dict(state)  # what the task fitted on its training data, for checkpoints
-        if not self._resume_if_asked("cpu"):
-            self.model = learner.init_model(pool.fit_standardizer())
+        if not self._resume_if_asked(self.device):
+            self.model = learner.init_model(pool.fit_standardizer().to(self.device))
             if isinstance(learner, NoveltySettings) and learner.novelty:  # the prior, from the shards' rows
-                learner.fit_prior(self.model, pool.demo_rows(), self.generator)
+                learner.fit_prior(self.model, pool.demo_rows().to(self.device), self.generator)
         self.settings = {
             "objective": self.objective,
             "normalize": learner.normalize,
@@ -750,8 +793,8 @@ class _RayRun(_Run):
         self.version, self.t = 0, 0
         self.term_box: list[Any] | None = None
         self.traffic = {"out": 0, "in": 0, "cpu": 0.0}
-        state_box = pool.put(self.model.state_dict())
-        pool.reload = lambda: (self.model.state_dict(), self.version, self.settings)
+        state_box = pool.put(to_cpu(self.model.state_dict()))
+        pool.reload = lambda: (to_cpu(self.model.state_dict()), self.version, self.settings)
         pool.call("load", state_box, 0, self.settings)
 
     # ------------------------------------------------------------------ calls to the shards
@@ -811,7 +854,7 @@ class _RayRun(_Run):
         learner = self.learner
         if self.kind == "functional":
             imp = gather_impulses(
-                [(r["ids"], r["impulses"]) for r in res], self.pool.dim, self.model.standardizer
+                [(r["ids"], r["impulses"]) for r in res], self.pool.dim, self.model.standardizer, self.device
             )
             return cast(FunctionalGradientLearch, learner).fit_impulses(imp, t, self.generator, self.pool.dim)
         data = IterationInput(t, cast(ExampleSet, None), (), cast(Any, MODEL_PLANS), self.generator)
@@ -828,7 +871,7 @@ class _RayRun(_Run):
         """Append the newest term to the driver's model and put it in the object store for the actors."""
         self.model.append(out.term.fn, out.term.alpha, out.term.decay)
         term = self.model.terms[-1]
-        state = {"fn": function_state(term.fn), "alpha": term.alpha, "decay": term.decay}
+        state = {"fn": to_cpu(function_state(term.fn)), "alpha": term.alpha, "decay": term.decay}
         state["bytes"] = _nbytes(state)
         self.term_box = self.pool.put(state)
         self.version += 1
@@ -882,6 +925,8 @@ def fit_ray(
     address: str | None = None,
     workers: int | None = None,
     threads_per_worker: int | None = None,
+    gpus_per_worker: float | None = None,
+    device: str | None = None,
     pool: RayPool | None = None,
     fault: Callable[[int, str, RayPool], None] | None = None,
 ) -> TrainResult:
@@ -902,6 +947,10 @@ def fit_ray(
         address: Ray address (``trainer.ray.address``; None: a local cluster, or the running Ray).
         workers: shards (``trainer.ray.workers``, default 2).
         threads_per_worker: CPUs and planner threads per worker (default 1).
+        gpus_per_worker: GPUs each worker reserves (``trainer.ray.gpus_per_worker``, default 0; 0.5 puts two
+            workers on one GPU). The workers evaluate costs where the task puts its features (``task.device``).
+        device: where the driver's model lives and its fits run (default: the task config's ``device``, else
+            the CPU); the gathered impulses move there.
         pool: an existing :class:`RayPool` on the same task config (reused, not closed).
         fault: called as ``fault(t, method, pool)`` after each call is dispatched and before its results are
             awaited (tests kill a worker there).
@@ -913,6 +962,8 @@ def fit_ray(
     threads_per_worker = (
         threads_per_worker if threads_per_worker is not None else int(settings.get("threads_per_worker", 1))
     )
+    gpus = gpus_per_worker if gpus_per_worker is not None else settings.get("gpus_per_worker", 0.0)
+    device = device if device is not None else str(dict(_plain(task_config)).get("device", "cpu"))
     own = pool is None
     if pool is None:
         pool = RayPool(
@@ -921,6 +972,7 @@ def fit_ray(
             address=address,
             threads_per_worker=threads_per_worker,
             torch_threads=trainer.torch_thread_count,
+            gpus_per_worker=gpus if gpus is not None else 0.0,
         )
     elif pool.task_config != _plain(task_config):
         raise ValueError("fit_ray: the pool holds another task config's examples; build a new RayPool")
@@ -929,7 +981,7 @@ def fit_ray(
     previous = torch.get_num_threads()
     torch.set_num_threads(trainer.torch_thread_count)
     try:
-        run = _RayRun(trainer, learner, pool, hooks, logger or NullLogger(), config or {}, fault)
+        run = _RayRun(trainer, learner, pool, hooks, logger or NullLogger(), config or {}, fault, device)
         return trainer._loop(run, hooks, on_iteration)
     finally:
         torch.set_num_threads(previous)

@@ -128,35 +128,47 @@ def combine_metrics(records: Sequence[Mapping[str, float]], hooks: Any = None) -
     return out
 
 
+def impulses_to_wire(imp: ImpulseSet) -> dict[str, np.ndarray]:
+    """An ImpulseSet as plain numpy arrays on the CPU (Ray passes numpy arrays without copying them)."""
+    return {
+        "features": imp.features.detach().cpu().numpy(),
+        "targets": imp.targets.detach().cpu().numpy(),
+        "weights": imp.weights.detach().cpu().numpy(),
+        "example": np.asarray(imp.example, np.int64),
+        "element": np.asarray(imp.element, np.int64),
+    }
+
+
 def gather_impulses(
-    parts: Sequence[tuple[np.ndarray, ImpulseSet]], dim: int, transform: Any, device: Any = "cpu"
+    parts: Sequence[tuple[np.ndarray, Mapping[str, np.ndarray]]],
+    dim: int,
+    transform: Any,
+    device: Any = "cpu",
 ) -> ImpulseSet:
     """The shards' impulses (raw rows, shard-local example indices) as :func:`build_impulses` makes them locally
     for the whole set: in global example order, rows through ``transform`` (the model's standardiser).
 
     Args:
-        parts: per shard (its (n_s,) global example ids, its ImpulseSet on raw float32 rows).
+        parts: per shard (its (n_s,) global example ids, its impulses as :func:`impulses_to_wire` gives them).
         dim: feature dimension d.
         transform: row-wise map of the float32 rows.
         device: where the result goes (the driver's fit device).
     """
-    sets = [imp for _, imp in parts]
-    example = np.concatenate([ids[imp.example] for ids, imp in parts] or [np.zeros(0, np.int64)])
+    example = np.concatenate([ids[imp["example"]] for ids, imp in parts] or [np.zeros(0, np.int64)])
     order = np.argsort(example, kind="stable")
-    x = torch.cat([s.features for s in sets]).to(device) if sets else torch.zeros(0, dim, device=device)
-    idx = torch.from_numpy(order).to(x.device)
+
+    def cat(key: str, empty: tuple[int, ...]) -> np.ndarray:
+        return np.concatenate([imp[key] for _, imp in parts])[order] if parts else np.zeros(empty, np.float32)
+
+    x = torch.from_numpy(np.ascontiguousarray(cat("features", (0, dim)))).to(device)
     if len(order):
-        x = transform(x[idx].float())
+        x = transform(x.float())
     return ImpulseSet(
         features=x,
-        targets=torch.cat([s.targets for s in sets]).to(device)[idx]
-        if sets
-        else torch.zeros(0, device=device),
-        weights=torch.cat([s.weights for s in sets]).to(device)[idx]
-        if sets
-        else torch.zeros(0, device=device),
+        targets=torch.from_numpy(cat("targets", (0,))).to(device),
+        weights=torch.from_numpy(cat("weights", (0,))).to(device),
         example=example[order].astype(np.int64),
-        element=np.concatenate([s.element for s in sets])[order].astype(np.int64) if sets else np.zeros(0),
+        element=cat("element", (0,)).astype(np.int64),
     )
 
 
@@ -174,18 +186,32 @@ def _nbytes(value: Any) -> int:
 
 
 def to_cpu(value: Any) -> Any:
-    """``value`` with every tensor in it (dicts, lists, tuples, ImpulseSets) moved to the CPU, for the wire."""
+    """``value`` with every tensor in it (dicts, lists, tuples) moved to the CPU, for the wire."""
     if isinstance(value, torch.Tensor):
         return value.cpu()
     if isinstance(value, dict):
         return {k: to_cpu(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return type(value)(to_cpu(v) for v in value)
-    if isinstance(value, ImpulseSet):
-        return ImpulseSet(
-            to_cpu(value.features), to_cpu(value.targets), to_cpu(value.weights), value.example, value.element
-        )
     return value
+
+
+def payload_bytes(value: Any) -> int:
+    """About the bytes ``value`` takes on the wire: its arrays' and tensors' data plus a few bytes per scalar
+    (cheaper than pickling the result a second time just to measure it)."""
+    if isinstance(value, np.ndarray):
+        return int(value.nbytes)
+    if isinstance(value, torch.Tensor):
+        return int(value.numel() * value.element_size())
+    if isinstance(value, dict):
+        return sum(payload_bytes(k) + payload_bytes(v) for k, v in value.items())
+    if isinstance(value, (list, tuple)):
+        return sum(payload_bytes(v) for v in value)
+    if isinstance(value, str):
+        return len(value)
+    if value is None or isinstance(value, (bool, int, float)):
+        return 8
+    return _nbytes(value)
 
 
 def _same_module(a: torch.nn.Module, b: torch.nn.Module) -> bool:
@@ -369,12 +395,12 @@ class ShardWorker:
             "ids": self.train_ids,
             "objective": np.asarray(obj, dtype=np.float64),
             "metrics": metrics,
-            "impulses": None if imp is None else to_cpu(imp),
+            "impulses": None if imp is None else impulses_to_wire(imp),
             "time": {"cost_eval": t1 - t0, "planning": t2 - t1, "cpu": time.process_time() - c0},
             "fetched": fetched,
             "rss": _rss_bytes(),
         }
-        out["bytes"] = _nbytes(out)
+        out["bytes"] = payload_bytes(out)
         return out
 
     def validate(
@@ -402,7 +428,7 @@ class ShardWorker:
             "time": {"total": time.perf_counter() - t0, "cpu": time.process_time() - c0},
             "fetched": fetched,
         }
-        out["bytes"] = _nbytes(out)
+        out["bytes"] = payload_bytes(out)
         return out
 
     # ------------------------------------------------------------------ the linear learners' design
@@ -470,12 +496,12 @@ class ShardWorker:
             out["violations"] = top_violations(f, c, norms, args["x"], int(args["k"]), float(args["tol"]))
         elif op == "impulses":
             plans = self._plans_for(design, args["plans"], range(n))
-            out["impulses"] = to_cpu(design.impulses(plans, args["normalize"], lambda x: x))
+            out["impulses"] = impulses_to_wire(design.impulses(plans, args["normalize"], lambda x: x))
         else:
             raise ValueError(f"unknown linear design question {op!r}")
         out["fetched"] = fetched
         out["cpu"] = time.process_time() - c0
-        out["bytes"] = _nbytes(out)
+        out["bytes"] = payload_bytes(out)
         return out
 
     def kill_self(self) -> None:

@@ -33,6 +33,8 @@ horizon: null         # steps of the predicted occupancy and sampled futures
 # taxi
 trip: null            # the intersections driven so far [i, j, ...]
 destination: null     # the destination intersection
+# arm (start, goal: a configuration name of conf/arm/wam.yaml or [q1, ..., q7] joint angles in rad, as above)
+scene: null           # a scene file (YAML/JSON boxes, as plan_arm's scene=); null: the benchmark's household scene
 
 hydra:
   output_subdir: null

@@ -9,7 +9,7 @@ from learch_torch.chomp.body import SHAPES, WAM_BODY, BodySegment, sample_segmen
 from learch_torch.chomp.collision import CollisionReport, DenseCollisionChecker, upsample_trajectory
 from learch_torch.chomp.hmc import drift, kick, leapfrog
 from learch_torch.chomp.limits import smooth_project
-from learch_torch.chomp.objective import ChompObjective, Evaluation
+from learch_torch.chomp.objective import ChompObjective, Evaluation, WorkspaceCost
 from learch_torch.chomp.obstacle import first_collision_mask, functional_forces, obstacle_value
 from learch_torch.chomp.optimize import (
     METHODS,
@@ -44,6 +44,7 @@ __all__ = [
     "smooth_project",
     "ChompObjective",
     "Evaluation",
+    "WorkspaceCost",
     "first_collision_mask",
     "functional_forces",
     "obstacle_value",

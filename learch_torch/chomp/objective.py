@@ -1,11 +1,17 @@
 """The CHOMP objective U(xi) = f_prior(xi) + w_obs f_obs(xi) for a batch of problems (10.2.1).
 
 Shapes: ``xi`` ``(B, n, m)`` free waypoints, ``start`` and ``goal`` ``(B, m)``; body points ``(B, n+2, P, 3)``.
+
+An optional extra workspace potential ``c_e`` (one per problem, e.g. a learned cost field; see
+:class:`WorkspaceCost`) adds ``f_e(xi) = sum_t sum_u 1/2 (c_e(x_u(q_{t+1})) + c_e(x_u(q_t))) ||x_u(q_{t+1}) -
+x_u(q_t)||``, the same arc-length-weighted functional as the obstacle term (10.2.6) without the collision
+heuristic, with the same functional (Eq. 10.9) or discrete gradient. Without it the objective is unchanged.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import torch
 from torch import Tensor, nn
@@ -15,9 +21,23 @@ from learch_torch.chomp.potential import smooth_potential
 from learch_torch.chomp.prior import SmoothnessPrior
 from learch_torch.chomp.robot import ArmRobot
 
-__all__ = ["Evaluation", "ChompObjective"]
+__all__ = ["Evaluation", "ChompObjective", "WorkspaceCost"]
 
 GRADIENTS = ("functional", "discrete")
+
+
+@runtime_checkable
+class WorkspaceCost(Protocol):
+    """An extra workspace potential, one per problem of a batch (a generic cost field; chomp knows no learner).
+
+    Called with body points given coordinates first and the problem (field) index of every batch row, it
+    returns the potential and its workspace gradient; ``c`` must be differentiable by autograd in ``points``
+    for ``gradient="discrete"``.
+    """
+
+    def __call__(self, points: Tensor, rows: Tensor) -> tuple[Tensor, Tensor]:
+        """``points (3, N, T, P)``, ``rows (N,)`` int64 -> ``(c (N, T, P), grad c (3, N, T, P))``."""
+        ...
 
 
 @dataclass
@@ -30,6 +50,7 @@ class Evaluation:
         obstacle: ``(B,)`` f_obs (discretised, heuristic applied).
         grad: ``(B, n, m)`` Euclidean gradient of U (None when not asked for).
         clearance: ``(B,)`` smallest clearance d(x) - r over the free waypoints' body points (distance field).
+        extra: ``(B,)`` f_e of the extra workspace potential (included in ``value``), None without one.
     """
 
     value: Tensor
@@ -37,6 +58,7 @@ class Evaluation:
     obstacle: Tensor
     grad: Tensor | None
     clearance: Tensor
+    extra: Tensor | None = None
 
 
 class ChompObjective(nn.Module):
@@ -125,8 +147,39 @@ class ChompObjective(nn.Module):
             c, dc = c * keep, dc * keep
         return c, dc * grad_d, clearance
 
+    def extra_term(
+        self, extra: WorkspaceCost, x: Tensor, rows: Tensor, need_grad: bool
+    ) -> tuple[Tensor, Tensor | None]:
+        """The extra potential's functional f_e ``(B,)`` and its workspace forces ``(3, B, n, P)`` (or None).
+
+        Args:
+            extra: the potential.
+            x: ``(3, B, T, P)`` body points along the whole trajectories.
+            rows: ``(B,)`` field index of every row.
+            need_grad: also return the forces (Eq. 10.9, or the exact gradient of the discretisation).
+        """
+        if need_grad and self.gradient == "discrete":
+            with torch.enable_grad():
+                xg = x.detach().requires_grad_(True)
+                ce, _ = extra(xg, rows)
+                value = obstacle_value(xg, ce)
+                (forces,) = torch.autograd.grad(value.sum(), xg)
+            return value.detach(), forces[:, :, 1:-1]
+        with torch.no_grad():
+            ce, grad_ce = extra(x, rows)
+            value = obstacle_value(x, ce)
+            forces = functional_forces(x, ce, grad_ce, self.prior.dt, self.speed_floor) if need_grad else None
+        return value, forces
+
     def evaluate(
-        self, xi: Tensor, start: Tensor, goal: Tensor, b: Tensor, need_grad: bool = True
+        self,
+        xi: Tensor,
+        start: Tensor,
+        goal: Tensor,
+        b: Tensor,
+        need_grad: bool = True,
+        extra: WorkspaceCost | None = None,
+        rows: Tensor | None = None,
     ) -> Evaluation:
         """Objective, gradient and clearance for a batch of trajectories.
 
@@ -135,6 +188,8 @@ class ChompObjective(nn.Module):
             start, goal: ``(B, m)`` fixed ends.
             b: ``(B, n, m)`` linear term of the prior for these ends (``prior.linear_term(start, goal)``).
             need_grad: compute the gradient.
+            extra: an optional extra workspace potential (:class:`WorkspaceCost`), added to U.
+            rows: ``(B,)`` int64 field index of every row for ``extra`` (default ``0..B-1``).
 
         Returns:
             An :class:`Evaluation`.
@@ -163,4 +218,13 @@ class ChompObjective(nn.Module):
                 g_obs = self.robot.points_vjp_planar(frames[:, 1:-1], x[:, :, 1:-1], forces)  # (B, n, m)
                 grad = self.prior.gradient(xi, b) + self.obstacle_weight * g_obs
         value = prior + self.obstacle_weight * obstacle
-        return Evaluation(value, prior, obstacle, grad, clearance[:, 1:-1].amin(dim=(-2, -1)))
+        extra_value = None
+        if extra is not None:
+            if rows is None:
+                rows = torch.arange(xi.shape[0], device=xi.device)
+            extra_value, extra_forces = self.extra_term(extra, x, rows, need_grad)
+            value = value + extra_value
+            if grad is not None and extra_forces is not None:
+                with torch.no_grad():
+                    grad = grad + self.robot.points_vjp_planar(frames[:, 1:-1], x[:, :, 1:-1], extra_forces)
+        return Evaluation(value, prior, obstacle, grad, clearance[:, 1:-1].amin(dim=(-2, -1)), extra_value)

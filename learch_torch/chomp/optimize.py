@@ -34,7 +34,7 @@ from torch import Tensor, nn
 
 from learch_torch.chomp.hmc import drift, kick
 from learch_torch.chomp.limits import smooth_project
-from learch_torch.chomp.objective import ChompObjective
+from learch_torch.chomp.objective import ChompObjective, WorkspaceCost
 from learch_torch.chomp.prior import Metric
 from learch_torch.chomp.rng import counter_normal
 
@@ -208,6 +208,7 @@ class Chomp(nn.Module):
         seeds: Tensor | None = None,
         verify: Callable[[Tensor], Tensor] | None = None,
         restart_base: Callable[[Tensor], tuple[Tensor, Tensor]] | None = None,
+        extra: WorkspaceCost | None = None,
     ) -> ChompResult:
         """Optimise B problems with C chains each, restarting chains that stay in collision.
 
@@ -222,6 +223,9 @@ class Chomp(nn.Module):
                 called at a problem's first restart, and again at later ones until it returns ``found``; from
                 then on the problem's (re)starts begin there (the planner passes a sampling-based initialiser,
                 10.3.3, with a new seed at every call).
+            extra: an optional extra workspace potential per problem (:class:`~learch_torch.chomp.objective.
+                WorkspaceCost`, called with each chain's problem index), added to the objective; None (the
+                default) leaves the optimisation exactly as without it.
 
         Returns:
             A :class:`ChompResult`.
@@ -356,7 +360,12 @@ class Chomp(nn.Module):
                     for key in ("value", "prior", "obstacle"):  # a failed attempt leaves nothing to return
                         st["best_" + key] = torch.where(again, math.inf, st["best_" + key])
 
-            ev = obj.evaluate(st["xi"], st["s"], st["g"], st["b"], need_grad=k < budget)
+            if extra is None:
+                ev = obj.evaluate(st["xi"], st["s"], st["g"], st["b"], need_grad=k < budget)
+            else:
+                ev = obj.evaluate(
+                    st["xi"], st["s"], st["g"], st["b"], need_grad=k < budget, extra=extra, rows=st["problem"]
+                )
             grad = ev.grad
             free = ev.clearance > cfg.free_margin
             st["ev_value"], st["ev_prior"], st["ev_obstacle"] = ev.value, ev.prior, ev.obstacle

@@ -15,7 +15,7 @@ import torch
 from torch import Tensor
 
 from learch_torch.chomp.collision import CollisionReport, DenseCollisionChecker
-from learch_torch.chomp.objective import ChompObjective
+from learch_torch.chomp.objective import ChompObjective, WorkspaceCost
 from learch_torch.chomp.optimize import Chomp, ChompConfig, ChompResult, straight_line
 from learch_torch.chomp.prior import SmoothnessPrior
 from learch_torch.chomp.robot import ArmRobot
@@ -208,6 +208,7 @@ class ArmPlanner:
         goal: Tensor,
         seeds: Tensor | None = None,
         init: str | Tensor | None = None,
+        extra: WorkspaceCost | None = None,
         **overrides,
     ) -> tuple[ChompResult, CollisionReport]:
         """Plan B problems at once and check the results densely.
@@ -219,6 +220,8 @@ class ArmPlanner:
                 ``"auto"`` (the straight line, and the RRT path for the restarts of a problem whose first
                 attempt stays in collision; an RRT that finds nothing is run again, with a new seed, at the
                 problem's next restart), or ``(B, n, m)`` free waypoints. Default: the planner's ``init``.
+            extra: an optional extra workspace potential per problem (a cost field added to the objective,
+                :class:`~learch_torch.chomp.objective.WorkspaceCost`); None plans exactly as without it.
             **overrides: :class:`ChompConfig` fields to replace.
 
         Returns:
@@ -255,7 +258,7 @@ class ArmPlanner:
 
             verify = self.verify if optimizer.config.restart_every else None
             result = optimizer.plan(
-                start, goal, init=xi0, seeds=seeds, verify=verify, restart_base=restart_base
+                start, goal, init=xi0, seeds=seeds, verify=verify, restart_base=restart_base, extra=extra
             )
             report = self.checker.check(result.trajectory)
             result.seconds = time.perf_counter() - t0

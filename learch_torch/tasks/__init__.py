@@ -9,10 +9,18 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # pragma: no cover - static protocol check only
     from learch_torch.core.task import Task
+    from learch_torch.tasks.arm.task import ArmTask
     from learch_torch.tasks.footstep.task import FootstepTask
     from learch_torch.tasks.grasp.task import GraspTask
     from learch_torch.tasks.navigation import NavigationTask
     from learch_torch.tasks.pedestrian.task import PedestrianTask
     from learch_torch.tasks.taxi.task import TaxiTask
 
-    TASKS: tuple[type[Task], ...] = (NavigationTask, FootstepTask, GraspTask, PedestrianTask, TaxiTask)
+    TASKS: tuple[type[Task], ...] = (
+        NavigationTask,
+        FootstepTask,
+        GraspTask,
+        PedestrianTask,
+        TaxiTask,
+        ArmTask,
+    )

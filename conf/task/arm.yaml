@@ -1,0 +1,36 @@
+# LEARCH through CHOMP (learch_torch/tasks/arm, thesis ch. 10 future work, docs/arm.md): a per-voxel workspace
+# cost for the WAM learned from demonstrated trajectories; the planner is CHOMP with the learned cost field added
+# to its objective. data.root: a folder with train/ val/ [test/], each scenes/NAME.yaml|json (boxes, as
+# plan_arm's scene files) + trajectories.json {"trajectories": [{"scene": NAME, "waypoints": [[q1..q7], ...]}]};
+# null generates household scenes with a hidden-preference expert (CHOMP with that cost).
+_target_: learch_torch.tasks.arm.ArmTask
+data:
+  root: null
+  generated:
+    num_train: 3            # scenes per split
+    num_val: 2
+    num_test: 3
+    problems_per_scene: 5   # demonstrated motions per scene
+    config_noise: 0.1       # rad of noise on the 15 benchmark end configurations
+    seed: 0
+preference: above         # hidden preference of the generated expert: above | clear | high; null: none (user data)
+grid:                     # the elements: workspace voxels (centres carry the costs, trilinear between them)
+  lower: [-0.6, -1.05, -0.45]
+  upper: [1.2, 1.05, 1.45]
+  voxel: 0.06
+cost_weight: 0.6          # weight w of the learned cost functional in CHOMP's objective (the initial cost is 1)
+loss_scale: 1.0           # loss l = loss_scale (1 - exp(-d^2 / loss_width^2)), d: distance to the demo body path
+loss_width: 0.1           # m
+chomp:                    # the planner (expert, learner and plain CHOMP alike)
+  waypoints: 16
+  method: covariant
+  iterations: 150
+  max_iterations: 300
+  restart_every: 150
+  obstacle_weight: 60.0
+  epsilon: 0.2
+  voxel: 0.05             # m, distance field
+  margin: 0.0
+  init: line
+  dtype: float32
+device: ${device}

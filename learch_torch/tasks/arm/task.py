@@ -1,0 +1,603 @@
+"""LEARCH through CHOMP (thesis chapter 10, future work): learn a workspace cost for the WAM from trajectories.
+
+Each example is one demonstrated motion in one scene. Its M elements are the voxels of the task's workspace
+grid (:class:`~learch_torch.tasks.arm.field.CostGrid`, 6 cm by default), its features the scene's per-voxel
+workspace features (:mod:`learch_torch.tasks.arm.features`; one feature block per scene), and its planner CHOMP
+with the learned per-voxel cost field, trilinearly interpolated at the body points like the obstacle field,
+added to its objective (CHOMP's optional extra workspace potential)::
+
+    U(xi) = f_prior(xi) + w_obs f_obs(xi) + w sum_t sum_u 1/2 (c(x_u(q_{t+1})) + c(x_u(q_t))) ||dx_u||
+
+A plan's visitation is the voxel occupancy of its body points (arc-length and trilinear weights,
+:func:`~learch_torch.tasks.arm.field.occupancy`): the gradient of its learned-cost term with respect to the
+voxel costs, so the functional gradient of Eq. 6.2 is the usual visitation difference and every learner works
+unchanged. The plan's value is its whole CHOMP objective minus the demonstration's fixed part
+(``U(plan) - f_prior(demo) - w_obs f_obs(demo)``), so the MMP term ``mu_demo . c - value`` is the objective
+difference ``U_c(demo) - U_{c-l}(plan)`` of Eq. 6.1 (CHOMP finds a local minimum, so a term can be negative).
+
+The loss field is ``l(v) = loss_scale (1 - exp(-d(v)^2 / loss_width^2))``, d the distance from voxel v's centre
+to the demonstrated body path; the loss-augmented planner is CHOMP on the augmented costs (c - l, floored).
+
+Generated data: household scenes with their furniture moved (:mod:`learch_torch.tasks.arm.scenes`), end
+configurations near the benchmark's 15, and an expert that is the same CHOMP with a hidden preference's cost
+field (:data:`~learch_torch.tasks.arm.features.PREFERENCES`) in place of the learned one.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from scipy.spatial import cKDTree
+
+from learch_torch.chomp import ArmPlanner, ArmRobot, ChompConfig, SmoothnessPrior, household_scene, load_scene
+from learch_torch.chomp.render import joint_traces, pose_picture
+from learch_torch.chomp.rrt import resample_path
+from learch_torch.chomp.scene import Scene
+from learch_torch.core.example import Example, ExampleSet
+from learch_torch.planning.elements import ElementPlan, Visitation
+from learch_torch.tasks.arm.features import FEATURE_NAMES, preference_costs, voxel_features
+from learch_torch.tasks.arm.field import CostGrid, VoxelCostField, occupancy
+from learch_torch.tasks.arm.folder import SPLITS, ArmFolder, ArmRecord
+from learch_torch.tasks.arm.scenes import HOUSEHOLD_CONFIGURATIONS, generated_scene
+from learch_torch.tasks.data_config import parse_data_config
+
+__all__ = ["ArmTask", "ArmPlan", "ChompElementPlanner", "GeneratedData", "SceneContext"]
+
+CHOMP_KEYS = {
+    "waypoints": 16,
+    "method": "covariant",
+    "iterations": 150,
+    "max_iterations": 300,
+    "restart_every": 150,
+    "obstacle_weight": 60.0,
+    "epsilon": 0.2,
+    "voxel": 0.05,
+    "margin": 0.0,
+    "init": "line",
+    "dtype": "float32",
+}
+
+
+@dataclass(frozen=True)
+class GeneratedData:
+    """The generated benchmark: household scenes per split, each with demonstrations between end configurations.
+
+    Args:
+        num_train, num_val, num_test: scenes per split.
+        problems_per_scene: demonstrated motions per scene (fewer where the expert fails).
+        config_noise: standard deviation (rad) of the offsets added to the 15 benchmark configurations.
+        seed: the generator seed (each split has its own stream; the start-goal pairs of the splits are
+            disjoint).
+    """
+
+    num_train: int = 3
+    num_val: int = 2
+    num_test: int = 3
+    problems_per_scene: int = 5
+    config_noise: float = 0.1
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "config_noise":
+                if not (isinstance(v, (int, float)) and v >= 0):
+                    raise ValueError(f"task.data.generated.config_noise must be >= 0, got {v!r}")
+            elif isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"task.data.generated.{f.name} must be a non-negative integer, got {v!r}")
+        if self.problems_per_scene < 1:
+            raise ValueError("task.data.generated.problems_per_scene must be at least 1")
+
+    def count(self, split: str) -> int:
+        return {"train": self.num_train, "val": self.num_val, "test": self.num_test}[split]
+
+
+@dataclass(eq=False)
+class SceneContext:
+    """One scene: its planner (distance field, CHOMP, dense check), voxel features and hidden cost.
+
+    Attributes:
+        name: scene name.
+        scene: the boxes.
+        planner: the scene's :class:`~learch_torch.chomp.ArmPlanner`.
+        features: ``(M, d)`` float32 voxel features.
+        hidden: ``(M,)`` hidden preference cost per voxel (None without a preference).
+    """
+
+    name: str
+    scene: Scene
+    planner: ArmPlanner
+    features: torch.Tensor
+    hidden: np.ndarray | None
+
+
+@dataclass(frozen=True)
+class ArmPlan(ElementPlan):
+    """A CHOMP plan: ``path`` is the ``(T, 7)`` trajectory; ``success`` the dense check's verdict."""
+
+    success: bool = False
+
+
+@dataclass(frozen=True, eq=False)
+class ChompElementPlanner:
+    """CHOMP between two configurations of one scene, with per-voxel costs as its extra cost field.
+
+    Attributes:
+        context: the scene.
+        grid: the voxel grid of the costs.
+        start, goal: ``(7,)`` joint angles.
+        seed: the problem's noise seed (restarts).
+        weight: w, the learned term's weight in CHOMP's objective.
+        offset: subtracted from CHOMP's objective to give the plan's value (the demonstration's prior and
+            obstacle terms; 0 for queries).
+    """
+
+    context: SceneContext
+    grid: CostGrid
+    start: np.ndarray
+    goal: np.ndarray
+    seed: int
+    weight: float
+    offset: float = 0.0
+
+    @property
+    def num_elements(self) -> int:
+        return self.grid.size
+
+    def plan(self, costs: np.ndarray) -> ElementPlan:
+        return self.plan_batch([self], [costs])[0]
+
+    @staticmethod
+    def plan_batch(
+        planners: Sequence[ChompElementPlanner],
+        costs: Sequence[np.ndarray] | None,
+        threads: int | None = None,
+    ) -> list[ElementPlan]:
+        """Plan every problem, one CHOMP batch per scene; ``costs`` None plans plain CHOMP (no extra field)."""
+        del threads  # CHOMP runs on the planner's torch threads
+        out: list[ElementPlan | None] = [None] * len(planners)
+        groups: dict[int, list[int]] = {}
+        for i, p in enumerate(planners):
+            groups.setdefault(id(p.context), []).append(i)
+        for idx in groups.values():
+            ctx = planners[idx[0]].context
+            pl = ctx.planner
+            kw = {"dtype": pl.dtype, "device": pl.device}
+            start = torch.tensor(np.stack([planners[i].start for i in idx]), **kw)
+            goal = torch.tensor(np.stack([planners[i].goal for i in idx]), **kw)
+            seeds = torch.tensor([planners[i].seed for i in idx], dtype=torch.int64)
+            weight = planners[idx[0]].weight
+            grid = planners[idx[0]].grid
+            extra = None
+            if costs is not None:
+                values = torch.tensor(np.stack([np.asarray(costs[i], np.float64) for i in idx]), **kw)
+                extra = VoxelCostField(values, grid, weight)
+            result, report = pl.plan(start, goal, seeds=seeds, extra=extra)
+            with torch.no_grad():
+                x, _ = pl.robot.body_points_planar(result.trajectory)
+            visits = occupancy(x, grid, weight)
+            for k, i in enumerate(idx):
+                out[i] = ArmPlan(
+                    visits[k],
+                    float(result.objective[k]) - planners[i].offset,
+                    result.trajectory[k].double().cpu().numpy(),
+                    bool(report.success[k]),
+                )
+        return out  # type: ignore[return-value]
+
+
+class ArmTask:
+    """Learn a workspace cost for the WAM arm from demonstrated trajectories (LEARCH through CHOMP, issue 13).
+
+    Args:
+        data: ``root`` (a folder in the format of :mod:`learch_torch.tasks.arm.folder`; null: generate) and
+            ``generated`` (:class:`GeneratedData` fields).
+        preference: the hidden preference of the generated expert, also the metric ``preference_ratio`` on any
+            split (``above``, ``clear``, ``high``; null: none, e.g. for user data).
+        grid: :class:`~learch_torch.tasks.arm.field.CostGrid` fields (``lower``, ``upper``, ``voxel``).
+        cost_weight: w, the weight of the learned (and the hidden) cost functional in CHOMP's objective.
+        loss_scale, loss_width: the loss field ``loss_scale (1 - exp(-d^2 / loss_width^2))`` (d in m).
+        chomp: planner settings (:data:`CHOMP_KEYS`): waypoints, method, iterations, max_iterations,
+            restart_every, obstacle_weight, epsilon, voxel (distance field), margin, init, dtype.
+        device: torch device of the features.
+    """
+
+    name = "arm"
+    query_keys = ("scene", "start", "goal")
+    headline_metrics = ("path_distance_cm", "preference_ratio")
+
+    def __init__(
+        self,
+        data: dict[str, Any] | None = None,
+        preference: str | None = "above",
+        grid: dict[str, Any] | None = None,
+        cost_weight: float = 0.6,
+        loss_scale: float = 1.0,
+        loss_width: float = 0.1,
+        chomp: dict[str, Any] | None = None,
+        device: str = "cpu",
+    ) -> None:
+        self.root, self.generated = parse_data_config(data, GeneratedData)
+        if preference is not None:
+            preference_costs(str(preference), np.ones((1, len(FEATURE_NAMES))))  # validates the name
+        self.preference = None if preference is None else str(preference)
+        gk = {f.name for f in fields(CostGrid)}
+        if set(grid or {}) - gk:
+            raise ValueError(
+                f"task.grid has unknown keys {sorted(set(grid or {}) - gk)}; known: {sorted(gk)}"
+            )
+        g = dict(grid or {})
+        self.grid = CostGrid(
+            lower=tuple(g.get("lower", CostGrid.lower)),  # type: ignore[arg-type]
+            upper=tuple(g.get("upper", CostGrid.upper)),  # type: ignore[arg-type]
+            voxel=float(g.get("voxel", CostGrid.voxel)),
+        )
+        for key, v in (("cost_weight", cost_weight), ("loss_scale", loss_scale), ("loss_width", loss_width)):
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and v > 0):
+                raise ValueError(f"task.{key} must be > 0, got {v!r}")
+        self.cost_weight, self.loss_scale, self.loss_width = (
+            float(cost_weight),
+            float(loss_scale),
+            float(loss_width),
+        )
+        unknown = set(chomp or {}) - set(CHOMP_KEYS)
+        if unknown:
+            raise ValueError(f"task.chomp has unknown keys {sorted(unknown)}; known: {sorted(CHOMP_KEYS)}")
+        self.chomp = {**CHOMP_KEYS, **dict(chomp or {})}
+        self.device = torch.device(device)
+        self.robot = ArmRobot.from_urdf()
+        self.lower, self.upper = (v.double().numpy() for v in self.robot.limits(torch.zeros(1, 7)))
+        self.configurations = {k: np.asarray(v) for k, v in HOUSEHOLD_CONFIGURATIONS.items()}
+        self._records: dict[str, list[ArmRecord]] = {}
+        self._contexts: dict[tuple[str, str], SceneContext] = {}
+        self._examples: dict[str, ExampleSet] = {}
+
+    # ------------------------------------------------------------------ protocol properties
+    @property
+    def data_format(self) -> ArmFolder:
+        return ArmFolder(self.lower, self.upper)
+
+    def describe(self, split: str) -> str:
+        recs = self.records(split)
+        n = sum(len(r.trajectories) for r in recs)
+        return f"{split}: {len(recs)} scenes, {n} demonstrated motions, {self.grid.size} voxels each"
+
+    # ------------------------------------------------------------------ planners
+    def make_planner(self, scene: Scene) -> ArmPlanner:
+        """An :class:`ArmPlanner` for ``scene`` with the task's CHOMP settings (grid fitted to the scene)."""
+        c = self.chomp
+        config = ChompConfig(
+            method=str(c["method"]),
+            iterations=int(c["iterations"]),
+            max_iterations=None if c["max_iterations"] is None else int(c["max_iterations"]),
+            restart_every=int(c["restart_every"]),
+        )
+        return ArmPlanner(
+            self.robot,
+            scene,
+            None,
+            SmoothnessPrior(int(c["waypoints"])),
+            objective={"obstacle_weight": float(c["obstacle_weight"]), "epsilon": float(c["epsilon"])},
+            config=config,
+            margin=float(c["margin"]),
+            init=str(c["init"]),
+            voxel=float(c["voxel"]),
+            dtype=str(c["dtype"]),
+            device="cpu",
+        )
+
+    def context(self, name: str, scene: Scene, key: str = "") -> SceneContext:
+        """The (cached) planner, features and hidden cost of a scene."""
+        k = (key, name)
+        if k not in self._contexts:
+            feats = voxel_features(scene, self.grid.centers())
+            hidden = None if self.preference is None else preference_costs(self.preference, feats)
+            self._contexts[k] = SceneContext(
+                name, scene, self.make_planner(scene), torch.from_numpy(feats).to(self.device), hidden
+            )
+        return self._contexts[k]
+
+    def hidden_field(self, contexts: Sequence[SceneContext]) -> VoxelCostField:
+        """The hidden preference's cost fields of the given problems' scenes."""
+        values = torch.tensor(np.stack([c.hidden for c in contexts]), dtype=torch.float32)  # type: ignore[misc]
+        return VoxelCostField(values, self.grid, self.cost_weight)
+
+    # ------------------------------------------------------------------ data
+    def records(self, split: str) -> list[ArmRecord]:
+        """Records of a split, read from ``data.root`` or generated (cached)."""
+        if split not in SPLITS:
+            raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+        if split not in self._records:
+            if self.root:
+                self._records[split] = self.data_format.read_split(self.root, split)
+            else:
+                self._records[split] = self.generate_split(split)
+        return self._records[split]
+
+    def _pairs(self, split: str) -> list[tuple[str, str]]:
+        """The split's share of the 105 start-goal pairs (disjoint across splits)."""
+        names = list(self.configurations)
+        pairs = list(itertools.combinations(names, 2))
+        rng = np.random.default_rng([self.generated.seed, 99])
+        order = rng.permutation(len(pairs))
+        k = SPLITS.index(split)
+        third = len(pairs) // 3
+        return [pairs[i] for i in order[k * third : (k + 1) * third]]
+
+    def generate_split(self, split: str) -> list[ArmRecord]:
+        """Generated scenes with the hidden expert's demonstrations (deterministic in the seed and the split)."""
+        if self.preference is None:
+            raise ValueError(
+                "task.preference is null: generated data needs a hidden preference (above|clear|high)"
+            )
+        cfg = self.generated
+        rng = np.random.default_rng([cfg.seed, SPLITS.index(split)])
+        pool = self._pairs(split)
+        out = []
+        for s in range(cfg.count(split)):
+            scene, params = generated_scene(rng)
+            name = f"{split}_{s:02d}"
+            ctx = self.context(name, scene, split)
+            pl = ctx.planner
+            names = list(self.configurations)
+            base = np.stack([self.configurations[n] for n in names])
+            noisy = np.clip(base + rng.normal(0.0, cfg.config_noise, base.shape), self.lower, self.upper)
+            noisy[0] = base[0]
+            both = torch.tensor(np.concatenate([noisy, base]), dtype=pl.dtype)
+            clear = (pl.checker.clearance(both) > 0.02).numpy()
+            configs = {}
+            for i, n in enumerate(names):
+                if clear[i]:
+                    configs[n] = noisy[i]
+                elif clear[len(names) + i]:
+                    configs[n] = base[i]
+            usable = [p for p in pool if p[0] in configs and p[1] in configs]
+            pick = rng.choice(len(usable), size=min(cfg.problems_per_scene, len(usable)), replace=False)
+            pairs = [usable[int(i)] for i in pick]
+            seeds = [int(v) for v in rng.integers(0, 2**31 - 1, len(pairs))]
+            start = torch.tensor(np.stack([configs[a] for a, _ in pairs]), dtype=pl.dtype)
+            goal = torch.tensor(np.stack([configs[b] for _, b in pairs]), dtype=pl.dtype)
+            field = self.hidden_field([ctx] * len(pairs))
+            result, report = pl.plan(start, goal, seeds=torch.tensor(seeds), extra=field)
+            rec = ArmRecord(name, scene, [], [], {**params, "pairs": []})
+            for k, (a, b) in enumerate(pairs):
+                if bool(report.success[k]):
+                    rec.trajectories.append(result.trajectory[k].double().numpy())
+                    rec.seeds.append(seeds[k])
+                    rec.params["pairs"].append([a, b])
+            if rec.trajectories:
+                out.append(rec)
+        if cfg.count(split) and not out:
+            raise ValueError(
+                f"generated {split} split: the expert solved none of its problems (dense check); raise "
+                "task.chomp.iterations or task.data.generated.problems_per_scene, or change the seed"
+            )
+        return out
+
+    def examples(self, split: str) -> ExampleSet:
+        """One CHOMP :class:`Example` per demonstrated motion; one feature block per scene."""
+        if split not in self._examples:
+            self._examples[split] = self.build_examples(self.records(split), split)
+        return self._examples[split]
+
+    def demo_trajectory(self, q: np.ndarray, planner: ArmPlanner) -> torch.Tensor:
+        """A demonstration resampled to the planner's waypoints (by arc length in joint space) when needed."""
+        T = planner.objective.waypoints + 2
+        traj = torch.tensor(q, dtype=torch.float64)
+        if traj.shape[0] != T:
+            traj = resample_path(traj.unsqueeze(0), torch.tensor([traj.shape[0]]), T)[0]
+        return traj
+
+    def build_examples(self, records: Sequence[ArmRecord], key: str) -> ExampleSet:
+        items = []
+        blocks: list[torch.Tensor] = []
+        for rec in records:
+            ctx = self.context(rec.name, rec.scene, key)
+            blocks.append(ctx.features)
+            for j, (q, seed) in enumerate(zip(rec.trajectories, rec.seeds, strict=True)):
+                items.append((len(blocks) - 1, ctx, rec.name, j, q, seed))
+        if not items:
+            return ExampleSet([], [], [], [])
+        centers = self.grid.centers()
+
+        def make(i: int, f: torch.Tensor) -> Example:
+            _, ctx, rname, j, q, seed = items[i]
+            pl = ctx.planner
+            traj = self.demo_trajectory(q, pl)
+            with torch.no_grad():
+                x, _ = pl.robot.body_points_planar(traj.unsqueeze(0).to(pl.dtype))  # (3, 1, T, P)
+                s, g = traj[:1].to(pl.dtype), traj[-1:].to(pl.dtype)
+                ev = pl.objective.evaluate(
+                    traj[1:-1].unsqueeze(0).to(pl.dtype),
+                    s,
+                    g,
+                    pl.objective.prior.linear_term(s, g),
+                    need_grad=False,
+                )
+            demo = occupancy(x, self.grid, self.cost_weight)[0]
+            pts = x[:, 0].double().reshape(3, -1).T.numpy()
+            d, _ = cKDTree(pts).query(centers)
+            loss = self.loss_scale * (1.0 - np.exp(-((d / self.loss_width) ** 2)))
+            planner = ChompElementPlanner(
+                ctx,
+                self.grid,
+                traj[0].numpy(),
+                traj[-1].numpy(),
+                int(seed),
+                self.cost_weight,
+                float(ev.value[0]),
+            )
+            return Example(
+                features=f,
+                demo=demo,
+                loss=loss,
+                planner=planner,
+                name=f"{rname}/{j}",
+                info={"context": ctx, "trajectory": traj.numpy(), "points": x[:, 0].double().numpy()},
+            )
+
+        n = len(items)
+        return ExampleSet.from_blocks(blocks, [it[0] for it in items], [0] * n, make, [self.grid.size] * n)
+
+    # ------------------------------------------------------------------ metrics
+    def body_points(self, trajectory: np.ndarray, pl: ArmPlanner) -> np.ndarray:
+        """``(3, T, P)`` float64 body points of a ``(T, 7)`` trajectory."""
+        with torch.no_grad():
+            x, _ = pl.robot.body_points_planar(torch.as_tensor(trajectory, dtype=pl.dtype).unsqueeze(0))
+        return x[:, 0].double().numpy()
+
+    def path_distance(self, example: Example, trajectory: np.ndarray) -> float:
+        """Mean distance (m) between the body points of ``trajectory`` and the demonstration's, waypoint by waypoint."""
+        pl = example.info["context"].planner
+        x = self.body_points(trajectory, pl)
+        return float(np.linalg.norm(x - example.info["points"], axis=0).mean())
+
+    def preference_cost(self, example: Example, visitation: Visitation) -> float | None:
+        """The hidden preference's cost functional (w included) of a plan's visitation (None without one)."""
+        hidden = example.info["context"].hidden
+        return None if hidden is None else visitation.dot(hidden)
+
+    def metrics(
+        self, examples: Sequence[Example], costs: Sequence[np.ndarray], plans: Sequence[ElementPlan]
+    ) -> dict[str, float]:
+        """Mean body-path distance to the demonstration (cm), the dense check's success rate and, with a hidden
+        preference, the plans' hidden cost over the demonstrations' (``preference_ratio``, 1 = as good)."""
+        if not examples:
+            return {}
+        dist = [100 * self.path_distance(ex, p.path) for ex, p in zip(examples, plans, strict=True)]
+        out = {
+            "path_distance_cm": float(np.mean(dist)),
+            "worst_path_distance_cm": float(np.max(dist)),
+            "success": float(np.mean([bool(getattr(p, "success", True)) for p in plans])),
+        }
+        ratios, excess = [], []
+        for ex, c, p in zip(examples, costs, plans, strict=True):
+            hp = self.preference_cost(ex, p.visitation)
+            if hp is not None:
+                hd = float(self.preference_cost(ex, ex.demo))  # type: ignore[arg-type]
+                ratios.append(hp / max(hd, 1e-12))
+                # the expert's whole objective U_h = prior + w_obs obstacle + hidden, plan minus demonstration
+                excess.append(p.value - p.visitation.dot(c) + hp - hd)
+        if ratios:
+            out["preference_ratio"] = float(np.mean(ratios))
+            out["expert_objective_excess"] = float(np.mean(excess))
+        return out
+
+    # ------------------------------------------------------------------ pictures
+    def picture(
+        self, scene: Scene, rows: Sequence[tuple[np.ndarray, tuple[int, int, int], str]], pl: ArmPlanner
+    ) -> np.ndarray:
+        """One row per trajectory ``(T, 7)`` (colour RGB, label): poses along it among the boxes, two views."""
+        from learch_torch.chomp.render import View
+
+        radii = pl.robot.radii(torch.zeros(1)).double().numpy()
+        views = [
+            View(-35.0, 25.0, scale=150.0, size=(420, 390)),
+            View(180.0, 89.0, scale=150.0, size=(420, 390)),
+        ]
+        out = []
+        for traj, rgb, label in rows:
+            x = self.body_points(traj, pl)  # (3, T, P)
+            keep = np.unique(np.linspace(0, x.shape[1] - 1, 6).round().astype(int))
+            pts = x[:, keep].transpose(1, 2, 0)
+            bgr = (int(rgb[2]), int(rgb[1]), int(rgb[0]))
+            img = pose_picture(scene, pts, radii, views, label, [bgr] * len(keep))
+            out.append(img[..., ::-1])
+        return np.ascontiguousarray(np.concatenate(out, axis=0))
+
+    def render(
+        self, example: Example, costs: np.ndarray, aug_plan: ElementPlan | None, plan: ElementPlan | None
+    ) -> np.ndarray:
+        """Poses of the demonstration (red), the learned plan (green) and the loss-augmented plan (orange)."""
+        ctx = example.info["context"]
+        rows = [(example.info["trajectory"], (200, 40, 40), f"{example.name} demonstrated")]
+        if plan is not None:
+            rows.append(
+                (plan.path, (40, 160, 40), f"learned ({100 * self.path_distance(example, plan.path):.1f} cm)")
+            )
+        if aug_plan is not None:
+            rows.append((aug_plan.path, (230, 140, 20), "loss-augmented"))
+        return self.picture(ctx.scene, rows, ctx.planner)
+
+    # ------------------------------------------------------------------ inference
+    def configuration(self, value: Any, key: str) -> np.ndarray:
+        """A named configuration or 7 joint values (ValueError naming ``key``)."""
+        from learch_torch.tasks.arm.folder import check_waypoints
+
+        value = _plain(value)
+        if value is None:
+            raise ValueError(
+                f"query {key} is required: a configuration name ({sorted(self.configurations)}) or 7 joint angles"
+            )
+        if isinstance(value, str):
+            if value not in self.configurations:
+                raise ValueError(
+                    f"query {key}: unknown configuration {value!r}; known: {sorted(self.configurations)}"
+                )
+            return self.configurations[value].astype(np.float64)
+        return check_waypoints([value, value], f"query {key}", self.lower, self.upper)[0]
+
+    def predict(self, model: Any, query: Mapping[str, Any], base_dir: Path | None = None):
+        """A learned-cost CHOMP trajectory between ``start`` and ``goal`` in ``scene`` (a scene file; null: the
+        benchmark's household scene).
+
+        Returns:
+            :class:`~learch_torch.core.task.Prediction` with answer ``{"scene", "start", "goal", "trajectory":
+            [[q1..q7] per waypoint], "success", "clearance_m", "learned_cost", "objective", "restarts"}`` and
+            pictures ``poses`` (the arm along the trajectory) and ``joints`` (joint traces with limits).
+        """
+        from learch_torch.core.task import Prediction
+
+        spec = query.get("scene")
+        if spec is None:
+            scene, sname = household_scene(), "household"
+        else:
+            path = Path(str(spec))
+            if not path.is_absolute() and base_dir is not None and (Path(base_dir) / path).exists():
+                path = Path(base_dir) / path
+            scene, sname = load_scene(str(path)), str(spec)
+        start = self.configuration(query.get("start"), "start")
+        goal = self.configuration(query.get("goal"), "goal")
+        ctx = self.context(sname, scene, "predict")
+        with torch.no_grad():
+            costs = model.costs(ctx.features).detach().cpu().double().numpy()
+        planner = ChompElementPlanner(
+            ctx, self.grid, start, goal, int(query.get("seed") or 0), self.cost_weight
+        )
+        plan = ChompElementPlanner.plan_batch([planner], [costs])[0]
+        pl = ctx.planner
+        traj = torch.as_tensor(plan.path, dtype=pl.dtype).unsqueeze(0)
+        report = pl.checker.check(traj)
+        answer = {
+            "scene": sname,
+            "start": start.round(9).tolist(),
+            "goal": goal.round(9).tolist(),
+            "trajectory": np.round(plan.path, 9).tolist(),
+            "success": bool(report.success[0]),
+            "clearance_m": float(report.min_clearance[0]),
+            "learned_cost": float(plan.visitation.dot(costs)),
+            "objective": float(plan.value),
+        }
+        pictures = {
+            "poses": self.picture(scene, [(plan.path, (40, 160, 40), f"{sname}: learned-cost CHOMP")], pl),
+            "joints": np.ascontiguousarray(joint_traces(plan.path, self.lower, self.upper)[..., ::-1]),
+        }
+        return Prediction(answer, pictures)
+
+
+def _plain(value: Any) -> Any:
+    """OmegaConf containers to plain lists (queries may come from Hydra overrides)."""
+    try:
+        from omegaconf import OmegaConf
+
+        if OmegaConf.is_config(value):
+            return OmegaConf.to_container(value)
+    except ImportError:  # pragma: no cover
+        pass
+    return value

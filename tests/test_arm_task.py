@@ -1,0 +1,110 @@
+"""task=arm (LEARCH through CHOMP) on tiny settings: 6 waypoints, 20 cm voxels, 20 CHOMP iterations.
+
+- a trajectory's visitation (voxel occupancy of its body points) is the gradient of its learned-cost
+  functional w.r.t. the voxel costs: ``mu . C`` equals CHOMP's extra term, and autograd's gradient is ``mu``;
+- with the hidden preference as its cost, the learner's planner reproduces the expert's demonstrations and the
+  MMP term is 0; the loss field is 0 near the demonstrated body path and bounded by loss_scale;
+- the folder format round-trips, and wrong joint counts, out-of-limit angles and unknown scenes are one-line
+  errors naming the file and entry.
+"""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from learch_torch.chomp.obstacle import obstacle_value
+from learch_torch.tasks.arm import ArmTask, CostGrid, VoxelCostField, occupancy
+from learch_torch.tasks.arm.features import FEATURE_NAMES
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
+TINY = {
+    "grid": {"lower": [-0.6, -1.0, -0.4], "upper": [1.2, 1.0, 1.4], "voxel": 0.2},
+    "chomp": {"waypoints": 6, "iterations": 20, "max_iterations": 40, "restart_every": 20, "voxel": 0.08},
+}
+GEN = {"num_train": 1, "num_val": 1, "num_test": 1, "problems_per_scene": 2, "seed": 3}
+
+
+@pytest.fixture(scope="module")
+def task():
+    return ArmTask(data={"generated": GEN}, **TINY)
+
+
+def test_occupancy_is_the_gradient_of_the_learned_cost_functional():
+    grid = CostGrid(lower=(-0.5, -0.5, -0.2), upper=(0.9, 0.7, 1.0), voxel=0.2)
+    gen = torch.Generator().manual_seed(0)
+    pts = torch.rand(3, 2, 7, 5, generator=gen, dtype=torch.float64) * 1.6 - 0.6  # some outside the grid
+    values = (0.1 + torch.rand(2, grid.size, generator=gen, dtype=torch.float64)).requires_grad_(True)
+    field = VoxelCostField(values, grid, weight=1.7)
+    c, _ = field(pts, torch.tensor([0, 1]))
+    functional = obstacle_value(pts, c)  # CHOMP's discretised arc-length functional, (2,)
+    (grad,) = torch.autograd.grad(functional.sum(), values)
+    visits = occupancy(pts, grid, weight=1.7)
+    for b in range(2):
+        assert visits[b].dot(values[b].detach().numpy()) == pytest.approx(
+            float(functional[b].detach()), rel=1e-12
+        )
+        np.testing.assert_allclose(visits[b].dense(grid.size), grad[b].numpy(), atol=1e-12)
+
+
+def test_examples_and_the_hidden_expert(task):
+    train = task.examples("train")
+    assert len(train) >= 1 and train.dim == len(FEATURE_NAMES)
+    ex = train[0]
+    assert ex.num_elements == task.grid.size == 9 * 10 * 9
+    hidden = ex.info["context"].hidden
+    plan = ex.planner.plan(hidden)
+    assert task.path_distance(ex, plan.path) < 1e-4  # the same planner with the expert's cost: its trajectory
+    assert ex.demo.dot(hidden) - plan.value == pytest.approx(0.0, abs=1e-3 * abs(plan.value))  # MMP term 0
+    assert 0 <= ex.loss.min() and ex.loss.max() <= task.loss_scale
+    near = ex.demo.indices[np.argsort(-ex.demo.weights)[:5]]  # the voxels the demonstration occupies most
+    assert ex.loss[near].max() < 0.9 * task.loss_scale
+    m = task.metrics(
+        train, [hidden] * len(train), [ex.planner.plan(hidden)] + [e.planner.plan(hidden) for e in train[1:]]
+    )
+    assert m["path_distance_cm"] < 0.01 and m["preference_ratio"] == pytest.approx(1.0, abs=1e-4)
+    picture = task.render(ex, hidden, plan, plan)
+    assert picture.dtype == np.uint8 and picture.ndim == 3 and picture.shape[2] == 3
+
+
+def test_folder_round_trip_and_errors(task, tmp_path):
+    root = tmp_path / "data"
+    recs = task.records("train")
+    task.data_format.write_split(root, "train", recs)
+    back = task.data_format.read_split(root, "train")
+    assert [r.name for r in back] == [r.name for r in recs]
+    np.testing.assert_allclose(back[0].trajectories[0], recs[0].trajectories[0], atol=1e-8)
+    tfile = root / "train" / "trajectories.json"
+    good = json.loads(tfile.read_text())
+
+    def broken(change):
+        doc = json.loads(json.dumps(good))
+        change(doc["trajectories"][0])
+        tfile.write_text(json.dumps(doc))
+
+    broken(lambda e: e["waypoints"][1].pop())
+    with pytest.raises(
+        ValueError, match=r"trajectories\[0\]: waypoint 1 has 6 joint values, the arm has 7 joints"
+    ):
+        task.data_format.read_split(root, "train")
+    broken(lambda e: e["waypoints"][2].__setitem__(3, 3.5))
+    with pytest.raises(
+        ValueError, match=r"trajectories\[0\]: waypoint 2 joint 3 = 3.5000 rad is outside its limits"
+    ):
+        task.data_format.read_split(root, "train")
+    broken(lambda e: e.__setitem__("scene", "kitchen"))
+    with pytest.raises(ValueError, match=r"trajectories\[0\]: unknown scene 'kitchen'"):
+        task.data_format.read_split(root, "train")
+
+
+def test_bad_config_and_queries(task):
+    with pytest.raises(ValueError, match="task.preference must be one of"):
+        ArmTask(preference="sideways")
+    with pytest.raises(ValueError, match="task.chomp has unknown keys"):
+        ArmTask(chomp={"waypionts": 5})
+    with pytest.raises(ValueError, match="query start: unknown configuration 'nowhere'"):
+        task.configuration("nowhere", "start")
+    with pytest.raises(ValueError, match="query goal: waypoint 0 has 3 joint values"):
+        task.configuration([0.0, 0.1, 0.2], "goal")

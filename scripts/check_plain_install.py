@@ -37,7 +37,25 @@ TRAIN_OPTIONS = (
     ["learner=bundle"],
     ["learner=bundle", "learner.variant=values", "learner.l2=50"],
     ["learner.novelty=0"],
+    ["learner.objective_kind=nll"],
+    ["trainer.torch_threads=1"],
+    ["trainer.torch_threads=null", "trainer.threads=1"],
 )
+
+# Every task on tiny generated data (or its shipped example), one iteration of the default learner; the
+# pedestrian and taxi Gibbs / IOHC models where the task trains them itself. Options of later tasks are added
+# here as they are documented.
+_SMALL = ["regressor.members=2", "regressor.steps=20"]
+TASK_OPTIONS = (
+    ["task=footstep", "task.data.generated.num_train=1", "task.data.generated.num_val=1",
+     "task.data.generated.num_test=1", "task.data.generated.max_steps=12", *_SMALL],
+    ["task=grasp", "task.data.generated.num_train=2", "task.data.generated.num_val=1",
+     "task.data.generated.num_test=1", "task.data.generated.approaches_per_object=1", *_SMALL],
+    ["task=pedestrian", "learner.objective_kind=nll", *_SMALL],
+    ["task=taxi", "task.data.generated.rows=4", "task.data.generated.cols=4",
+     "task.data.generated.num_train=10", "task.data.generated.num_val=5", "task.data.generated.num_test=5",
+     *_SMALL],
+)  # fmt: skip
 
 
 def run(cmd: list[str], log: list[str], env: dict[str, str] | None = None, timeout: int = 1800) -> bool:
@@ -86,6 +104,9 @@ def main() -> int:
                 ok &= run(
                     [str(bin_dir / "learch-train"), *base, *options, f"hydra.run.dir={tmp}/run{i}"], log, env
                 )
+            for i, options in enumerate(TASK_OPTIONS):
+                cmd = [str(bin_dir / "learch-train"), "trainer.iterations=1", "trainer.progress=false"]
+                ok &= run([*cmd, *options, f"hydra.run.dir={tmp}/task{i}"], log, env)
             ck = f"{tmp}/run0/checkpoints/best.pt"
             image = sorted((DATA / "test").glob("*.png"))[0]
             ok &= run(

@@ -6,11 +6,13 @@ scored on the test boards: mean foothold error (cm), fraction within 2 cm of the
 hidden expert cost of the prediction minus that of the expert's choice) and 20-step closed-loop rollouts
 (distance to the expert's own rollout, fraction of steps within the expert's reach and support limits).
 
-Settings (the loss scale of each learner x loss pair) are chosen with ``--sweep`` on validation seeds
-(100, 101 by default) that share nothing with the reported test seeds (0, 1, 2).
+Settings (the loss scale and step size of each learner x loss pair) are chosen with ``--sweep`` on validation
+seeds (100, 101) that share nothing with the reported test seeds (0, 1, 2); ``--steps`` sweeps the step size of
+additive and log-linear LEARCH (the thesis's claim that additive LEARCH works once the loss lies in [0, 1] is
+only fair to test with the additive step chosen for each loss).
 
-    python scripts/repro_footstep.py --sweep --seeds 100 101      # choose loss scales on validation seeds
-    python scripts/repro_footstep.py --seeds 0 1 2                # the reported table (test boards)
+    python scripts/repro_footstep.py --sweep --seeds 100 --steps 0.1 0.3 1.0   # choose settings on validation
+    python scripts/repro_footstep.py --seeds 0 1 2                              # the reported table (test boards)
 """
 
 from __future__ import annotations
@@ -36,28 +38,31 @@ from learch_torch.core import (
 from learch_torch.planning.elements import ArgminPlanner
 from learch_torch.tasks.footstep import FootstepTask
 
-# loss scale per (learner, loss): exp/squared by --sweep on validation seed 100 (0.3 beat 1.0 on validation
-# regret); the others were not swept in the time available and keep scale 1 (see docs/footstep.md)
+# (loss scale, step size) per (learner, loss), chosen by --sweep on validation seed 100 (docs/footstep.md):
+# exp/squared scale 0.3 beat 1.0 on validation regret; additive and log-linear steps from --steps
 CHOSEN = {
-    ("exp", "squared"): 0.3,
-    ("exp", "bounded"): 1.0,
-    ("additive", "squared"): 1.0,
-    ("additive", "bounded"): 1.0,
-    ("loglinear", "squared"): 1.0,
-    ("mmpboost", "squared"): 1.0,
+    ("exp", "squared"): (0.3, 1.0),
+    ("exp", "bounded"): (1.0, 1.0),
+    ("additive", "squared"): (1.0, 0.5),
+    ("additive", "bounded"): (1.0, 0.5),
+    ("loglinear", "squared"): (1.0, 0.5),
+    ("mmpboost", "squared"): (1.0, 1.0),
 }
+DEFAULT_STEP = {"exp": 1.0, "additive": 0.5, "loglinear": 0.5, "mmpboost": 1.0, "nominal": 1.0}
 
 
-def make_learner(kind: str):
+def make_learner(kind: str, step: float | None = None):
+    """The learner ``kind`` with its step-size scale ``step`` (None: the default of :data:`DEFAULT_STEP`)."""
+    eta = DEFAULT_STEP[kind] if step is None else step
     mlp = MLPEnsembleRegressor(
         members=8, hidden=15, activation="sigmoid", steps=150, lr=0.03, max_samples=4096
     )
     if kind == "exp":
-        return ExponentiatedLearch(regressor=mlp, step_size=StepSize("sqrt", 1.0))
+        return ExponentiatedLearch(regressor=mlp, step_size=StepSize("sqrt", eta))
     if kind == "additive":
-        return AdditiveLearch(regressor=mlp, step_size=StepSize("sqrt", 0.5), min_cost=0.01)
+        return AdditiveLearch(regressor=mlp, step_size=StepSize("sqrt", eta), min_cost=0.01)
     if kind == "loglinear":
-        return LogLinearLearch()
+        return LogLinearLearch(step_size=StepSize("constant", eta))
     if kind == "mmpboost":
         return MmpBoost(regressor=TreeRegressor(max_leaf_nodes=10))
     raise ValueError(kind)
@@ -88,7 +93,14 @@ def score(task: FootstepTask, model, split: str) -> dict[str, float]:
 
 
 def run(
-    seed: int, kind: str, loss: str, scale: float, iterations: int, split: str, boards: int
+    seed: int,
+    kind: str,
+    loss: str,
+    scale: float,
+    iterations: int,
+    split: str,
+    boards: int,
+    step: float | None = None,
 ) -> dict[str, float]:
     """Train one learner on one data seed and score it on ``split`` (val for sweeps, test for the table)."""
     task = FootstepTask(data={"generated": {"seed": seed, "num_train": boards}}, loss=loss, loss_scale=scale)
@@ -104,13 +116,14 @@ def run(
             train_metrics=False,
         )
         model = trainer.fit(
-            make_learner(kind), task.examples("train"), task.examples("val"), hooks=task
+            make_learner(kind, step), task.examples("train"), task.examples("val"), hooks=task
         ).model
     out = {
         "seed": seed,
         "learner": kind,
         "loss": loss,
         "loss_scale": scale,
+        "step": DEFAULT_STEP[kind] if step is None else step,
         "split": split,
         "train_s": time.perf_counter() - t0,
     }
@@ -125,22 +138,41 @@ def main() -> None:
     p.add_argument("--train-boards", type=int, default=8)
     p.add_argument("--sweep", action="store_true", help="loss-scale sweep, scored on the validation boards")
     p.add_argument("--scales", type=float, nargs="+", default=[0.3, 1.0, 3.0])
+    p.add_argument(
+        "--steps",
+        type=float,
+        nargs="+",
+        default=None,
+        help="with --sweep: step sizes of additive (both losses, scale 1) and log-linear LEARCH instead of scales",
+    )
+    p.add_argument(
+        "--learners", nargs="+", default=None, help="only these learners (nominal exp additive ...)"
+    )
     p.add_argument("--out", default="outputs/repro_footstep")
     a = p.parse_args()
     torch.set_num_threads(1)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
-    if a.sweep:
-        configs = [(k, lo, s) for k in ("exp", "additive") for lo in ("squared", "bounded") for s in a.scales]
-        configs += [("loglinear", "squared", s) for s in a.scales] + [
-            ("mmpboost", "squared", s) for s in a.scales
+    configs: list[tuple[str, str, float, float | None]]
+    if a.sweep and a.steps:
+        configs = [("additive", lo, 1.0, st) for lo in ("squared", "bounded") for st in a.steps]
+        configs += [("loglinear", "squared", 1.0, st) for st in a.steps]
+    elif a.sweep:
+        configs = [
+            (k, lo, s, None) for k in ("exp", "additive") for lo in ("squared", "bounded") for s in a.scales
         ]
+        configs += [("loglinear", "squared", s, None) for s in a.scales]
+        configs += [("mmpboost", "squared", s, None) for s in a.scales]
     else:
-        configs = [("nominal", "squared", 1.0)] + [(k, lo, CHOSEN[(k, lo)]) for k, lo in CHOSEN]
+        configs = [("nominal", "squared", 1.0, None)]
+        configs += [(k, lo, *CHOSEN[(k, lo)]) for k, lo in CHOSEN]
+    if a.learners:
+        configs = [c for c in configs if c[0] in a.learners]
     for seed in a.seeds:
-        for kind, loss, scale in configs:
-            row = run(seed, kind, loss, scale, a.iterations, "val" if a.sweep else "test", a.train_boards)
+        for kind, loss, scale, step in configs:
+            split = "val" if a.sweep else "test"
+            row = run(seed, kind, loss, scale, a.iterations, split, a.train_boards, step)
             rows.append(row)
             print(
                 json.dumps({k: (round(v, 4) if isinstance(v, float) else v) for k, v in row.items()}),
@@ -155,17 +187,17 @@ def main() -> None:
         "rollout_distance_cm",
         "rollout_within_limits",
     ]
-    print("| learner | loss | scale | " + " | ".join(f"{k} mean (worst)" for k in keys) + " |")
+    print("| learner | loss | scale | step | " + " | ".join(f"{k} mean (worst)" for k in keys) + " |")
     groups: dict[tuple, list[dict]] = {}
     for r in rows:
-        groups.setdefault((r["learner"], r["loss"], r["loss_scale"]), []).append(r)
-    for (kind, loss, scale), rs in groups.items():
+        groups.setdefault((r["learner"], r["loss"], r["loss_scale"], r["step"]), []).append(r)
+    for (kind, loss, scale, step), rs in groups.items():
         cells = []
         for k in keys:
             v = np.array([r.get(k, np.nan) for r in rs], dtype=float)
             worst = v.min() if k in ("within_2cm", "rollout_within_limits") else v.max()
             cells.append(f"{np.nanmean(v):.3f} ({worst:.3f})")
-        print(f"| {kind} | {loss} | {scale:g} | " + " | ".join(cells) + " |")
+        print(f"| {kind} | {loss} | {scale:g} | {step:g} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":

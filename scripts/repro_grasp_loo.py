@@ -74,6 +74,8 @@ def make_task(seed, args):
         rays=rays,
         ray_scale=args.ray_scale,
         pca_dim=args.pca_dim,
+        contact_features=args.contact_features,
+        expert={"kind": args.expert},
     )
 
 
@@ -85,6 +87,20 @@ def exp_learner(args):
         novelty=args.novelty,
         novelty_clusters=args.novelty_clusters,
     )
+
+
+def curve(task, model, held, iterations):
+    """Held-out loss (cm) after each of ``iterations`` (the model's first t terms: the same as a run of t
+    iterations, since no step depends on the number of iterations still to come)."""
+    s = model.init_score(held.features.shape[0], held.features.device)
+    prior = model.prior_score(held.features)
+    out = {}
+    for t, term in enumerate(model.terms, start=1):
+        s = model.apply_term(term, s, held.features)
+        if t in iterations:
+            total = s if prior is None else s + prior
+            out[str(t)] = 100 * float(held.info["tip_loss"][int(torch.argmin(total))])
+    return out
 
 
 def run_fold(task, items, i, args, seed):
@@ -102,6 +118,8 @@ def run_fold(task, items, i, args, seed):
             iterations=args.iterations, checkpoint_dir="", progress=False, train_metrics=False, seed=seed
         ).fit(learner, train, [])
         row[name] = fold_metrics(task, held, int(np.argmin(res.model.costs(held.features).cpu().numpy())))
+        if args.curve:
+            row[name]["curve"] = curve(task, res.model, held, args.curve)
         if name == "exp_learch":
             costs = res.model.costs(train.blocks[0]).cpu().numpy().reshape(len(train), -1)
             row[name]["train_loss_cm"] = float(
@@ -177,8 +195,12 @@ def run_seed(seed, args, out):
             + ", ".join(f"{k} {row[k]['loss_cm']:.1f}" for k in PREDICTORS if k in row),
             flush=True,
         )
-    rows.sort(key=lambda r: r["fold"])
+    rows = sorted((r for r in rows if r["fold"] in set(folds)), key=lambda r: r["fold"])
     summary = {k: summarise([r[k] for r in rows]) for k in PREDICTORS if all(k in r for r in rows)}
+    for k in ("exp_learch", "loglinear"):
+        if k in summary and all("curve" in r[k] for r in rows):
+            ts = rows[0][k]["curve"]
+            summary[k]["curve"] = {t: float(np.mean([r[k]["curve"][t] for r in rows])) for t in ts}
     if "exp_learch" in summary:
         summary["exp_learch"]["train_loss_cm"] = float(
             np.mean([r["exp_learch"]["train_loss_cm"] for r in rows])
@@ -193,10 +215,33 @@ def table(summaries):
     out = {}
     first = next(iter(summaries.values()))
     for name in first:
-        vals = {k: [summaries[s][name][k] for s in summaries] for k in first[name] if k != "folds"}
+        vals = {
+            k: [summaries[s][name][k] for s in summaries] for k in first[name] if k not in ("folds", "curve")
+        }
         out[name] = {
             k: {"mean": float(np.mean(v)), "worst": float(max(v) if "loss" in k else min(v))}
             for k, v in vals.items()
+        }
+    return out
+
+
+def paired(rows_by_seed, a="exp_learch", baselines=("fixed_average", "nearest_neighbour")):
+    """Paired differences of the fold losses (cm) over every fold of every seed: ``a`` minus each baseline,
+    mean, standard error (over folds), wins, losses and ties."""
+    rows = [r for rows in rows_by_seed for r in rows if a in r]
+    out = {}
+    for b in baselines:
+        d = np.array([r[a]["loss_cm"] - r[b]["loss_cm"] for r in rows if b in r])
+        if len(d) == 0:
+            continue
+        se = float(d.std(ddof=1) / np.sqrt(len(d))) if len(d) > 1 else float("nan")
+        out[f"{a}-{b}"] = {
+            "folds": len(d),
+            "mean_cm": float(d.mean()),
+            "se_cm": se,
+            "wins": int((d < -1e-9).sum()),
+            "losses": int((d > 1e-9).sum()),
+            "ties": int((np.abs(d) <= 1e-9).sum()),
         }
     return out
 
@@ -207,6 +252,13 @@ def main() -> None:
     ap.add_argument("--folds", type=int, nargs="+", default=None, help="a subset of folds (default: all 23)")
     ap.add_argument("--learners", nargs="+", default=["exp_learch", "loglinear"])
     ap.add_argument("--iterations", type=int, default=20)
+    ap.add_argument(
+        "--curve",
+        type=int,
+        nargs="*",
+        default=[],
+        help="also record the held-out loss after these iterations (for choosing the number on other seeds)",
+    )
     ap.add_argument("--members", type=int, default=8)
     ap.add_argument("--hidden", type=int, default=3)
     ap.add_argument("--steps", type=int, default=150)
@@ -223,6 +275,18 @@ def main() -> None:
     )
     ap.add_argument("--ray-scale", type=float, default=0.02)
     ap.add_argument("--pca-dim", type=int, default=15)
+    ap.add_argument(
+        "--contact-features",
+        action=argparse.BooleanOptionalAction,
+        default=False,
+        help="append the 20 contact features (task.contact_features) to the PCA-projected rays",
+    )
+    ap.add_argument(
+        "--expert",
+        default="ferrari_canny",
+        choices=["ferrari_canny", "teleoperator"],
+        help="the hidden expert (task.expert.kind)",
+    )
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--cache", default="outputs/grasp_cache")
     ap.add_argument("--out", default="outputs/grasp_loo")
@@ -232,9 +296,18 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     summaries = {s: run_seed(s, args, out) for s in args.seeds}
-    result = {"seeds": args.seeds, "args": vars(args), "per_seed": summaries, "table": table(summaries)}
+    rows = [[json.loads(x) for x in (out / f"seed{s}.jsonl").read_text().splitlines()] for s in args.seeds]
+    if args.folds is not None:
+        rows = [[r for r in rs if r["fold"] in args.folds] for rs in rows]
+    result = {
+        "seeds": args.seeds,
+        "args": vars(args),
+        "per_seed": summaries,
+        "table": table(summaries),
+        "paired": paired(rows),
+    }
     (out / "summary.json").write_text(json.dumps(result, indent=1))
-    print(json.dumps(result["table"], indent=1))
+    print(json.dumps({"table": result["table"], "paired": result["paired"]}, indent=1))
 
 
 if __name__ == "__main__":

@@ -30,10 +30,13 @@ rays:
 ray_scale: 0.02           # feature exp(-hit distance / ray_scale)
 max_range: 0.15
 pca_dim: 15               # thesis: 15 principal directions of the training set
+contact_features: false   # append 20 contact features (touching groups, closing angles, normal cosines, contact distances)
 pca: null                 # {"mean", "components"} of a fitted PCA; null: fitted on the training split
 loss_scale: 2.0           # Eq. 6.3 loss (m) times this = margin in cost units (costs start at 1)
 friction: 0.5
 expert:
+  kind: ferrari_canny     # ferrari_canny (epsilon of the wrench hull) | teleoperator (smooth contact criterion; its
+                          # weights: palm_weight, finger_weight, balance_weight, centre_weight, closing_weight)
   palm_weight: 0.05
   centre_weight: 0.05
   candidates: 400

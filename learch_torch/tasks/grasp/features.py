@@ -196,3 +196,31 @@ class PCAProjection:
             return cls(np.asarray(state["mean"], float), np.asarray(state["components"], float))
         except (KeyError, TypeError) as exc:
             raise ValueError(f"task PCA state must hold 'mean' and 'components' ({exc})") from None
+
+
+CONTACT_PAIRS = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))  # (palm, f1, f2, f3) group pairs
+
+
+def contact_features(grasps: GraspSet, closing_limit: float = 2.44, length: float = 0.1) -> Tensor:
+    """Contact features of each cell's final configuration (C, 20): what the hand feels where it touches.
+
+    Per group (palm, fingers 1-3) whether it touches (4); the spread over pi and each finger's proximal angle
+    over its limit (4: how far the finger closed before touching); for each of the 6 pairs of touching groups
+    the cosine between their outward contact normals (-1: opposed, a pinch) and the distance between their
+    contact points over ``length`` (0 where either group does not touch: 12). All are invariant to the object's
+    pose and to the approach's frame, and local to the contacts as the ray responses are.
+
+    Args:
+        grasps: the cells' configurations (``contact``, ``contact_normals``, ``contact_points``, ``actuated``).
+        closing_limit: the proximal joint limit (rad).
+        length: length scale of the contact distances (m).
+    """
+    c = grasps.contact.to(grasps.tips.dtype)  # (C, 4)
+    n, p = grasps.contact_normals, grasps.contact_points  # (C, 4, 3)
+    a, b = (torch.tensor(v, device=c.device) for v in zip(*CONTACT_PAIRS, strict=True))
+    both = c[:, a] * c[:, b]  # (C, 6)
+    cos = (n[:, a] * n[:, b]).sum(-1) * both
+    dist = (p[:, a] - p[:, b]).norm(dim=-1) / length * both
+    q = grasps.actuated
+    joints = torch.cat([q[:, :1] / math.pi, q[:, 1:] / closing_limit], 1)
+    return torch.cat([c, joints, cos, dist], 1)

@@ -11,6 +11,11 @@ The expert prefers force-closure grasps of high epsilon, with the palm touching 
 object: ``score = epsilon + palm_weight * palm + centre_weight * (1 - offset / rho)`` for grasps with at least
 three contacts (palm included), with offset the distance from the contacts' centroid to the object centre. It
 evaluates epsilon only on the ``candidates`` cells with most contacts (ties by centring), a batched preselection.
+
+:func:`teleoperator_choice` is a second, smoother expert, closer to a person steering the hand in simulation
+(thesis 6.5.2: "demonstrated in simulation by a human expert"): it prefers the palm flush on the object, every
+finger closed onto it, contact normals that oppose each other (the inward pushes balance, a force-closure proxy
+for frictional contacts) and contacts centred on the object, with no wrench hull: see its docstring.
 """
 
 from __future__ import annotations
@@ -18,7 +23,14 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-__all__ = ["contact_wrenches", "ferrari_canny", "ExpertChoice", "expert_choice"]
+__all__ = [
+    "contact_wrenches",
+    "ferrari_canny",
+    "ExpertChoice",
+    "expert_choice",
+    "teleoperator_choice",
+    "EXPERTS",
+]
 
 
 def contact_wrenches(
@@ -127,3 +139,51 @@ def expert_choice(
     ).any():  # nothing touches with three contacts: the most centred grasp with most contacts
         score = count + 0.1 * centring
     return ExpertChoice(int(np.argmax(score)), eps, score)
+
+
+def teleoperator_choice(
+    grasps,
+    center: np.ndarray,
+    rho: float,
+    mu: float = 0.5,
+    palm_weight: float = 1.0,
+    finger_weight: float = 1.0,
+    balance_weight: float = 2.0,
+    centre_weight: float = 0.5,
+    closing_weight: float = 0.5,
+    closing_limit: float = 2.44,
+) -> ExpertChoice:
+    """A teleoperator-like expert: the cell of highest
+
+    ``palm_weight * palm + finger_weight * fingers - balance_weight * |sum_k n_k| / k
+    - centre_weight * offset / rho - closing_weight * mean closing / closing_limit``
+
+    over the touching groups k (palm and fingers 1-3) with outward contact normals n_k: palm contact, the number
+    of fingers touching, how well the contact normals cancel (0 when the inward pushes balance, 1 when all push
+    the same way), the offset of the contacts' centroid from the object centre, and how far the fingers had to
+    curl before touching (a wrap with the pads rather than the tips curled in). Every term is a smooth function
+    of the contacts, computed batched over all cells (no qhull); ``epsilon`` holds NaN (not evaluated) and
+    ``mu`` is unused (kept for the expert interface).
+    """
+    del mu
+    contact = grasps.contact.cpu().numpy().astype(float)  # (C, 4)
+    pts = grasps.contact_points.double().cpu().numpy()
+    nrm = grasps.contact_normals.double().cpu().numpy()
+    closing = grasps.actuated.double().cpu().numpy()[:, 1:] / closing_limit  # (C, 3)
+    count = contact.sum(1)
+    k = np.maximum(count, 1)
+    balance = np.linalg.norm((nrm * contact[..., None]).sum(1), axis=1) / k
+    centroid = (pts * contact[..., None]).sum(1) / k[:, None]
+    offset = np.linalg.norm(centroid - center, axis=1) / rho
+    score = (
+        palm_weight * contact[:, 0]
+        + finger_weight * contact[:, 1:].sum(1)
+        - balance_weight * balance
+        - centre_weight * offset
+        - closing_weight * closing.mean(1)
+    )
+    score = np.where(count > 0, score, -np.inf)
+    return ExpertChoice(int(np.argmax(score)), np.full(len(score), np.nan), score)
+
+
+EXPERTS = {"ferrari_canny": expert_choice, "teleoperator": teleoperator_choice}

@@ -28,12 +28,18 @@ from learch_torch.core.example import Example, ExampleSet
 from learch_torch.planning.elements import ArgminPlanner, ElementPlan, Visitation
 from learch_torch.tasks.data_config import parse_data_config
 from learch_torch.tasks.grasp.controller import GraspSet, PreshapeGrid, simulate_grasps
-from learch_torch.tasks.grasp.features import PCAProjection, RaySet, ray_features, ray_set
+from learch_torch.tasks.grasp.features import (
+    PCAProjection,
+    RaySet,
+    contact_features,
+    ray_features,
+    ray_set,
+)
 from learch_torch.tasks.grasp.folder import SPLITS, Demonstration, GraspFolder, GraspRecord, check_grasp
 from learch_torch.tasks.grasp.hand import BarrettHand
 from learch_torch.tasks.grasp.loss import fingertip_loss
 from learch_torch.tasks.grasp.objects import KINDS, GraspObject, ObjectField, generate_object, load_mesh
-from learch_torch.tasks.grasp.quality import cell_epsilon, expert_choice
+from learch_torch.tasks.grasp.quality import EXPERTS, cell_epsilon
 from learch_torch.tasks.grasp.render import GREEN, RED, grasp_views, stack_rows
 
 __all__ = ["GeneratedData", "GraspTask", "random_approach"]
@@ -96,11 +102,16 @@ class GraspTask:
         rays: :func:`~learch_torch.tasks.grasp.features.ray_set` arguments.
         ray_scale, max_range: the ray response ``exp(-distance / ray_scale)`` and the ray length (m).
         pca_dim: PCA directions (15).
+        contact_features: append the 20 contact features of
+            :func:`~learch_torch.tasks.grasp.features.contact_features` (which groups touch, how far each finger
+            closed, the cosines between contact normals and the distances between contacts of each pair) to the
+            PCA-projected rays (features (C, pca_dim + 20)); false: the rays alone, as the thesis.
         pca: a fitted PCA as ``{"mean", "components"}`` (what :meth:`state_dict` returns), or null.
         loss_scale: multiplier of the Eq. 6.3 loss in metres (the margin in cost units; costs start at 1).
         friction: friction coefficient of the quality measure.
-        expert: :func:`~learch_torch.tasks.grasp.quality.expert_choice` weights (``palm_weight``,
-            ``centre_weight``, ``candidates``).
+        expert: ``kind`` (``ferrari_canny``: :func:`~learch_torch.tasks.grasp.quality.expert_choice`, the
+            default; ``teleoperator``: :func:`~learch_torch.tasks.grasp.quality.teleoperator_choice`) and that
+            function's weights (``palm_weight``, ``centre_weight``, ``candidates``, ...).
         device: torch device of the fields, the controller and the features.
         cache_dir: a folder where every (object, approach) simulation and expert choice is stored, keyed by a
             hash of the mesh, the approach and every setting that changes them (null: memory only). Reruns
@@ -123,6 +134,7 @@ class GraspTask:
         ray_scale: float = 0.02,
         max_range: float = 0.15,
         pca_dim: int = 15,
+        contact_features: bool = False,
         pca: dict[str, Any] | None = None,
         loss_scale: float = 2.0,
         friction: float = 0.5,
@@ -151,9 +163,15 @@ class GraspTask:
         self.rays: RaySet = ray_set(**dict(rays or {}))
         self.ray_scale, self.max_range = float(ray_scale), float(max_range)
         self.pca_dim = int(pca_dim)
+        if not isinstance(contact_features, bool):
+            raise ValueError(f"task.contact_features must be true or false, got {contact_features!r}")
+        self.contact_features = contact_features
         self.loss_scale = float(loss_scale)
         self.friction = float(friction)
         self.expert = dict(expert or {})
+        self.expert_kind = str(self.expert.pop("kind", "ferrari_canny"))
+        if self.expert_kind not in EXPERTS:
+            raise ValueError(f"task.expert.kind must be one of {sorted(EXPERTS)}, got {self.expert_kind!r}")
         self.device = torch.device(device)
         self.hand = BarrettHand().to(self.device)
         self._pca = PCAProjection.from_state_dict(pca) if pca else None
@@ -317,11 +335,14 @@ class GraspTask:
                 a = random_approach(rng)
                 rec.grasps.append(Demonstration(a, 0.0, 0.0, 0.0))  # placeholder until the expert chooses
                 sim = self._simulation(split, rec, j)
-                ekey = self._cache_key(obj, a, "expert", self.friction, self.expert)
+                ekey = self._cache_key(obj, a, "expert", self.friction, *self._expert_settings())
                 stored = self._load(ekey)
                 if stored is None:
                     choice = self.choose(sim.grasps, obj)
-                    stored = {"cell": int(choice.cell), "epsilon": float(choice.epsilon[choice.cell])}
+                    eps = float(choice.epsilon[choice.cell])
+                    if not np.isfinite(eps):  # an expert that does not compute epsilon
+                        eps = cell_epsilon(sim.grasps, choice.cell, obj.center, obj.radius, self.friction)
+                    stored = {"cell": int(choice.cell), "epsilon": eps}
                     self._store(ekey, stored)
                 roll, spread, standoff = (float(v) for v in self.grid.values()[int(stored["cell"])])
                 rec.grasps[j] = Demonstration(a, roll, spread, standoff)
@@ -331,7 +352,12 @@ class GraspTask:
 
     def choose(self, grasps: GraspSet, obj: GraspObject):
         """The hidden expert's choice (:func:`~learch_torch.tasks.grasp.quality.expert_choice`)."""
-        return expert_choice(grasps, obj.center, obj.radius, self.friction, **self.expert)
+        fn = EXPERTS[self.expert_kind]
+        return fn(grasps, obj.center, obj.radius, self.friction, **self.expert)
+
+    def _expert_settings(self) -> list[Any]:
+        """What the expert's cached choice depends on (the Ferrari-Canny expert's key is as before kinds)."""
+        return [self.expert] if self.expert_kind == "ferrari_canny" else [self.expert_kind, self.expert]
 
     def items(self, split: str) -> list[tuple[_Simulation, dict[str, Any]]]:
         """(simulation, info) of every (object, approach) of a split, the demonstration snapped to its cell."""
@@ -360,7 +386,7 @@ class GraspTask:
         """Examples of ``items`` (from :meth:`items`) with features projected by ``pca``."""
         if not items:
             return ExampleSet([], [], [], [])
-        feats = pca(torch.cat([s.raw for s, _ in items]).double()).float().to(self.device)
+        feats = self.cell_features([s.raw for s, _ in items], [s.grasps for s, _ in items], pca)
         m = self.num_cells
 
         def make(i: int, f: torch.Tensor) -> Example:
@@ -378,6 +404,17 @@ class GraspTask:
 
         n = len(items)
         return ExampleSet.from_blocks([feats], [0] * n, [m * i for i in range(n)], make, [m] * n)
+
+    def cell_features(
+        self, raw: Sequence[torch.Tensor], grasps: Sequence[GraspSet], pca: PCAProjection
+    ) -> torch.Tensor:
+        """(sum C_i, pca_dim [+ 20]) float32 features: the PCA-projected rays of every cell of every
+        (raw (C_i, R), grasps) pair, with the contact features appended when ``contact_features`` is on."""
+        feats = pca(torch.cat(list(raw)).double()).float().to(self.device)
+        if self.contact_features:
+            extra = torch.cat([contact_features(g).float().to(self.device) for g in grasps])
+            feats = torch.cat([feats, extra], 1)
+        return feats
 
     # ------------------------------------------------------------------ hooks for the trainer
     def epsilon(self, example: Example, cell: int) -> float:
@@ -467,7 +504,7 @@ class GraspTask:
         obj, approach = self.parse_query(query, base_dir)
         f = self.field(obj)
         gs, raw = self.simulate(f, approach)
-        feats = self.projection()(raw.double()).float().to(self.device)
+        feats = self.cell_features([raw], [gs], self.projection())
         with torch.no_grad():
             costs = model.costs(feats).detach().cpu().numpy()
         cell = int(np.argmin(costs))

@@ -108,7 +108,21 @@ def train_stage(args, robot, rdir: Path) -> tuple[NavigationHeuristic, Navigatio
     train, skip_tr = demonstrations(args, robot, "train", args.train)
     val, skip_va = demonstrations(args, robot, "val", args.val)
     t1 = time.perf_counter()
-    learned, summary = train_heuristic(train, val, stages=args.stages, seed=args.seed, threads=args.threads)
+    selection = {}
+    if args.select_stages:  # train once per candidate, keep the fastest on the validation boards
+        best = None
+        for stages in args.select_stages:
+            cand, summ = train_heuristic(train, val, stages=stages, seed=args.seed, threads=args.threads)
+            selection[stages] = validation_speedups(cand, val)
+            print(f"[{robot.name}] {stages} stages: validation {selection[stages]}", flush=True)
+            if best is None or selection[stages]["score"] > selection[best[0]]["score"]:
+                best = (stages, cand, summ)
+        chosen, learned, summary = best
+    else:
+        chosen = args.stages
+        learned, summary = train_heuristic(
+            train, val, stages=args.stages, seed=args.seed, threads=args.threads
+        )
     engineered = engineered_heuristic(train)
     t2 = time.perf_counter()
     learned.save(learned_p)
@@ -122,6 +136,8 @@ def train_stage(args, robot, rdir: Path) -> tuple[NavigationHeuristic, Navigatio
         "cpu_seconds": time.process_time() - c0,
         "learned_scale": learned.scale,
         "engineered_scale": engineered.scale,
+        "stages": chosen,
+        "stage_selection": selection,
         "train_objective": summary["train_objective"],
         "val_objective": summary["val_objective"],
         "mean_demo_steps": float(np.mean([d.plan.num_steps for d in train])),
@@ -130,11 +146,33 @@ def train_stage(args, robot, rdir: Path) -> tuple[NavigationHeuristic, Navigatio
     }
     (rdir / "training.json").write_text(json.dumps(info, indent=1))
     print(
-        f"[{robot.name}] trained on {len(train)} boards in {t2 - t1:.1f} s (demos {t1 - t0:.1f} s); "
+        f"[{robot.name}] trained on {len(train)} boards ({chosen} stages) in {t2 - t1:.1f} s (demos {t1 - t0:.1f} s); "
         f"scales learned {learned.scale:.3f}, engineered {engineered.scale:.3f}",
         flush=True,
     )
     return learned, engineered
+
+
+def validation_speedups(learned: NavigationHeuristic, val: list) -> dict:
+    """Geometric-mean expansions ratio Euclidean / learned on the validation demonstrations, per setting, and
+    their geometric mean over the three settings (``score``), with the mean cost excess (%) uninflated."""
+    out: dict = {}
+    excess = []
+    for setting, w in SETTINGS.items():
+        logs = []
+        for d in val:
+            q = d.query
+            hl = learned(d.heights, d.cell_size, d.lattice, q.goal)
+            he = euclidean_heuristic(d.lattice, q.goal, q.radius)
+            pl = plan_footsteps(d.lattice, q.start, q.goal, radius=q.radius, heuristic=hl, weight=w)
+            pe = plan_footsteps(d.lattice, q.start, q.goal, radius=q.radius, heuristic=he, weight=w)
+            logs.append(np.log(pe.expanded / pl.expanded))
+            if setting == "uninflated":
+                excess.append(100 * (pl.cost - pe.cost) / pe.cost)
+        out[setting] = float(np.exp(np.mean(logs)))
+    out["score"] = float(np.exp(np.mean(np.log([out[s] for s in SETTINGS]))))
+    out["uninflated_cost_excess_pct"] = float(np.mean(excess))
+    return out
 
 
 def evaluate_board(args, robot, i: int, learned, engineered) -> dict:
@@ -156,7 +194,7 @@ def evaluate_board(args, robot, i: int, learned, engineered) -> dict:
         row["heuristic_seconds"][name] = time.perf_counter() - t0
     row["plans"] = {}
     try:
-        for setting, w in {**SETTINGS, **DIAGNOSTIC}.items():
+        for setting, w in {**SETTINGS, **({} if args.no_diagnostic else DIAGNOSTIC)}.items():
             for name in HEURISTICS:
                 t0 = time.perf_counter()
                 p = plan_footsteps(lat, q.start, q.goal, radius=q.radius, heuristic=heur[name], weight=w)
@@ -363,6 +401,13 @@ def main(argv: list[str] | None = None) -> int:
         "--chunk", type=int, default=None, help="at most this many new test boards per robot per call"
     )
     ap.add_argument("--stages", type=int, default=20, help="MmpBoost stages (one 10-leaf tree each)")
+    ap.add_argument(
+        "--select-stages",
+        type=lambda text: [int(v) for v in text.split(",")],
+        default=None,
+        help="comma-separated stage counts: train each and keep the one whose heuristic expands the fewest nodes "
+        "on the validation boards (geometric-mean ratio to Euclidean over the three settings); overrides --stages",
+    )
     ap.add_argument("--cell", type=float, default=0.05, help="lattice cell (m)")
     ap.add_argument("--headings", type=int, default=16)
     ap.add_argument("--terrain", choices=sorted(TERRAINS), default="default")
@@ -370,6 +415,9 @@ def main(argv: list[str] | None = None) -> int:
         "--fill",
         action="store_true",
         help="replace test boards whose goal is unreachable by the next ones until --test boards have plans",
+    )
+    ap.add_argument(
+        "--no-diagnostic", action="store_true", help="skip the weighted-A* w=1e6 diagnostic plans"
     )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=None)

@@ -3,7 +3,10 @@
 _target_: learch_torch.core.learners.loglinear.LogLinearLearch
 step_size:
   _target_: learch_torch.core.step_sizes.StepSize
-  schedule: constant    # constant | sqrt (alpha0/sqrt(t)) | linear (alpha0/t)
+  # constant | sqrt (alpha0/sqrt(t)) | linear (alpha0/t). sqrt 0.5 chosen on the validation maps of data seeds 5-6
+  # (docs/learners.md, issue 15): the former constant 0.5 cycles between two iterates with period 2, and the lowest
+  # validation objective then picks the worse of the two.
+  schedule: sqrt
   alpha0: 0.5
 ridge: 0.001            # C + ridge * trace(C)/D * I
 l2: 0.0

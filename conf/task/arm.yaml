@@ -24,9 +24,9 @@ loss_width: 0.1           # m
 chomp:                    # the planner (expert, learner and plain CHOMP alike)
   waypoints: 16
   method: covariant
-  iterations: 150
-  max_iterations: 300
-  restart_every: 150
+  iterations: 100
+  max_iterations: 200
+  restart_every: 100
   obstacle_weight: 60.0
   epsilon: 0.2
   voxel: 0.05             # m, distance field

@@ -52,9 +52,9 @@ __all__ = ["ArmTask", "ArmPlan", "ChompElementPlanner", "GeneratedData", "SceneC
 CHOMP_KEYS = {
     "waypoints": 16,
     "method": "covariant",
-    "iterations": 150,
-    "max_iterations": 300,
-    "restart_every": 150,
+    "iterations": 100,
+    "max_iterations": 200,
+    "restart_every": 100,
     "obstacle_weight": 60.0,
     "epsilon": 0.2,
     "voxel": 0.05,

@@ -1,8 +1,8 @@
 """Timings of the grasp task (issue 11): one object's field, its 2,496 grasp configurations (the controller),
-their ray features and the expert's choice, and one exponentiated-LEARCH iteration over 22 examples (8 x 3-unit
+their ray and contact features and the expert's choice, and one exponentiated-LEARCH iteration over 22 examples (8 x 3-unit
 sigmoid ensemble).
 
-    python scripts/bench_grasp.py [--threads 1] [--repeats 3] [--examples 22]
+    python scripts/bench_grasp.py [--threads 1] [--repeats 3] [--examples 22] [--no-contact-features]
 
 Prints a JSON object with wall and CPU (process) seconds: per example the median over objects of every kind,
 per iteration the median over iterations 2-6 of the trainer's cost evaluation, planning and fitting. CPU time is
@@ -26,7 +26,7 @@ from learch_torch.core.regressors import MLPEnsembleRegressor
 from learch_torch.core.trainer import Trainer
 from learch_torch.tasks.grasp import KINDS, GraspTask, generate_object
 from learch_torch.tasks.grasp.controller import simulate_grasps
-from learch_torch.tasks.grasp.features import PCAProjection, ray_features
+from learch_torch.tasks.grasp.features import PCAProjection, contact_features, ray_features
 from learch_torch.tasks.grasp.task import _Simulation, random_approach
 
 
@@ -44,13 +44,19 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--examples", type=int, default=22)
+    ap.add_argument(
+        "--contact-features",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="time the contact features too and train on rays + contacts (task.contact_features)",
+    )
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     load0 = os.getloadavg()[0]
-    task = GraspTask()
+    task = GraspTask(contact_features=args.contact_features)
     rng = np.random.default_rng(0)
     rows: dict[str, list[tuple[float, float]]] = {
-        k: [] for k in ("field", "controller", "features", "expert")
+        k: [] for k in ("field", "controller", "features", "contact_features", "expert")
     }
     items = []
     for k in range(args.examples):
@@ -67,9 +73,12 @@ def main() -> None:
                     )
                 with Clock() as cr:
                     raw = ray_features(task.hand, f, gs, task.rays, task.ray_scale, task.max_range)
+                with Clock() as cx:
+                    contact_features(gs)
             if k < len(KINDS):
                 rows["controller"].append((cc.wall, cc.cpu))
                 rows["features"].append((cr.wall, cr.cpu))
+                rows["contact_features"].append((cx.wall, cx.cpu))
         if k < len(KINDS):
             with Clock() as ce:
                 task.choose(gs, obj)
@@ -106,11 +115,12 @@ def main() -> None:
         "load_average_1min": [load0, os.getloadavg()[0]],
         "cells": task.num_cells,
         "rays_per_cell": task.rays.size,
+        "features_per_cell": task.pca_dim + (20 if args.contact_features else 0),
         "seconds_per_example": {
             **med,
             "cells_total": {
-                "wall": med["controller"]["wall"] + med["features"]["wall"],
-                "cpu": med["controller"]["cpu"] + med["features"]["cpu"],
+                k: med["controller"][k] + med["features"][k] + med["contact_features"][k]
+                for k in ("wall", "cpu")
             },
         },
         "seconds_per_iteration_22_examples": it,

@@ -6,7 +6,8 @@ examples' ray features, trains on them, and predicts the held-out preshape. Repo
 and worst-fold Eq. 6.3 fingertip loss (cm), the fraction of predicted grasps that are force-closure, and their
 epsilon relative to the expert's (over folds whose demonstration is force-closure). Predictors: exponentiated
 LEARCH (ensembles of 3-sigmoid-unit networks), log-linear LEARCH, a fixed "average" preshape (circular mean roll,
-mean spread and standoff of the 22 demonstrations, snapped to the grid) and the nearest-neighbour
+mean spread and standoff of the 22 demonstrations, snapped to the grid), the best fixed cell (the one cell of
+least mean Eq. 6.3 loss over the 22 training examples) and the nearest-neighbour
 demonstration's preshape (nearest by the mean raw ray feature vector over all cells, a descriptor of object and
 approach). ``train_loss_cm`` is the exponentiated learner's loss on its own 22 training examples (a fit check).
 
@@ -36,7 +37,7 @@ from learch_torch.core.trainer import Trainer
 from learch_torch.tasks.grasp import GraspTask, PCAProjection
 from learch_torch.tasks.grasp.render import GREEN, RED, stack_rows
 
-PREDICTORS = ("exp_learch", "loglinear", "fixed_average", "nearest_neighbour")
+PREDICTORS = ("exp_learch", "loglinear", "fixed_average", "fixed_best", "nearest_neighbour")
 
 
 def fold_metrics(task, ex, cell):
@@ -132,6 +133,10 @@ def run_fold(task, items, i, args, seed):
     row["fixed_average"] = fold_metrics(
         task, held, task.grid.nearest(roll, float(demo[:, 1].mean()), float(demo[:, 2].mean()))
     )
+    # the single cell with the least mean loss over the 22 training examples (a stronger fixed baseline)
+    row["fixed_best"] = fold_metrics(
+        task, held, int(np.argmin(np.mean([ex.info["tip_loss"] for ex in train], 0)))
+    )
     desc = torch.stack([s.raw.double().mean(0) for s, _ in train_items])
     j = int(torch.argmin((desc - items[i][0].raw.double().mean(0)).norm(dim=1)))
     r, s, d = grid[train_items[j][1]["demo_index"]]
@@ -225,7 +230,7 @@ def table(summaries):
     return out
 
 
-def paired(rows_by_seed, a="exp_learch", baselines=("fixed_average", "nearest_neighbour")):
+def paired(rows_by_seed, a="exp_learch", baselines=("fixed_average", "fixed_best", "nearest_neighbour")):
     """Paired differences of the fold losses (cm) over every fold of every seed: ``a`` minus each baseline,
     mean, standard error (over folds), wins, losses and ties."""
     rows = [r for rows in rows_by_seed for r in rows if a in r]
@@ -250,7 +255,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--folds", type=int, nargs="+", default=None, help="a subset of folds (default: all 23)")
-    ap.add_argument("--learners", nargs="+", default=["exp_learch", "loglinear"])
+    ap.add_argument("--learners", nargs="*", default=["exp_learch", "loglinear"])
     ap.add_argument("--iterations", type=int, default=20)
     ap.add_argument(
         "--curve",

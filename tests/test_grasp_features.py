@@ -63,5 +63,7 @@ def test_teleoperator_expert_prefers_a_balanced_centred_wrap():
 def test_bad_expert_kind_and_contact_flag_are_one_line_errors():
     with pytest.raises(ValueError, match="task.expert.kind must be one of"):
         GraspTask(expert={"kind": "human"})
+    with pytest.raises(ValueError, match=r"task.expert has keys \['candidates'\] that the teleoperator"):
+        GraspTask(expert={"kind": "teleoperator", "candidates": 400})
     with pytest.raises(ValueError, match="task.contact_features must be true or false"):
         GraspTask(contact_features="yes")

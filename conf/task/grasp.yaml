@@ -35,8 +35,8 @@ pca: null                 # {"mean", "components"} of a fitted PCA; null: fitted
 loss_scale: 2.0           # Eq. 6.3 loss (m) times this = margin in cost units (costs start at 1)
 friction: 0.5
 expert:
-  kind: ferrari_canny     # ferrari_canny (epsilon of the wrench hull) | teleoperator (smooth contact criterion; its
-                          # weights: palm_weight, finger_weight, balance_weight, centre_weight, closing_weight)
+  kind: ferrari_canny     # ferrari_canny (epsilon of the wrench hull; the keys below) | teleoperator (a smooth
+                          # contact criterion: replace the whole entry, task.expert='{kind: teleoperator}')
   palm_weight: 0.05
   centre_weight: 0.05
   candidates: 400

@@ -14,6 +14,7 @@ deterministic function of the task config (exact, but it regenerates or rereads 
 from __future__ import annotations
 
 import hashlib
+import inspect
 import json
 import os
 from collections.abc import Mapping, Sequence
@@ -172,6 +173,18 @@ class GraspTask:
         self.expert_kind = str(self.expert.pop("kind", "ferrari_canny"))
         if self.expert_kind not in EXPERTS:
             raise ValueError(f"task.expert.kind must be one of {sorted(EXPERTS)}, got {self.expert_kind!r}")
+        known = set(inspect.signature(EXPERTS[self.expert_kind]).parameters) - {
+            "grasps",
+            "center",
+            "rho",
+            "mu",
+        }
+        if set(self.expert) - known:
+            raise ValueError(
+                f"task.expert has keys {sorted(set(self.expert) - known)} that the {self.expert_kind} expert does "
+                f"not take (it takes {sorted(known)}); replace the whole entry, e.g. task.expert='{{kind: "
+                f"{self.expert_kind}}}'"
+            )
         self.device = torch.device(device)
         self.hand = BarrettHand().to(self.device)
         self._pca = PCAProjection.from_state_dict(pca) if pca else None

@@ -7,8 +7,16 @@ with the default 8 x 15 MLP ensemble for a few iterations twice on the same core
 first carries start-up), the bytes that move per iteration, the memory of each worker, and a projection to more
 machines from the measured per-shard time and traffic. Both runs share one torch thread (``torch_threads=1``).
 
+With ``--modes ... cache`` it also trains locally on the out-of-core feature cache
+(:mod:`learch_torch.core.feature_cache`, files in ``--cache-dir``) and reports the cache's size, its setup time
+and the iteration time beside the in-memory run; ``--address auto`` runs the Ray mode on a running cluster
+(``ray start --head`` / ``ray start --address=...``) instead of a local one. Memory is reported as the process's
+private (anonymous) resident memory, which excludes the memory-mapped feature files.
+
     python scripts/bench_scale.py                       # 16 and 64 maps of 128^2, 2 workers
     python scripts/bench_scale.py --maps 16 64 256 --size 256 --iterations 5 --out scale.json
+    python scripts/bench_scale.py --maps 16 --size 256 --modes local cache
+    python scripts/bench_scale.py --maps 64 --modes ray --address auto   # after ray start (two "machines")
 """
 
 from __future__ import annotations
@@ -17,13 +25,17 @@ import argparse
 import json
 import os
 import resource
+import shutil
 import statistics
 import sys
+import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
 import torch
 
+from learch_torch.core.feature_cache import cache_bytes, cached_examples
 from learch_torch.core.learners.functional_gradient import ExponentiatedLearch
 from learch_torch.core.trainer import Trainer
 from learch_torch.distributed import RayPool, fit_ray, require_ray
@@ -42,6 +54,15 @@ def task_config(maps: int, size: int) -> dict[str, Any]:
 def rss() -> int:
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+def rss_anon() -> int:
+    """Private resident memory (bytes): RSS without the file-backed (memory-mapped) pages."""
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("RssAnon:"):
+                return int(line.split()[1]) * 1024
+    return rss()
 
 
 def trainer(iterations: int, threads: int) -> Trainer:
@@ -74,15 +95,25 @@ def med(values: list[float]) -> float:
     return float(statistics.median(values[1:] if len(values) > 1 else values))
 
 
-def run_local(maps: int, size: int, iterations: int, threads: int) -> dict[str, Any]:
+def run_local(
+    maps: int, size: int, iterations: int, threads: int, cache_dir: Path | None = None
+) -> dict[str, Any]:
     cfg = task_config(maps, size)
     task = NavigationTask(data=cfg["data"], loss_scale=0.1)
+    task.records("train")  # generating the worlds is not featurisation: not timed
     t0 = time.perf_counter()
-    train = task.examples("train")
+    train = (
+        task.examples("train") if cache_dir is None else cached_examples(task, "train", cache_dir / "train")
+    )
     setup = time.perf_counter() - t0
+    anon_setup = rss_anon()
     clock = Clock()
     trainer(iterations, threads).fit(ExponentiatedLearch(), train, (), hooks=task, on_iteration=clock)
+    extra = {} if cache_dir is None else {"cache_bytes": cache_bytes(cache_dir)}
     return {
+        **extra,
+        "anon_rss_mb": rss_anon() / 2**20,
+        "anon_rss_setup_mb": anon_setup / 2**20,
         "setup_s": setup,
         "iteration_s": med(clock.wall),
         "cpu_s": med(clock.cpu),
@@ -121,6 +152,7 @@ def run_ray(maps: int, size: int, iterations: int, workers: int) -> dict[str, An
         "fitting_s": med([r["time/fitting"] for r in clock.rows]),
         "shard_s": float(statistics.median(shard)),
         "round_trip_s": float(statistics.median(r["time/ray"] for r in rows)),
+        "worker_cpu_s": float(statistics.median(r["ray/worker_cpu"] for r in rows)),
         "bytes_out": float(statistics.median(r["ray/bytes_out"] for r in rows)),
         "bytes_in": float(statistics.median(r["ray/bytes_in"] for r in rows)),
         "worker_rss_mb": [m / 2**20 for m in memory],
@@ -133,8 +165,11 @@ def project(results: list[dict[str, Any]], workers: int, bandwidth: float) -> li
     (one core), the fit on the driver (measured) and the traffic over a ``bandwidth`` bytes/s link."""
     big = results[-1]
     maps, ray = big["maps"], big["ray"]
-    per_map = ray["shard_s"] * workers / maps  # core-seconds per map per iteration
+    # core-seconds per map per iteration: the workers' CPU seconds where measured (steady on a loaded machine),
+    # else their wall time
+    per_map = (ray["worker_cpu_s"] if "worker_cpu_s" in ray else ray["shard_s"] * workers) / maps
     bytes_per_map = ray["bytes_in"] / maps
+    fit = max(ray["cpu_s"] - ray["worker_cpu_s"], 0.0) if "worker_cpu_s" in ray else ray["fitting_s"]
     lines = [
         "| maps | machines (2 cores) | shard time | fit | traffic | projected iteration |",
         "|---|---|---|---|---|---|",
@@ -143,7 +178,6 @@ def project(results: list[dict[str, Any]], workers: int, bandwidth: float) -> li
         for machines in (1, 4, 16, 64):
             shard = per_map * total / (machines * workers)
             traffic = bytes_per_map * total / bandwidth
-            fit = ray["fitting_s"]
             lines.append(
                 f"| {total} | {machines} | {shard:.2f} s | {fit:.2f} s | {traffic:.3f} s "
                 f"({bytes_per_map * total / 2**20:.0f} MB) | {shard + fit + traffic:.2f} s |"
@@ -161,20 +195,77 @@ def main(argv: list[str] | None = None) -> int:
         "--bandwidth", type=float, default=125e6, help="bytes/s of the projected network (1 Gb/s)"
     )
     ap.add_argument("--out", default=None, help="write the results as JSON here")
+    ap.add_argument("--modes", nargs="+", default=["local", "ray"], choices=["local", "cache", "ray"])
+    ap.add_argument(
+        "--cache-dir", default=None, help="feature cache folder (default: a temporary one, removed)"
+    )
+    ap.add_argument("--address", default=None, help="Ray address (auto: the cluster of ray start)")
     args = ap.parse_args(argv)
-    ray = require_ray()
     torch.set_num_threads(1)
-    ray.init(num_cpus=args.workers, include_dashboard=False, log_to_driver=False)
+    if "ray" in args.modes:
+        ray = require_ray()
+        if args.address:
+            ray.init(address=args.address, include_dashboard=False, log_to_driver=False)
+        else:
+            ray.init(num_cpus=args.workers, include_dashboard=False, log_to_driver=False)
     results = []
+    load0 = os.getloadavg()[0]
     try:
         for maps in args.maps:
-            local = run_local(maps, args.size, args.iterations, args.workers)
-            remote = run_ray(maps, args.size, args.iterations, args.workers)
-            results.append({"maps": maps, "size": args.size, "local": local, "ray": remote})
+            r: dict[str, Any] = {"maps": maps, "size": args.size}
+            for mode in args.modes:
+                if mode == "local":
+                    r["local"] = run_local(maps, args.size, args.iterations, args.workers)
+                elif mode == "cache":
+                    root = Path(args.cache_dir or tempfile.mkdtemp(prefix="learch_cache_"))
+                    try:
+                        r["cache"] = run_local(maps, args.size, args.iterations, args.workers, root)
+                    finally:
+                        if args.cache_dir is None:
+                            shutil.rmtree(root, ignore_errors=True)
+                else:
+                    r["ray"] = run_ray(maps, args.size, args.iterations, args.workers)
+            results.append(r)
             print(json.dumps(results[-1]), file=sys.stderr, flush=True)
     finally:
-        ray.shutdown()
-    print(f"\n{os.cpu_count()} CPUs (load average now {os.getloadavg()[0]:.2f}); {args.workers} Ray workers")
+        if "ray" in args.modes:
+            ray.shutdown()
+    print(
+        f"\n{os.cpu_count()} CPUs (load average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} now); "
+        f"{args.workers} Ray workers{' on ' + args.address if args.address else ''}"
+    )
+    if "cache" in args.modes:
+        print(
+            "| maps | cells | mode | setup s | s/it (CPU s) | private RSS MB after setup / at the end | cache |"
+        )
+        print("|---|---|---|---|---|---|---|")
+        for r in results:
+            for mode in ("local", "cache"):
+                if mode in r:
+                    m = r[mode]
+                    size = f"{m['cache_bytes'] / 2**20:.0f} MB" if "cache_bytes" in m else "-"
+                    print(
+                        f"| {r['maps']} x {r['size']}^2 | {m['cells']:,} | {mode} | {m['setup_s']:.1f} | "
+                        f"{m['iteration_s']:.3f} ({m['cpu_s']:.3f}) | {m['anon_rss_setup_mb']:.0f} / "
+                        f"{m['anon_rss_mb']:.0f} | {size} |"
+                    )
+    if not ("local" in args.modes and "ray" in args.modes):
+        for r in results:
+            for mode in ("local", "ray"):
+                if mode in r:
+                    m = r[mode]
+                    print(
+                        f"{mode} {r['maps']} x {r['size']}^2: {m['iteration_s']:.3f} s/it ({m['cpu_s']:.3f} CPU s)"
+                        + (
+                            f", bytes out/in {m['bytes_out'] / 1e3:.0f} KB / {m['bytes_in'] / 1e6:.2f} MB"
+                            if mode == "ray"
+                            else ""
+                        )
+                    )
+        if args.out:
+            with open(args.out, "w") as f:
+                json.dump(results, f, indent=1)
+        return 0
     print(
         "| maps | cells | local s/it (CPU s) | Ray s/it (CPU s) | Ray/local | shard | fit | round trip | "
         "bytes out/in per it | worker RSS MB |"
@@ -189,7 +280,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{ra['bytes_out'] / 1e3:.0f} KB / {ra['bytes_in'] / 1e6:.2f} MB | "
             f"{', '.join(f'{m:.0f}' for m in ra['worker_rss_mb'])} |"
         )
-    print("\nprojection from the largest size:")
+    print("\nprojection from the largest size (shard work and the driver's fit in CPU seconds):")
     print("\n".join(project(results, args.workers, args.bandwidth)))
     if args.out:
         with open(args.out, "w") as f:

@@ -76,3 +76,27 @@ def test_ray_run_equals_local_run(name, pool):
     assert remote.history[-1]["ray/bytes_in"] > 0
     feats = task.examples("val").blocks[0]
     torch.testing.assert_close(remote.model.score(feats), local.model.score(feats), rtol=1e-8, atol=1e-10)
+
+
+def test_linear_mmp_survives_a_worker_killed_during_a_design_question(pool, tmp_path):
+    """A worker killed while it answers a ShardedDesign question (its plans of this iteration lost) is replaced;
+    the new one replans under the current model and the run equals the local one; resume too."""
+    task = make_task()
+    local = trainer().fit(LinearMMP(), task.examples("train"), task.examples("val"), hooks=task)
+    replacements = pool.replacements
+
+    def kill(t, method, p):
+        if t == 2 and method == "linear" and p.replacements == replacements:
+            p.ray.kill(p.actors[1], no_restart=True)
+
+    remote = fit_ray(trainer(), LinearMMP(), TASK, hooks=make_task(), pool=pool, fault=kill)
+    assert pool.replacements == replacements + 1
+    first = Trainer(iterations=1, checkpoint_dir=str(tmp_path), progress=False, seed=0)
+    fit_ray(first, LinearMMP(), TASK, hooks=make_task(), pool=pool)
+    again = Trainer(iterations=2, checkpoint_dir=str(tmp_path), progress=False, seed=0, resume=True)
+    resumed = fit_ray(again, LinearMMP(), TASK, hooks=make_task(), pool=pool)
+    for run in (remote, resumed):
+        for a, b in zip(local.history, run.history, strict=True):
+            for k, v in a.items():
+                if not k.startswith("time/"):
+                    assert b[k] == pytest.approx(v, rel=1e-8, abs=1e-10), (a["iteration"], k)

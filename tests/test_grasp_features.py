@@ -67,3 +67,21 @@ def test_bad_expert_kind_and_contact_flag_are_one_line_errors():
         GraspTask(expert={"kind": "teleoperator", "candidates": 400})
     with pytest.raises(ValueError, match="task.contact_features must be true or false"):
         GraspTask(contact_features="yes")
+
+
+def test_contact_features_follow_the_pca_in_the_examples():
+    small = {
+        "preshapes": {"rolls": 4, "spreads": 3, "standoffs": 2},
+        "voxel": 0.006,
+        "rays": {"tip_rings": 1, "tip_ring_size": 4, "palm_grid": 2, "palm_cone": 4},
+        "pca_dim": 5,
+        "expert": {"kind": "teleoperator"},
+    }
+    gen = {"num_train": 2, "num_val": 0, "num_test": 0, "approaches_per_object": 1, "seed": 3}
+    task = GraspTask(data={"generated": gen}, contact_features=True, **small)
+    ex = task.examples("train")
+    assert ex.dim == 5 + 20
+    sim, _ = task.items("train")[0]
+    block = ex[0].features.double()
+    torch.testing.assert_close(block[:, 5:], contact_features(sim.grasps).double(), atol=1e-6, rtol=0)
+    torch.testing.assert_close(block[:, :5], task.projection()(sim.raw.double()), atol=1e-5, rtol=0)

@@ -60,16 +60,14 @@ def linear(roots: list[str], temps: list[float], steps: list[float], iterations:
     return out
 
 
-def maxent_run(root: str, T: float, alpha0: float, iterations: int, run_dir: Path) -> float:
-    if (run_dir / "checkpoints" / "best.pt").is_file():  # finished before: reuse it
-        ck = torch.load(run_dir / "checkpoints" / "best.pt", weights_only=True)
-        if (
-            ck["config"]["trainer"]["iterations"] == iterations
-            and (run_dir / "checkpoints" / "last.pt").is_file()
-        ):
-            last = torch.load(run_dir / "checkpoints" / "last.pt", weights_only=True)
-            if last["iteration"] == iterations:
-                return float(ck["best"].get("val/nll_per_step", float("nan")))
+def maxent_run(root: str, T: float, alpha0: float, iterations: int, run_dir: Path) -> dict:
+    """One learch-train run; ``{"best_val", "diverged", "iterations"}`` (also kept in ``run_dir/result.json``).
+    A run whose soft planner diverged (costs fell below what T allows) stops with an error; its best
+    validation NLL so far is recorded, and the setting is not eligible."""
+    done = run_dir / "result.json"
+    if done.is_file():
+        return json.loads(done.read_text())
+    if run_dir.exists():
         shutil.rmtree(run_dir)
     args = [
         sys.executable,
@@ -87,11 +85,19 @@ def maxent_run(root: str, T: float, alpha0: float, iterations: int, run_dir: Pat
     ]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.run(args, capture_output=True, text=True, env=env)
+    best = run_dir / "checkpoints" / "best.pt"
+    out = {"best_val": float("nan"), "diverged": proc.returncode != 0, "iterations": 0}
     if proc.returncode != 0:
-        print(proc.stderr[-2000:], flush=True)
-        return float("nan")
-    ck = torch.load(run_dir / "checkpoints" / "best.pt", weights_only=True)
-    return float(ck["best"].get("val/nll_per_step", float("nan")))
+        print(proc.stderr[-600:], flush=True)
+    if best.is_file():
+        ck = torch.load(best, weights_only=True)
+        last = torch.load(run_dir / "checkpoints" / "last.pt", weights_only=True)
+        out.update(
+            best_val=float(ck["best"].get("val/nll_per_step", float("nan"))),
+            iterations=int(last["iteration"]),
+        )
+    done.write_text(json.dumps(out))
+    return out
 
 
 def maxent(roots: list[str], temps: list[float], alphas: list[float], iterations: int, out_dir: Path) -> dict:
@@ -104,12 +110,16 @@ def maxent(roots: list[str], temps: list[float], alphas: list[float], iterations
             for root in roots:
                 t0 = time.perf_counter()
                 run = out_dir / "runs" / f"{Path(root).name}_T{T}_a{a}"
-                v = maxent_run(root, T, a, iterations, run)
-                out[key][root] = {"best_val": v}
+                r = maxent_run(root, T, a, iterations, run)
+                out[key][root] = r
                 print(
-                    f"{Path(root).name} {key}: best val NLL/step {v:.4f} ({time.perf_counter() - t0:.0f} s wall)",
+                    f"{Path(root).name} {key}: best val NLL/step {r['best_val']:.4f}"
+                    + (f" (diverged after iteration {r['iterations']})" if r["diverged"] else "")
+                    + f" ({time.perf_counter() - t0:.0f} s wall)",
                     flush=True,
                 )
+        if any(r["diverged"] for r in out[key].values()):
+            return float("inf")  # not eligible: training fails
         return float(np.mean([r["best_val"] for r in out[key].values()]))
 
     best_T = min(temps, key=lambda T: score(T, 1.0))
@@ -152,7 +162,11 @@ def main() -> None:
     for kind in {k.split()[0] for k in res}:
         best = min(
             (k for k in res if k.startswith(kind + " ")),
-            key=lambda k: np.mean([x["best_val"] for x in res[k].values()]),
+            key=lambda k: (
+                np.inf
+                if any(x.get("diverged") for x in res[k].values())
+                else np.mean([x["best_val"] for x in res[k].values()])
+            ),
         )
         print(f"chosen for {kind}: {best}")
     (args.out / f"sweep_{args.kind}.json").write_text(json.dumps(res, indent=1))

@@ -2,7 +2,7 @@
 (thesis Fig. 9.3): validation NLL per step over the iterations, then next-step accuracy and the coverage of
 the true future by the 90% mass of the predicted occupancy on the test split.
 
-    python scripts/train_iohc.py [--root DIR] [--models gibbs iohc] [--iterations 60] [--step 0.5] --out OUT
+    python scripts/train_iohc.py [--root DIR] [--models gibbs iohc] [--iterations 60] [--step 2.0] --out OUT
 
 (``learch-train task=pedestrian task.model=gibbs|iohc`` runs the same Algorithm 15 with checkpoints; this script
 trains several models on one data set and draws Fig. 9.3.)
@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--root", default=None)
     ap.add_argument("--models", nargs="+", default=["gibbs", "iohc"], choices=["gibbs", "iohc", "iohc3"])
     ap.add_argument("--iterations", type=int, default=60)
-    ap.add_argument("--step", type=float, default=0.5)
+    ap.add_argument("--step", type=float, default=2.0)
     ap.add_argument(
         "--temperature",
         type=float,

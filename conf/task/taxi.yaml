@@ -18,6 +18,6 @@ data:
 temperature: 0.5
 device: ${device}
 fit:                    # the fit of task.model=gibbs|iohc: log-weights, Adam steps on the per-decision NLL
-  lr: 0.3               # Adam step
+  lr: 0.1               # Adam step (repro_taxi.py picks 0.1 on validation in 11 of 15 fits)
   l2: 0.0               # l2/2 |w|^2 on the per-segment weights (features=full)
   init_segment: 0.01    # starting per-segment weight (features=full)

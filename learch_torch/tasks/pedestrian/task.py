@@ -55,7 +55,8 @@ class FitSettings:
     """Algorithm 15 settings of the linear Gibbs / IOHC models (``task.fit``; iterations: trainer.iterations).
 
     Args:
-        step: alpha_0 of the exponentiated-gradient step on the log-weights.
+        step: alpha_0 of the exponentiated-gradient step on the log-weights (2: chosen on the validation tracks
+            of data seed 4, docs/pedestrian.md).
         schedule: ``sqrt`` (alpha_k = alpha_0 / sqrt(k + 1)) or ``constant``.
         objective: ``nll`` (Eq. 9.3) or a convex approximation (``perceptron``, ``expert_augmentation``,
             ``soft_backup``).
@@ -65,7 +66,7 @@ class FitSettings:
             starts: ``w_0 = 1 / T`` (the thesis: all weights 1).
     """
 
-    step: float = 0.5
+    step: float = 2.0
     schedule: str = "sqrt"
     objective: str = "nll"
     l2: float = 0.0

@@ -64,7 +64,7 @@ class FitSettings:
         init_segment: starting per-segment weight (full).
     """
 
-    lr: float = 0.3
+    lr: float = 0.1
     l2: float = 0.0
     init_segment: float = 0.01
 

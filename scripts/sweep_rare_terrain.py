@@ -13,6 +13,16 @@ where the learners fail). Selection seeds and reported seeds must be disjoint: u
 
     python scripts/sweep_rare_terrain.py --seeds 10 11 12 13 14 --learners exp_learch loglinear --out R.json
     python scripts/sweep_rare_terrain.py --seeds 1 2 3 --learners exp_learch --set learner.novelty=0 --out A.json
+
+Choosing a setting on validation maps of seeds disjoint from the reported ones (issue 15 used seeds 5-6, with 16
+validation maps; training and test maps of a seed do not depend on ``num_val``):
+
+    python scripts/sweep_rare_terrain.py --seeds 5 6 --learners bundle --val 16 --split val --set learner.l2=1 --out B.json
+    python scripts/sweep_rare_terrain.py --seeds 5 6 --learners exp_learch --val 16 --split val \
+        --set task.loss_scale=0.05 --out L.json
+
+``--curve`` records every iteration's held-out ratio (for comparing selection rules afterwards, never for choosing)
+and ``--out R.json --report MORE.json ...`` prints the held-out ratio of the iteration each rule picks.
 """
 
 from __future__ import annotations

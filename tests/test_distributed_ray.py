@@ -2,8 +2,8 @@
 predicts through the local application path, resume works, and a worker killed mid-iteration is replaced with
 its shard recomputed and the run unchanged.
 
-Navigation's loss field comes from ``cv2.distanceTransform``, whose float32 output differs by one ulp between
-calls now and then (in any process, local runs included), so values are compared to 1e-9 relative, not bitwise.
+Values are compared to 1e-9 relative, not bitwise: shards sum and multiply sub-matrices, which may round
+differently from the whole (and navigation's loss field used to come from OpenCV's float32 distance transform).
 """
 
 from __future__ import annotations

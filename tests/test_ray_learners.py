@@ -4,8 +4,8 @@ history row by row and the learned scores. The linear learners' steps run on the
 :class:`~learch_torch.distributed.ray_backend.ShardedDesign`; exp_learch with its default novelty prior fits the
 prior on the driver from the shards' demonstrated rows.
 
-Navigation's loss field comes from ``cv2.distanceTransform``, whose float32 output differs by one ulp between
-calls now and then, so values are compared to 1e-8 relative, not bitwise.
+Values are compared to 1e-8 relative, not bitwise: shards sum and multiply sub-matrices, which may round
+differently from the whole (and navigation's loss field used to come from OpenCV's float32 distance transform).
 """
 
 from __future__ import annotations

@@ -16,7 +16,8 @@ over the demonstrations' (``pref``), the expert's whole objective of the plans m
     python scripts/repro_arm_learch.py --seeds 10 11 12 --out results.json       # one process per seed list
     python scripts/repro_arm_learch.py --collect r10.json r11.json r12.json       # the table
 
-Settings (``--alpha0``, ``--iterations``) are chosen on validation seeds (1, 2) disjoint from the reported ones.
+The step size ``--alpha0`` (default 0.5) was chosen on validation seeds 1 and 2, disjoint from the reported ones
+(0.5 against 1.0); the other settings were fixed beforehand.
 Wall times on a loaded machine are inflated; CPU time (``time.process_time``) is printed beside them.
 """
 
@@ -137,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--collect", nargs="+", default=None, help="JSON files of earlier runs: print the table")
     p.add_argument("--preference", default="above")
     p.add_argument("--iterations", type=int, default=6)
-    p.add_argument("--alpha0", type=float, default=1.0)
+    p.add_argument("--alpha0", type=float, default=0.5, help="chosen on validation seeds 1-2 (docs/arm.md)")
     p.add_argument("--train-scenes", type=int, default=3)
     p.add_argument("--val-scenes", type=int, default=1)
     p.add_argument("--test-scenes", type=int, default=2)

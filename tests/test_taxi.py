@@ -294,6 +294,8 @@ def test_maxent_trip_nll_is_the_sum_of_its_turns_and_its_gradient_matches_finite
         for j in range(6):
             e = np.zeros(6)
             e[j] = 1e-6
-            fd = (maxent_nll_and_gradient(demos, w + e, T)[0] - maxent_nll_and_gradient(demos, w - e, T)[0]) / 2e-6
+            fd = (
+                maxent_nll_and_gradient(demos, w + e, T)[0] - maxent_nll_and_gradient(demos, w - e, T)[0]
+            ) / 2e-6
             assert grad[j] == pytest.approx(fd, rel=1e-4, abs=1e-6)
     assert maxent_nll_and_gradient(demos, w * 1e-3, 1.0) is None  # costs too small: the path sum diverges

@@ -11,11 +11,17 @@ least mean Eq. 6.3 loss over the 22 training examples) and the nearest-neighbour
 demonstration's preshape (nearest by the mean raw ray feature vector over all cells, a descriptor of object and
 approach). ``train_loss_cm`` is the exponentiated learner's loss on its own 22 training examples (a fit check).
 
-Simulations and expert choices are cached on disk (``--cache``), so reruns skip them; each fold's result is
-appended to ``OUT/seedS.jsonl`` as it finishes and a rerun resumes after the last finished fold. Settings are
-chosen on validation seeds (100, 101) and reported on others (0, 1, 2): never tune on the reported seeds.
+Features: the 54 rays' PCA 15 plus the 20 contact features (``--contact-features``, the default since the
+diagnosis on validation seed 5, docs/grasp.md; ``--no-contact-features`` gives the thesis's rays alone). The
+summary adds paired differences (exponentiated LEARCH minus each baseline, with standard errors over folds) and,
+with ``--curve``, the held-out loss after fewer iterations.
 
-    python scripts/repro_grasp_loo.py --seeds 0 1 2 --out outputs/grasp_loo
+Simulations and expert choices are cached on disk (``--cache``), so reruns skip them; each fold's result is
+appended to ``OUT/seedS.jsonl`` as it finishes and a rerun resumes after the last finished fold (use a new
+``--out`` for new settings). Settings are chosen on validation seeds (100, 101: step size; 5, 6: features) and
+reported on others (0, 1, 2): never tune on the reported seeds.
+
+    python scripts/repro_grasp_loo.py --seeds 0 1 2 --curve 5 10 20 30 --out outputs/grasp_loo_ferrari_canny_contacts
 """
 
 from __future__ import annotations
@@ -230,7 +236,9 @@ def table(summaries):
     return out
 
 
-def paired(rows_by_seed, a="exp_learch", baselines=("fixed_average", "fixed_best", "nearest_neighbour")):
+def paired(
+    rows_by_seed, a="exp_learch", baselines=("fixed_average", "fixed_best", "nearest_neighbour", "loglinear")
+):
     """Paired differences of the fold losses (cm) over every fold of every seed: ``a`` minus each baseline,
     mean, standard error (over folds), wins, losses and ties."""
     rows = [r for rows in rows_by_seed for r in rows if a in r]
@@ -256,7 +264,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--folds", type=int, nargs="+", default=None, help="a subset of folds (default: all 23)")
     ap.add_argument("--learners", nargs="*", default=["exp_learch", "loglinear"])
-    ap.add_argument("--iterations", type=int, default=20)
+    ap.add_argument("--iterations", type=int, default=30)
     ap.add_argument(
         "--curve",
         type=int,
@@ -283,7 +291,7 @@ def main() -> None:
     ap.add_argument(
         "--contact-features",
         action=argparse.BooleanOptionalAction,
-        default=False,
+        default=True,
         help="append the 20 contact features (task.contact_features) to the PCA-projected rays",
     )
     ap.add_argument(

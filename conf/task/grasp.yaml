@@ -30,7 +30,7 @@ rays:
 ray_scale: 0.02           # feature exp(-hit distance / ray_scale)
 max_range: 0.15
 pca_dim: 15               # thesis: 15 principal directions of the training set
-contact_features: false   # append 20 contact features (touching groups, closing angles, normal cosines, contact distances)
+contact_features: true    # append 20 contact features (touching groups, closing angles, normal cosines, contact distances)
 pca: null                 # {"mean", "components"} of a fitted PCA; null: fitted on the training split
 loss_scale: 2.0           # Eq. 6.3 loss (m) times this = margin in cost units (costs start at 1)
 friction: 0.5

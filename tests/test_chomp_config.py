@@ -68,8 +68,10 @@ def test_plan_script_writes_trajectory_pictures_and_curves(tmp_path):
     assert list((tmp_path / "tb").glob("events.out.tfevents.*"))
 
 
-def test_the_arm_settings_are_not_a_learning_task():
-    assert not (ROOT / "conf" / "task" / "arm.yaml").exists()
+def test_the_arm_planner_settings_are_apart_from_the_arm_learning_task():
+    """plan_arm composes the planner settings (conf/arm) and no task; task=arm is the learning task."""
+    learning = (ROOT / "conf" / "task" / "arm.yaml").read_text()
+    assert "_target_: learch_torch.tasks.arm.ArmTask" in learning
     cfg = _compose([])
     assert "task" not in cfg and cfg.arm.planner.init == "auto" and cfg.arm.planner.threads == 1
 

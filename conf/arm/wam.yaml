@@ -1,6 +1,7 @@
 # Arm planner settings (thesis chapter 10): a 7-DOF Barrett WAM among household furniture, planned by CHOMP.
 # Everything is built by one object, learch_torch.chomp.ArmPlanner, from the entries below. Used by
-# conf/plan_arm.yaml (defaults: arm: wam) and scripts/bench_chomp.py. Not a learning task: there is no task=arm.
+# conf/plan_arm.yaml (defaults: arm: wam) and scripts/bench_chomp.py. The learning task through CHOMP is
+# task=arm (conf/task/arm.yaml, learch_torch/tasks/arm).
 name: wam
 planner:
   _target_: learch_torch.chomp.ArmPlanner

@@ -29,7 +29,7 @@ futures: 10
 seed: ${seed}
 device: ${device}
 fit:                    # Algorithm 15 of task.model=gibbs|iohc (the learner and regressor are then unused)
-  step: 2.0             # alpha_0 of the exponentiated-gradient step on the log-weights (chosen on seed 4's val)
+  step: 2.0             # alpha_0 of the exponentiated-gradient step on the log-weights (chosen on seeds 4-5's val)
   schedule: sqrt        # sqrt: alpha_0 / sqrt(k + 1) | constant
   objective: nll        # nll (Eq. 9.3) | perceptron | expert_augmentation | soft_backup (convex approximations)
   l2: 0.0               # lambda/2 |w|^2

@@ -56,7 +56,7 @@ class FitSettings:
 
     Args:
         step: alpha_0 of the exponentiated-gradient step on the log-weights (2: chosen on the validation tracks
-            of data seed 4, docs/pedestrian.md).
+            of data seeds 4 and 5, docs/pedestrian.md).
         schedule: ``sqrt`` (alpha_k = alpha_0 / sqrt(k + 1)) or ``constant``.
         objective: ``nll`` (Eq. 9.3) or a convex approximation (``perceptron``, ``expert_augmentation``,
             ``soft_backup``).

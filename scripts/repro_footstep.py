@@ -39,13 +39,14 @@ from learch_torch.planning.elements import ArgminPlanner
 from learch_torch.tasks.footstep import FootstepTask
 
 # (loss scale, step size) per (learner, loss), chosen by --sweep on validation seed 100 (docs/footstep.md):
-# exp/squared scale 0.3 beat 1.0 on validation regret; additive and log-linear steps from --steps
+# exp/squared scale 0.3 beat 1.0 on validation regret; additive step 0.1 beat 0.3 and 1.0 with either loss and
+# log-linear's constant step 0.3 beat 0.05 and 0.1 (--steps 0.1 0.3 1.0 / 0.05 0.1 0.3, 15 iterations)
 CHOSEN = {
     ("exp", "squared"): (0.3, 1.0),
     ("exp", "bounded"): (1.0, 1.0),
-    ("additive", "squared"): (1.0, 0.5),
-    ("additive", "bounded"): (1.0, 0.5),
-    ("loglinear", "squared"): (1.0, 0.5),
+    ("additive", "squared"): (1.0, 0.1),
+    ("additive", "bounded"): (1.0, 0.1),
+    ("loglinear", "squared"): (1.0, 0.3),
     ("mmpboost", "squared"): (1.0, 1.0),
 }
 DEFAULT_STEP = {"exp": 1.0, "additive": 0.5, "loglinear": 0.5, "mmpboost": 1.0, "nominal": 1.0}

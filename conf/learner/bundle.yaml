@@ -3,7 +3,8 @@
 # of the fitted approximators (variant: combination), or one approximator fitted to the bundle's optimal function
 # values (variant: values, thesis 11.2).
 _target_: learch_torch.core.learners.bundle.FunctionalBundle
-l2: 2.0                 # lambda of the functional regulariser (per training element); values variant: ~50
+l2: 0.5                 # lambda of the functional regulariser (per training element); values variant: ~50.
+                        # 0.5 chosen on the validation maps of data seeds 5-6 from {0.5, 1, 2} (issue 15; was 2)
 variant: combination    # combination | values
 gap_tol: 1.0e-09        # relative primal-dual gap of the dual QP
 max_qp_iterations: 20000

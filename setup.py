@@ -14,11 +14,12 @@ extra_link_args = [] if sys.platform == "win32" else ["-pthread"]
 
 # Repository folders an installed (not editable) package needs, copied into it; a source checkout uses them
 # where they are.
-BUNDLED = {"conf": "conf", "data/urdf": "data/urdf"}
+BUNDLED = {"conf": "conf", "data/urdf": "data/urdf", "data/pedestrian_example": "data/pedestrian_example"}
 
 
 class BuildPyWithConfigs(build_py):
-    """Copy the Hydra configs (conf/) and the robot models (data/urdf/) into the built package."""
+    """Copy the Hydra configs (conf/), the robot models (data/urdf/) and the pedestrian example the default
+    ``task=pedestrian`` reads (data/pedestrian_example/) into the built package."""
 
     def run(self) -> None:
         super().run()

@@ -91,7 +91,15 @@ class FitSettings:
             raise ValueError(f"task.fit.strategy must be one of {STRATEGIES}, got {self.strategy!r}")
 
 
-EXAMPLE_ROOT = Path(__file__).resolve().parents[3] / "data" / "pedestrian_example"
+def _example_root() -> Path:
+    """The shipped example: ``data/pedestrian_example`` of a source checkout, else the copy an installed (not
+    editable) package carries in ``learch_torch/data/pedestrian_example`` (setup.py bundles it)."""
+    package = Path(__file__).resolve().parents[2]
+    checkout = package.parent / "data" / "pedestrian_example"
+    return checkout if checkout.is_dir() else package / "data" / "pedestrian_example"
+
+
+EXAMPLE_ROOT = _example_root()
 
 
 @dataclass(frozen=True)
@@ -255,7 +263,7 @@ class PedestrianTask:
             elif self.source == "example":
                 if not EXAMPLE_ROOT.is_dir():
                     raise FileNotFoundError(
-                        f"the shipped pedestrian example {EXAMPLE_ROOT} is not here (not a source checkout); "
+                        f"the shipped pedestrian example {EXAMPLE_ROOT} is not in this installation; "
                         "give task.data.root=DIR or task.data.source=generated"
                     )
                 self._records[split] = read_split(EXAMPLE_ROOT, split)

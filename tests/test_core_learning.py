@@ -183,5 +183,7 @@ def test_a_monitor_that_is_not_a_validation_metric_is_refused():
     val, _ = two_terrain_examples(n=1, seed=5)
     learner = ExponentiatedLearch(regressor=small_regressor())
     trainer = Trainer(iterations=1, monitor="val/bogus", checkpoint_dir="", progress=False)
-    with pytest.raises(ValueError, match=r"trainer.monitor=val/bogus is not a validation metric.*val/objective"):
+    with pytest.raises(
+        ValueError, match=r"trainer.monitor=val/bogus is not a validation metric.*val/objective"
+    ):
         trainer.fit(learner, examples, val, hooks=NavigationTask())

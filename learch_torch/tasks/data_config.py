@@ -1,8 +1,10 @@
 """The ``task.data`` config every task shares: ``root`` (a user folder, or null to generate) and ``generated``
-(the fields of the task's generator dataclass), checked with one-line errors naming the unknown keys."""
+(the fields of the task's generator dataclass), checked with one-line errors naming the unknown keys; and the
+small conversions and checks the tasks' configs and queries share."""
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import fields
 from typing import Any, TypeVar
 
@@ -26,3 +28,24 @@ def parse_data_config(data: dict[str, Any] | None, generated: type[T]) -> tuple[
             f"task.data.generated has unknown keys {sorted(set(gen) - known)}; known: {sorted(known)}"
         )
     return data.get("root"), generated(**gen)
+
+
+def check_counts(generated: object, names: Iterable[str]) -> None:
+    """One-line ``ValueError`` unless each field ``names`` of a generator dataclass is a non-negative integer
+    (a bool is not), named as ``task.data.generated.NAME``."""
+    for name in names:
+        v = getattr(generated, name)
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise ValueError(f"task.data.generated.{name} must be a non-negative integer, got {v!r}")
+
+
+def plain(value: Any) -> Any:
+    """OmegaConf containers to plain lists and dicts (queries may come from Hydra overrides); anything else as is."""
+    try:
+        from omegaconf import OmegaConf
+
+        if OmegaConf.is_config(value):
+            return OmegaConf.to_container(value)
+    except ImportError:  # pragma: no cover
+        pass
+    return value

@@ -45,7 +45,7 @@ from learch_torch.tasks.arm.features import FEATURE_NAMES, preference_costs, vox
 from learch_torch.tasks.arm.field import CostGrid, VoxelCostField, occupancy
 from learch_torch.tasks.arm.folder import SPLITS, ArmFolder, ArmRecord
 from learch_torch.tasks.arm.scenes import HOUSEHOLD_CONFIGURATIONS, generated_scene
-from learch_torch.tasks.data_config import parse_data_config
+from learch_torch.tasks.data_config import check_counts, parse_data_config, plain
 
 __all__ = ["ArmTask", "ArmPlan", "ChompElementPlanner", "GeneratedData", "SceneContext"]
 
@@ -84,13 +84,10 @@ class GeneratedData:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if f.name == "config_noise":
-                if not (isinstance(v, (int, float)) and v >= 0):
-                    raise ValueError(f"task.data.generated.config_noise must be >= 0, got {v!r}")
-            elif isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                raise ValueError(f"task.data.generated.{f.name} must be a non-negative integer, got {v!r}")
+        check_counts(self, (f.name for f in fields(self) if f.name != "config_noise"))
+        v = self.config_noise
+        if not (isinstance(v, (int, float)) and v >= 0):
+            raise ValueError(f"task.data.generated.config_noise must be >= 0, got {v!r}")
         if self.problems_per_scene < 1:
             raise ValueError("task.data.generated.problems_per_scene must be at least 1")
 
@@ -530,7 +527,7 @@ class ArmTask:
         """A named configuration or 7 joint values (ValueError naming ``key``)."""
         from learch_torch.tasks.arm.folder import check_waypoints
 
-        value = _plain(value)
+        value = plain(value)
         if value is None:
             raise ValueError(
                 f"query {key} is required: a configuration name ({sorted(self.configurations)}) or 7 joint angles"
@@ -589,15 +586,3 @@ class ArmTask:
             "joints": np.ascontiguousarray(joint_traces(plan.path, self.lower, self.upper)[..., ::-1]),
         }
         return Prediction(answer, pictures)
-
-
-def _plain(value: Any) -> Any:
-    """OmegaConf containers to plain lists (queries may come from Hydra overrides)."""
-    try:
-        from omegaconf import OmegaConf
-
-        if OmegaConf.is_config(value):
-            return OmegaConf.to_container(value)
-    except ImportError:  # pragma: no cover
-        pass
-    return value

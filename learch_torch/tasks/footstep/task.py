@@ -19,7 +19,7 @@ import torch
 
 from learch_torch.core.example import Example, ExampleSet
 from learch_torch.planning.elements import ArgminPlanner, ElementPlan, Visitation
-from learch_torch.tasks.data_config import parse_data_config
+from learch_torch.tasks.data_config import check_counts, parse_data_config, plain
 from learch_torch.tasks.footstep.expert import (
     ExpertParams,
     expert_chooser,
@@ -70,10 +70,7 @@ class GeneratedData:
     max_steps: int = 0
 
     def __post_init__(self) -> None:
-        for f in ("num_train", "num_val", "num_test", "sequences_per_board", "max_steps"):
-            v = getattr(self, f)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                raise ValueError(f"task.data.generated.{f} must be a non-negative integer, got {v!r}")
+        check_counts(self, ("num_train", "num_val", "num_test", "sequences_per_board", "max_steps"))
         if not (self.length >= 0.8 and self.width >= 0.5):
             raise ValueError(
                 f"task.data.generated.length and width must be at least 0.8 m and 0.5 m, got {self.length}, {self.width}"
@@ -495,7 +492,7 @@ class FootstepTask:
             raise ValueError(
                 f"query cell_size {cs:g} differs from the trained task.cell_size {self.cell_size:g}"
             )
-        doc = {k: _plain(query[k]) for k in ("stance", "heading", "foot")}
+        doc = {k: plain(query[k]) for k in ("stance", "heading", "foot")}
         step = check_step({**doc, "chosen": [0.0, 0.0]}, "query", map_extent(heights.shape, float(cs)))
         n = query.get("steps")
         n = 0 if n is None else n
@@ -559,18 +556,6 @@ class FootstepTask:
                 [c[0] for c in keep],
             )
         return Prediction(answer, pictures)
-
-
-def _plain(value: Any) -> Any:
-    """OmegaConf containers to plain lists (queries may come from Hydra overrides)."""
-    try:
-        from omegaconf import OmegaConf
-
-        if OmegaConf.is_config(value):
-            return OmegaConf.to_container(value)
-    except ImportError:  # pragma: no cover
-        pass
-    return value
 
 
 __all__ = ["FootstepTask", "GeneratedData", "Rollout", "generate_record", "generate_split"]

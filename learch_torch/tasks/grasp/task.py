@@ -27,7 +27,7 @@ import torch
 
 from learch_torch.core.example import Example, ExampleSet
 from learch_torch.planning.elements import ArgminPlanner, ElementPlan, Visitation
-from learch_torch.tasks.data_config import parse_data_config
+from learch_torch.tasks.data_config import check_counts, parse_data_config, plain
 from learch_torch.tasks.grasp.controller import GraspSet, PreshapeGrid, simulate_grasps
 from learch_torch.tasks.grasp.features import (
     PCAProjection,
@@ -66,10 +66,7 @@ class GeneratedData:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                raise ValueError(f"task.data.generated.{f.name} must be a non-negative integer, got {v!r}")
+        check_counts(self, (f.name for f in fields(self)))
         if self.approaches_per_object < 1:
             raise ValueError("task.data.generated.approaches_per_object must be at least 1")
 
@@ -550,14 +547,8 @@ class GraspTask:
 
 
 def _plain(value: Any) -> Any:
-    """OmegaConf containers to plain lists (queries may come from Hydra overrides)."""
-    try:
-        from omegaconf import OmegaConf
-
-        if OmegaConf.is_config(value):
-            return OmegaConf.to_container(value)
-    except ImportError:  # pragma: no cover
-        pass
+    """:func:`plain`, with the numbers of a list as floats."""
+    value = plain(value)
     if isinstance(value, (list, tuple)):
         return [float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v for v in value]
     return value

@@ -16,7 +16,7 @@ from learch_torch.core.example import Example, ExampleSet, ExampleShard, assign_
 from learch_torch.core.task import Prediction
 from learch_torch.io.navigation_folder import SPLITS, NavigationRecord, read_image, read_split, write_split
 from learch_torch.planning import ElementPlan, GridPathPlanner, astar, visitation_from_path
-from learch_torch.tasks.data_config import parse_data_config
+from learch_torch.tasks.data_config import check_counts, parse_data_config
 from learch_torch.tasks.navigation.experts import EXPERTS, demonstrate, expert_costs, sample_endpoints
 from learch_torch.tasks.navigation.features import (
     DEFAULT_SIGMAS,
@@ -56,10 +56,7 @@ class GeneratedData:
     def __post_init__(self) -> None:
         if self.expert not in EXPERTS:
             raise ValueError(f"task.data.generated.expert must be one of {EXPERTS}, got {self.expert!r}")
-        for f in ("num_train", "num_val", "num_test", "size", "paths_per_map"):
-            v = getattr(self, f)
-            if not isinstance(v, int) or isinstance(v, bool) or v < 0:
-                raise ValueError(f"task.data.generated.{f} must be a non-negative integer, got {v!r}")
+        check_counts(self, ("num_train", "num_val", "num_test", "size", "paths_per_map"))
         if self.size < 16:
             raise ValueError(f"task.data.generated.size must be at least 16 cells, got {self.size}")
         if self.paths_per_map < 1:

@@ -4,6 +4,7 @@ grayscale features, an extra held-out metric, output folders, tables and timing.
 from __future__ import annotations
 
 import json
+import subprocess
 import sys
 import time
 from collections.abc import Sequence
@@ -13,6 +14,7 @@ from typing import Any
 import cv2
 import numpy as np
 import torch
+import yaml
 from omegaconf import OmegaConf
 
 from learch_torch.core import Example
@@ -77,6 +79,30 @@ class ReproNavigation(NavigationTask):
 def dynamic_range(costs: Sequence[np.ndarray]) -> float:
     """Median over maps of the 95th / 5th percentile cost ratio (how much the cost map varies)."""
     return float(np.median([np.percentile(c, 95) / np.percentile(c, 5) for c in costs]))
+
+
+def configured_learner(
+    name: str, regressor: Any = None, sets: Sequence[str] = (), *, regressor_name: str | None = None
+) -> Any:
+    """A learner as ``learner=NAME`` gives it: ``conf/learner/NAME.yaml`` (with ``learner.KEY=VALUE`` /
+    ``regressor.KEY=VALUE`` overrides in ``sets``), its regressor from ``conf/regressor/REGRESSOR_NAME.yaml``
+    (default ``mlp_ensemble``) unless ``regressor`` passes one built already."""
+    from hydra.utils import instantiate
+
+    root = Path(__file__).resolve().parents[1] / "conf"
+    cfg = OmegaConf.create(
+        {
+            "learner": OmegaConf.load(root / "learner" / f"{name}.yaml"),
+            "regressor": OmegaConf.load(root / "regressor" / f"{regressor_name or 'mlp_ensemble'}.yaml"),
+            "device": "cpu",
+        }
+    )
+    for s in sets:
+        key, value = s.split("=", 1)
+        if key.startswith(("learner.", "regressor.")):
+            OmegaConf.update(cfg, key, yaml.safe_load(value), force_add=True)
+    reg = regressor if regressor is not None else instantiate(cfg.regressor)
+    return instantiate(cfg.learner, _partial_=True)(regressor=reg)
 
 
 def set_threads(n: int) -> None:
@@ -176,3 +202,16 @@ class Timer:
 
     def __exit__(self, *exc: object) -> None:
         self.seconds = time.perf_counter() - self.t0
+
+
+class Competitor:
+    """One CPU-bound process (a Python busy loop) running for the duration of a ``with`` block."""
+
+    def __enter__(self) -> Competitor:
+        self.proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        time.sleep(0.5)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.proc.kill()
+        self.proc.wait()

@@ -3,6 +3,7 @@
     python scripts/bench_chomp.py                                   # household scene, 105 pairs
     python scripts/bench_chomp.py --family hard                     # generated pillars / narrow shelves / windows
     python scripts/bench_chomp.py --methods covariant --variants none --iterations 100 arm.planner.dtype=float64
+    python scripts/bench_chomp.py --compare-threads 1,2 --load  # thread counts idle and beside a busy process
 
 The planner comes from the Hydra config ``conf/plan_arm.yaml`` (its ``arm`` group, ``conf/arm/wam.yaml``);
 trailing arguments are Hydra overrides. Variants:
@@ -25,11 +26,13 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import os
 import statistics
 import time
 from pathlib import Path
 
 import torch
+from _repro import Competitor
 from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 
@@ -154,6 +157,11 @@ def main() -> None:
         default="",
         help="e.g. 1,2: time a 100-iteration covariant batch per thread count and exit",
     )
+    parser.add_argument(
+        "--load",
+        action="store_true",
+        help="with --compare-threads: time each count as the machine is and with one competing busy process",
+    )
     parser.add_argument("--out", default="results.json")
     parser.add_argument("--seed", type=int, default=0, help="seeds are seed + problem index")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides of conf/plan_arm.yaml")
@@ -187,10 +195,20 @@ def main() -> None:
         B = len(pairs)
         if args.compare_threads:
             counts = [int(c) for c in args.compare_threads.split(",")]
+            print(f"load average before: {os.getloadavg()[0]:.1f}", flush=True)
             timings = compare_threads(planner, start, goal, counts, 100, 3)
             for t in timings:
+                t["competitor"] = False
+            if args.load:
+                with Competitor():
+                    busy = compare_threads(planner, start, goal, counts, 100, 3)
+                for t in busy:
+                    t["competitor"] = True
+                timings += busy
+            for t in timings:
                 print(
-                    f"{scene_name}: {t['threads']} thread(s): wall {statistics.median(t['wall_s']):.2f} s, "
+                    f"{scene_name}: {t['threads']} thread(s){' +1 busy process' if t['competitor'] else ''}: "
+                    f"wall {statistics.median(t['wall_s']):.2f} s, "
                     f"CPU {statistics.median(t['cpu_s']):.2f} s (median of {len(t['wall_s'])}; "
                     f"all wall {[round(v, 2) for v in t['wall_s']]})",
                     flush=True,

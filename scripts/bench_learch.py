@@ -18,11 +18,10 @@ from __future__ import annotations
 
 import argparse
 import os
-import subprocess
-import sys
 import time
 
 import torch
+from _repro import Competitor
 
 from learch_torch.core import ExponentiatedLearch, MLPEnsembleRegressor, StepSize, Trainer
 from learch_torch.tasks.navigation import NavigationTask
@@ -109,19 +108,6 @@ def iteration_seconds(train, iterations: int, torch_threads: int | str) -> tuple
     trainer.fit(learner, train, on_iteration=lambda t, row: rows.__setitem__(t, row))
     seconds = [sum(rows[t][k] for k in PHASES) for t in sorted(rows)]
     return seconds, [int(rows[t]["time/torch_threads"]) for t in sorted(rows)]
-
-
-class Competitor:
-    """One CPU-bound process (a Python busy loop) running for the duration of a ``with`` block."""
-
-    def __enter__(self) -> Competitor:
-        self.proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
-        time.sleep(0.5)
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.proc.kill()
-        self.proc.wait()
 
 
 def load_table(train, iterations: int, thread_counts: list[int | str]) -> None:

@@ -1,8 +1,8 @@
 """Reproduction (e): exponentiated against additive LEARCH on navigation, and every learner side by side on the
 same held-out maps: cost ratio, path match, training time, model size, inference time.
 
-Data: generated navigation worlds (road expert) with the task's full features. Every learner is the Hydra
-option's class with its shipped defaults, except where noted in the table (iterations, steps); the distilled
+Data: generated navigation worlds (road expert) with the task's full features. Every learner is built from its Hydra
+option (conf/learner/NAME.yaml) with its shipped defaults, except where noted in the table (iterations, stages); the distilled
 row compresses the exponentiated model into one network (thesis 11.2).
 
     python scripts/repro_learners_navigation.py [--quick] [--out DIR]
@@ -19,22 +19,21 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-from _repro import Timer, markdown_table, navigation, out_dir, save, set_threads, warm_up  # noqa: E402
-
-from learch_torch.core import (  # noqa: E402
-    AdditiveLearch,
-    ExponentiatedLearch,
-    MLPEnsembleRegressor,
-    StepSize,
-    Trainer,
+from _repro import (  # noqa: E402
+    Timer,
+    configured_learner,
+    markdown_table,
+    navigation,
+    out_dir,
+    save,
+    set_threads,
+    warm_up,
 )
+
+from learch_torch.core import MLPEnsembleRegressor, Trainer  # noqa: E402
 from learch_torch.core.distill import distill, parameter_count  # noqa: E402
 from learch_torch.core.evaluation import evaluate, example_costs  # noqa: E402
-from learch_torch.core.learners.bundle import FunctionalBundle  # noqa: E402
-from learch_torch.core.learners.linear_mmp import LinearMMP, SubgradientStep  # noqa: E402
-from learch_torch.core.learners.loglinear import LogLinearLearch  # noqa: E402
-from learch_torch.core.learners.mmpboost import MmpBoost  # noqa: E402
-from learch_torch.core.regressors import LinearCombination, TreeRegressor  # noqa: E402
+from learch_torch.core.regressors import LinearCombination  # noqa: E402
 
 
 def size_of(model) -> tuple[int, int]:
@@ -56,41 +55,43 @@ def inference_seconds(model, blocks) -> float:
 
 
 def learner_table(its, lin_its, stages, inner, reg):
-    """name -> (factory of a fresh learner, iterations, setting)."""
-    step = SubgradientStep("sqrt", 0.3)
+    """name -> (factory of a fresh learner, iterations, setting): each learner as its Hydra option
+    (``conf/learner/NAME.yaml``) gives it, with ``reg`` as the regressor of the MLP-based ones."""
     return {
         "exp_learch (MLP ensemble)": (
-            lambda: ExponentiatedLearch(regressor=reg, step_size=StepSize("sqrt", 1.0)),
+            lambda: configured_learner("exp_learch", reg),
             its,
-            f"{its} its, alpha0/sqrt(t), alpha0 = 1",
+            f"{its} its, shipped defaults (alpha0/sqrt(t), alpha0 = 1, novelty prior 1.0)",
         ),
         "additive (MLP ensemble, truncated)": (
-            lambda: AdditiveLearch(regressor=reg, step_size=StepSize("sqrt", 0.5), min_cost=0.01),
+            lambda: configured_learner("additive", reg),
             its,
-            f"{its} its, alpha0/sqrt(t), alpha0 = 0.5, min cost 0.01",
+            f"{its} its, shipped defaults (alpha0/sqrt(t), alpha0 = 0.5, min cost 0.01)",
         ),
         "loglinear": (
-            lambda: LogLinearLearch(step_size=StepSize("constant", 0.5)),
+            lambda: configured_learner("loglinear", reg),
             its,
-            f"{its} its, eta = 0.5",
+            f"{its} its, shipped defaults (eta = 0.5/sqrt(t))",
         ),
         "linear_mmp": (
-            lambda: LinearMMP(step_size=step, l2=1e-3),
+            lambda: configured_learner("linear_mmp", reg),
             lin_its,
-            f"{lin_its} its, r/sqrt(t), r = 0.3, averaged",
+            f"{lin_its} its, shipped defaults (r/sqrt(t), r = 0.3, averaged)",
         ),
         "mmpboost (trees, 10 leaves)": (
-            lambda: MmpBoost(regressor=TreeRegressor(), inner_iterations=inner, step_size=step),
+            lambda: configured_learner(
+                "mmpboost", sets=[f"learner.inner_iterations={inner}"], regressor_name="tree"
+            ),
             stages,
             f"{stages} stages x {inner} steps",
         ),
         "bundle (MLP ensemble)": (
-            lambda: FunctionalBundle(regressor=reg, l2=2.0),
+            lambda: configured_learner("bundle", reg),
             its,
-            f"{its} its, lambda = 2",
+            f"{its} its, shipped defaults (lambda = 0.5)",
         ),
         "bundle, function values (11.2)": (
-            lambda: FunctionalBundle(regressor=reg, l2=50.0, variant="values"),
+            lambda: configured_learner("bundle", reg, ["learner.variant=values", "learner.l2=50"]),
             its,
             f"{its} its, lambda = 50",
         ),

@@ -36,8 +36,7 @@ from typing import Any
 
 import numpy as np
 import torch
-import yaml
-from hydra.utils import instantiate
+from _repro import configured_learner
 from omegaconf import OmegaConf
 
 from learch_torch.core import CostFunction, Trainer
@@ -53,24 +52,8 @@ REGRESSOR = {"mmpboost": "tree"}  # the documented pairing (README); others take
 ROAD_COSTS = {float(expert_costs(np.full((1, 1), k, np.uint8), "road")[0, 0]): k for k in range(5)}
 
 
-def learner_config(name: str, regressor: str | None, sets: list[str]) -> tuple[Any, Any]:
-    cfg = OmegaConf.create(
-        {
-            "learner": OmegaConf.load(ROOT / "conf" / "learner" / f"{name}.yaml"),
-            "regressor": OmegaConf.load(ROOT / "conf" / "regressor" / f"{regressor or 'mlp_ensemble'}.yaml"),
-            "device": "cpu",
-        }
-    )
-    for s in sets:
-        key, value = s.split("=", 1)
-        if key.startswith(("learner.", "regressor.")):
-            OmegaConf.update(cfg, key, yaml.safe_load(value), force_add=True)
-    return cfg.learner, cfg.regressor
-
-
 def build(name: str, regressor: str | None, sets: list[str]) -> Any:
-    lcfg, rcfg = learner_config(name, regressor, sets)
-    return instantiate(lcfg, _partial_=True)(regressor=instantiate(rcfg))
+    return configured_learner(name, sets=sets, regressor_name=regressor)
 
 
 def class_costs(examples: Any, costs: list[np.ndarray]) -> dict[str, float]:

@@ -54,6 +54,36 @@ def test_distilled_network_reproduces_the_ensembles_log_cost():
     assert np.isfinite(m["student"]["cost_ratio"])
 
 
+def test_the_teachers_prior_is_carried_over_not_fitted():
+    """A prior far outside the training sample (the novelty prior's whole point) survives distillation exactly:
+    the student fits the recursion alone and keeps the teacher's prior term, so on novel held-out features its
+    score differs from the teacher's only by the recursion's fit error (independent oracle: the prior evaluated
+    directly, and the recursion of one constant term, which a network fits exactly)."""
+    from learch_torch.core.cost_function import CostFunction, Standardizer
+    from learch_torch.core.regressors import fit_novelty
+
+    gen = torch.Generator().manual_seed(0)
+    train = torch.randn(500, 3, generator=gen)
+    novel = 8.0 + torch.randn(200, 3, generator=gen)  # far from every training row
+    teacher = CostFunction(Standardizer.fit([train]), link="exp")
+
+    class Constant(torch.nn.Module):
+        def forward(self, x: torch.Tensor) -> torch.Tensor:
+            return torch.full((x.shape[0],), 0.7)
+
+    teacher.append(Constant(), 0.5, 1.0)  # the recursion: a constant 0.5 * 0.7
+    prior = fit_novelty(teacher.standardizer(train), gen, clusters=4, cap=4.0)
+    teacher.set_prior(prior, 2.0)
+    student, report = distill(teacher, [train], [novel], hidden=4, steps=200, generator=gen)
+    expected_prior = 2.0 * prior(teacher.standardizer(novel)).double()
+    assert float(expected_prior.min()) > 2.0  # the held-out rows are novel: the prior is large there
+    assert student.prior is not None
+    assert torch.allclose(student.prior_score(novel), expected_prior)
+    # Tolerance: the network's extrapolation of a constant, far below the prior it would otherwise have to learn
+    # from rows that never show it (> 2 on every held-out row).
+    assert report.rmse_heldout < 0.5, report
+
+
 def test_bad_settings_are_refused():
     with pytest.raises(ValueError, match="hidden"):
         distill(None, [torch.zeros(2, 2)], hidden=0)

@@ -122,7 +122,10 @@ def test_quick_reproduction_reproduces_its_result(script, tmp_path):
 
 def _sweep_module():
     import importlib.util
+    import sys
 
+    if str(ROOT / "scripts") not in sys.path:
+        sys.path.insert(0, str(ROOT / "scripts"))  # the script imports its sibling _repro.py
     spec = importlib.util.spec_from_file_location(
         "sweep_rare_terrain", ROOT / "scripts" / "sweep_rare_terrain.py"
     )

@@ -4,7 +4,10 @@ number of iterations.
 
 The network is fitted by least squares to the teacher's score s(x) (the log-cost under the exp link, the
 pre-truncation cost under the linear link) on a sample of the training elements, in the teacher's standardised
-feature space; the student keeps the teacher's standardisation and link. What it costs in accuracy is measured
+feature space; the student keeps the teacher's standardisation and link. A fixed prior term of the teacher (the
+novelty prior, :meth:`CostFunction.set_prior`) is not part of the sum over iterations and is not distilled: the
+student fits the recursion alone and carries the same prior, so its caution where the features are unlike the
+demonstrations (which the training sample, by construction, barely shows) is exactly the teacher's. What it costs in accuracy is measured
 on all training elements and on held-out blocks (RMSE and worst error of s), and by the caller on the task's
 metrics.
 """
@@ -30,7 +33,7 @@ class DistillReport:
         rmse_train: RMSE of s over every training element.
         rmse_heldout: RMSE of s over the held-out blocks (nan without any).
         max_error_heldout: worst |s_student - s_teacher| on the held-out blocks (train when none given).
-        score_std: standard deviation of the teacher's s on the training elements (the scale of the RMSEs).
+        score_std: standard deviation of the fitted score (the recursion) on the training elements (the scale of the RMSEs).
         teacher_terms: number of terms the teacher evaluates.
         teacher_parameters, student_parameters: parameter counts.
         seconds: fitting time.
@@ -86,7 +89,8 @@ def distill(
         generator: the only source of randomness (sample and initialisation).
 
     Returns:
-        (the student: a cost function of one term, ``s = net(x)``, same standardisation and link; its report).
+        (the student: a cost function of one term, ``s = net(x)`` plus the teacher's prior if it has one, same
+        standardisation and link; its report).
     """
     for name, value in (("hidden", hidden), ("members", members), ("steps", steps), ("samples", samples)):
         if not isinstance(value, int) or value < 1:
@@ -99,7 +103,8 @@ def distill(
     t0 = time.perf_counter()
     dev = model.device
     blocks = list({id(b): b for b in train_blocks}.values())
-    targets = torch.cat([model.score(b).to(dev) for b in blocks])  # (N,) float64, replays the teacher once
+    # (N,) float64, replays the teacher once; the recursion alone (the prior is carried over, not fitted)
+    targets = torch.cat([model.score_terms(b).to(dev) for b in blocks])
     n = targets.shape[0]
     pick = torch.randperm(n, generator=generator)[: min(samples, n)].to(dev)
     x_all = torch.cat([model.standardizer(b.to(dev, torch.float32)) for b in blocks])
@@ -130,6 +135,8 @@ def distill(
     std.load_state_dict(model.standardizer.state_dict())
     student = CostFunction(std, link=model.link, init=model.init, min_cost=model.min_cost)
     student.append(net, 1.0, 0.0)
+    if model.prior is not None:
+        student.set_prior(model.prior.fn, model.prior.alpha)
     seconds = time.perf_counter() - t0
 
     err_train = torch.cat([student.score(b) - model.score(b) for b in blocks])

@@ -7,8 +7,10 @@ reported ones), and print the table docs/pedestrian.md quotes.
   T = 1; score: the lowest
   validation NLL per step over the iterations (the iterate learch-train keeps as ``best.pt``).
 * ``--kind maxent``: the nonlinear MaxEnt model (``learch-train task=pedestrian learner=exp_learch
-  learner.objective_kind=nll``, the MLP ensemble). Swept: ``task.temperature`` at ``alpha0 = 1``, then
-  ``learner.step_size.alpha0`` at the best temperature; score: validation NLL per step of ``best.pt``.
+  learner.objective_kind=nll``, the MLP ensemble). Swept: ``task.temperature`` at ``alpha0 = 1`` and the first
+  ``--floors`` value (``task.floor``, the cost floor in units of T), then the other floors at the best
+  temperature, then ``learner.step_size.alpha0`` at the best temperature and floor; score: mean validation NLL
+  per step of ``best.pt`` over the roots (a setting that fails on any root is not eligible).
 
     python scripts/sweep_pedestrian.py --kind linear --roots DIR4 DIR5 --out OUT
     python scripts/sweep_pedestrian.py --kind maxent --roots DIR4 DIR5 --out OUT
@@ -60,7 +62,7 @@ def linear(roots: list[str], temps: list[float], steps: list[float], iterations:
     return out
 
 
-def maxent_run(root: str, T: float, alpha0: float, iterations: int, run_dir: Path) -> dict:
+def maxent_run(root: str, T: float, alpha0: float, iterations: int, run_dir: Path, floor: float) -> dict:
     """One learch-train run; ``{"best_val", "diverged", "iterations"}`` (also kept in ``run_dir/result.json``).
     A run whose soft planner diverged (costs fell below what T allows) stops with an error; its best
     validation NLL so far is recorded, and the setting is not eligible."""
@@ -76,6 +78,7 @@ def maxent_run(root: str, T: float, alpha0: float, iterations: int, run_dir: Pat
         f"task.data.root={root}",
         "learner.objective_kind=nll",
         f"task.temperature={T}",
+        f"task.floor={floor}",
         f"learner.step_size.alpha0={alpha0}",
         f"trainer.iterations={iterations}",
         "task.samples=20",
@@ -100,17 +103,24 @@ def maxent_run(root: str, T: float, alpha0: float, iterations: int, run_dir: Pat
     return out
 
 
-def maxent(roots: list[str], temps: list[float], alphas: list[float], iterations: int, out_dir: Path) -> dict:
+def maxent(
+    roots: list[str],
+    temps: list[float],
+    alphas: list[float],
+    floors: list[float],
+    iterations: int,
+    out_dir: Path,
+) -> dict:
     out: dict = {}
 
-    def score(T: float, a: float) -> float:
-        key = f"maxent T={T} alpha0={a}"
+    def score(T: float, a: float, f: float) -> float:
+        key = f"maxent T={T} floor={f} alpha0={a}"
         if key not in out:
             out[key] = {}
             for root in roots:
                 t0 = time.perf_counter()
-                run = out_dir / "runs" / f"{Path(root).name}_T{T}_a{a}"
-                r = maxent_run(root, T, a, iterations, run)
+                run = out_dir / "runs" / f"{Path(root).name}_T{T}_f{f}_a{a}"
+                r = maxent_run(root, T, a, iterations, run, f)
                 out[key][root] = r
                 print(
                     f"{Path(root).name} {key}: best val NLL/step {r['best_val']:.4f}"
@@ -122,9 +132,10 @@ def maxent(roots: list[str], temps: list[float], alphas: list[float], iterations
             return float("inf")  # not eligible: training fails
         return float(np.mean([r["best_val"] for r in out[key].values()]))
 
-    best_T = min(temps, key=lambda T: score(T, 1.0))
+    best_T = min(temps, key=lambda T: score(T, 1.0, floors[0]))
+    best_f = min(floors, key=lambda f: score(best_T, 1.0, f))
     for a in alphas:
-        score(best_T, a)
+        score(best_T, a, best_f)
     return out
 
 
@@ -134,6 +145,7 @@ def main() -> None:
     ap.add_argument("--roots", nargs="+", required=True)
     ap.add_argument("--temps", type=float, nargs="+", default=None)
     ap.add_argument("--steps", type=float, nargs="+", default=None, help="alpha_0 values")
+    ap.add_argument("--floors", type=float, nargs="+", default=[2.5], help="task.floor values (maxent)")
     ap.add_argument("--iterations", type=int, default=None)
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args()
@@ -148,7 +160,8 @@ def main() -> None:
             args.roots,
             args.temps or [0.125, 0.25, 0.4],
             args.steps or [0.5, 2.0],
-            args.iterations or 10,
+            args.floors,
+            args.iterations or 15,
             args.out,
         )
     lines = [

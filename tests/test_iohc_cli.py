@@ -1,7 +1,8 @@
 """The linear Gibbs / IOHC models (task.model=gibbs|iohc, fitted by the task itself) through the real command
 line for task=pedestrian and task=taxi: learch-train writes best/last checkpoints with the config and TensorBoard
-scalars, learch-evaluate prints nll_per_step and next_step_accuracy, learch-predict answers a query; resume and
-learch-distill (load_trained) say in one line that they do not apply."""
+scalars, learch-evaluate prints nll_per_step and next_step_accuracy, learch-predict answers a query;
+trainer.resume=true continues the task's optimiser as an uninterrupted run; learch-distill (load_trained) says in
+one line that it does not apply."""
 
 import json
 
@@ -69,12 +70,38 @@ def test_pedestrian_gibbs_train_evaluate_predict(tmp_path):
     answer = json.loads((out / "prediction.json").read_text())
     assert sum(s["probability"] for s in answer["next_step"]) == pytest.approx(1.0)
     assert len(answer["futures"]) == 10 and (out / "occupancy.png").is_file()
-    again = run_script(
-        "train.py", *args, "trainer.resume=true", f"hydra.run.dir={run_dir}", check=False, threads=1
+    # resume: 3 more iterations continue the task's own optimiser as one run of 6 would (history, TensorBoard)
+    run_script(
+        "train.py",
+        *args,
+        "trainer.iterations=6",
+        "trainer.resume=true",
+        f"hydra.run.dir={run_dir}",
+        threads=1,
     )
-    assert again.returncode == 2
+    _check_run(run_dir, 6)
+    from learch_torch.core.task import FitRun
+    from learch_torch.tasks.pedestrian import PedestrianTask
+
+    rows: list = []
+    PedestrianTask(model="iohc", data={"root": str(root)}, samples=10).fit(
+        FitRun(6, 0, 1, lambda t, row, model, state: rows.append(row))
+    )
+    hist = torch.load(run_dir / "checkpoints" / "last.pt", weights_only=True)["history"]
+    assert [h["val/objective"] for h in hist] == [r["val/objective"] for r in rows]
+    other = run_script(
+        "train.py",
+        *args,
+        "task.fit.step=1.0",
+        "trainer.iterations=8",
+        "trainer.resume=true",
+        f"hydra.run.dir={run_dir}",
+        check=False,
+        threads=1,
+    )
+    assert other.returncode == 2
     assert (
-        "error: trainer.resume=true is not supported for task=pedestrian with task.model=iohc" in again.stderr
+        "error: trainer.resume=true but the config differs from the checkpoint's in ['task']" in other.stderr
     )
     from learch_torch.apps.common import load_trained  # what learch-distill loads
 

@@ -142,9 +142,12 @@ def test_maxent_examples_are_the_tracks_nll_under_the_soft_planner(tmp_path):
         grid = np.full(free.shape, np.inf)
         grid[free] = c
         cells = e.info["cells"]
-        ref = soft_plan(grid, tuple(cells[0]), tuple(cells[-1]), temperature=0.3)
-        assert p.value == pytest.approx(ref.soft_cost, rel=1e-12)
-        # T x NLL of the track = demo cost - soft value = T x sum of -log pi over its steps
+        # the planner solves the floored costs c + floor T; its value is shifted by the demo's floor cost
+        ref = soft_plan(grid + task.floor_cost, tuple(cells[0]), tuple(cells[-1]), temperature=0.3)
+        assert task.floor_cost == pytest.approx(2.5 * 0.3)
+        shift = task.floor_cost * e.demo.weights.sum()
+        assert p.value == pytest.approx(ref.soft_cost - shift, rel=1e-12)
+        # T x NLL of the track under the floored model = demo cost - value = T x sum of -log pi over its steps
         policy = task.maxent_policy(grid, cells[-1])
         from learch_torch.iohc.grid import track_histories
 
@@ -153,6 +156,25 @@ def test_maxent_examples_are_the_tracks_nll_under_the_soft_planner(tmp_path):
         assert e.demo.dot(c) - p.value == pytest.approx(0.3 * step_nll, rel=1e-8)
     m = task.metrics(ex, costs, plans)
     assert set(m) == {"nll_per_step", "next_step_accuracy", "coverage"} and 0 <= m["coverage"] <= 1
+
+
+def test_the_cost_floor_keeps_the_maxent_model_finite_for_any_costs(tmp_path):
+    """With floor > floor_bound (1.7804: 4 e^-k + 4 e^(-sqrt2 k) = 1) every nonnegative cost vector, even ~0, has
+    a finite soft value; without the floor the same costs diverge with the one-line error."""
+    from learch_torch.planning.soft_elements import SoftPlanDivergedError, floor_bound
+
+    k = floor_bound()
+    assert 4 * np.exp(-k) + 4 * np.exp(-np.sqrt(2) * k) == pytest.approx(1.0, abs=1e-12)
+    assert floor_bound(4) == pytest.approx(np.log(4))
+    root = str(tiny_root(tmp_path))
+    zero = [np.full(int(tiny_map().sum()), 1e-6)] * 3  # the soft planner takes costs > 0
+    floored = PedestrianTask(data={"root": root}, temperature=0.5, floor=k + 0.05).examples("train")
+    assert all(np.isfinite(p.value) for p in plan_many([e.planner for e in floored], zero))
+    bare = PedestrianTask(data={"root": root}, temperature=0.5, floor=0).examples("train")
+    with pytest.raises(SoftPlanDivergedError, match="too small for temperature T=0.5"):
+        plan_many([e.planner for e in bare], zero)
+    with pytest.raises(ValueError, match="task.floor must be >= 0"):
+        PedestrianTask(data={"root": root}, floor=-1.0)
 
 
 def test_gibbs_models_are_fitted_by_the_task_not_by_a_learner(tmp_path):
@@ -165,7 +187,7 @@ def test_gibbs_models_are_fitted_by_the_task_not_by_a_learner(tmp_path):
     with pytest.raises(ValueError, match=r"task.model=iohc .* fits itself .* no LEARCH examples"):
         task.examples("train")
     rows = []
-    last = task.fit(FitRun(3, 0, 1, lambda t, row, model: rows.append((t, row, model))))
+    last = task.fit(FitRun(3, 0, 1, lambda t, row, model, state: rows.append((t, row, model))))
     assert [t for t, _, _ in rows] == [0, 1, 2, 3] and rows[-1][2] is last
     # the reported validation NLL is the NLL of Eq. 9.3 per step, recomputed independently here
     from learch_torch.iohc import per_step_nll
@@ -221,3 +243,33 @@ def test_predict_answers_next_step_occupancy_and_futures(tmp_path):
         task.predict(model, {**q, "goal": [4, 6]})
     with pytest.raises(ValueError, match="unknown query keys"):
         task.predict(model, {**q, "start": [1, 1]})
+
+
+@pytest.mark.parametrize("strategy", ["joint", "three_step"])
+def test_a_resumed_gibbs_fit_equals_the_uninterrupted_one(tmp_path, strategy):
+    """Resuming after iteration 4 from the reported model and state (what last.pt keeps) gives the same
+    iterates and rows, bit for bit, as 7 iterations without a stop (three-step: resumed inside stage 2)."""
+    from learch_torch.core.task import FitResume, FitRun
+
+    root = str(tiny_root(tmp_path))
+    task = PedestrianTask(model="iohc", data={"root": root}, samples=5, fit={"strategy": strategy})
+    full: list = []
+    task.fit(FitRun(7, 0, 1, lambda t, row, model, state: full.append((t, row, model, state))))
+    t, _, model, state = full[4]
+    again = PedestrianTask(model="iohc", data={"root": root}, samples=5, fit={"strategy": strategy})
+    rest: list = []
+    resume = FitResume(t, again.fitted_from_state(model.state_dict()), state)
+    again.fit(FitRun(7, 0, 1, lambda t, row, model, state: rest.append((t, row, model, state)), resume))
+    assert [r[0] for r in rest] == [5, 6, 7]
+    drop = "time/"
+    for a, b in zip(full[5:], rest, strict=True):
+        assert {k: v for k, v in a[1].items() if not k.startswith(drop)} == {
+            k: v for k, v in b[1].items() if not k.startswith(drop)
+        }
+        assert np.array_equal(a[2].w_c, b[2].w_c) and np.array_equal(a[2].w_v, b[2].w_v)
+    if strategy == "three_step":
+        assert state == {"stage": 2, "done": 2, "split": [2, 2, 3]}
+        with pytest.raises(
+            ValueError, match=r"trainer.iterations=9 splits the three-step strategy into \[3, 3, 3\]"
+        ):
+            again.fit(FitRun(9, 0, 1, lambda *a: None, resume))

@@ -265,7 +265,7 @@ def test_task_fit_reports_validation_metrics_and_restores(small):
     gen = {"seed": 1, "rows": 4, "cols": 4, "num_train": 10, "num_val": 5, "num_test": 5}
     task = TaxiTask(model="iohc", features="full", data={"generated": gen})
     rows = []
-    last = task.fit(FitRun(3, 0, 1, lambda t, row, model: rows.append((t, row, model))))
+    last = task.fit(FitRun(3, 0, 1, lambda t, row, model, state: rows.append((t, row, model))))
     val = task.demos("val")
     assert [t for t, _, _ in rows] == [0, 1, 2, 3]
     for _, row, model in rows:
@@ -277,6 +277,25 @@ def test_task_fit_reports_validation_metrics_and_restores(small):
     assert m["next_step_accuracy"] == m["turn_accuracy"] and m["turns"] > 0
     with pytest.raises(ValueError, match="task.features=basic has 6 cost features"):
         TaxiTask(model="iohc", data={"generated": gen}).fitted_from_state(last.state_dict())
+
+
+def test_a_resumed_task_fit_equals_the_uninterrupted_one(small):
+    """The Adam moments and log-weights reported after iteration 2 continue the fit bit for bit."""
+    from learch_torch.core.task import FitResume, FitRun
+
+    gen = {"seed": 1, "rows": 4, "cols": 4, "num_train": 10, "num_val": 5, "num_test": 5}
+    task = TaxiTask(model="iohc", features="full", data={"generated": gen})
+    full: list = []
+    task.fit(FitRun(5, 0, 1, lambda t, row, model, state: full.append((t, row, model, state))))
+    t, _, model, state = full[2]
+    assert state["done"] == 2 and set(state) == {"done", "theta_c", "theta_v", "adam"}
+    rest: list = []
+    resume = FitResume(t, task.fitted_from_state(model.state_dict()), state)
+    task.fit(FitRun(5, 0, 1, lambda t, row, model, state: rest.append((t, row, model)), resume))
+    assert [r[0] for r in rest] == [3, 4, 5]
+    for a, b in zip(full[3:], rest, strict=True):
+        assert a[1]["val/objective"] == b[1]["val/objective"]
+        assert np.array_equal(a[2].w_c, b[2].w_c) and np.array_equal(a[2].w_v, b[2].w_v)
 
 
 def test_maxent_trip_nll_is_the_sum_of_its_turns_and_its_gradient_matches_finite_differences(small):

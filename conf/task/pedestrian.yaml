@@ -18,7 +18,8 @@ data:
     height: 9.0
     cell_size: 0.15
     waypoints: [0, 1]
-temperature: 0.25       # MaxEnt T: costs start at 1, soft values need cost / T > ~1.78 (8-connected)
+temperature: 0.25       # MaxEnt T (energy = cost / T)
+floor: 2.5              # MaxEnt cost floor in units of T: plans with c + floor*T; > 1.78 keeps soft values finite for any c >= 0
 sigmas: [1.0, 2.0, 4.0, 8.0]
 lags: [1, 2, 4, 8]
 horizon: 20

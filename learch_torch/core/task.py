@@ -121,23 +121,43 @@ class FittedModel(Protocol):
 
 
 @dataclass
+class FitResume:
+    """Where a resumed :class:`SelfFitting` fit continues (``trainer.resume=true``, from ``last.pt``).
+
+    Attributes:
+        iteration: the last completed iteration t; the fit reports t + 1, ... and not t = 0 again.
+        model: the iterate after iteration t (rebuilt by ``fitted_from_state``).
+        state: the ``state`` the fit reported with iteration t (optimiser moments, schedule position, exact
+            parameters): what it needs to continue as if never interrupted.
+    """
+
+    iteration: int
+    model: FittedModel
+    state: dict[str, Any]
+
+
+@dataclass
 class FitRun:
     """What ``learch-train`` hands a :class:`SelfFitting` task's ``fit``.
 
     Attributes:
-        iterations: optimiser iterations (``trainer.iterations``).
+        iterations: optimiser iterations in all (``trainer.iterations``; a resumed fit does the rest).
         seed: the run's seed (``trainer.seed``).
         threads: CPU threads the fit may use.
-        report: ``report(t, row, model)`` after iteration t (t = 0: the initial model, before any step), with
-            ``row`` the metrics (``train/...``, ``val/...``, ``time/...`` keys; ``val/objective`` is what
-            ``trainer.monitor`` selects ``best.pt`` by by default) and ``model`` the current iterate; the
-            application logs the row (TensorBoard) and writes ``checkpoints/last.pt`` and ``best.pt``.
+        report: ``report(t, row, model, state)`` after iteration t (t = 0: the initial model, before any step),
+            with ``row`` the metrics (``train/...``, ``val/...``, ``time/...`` keys; ``val/objective`` is what
+            ``trainer.monitor`` selects ``best.pt`` by by default), ``model`` the current iterate and ``state`` a
+            dict of what the fit needs to continue after t (saved in ``last.pt``, handed back as
+            :attr:`resume`); the application logs the row (TensorBoard) and writes ``checkpoints/last.pt`` and
+            ``best.pt``.
+        resume: ``None`` for a new fit, else where to continue (:class:`FitResume`).
     """
 
     iterations: int
     seed: int
     threads: int
-    report: Callable[[int, dict[str, float], FittedModel], None]
+    report: Callable[[int, dict[str, float], FittedModel, dict[str, Any]], None]
+    resume: FitResume | None = None
 
 
 @runtime_checkable
@@ -157,7 +177,8 @@ class SelfFitting(Protocol):
 
     def fit(self, run: FitRun) -> FittedModel:
         """Fit the model on the train split, reporting every iteration (validation metrics included) through
-        ``run.report``; returns the last iterate."""
+        ``run.report``; returns the last iterate. With ``run.resume`` continue after its iteration, so that
+        the reports and the result equal those of an uninterrupted fit (to floating-point tolerance)."""
         ...
 
     def fitted_from_state(self, state: dict[str, Any]) -> FittedModel:

@@ -22,9 +22,11 @@ either direction) before on this trip" and "does this segment lead to an interse
 
 from __future__ import annotations
 
+import copy
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import torch
@@ -343,6 +345,8 @@ def fit_graph_model(
     init_v: np.ndarray | None = None,
     val: GraphDemos | None = None,
     callback: Callable[[int, dict[str, float], GibbsModel], None] | None = None,
+    on_state: Callable[[dict[str, Any]], None] | None = None,
+    resume: dict[str, Any] | None = None,
 ) -> GraphFit:
     """Fit a linear Gibbs (Eq. 9.1) or IOHC (Eq. 9.2) model by minimising the per-decision NLL (Eq. 9.3).
 
@@ -361,6 +365,10 @@ def fit_graph_model(
         init_v: (2,) starting value weights (default 1).
         val: validation trips; the returned model is the iterate with the lowest validation NLL.
         callback: called with (iteration, record, model).
+        on_state: called before ``callback`` with the optimiser state after that iteration (``done``, the
+            log-weights ``theta_c`` / ``theta_v`` and Adam's state): what ``resume`` takes to continue.
+        resume: such a state; the fit continues after its ``done`` iterations exactly as if never stopped
+            (``init_c`` / ``init_v`` are then unused; the best-iterate search covers the resumed part only).
 
     Returns:
         The :class:`GraphFit` (the last iterate without ``val``).
@@ -373,13 +381,20 @@ def fit_graph_model(
     th_v = torch.tensor(np.log(init_v if init_v is not None else np.ones(L)), requires_grad=True)
     mask = torch.ones(d, dtype=torch.bool) if l2_mask is None else torch.from_numpy(np.asarray(l2_mask, bool))
     opt = torch.optim.Adam([th_c, th_v] if use_v else [th_c], lr=lr)
+    done = 0
+    if resume is not None:
+        with torch.no_grad():
+            th_c.copy_(torch.as_tensor(resume["theta_c"], dtype=torch.float64))
+            th_v.copy_(torch.as_tensor(resume["theta_v"], dtype=torch.float64))
+        opt.load_state_dict(resume["adam"])
+        done = int(resume["done"])
     hist: list[dict[str, float]] = []
 
     def current() -> GibbsModel:
         return GibbsModel(model, np.exp(th_c.detach().numpy()), np.exp(th_v.detach().numpy()), ())
 
     best, best_it, best_val = current(), 0, np.inf
-    for k in range(iterations):
+    for k in range(done, iterations):
         t0 = time.perf_counter()
         w_c, w_v = th_c.exp(), th_v.exp() if use_v else torch.zeros(0, dtype=torch.float64)
         b = train.batch(w_c.detach().numpy(), value=use_v)
@@ -398,6 +413,15 @@ def fit_graph_model(
             best, best_it = cur, k + 1
         rec["seconds"] = time.perf_counter() - t0
         hist.append(rec)
+        if on_state is not None:
+            on_state(
+                {
+                    "done": k + 1,
+                    "theta_c": th_c.detach().clone(),
+                    "theta_v": th_v.detach().clone(),
+                    "adam": copy.deepcopy(opt.state_dict()),
+                }
+            )
         if callback is not None:
             callback(k + 1, rec, cur)
     return GraphFit(best, best_it, hist)

@@ -3,9 +3,11 @@ three-step strategy of 9.3, as a small trainer over :class:`~learch_torch.iohc.d
 
 Each iteration recomputes the optimal paths (F*) for the current cost weights, evaluates the chosen objective
 (the NLL of Eq. 9.3 or one of its convex approximations, per demonstrated step, plus ``l2/2 |w|^2``) and its
-gradient g by autograd, and updates ``log w <- log w - alpha_k g`` (``w = exp(log w)`` stays positive, so the
-costs ``F w_c`` stay positive for features >= 0). The history records the true per-step NLL on the training
-steps (whatever the objective) and, with validation demonstrations, on those.
+gradient g = d objective / d w by autograd, and updates ``log w <- log w - alpha_k g`` in its multiplicative
+form ``w <- w exp(-alpha_k g)`` (exponentiated gradient; ``w`` stays positive, so the costs ``F w_c`` stay
+positive for features >= 0). The iterate is ``w`` alone, so a fit resumed from saved weights continues bit for
+bit. The history records the true per-step NLL on the training steps (whatever the objective) and, with
+validation demonstrations, on those.
 """
 
 from __future__ import annotations
@@ -87,6 +89,8 @@ def algorithm15(
     stage: int = 0,
     history: list[dict[str, float]] | None = None,
     callback: Callable[[int, dict[str, float], GibbsModel], None] | None = None,
+    done: int = 0,
+    t0: int = 0,
 ) -> FitResult:
     """Optimise a linear Gibbs / IOHC model by exponentiated gradient (Algorithm 15).
 
@@ -104,7 +108,11 @@ def algorithm15(
         update: ``both``, ``cost`` (w_v fixed) or ``value`` (w_c fixed): the stages of 9.3.
         stage: recorded in the history.
         history: continue this history list.
-        callback: called with (iteration, record, model) after each iteration.
+        callback: called with (iteration, record, model) after each iteration; iteration = ``t0`` +
+            ``len(history)``.
+        done: iterations of this schedule already done (resuming: ``init`` is the iterate after them and the
+            loop runs k = done, ..., iterations - 1, with the step sizes of those k).
+        t0: added to the iteration numbers the callback gets (iterations reported before ``history`` began).
     """
     if model not in MODELS:
         raise ValueError(f"model must be one of {MODELS}, got {model!r}")
@@ -115,32 +123,32 @@ def algorithm15(
     L, d = train.dims
     use_value = model == "iohc"
     cur = init or GibbsModel(model, np.ones(d), np.ones(L), tuple(train.lags))
-    log_c, log_v = np.log(cur.w_c), np.log(cur.w_v)
     hist = history if history is not None else []
     fn = OBJECTIVES[objective]
-    for k in range(iterations):
-        t0 = time.perf_counter()
-        w_c = torch.tensor(np.exp(log_c), requires_grad=True)
-        w_v = torch.tensor(np.exp(log_v) if use_value else np.zeros(0), requires_grad=True)
-        batch = train.batch(w_c.detach().numpy(), value=use_value)
+    for k in range(int(done), iterations):
+        start = time.perf_counter()
+        w_c = torch.tensor(cur.w_c, requires_grad=True)
+        w_v = torch.tensor(cur.w_v if use_value else np.zeros(0), requires_grad=True)
+        batch = train.batch(cur.w_c, value=use_value)
         n = max(batch.num_steps, 1)
         obj = fn(batch, w_v, w_c) / n + 0.5 * l2 * ((w_c**2).sum() + (w_v**2).sum())
         obj.backward()
         with torch.no_grad():
             train_nll = float(nll(batch, w_v, w_c)) / n
         alpha = step / np.sqrt(k + 1) if schedule == "sqrt" else step
+        new_c, new_v = cur.w_c, cur.w_v
         if update in ("both", "cost"):
-            log_c = log_c - alpha * w_c.grad.numpy()
+            new_c = cur.w_c * np.exp(-alpha * w_c.grad.numpy())
         if use_value and update in ("both", "value"):
-            log_v = log_v - alpha * w_v.grad.numpy()
+            new_v = cur.w_v * np.exp(-alpha * w_v.grad.numpy())
         rec = {"objective": float(obj.detach()), "train_nll_per_step": train_nll, "stage": float(stage)}
-        cur = GibbsModel(model, np.exp(log_c), np.exp(log_v), tuple(train.lags))
-        rec["seconds"] = time.perf_counter() - t0
+        cur = GibbsModel(model, new_c, new_v, tuple(train.lags))
+        rec["seconds"] = time.perf_counter() - start
         if val is not None:
             rec["val_nll_per_step"] = per_step_nll(cur, val)
         hist.append(rec)
         if callback is not None:
-            callback(len(hist), rec, cur)
+            callback(t0 + len(hist), rec, cur)
     return FitResult(cur, hist)
 
 
@@ -154,48 +162,39 @@ def three_step(
     val: GridDemos | None = None,
     callback: Callable[[int, dict[str, float], GibbsModel], None] | None = None,
     w0: float = 1.0,
+    resume: tuple[int, int, GibbsModel] | None = None,
+    t0: int = 0,
 ) -> FitResult:
     """The strategy of 9.3: (1) the Gibbs model (w_v = 0), (2) w_c fixed, the value weights (convex in w_v),
-    (3) both jointly; each stage by Algorithm 15 on the NLL, starting from weights ``w0`` (Algorithm 15: 1)."""
+    (3) both jointly; each stage by Algorithm 15 on the NLL, starting from weights ``w0`` (Algorithm 15: 1).
+
+    ``resume=(stage, done, model)`` continues stage ``stage`` (1-3) after its first ``done`` iterations from
+    ``model`` (the iterate then) and runs the later stages as an uninterrupted fit would; ``t0`` is the
+    iteration number reached before (the callback's numbering goes on from it).
+    """
     L, d = train.dims
-    first = algorithm15(
-        train,
-        model="gibbs",
-        iterations=iterations[0],
-        step=step,
-        schedule=schedule,
-        l2=l2,
-        val=val,
-        init=GibbsModel("gibbs", np.full(d, w0), np.full(L, w0), tuple(train.lags)),
-        stage=1,
-        callback=callback,
-    )
-    start = GibbsModel("iohc", first.model.w_c, np.full(L, w0), tuple(train.lags))
-    second = algorithm15(
-        train,
-        model="iohc",
-        iterations=iterations[1],
-        step=step,
-        schedule=schedule,
-        l2=l2,
-        val=val,
-        init=start,
-        update="value",
-        stage=2,
-        history=first.history,
-        callback=callback,
-    )
-    return algorithm15(
-        train,
-        model="iohc",
-        iterations=iterations[2],
-        step=step,
-        schedule=schedule,
-        l2=l2,
-        val=val,
-        init=second.model,
-        update="both",
-        stage=3,
-        history=second.history,
-        callback=callback,
-    )
+    stage0, done0, model0 = resume if resume is not None else (1, 0, None)
+    if stage0 not in (1, 2, 3) or not 0 <= done0 <= iterations[stage0 - 1]:
+        raise ValueError(
+            f"resume must be (stage 1-3, done <= that stage's iterations, model), got {resume!r}"
+        )
+    common = dict(step=step, schedule=schedule, l2=l2, val=val, callback=callback, t0=t0)
+    hist: list[dict[str, float]] = []
+    cur = model0 or GibbsModel("gibbs", np.full(d, w0), np.full(L, w0), tuple(train.lags))
+    for stage, kind, update in ((1, "gibbs", "both"), (2, "iohc", "value"), (3, "iohc", "both")):
+        if stage < stage0:
+            continue
+        if stage == 2 and stage0 < 2:  # the value weights start at w0 with the Gibbs model's cost weights
+            cur = GibbsModel("iohc", cur.w_c, np.full(L, w0), tuple(train.lags))
+        cur = algorithm15(
+            train,
+            model=kind,
+            iterations=iterations[stage - 1],
+            init=GibbsModel(kind, cur.w_c, cur.w_v, tuple(train.lags)),
+            update=update,
+            stage=stage,
+            history=hist,
+            done=done0 if stage == stage0 else 0,
+            **common,  # type: ignore[arg-type]
+        ).model
+    return FitResult(cur, hist)

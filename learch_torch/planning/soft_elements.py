@@ -13,7 +13,9 @@ cost ``inf`` and no element). The plan's ``path`` is the most likely path, which
 T)`` is the minimum-cost (A*) path.
 
 Existence: the soft value is finite only when the costs are large enough for the temperature (about
-``cost / T > 1.78`` on a uniform 8-connected grid); otherwise :class:`SoftPlanDivergedError` says so.
+``cost / T > 1.78`` on a uniform 8-connected grid); otherwise :class:`SoftPlanDivergedError` says so. A planner
+with a ``floor`` plans with ``costs + floor`` instead: with ``floor / T`` above that bound (:func:`floor_bound`)
+the soft value exists for *every* nonnegative cost vector, so a learner can never step outside the model.
 """
 
 from __future__ import annotations
@@ -35,6 +37,21 @@ class SoftPlanDivergedError(ValueError):
     """The MaxEnt path sum is infinite: the costs are too small for the temperature."""
 
 
+def floor_bound(connectivity: int = 8) -> float:
+    """The smallest ``kappa`` with ``sum_moves exp(-kappa * step_length) <= 1``: the per-move weights of
+    costs ``>= kappa T`` then sum to at most 1 at every cell, so the MaxEnt path sum converges on any finite
+    (sub)grid. 8-connected: ``4 e^-k + 4 e^(-sqrt2 k) = 1``, k = 1.7804; 4-connected: ``log 4``."""
+    if connectivity == 4:
+        return float(np.log(4.0))
+    if connectivity != 8:
+        raise ValueError(f"connectivity must be 4 or 8, got {connectivity!r}")
+    lo, hi = 1.0, 3.0
+    for _ in range(60):  # bisection on the decreasing 4 e^-k + 4 e^(-sqrt2 k) - 1
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if 4 * np.exp(-mid) + 4 * np.exp(-np.sqrt(2) * mid) > 1 else (lo, mid)
+    return hi
+
+
 @dataclass(frozen=True, eq=False)
 class SoftGridPlanner:
     """MaxEnt path distribution between two cells of an (H, W) grid, as an element planner.
@@ -49,6 +66,13 @@ class SoftGridPlanner:
             other cell is blocked. ``None``: every cell is an element.
         most_likely_path: also return the most likely (minimum-cost) path as ``ElementPlan.path``; else an
             empty (0, 2) array.
+        floor: a cost added to every element before planning (>= 0). The model is then the MaxEnt
+            distribution of the costs ``c + floor``; ``floor > floor_bound() * T`` keeps it finite for all
+            ``c >= 0``. The visitation (d value / d c) is unchanged by the shift.
+        floor_weight: the returned value is ``V_soft(c + floor) - floor * floor_weight``. With
+            ``floor_weight`` = the demonstration's total path weight ``sum(mu)``, a learner's term
+            ``mu . c - value = mu . (c + floor) - V_soft(c + floor)`` is exactly T times the demonstration's NLL
+            under the floored model (Eq. 9.3).
     """
 
     shape: tuple[int, int]
@@ -58,6 +82,8 @@ class SoftGridPlanner:
     connectivity: int = 8
     free: np.ndarray | None = None
     most_likely_path: bool = True
+    floor: float = 0.0
+    floor_weight: float = 0.0
 
     def __post_init__(self) -> None:
         shape = tuple(int(s) for s in self.shape)
@@ -68,6 +94,10 @@ class SoftGridPlanner:
         object.__setattr__(self, "goal", (int(self.goal[0]), int(self.goal[1])))
         if not (np.isfinite(self.temperature) and self.temperature > 0):
             raise ValueError(f"temperature must be finite and > 0, got {self.temperature!r}")
+        for name in ("floor", "floor_weight"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
         if self.free is None:
             cells = None
         else:
@@ -105,6 +135,11 @@ class SoftGridPlanner:
         flat = np.asarray(grid).reshape(-1)
         return flat.copy() if cells is None else flat[cells]
 
+    def planning_costs(self, costs: np.ndarray) -> np.ndarray:
+        """(H, W) the grid the soft planner solves: :meth:`grid_costs` plus ``floor`` (blocked cells ``inf``)."""
+        grid = self.grid_costs(costs)
+        return grid + self.floor if self.floor else grid
+
     def plan(self, costs: np.ndarray) -> ElementPlan:
         return self.plan_batch([self], [costs], threads=1)[0]
 
@@ -113,7 +148,7 @@ class SoftGridPlanner:
         res = soft_plan_batch(
             [
                 SoftPlanProblem(
-                    self.grid_costs(costs), self.start, self.goal, self.temperature, self.connectivity
+                    self.planning_costs(costs), self.start, self.goal, self.temperature, self.connectivity
                 )
             ],
             threads=1,
@@ -136,9 +171,9 @@ class SoftGridPlanner:
         problems = []
         for p, c in zip(planners, costs, strict=True):
             arr = np.asarray(c)
-            key = (arr.__array_interface__["data"][0], arr.shape, arr.strides, id(p.free), p.shape)
+            key = (arr.__array_interface__["data"][0], arr.shape, arr.strides, id(p.free), p.shape, p.floor)
             if key not in grids:
-                grids[key] = p.grid_costs(arr)
+                grids[key] = p.planning_costs(arr)
             problems.append(SoftPlanProblem(grids[key], p.start, p.goal, p.temperature, p.connectivity))
         results = soft_plan_batch(problems, threads=threads)
         want = [i for i, p in enumerate(planners) if p.most_likely_path]
@@ -159,7 +194,8 @@ class SoftGridPlanner:
             assert res is not None  # soft_plan_batch raises NoPathError for an unreachable goal
             _check_diverged(res, p, i)
             grad = p.element_values(res.cost_gradient)
-            out.append(ElementPlan(Visitation.from_dense(grad), res.soft_cost, paths.get(i, EMPTY_PATH)))
+            value = res.soft_cost - p.floor * p.floor_weight
+            out.append(ElementPlan(Visitation.from_dense(grad), value, paths.get(i, EMPTY_PATH)))
         return out
 
 

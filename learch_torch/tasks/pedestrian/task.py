@@ -170,8 +170,11 @@ class PedestrianTask:
         data: ``root`` (a folder in the pedestrian format; null: ``source``), ``source`` (``example``: the
             shipped ``data/pedestrian_example``; ``generated``: simulate with jupedsim) and ``generated``
             (:class:`GeneratedData` fields).
-        temperature: T of the MaxEnt model. The exp link's costs start at 1; 8-connected soft values exist only
-            for cost / T above about 1.78, so T = 0.25 leaves a factor 2.2 of room for costs to fall.
+        temperature: T of the MaxEnt model (energy = cost / T).
+        floor: the MaxEnt model's cost floor in units of T: it plans with ``c + floor * T``. An 8-connected soft
+            value exists for every ``c >= 0`` when ``floor`` exceeds
+            :func:`~learch_torch.planning.soft_elements.floor_bound` (1.78), so no learner step can leave the
+            model (0: no floor; the learned costs must then stay above 1.78 T themselves).
         sigmas: Gaussian smoothing scales (cells) of the obstacle-map features.
         lags: momentum lags of the IOHC value features.
         horizon: moves ahead of the occupancy metric and of predictions by default.
@@ -194,6 +197,7 @@ class PedestrianTask:
         model: str = "maxent",
         data: dict[str, Any] | None = None,
         temperature: float = 0.25,
+        floor: float = 2.5,
         sigmas: Sequence[float] = DEFAULT_SIGMAS,
         lags: Sequence[int] = DEFAULT_LAGS,
         horizon: int = 20,
@@ -228,8 +232,11 @@ class PedestrianTask:
         self.generated = GeneratedData(**gen)
         if not (np.isfinite(temperature) and temperature > 0):
             raise ValueError(f"task.temperature must be > 0, got {temperature!r}")
+        if not (isinstance(floor, (int, float)) and np.isfinite(floor) and floor >= 0):
+            raise ValueError(f"task.floor must be >= 0 (in units of task.temperature), got {floor!r}")
         self.model = model
         self.temperature = float(temperature)
+        self.floor = float(floor)
         self.sigmas = tuple(float(s) for s in sigmas)
         self.lags = tuple(int(k) for k in lags)
         self.horizon, self.cut_every, self.samples = int(horizon), int(cut_every), int(samples)
@@ -307,7 +314,13 @@ class PedestrianTask:
                 vis = visitation_from_path(tr.cells, W)
                 demo = type(vis)(element[vis.indices], vis.weights)
                 planner = SoftGridPlanner(
-                    (H, W), tuple(tr.cells[0]), tuple(tr.goal), self.temperature, free=free
+                    (H, W),
+                    tuple(tr.cells[0]),
+                    tuple(tr.goal),
+                    self.temperature,
+                    free=free,
+                    floor=self.floor_cost,
+                    floor_weight=float(demo.weights.sum()),
                 )
                 out.append(
                     Example(
@@ -322,8 +335,15 @@ class PedestrianTask:
         return ExampleSet.of(out)
 
     # ------------------------------------------------------------------ models as policies
+    @property
+    def floor_cost(self) -> float:
+        """The absolute cost floor ``floor * T`` the MaxEnt model adds to every cell."""
+        return self.floor * self.temperature
+
     def maxent_policy(self, grid_costs: np.ndarray, goal: Sequence[int]) -> GridPolicy:
-        """The Gibbs policy of the MaxEnt model: energy (q + V_soft(next)) / T."""
+        """The Gibbs policy of the MaxEnt model of learned (H, W) ``grid_costs`` (``inf`` blocked): energy
+        (q + V_soft(next)) / T with q the floored costs ``grid_costs + floor * T``."""
+        grid_costs = grid_costs + self.floor_cost
         field = soft_cost_to_go(grid_costs, tuple(int(g) for g in goal), temperature=self.temperature)
         if field.diverged:
             raise SoftPlanDivergedError(
@@ -499,12 +519,24 @@ class PedestrianTask:
 
     def fit(self, run: FitRun) -> FittedModel:
         """Algorithm 15 (or the three-step strategy) on the train tracks, the validation tracks' per-step NLL
-        (``val/objective`` = ``val/nll_per_step``) and next-step accuracy reported after every iteration."""
+        (``val/objective`` = ``val/nll_per_step``) and next-step accuracy reported after every iteration.
+
+        The reported state is where the schedule stands (``done`` iterations of ``stage``; three-step: the
+        stage lengths ``split``); the iterate is the weights alone, so ``run.resume`` continues exactly."""
         fs = self.fit_settings
         train, val = self.grid_demos("train"), self.grid_demos("val")
         L, d = train.dims
         w0 = 1.0 / fs.temperature
         init = GibbsModel(self.model, np.full(d, w0), np.full(L, w0), tuple(train.lags))
+        k = run.iterations // 3
+        split = [k, k, run.iterations - 2 * k] if fs.strategy == "three_step" else [run.iterations]
+        resume = run.resume
+        if resume is not None and fs.strategy == "three_step" and resume.state.get("split") != split:
+            raise ValueError(
+                f"trainer.iterations={run.iterations} splits the three-step strategy into {split} iterations, the "
+                f"interrupted run into {resume.state.get('split')}: resume task.fit.strategy=three_step with "
+                "the trainer.iterations it started with"
+            )
 
         def row(rec: dict[str, float] | None, model: GibbsModel) -> dict[str, float]:
             out: dict[str, float] = {}
@@ -521,22 +553,33 @@ class PedestrianTask:
                 out["val/objective"] = v["nll_per_step"]
             return out
 
-        run.report(0, row(None, init), init)
+        def state(t: int, stage: int) -> dict[str, Any]:
+            return {"stage": stage, "done": t - sum(split[: max(stage - 1, 0)]), "split": split}
+
+        if resume is None:
+            run.report(0, row(None, init), init, state(0, 1 if fs.strategy == "three_step" else 0))
 
         def callback(t: int, rec: dict[str, float], model: GibbsModel) -> None:
-            run.report(t, row(rec, model), model)
+            run.report(t, row(rec, model), model, state(t, int(rec["stage"])))
 
         common = dict(step=fs.step, schedule=fs.schedule, l2=fs.l2, callback=callback)
+        t0 = 0 if resume is None else resume.iteration
         if fs.strategy == "three_step":
-            k = run.iterations // 3
-            result = three_step(train, iterations=(k, k, run.iterations - 2 * k), w0=w0, **common)  # type: ignore[arg-type]
+            at = (
+                None
+                if resume is None
+                else (int(resume.state["stage"]), int(resume.state["done"]), resume.model)
+            )
+            result = three_step(train, iterations=tuple(split), w0=w0, resume=at, t0=t0, **common)  # type: ignore[arg-type]
         else:
             result = algorithm15(
                 train,
                 model=self.model,
                 objective=fs.objective,
                 iterations=run.iterations,
-                init=init,
+                init=init if resume is None else resume.model,  # type: ignore[arg-type]
+                done=t0,
+                t0=t0,
                 **common,  # type: ignore[arg-type]
             )
         return result.model

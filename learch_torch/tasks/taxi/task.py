@@ -372,7 +372,8 @@ class TaxiTask:
 
     def fit(self, run: FitRun) -> FittedModel:
         """``fit_graph_model`` (log-weights, Adam steps on the per-decision NLL) on the train trips; the validation
-        NLL per decision (``val/objective``) and turn accuracy reported after every iteration."""
+        NLL per decision (``val/objective``) and turn accuracy reported after every iteration, with the
+        optimiser state (log-weights, Adam moments) that ``run.resume`` continues from."""
         fs = self.fit_settings
         train, val = self.demos("train"), self.demos("val")
         k = len(BASE_FEATURES)
@@ -394,7 +395,9 @@ class TaxiTask:
                 out["val/objective"] = m["nll_per_step"]
             return out
 
-        run.report(0, row(None, init), init)
+        latest: dict[str, Any] = {}
+        if run.resume is None:
+            run.report(0, row(None, init), init, {})
         fit = fit_graph_model(
             train,
             model=self.model,
@@ -403,7 +406,9 @@ class TaxiTask:
             l2=fs.l2,
             l2_mask=mask,
             init_c=init.w_c,
-            callback=lambda t, rec, model: run.report(t, row(rec, model), model),
+            callback=lambda t, rec, model: run.report(t, row(rec, model), model, dict(latest)),
+            on_state=latest.update,
+            resume=run.resume.state if run.resume is not None and run.resume.state else None,
         )
         return fit.model
 

@@ -91,8 +91,8 @@ def local_run(tmp_path_factory):
 
 # ---------------------------------------------------------------------------------------------- no cluster
 def test_unsupported_learners_get_one_line():
-    with pytest.raises(ValueError, match=r"does not support learner=bundle: it keeps every approximator"):
-        fit_ray(trainer(""), FunctionalBundle(), TASK)
+    with pytest.raises(ValueError, match=r"supports learner=bundle with learner.variant=combination only"):
+        fit_ray(trainer(""), FunctionalBundle(variant="values", l2=50.0), TASK)
     assert "\n" not in RAY_BUNDLE_ERROR
 
     class Custom(FunctionalGradientLearch):
@@ -246,6 +246,13 @@ def test_learch_train_with_the_ray_backend(tmp_path):
     from learch_torch.io.checkpoint import load_checkpoint
 
     assert load_checkpoint(tmp_path / "a" / "checkpoints" / "last.pt")["iteration"] == 1
-    bad = run_script("train.py", *common, "learner=bundle", f"hydra.run.dir={tmp_path / 'b'}", check=False)
-    assert bad.returncode == 2 and "does not support learner=bundle" in bad.stderr
+    bad = run_script(
+        "train.py",
+        *common,
+        "learner=bundle",
+        "learner.variant=values",
+        f"hydra.run.dir={tmp_path / 'b'}",
+        check=False,
+    )
+    assert bad.returncode == 2 and "learner.variant=combination only" in bad.stderr
     assert "Traceback" not in bad.stderr

@@ -2,7 +2,8 @@
 run of the same learner (2 iterations on the shipped navigation example, same seeds) to floating-point tolerance,
 history row by row and the learned scores. The linear learners' steps run on the driver against
 :class:`~learch_torch.distributed.ray_backend.ShardedDesign`; exp_learch with its default novelty prior fits the
-prior on the driver from the shards' demonstrated rows.
+prior on the driver from the shards' demonstrated rows. The functional bundle keeps its approximators' values
+and its cuts on the shards and solves its QP on the driver from their partial sums.
 
 Values are compared to 1e-8 relative, not bitwise: shards sum and multiply sub-matrices, which may round
 differently from the whole (and navigation's loss field used to come from OpenCV's float32 distance transform).
@@ -15,6 +16,7 @@ from pathlib import Path
 import pytest
 import torch
 
+from learch_torch.core.learners.bundle import FunctionalBundle
 from learch_torch.core.learners.functional_gradient import ExponentiatedLearch
 from learch_torch.core.learners.linear_mmp import LinearMMP
 from learch_torch.core.learners.loglinear import LogLinearLearch
@@ -31,7 +33,22 @@ TASK = {
     "loss_scale": 0.1,
 }
 
+
+def make_bundle() -> FunctionalBundle:
+    # lambda 2: at the shipped 0.5 the first step truncates a fifth of the cells at min_cost and some
+    # validation paths tie exactly, so a last-bit difference in the QP's sums may pick the other path of a tie
+    return FunctionalBundle(regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30), l2=2.0)
+
+
+def make_proximal_bundle() -> FunctionalBundle:
+    if "prox" not in FunctionalBundle.__dataclass_fields__:
+        pytest.skip("this FunctionalBundle has no proximal term")
+    return FunctionalBundle(regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30), l2=2.0, prox=1.0)
+
+
 LEARNERS = {
+    "bundle": make_bundle,
+    "bundle_proximal": make_proximal_bundle,
     "loglinear": lambda: LogLinearLearch(),
     "linear_mmp": lambda: LinearMMP(),
     "linear_mmp_incremental": lambda: LinearMMP(mode="incremental"),
@@ -96,6 +113,35 @@ def test_linear_mmp_survives_a_worker_killed_during_a_design_question(pool, tmp_
     again = Trainer(iterations=2, checkpoint_dir=str(tmp_path), progress=False, seed=0, resume=True)
     resumed = fit_ray(again, LinearMMP(), TASK, hooks=make_task(), pool=pool)
     for run in (remote, resumed):
+        for a, b in zip(local.history, run.history, strict=True):
+            for k, v in a.items():
+                if not k.startswith("time/"):
+                    assert b[k] == pytest.approx(v, rel=1e-8, abs=1e-10), (a["iteration"], k)
+
+
+def test_bundle_survives_a_killed_worker_and_resumes_from_a_local_checkpoint(pool, tmp_path):
+    """The bundle's worker killed while it evaluates the new approximator is replaced: it rebuilds its columns
+    from the model's components and its cut parts from the driver's, and the run equals the local one. A Ray run
+    resumed from a local run's checkpoint (the same learner state: cuts in global element indices) too."""
+    task = make_task()
+    local = Trainer(iterations=3, checkpoint_dir="", progress=False, seed=0).fit(
+        make_bundle(), task.examples("train"), task.examples("val"), hooks=task
+    )
+    replacements = pool.replacements
+
+    def kill(t, method, p):
+        if t == 2 and method == "bundle_column" and p.replacements == replacements:
+            p.ray.kill(p.actors[0], no_restart=True)
+
+    three = Trainer(iterations=3, checkpoint_dir="", progress=False, seed=0)
+    remote = fit_ray(three, make_bundle(), TASK, hooks=make_task(), pool=pool, fault=kill)
+    assert pool.replacements == replacements + 1
+    first = Trainer(iterations=1, checkpoint_dir=str(tmp_path), progress=False, seed=0)
+    first.fit(make_bundle(), task.examples("train"), task.examples("val"), hooks=task)
+    again = Trainer(iterations=3, checkpoint_dir=str(tmp_path), progress=False, seed=0, resume=True)
+    resumed = fit_ray(again, make_bundle(), TASK, hooks=make_task(), pool=pool)
+    for run in (remote, resumed):
+        assert len(run.history) == len(local.history) == 4
         for a, b in zip(local.history, run.history, strict=True):
             for k, v in a.items():
                 if not k.startswith("time/"):

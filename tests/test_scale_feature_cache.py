@@ -1,17 +1,22 @@
 """Out-of-core example sets (issue 14): features built shard by shard, written as .npy and memory-mapped
-(:func:`~learch_torch.core.feature_cache.cached_examples`); training on them equals training in memory."""
+(:func:`~learch_torch.core.feature_cache.cached_examples`); training on them equals training in memory. With the
+Ray backend every worker caches its own shard in its own folder (:func:`~learch_torch.core.feature_cache.cached_shard`).
+"""
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
-from learch_torch.core.feature_cache import cache_bytes, cached_examples
+from learch_torch.core.example import take_shard
+from learch_torch.core.feature_cache import cache_bytes, cached_examples, cached_shard
 from learch_torch.core.learners.functional_gradient import ExponentiatedLearch
 from learch_torch.core.regressors import MLPEnsembleRegressor
+from learch_torch.core.task import examples_shard
 from learch_torch.core.trainer import Trainer
 from learch_torch.tasks.navigation import NavigationTask
 
@@ -82,12 +87,76 @@ def test_learch_train_with_the_feature_cache(tmp_path):
     assert "feature cache:" in proc.stdout + proc.stderr
     files = sorted(p.name for p in (tmp_path / "a" / "feature_cache" / "train").glob("*.npy"))
     assert files[:2] == ["block_0000000.npy", "block_0000001.npy"] and len(files) == 12  # 6 maps
-    bad = run_script(
+    if importlib.util.find_spec("ray") is None:
+        return
+    run_script(
         "train.py",
         *common,
+        "trainer.iterations=1",
         "trainer.backend=ray",
         f"trainer.feature_cache={tmp_path / 'c'}",
         f"hydra.run.dir={tmp_path / 'b'}",
-        check=False,
     )
-    assert bad.returncode == 2 and "trainer.feature_cache is for trainer.backend=local" in bad.stderr
+    for s in range(2):  # each of the 2 workers its own folder
+        assert list((tmp_path / "c" / f"shard_{s}_of_2" / "train").glob("block_*.npy")), s
+
+
+@pytest.mark.parametrize("hook", [True, False])
+@pytest.mark.parametrize("num_shards", [1, 2, 3])
+def test_cached_shards_partition_the_split_as_the_task_shards_it(tmp_path, hook, num_shards):
+    """A worker's cached shard, built as pieces of about one block, holds the blocks and examples of the task's
+    own shard (on the shipped example), memory-mapped from its own folder; the shards cover the split once."""
+    ref = make_task().examples("train")
+    seen: list[int] = []
+    for s in range(num_shards):
+        task = make_task() if hook else _Whole()
+        got = cached_shard(task, "train", s, num_shards, tmp_path / f"shard_{s}" / "train")
+        want = examples_shard(make_task(), "train", s, num_shards) if hook else take_shard(ref, s, num_shards)
+        assert got.ids.tolist() == want.ids.tolist() and got.blocks.tolist() == want.blocks.tolist()
+        assert (got.total_examples, got.total_blocks) == (len(ref), len(ref.blocks))
+        assert got.examples.block_of.tolist() == want.examples.block_of.tolist()
+        assert got.examples.offsets.tolist() == want.examples.offsets.tolist()
+        for a, b in zip(got.examples.blocks, want.examples.blocks, strict=True):
+            assert torch.equal(a, b)
+        files = sorted(p.name for p in (tmp_path / f"shard_{s}" / "train").glob("block_*.npy"))
+        assert files == [f"block_{g:07d}.npy" for g in want.blocks.tolist()]
+        seen += got.ids.tolist()
+    assert sorted(seen) == list(range(len(ref)))
+    with pytest.raises(ValueError, match=r"shard index must be in \[0, 2\), got 2"):
+        cached_shard(make_task(), "train", 2, 2, tmp_path / "bad")
+
+
+def test_ray_workers_train_on_their_own_caches_as_locally(tmp_path):
+    """trainer.feature_cache with the Ray backend: each worker memory-maps its shard under PATH/shard_S_of_N/;
+    the run equals the local in-memory run."""
+    ray = pytest.importorskip("ray", reason="trainer.backend=ray needs the ray extra (pip install ray)")
+    from learch_torch.distributed import RayPool, fit_ray
+
+    def learner():
+        return ExponentiatedLearch(regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30))
+
+    def trainer():
+        return Trainer(iterations=2, checkpoint_dir="", progress=False, seed=0)
+
+    task = make_task()
+    local = trainer().fit(learner(), task.examples("train"), task.examples("val"), hooks=task)
+    config = {"_target_": "learch_torch.tasks.navigation.NavigationTask", "data": {"root": str(ROOT)}}
+    config["loss_scale"] = 0.1
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        with pytest.raises(ValueError, match=r"trainer.feature_cache=auto needs the run directory"):
+            RayPool(config, workers=2, feature_cache="auto")
+        pool = RayPool(config, workers=2, feature_cache=tmp_path / "cache")
+        try:
+            remote = fit_ray(trainer(), learner(), config, hooks=make_task(), pool=pool)
+        finally:
+            pool.close()
+    finally:
+        ray.shutdown()
+    for s in range(2):
+        for split in ("train", "val"):
+            assert list((tmp_path / "cache" / f"shard_{s}_of_2" / split).glob("block_*.npy")), (s, split)
+    for a, b in zip(local.history, remote.history, strict=True):
+        for k, v in a.items():
+            if not k.startswith("time/"):
+                assert b[k] == pytest.approx(v, rel=1e-8, abs=1e-10), (a["iteration"], k)

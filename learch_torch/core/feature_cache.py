@@ -13,6 +13,10 @@ Size on disk: ``4 d`` bytes per cell for the features (float32; 144 bytes with n
 bytes per cell per example for the loss fields (float64), for the train and validation splits. The files are
 written afresh at the start of every run (a resumed run rewrites them too) and are not removed afterwards.
 
+With ``trainer.backend=ray`` every worker caches its own shard (:func:`cached_shard`) in its own folder,
+``PATH/shard_S_of_N/SPLIT/`` on the machine it runs on, built one piece of about one block at a time, so the
+workers together write what one local run writes.
+
 What stays in memory: per block the cached float64 scores (8 bytes per cell), each iteration's float64 costs,
 the planners and the task's own records (navigation: the images and hidden costs). A task without the
 ``examples_shard`` hook is built whole once (peak memory: the whole split) and then spilled. The linear learners
@@ -57,6 +61,68 @@ def _spill_shard(
             view = dataclasses.replace(ex, features=mapped[off : off + m], loss=losses[start : start + m])
             examples[int(shard.ids[i])] = (view, g, off)
             start += m
+
+
+def _assemble(
+    blocks: dict[int, torch.Tensor], examples: dict[int, tuple], total_examples: int, total_blocks: int
+) -> ExampleShard:
+    """The spilled blocks and examples (by global index) as one shard, in global order."""
+    gblocks = sorted(blocks)
+    local = {g: k for k, g in enumerate(gblocks)}
+    ids = sorted(examples)
+    ordered = [examples[i] for i in ids]
+    return ExampleShard(
+        ExampleSet(
+            [blocks[g] for g in gblocks],
+            [ex for ex, _, _ in ordered],
+            [local[g] for _, g, _ in ordered],
+            [off for _, _, off in ordered],
+        ),
+        np.asarray(ids, np.int64),
+        np.asarray(gblocks, np.int64),
+        int(total_examples),
+        int(total_blocks),
+    )
+
+
+def cached_shard(
+    task: Any, split: str, shard: int, num_shards: int, directory: str | os.PathLike[str]
+) -> ExampleShard:
+    """Shard ``shard`` of ``num_shards`` of ``split`` on memory-mapped feature blocks under ``directory`` (a Ray
+    worker's own folder).
+
+    With the task's ``examples_shard`` hook the shard is built as pieces ``shard * m + j`` (j < m) of
+    ``num_shards * m`` shards, m = ceil(blocks / num_shards), so at most about one block's features are in memory
+    at once. Those pieces of all workers partition the split's blocks exactly (each piece belongs to one
+    worker), in contiguous runs of about equal work, as :func:`~learch_torch.core.example.assign_blocks` gives
+    (in exact arithmetic the same runs as ``examples_shard(split, shard, num_shards)``). Without the hook the
+    split is built whole and the shard taken from it (:func:`take_shard`).
+
+    Args:
+        task: the task.
+        split: ``train``, ``val`` or ``test``.
+        shard, num_shards: which shard.
+        directory: where this shard's ``.npy`` files go (created; existing files are overwritten).
+    """
+    if not 0 <= shard < num_shards:
+        raise ValueError(f"shard index must be in [0, {num_shards}), got {shard}")
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    blocks: dict[int, torch.Tensor] = {}
+    examples: dict[int, tuple] = {}
+    if callable(getattr(task, "examples_shard", None)):
+        first = task.examples_shard(split, 0, MANY_SHARDS)
+        total_examples, total_blocks = first.total_examples, first.total_blocks
+        del first
+        m = max(-(-total_blocks // num_shards), 1)
+        for j in range(m):
+            _spill_shard(task.examples_shard(split, shard * m + j, num_shards * m), out, blocks, examples)
+    else:
+        whole = task.examples(split)
+        total_examples, total_blocks = len(whole), len(whole.blocks)
+        _spill_shard(take_shard(whole, shard, num_shards), out, blocks, examples)
+        del whole
+    return _assemble(blocks, examples, total_examples, total_blocks)
 
 
 def cached_examples(task: Any, split: str, directory: str | os.PathLike[str]) -> ExampleSet:

@@ -16,7 +16,10 @@ problems with the compiled planner and returns what the learner needs, and nothi
   example D-vectors (risk subgradients) and D x D matrices (log-linear's whitening), the most violated
   positivity constraints of Algorithm 10 (at most 512 rows of D values per actor and refresh), impulse rows
   under given weights, and plans under given weights (which stay on the actors).
-- ``bundle`` is refused with a one-line error (:data:`RAY_BUNDLE_ERROR`).
+- the functional bundle (``bundle``, variant ``combination``): every worker keeps its shard's columns of the
+  approximators' values and its part of every cut and returns partial sums of the QP's matrices
+  (:mod:`learch_torch.distributed.ray_bundle`); the driver fits each approximator on the gathered impulses and
+  solves the QP. The ``values`` variant is refused with a one-line error (:data:`RAY_BUNDLE_ERROR`).
 
 The standardiser is fitted from per-block sums and sums of squared deviations computed on the actors and added
 in block order, the same two passes and the same additions as :meth:`Standardizer.fit` (bitwise equal).
@@ -38,6 +41,7 @@ import resource
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
@@ -45,7 +49,8 @@ import torch
 
 from learch_torch.core.cost_function import CostFunction, ScoreCache, Standardizer
 from learch_torch.core.evaluation import loss_augmented, plan_examples
-from learch_torch.core.example import ExampleSet
+from learch_torch.core.example import ExampleSet, ExampleShard
+from learch_torch.core.feature_cache import cached_shard
 from learch_torch.core.impulses import ImpulseSet, build_impulses
 from learch_torch.core.learners.base import IterationInput, IterationOutput, state_of
 from learch_torch.core.learners.bundle import FunctionalBundle
@@ -66,14 +71,11 @@ from learch_torch.core.learners.novelty import NoveltySettings, demo_rows
 from learch_torch.core.regressors import LinearCombination, function_from_state, function_state
 from learch_torch.core.task import examples_shard
 from learch_torch.core.trainer import Trainer, TrainResult, _Run
+from learch_torch.distributed.ray_bundle import RAY_BUNDLE_ERROR, RayBundleStep, ShardBundle, bundle_settings
 from learch_torch.io.tensorboard import NullLogger
 
 RAY_EXTRA_ERROR = "trainer.backend=ray needs Ray: pip install 'learch-torch[ray]' (or pip install 'ray>=2.9')"
-RAY_LEARNERS = "exp_learch, additive, loglinear, linear_mmp, mmpboost"
-RAY_BUNDLE_ERROR = (
-    "trainer.backend=ray does not support learner=bundle: it keeps every approximator's values at every "
-    "training element and every cut on the driver (not sharded yet); use trainer.backend=local"
-)
+RAY_LEARNERS = "exp_learch, additive, loglinear, linear_mmp, mmpboost, bundle (variant=combination)"
 MAX_REPLACEMENTS = 3
 
 
@@ -87,14 +89,17 @@ def require_ray() -> Any:
 
 
 def check_ray_learner(learner: Any) -> str:
-    """How the Ray backend trains ``learner``: ``functional``, ``loglinear``, ``linear_mmp`` or ``mmpboost``.
+    """How the Ray backend trains ``learner``: ``functional``, ``loglinear``, ``linear_mmp``, ``mmpboost`` or
+    ``bundle``.
 
     Raises:
-        ValueError: one line naming the learner and why it cannot (bundle; learners the backend does not know).
+        ValueError: one line naming the learner and why it cannot (the bundle's values variant; learners the
+            backend does not know).
     """
-    if isinstance(learner, FunctionalBundle):
+    if isinstance(learner, FunctionalBundle) and learner.variant != "combination":
         raise ValueError(RAY_BUNDLE_ERROR)
     kinds = (
+        (FunctionalBundle, "bundle"),
         (FunctionalGradientLearch, "functional"),
         (LogLinearLearch, "loglinear"),
         (LinearMMP, "linear_mmp"),
@@ -245,6 +250,8 @@ class ShardWorker:
         torch_threads: torch intra-op threads (the trainer's ``torch_thread_count``, so cost evaluation is
             bitwise the local one).
         plan_threads: planner threads of this worker.
+        feature_cache: a folder for this worker's memory-mapped features (``trainer.feature_cache``; its own
+            subfolder ``shard_S_of_N`` on the machine it runs on, :func:`cached_shard`); None: in memory.
     """
 
     def __init__(
@@ -254,6 +261,7 @@ class ShardWorker:
         num_shards: int,
         torch_threads: int = 1,
         plan_threads: int = 1,
+        feature_cache: str | None = None,
     ) -> None:
         from omegaconf import OmegaConf
 
@@ -263,10 +271,17 @@ class ShardWorker:
         t0 = time.perf_counter()
         self.shard, self.plan_threads = int(shard), int(plan_threads)
         self.task = build_task(OmegaConf.create(dict(task_config)), "task")
-        train = examples_shard(self.task, "train", shard, num_shards)
+
+        def build(split: str) -> ExampleShard:
+            if not feature_cache:
+                return examples_shard(self.task, split, shard, num_shards)
+            where = Path(feature_cache) / f"shard_{shard}_of_{num_shards}" / split
+            return cached_shard(self.task, split, shard, num_shards, where)
+
+        train = build("train")
         self.n_train, self.n_train_blocks = train.total_examples, train.total_blocks
         self.train, self.train_ids, self.train_blocks = train.examples, train.ids, train.blocks
-        val = examples_shard(self.task, "val", shard, num_shards)
+        val = build("val")
         self.n_val, self.val, self.val_ids = val.total_examples, val.examples, val.ids
         self.task_state = state_of(self.task) if shard == 0 else None
         self.setup_seconds = time.perf_counter() - t0
@@ -276,6 +291,7 @@ class ShardWorker:
         self._design: LinearDesign | None = None
         self._design_comps: list[torch.nn.Module] = []
         self._constraints: tuple[int, torch.Tensor, torch.Tensor, torch.Tensor] | None = None
+        self._bundle: ShardBundle | None = None
 
     # ------------------------------------------------------------------ setup
     def info(self) -> dict[str, Any]:
@@ -301,6 +317,10 @@ class ShardWorker:
             (int(g), int(b.shape[0]), b.double().sum(0).cpu())
             for g, b in zip(self.train_blocks, self.train.blocks, strict=True)
         ]
+
+    def block_sizes(self) -> list[tuple[int, int]]:
+        """(global block, rows) of each training block."""
+        return [(int(g), int(b.shape[0])) for g, b in zip(self.train_blocks, self.train.blocks, strict=True)]
 
     def block_sqdev(self, mean: torch.Tensor) -> list[tuple[int, torch.Tensor]]:
         """(global block, float64 column sums of (x - mean)^2) of each training block (the second pass)."""
@@ -329,6 +349,12 @@ class ShardWorker:
         self.val_cache = ScoreCache(self.model, self.val.blocks)
         self.version, self._plans = int(version), None
         self._design, self._design_comps = None, []
+        spec = settings.get("bundle")
+        self._bundle = (
+            None
+            if spec is None
+            else ShardBundle(self.model, self.train, self.train_blocks, spec, self.n_train)
+        )
         return self.version
 
     def _sync(self, version: int, term_box: list[Any] | None) -> int:
@@ -390,12 +416,16 @@ class ShardWorker:
                 scores=scores,
                 l2=l2,
             )
+        cut = None
+        if self._bundle is not None:
+            cut = self._bundle.add_cut(self.model, self.train.split(self.train_cache.scores), aug_plans)
         t2 = time.perf_counter()
         out = {
             "ids": self.train_ids,
             "objective": np.asarray(obj, dtype=np.float64),
             "metrics": metrics,
             "impulses": None if imp is None else impulses_to_wire(imp),
+            "bundle": cut,
             "time": {"cost_eval": t1 - t0, "planning": t2 - t1, "cpu": time.process_time() - c0},
             "fetched": fetched,
             "rss": _rss_bytes(),
@@ -428,6 +458,18 @@ class ShardWorker:
             "time": {"total": time.perf_counter() - t0, "cpu": time.process_time() - c0},
             "fetched": fetched,
         }
+        out["bytes"] = payload_bytes(out)
+        return out
+
+    def bundle_column(self, version: int, term_box: list[Any] | None, fn_state: Mapping[str, Any]) -> dict:
+        """The bundle's newest approximator evaluated on this shard once and kept (:class:`ShardBundle`);
+        returns the partial sums of the QP's matrices."""
+        c0 = time.process_time()
+        fetched = self._sync(version, term_box)
+        if self._bundle is None or self.model is None:
+            raise RuntimeError(f"shard {self.shard} has no bundle state: load() with bundle settings first")
+        out: dict[str, Any] = dict(self._bundle.add_column(self.model, function_from_state(dict(fn_state))))
+        out.update(fetched=fetched, cpu=time.process_time() - c0)
         out["bytes"] = payload_bytes(out)
         return out
 
@@ -521,6 +563,8 @@ class RayPool:
         threads_per_worker: CPUs each actor reserves and its planner threads.
         torch_threads: torch intra-op threads of each actor.
         gpus_per_worker: GPUs each actor reserves (fractions share one; for a task on ``device=cuda``).
+        feature_cache: a folder under which every actor memory-maps its shard's features (its own subfolder;
+            ``trainer.feature_cache``); None: in memory.
     """
 
     def __init__(
@@ -532,6 +576,7 @@ class RayPool:
         threads_per_worker: int = 1,
         torch_threads: int = 1,
         gpus_per_worker: float = 0.0,
+        feature_cache: str | os.PathLike[str] | None = None,
     ) -> None:
         ray = require_ray()
         for name, value in (("workers", workers), ("threads_per_worker", threads_per_worker)):
@@ -547,6 +592,11 @@ class RayPool:
         ):
             raise ValueError(f"trainer.ray.gpus_per_worker must be a number >= 0, got {gpus_per_worker!r}")
         self.gpus_per_worker = float(gpus_per_worker)
+        if feature_cache is not None and str(feature_cache) == "auto":
+            raise ValueError(
+                "trainer.feature_cache=auto needs the run directory: learch-train resolves it; pass a folder"
+            )
+        self.feature_cache = str(Path(feature_cache).resolve()) if feature_cache else None
         self._owns_ray = False
         if not ray.is_initialized():
             if address:
@@ -575,7 +625,14 @@ class RayPool:
             max_restarts=0,
             max_task_retries=0,
             scheduling_strategy="SPREAD",
-        ).remote(self.task_config, shard, self.workers, self.torch_threads, self.threads_per_worker)
+        ).remote(
+            self.task_config,
+            shard,
+            self.workers,
+            self.torch_threads,
+            self.threads_per_worker,
+            self.feature_cache,
+        )
 
     def _replace(self, shard: int) -> None:
         """A new actor for ``shard``: rebuilds the shard from the task config, loads the current model."""
@@ -632,6 +689,12 @@ class RayPool:
     def put(self, value: Any) -> list[Any]:
         """``value`` in the object store, boxed so that actors fetch it only when they need it."""
         return [self.ray.put(value)]
+
+    def block_rows(self) -> np.ndarray:
+        """(B + 1,) first row of each training block in the concatenation of all blocks (and the total)."""
+        sizes = dict(gs for shard in self.call("block_sizes") for gs in shard)
+        counts = [sizes[g] for g in range(len(sizes))]
+        return np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
 
     def fit_standardizer(self) -> Standardizer:
         """The standardiser of all training blocks, bitwise equal to :meth:`Standardizer.fit` on them."""
@@ -796,14 +859,20 @@ class _RayRun(_Run):
             self.model = learner.init_model(pool.fit_standardizer().to(self.device))
             if isinstance(learner, NoveltySettings) and learner.novelty:  # the prior, from the shards' rows
                 learner.fit_prior(self.model, pool.demo_rows().to(self.device), self.generator)
+        self.bundle: RayBundleStep | None = None
+        bundle_rows = None
+        if self.kind == "bundle":
+            bundle_rows = pool.block_rows()
+            self.bundle = RayBundleStep(cast(FunctionalBundle, learner), int(bundle_rows[-1]))
         self.settings = {
             "objective": self.objective,
             "normalize": learner.normalize,
-            "l2": learner.l2,
+            "l2": 0.0 if self.kind == "bundle" else learner.l2,  # the bundle's l2 is its lambda
             "train_with_prior": bool(getattr(learner, "train_with_prior", True)),
-            "impulses": self.kind == "functional",
+            "impulses": self.kind in ("functional", "bundle"),
+            "bundle": None,
             "design": None
-            if self.kind == "functional"
+            if self.kind in ("functional", "bundle")
             else {
                 "loss_floor": learner.loss_floor,
                 "positivity": "none" if self.kind == "loglinear" else learner.positivity,
@@ -816,12 +885,21 @@ class _RayRun(_Run):
             if self.settings["design"] is None
             else ShardedDesign(self, **{k: v for k, v in self.settings["design"].items() if k != "columns"})
         )
+        self._bundle_rows = bundle_rows
         self.version, self.t = 0, 0
         self.term_box: list[Any] | None = None
         self.traffic = {"out": 0, "in": 0, "cpu": 0.0}
         state_box = pool.put(to_cpu(self.model.state_dict()))
-        pool.reload = lambda: (to_cpu(self.model.state_dict()), self.version, self.settings)
-        pool.call("load", state_box, 0, self.settings)
+        pool.reload = lambda: (to_cpu(self.model.state_dict()), self.version, self._worker_settings())
+        pool.call("load", state_box, 0, self._worker_settings())
+
+    def _worker_settings(self) -> dict[str, Any]:
+        """The settings a worker loads with (the bundle's: with the driver's cuts so far, for resume and
+        replaced workers)."""
+        if self._bundle_rows is None:
+            return self.settings
+        learner = cast(FunctionalBundle, self.learner)
+        return {**self.settings, "bundle": bundle_settings(learner, self._bundle_rows)}
 
     # ------------------------------------------------------------------ calls to the shards
     def _dispatch(self, method: str, *args: Any, shards: Sequence[int] | None = None) -> list[dict[str, Any]]:
@@ -878,10 +956,16 @@ class _RayRun(_Run):
         """The learner's step of iteration t: on the gathered impulses (functional gradient) or against the
         :class:`ShardedDesign` (the linear learners' own ``step``)."""
         learner = self.learner
-        if self.kind == "functional":
+        if self.kind in ("functional", "bundle"):
             imp = gather_impulses(
                 [(r["ids"], r["impulses"]) for r in res], self.pool.dim, self.model.standardizer, self.device
             )
+            if self.bundle is not None:
+
+                def add_column(fn: torch.nn.Module) -> list[dict[str, Any]]:
+                    return self._dispatch("bundle_column", to_cpu(function_state(fn)))
+
+                return self.bundle.step(self.model, res, imp, self.generator, add_column)
             return cast(FunctionalGradientLearch, learner).fit_impulses(imp, t, self.generator, self.pool.dim)
         data = IterationInput(t, cast(ExampleSet, None), (), cast(Any, MODEL_PLANS), self.generator)
         design = cast(ShardedDesign, self.design)
@@ -955,6 +1039,7 @@ def fit_ray(
     device: str | None = None,
     pool: RayPool | None = None,
     fault: Callable[[int, str, RayPool], None] | None = None,
+    feature_cache: str | os.PathLike[str] | None = None,
 ) -> TrainResult:
     """Train like :meth:`Trainer.fit`, with the examples sharded over Ray actors.
 
@@ -980,6 +1065,8 @@ def fit_ray(
         pool: an existing :class:`RayPool` on the same task config (reused, not closed).
         fault: called as ``fault(t, method, pool)`` after each call is dispatched and before its results are
             awaited (tests kill a worker there).
+        feature_cache: a folder for the workers' memory-mapped features (each its own subfolder; default:
+            ``trainer.feature_cache``, where ``auto`` needs the run directory that ``learch-train`` resolves).
     """
     check_ray_learner(learner)
     settings = dict(getattr(trainer, "ray", None) or {})
@@ -999,6 +1086,9 @@ def fit_ray(
             threads_per_worker=threads_per_worker,
             torch_threads=trainer.torch_thread_count,
             gpus_per_worker=gpus if gpus is not None else 0.0,
+            feature_cache=feature_cache
+            if feature_cache is not None
+            else getattr(trainer, "feature_cache", None),
         )
     elif pool.task_config != _plain(task_config):
         raise ValueError("fit_ray: the pool holds another task config's examples; build a new RayPool")

@@ -1,0 +1,267 @@
+"""The functional bundle (thesis 4.3.3, ``learner=bundle variant=combination``) on the Ray backend.
+
+Locally, :class:`~learch_torch.core.learners.bundle.FunctionalBundle` keeps every approximator's values g_k at
+every training element (G, K x N) and every cut a_t (sparse over the demonstrated and planned elements), and
+forms ``P = G A^T`` (K x T) and ``K = rho G G^T`` (K x K) for the dual QP each iteration. Elements belong to
+whole feature blocks and blocks to one shard, so both sums split over the shards: each worker keeps its
+shard's columns of G and its part of every cut (:class:`ShardBundle`), and sends back only its partial (K, T)
+and (K, K) sums, its examples' risk terms and its part of the newest cut (the same sparse points the local
+learner keeps for checkpoints). The driver (:class:`RayBundleStep`) fits each new approximator g on the
+gathered impulses, as locally; the workers evaluate g on their shard once (:meth:`ShardBundle.add_column`) and
+keep the column. The driver adds the partial sums in shard order, solves the QP and appends the combination.
+
+Per iteration that is two calls per worker (plan and cut; the new column) and nothing per cell. The driver's
+learner keeps the cuts in global element indices, so its checkpoints are the local learner's and a Ray run
+resumes from a local checkpoint and back; a replaced worker rebuilds its columns from the model's components
+and its cut parts from the driver's, as the local learner does on resume.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import torch
+
+from learch_torch.core.cost_function import CostFunction, Term
+from learch_torch.core.example import ExampleSet
+from learch_torch.core.impulses import ImpulseSet
+from learch_torch.core.learners.base import IterationOutput
+from learch_torch.core.learners.bundle import FunctionalBundle, _dual_stats, combination_coefficients
+from learch_torch.core.regressors import LinearCombination
+
+RAY_BUNDLE_ERROR = (
+    "trainer.backend=ray supports learner=bundle with learner.variant=combination only (the values variant "
+    "fits one function to the bundle's optimal values at every cut's elements); use trainer.backend=local"
+)
+
+
+def bundle_settings(learner: FunctionalBundle, block_rows: np.ndarray) -> dict[str, Any]:
+    """What every worker needs of the driver's bundle: its cut settings, the global (B + 1,) first row of
+    each training block, and the cuts so far (global points, for a resumed run or a replaced worker)."""
+    return {
+        "normalize": learner.normalize,
+        "loss_floor": learner.loss_floor,
+        "min_cost": learner.min_cost,
+        "cuts": learner.cuts,
+        "variant": learner.variant,
+        "block_rows": np.asarray(block_rows, np.int64),
+        "cut_points": [i.numpy().astype(np.int64) for i, _ in learner._cuts],
+        "cut_values": [v.numpy().astype(np.float64) for _, v in learner._cuts],
+    }
+
+
+class ShardBundle:
+    """One worker's part of the bundle: G's columns at its elements, its part of every cut, and the partial
+    sums ``P_s = G_s A_s^T`` (K, T) and ``K_s = G_s G_s^T`` (K, K) (float64).
+
+    Args:
+        model: the worker's model (its newest term's components are the approximators so far).
+        train: the shard's training examples.
+        blocks: (B_s,) global index of each of the shard's blocks.
+        settings: :func:`bundle_settings`.
+        num_examples: all training examples (the risk's 1/N).
+    """
+
+    def __init__(
+        self,
+        model: CostFunction,
+        train: ExampleSet,
+        blocks: np.ndarray,
+        settings: Mapping[str, Any],
+        num_examples: int,
+    ) -> None:
+        self.train, self.n_total = train, int(num_examples)
+        self.learner = FunctionalBundle(
+            regressor=object(),  # never fitted here: the driver fits
+            normalize=settings["normalize"],
+            loss_floor=float(settings["loss_floor"]),
+            min_cost=float(settings["min_cost"]),
+            cuts=str(settings["cuts"]),
+            variant=str(settings["variant"]),
+        )
+        local_rows = train.block_rows
+        self.row = local_rows[train.block_of] + train.offsets  # (n_s,) first local point of each example
+        self.n = int(local_rows[-1])
+        # local point p of block b is global point p - local_rows[b] + global_rows[blocks[b]]
+        glob = np.asarray(settings["block_rows"], np.int64)
+        self._local_start = local_rows[:-1]
+        self._global_start = glob[np.asarray(blocks, np.int64)] if len(blocks) else np.zeros(0, np.int64)
+        self._sizes = np.diff(local_rows)
+        self.g: list[torch.Tensor] = []  # (N_s,) float64 column per approximator
+        self.cuts: list[tuple[torch.Tensor, torch.Tensor]] = []  # local points, coefficients
+        for pts, val in zip(settings["cut_points"], settings["cut_values"], strict=True):
+            self.cuts.append(self._own(np.asarray(pts, np.int64), np.asarray(val, np.float64)))
+        current = model.terms[-1].fn if model.terms else None
+        comps = list(current.components) if isinstance(current, LinearCombination) else []
+        for comp in comps:  # resumed or replaced: the columns from the model's components (as _prepare)
+            self.g.append(self._values(model, comp))
+        kk, tt = len(self.g), len(self.cuts)
+        self.p = np.array([[self._dot(g, c) for c in self.cuts] for g in self.g], np.float64).reshape(kk, tt)
+        self.k = np.array([[float(a @ b) for b in self.g] for a in self.g], np.float64).reshape(kk, kk)
+
+    # ------------------------------------------------------------------ points
+    def to_global(self, points: np.ndarray) -> np.ndarray:
+        """Global point indices of local ``points`` (ascending stays ascending: blocks keep their order)."""
+        b = np.searchsorted(self._local_start, points, side="right") - 1
+        return points - self._local_start[b] + self._global_start[b]
+
+    def _own(self, points: np.ndarray, values: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
+        """The part of a cut (global points) on this shard's elements, in local points."""
+        if not len(self._global_start):
+            return torch.zeros(0, dtype=torch.int64), torch.zeros(0, dtype=torch.float64)
+        order = np.argsort(self._global_start, kind="stable")
+        gs, ls, sz = self._global_start[order], self._local_start[order], self._sizes[order]
+        b = np.searchsorted(gs, points, side="right") - 1
+        ok = b >= 0
+        ok[ok] &= points[ok] < gs[b[ok]] + sz[b[ok]]
+        local = points[ok] - gs[b[ok]] + ls[b[ok]]
+        order2 = np.argsort(local, kind="stable")
+        return torch.from_numpy(local[order2]), torch.from_numpy(values[ok][order2])
+
+    def _values(self, model: CostFunction, fn: torch.nn.Module) -> torch.Tensor:
+        """(N_s,) values of ``fn`` at the shard's elements, float32 as the local learner keeps them, as
+        float64 (the local learner's ``G.double()``)."""
+        return torch.cat([model.evaluate(fn, b).float().cpu() for b in self.train.blocks]).double()
+
+    @staticmethod
+    def _dot(g: torch.Tensor, cut: tuple[torch.Tensor, torch.Tensor]) -> float:
+        return float(g[cut[0]] @ cut[1])
+
+    # ------------------------------------------------------------------ per iteration
+    def add_cut(self, model: CostFunction, scores: Sequence[torch.Tensor], aug_plans: Sequence[Any]) -> dict:
+        """This shard's part of the cut at the current model (:meth:`FunctionalBundle._cut`).
+
+        Args:
+            model: the worker's model (its ``init`` s_0 and ``min_cost``).
+            scores: per example of the shard (M_i,) float64 s_t.
+            aug_plans: per example its loss-augmented plan.
+
+        Returns:
+            ``risks`` (n_s,) per example risk terms, ``points``/``coef`` the cut part (global points), ``dot``
+            its sum of ``a_t . f_t``, ``f2`` the shard's ``sum f_t^2``, and the partial ``p``, ``k``.
+        """
+        f = torch.zeros(self.n, dtype=torch.float64)
+        for i, s in enumerate(scores):
+            off = int(self.row[i])
+            f[off : off + s.shape[0]] = s.double().cpu() - model.init
+        points, coef, risks = self.learner.cut_terms(
+            self.train, scores, aug_plans, self.row, self.n_total, model.min_cost
+        )
+        cut = (torch.from_numpy(points), torch.from_numpy(coef))
+        self.cuts.append(cut)
+        column = np.array([self._dot(g, cut) for g in self.g], np.float64).reshape(len(self.g), 1)
+        self.p = np.concatenate([self.p, column], axis=1)
+        return {
+            "risks": np.asarray(risks, np.float64),
+            "points": self.to_global(points) if len(points) else points,
+            "coef": coef,
+            "dot": float((cut[1] * f[cut[0]]).sum()),
+            "f2": float((f * f).sum()),
+            "p": self.p,
+            "k": self.k,
+        }
+
+    def add_column(self, model: CostFunction, fn: torch.nn.Module) -> dict:
+        """Evaluate the newest approximator g on the shard once, keep its column; the partial sums after it."""
+        g = self._values(model, fn)
+        row = np.array([self._dot(g, c) for c in self.cuts], np.float64).reshape(1, len(self.cuts))
+        kr = np.array([float(a @ g) for a in self.g], np.float64)
+        self.g.append(g)
+        self.p = np.concatenate([self.p, row], axis=0)
+        k = np.zeros((len(self.g), len(self.g)))
+        k[:-1, :-1] = self.k
+        k[-1, :-1] = k[:-1, -1] = kr
+        k[-1, -1] = float(g @ g)
+        self.k = k
+        return {"p": self.p, "k": self.k}
+
+
+class RayBundleStep:
+    """The driver's half of a bundle iteration on Ray (the local :meth:`FunctionalBundle.update`).
+
+    Args:
+        learner: the driver's bundle (its cuts, offsets b_t and approximators; checkpoints save its state).
+        num_points: N, all training elements (rho = 1 / N).
+    """
+
+    def __init__(self, learner: FunctionalBundle, num_points: int) -> None:
+        if learner.variant != "combination":
+            raise ValueError(RAY_BUNDLE_ERROR)
+        self.learner, self.num_points = learner, int(num_points)
+
+    def cut(self, results: Sequence[Mapping[str, Any]], num_examples: int) -> dict[str, float]:
+        """Add the iteration's cut from the shards' parts; returns the bundle's risk statistics."""
+        learner, lam, rho = self.learner, self.learner.l2, 1.0 / self.num_points
+        risks = np.zeros(num_examples)
+        for r in results:
+            risks[r["ids"]] = r["bundle"]["risks"]
+        risk = float(np.mean(risks.tolist()))
+        parts = [r["bundle"] for r in results]
+        points = np.concatenate([p["points"] for p in parts]).astype(np.int64)
+        coef = np.concatenate([p["coef"] for p in parts]).astype(np.float64)
+        order = np.argsort(points, kind="stable")
+        learner._cuts.append((torch.from_numpy(points[order]), torch.from_numpy(coef[order])))
+        learner._offsets_b.append(risk - float(sum(p["dot"] for p in parts)))
+        f2 = float(sum(p["f2"] for p in parts))
+        return {
+            "bundle/risk": risk,
+            "bundle/regularized": risk + 0.5 * lam * rho * f2,
+            "bundle/cuts": len(learner._offsets_b),
+        }
+
+    def step(
+        self,
+        model: CostFunction,
+        results: Sequence[Mapping[str, Any]],
+        impulses: ImpulseSet,
+        generator: torch.Generator,
+        add_column: Any,
+    ) -> IterationOutput:
+        """The bundle's step: cut, fit g to the impulses, the new column on the shards, the QP.
+
+        Args:
+            model: the driver's model.
+            results: the shards' ``iterate`` answers (with their ``bundle`` parts).
+            impulses: the gathered, standardised impulses (as the local learner builds them).
+            generator: the run's generator (the regressor's randomness).
+            add_column: ``add_column(fn) -> list of the shards' {"p", "k"}`` (the workers' new columns).
+        """
+        learner = self.learner
+        current = model.terms[-1].fn if model.terms else None
+        learner._components = list(current.components) if isinstance(current, LinearCombination) else []
+        stats: dict[str, float] = self.cut(results, sum(len(r["ids"]) for r in results))
+        prox = float(getattr(learner, "prox", 0.0))
+        if prox > 0:  # the proximal bundle: the centre moves on a serious step (the local learner's own rule)
+            stats.update(learner._serious_step(model, stats["bundle/regularized"]))
+        stats["impulses"] = float(len(impulses))
+        sums: Sequence[Mapping[str, Any]] = [r["bundle"] for r in results]
+        if len(impulses) > 0:
+            g, fit_loss = learner.regressor.fit(impulses, generator)
+            g.requires_grad_(False)
+            learner._components = [*learner._components, g]
+            sums = add_column(g)
+            stats["fit/loss"] = fit_loss
+        dim = model.standardizer.mean.shape[0]
+        if not learner._components:
+            return IterationOutput(Term(LinearCombination.of(dim, bias=model.init), 1.0, 0.0), stats)
+        rho = 1.0 / self.num_points
+        kk = len(learner._components)
+        tt = len(learner._offsets_b)
+        p = sum((np.asarray(s["p"]).reshape(kk, tt) for s in sums), np.zeros((kk, tt)))
+        k = rho * sum((np.asarray(s["k"]).reshape(kk, kk) for s in sums), np.zeros((kk, kk)))
+        centre = {"prox": prox, "center": learner._center_coefficients(kk)} if prox > 0 else {}
+        gamma, sol = combination_coefficients(
+            p,
+            k,
+            np.asarray(learner._offsets_b),
+            learner.l2,
+            ridge=learner.ridge,
+            tol=learner.gap_tol,
+            max_iter=learner.max_qp_iterations,
+            **centre,
+        )
+        fn = LinearCombination.of(dim, bias=model.init, components=learner._components, gamma=gamma)
+        stats.update(_dual_stats(sol))
+        return IterationOutput(Term(fn, 1.0, 0.0), stats)

@@ -12,6 +12,8 @@ the table, histograms and pictures are rebuilt from the results every call.
     python scripts/bench_footstep_heuristic.py                       # 40 train + 8 val + 90 test boards each
     python scripts/bench_footstep_heuristic.py --test 10 --train 10  # a quick look
     python scripts/bench_footstep_heuristic.py --terrain walls --fill # boards with walls across the way
+    python scripts/bench_footstep_heuristic.py --terrain walls-large --fill --cell 0.025 --headings 32 \
+        --grid-cell 0.05 --clearance --select-stages 60,120      # larger boards, finer lattice (Fig. 6.10)
 """
 
 from __future__ import annotations
@@ -60,6 +62,10 @@ TERRAINS = {
     "default": TerrainConfig(),
     "rough": TerrainConfig(rock_height=(0.03, 0.12), gap_fraction=0.3),
     "walls": ObstacleConfig(),  # default boards with impassable rock walls and pockets across the way
+    # the same family on 4.5 x 2.25 m boards with up to six obstacles (run with --cell 0.025 --headings 32)
+    "walls-large": ObstacleConfig(
+        base=TerrainConfig(length=4.5, width=2.25), count=(2, 6), span=(0.75, 3.75)
+    ),
 }
 
 
@@ -109,10 +115,13 @@ def train_stage(args, robot, rdir: Path) -> tuple[NavigationHeuristic, Navigatio
     val, skip_va = demonstrations(args, robot, "val", args.val)
     t1 = time.perf_counter()
     selection = {}
+    train_kwargs = dict(
+        seed=args.seed, threads=args.threads, grid_cell=args.grid_cell, clearance=args.clearance
+    )
     if args.select_stages:  # train once per candidate, keep the fastest on the validation boards
         best = None
         for stages in args.select_stages:
-            cand, summ = train_heuristic(train, val, stages=stages, seed=args.seed, threads=args.threads)
+            cand, summ = train_heuristic(train, val, stages=stages, **train_kwargs)
             selection[stages] = validation_speedups(cand, val)
             print(f"[{robot.name}] {stages} stages: validation {selection[stages]}", flush=True)
             if best is None or selection[stages]["score"] > selection[best[0]]["score"]:
@@ -120,10 +129,8 @@ def train_stage(args, robot, rdir: Path) -> tuple[NavigationHeuristic, Navigatio
         chosen, learned, summary = best
     else:
         chosen = args.stages
-        learned, summary = train_heuristic(
-            train, val, stages=args.stages, seed=args.seed, threads=args.threads
-        )
-    engineered = engineered_heuristic(train)
+        learned, summary = train_heuristic(train, val, stages=args.stages, **train_kwargs)
+    engineered = engineered_heuristic(train, args.grid_cell)
     t2 = time.perf_counter()
     learned.save(learned_p)
     engineered.save(eng_p)
@@ -143,6 +150,8 @@ def train_stage(args, robot, rdir: Path) -> tuple[NavigationHeuristic, Navigatio
         "mean_demo_steps": float(np.mean([d.plan.num_steps for d in train])),
         "lattice_states": train[0].lattice.num_states,
         "lattice_shape": list(train[0].lattice.shape),
+        "grid_cell": args.grid_cell,
+        "clearance": args.clearance,
     }
     (rdir / "training.json").write_text(json.dumps(info, indent=1))
     print(
@@ -246,8 +255,18 @@ def statistics(rows: list[dict]) -> dict:
                 "cost_diff_pct_mean": float(rel.mean()),
                 "cost_diff_pct_std": float(rel.std()),
             }
+        steps_opt = np.array([r["plans"]["uninflated/euclidean"]["steps"] for r in ok], dtype=np.float64)
         for name in HEURISTICS:
             key = f"{setting}/{name}"
+            exp = np.array([r["plans"][key]["expanded"] for r in ok], dtype=np.float64)
+            steps = np.array([r["plans"][key]["steps"] for r in ok], dtype=np.float64)
+            out[f"{key}/expanded_median"] = float(np.median(exp))
+            out[f"{key}/stuck_fraction"] = float(np.mean(exp > 5 * steps + 10))
+            # a perfect heuristic (the exact cost-to-go) expands only the optimal plan's states and the goal
+            # node: the largest speed-up any heuristic can have over this one in greedy best-first search
+            bound = exp / (steps_opt + 2)
+            out[f"{key}/perfect_speedup_mean"] = float(bound.mean())
+            out[f"{key}/perfect_speedup_median"] = float(np.median(bound))
             out[f"{key}/expanded_mean"] = float(np.mean([r["plans"][key]["expanded"] for r in ok]))
             out[f"{key}/search_ms_mean"] = 1e3 * float(
                 np.mean([r["plans"][key]["search_seconds"] for r in ok])
@@ -291,6 +310,21 @@ def table(stats: dict[str, dict]) -> str:
                 lines.append(
                     f"| {robot} | {setting} | {name} | {st[k + '/expanded_mean']:.0f} | "
                     f"{st[k + '/search_ms_mean']:.2f} | {st[k + '/call_ms_mean']:.1f} |"
+                )
+    lines += [
+        "",
+        "| robot | setting | heuristic | expansions median | stuck (> 5 steps + 10) | perfect heuristic's speed-up "
+        "over it: mean / median |",
+        "|---|---|---|---|---|---|",
+    ]
+    for robot, st in stats.items():
+        for setting in _settings(st):
+            for name in HEURISTICS:
+                k = f"{setting}/{name}"
+                lines.append(
+                    f"| {robot} | {setting} | {name} | {st[k + '/expanded_median']:.0f} | "
+                    f"{100 * st[k + '/stuck_fraction']:.0f} % | {st[k + '/perfect_speedup_mean']:.1f} / "
+                    f"{st[k + '/perfect_speedup_median']:.1f} |"
                 )
     lines += [
         "",
@@ -410,6 +444,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--cell", type=float, default=0.05, help="lattice cell (m)")
     ap.add_argument("--headings", type=int, default=16)
+    ap.add_argument(
+        "--grid-cell", type=float, default=None, help="2-D planner cell (m); default the lattice cell"
+    )
+    ap.add_argument(
+        "--clearance",
+        action="store_true",
+        help="add the distance-to-height-jump features to the learned map's features",
+    )
     ap.add_argument("--terrain", choices=sorted(TERRAINS), default="default")
     ap.add_argument(
         "--fill",

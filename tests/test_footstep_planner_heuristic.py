@@ -9,15 +9,25 @@ import numpy as np
 import pytest
 from helpers import run_script
 
-from learch_torch.planning.footstep import Biped, Quadruped, build_lattice, plan_footsteps
+from learch_torch.planning.footstep import (
+    Biped,
+    Quadruped,
+    body_cells,
+    build_lattice,
+    grid_heuristic,
+    grid_shape,
+    plan_footsteps,
+)
 from learch_torch.tasks.footstep.terrain import TerrainConfig, generate_board
 from learch_torch.tasks.footstep_heuristic import (
+    CLEARANCE_NAMES,
     FEATURE_NAMES,
     NavigationHeuristic,
     Query,
     body_path,
     demonstrate,
     engineered_costs,
+    feature_names,
     fit_scale,
     loss_field,
     map_features,
@@ -148,3 +158,45 @@ def test_plan_footsteps_cli_writes_the_plan_and_refuses_bad_starts_in_one_line(t
     assert far.returncode == 2 and far.stderr.startswith(
         "error: no footstep sequence reaches the goal region"
     )
+
+
+def test_a_coarser_2d_grid_reads_bilinearly_and_rasterises_the_body_path(demos, tmp_path, one_torch_thread):
+    d = demos[0]
+    lat, cell = d.lattice, 2 * d.lattice.cell
+    ny, nx = grid_shape(lat, cell)
+    assert (ny, nx) == ((lat.shape[0] - 1) // 2 + 1, (lat.shape[1] - 1) // 2 + 1)
+    rows, cols = np.mgrid[0:ny, 0:nx]
+    h = grid_heuristic(lat, 1.0 + rows + 3.0 * cols, 2.0, cell=cell)  # affine: bilinear reading is exact
+    row = np.clip(lat.body[:, 1] / cell, 0, ny - 1)
+    col = np.clip(lat.body[:, 0] / cell, 0, nx - 1)
+    np.testing.assert_allclose(h, 2.0 * (1.0 + row + 3.0 * col), rtol=1e-12)
+    with pytest.raises(ValueError, match=r"field must have the shape of its 0.1 m grid"):
+        grid_heuristic(lat, np.ones(lat.shape), cell=cell)
+    path = body_path(lat, d.plan, cell)
+    steps = np.abs(np.diff(path, axis=0))
+    assert steps.max() == 1 and (steps.sum(1) > 0).all()
+    assert {tuple(c) for c in body_cells(lat, d.plan.states, cell)} <= {tuple(c) for c in path}
+    heuristic, _ = train_heuristic(
+        demos[:2], stages=2, inner_iterations=2, threads=1, grid_cell=cell, clearance=True
+    )
+    assert heuristic.cost_map(d.heights, d.cell_size, lat).shape == (ny, nx)
+    heuristic.save(tmp_path / "h.pt")
+    back = NavigationHeuristic.load(tmp_path / "h.pt")
+    assert back.grid_cell == cell and back.clearance and back.scale == heuristic.scale
+    np.testing.assert_allclose(
+        back(d.heights, d.cell_size, lat, d.query.goal), heuristic(d.heights, d.cell_size, lat, d.query.goal)
+    )
+
+
+def test_clearance_features_are_distances_to_height_jumps():
+    z = np.zeros((40, 100))
+    z[:, 60:] = 0.08  # an 8 cm step at x = 0.6 m (1 cm cells)
+    f = map_features(z, 0.01, 0.05, (8, 20), clearance=True)
+    assert f.shape == (160, len(feature_names(True))) and feature_names(True)[-3:] == CLEARANCE_NAMES
+    d3, d6, d12 = (f[:, len(FEATURE_NAMES) + k].reshape(8, 20) for k in range(3))
+    x = np.arange(20) * 0.05
+    # the 3-cell range window sees the step from columns 59 and 60 only: distances are to those columns
+    np.testing.assert_allclose(d3, d6)
+    expected = np.clip(np.abs(x - 0.595) - 0.005, 0, 0.4)
+    np.testing.assert_allclose(d3, np.broadcast_to(expected, (8, 20)), atol=1e-6)
+    np.testing.assert_allclose(d12, 0.4)  # no 12 cm jump anywhere

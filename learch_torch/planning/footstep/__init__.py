@@ -13,6 +13,7 @@ from learch_torch.planning.footstep.planner import (
     euclidean_heuristic,
     goal_region,
     grid_heuristic,
+    grid_shape,
     plan_footsteps,
     start_state,
 )
@@ -36,6 +37,7 @@ __all__ = [
     "euclidean_heuristic",
     "goal_region",
     "grid_heuristic",
+    "grid_shape",
     "plan_footsteps",
     "start_state",
 ]

@@ -149,38 +149,65 @@ def euclidean_heuristic(lattice: FootstepLattice, goal: object, radius: float) -
     return lattice.euclidean_rate * np.maximum(d - radius, 0.0)
 
 
-def body_cells(lattice: FootstepLattice, states: np.ndarray | None = None) -> np.ndarray:
-    """(K, 2) int64 (row, col) of the lattice's xy grid nearest each state's body (all states by default)."""
-    body = lattice.body if states is None else lattice.body[np.asarray(states, dtype=np.int64)]
+def grid_shape(lattice: FootstepLattice, cell: float | None = None) -> tuple[int, int]:
+    """(ny, nx) of a 2-D grid with ``cell`` metres per cell (default the lattice's) over the lattice's extent.
+
+    Cell (r, c) of the grid is centred at ``(c, r) * cell`` in the map frame, like the lattice's own cells.
+    """
+    if cell is None or cell == lattice.cell:
+        return lattice.shape
+    if not (np.isfinite(cell) and cell > 0):
+        raise ValueError(f"grid cell must be > 0 (m), got {cell!r}")
     ny, nx = lattice.shape
-    rc = np.rint(body[:, ::-1] / lattice.cell).astype(np.int64)
+    return (
+        int(np.floor((ny - 1) * lattice.cell / cell + 1e-9)) + 1,
+        int(np.floor((nx - 1) * lattice.cell / cell + 1e-9)) + 1,
+    )
+
+
+def body_cells(
+    lattice: FootstepLattice, states: np.ndarray | None = None, cell: float | None = None
+) -> np.ndarray:
+    """(K, 2) int64 (row, col) of the 2-D grid (``cell`` m per cell, default the lattice's) nearest each state's
+    body (all states by default)."""
+    body = lattice.body if states is None else lattice.body[np.asarray(states, dtype=np.int64)]
+    step = lattice.cell if cell is None else float(cell)
+    ny, nx = grid_shape(lattice, cell)
+    rc = np.rint(body[:, ::-1] / step).astype(np.int64)
     return np.column_stack([np.clip(rc[:, 0], 0, ny - 1), np.clip(rc[:, 1], 0, nx - 1)])
 
 
-def grid_heuristic(lattice: FootstepLattice, field: np.ndarray, scale: float = 1.0) -> np.ndarray:
+def grid_heuristic(
+    lattice: FootstepLattice, field: np.ndarray, scale: float = 1.0, *, cell: float | None = None
+) -> np.ndarray:
     """(S,) heuristic from a 2-D cost-to-go field: ``scale * field`` read bilinearly at each state's body position.
 
-    Bilinear reading (rather than the nearest cell) keeps states of one cell apart in best-first search.
+    Bilinear reading (rather than the nearest cell) keeps states of one cell apart in best-first search. The
+    field may be coarser than the lattice (``cell``): a cheap 2-D planner over a finer footstep lattice.
 
     Args:
         lattice: the board's lattice.
-        field: (ny, nx) cost-to-go of a 2-D planner on the lattice's xy grid (cell (r, c) at ``(c, r) * cell``,
-            e.g. :func:`~learch_torch.planning.cost_to_go` of a learned cost map); ``inf`` (unreachable cells)
-            becomes twice the largest finite value.
+        field: (ny, nx) cost-to-go of a 2-D planner on the grid :func:`grid_shape` (cell (r, c) at
+            ``(c, r) * cell``, e.g. :func:`~learch_torch.planning.cost_to_go` of a learned cost map); ``inf``
+            (unreachable cells) becomes twice the largest finite value.
         scale: footstep-cost units per unit of the field.
+        cell: metres per cell of the field's grid (default the lattice's cell).
     """
     f = np.asarray(field, dtype=np.float64)
-    if f.shape != lattice.shape:
-        raise ValueError(f"field must have the lattice's shape {lattice.shape}, got {f.shape}")
+    shape = grid_shape(lattice, cell)
+    if f.shape != shape:
+        what = "the lattice's shape" if shape == lattice.shape else f"the shape of its {cell} m grid"
+        raise ValueError(f"field must have {what} {shape}, got {f.shape}")
     if not (np.isfinite(scale) and scale >= 0):
         raise ValueError(f"scale must be finite and >= 0, got {scale!r}")
     finite = np.isfinite(f)
     if not finite.any():
         raise ValueError("field has no finite value")
     f = np.maximum(np.where(finite, f, 2 * f[finite].max()), 0.0)
-    ny, nx = lattice.shape
-    row = np.clip(lattice.body[:, 1] / lattice.cell, 0, ny - 1)
-    col = np.clip(lattice.body[:, 0] / lattice.cell, 0, nx - 1)
+    ny, nx = shape
+    step = lattice.cell if cell is None else float(cell)
+    row = np.clip(lattice.body[:, 1] / step, 0, ny - 1)
+    col = np.clip(lattice.body[:, 0] / step, 0, nx - 1)
     r0 = np.minimum(np.floor(row).astype(np.int64), max(ny - 2, 0))
     c0 = np.minimum(np.floor(col).astype(np.int64), max(nx - 2, 0))
     r1, c1 = np.minimum(r0 + 1, ny - 1), np.minimum(c0 + 1, nx - 1)

@@ -1,7 +1,13 @@
 """Learning a footstep planner's heuristic (thesis 6.6.2): a 2-D navigation planner trained by MmpBoost to
 reproduce the footstep planner's body trajectories, whose cost-to-go guides the footstep search."""
 
-from learch_torch.tasks.footstep_heuristic.features import FEATURE_NAMES, engineered_costs, map_features
+from learch_torch.tasks.footstep_heuristic.features import (
+    CLEARANCE_NAMES,
+    FEATURE_NAMES,
+    engineered_costs,
+    feature_names,
+    map_features,
+)
 from learch_torch.tasks.footstep_heuristic.learning import (
     Demonstration,
     NavigationHeuristic,
@@ -18,6 +24,7 @@ from learch_torch.tasks.footstep_heuristic.learning import (
 )
 
 __all__ = [
+    "CLEARANCE_NAMES",
     "FEATURE_NAMES",
     "Demonstration",
     "NavigationHeuristic",
@@ -26,6 +33,7 @@ __all__ = [
     "demonstrate",
     "engineered_costs",
     "engineered_heuristic",
+    "feature_names",
     "fit_scale",
     "goal_cell",
     "loss_field",

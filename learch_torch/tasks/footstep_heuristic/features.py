@@ -3,7 +3,9 @@ navigation cost map the learned one is compared with (thesis 6.6.2, Fig. 6.10's 
 
 Every feature is a linear or rank filter of the 1 cm height map read at the grid's cell centres (or its maximum
 over the grid cell): Gaussian relief at several scales, slopes, plane-fit roughness, height ranges and a
-Laplacian. None of them knows the footstep planner's costs; MmpBoost's trees (6.6) build the nonlinear cost.
+Laplacian; optionally (``clearance``) the distance to the nearest height jump of 3, 6 and 12 cm, which tells
+wall and rock edges from the ground a body can pass (a distance transform of a thresholded height-range map).
+None of them knows the footstep planner's costs; MmpBoost's trees (6.6) build the nonlinear cost.
 """
 
 from __future__ import annotations
@@ -30,6 +32,16 @@ FEATURE_NAMES = (
     "uneven_5cm",
     "uneven_15cm",
 )
+
+# jumps (m) of the height map whose distance fields are the optional clearance features
+CLEARANCE_JUMPS = (0.03, 0.06, 0.12)
+CLEARANCE_CAP = 0.4  # m: distances beyond this read as this
+CLEARANCE_NAMES = tuple(f"clearance_{round(100 * j)}cm" for j in CLEARANCE_JUMPS)
+
+
+def feature_names(clearance: bool = False) -> tuple[str, ...]:
+    """The names of :func:`map_features`' columns (with the clearance features when ``clearance``)."""
+    return FEATURE_NAMES + (CLEARANCE_NAMES if clearance else ())
 
 
 def _plane_rms(z: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -64,13 +76,33 @@ def _at_cells(m: np.ndarray, cell_size: float, cell: float, shape: tuple[int, in
     return m[np.ix_(rows, cols)]
 
 
-def map_features(heights: np.ndarray, cell_size: float, cell: float, shape: tuple[int, int]) -> np.ndarray:
-    """(ny * nx, len(FEATURE_NAMES)) float32 features of the 2-D grid, rows in row-major cell order.
+def clearance_maps(heights: np.ndarray, cell_size: float) -> list[np.ndarray]:
+    """(H, W) distance (m, capped at ``CLEARANCE_CAP``) from each cell to the nearest cell whose height range
+    over a 3 cm window exceeds each of ``CLEARANCE_JUMPS`` (a step edge or a wall's side)."""
+    z = np.asarray(heights, dtype=np.float64)
+    n = max(2, int(round(0.03 / cell_size)))
+    rng = ndimage.maximum_filter(z, n, mode="nearest") - ndimage.minimum_filter(z, n, mode="nearest")
+    out = []
+    for jump in CLEARANCE_JUMPS:
+        edge = rng > jump
+        if edge.any():
+            d = ndimage.distance_transform_edt(~edge) * cell_size
+        else:
+            d = np.full(z.shape, CLEARANCE_CAP)
+        out.append(np.minimum(d, CLEARANCE_CAP))
+    return out
+
+
+def map_features(
+    heights: np.ndarray, cell_size: float, cell: float, shape: tuple[int, int], *, clearance: bool = False
+) -> np.ndarray:
+    """(ny * nx, len(feature_names(clearance))) float32 features of the 2-D grid, rows in row-major cell order.
 
     Args:
         heights: (H, W) heights (m) at ``cell_size`` (m per cell).
-        cell: metres per grid cell (the footstep lattice's ``cell``).
+        cell: metres per grid cell (the 2-D planner's cell).
         shape: (ny, nx) of the grid.
+        clearance: append the distance-to-height-jump features (``CLEARANCE_NAMES``).
     """
     z = np.asarray(heights, dtype=np.float64)
     px = 1.0 / cell_size  # cells per metre
@@ -117,6 +149,8 @@ def map_features(heights: np.ndarray, cell_size: float, cell: float, shape: tupl
         uneven5,
         uneven15,
     ]
+    if clearance:
+        chans += clearance_maps(z, cell_size)
     return np.stack([cells(c).reshape(-1) for c in chans], axis=1).astype(np.float32)
 
 

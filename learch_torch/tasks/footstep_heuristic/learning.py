@@ -36,6 +36,7 @@ from learch_torch.planning.footstep import (
     body_cells,
     euclidean_heuristic,
     grid_heuristic,
+    grid_shape,
     plan_footsteps,
 )
 from learch_torch.tasks.footstep_heuristic.features import engineered_costs, map_features
@@ -68,9 +69,10 @@ def sample_query(extent: tuple[float, float], rng: np.random.Generator, margin: 
     return Query(start, goal)
 
 
-def body_path(lattice: FootstepLattice, plan: FootstepPlan) -> np.ndarray:
-    """(K, 2) int64 8-connected path on the lattice's xy grid through the plan's body cells (no repeats)."""
-    cells = body_cells(lattice, plan.states)
+def body_path(lattice: FootstepLattice, plan: FootstepPlan, cell: float | None = None) -> np.ndarray:
+    """(K, 2) int64 8-connected path through the plan's body cells (no repeats) on the 2-D grid of ``cell`` m
+    (default the lattice's xy grid)."""
+    cells = body_cells(lattice, plan.states, cell)
     pieces = [cells[:1]]
     for a, b in zip(cells[:-1], cells[1:], strict=True):  # one segment per footstep
         n = int(np.abs(b - a).max())
@@ -108,10 +110,11 @@ def make_examples(
     ]
 
 
-def goal_cell(lattice: FootstepLattice, goal: Sequence[float]) -> tuple[int, int]:
-    """(row, col) of the lattice's xy grid nearest the goal point."""
-    ny, nx = lattice.shape
-    r, c = int(np.rint(goal[1] / lattice.cell)), int(np.rint(goal[0] / lattice.cell))
+def goal_cell(lattice: FootstepLattice, goal: Sequence[float], cell: float | None = None) -> tuple[int, int]:
+    """(row, col) of the 2-D grid of ``cell`` m (default the lattice's xy grid) nearest the goal point."""
+    ny, nx = grid_shape(lattice, cell)
+    step = lattice.cell if cell is None else float(cell)
+    r, c = int(np.rint(goal[1] / step)), int(np.rint(goal[0] / step))
     return min(max(r, 0), ny - 1), min(max(c, 0), nx - 1)
 
 
@@ -122,41 +125,62 @@ class NavigationHeuristic:
     Args:
         model: the learned cost function over :func:`map_features` (None: the engineered cost map).
         scale: footstep-cost units per unit of 2-D cost-to-go.
+        grid_cell: metres per cell of the 2-D planner's grid (None: the footstep lattice's cell).
+        clearance: the model reads the clearance features too (:data:`CLEARANCE_NAMES`).
     """
 
     model: CostFunction | None = None
     scale: float = 1.0
+    grid_cell: float | None = None
+    clearance: bool = False
+
+    def shape(self, lattice: FootstepLattice) -> tuple[int, int]:
+        """(ny, nx) of the 2-D planner's grid over the lattice's extent."""
+        return grid_shape(lattice, self.grid_cell)
 
     def cost_map(self, heights: np.ndarray, cell_size: float, lattice: FootstepLattice) -> np.ndarray:
-        """(ny, nx) float64 positive costs of the 2-D planner on the lattice's xy grid."""
+        """(ny, nx) float64 positive costs of the 2-D planner on its grid."""
+        cell, shape = self.grid_cell or lattice.cell, self.shape(lattice)
         if self.model is None:
-            return engineered_costs(heights, cell_size, lattice.cell, lattice.shape)
-        feats = torch.from_numpy(map_features(heights, cell_size, lattice.cell, lattice.shape))
+            return engineered_costs(heights, cell_size, cell, shape)
+        feats = torch.from_numpy(map_features(heights, cell_size, cell, shape, clearance=self.clearance))
         with torch.no_grad():
-            return self.model.costs(feats).cpu().numpy().astype(np.float64).reshape(lattice.shape)
+            return self.model.costs(feats).cpu().numpy().astype(np.float64).reshape(shape)
 
     def field(
         self, heights: np.ndarray, cell_size: float, lattice: FootstepLattice, goal: Sequence[float]
     ) -> np.ndarray:
         """(ny, nx) unscaled 2-D cost-to-go to the goal's cell."""
-        return cost_to_go(self.cost_map(heights, cell_size, lattice), goal_cell(lattice, goal))
+        return cost_to_go(
+            self.cost_map(heights, cell_size, lattice), goal_cell(lattice, goal, self.grid_cell)
+        )
 
     def __call__(
         self, heights: np.ndarray, cell_size: float, lattice: FootstepLattice, goal: Sequence[float]
     ) -> np.ndarray:
         """(S,) heuristic over the lattice's states, in footstep-cost units."""
-        return grid_heuristic(lattice, self.field(heights, cell_size, lattice, goal), self.scale)
+        field = self.field(heights, cell_size, lattice, goal)
+        return grid_heuristic(lattice, field, self.scale, cell=self.grid_cell)
 
     def save(self, path: str | Path) -> None:
         torch.save(
-            {"model": None if self.model is None else self.model.state_dict(), "scale": self.scale}, path
+            {
+                "model": None if self.model is None else self.model.state_dict(),
+                "scale": self.scale,
+                "grid_cell": self.grid_cell,
+                "clearance": self.clearance,
+            },
+            path,
         )
 
     @classmethod
     def load(cls, path: str | Path) -> NavigationHeuristic:
         state = torch.load(path, weights_only=False)
         model = None if state["model"] is None else CostFunction.from_state_dict(state["model"])
-        return cls(model, float(state["scale"]))
+        cell = state.get("grid_cell")
+        return cls(
+            model, float(state["scale"]), None if cell is None else float(cell), bool(state.get("clearance"))
+        )
 
 
 @dataclass
@@ -189,7 +213,7 @@ def fit_scale(heuristic: NavigationHeuristic, demos: Sequence[Demonstration]) ->
     num = den = 0.0
     for d in demos:
         f = heuristic.field(d.heights, d.cell_size, d.lattice, d.query.goal)
-        rc = body_cells(d.lattice, d.plan.states)
+        rc = body_cells(d.lattice, d.plan.states, heuristic.grid_cell)
         g = f[rc[:, 0], rc[:, 1]]
         ok = np.isfinite(g)
         num += float((d.remaining[ok] * g[ok]).sum())
@@ -206,6 +230,8 @@ def train_heuristic(
     loss_scale: float = 1.0,
     seed: int = 0,
     threads: int | None = None,
+    grid_cell: float | None = None,
+    clearance: bool = False,
 ) -> tuple[NavigationHeuristic, dict[str, Any]]:
     """MmpBoost with 10-leaf trees on the demonstrations' body paths; returns the scaled heuristic and a summary.
 
@@ -216,15 +242,19 @@ def train_heuristic(
         loss_scale: margin of the Hamming loss field, in cost units.
         seed: seeds the tree fits.
         threads: planner threads.
+        grid_cell: metres per cell of the 2-D planner's grid (None: the lattice's cell).
+        clearance: add the clearance features (distance to height jumps) to the base features.
     """
 
     def examples(demos: Sequence[Demonstration], tag: str) -> ExampleSet:
         out: list[Example] = []
         for i, d in enumerate(demos):
-            feats = torch.from_numpy(map_features(d.heights, d.cell_size, d.lattice.cell, d.lattice.shape))
-            out += make_examples(
-                feats, d.lattice.shape, [body_path(d.lattice, d.plan)], loss_scale, f"{tag}{i}"
+            shape = grid_shape(d.lattice, grid_cell)
+            feats = map_features(
+                d.heights, d.cell_size, grid_cell or d.lattice.cell, shape, clearance=clearance
             )
+            path = body_path(d.lattice, d.plan, grid_cell)
+            out += make_examples(torch.from_numpy(feats), shape, [path], loss_scale, f"{tag}{i}")
         return ExampleSet.of(out)
 
     learner = MmpBoost(
@@ -236,7 +266,7 @@ def train_heuristic(
         iterations=stages, checkpoint_dir="", progress=False, train_metrics=False, seed=seed, threads=threads
     )
     res = trainer.fit(learner, examples(train, "train"), examples(val, "val") if val else ())
-    heuristic = NavigationHeuristic(res.model)
+    heuristic = NavigationHeuristic(res.model, grid_cell=grid_cell, clearance=clearance)
     heuristic.scale = fit_scale(heuristic, train)
     summary = {
         "history": res.history,
@@ -247,8 +277,11 @@ def train_heuristic(
     return heuristic, summary
 
 
-def engineered_heuristic(train: Sequence[Demonstration]) -> NavigationHeuristic:
-    """The hand-engineered cost map's heuristic, its scale fitted like the learned one's."""
-    h = NavigationHeuristic(None)
+def engineered_heuristic(
+    train: Sequence[Demonstration], grid_cell: float | None = None
+) -> NavigationHeuristic:
+    """The hand-engineered cost map's heuristic on the 2-D grid of ``grid_cell`` m, its scale fitted like the
+    learned one's."""
+    h = NavigationHeuristic(None, grid_cell=grid_cell)
     h.scale = fit_scale(h, train)
     return h

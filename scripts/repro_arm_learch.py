@@ -40,7 +40,7 @@ from learch_torch.core.regressors import MLPEnsembleRegressor
 from learch_torch.core.step_sizes import StepSize
 from learch_torch.core.trainer import Trainer
 from learch_torch.io.checkpoint import load_checkpoint
-from learch_torch.tasks.arm import ArmTask, ChompElementPlanner
+from learch_torch.tasks.arm import ArmTask, ChompElementPlanner, occupancy
 
 METRICS = ("path_distance_cm", "preference_ratio", "expert_objective_excess", "success")
 
@@ -54,13 +54,19 @@ def run_seed(seed: int, args: argparse.Namespace) -> dict:
         "problems_per_scene": args.problems,
         "seed": seed,
     }
-    task = ArmTask(data={"generated": gen}, preference=args.preference)
+    task = ArmTask(
+        data={"generated": gen},
+        preference=args.preference,
+        chomp=chomp_settings(args),
+        loss_scale=args.loss_scale,
+    )
     train, val, test = task.examples("train"), task.examples("val"), task.examples("test")
     t_data = time.process_time() - c0
     learner = ExponentiatedLearch(
         regressor=MLPEnsembleRegressor(),
         step_size=StepSize(schedule="sqrt", alpha0=args.alpha0),
-        novelty=0.0,
+        novelty=args.novelty,
+        novelty_in_training=args.novelty_in_training,
     )
     with tempfile.TemporaryDirectory() as ckdir:
         trainer = Trainer(
@@ -83,6 +89,9 @@ def run_seed(seed: int, args: argparse.Namespace) -> dict:
         "uniform": (None, [np.ones(ex.num_elements) for ex in test]),
         "learned": (None, learned),
     }
+    if model.prior is not None:  # the same learned model without its novelty prior (isolates the prior)
+        rows["learned_no_prior"] = (None, example_costs(test, model.score_terms, model.costs_from_score))
+        out["prior"] = prior_diagnosis(model, train, test)
     for name, (plans, costs) in rows.items():
         if plans is None:
             plans = ChompElementPlanner.plan_batch(planners, costs)
@@ -103,12 +112,55 @@ def run_seed(seed: int, args: argparse.Namespace) -> dict:
     return out
 
 
+def chomp_settings(args: argparse.Namespace) -> dict:
+    """The task's CHOMP settings changed on the command line (the rest are conf/task/arm.yaml's)."""
+    return {} if args.method is None else {"method": args.method}
+
+
+def prior_diagnosis(model: CostFunction, train, test) -> dict:
+    """Where the novelty prior acts: its mean along the training and held-out demonstrations (visitation
+    weighted), over the whole grid, and the fraction of held-out demonstrated weight where it is > 0."""
+
+    def along(examples) -> tuple[float, float, float]:
+        num = den = pos = 0.0
+        grid = []
+        for ex in examples:
+            p = model.prior_score(ex.features).cpu().numpy()
+            w = ex.demo.weights
+            num += float(np.dot(w, p[ex.demo.indices]))
+            pos += float(np.sum(w[p[ex.demo.indices] > 0]))
+            den += float(w.sum())
+            grid.append(p)
+        return num / den, pos / den, float(np.mean(np.concatenate(grid)))
+
+    tr, te = along(train), along(test)
+    line_num = line_den = 0.0  # the same along the straight line each held-out problem's CHOMP starts from
+    for ex in test:
+        pl, planner = ex.info["context"].planner, ex.planner
+        s = torch.linspace(0.0, 1.0, pl.objective.waypoints + 2, dtype=torch.float64)[:, None]
+        q = torch.as_tensor(planner.start) * (1 - s) + torch.as_tensor(planner.goal) * s
+        with torch.no_grad():
+            x, _ = pl.robot.body_points_planar(q.unsqueeze(0).to(pl.dtype))
+        v = occupancy(x, planner.grid, planner.weight)[0]
+        line_num += v.dot(model.prior_score(ex.features).cpu().numpy())
+        line_den += float(v.weights.sum())
+    return {
+        "test_line_mean": line_num / line_den,
+        "train_demo_mean": tr[0],
+        "train_demo_frac_pos": tr[1],
+        "test_demo_mean": te[0],
+        "test_demo_frac_pos": te[1],
+        "grid_mean": te[2],
+    }
+
+
 def collect(files: list[str]) -> None:
     runs = [r for f in files for r in json.loads(Path(f).read_text())]
     print(f"{len(runs)} seeds: {[r['seed'] for r in runs]}; settings {runs[0]['settings']}")
     print("| planner | " + " | ".join(f"seed {r['seed']}" for r in runs) + " | mean | worst |")
     print("|---|" + "---|" * (len(runs) + 2))
-    for name in ("plain", "uniform", "learned"):
+    names = ["plain", "uniform", "learned"] + (["learned_no_prior"] if "learned_no_prior" in runs[0] else [])
+    for name in names:
         for key, worst in (
             ("path_distance_cm", max),
             ("preference_ratio", max),
@@ -127,6 +179,9 @@ def collect(files: list[str]) -> None:
         f"plain - learned path distance (cm) per seed: {np.round(gain, 2).tolist()}; problems closer with the "
         f"learned cost: {better} of {[r['problems'] for r in runs]}"
     )
+    if "prior" in runs[0]:
+        for r in runs:
+            print(f"seed {r['seed']} novelty prior (score):", {k: round(v, 3) for k, v in r["prior"].items()})
     print("best iterations:", [r["best_iteration"] for r in runs])
     print("wall / CPU s per seed:", [(round(r["wall_s"]), round(r["cpu_s"])) for r in runs])
 
@@ -143,6 +198,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--val-scenes", type=int, default=1)
     p.add_argument("--test-scenes", type=int, default=2)
     p.add_argument("--problems", type=int, default=3)
+    p.add_argument("--loss-scale", type=float, default=1.0, help="task.loss_scale")
+    p.add_argument("--novelty", type=float, default=0.0, help="exp LEARCH's novelty prior weight")
+    p.add_argument("--novelty-in-training", action="store_true", help="the training plans see the prior too")
+    p.add_argument("--method", default=None, help="task.chomp.method: covariant | hmc (default: the task's)")
     args = p.parse_args(argv)
     if args.collect:
         collect(args.collect)
@@ -153,7 +212,13 @@ def main(argv: list[str] | None = None) -> int:
         r = run_seed(s, args)
         runs.append(r)
         print(
-            json.dumps({k: r[k] for k in ("seed", "plain", "uniform", "learned", "best_iteration", "cpu_s")}),
+            json.dumps(
+                {
+                    k: r[k]
+                    for k in ("seed", "plain", "uniform", "learned", "best_iteration", "cpu_s")
+                    + (("learned_no_prior", "prior") if "prior" in r else ())
+                }
+            ),
             flush=True,
         )
     if args.out:

@@ -108,3 +108,51 @@ def test_bad_config_and_queries(task):
         task.configuration("nowhere", "start")
     with pytest.raises(ValueError, match="query goal: waypoint 0 has 3 joint values"):
         task.configuration([0.0, 0.1, 0.2], "goal")
+
+
+def test_bad_planner_options_and_learner_defaults():
+    with pytest.raises(ValueError, match="task.expert_chomp has unknown keys"):
+        ArmTask(expert_chomp={"waypoints": 5})
+    with pytest.raises(ValueError, match="method must be one of"):
+        ArmTask(chomp={"method": "newton"})
+    with pytest.raises(ValueError, match="task.learner_defaults has unknown key 'steps'"):
+        ArmTask(learner_defaults={"steps": 3})
+    with pytest.raises(ValueError, match=r"task.learner_defaults.novelty must be a number >= 0, got -1"):
+        ArmTask(learner_defaults={"novelty": -1})
+
+
+def test_task_arm_switches_the_novelty_prior_off_by_default_and_the_command_line_wins():
+    """conf/learner/exp_learch.yaml reads task.learner_defaults.novelty (1.0 for tasks that set none)."""
+    from pathlib import Path
+
+    from hydra import compose, initialize_config_dir
+
+    conf = str(Path(__file__).resolve().parents[1] / "conf")
+    with initialize_config_dir(config_dir=conf, version_base="1.3"):
+        novelty = {
+            tuple(ov): compose(config_name="train", overrides=ov).learner.novelty
+            for ov in ([], ["task=footstep"], ["task=arm"], ["task=arm", "learner.novelty=0.5"])
+        }
+    assert novelty == {
+        (): 1.0,
+        ("task=footstep",): 1.0,
+        ("task=arm",): 0.0,
+        ("task=arm", "learner.novelty=0.5"): 0.5,
+    }
+
+
+def test_hmc_as_the_task_planner_reproduces_its_seeded_expert():
+    """task.chomp.method=hmc: expert and learner draw the same seeded HMC chains, so the hidden cost gives the
+    demonstrations back exactly (MMP term 0); with expert_chomp the expert plans by covariant descent instead."""
+    hmc = {**TINY, "chomp": {**TINY["chomp"], "method": "hmc", "chains": 2}}
+    task = ArmTask(data={"generated": GEN}, **hmc)
+    ex = task.examples("train")[0]
+    hidden = ex.info["context"].hidden
+    plan = ex.planner.plan(hidden)
+    assert task.path_distance(ex, plan.path) < 1e-4
+    assert ex.demo.dot(hidden) - plan.value == pytest.approx(0.0, abs=1e-3 * abs(plan.value))
+    mixed = ArmTask(data={"generated": GEN}, expert_chomp={"method": "covariant", "chains": 1}, **hmc)
+    covariant = ArmTask(data={"generated": GEN}, **TINY)
+    np.testing.assert_array_equal(  # the expert's demonstrations are covariant descent's
+        mixed.records("train")[0].trajectories[0], covariant.records("train")[0].trajectories[0]
+    )

@@ -1,4 +1,5 @@
-"""task=arm through the real command line on tiny settings: train (TensorBoard scalars and pictures) -> resume
+"""task=arm through the real command line on tiny settings, learner defaults (no novelty prior, the task's
+own default): train (TensorBoard scalars and pictures) -> resume
 -> evaluate on a folder -> predict a start/goal query in a scene file (trajectory JSON, pictures) -> a bad query
 is one line with exit 2."""
 
@@ -27,7 +28,6 @@ OVERRIDES = [
     "task.chomp.max_iterations=40",
     "task.chomp.restart_every=20",
     "task.chomp.voxel=0.08",
-    "learner.novelty=0",
     "regressor.hidden=4",
     "regressor.members=2",
     "regressor.steps=20",
@@ -69,7 +69,10 @@ def test_train_resume_evaluate_predict(tiny, tmp_path):
     assert any(t.startswith("val/") for t in acc.Tags()["images"])
 
     run("train.py", *common, "trainer.iterations=3", "trainer.resume=true")
-    assert load_checkpoint(ck)["iteration"] == 3
+    state = load_checkpoint(ck)
+    assert state["iteration"] == 3
+    # the task's own default (conf/task/arm.yaml learner_defaults): exp LEARCH without its novelty prior
+    assert state["config"]["learner"]["novelty"] == 0.0 and state["model"]["prior"] is None
 
     proc = run("evaluate.py", f"checkpoint={ck}", f"task.data.root={tiny}", "split=test")
     metrics = json.loads(proc.stdout.strip().splitlines()[-1])

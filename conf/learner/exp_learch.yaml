@@ -12,7 +12,7 @@ l2: 0.0
 # novelty * min(cap, max(0, d(x)/d_q - 1)), d the distance to k-means centres of the demonstrated features, d_q its
 # novelty_quantile over those rows. Applied where the model is validated and used, not in the training plans unless
 # novelty_in_training. 1.0 / 0.9 chosen by a post-hoc scan on data seeds 3-4 (disjoint from the reported seeds).
-novelty: 1.0
+novelty: ${oc.select:task.learner_defaults.novelty,1.0}  # 1.0 unless the task sets its own (task=arm: 0)
 novelty_clusters: 32
 novelty_quantile: 0.9
 novelty_cap: 4.0

@@ -33,4 +33,10 @@ chomp:                    # the planner (expert, learner and plain CHOMP alike)
   margin: 0.0
   init: line
   dtype: float32
+  chains: 1               # chains per problem (the best collision-free one is returned)
+  temperature: 1.0        # HMC (method: hmc): initial temperature T_0 of the velocity draws
+  anneal: 0.98            # HMC: temperature factor per iteration since the chain's last (re)start
+expert_chomp: {}          # the generated expert's own method/iterations/... (empty: the learner's CHOMP above)
+learner_defaults:         # learner options this task sets (conf/learner/exp_learch.yaml reads them; learner.X=... wins)
+  novelty: 0.0            # exp LEARCH's novelty prior off: it made held-out arm plans worse (docs/arm.md)
 device: ${device}

@@ -61,7 +61,14 @@ CHOMP_KEYS = {
     "margin": 0.0,
     "init": "line",
     "dtype": "float32",
+    "chains": 1,
+    "temperature": 1.0,
+    "anneal": 0.98,
 }
+# ChompConfig fields the generated expert may plan with instead of ``chomp``'s (task.expert_chomp)
+EXPERT_KEYS = ("method", "iterations", "max_iterations", "restart_every", "chains", "temperature", "anneal")
+# learner options this task sets when the command line does not (conf/learner/*.yaml read task.learner_defaults)
+LEARNER_DEFAULT_KEYS = ("novelty",)
 
 
 @dataclass(frozen=True)
@@ -200,8 +207,17 @@ class ArmTask:
         grid: :class:`~learch_torch.tasks.arm.field.CostGrid` fields (``lower``, ``upper``, ``voxel``).
         cost_weight: w, the weight of the learned (and the hidden) cost functional in CHOMP's objective.
         loss_scale, loss_width: the loss field ``loss_scale (1 - exp(-d^2 / loss_width^2))`` (d in m).
-        chomp: planner settings (:data:`CHOMP_KEYS`): waypoints, method, iterations, max_iterations,
-            restart_every, obstacle_weight, epsilon, voxel (distance field), margin, init, dtype.
+        chomp: planner settings (:data:`CHOMP_KEYS`): waypoints, method (``covariant`` or ``hmc``, thesis
+            10.2.3), iterations, max_iterations, restart_every, obstacle_weight, epsilon, voxel (distance field),
+            margin, init, dtype, chains, and HMC's temperature and anneal. The learner's plans, the plain-CHOMP
+            baseline, predictions and (unless ``expert_chomp`` says otherwise) the generated expert use them.
+        expert_chomp: :data:`EXPERT_KEYS` the generated expert plans with instead (e.g. ``{method: covariant}``
+            to learn with HMC from descent demonstrations); empty: the expert is the learner's CHOMP.
+        learner_defaults: learner options this task sets by default (:data:`LEARNER_DEFAULT_KEYS`); the
+            learner configs read them (``conf/learner/exp_learch.yaml``: ``novelty``) and a command-line
+            ``learner.*`` still wins. ``novelty: 0``: exp LEARCH's novelty prior is off for the arm (docs/arm.md:
+            it multiplies the cost of most of a held-out scene's workspace, which a local optimiser between
+            fixed configurations cannot route around).
         device: torch device of the features.
     """
 
@@ -218,6 +234,8 @@ class ArmTask:
         loss_scale: float = 1.0,
         loss_width: float = 0.1,
         chomp: dict[str, Any] | None = None,
+        expert_chomp: dict[str, Any] | None = None,
+        learner_defaults: dict[str, Any] | None = None,
         device: str = "cpu",
     ) -> None:
         self.root, self.generated = parse_data_config(data, GeneratedData)
@@ -247,6 +265,21 @@ class ArmTask:
         if unknown:
             raise ValueError(f"task.chomp has unknown keys {sorted(unknown)}; known: {sorted(CHOMP_KEYS)}")
         self.chomp = {**CHOMP_KEYS, **dict(chomp or {})}
+        unknown = set(expert_chomp or {}) - set(EXPERT_KEYS)
+        if unknown:
+            raise ValueError(
+                f"task.expert_chomp has unknown keys {sorted(unknown)}; known: {sorted(EXPERT_KEYS)}"
+            )
+        self.expert_chomp = dict(expert_chomp or {})
+        ChompConfig(**self._config_kwargs({**self.chomp, **self.expert_chomp}))  # validates both
+        self.learner_defaults = dict(learner_defaults or {})
+        for key, v in self.learner_defaults.items():
+            if key not in LEARNER_DEFAULT_KEYS:
+                raise ValueError(
+                    f"task.learner_defaults has unknown key {key!r}; known: {list(LEARNER_DEFAULT_KEYS)}"
+                )
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and v >= 0):
+                raise ValueError(f"task.learner_defaults.{key} must be a number >= 0, got {v!r}")
         self.device = torch.device(device)
         self.robot = ArmRobot.from_urdf()
         self.lower, self.upper = (v.double().numpy() for v in self.robot.limits(torch.zeros(1, 7)))
@@ -266,15 +299,23 @@ class ArmTask:
         return f"{split}: {len(recs)} scenes, {n} demonstrated motions, {self.grid.size} voxels each"
 
     # ------------------------------------------------------------------ planners
+    @staticmethod
+    def _config_kwargs(c: Mapping[str, Any]) -> dict[str, Any]:
+        """The :class:`ChompConfig` fields of a task.chomp-like mapping."""
+        return {
+            "method": str(c["method"]),
+            "iterations": int(c["iterations"]),
+            "max_iterations": None if c["max_iterations"] is None else int(c["max_iterations"]),
+            "restart_every": int(c["restart_every"]),
+            "chains": int(c["chains"]),
+            "temperature": float(c["temperature"]),
+            "anneal": float(c["anneal"]),
+        }
+
     def make_planner(self, scene: Scene) -> ArmPlanner:
         """An :class:`ArmPlanner` for ``scene`` with the task's CHOMP settings (grid fitted to the scene)."""
         c = self.chomp
-        config = ChompConfig(
-            method=str(c["method"]),
-            iterations=int(c["iterations"]),
-            max_iterations=None if c["max_iterations"] is None else int(c["max_iterations"]),
-            restart_every=int(c["restart_every"]),
-        )
+        config = ChompConfig(**self._config_kwargs(c))
         return ArmPlanner(
             self.robot,
             scene,
@@ -361,7 +402,8 @@ class ArmTask:
             start = torch.tensor(np.stack([configs[a] for a, _ in pairs]), dtype=pl.dtype)
             goal = torch.tensor(np.stack([configs[b] for _, b in pairs]), dtype=pl.dtype)
             field = self.hidden_field([ctx] * len(pairs))
-            result, report = pl.plan(start, goal, seeds=torch.tensor(seeds), extra=field)
+            expert = self._config_kwargs({**self.chomp, **self.expert_chomp}) if self.expert_chomp else {}
+            result, report = pl.plan(start, goal, seeds=torch.tensor(seeds), extra=field, **expert)
             rec = ArmRecord(name, scene, [], [], {**params, "pairs": []})
             for k, (a, b) in enumerate(pairs):
                 if bool(report.success[k]):

@@ -459,9 +459,14 @@ def test_a_killed_training_leaves_no_partial_files_and_resumes(tmp_path):
         env={**os.environ, "OMP_NUM_THREADS": "1"},
     )
     last = run / "checkpoints" / "last.pt"
-    deadline = time.time() + 120
-    while time.time() < deadline and not (last.is_file() and load_checkpoint(last)["iteration"] >= 2):
+    deadline = time.time() + 600  # generous: a loaded machine can take minutes to reach iteration 2
+
+    def reached() -> bool:
+        return last.is_file() and load_checkpoint(last)["iteration"] >= 2
+
+    while time.time() < deadline and proc.poll() is None and not reached():
         time.sleep(0.2)
+    assert proc.poll() is None and reached(), "training ended or never reached iteration 2 before the kill"
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err

@@ -2,6 +2,7 @@
 brute-force solution, the primal-dual connection against a direct primal solve, and the MMP learner."""
 
 import itertools
+import tempfile
 
 import numpy as np
 import pytest
@@ -105,6 +106,60 @@ def test_restricted_bundle_coefficients_solve_the_primal():
     assert full.primal == pytest.approx(bundle_value(a, b, f_star, lam, rho), abs=1e-9)
 
 
+def test_proximal_bundle_coefficients_solve_the_proximal_primal():
+    """With prox mu and a centre c, gamma minimises max_t (b_t + a_t . G^T gamma) + lambda/2 gamma^T K gamma
+    + mu/2 (gamma - c)^T K (gamma - c) (a direct SLSQP solve of the epigraph form); mu = 0 is the plain bundle."""
+    rng = np.random.default_rng(5)
+    n, t, k, lam, mu, rho = 10, 5, 4, 0.5, 2.0, 1.0 / 10
+    a, b, g = rng.standard_normal((t, n)), rng.standard_normal(t), rng.standard_normal((k, n))
+    c = rng.standard_normal(k)
+    p, kk = g @ a.T, rho * g @ g.T
+    gamma, sol = combination_coefficients(p, kk, b, lam, ridge=0.0, prox=mu, center=c, tol=1e-13)
+
+    def primal(v):
+        d = v[:k] - c
+        return v[-1] + 0.5 * lam * v[:k] @ kk @ v[:k] + 0.5 * mu * d @ kk @ d
+
+    cons = [{"type": "ineq", "fun": lambda v, i=i: v[-1] - b[i] - a[i] @ g.T @ v[:k]} for i in range(t)]
+    res = minimize(primal, np.zeros(k + 1), constraints=cons, method="SLSQP", options={"ftol": 1e-14})
+    assert res.success and sol.gap < 1e-10
+    np.testing.assert_allclose(gamma, res.x[:k], atol=1e-5)
+    plain, _ = combination_coefficients(p, kk, b, lam, ridge=0.0, tol=1e-13)
+    same, _ = combination_coefficients(p, kk, b, lam, ridge=0.0, prox=0.0, center=c, tol=1e-13)
+    np.testing.assert_array_equal(plain, same)
+    # The centre pulls the solution: it is closer to c (in the K-norm) than the plain bundle's.
+    assert (gamma - c) @ kk @ (gamma - c) < (plain - c) @ kk @ (plain - c)
+
+
+def test_proximal_bundle_keeps_its_best_iterate_as_centre_and_resumes():
+    """learner.prox: the centre is the iterate with the lowest regularised risk (serious steps only when it
+    falls), and a run resumed from a checkpoint equals the uninterrupted one."""
+    train, _ = two_terrain_examples(n=4, seed=0)
+    test, _ = two_terrain_examples(n=3, seed=9)
+
+    def run(iterations, ckdir, resume=False):
+        reg = MLPEnsembleRegressor(members=2, hidden=6, steps=40, max_samples=512)
+        learner = FunctionalBundle(regressor=reg, l2=1.0, prox=1.0)
+        return Trainer(iterations=iterations, checkpoint_dir=str(ckdir), progress=False, resume=resume).fit(
+            learner, train, test, hooks=NavigationTask()
+        )
+
+    res = run(6, "")
+    rows = [r for r in res.history if "bundle/regularized" in r]  # iterations 1-6 (row 0: the initial model)
+    risks = [r["bundle/regularized"] for r in rows]
+    centre = [r["bundle/center_regularized"] for r in rows]
+    assert centre == [min(risks[: i + 1]) for i in range(len(risks))]
+    assert [r["bundle/serious_step"] for r in rows] == [
+        float(i == 0 or risks[i] < min(risks[:i])) for i in range(len(risks))
+    ]
+    assert res.history[-1]["val/cost_ratio"] < 1.05
+
+    with tempfile.TemporaryDirectory() as tmp:
+        run(3, tmp)
+        resumed = run(6, tmp, resume=True)
+    assert [r["bundle/regularized"] for r in resumed.history if "bundle/regularized" in r] == risks
+
+
 @pytest.mark.parametrize("variant", ["combination", "values"])
 def test_bundle_learns_the_two_terrain_world(variant):
     train, _ = two_terrain_examples(n=4, seed=0)
@@ -137,5 +192,9 @@ def test_bad_settings_are_refused():
         FunctionalBundle(variant="both")
     with pytest.raises(ValueError, match="lambda"):
         FunctionalBundle(l2=0.0)
+    with pytest.raises(ValueError, match="learner.prox"):
+        FunctionalBundle(prox=-1.0)
+    with pytest.raises(ValueError, match="variant=combination"):
+        FunctionalBundle(prox=1.0, variant="values")
     with pytest.raises(ValueError, match="lambda"):
         solve_simplex_qp(np.eye(2), np.zeros(2), 0.0)

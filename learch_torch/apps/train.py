@@ -10,8 +10,8 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from learch_torch.apps.common import build_task, check_device, check_int, describe, resolve_data_root, say
 from learch_torch.core.learners.base import state_of
-from learch_torch.core.task import FitRun, FittedModel, SelfFitting, Task, fits_itself
-from learch_torch.io.checkpoint import save_checkpoint
+from learch_torch.core.task import FitResume, FitRun, FittedModel, SelfFitting, Task, fits_itself
+from learch_torch.io.checkpoint import load_checkpoint, save_checkpoint
 
 
 def _checkpoint_dir(cfg: DictConfig, run_dir: Path) -> Path | None:
@@ -105,17 +105,14 @@ def train(cfg: DictConfig, run_dir: str | Path = ".") -> dict[str, Any]:
         except ImportError as exc:  # one line, as every user error
             raise ValueError(str(exc)) from None
         check_ray_learner(learner)
-        if getattr(trainer, "feature_cache", None):
-            raise ValueError(
-                "trainer.feature_cache is for trainer.backend=local (each Ray worker keeps its shard in memory)"
-            )
-    else:
-        if getattr(trainer, "feature_cache", None):  # out of core: built shard by shard, memory-mapped
+    cache = str(trainer.feature_cache) if getattr(trainer, "feature_cache", None) else None
+    where = None if cache is None else run_dir / "feature_cache" if cache == "auto" else Path(cache)
+    if where is not None:
+        say(f"feature cache: {where} (memory-mapped .npy files, docs/scale.md)")
+    if not distributed:
+        if where is not None:  # out of core: built shard by shard, memory-mapped
             from learch_torch.core.feature_cache import cached_examples
 
-            cache = str(trainer.feature_cache)
-            where = run_dir / "feature_cache" if cache == "auto" else Path(cache)
-            say(f"feature cache: {where} (memory-mapped .npy files, docs/scale.md)")
             train_examples, val_examples = (cached_examples(task, s, where / s) for s in ("train", "val"))
         else:
             train_examples, val_examples = task.examples("train"), task.examples("val")
@@ -133,7 +130,14 @@ def train(cfg: DictConfig, run_dir: str | Path = ".") -> dict[str, Any]:
 
             ray_cfg = dict(getattr(trainer, "ray", None) or {})
             result = fit_ray(
-                trainer, learner, resolved["task"], hooks=task, logger=logger, config=resolved, **ray_cfg
+                trainer,
+                learner,
+                resolved["task"],
+                hooks=task,
+                logger=logger,
+                config=resolved,
+                feature_cache=where,
+                **ray_cfg,
             )
         else:
             result = trainer.fit(
@@ -163,16 +167,32 @@ def _train_by_task(
     resume: bool,
 ) -> dict[str, Any]:
     """Train a :class:`~learch_torch.core.task.SelfFitting` task's own model: the task optimises, this logs
-    every reported iteration (TensorBoard scalars) and writes ``checkpoints/{last,best}.pt`` with the config."""
+    every reported iteration (TensorBoard scalars) and writes ``checkpoints/{last,best}.pt`` with the config and
+    the fit's state; ``trainer.resume=true`` hands that state back (:class:`~learch_torch.core.task.FitResume`)
+    so the fit continues after ``last.pt``'s iteration with its history and best iterate."""
     trainer = instantiate(cfg.trainer)
     what = f"task={getattr(task, 'name', '?')} with task.model={cfg.task.get('model', '?')}"
     if getattr(trainer, "backend", "local") != "local":
         raise ValueError(f"trainer.backend={trainer.backend}: {what} fits its own model, only locally")
-    if resume and ckdir is not None and (ckdir / "last.pt").is_file():
-        raise ValueError(
-            f"trainer.resume=true is not supported for {what} (a model the task fits itself); "
-            "give a new hydra.run.dir=..."
-        )
+    history: list[dict[str, float]] = []
+    best: dict[str, float] = {}
+    at: FitResume | None = None
+    if resume and ckdir is not None and (ckdir / "last.pt").is_file():  # continue the task's own optimiser
+        ck = load_checkpoint(ckdir / "last.pt")
+        if ck.get("fitted_by") != "task" or "fit_state" not in ck:
+            raise ValueError(
+                f"trainer.resume=true: {ckdir / 'last.pt'} is not a checkpoint of {what} that can be continued; "
+                "give a new hydra.run.dir=..."
+            )
+        diff = [k for k in ("task", "seed") if k in ck["config"] and ck["config"][k] != resolved.get(k)]
+        if diff:
+            raise ValueError(
+                f"trainer.resume=true but the config differs from the checkpoint's in {diff}; resume with the "
+                "same task and seed, or start a new run directory"
+            )
+        at = FitResume(int(ck["iteration"]), task.fitted_from_state(ck["model"]), dict(ck["fit_state"]))
+        history, best = list(ck["history"]), dict(ck["best"])
+        say(f"resuming {what} after iteration {at.iteration} of {int(trainer.iterations)}")
     if trainer.patience is not None:
         say(
             f"note: trainer.patience is ignored for {what}; best.pt is the iterate with the best {trainer.monitor}"
@@ -186,11 +206,9 @@ def _train_by_task(
     monitor = str(trainer.monitor)
     if hasattr(logger, "log_config"):
         logger.log_config(resolved, _hparams(resolved), metrics=[monitor, "train/objective"])
-    history: list[dict[str, float]] = []
-    best: dict[str, float] = {}
     task_state = state_of(task)
 
-    def save(name: str, t: int, model: FittedModel) -> None:
+    def save(name: str, t: int, model: FittedModel, fit_state: dict[str, Any]) -> None:
         if ckdir is None:
             return
         save_checkpoint(
@@ -202,11 +220,12 @@ def _train_by_task(
                 "iteration": t,
                 "history": history,
                 "best": best,
+                "fit_state": fit_state,
                 **({"task_state": task_state} if task_state is not None else {}),
             },
         )
 
-    def report(t: int, row: dict[str, float], model: FittedModel) -> None:
+    def report(t: int, row: dict[str, float], model: FittedModel, fit_state: dict[str, Any]) -> None:
         nonlocal best
         if t == 0 and monitor not in row:
             known = sorted(k for k in row if k.startswith("val/"))
@@ -217,11 +236,11 @@ def _train_by_task(
         logger.scalars({k: v for k, v in row.items() if v is not None}, t)
         if monitor in row and (monitor not in best or row[monitor] < best[monitor]):
             best = {"iteration": t, **row}
-            save("best.pt", t, model)
-        save("last.pt", t, model)
+            save("best.pt", t, model, fit_state)
+        save("last.pt", t, model, fit_state)
 
     try:
-        task.fit(FitRun(int(trainer.iterations), int(trainer.seed), int(trainer.thread_budget), report))
+        task.fit(FitRun(int(trainer.iterations), int(trainer.seed), int(trainer.thread_budget), report, at))
     finally:
         logger.close()
     initial = history[0] if history and history[0]["iteration"] == 0 else {}

@@ -49,9 +49,21 @@ CUTS = ("auto", "local", "convex")
 
 
 def combination_coefficients(
-    p: np.ndarray, k: np.ndarray, b: np.ndarray, lam: float, *, ridge: float = 1e-10, **solver: Any
+    p: np.ndarray,
+    k: np.ndarray,
+    b: np.ndarray,
+    lam: float,
+    *,
+    ridge: float = 1e-10,
+    prox: float = 0.0,
+    center: np.ndarray | None = None,
+    **solver: Any,
 ) -> tuple[np.ndarray, DualSolution]:
     """The restricted bundle of 4.3.3: coefficients gamma of f = sum_k gamma_k g_k.
+
+    With ``prox`` mu > 0 and a centre f_c = sum_k c_k g_k it minimises the proximal bundle
+    ``max_t (b_t + a_t . f) + lambda/2 f^T D f + mu/2 (f - f_c)^T D (f - f_c)``: the same QP in
+    ``h = f - m``, ``m = mu/(lambda+mu) f_c``, with offsets ``b + P^T gamma_m`` and weight ``lambda + mu``.
 
     Args:
         p: (K, T) ``P = G A^T`` (approximator k against cut t).
@@ -59,11 +71,17 @@ def combination_coefficients(
         b: (T,) cut offsets.
         lam: lambda.
         ridge: relative Tikhonov term on K (approximators may be nearly collinear).
+        prox: mu of the proximal term (0: the plain bundle, the centre unused).
+        center: (K,) the centre's coefficients c (zeros where None).
         solver: passed to :func:`solve_simplex_qp`.
 
     Returns:
-        (gamma (K,), the dual solution).
+        (gamma (K,), the dual solution of the problem in h).
     """
+    if prox > 0:
+        m = prox / (lam + prox) * (np.zeros(len(k)) if center is None else np.asarray(center, np.float64))
+        gamma, sol = combination_coefficients(p, k, b + p.T @ m, lam + prox, ridge=ridge, **solver)
+        return gamma + m, sol
     kr = k + ridge * max(float(np.trace(k)) / max(len(k), 1), 1e-300) * np.eye(len(k))
     kinv_p = np.linalg.solve(kr, p)
     sol = solve_simplex_qp(p.T @ kinv_p, b, lam, **solver)
@@ -108,6 +126,12 @@ class FunctionalBundle(ObjectiveSettings):
             it; ``auto``: ``local`` for ``combination`` (measured better on navigation) and ``convex`` for
             ``values`` (whose hypothesis is the bundle's optimal values themselves, which a non-convex model
             drives to the smallest function the flat local cuts allow).
+        prox: ``combination`` only: mu of a proximal term ``mu/2 rho ||f - f_c||^2`` around the stability
+            centre f_c, the iterate with the lowest regularised risk so far (a serious step replaces the centre
+            when the new iterate's regularised risk is lower; otherwise the cut is kept and the centre stays: the
+            proximal bundle method, Kiwiel 1990). 0 is the plain cutting-plane bundle of 4.3, whose iterates
+            jump between cuts on MMP: its regularised risk and validation objective swing by 2x from one
+            iteration to the next (:func:`combination_coefficients` solves the proximal QP).
     """
 
     regressor: Any = field(default_factory=MLPEnsembleRegressor)
@@ -119,6 +143,7 @@ class FunctionalBundle(ObjectiveSettings):
     min_cost: float = 0.01
     background: float = 1.0
     cuts: str = "auto"
+    prox: float = 0.0
 
     def __post_init__(self) -> None:
         if self.cuts not in CUTS:
@@ -139,6 +164,12 @@ class FunctionalBundle(ObjectiveSettings):
             raise ValueError(f"learner.min_cost must be > 0, got {self.min_cost!r}")
         if self.normalize not in NORMALIZATIONS:
             raise ValueError(f"learner.normalize must be one of {NORMALIZATIONS}, got {self.normalize!r}")
+        if not self.prox >= 0:
+            raise ValueError(f"learner.prox (the proximal weight mu) must be >= 0, got {self.prox!r}")
+        if self.prox > 0 and self.variant != "combination":
+            raise ValueError(
+                "learner.prox needs learner.variant=combination (the values variant has no centre)"
+            )
         if not self.background >= 0:
             raise ValueError(f"learner.background must be >= 0, got {self.background!r}")
         if self.regressor is None:
@@ -150,6 +181,7 @@ class FunctionalBundle(ObjectiveSettings):
         self._components: list[torch.nn.Module] = []
         self._g: torch.Tensor | None = None  # (K, N) float32 approximator values at the points
         self._keys: tuple[int, ...] = ()
+        self._center: tuple[float, torch.Tensor] | None = None  # (regularised risk, gamma) of the centre
 
     def init_model(self, standardizer: Standardizer) -> CostFunction:
         return CostFunction(standardizer, link="linear", init=1.0, min_cost=self.min_cost)
@@ -160,11 +192,18 @@ class FunctionalBundle(ObjectiveSettings):
             "cut_index": [i.clone() for i, _ in self._cuts],
             "cut_value": [v.clone() for _, v in self._cuts],
             "b": list(self._offsets_b),
+            **(
+                {"center_risk": self._center[0], "center_gamma": self._center[1].clone()}
+                if self._center is not None
+                else {}
+            ),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self._cuts = list(zip(state.get("cut_index", []), state.get("cut_value", []), strict=True))
         self._offsets_b = [float(x) for x in state.get("b", [])]
+        if "center_risk" in state:
+            self._center = (float(state["center_risk"]), state["center_gamma"].clone())
 
     # ------------------------------------------------------------------ data points
     def _prepare(self, model: CostFunction, examples: Sequence[Example]) -> None:
@@ -209,11 +248,40 @@ class FunctionalBundle(ObjectiveSettings):
         truncated and the plan's cells where neither the truncation nor the floor binds; ``convex`` cuts count
         them all (the gradient of the functional without truncation and floor, Eq. 6.2).
         """
+        points, coef, risks = self.cut_terms(
+            data.examples, data.scores, data.aug_plans, self._row, len(data.examples), min_cost
+        )
+        pi, pv = torch.from_numpy(points), torch.from_numpy(coef)
+        risk = float(np.mean(risks))
+        b = risk - float((pv * f[pi]).sum())
+        self._cuts.append((pi, pv))
+        self._offsets_b.append(b)
+        return risk, b
+
+    def cut_terms(
+        self,
+        examples: Sequence[Example],
+        scores: Sequence[torch.Tensor],
+        aug_plans: Sequence[Any],
+        row: np.ndarray,
+        n: int,
+        min_cost: float,
+    ) -> tuple[np.ndarray, np.ndarray, list[float]]:
+        """The cut a_t of :meth:`_cut` over ``examples`` (all of them, or one shard's: the Ray backend).
+
+        Args:
+            examples, scores, aug_plans: per example, its (M_i,) scores s_t and loss-augmented plan.
+            row: (n_i,) first point of each example (its block's first row plus its offset).
+            n: number of examples the risk averages over (all training examples, also for a shard).
+            min_cost: truncation of the link.
+
+        Returns:
+            (the cut's points (P,) ascending, its nonzero (P,) coefficients, per example its risk term).
+        """
         idx, val, risks = [], [], []
-        n = len(data.examples)
-        for i, (ex, plan) in enumerate(zip(data.examples, data.aug_plans, strict=True)):
-            off = int(self._row[i])
-            score = data.scores[i].double().cpu().numpy()
+        for i, (ex, plan) in enumerate(zip(examples, aug_plans, strict=True)):
+            off = int(row[i])
+            score = scores[i].double().cpu().numpy()
             costs = np.maximum(score, min_cost)
             scale = self._scale(ex)
             risks.append(scale * (ex.demo.dot(costs) - plan.value))
@@ -228,15 +296,12 @@ class FunctionalBundle(ObjectiveSettings):
                 live_d, live_p = 1.0, 1.0
             idx += [ex.demo.indices + off, v.indices + off]
             val += [ex.demo.weights * live_d * scale / n, -v.weights * live_p * scale / n]
+        if not idx:
+            return np.zeros(0, np.int64), np.zeros(0), risks
         points, inv = np.unique(np.concatenate(idx), return_inverse=True)
         coef = np.bincount(inv, weights=np.concatenate(val), minlength=len(points))
         keep = coef != 0
-        pi, pv = torch.from_numpy(points[keep]), torch.from_numpy(coef[keep])
-        risk = float(np.mean(risks))
-        b = risk - float((pv * f[pi]).sum())
-        self._cuts.append((pi, pv))
-        self._offsets_b.append(b)
-        return risk, b
+        return points[keep], coef[keep], risks
 
     def _point_features(self, model: CostFunction, points: np.ndarray) -> torch.Tensor:
         """Standardised features (n, d) at global point indices (n,)."""
@@ -265,6 +330,8 @@ class FunctionalBundle(ObjectiveSettings):
             "bundle/regularized": regularized,
             "bundle/cuts": len(b),
         }
+        if self.prox > 0:
+            stats.update(self._serious_step(model, regularized))
         if self.variant == "combination":
             term, more = self._combination(model, data, b, lam, rho)
         else:
@@ -297,13 +364,38 @@ class FunctionalBundle(ObjectiveSettings):
         p = np.stack([(gd[:, idx] @ val).numpy() for idx, val in self._cuts], axis=1)  # (K, T): P = G A^T
         k = rho * (gd @ gd.T).numpy()
         gamma, sol = combination_coefficients(
-            p, k, b, lam, ridge=self.ridge, tol=self.gap_tol, max_iter=self.max_qp_iterations
+            p,
+            k,
+            b,
+            lam,
+            ridge=self.ridge,
+            prox=self.prox,
+            center=self._center_coefficients(len(self._components)),
+            tol=self.gap_tol,
+            max_iter=self.max_qp_iterations,
         )
         fn = LinearCombination.of(
             model.standardizer.mean.shape[0], bias=model.init, components=self._components, gamma=gamma
         )
         stats.update(_dual_stats(sol))
         return Term(fn, 1.0, 0.0), stats
+
+    def _serious_step(self, model: CostFunction, regularized: float) -> dict[str, float]:
+        """Make the current iterate the centre when its regularised risk is the lowest so far (a serious step)."""
+        current = model.terms[-1].fn if model.terms else None
+        gamma = current.gamma.detach().cpu().double() if isinstance(current, LinearCombination) else None
+        serious = self._center is None or regularized < self._center[0]
+        if serious:
+            self._center = (regularized, gamma if gamma is not None else torch.zeros(0, dtype=torch.float64))
+        assert self._center is not None
+        return {"bundle/center_regularized": self._center[0], "bundle/serious_step": float(serious)}
+
+    def _center_coefficients(self, k: int) -> np.ndarray:
+        """(K,) the centre's coefficients, padded with zeros for the approximators added since."""
+        c = np.zeros(k)
+        if self._center is not None:
+            c[: len(self._center[1])] = self._center[1].numpy()
+        return c
 
     def _function_values(
         self, model: CostFunction, data: IterationInput, b: np.ndarray, lam: float, rho: float

@@ -19,6 +19,7 @@ the table, histograms and pictures are rebuilt from the results every call.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -37,16 +38,12 @@ from learch_torch.planning.footstep import (
     euclidean_heuristic,
     plan_footsteps,
 )
-from learch_torch.tasks.footstep.terrain import (
-    ObstacleConfig,
-    TerrainConfig,
-    generate_board,
-    generate_obstacle_board,
-)
 from learch_torch.tasks.footstep_heuristic import (
+    BOARD_FAMILIES,
     NavigationHeuristic,
     body_path,
     demonstrate,
+    draw_board,
     engineered_heuristic,
     sample_query,
     train_heuristic,
@@ -58,15 +55,7 @@ SETTINGS = {"uninflated": 1.0, "inflated": 2.5, "best-first": BEST_FIRST_WEIGHT}
 DIAGNOSTIC = {"weighted-1e6": 1e6}
 HEURISTICS = ("euclidean", "engineered", "learned")
 SPLIT_ID = {"train": 1, "val": 2, "test": 3}
-TERRAINS = {
-    "default": TerrainConfig(),
-    "rough": TerrainConfig(rock_height=(0.03, 0.12), gap_fraction=0.3),
-    "walls": ObstacleConfig(),  # default boards with impassable rock walls and pockets across the way
-    # the same family on 4.5 x 2.25 m boards with up to six obstacles (run with --cell 0.025 --headings 32)
-    "walls-large": ObstacleConfig(
-        base=TerrainConfig(length=4.5, width=2.25), count=(2, 6), span=(0.75, 3.75)
-    ),
-}
+TERRAINS = BOARD_FAMILIES  # walls-large: run with --cell 0.025 --headings 32
 
 
 def make_robot(name: str) -> Biped | Quadruped:
@@ -75,11 +64,7 @@ def make_robot(name: str) -> Biped | Quadruped:
 
 def board_and_query(args, split: str, i: int):
     rng = np.random.default_rng([args.seed, SPLIT_ID[split], i])
-    cfg = TERRAINS[args.terrain]
-    if isinstance(cfg, ObstacleConfig):
-        board, cfg = generate_obstacle_board(rng, cfg), cfg.base
-    else:
-        board = generate_board(rng, cfg)
+    board, cfg = draw_board(args.terrain, rng)
     return board, sample_query((cfg.length, cfg.width), rng), cfg
 
 
@@ -93,13 +78,16 @@ def line_blocked(board, query) -> bool | None:
     return bool(board.walls[rc[:, 0], rc[:, 1]].any())
 
 
-def demonstrations(args, robot, split: str, n: int) -> tuple[list, int]:
+def demonstrations(args, robot, split: str, n: int, keep_edges: bool = True) -> tuple[list, int]:
+    """n optimal plans of a split; without ``keep_edges`` each lattice keeps its states only (learning reads no
+    steps; a 2.5 cm / 32-heading lattice of a large board holds about 0.7 GB of steps)."""
     out, skipped, i = [], 0, 0
     while len(out) < n and i < 4 * n:  # boards whose goal cannot be reached are replaced by the next
         board, query, _ = board_and_query(args, split, i)
         lat = build_lattice(robot, board.heights, board.cell_size, cell=args.cell, headings=args.headings)
         try:
-            out.append(demonstrate(board.heights, board.cell_size, lat, query))
+            d = demonstrate(board.heights, board.cell_size, lat, query)
+            out.append(d if keep_edges else dataclasses.replace(d, lattice=lat.without_edges()))
         except NoPathError:
             skipped += 1
         i += 1
@@ -111,7 +99,7 @@ def train_stage(args, robot, rdir: Path) -> tuple[NavigationHeuristic, Navigatio
     if learned_p.exists() and eng_p.exists():
         return NavigationHeuristic.load(learned_p), NavigationHeuristic.load(eng_p)
     t0, c0 = time.perf_counter(), time.process_time()
-    train, skip_tr = demonstrations(args, robot, "train", args.train)
+    train, skip_tr = demonstrations(args, robot, "train", args.train, keep_edges=False)
     val, skip_va = demonstrations(args, robot, "val", args.val)
     t1 = time.perf_counter()
     selection = {}

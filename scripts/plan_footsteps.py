@@ -55,10 +55,9 @@ def run(args: argparse.Namespace) -> dict:
             raise ValueError(f"--heights {path}: not a .npy array ({exc})") from None
         cell_size = args.cell_size
     else:
-        from learch_torch.tasks.footstep.terrain import generate_board, generate_obstacle_board
+        from learch_torch.tasks.footstep_heuristic.boards import draw_board
 
-        rng = np.random.default_rng(args.board_seed)
-        board = generate_obstacle_board(rng) if args.terrain == "walls" else generate_board(rng)
+        board, _ = draw_board(args.terrain, np.random.default_rng(args.board_seed))
         heights, cell_size = board.heights, board.cell_size
     start = _floats(args.start, (2, 3), "start")
     start = start if len(start) == 3 else (*start, 0.0)
@@ -150,9 +149,10 @@ def main(argv: list[str] | None = None) -> int:
     src.add_argument("--board-seed", type=int, help="generate a footstep-task board with this seed")
     ap.add_argument(
         "--terrain",
-        choices=["default", "walls"],
+        choices=["default", "rough", "walls", "walls-large"],
         default="default",
-        help="board family of --board-seed: the footstep task's boards, or the same with impassable walls",
+        help="board family of --board-seed: the footstep task's boards, rougher ones, the same with impassable "
+        "walls, or 4.5 x 2.25 m boards with walls (use --lattice-cell 0.025 --headings 32)",
     )
     ap.add_argument("--cell-size", type=float, default=0.01, help="metres per height-map cell")
     ap.add_argument("--robot", choices=["biped", "quadruped"], default="biped")

@@ -301,3 +301,13 @@ def test_bad_inputs_are_refused_with_messages():
         build_lattice(Biped(), np.array([[0.0, np.nan], [0.0, 0.0]]), CS)
     with pytest.raises(TypeError, match="robot must be a Biped or a Quadruped"):
         build_lattice("hrp2", np.zeros((30, 30)), CS)  # type: ignore[arg-type]
+
+
+def test_without_edges_keeps_the_states_and_drops_the_steps():
+    lat = build_lattice(Biped(), bumpy((40, 60), 5), CS, cell=0.05, headings=4)
+    slim = lat.without_edges()
+    assert slim.num_states == lat.num_states and slim.targets.shape == (lat.num_states, 0)
+    np.testing.assert_array_equal(slim.body, lat.body)
+    np.testing.assert_array_equal(slim.feasible, lat.feasible)
+    field = np.arange(np.prod(lat.shape), dtype=np.float64).reshape(lat.shape)
+    np.testing.assert_array_equal(grid_heuristic(slim, field), grid_heuristic(lat, field))

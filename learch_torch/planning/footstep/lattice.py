@@ -70,6 +70,23 @@ class FootstepLattice:
         ny, nx = self.shape
         return int(((foot * self.headings + t) * ny + r) * nx + c)
 
+    def without_edges(self) -> FootstepLattice:
+        """A copy that keeps the states (body positions, placements) but no steps: (S, 0) targets and weights.
+
+        Enough for everything that reads states only (body cells, 2-D grids, heuristics over states) at a
+        fraction of the memory (about 16 bytes per state instead of 16 per state and action plus the CSR)."""
+        empty = np.zeros((self.num_states, 0), dtype=np.int64)
+        return FootstepLattice(
+            self.robot,
+            self.cell,
+            self.shape,
+            self.headings,
+            empty,
+            empty.astype(np.float64),
+            self.body,
+            self.placement,
+        )
+
     @cached_property
     def feasible(self) -> np.ndarray:
         """(S,) bool: the state's placement is feasible (terrain and reach)."""

@@ -1,6 +1,7 @@
 """Learning a footstep planner's heuristic (thesis 6.6.2): a 2-D navigation planner trained by MmpBoost to
 reproduce the footstep planner's body trajectories, whose cost-to-go guides the footstep search."""
 
+from learch_torch.tasks.footstep_heuristic.boards import BOARD_FAMILIES, draw_board
 from learch_torch.tasks.footstep_heuristic.features import (
     CLEARANCE_NAMES,
     FEATURE_NAMES,
@@ -24,6 +25,7 @@ from learch_torch.tasks.footstep_heuristic.learning import (
 )
 
 __all__ = [
+    "BOARD_FAMILIES",
     "CLEARANCE_NAMES",
     "FEATURE_NAMES",
     "Demonstration",
@@ -31,6 +33,7 @@ __all__ = [
     "Query",
     "body_path",
     "demonstrate",
+    "draw_board",
     "engineered_costs",
     "engineered_heuristic",
     "feature_names",

@@ -16,8 +16,11 @@ over the demonstrations' (``pref``), the expert's whole objective of the plans m
     python scripts/repro_arm_learch.py --seeds 10 11 12 --out results.json       # one process per seed list
     python scripts/repro_arm_learch.py --collect r10.json r11.json r12.json       # the table
 
-The step size ``--alpha0`` (default 0.5) was chosen on validation seeds 1 and 2, disjoint from the reported ones
-(0.5 against 1.0); the other settings were fixed beforehand.
+The step size ``--alpha0`` (default 0.5) and the loss scale ``--loss-scale`` (default 0.1) were chosen on validation
+seeds 1 and 2, disjoint from the reported ones (alpha0 0.5 / 1.0 at loss scale 1, then loss scale 0.1 at 0.5; by the
+learned planner's mean test body-path distance there); the other settings were fixed beforehand. ``--novelty 1``
+adds exp LEARCH's novelty prior and a row ``learned_no_prior`` (the same model without it) with where the prior acts.
+``--method hmc`` plans with HMC (expert, learner and plain CHOMP alike).
 Wall times on a loaded machine are inflated; CPU time (``time.process_time``) is printed beside them.
 """
 
@@ -101,7 +104,8 @@ def run_seed(seed: int, args: argparse.Namespace) -> dict:
             100 * task.path_distance(ex, p.path) for ex, p in zip(test, plans, strict=True)
         ]
     out["history"] = [
-        {k: v for k, v in r.items() if k.startswith("val/") or k == "iteration"} for r in result.history
+        {k: v for k, v in r.items() if k.startswith(("val/", "train/")) or k == "iteration"}
+        for r in result.history
     ]
     out["wall_s"], out["cpu_s"], out["data_cpu_s"] = (
         time.perf_counter() - t0,
@@ -192,13 +196,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=str, default=None, help="write the per-seed results as JSON")
     p.add_argument("--collect", nargs="+", default=None, help="JSON files of earlier runs: print the table")
     p.add_argument("--preference", default="above")
-    p.add_argument("--iterations", type=int, default=6)
+    p.add_argument("--iterations", type=int, default=15)
     p.add_argument("--alpha0", type=float, default=0.5, help="chosen on validation seeds 1-2 (docs/arm.md)")
-    p.add_argument("--train-scenes", type=int, default=3)
-    p.add_argument("--val-scenes", type=int, default=1)
-    p.add_argument("--test-scenes", type=int, default=2)
-    p.add_argument("--problems", type=int, default=3)
-    p.add_argument("--loss-scale", type=float, default=1.0, help="task.loss_scale")
+    p.add_argument("--train-scenes", type=int, default=4)
+    p.add_argument("--val-scenes", type=int, default=2)
+    p.add_argument("--test-scenes", type=int, default=3)
+    p.add_argument("--problems", type=int, default=4)
+    p.add_argument("--loss-scale", type=float, default=0.1, help="task.loss_scale (chosen on seeds 1-2)")
     p.add_argument("--novelty", type=float, default=0.0, help="exp LEARCH's novelty prior weight")
     p.add_argument("--novelty-in-training", action="store_true", help="the training plans see the prior too")
     p.add_argument("--method", default=None, help="task.chomp.method: covariant | hmc (default: the task's)")

@@ -121,24 +121,31 @@ def test_bad_planner_options_and_learner_defaults():
         ArmTask(learner_defaults={"novelty": -1})
 
 
-def test_task_arm_switches_the_novelty_prior_off_by_default_and_the_command_line_wins():
-    """conf/learner/exp_learch.yaml reads task.learner_defaults.novelty (1.0 for tasks that set none)."""
+def test_task_arm_sets_its_learner_and_trainer_defaults_and_the_command_line_wins():
+    """conf/learner/exp_learch.yaml and conf/trainer/default.yaml read task.learner_defaults / trainer_defaults,
+    with the values they had before for tasks that set none."""
     from pathlib import Path
 
     from hydra import compose, initialize_config_dir
 
     conf = str(Path(__file__).resolve().parents[1] / "conf")
+    got = {}
     with initialize_config_dir(config_dir=conf, version_base="1.3"):
-        novelty = {
-            tuple(ov): compose(config_name="train", overrides=ov).learner.novelty
-            for ov in ([], ["task=footstep"], ["task=arm"], ["task=arm", "learner.novelty=0.5"])
-        }
-    assert novelty == {
-        (): 1.0,
-        ("task=footstep",): 1.0,
-        ("task=arm",): 0.0,
-        ("task=arm", "learner.novelty=0.5"): 0.5,
-    }
+        for ov in (
+            [],
+            ["task=footstep"],
+            ["task=arm"],
+            ["task=arm", "learner.novelty=0.5", "trainer.monitor=val/x"],
+        ):
+            cfg = compose(config_name="train", overrides=ov)
+            got[tuple(ov)] = (cfg.learner.novelty, cfg.learner.step_size.alpha0, cfg.trainer.monitor)
+    assert got[()] == got[("task=footstep",)] == (1.0, 1.0, "val/objective")
+    assert got[("task=arm",)] == (0.0, 0.5, "val/path_distance_cm")
+    assert got[("task=arm", "learner.novelty=0.5", "trainer.monitor=val/x")] == (0.5, 0.5, "val/x")
+    with pytest.raises(ValueError, match="task.trainer_defaults has unknown key 'iterations'"):
+        ArmTask(trainer_defaults={"iterations": 3})
+    with pytest.raises(ValueError, match="task.trainer_defaults.monitor must be a validation metric"):
+        ArmTask(trainer_defaults={"monitor": "train/objective"})
 
 
 def test_hmc_as_the_task_planner_reproduces_its_seeded_expert():

@@ -71,8 +71,9 @@ def test_train_resume_evaluate_predict(tiny, tmp_path):
     run("train.py", *common, "trainer.iterations=3", "trainer.resume=true")
     state = load_checkpoint(ck)
     assert state["iteration"] == 3
-    # the task's own default (conf/task/arm.yaml learner_defaults): exp LEARCH without its novelty prior
+    # the task's own defaults (conf/task/arm.yaml learner_defaults, trainer_defaults): exp LEARCH without its novelty prior
     assert state["config"]["learner"]["novelty"] == 0.0 and state["model"]["prior"] is None
+    assert state["config"]["trainer"]["monitor"] == "val/path_distance_cm"
 
     proc = run("evaluate.py", f"checkpoint={ck}", f"task.data.root={tiny}", "split=test")
     metrics = json.loads(proc.stdout.strip().splitlines()[-1])

@@ -3,7 +3,7 @@ _target_: learch_torch.core.learners.ExponentiatedLearch
 step_size:
   _target_: learch_torch.core.step_sizes.StepSize
   schedule: sqrt     # constant | sqrt (alpha0/sqrt(t)) | linear (alpha0/t)
-  alpha0: 1.0
+  alpha0: ${oc.select:task.learner_defaults.alpha0,1.0}  # 1.0 unless the task sets its own (task=arm)
 loss_floor: 0.05
 objective_kind: mmp     # mmp (Eq. 6.1, loss-augmented) | nll (Eq. 9.3, for soft planners: task=pedestrian, taxi)
 normalize: path_length   # none | path_length | example

@@ -19,7 +19,8 @@ grid:                     # the elements: workspace voxels (centres carry the co
   upper: [1.2, 1.05, 1.45]
   voxel: 0.06
 cost_weight: 0.6          # weight w of the learned cost functional in CHOMP's objective (the initial cost is 1)
-loss_scale: 1.0           # loss l = loss_scale (1 - exp(-d^2 / loss_width^2)), d: distance to the demo body path
+loss_scale: 0.1           # loss l = loss_scale (1 - exp(-d^2 / loss_width^2)), d: distance to the demo body path;
+                          # 0.1 chosen on validation seeds 1-2 (1.0, the initial cost, drove the costs to extremes)
 loss_width: 0.1           # m
 chomp:                    # the planner (expert, learner and plain CHOMP alike)
   waypoints: 16
@@ -39,4 +40,7 @@ chomp:                    # the planner (expert, learner and plain CHOMP alike)
 expert_chomp: {}          # the generated expert's own method/iterations/... (empty: the learner's CHOMP above)
 learner_defaults:         # learner options this task sets (conf/learner/exp_learch.yaml reads them; learner.X=... wins)
   novelty: 0.0            # exp LEARCH's novelty prior off: it made held-out arm plans worse (docs/arm.md)
+  alpha0: 0.5             # exp LEARCH's step size alpha0, chosen on validation data seeds 1-2 (docs/arm.md)
+trainer_defaults:         # trainer options this task sets (conf/trainer/default.yaml reads them; trainer.X=... wins)
+  monitor: val/path_distance_cm  # best.pt by body-path distance: the MMP objective falls as CHOMP's plans get worse
 device: ${device}

@@ -68,7 +68,9 @@ CHOMP_KEYS = {
 # ChompConfig fields the generated expert may plan with instead of ``chomp``'s (task.expert_chomp)
 EXPERT_KEYS = ("method", "iterations", "max_iterations", "restart_every", "chains", "temperature", "anneal")
 # learner options this task sets when the command line does not (conf/learner/*.yaml read task.learner_defaults)
-LEARNER_DEFAULT_KEYS = ("novelty",)
+LEARNER_DEFAULT_KEYS = ("novelty", "alpha0")
+# trainer options this task sets when the command line does not (conf/trainer/default.yaml reads them)
+TRAINER_DEFAULT_KEYS = ("monitor",)
 
 
 @dataclass(frozen=True)
@@ -214,10 +216,13 @@ class ArmTask:
         expert_chomp: :data:`EXPERT_KEYS` the generated expert plans with instead (e.g. ``{method: covariant}``
             to learn with HMC from descent demonstrations); empty: the expert is the learner's CHOMP.
         learner_defaults: learner options this task sets by default (:data:`LEARNER_DEFAULT_KEYS`); the
-            learner configs read them (``conf/learner/exp_learch.yaml``: ``novelty``) and a command-line
-            ``learner.*`` still wins. ``novelty: 0``: exp LEARCH's novelty prior is off for the arm (docs/arm.md:
-            it multiplies the cost of most of a held-out scene's workspace, which a local optimiser between
-            fixed configurations cannot route around).
+            learner configs read them (``conf/learner/exp_learch.yaml``: ``novelty``, ``alpha0`` of its step
+            size) and a command-line ``learner.*`` still wins. ``novelty: 0``: exp LEARCH's novelty prior is off
+            for the arm (docs/arm.md: it multiplies the cost of most of a held-out scene's workspace, which a
+            local optimiser between fixed configurations cannot route around).
+        trainer_defaults: trainer options this task sets by default (:data:`TRAINER_DEFAULT_KEYS`, read by
+            ``conf/trainer/default.yaml``): ``monitor: val/path_distance_cm`` (the MMP objective of a local
+            planner can fall while its plans leave the demonstrations, docs/arm.md).
         device: torch device of the features.
     """
 
@@ -231,11 +236,12 @@ class ArmTask:
         preference: str | None = "above",
         grid: dict[str, Any] | None = None,
         cost_weight: float = 0.6,
-        loss_scale: float = 1.0,
+        loss_scale: float = 0.1,
         loss_width: float = 0.1,
         chomp: dict[str, Any] | None = None,
         expert_chomp: dict[str, Any] | None = None,
         learner_defaults: dict[str, Any] | None = None,
+        trainer_defaults: dict[str, Any] | None = None,
         device: str = "cpu",
     ) -> None:
         self.root, self.generated = parse_data_config(data, GeneratedData)
@@ -280,6 +286,16 @@ class ArmTask:
                 )
             if isinstance(v, bool) or not (isinstance(v, (int, float)) and v >= 0):
                 raise ValueError(f"task.learner_defaults.{key} must be a number >= 0, got {v!r}")
+        self.trainer_defaults = dict(trainer_defaults or {})
+        for key, v in self.trainer_defaults.items():
+            if key not in TRAINER_DEFAULT_KEYS:
+                raise ValueError(
+                    f"task.trainer_defaults has unknown key {key!r}; known: {list(TRAINER_DEFAULT_KEYS)}"
+                )
+            if not (isinstance(v, str) and v.startswith("val/")):
+                raise ValueError(
+                    f"task.trainer_defaults.{key} must be a validation metric val/..., got {v!r}"
+                )
         self.device = torch.device(device)
         self.robot = ArmRobot.from_urdf()
         self.lower, self.upper = (v.double().numpy() for v in self.robot.limits(torch.zeros(1, 7)))

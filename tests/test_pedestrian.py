@@ -144,7 +144,7 @@ def test_maxent_examples_are_the_tracks_nll_under_the_soft_planner(tmp_path):
         cells = e.info["cells"]
         # the planner solves the floored costs c + floor T; its value is shifted by the demo's floor cost
         ref = soft_plan(grid + task.floor_cost, tuple(cells[0]), tuple(cells[-1]), temperature=0.3)
-        assert task.floor_cost == pytest.approx(2.5 * 0.3)
+        assert task.floor_cost == pytest.approx(2.0 * 0.3)  # the default floor, 2 T
         shift = task.floor_cost * e.demo.weights.sum()
         assert p.value == pytest.approx(ref.soft_cost - shift, rel=1e-12)
         # T x NLL of the track under the floored model = demo cost - value = T x sum of -log pi over its steps

@@ -18,8 +18,8 @@ data:
     height: 9.0
     cell_size: 0.15
     waypoints: [0, 1]
-temperature: 0.25       # MaxEnt T (energy = cost / T)
-floor: 2.5              # MaxEnt cost floor in units of T: plans with c + floor*T; > 1.78 keeps soft values finite for any c >= 0
+temperature: 2.0        # MaxEnt T (energy = cost / T); with floor, chosen on the validation tracks of seeds 4-5
+floor: 2.0              # MaxEnt cost floor in units of T: plans with c + floor*T; > 1.78 keeps soft values finite for any c >= 0
 sigmas: [1.0, 2.0, 4.0, 8.0]
 lags: [1, 2, 4, 8]
 horizon: 20

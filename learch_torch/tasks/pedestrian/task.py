@@ -170,7 +170,8 @@ class PedestrianTask:
         data: ``root`` (a folder in the pedestrian format; null: ``source``), ``source`` (``example``: the
             shipped ``data/pedestrian_example``; ``generated``: simulate with jupedsim) and ``generated``
             (:class:`GeneratedData` fields).
-        temperature: T of the MaxEnt model (energy = cost / T).
+        temperature: T of the MaxEnt model (energy = cost / T); 2 with ``floor`` 2, chosen on the validation
+            tracks of data seeds 4-5 (docs/pedestrian.md).
         floor: the MaxEnt model's cost floor in units of T: it plans with ``c + floor * T``. An 8-connected soft
             value exists for every ``c >= 0`` when ``floor`` exceeds
             :func:`~learch_torch.planning.soft_elements.floor_bound` (1.78), so no learner step can leave the
@@ -196,8 +197,8 @@ class PedestrianTask:
         self,
         model: str = "maxent",
         data: dict[str, Any] | None = None,
-        temperature: float = 0.25,
-        floor: float = 2.5,
+        temperature: float = 2.0,
+        floor: float = 2.0,
         sigmas: Sequence[float] = DEFAULT_SIGMAS,
         lags: Sequence[int] = DEFAULT_LAGS,
         horizon: int = 20,

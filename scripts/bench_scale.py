@@ -7,6 +7,12 @@ with the default 8 x 15 MLP ensemble for a few iterations twice on the same core
 first carries start-up), the bytes that move per iteration, the memory of each worker, and a projection to more
 machines from the measured per-shard time and traffic. Both runs share one torch thread (``torch_threads=1``).
 
+CPU seconds per iteration are the driver's ``time.process_time`` plus, for Ray, the worker processes' whole CPU
+time from ``/proc/PID/stat`` (their Ray threads included; ``worker_cpu_s`` is what the actors measure inside
+their calls): on a machine that other jobs load, CPU seconds stay put where wall time does not. With three or
+more sizes it fits ``seconds = a + b * maps`` by least squares to each column (local and Ray, wall and CPU) and
+prints the fit and each point's residual (linearity in the data size).
+
 With ``--modes ... cache`` it also trains locally on the out-of-core feature cache
 (:mod:`learch_torch.core.feature_cache`, files in ``--cache-dir``) and reports the cache's size, its setup time
 and the iteration time beside the in-memory run; ``--address auto`` runs the Ray mode on a running cluster
@@ -33,6 +39,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from learch_torch.core.feature_cache import cache_bytes, cached_examples
@@ -56,13 +63,17 @@ def rss() -> int:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
 
-def rss_anon() -> int:
-    """Private resident memory (bytes): RSS without the file-backed (memory-mapped) pages."""
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith("RssAnon:"):
-                return int(line.split()[1]) * 1024
-    return rss()
+def rss_anon(pid: int | str = "self") -> int:
+    """Private resident memory (bytes) of process ``pid``: RSS without the file-backed (memory-mapped) pages
+    (0 where it cannot be read)."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("RssAnon:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        return 0
+    return rss() if pid == "self" else 0
 
 
 def trainer(iterations: int, threads: int) -> Trainer:
@@ -71,24 +82,39 @@ def trainer(iterations: int, threads: int) -> Trainer:
     )
 
 
-class Clock:
-    """Wall and CPU seconds between iterations (the driver's CPU plus, for Ray, the workers')."""
+def proc_cpu(pids: list[int]) -> float:
+    """CPU seconds (user + system) of the processes ``pids`` so far, from ``/proc/PID/stat`` (0 for gone ones)."""
+    total = 0.0
+    for pid in pids:
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+            total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        except (OSError, IndexError, ValueError):
+            pass
+    return total
 
-    def __init__(self) -> None:
+
+class Clock:
+    """Wall and CPU seconds between iterations: the driver's CPU plus, for Ray, the worker processes' CPU
+    (``/proc`` of ``pids``; the actors' own figure is kept in the rows as ``ray/worker_cpu``)."""
+
+    def __init__(self, pids: list[int] | None = None) -> None:
+        self.pids = list(pids or [])
         self.wall: list[float] = []
         self.cpu: list[float] = []
         self.rows: list[dict[str, float]] = []
         self.reset()
 
     def reset(self) -> None:
-        self.t, self.c = time.perf_counter(), time.process_time()
+        self.t, self.c, self.w = time.perf_counter(), time.process_time(), proc_cpu(self.pids)
 
     def __call__(self, t: int, row: dict[str, float]) -> None:
-        now, cpu = time.perf_counter(), time.process_time()
+        now, cpu, workers = time.perf_counter(), time.process_time(), proc_cpu(self.pids)
         self.wall.append(now - self.t)
-        self.cpu.append(cpu - self.c + row.get("ray/worker_cpu", 0.0))
-        self.rows.append(dict(row))
-        self.t, self.c = now, cpu
+        self.cpu.append(cpu - self.c + workers - self.w)
+        self.rows.append({**row, "bench/worker_proc_cpu": workers - self.w})
+        self.t, self.c, self.w = now, cpu, workers
 
 
 def med(values: list[float]) -> float:
@@ -125,13 +151,15 @@ def run_local(
     }
 
 
-def run_ray(maps: int, size: int, iterations: int, workers: int) -> dict[str, Any]:
+def run_ray(
+    maps: int, size: int, iterations: int, workers: int, cache_dir: Path | None = None
+) -> dict[str, Any]:
     cfg = task_config(maps, size)
     t0 = time.perf_counter()
-    pool = RayPool(cfg, workers)
+    pool = RayPool(cfg, workers, feature_cache=cache_dir)
     setup = time.perf_counter() - t0
     try:
-        clock = Clock()
+        clock = Clock([int(i["pid"]) for i in pool.infos])
         fit_ray(
             trainer(iterations, workers),
             ExponentiatedLearch(),
@@ -141,6 +169,7 @@ def run_ray(maps: int, size: int, iterations: int, workers: int) -> dict[str, An
             on_iteration=clock,
         )
         memory = pool.memory()
+        anon = [rss_anon(int(i["pid"])) for i in pool.infos]  # this host's workers: private memory
     finally:
         pool.close()
     rows = clock.rows[1:] or clock.rows
@@ -153,11 +182,34 @@ def run_ray(maps: int, size: int, iterations: int, workers: int) -> dict[str, An
         "shard_s": float(statistics.median(shard)),
         "round_trip_s": float(statistics.median(r["time/ray"] for r in rows)),
         "worker_cpu_s": float(statistics.median(r["ray/worker_cpu"] for r in rows)),
+        "worker_proc_cpu_s": float(statistics.median(r["bench/worker_proc_cpu"] for r in rows)),
         "bytes_out": float(statistics.median(r["ray/bytes_out"] for r in rows)),
         "bytes_in": float(statistics.median(r["ray/bytes_in"] for r in rows)),
         "worker_rss_mb": [m / 2**20 for m in memory],
+        "worker_anon_rss_mb": [m / 2**20 for m in anon],
         "driver_rss_mb": rss() / 2**20,
     }
+
+
+def fit_line(maps: list[float], seconds: list[float]) -> tuple[float, float, list[float]]:
+    """Least-squares ``seconds = a + b * maps``: (a, b, each point's residual relative to its measurement)."""
+    x, y = np.asarray(maps, np.float64), np.asarray(seconds, np.float64)
+    b, a = np.polyfit(x, y, 1)
+    return float(a), float(b), [float(r) for r in (y - (a + b * x)) / y]
+
+
+def linearity(results: list[dict[str, Any]]) -> list[str]:
+    """The line fit of each measured column against the number of maps, with residuals."""
+    lines = ["| column | a (s) | b (s per map) | residuals (relative), by size |", "|---|---|---|---|"]
+    for mode in ("local", "ray", "cache", "raycache"):
+        for key, name in (("iteration_s", "wall"), ("cpu_s", "CPU")):
+            pts = [(r["maps"], r[mode][key]) for r in results if mode in r]
+            if len(pts) < 3:
+                continue
+            a, b, res = fit_line([m for m, _ in pts], [v for _, v in pts])
+            cells = ", ".join(f"{m}: {e:+.1%}" for (m, _), e in zip(pts, res, strict=True))
+            lines.append(f"| {mode} {name} | {a:.3f} | {b:.4f} | {cells} |")
+    return lines
 
 
 def project(results: list[dict[str, Any]], workers: int, bandwidth: float) -> list[str]:
@@ -169,7 +221,8 @@ def project(results: list[dict[str, Any]], workers: int, bandwidth: float) -> li
     # else their wall time
     per_map = (ray["worker_cpu_s"] if "worker_cpu_s" in ray else ray["shard_s"] * workers) / maps
     bytes_per_map = ray["bytes_in"] / maps
-    fit = max(ray["cpu_s"] - ray["worker_cpu_s"], 0.0) if "worker_cpu_s" in ray else ray["fitting_s"]
+    workers_cpu = ray.get("worker_proc_cpu_s", ray.get("worker_cpu_s"))
+    fit = max(ray["cpu_s"] - workers_cpu, 0.0) if workers_cpu is not None else ray["fitting_s"]  # the driver
     lines = [
         "| maps | machines (2 cores) | shard time | fit | traffic | projected iteration |",
         "|---|---|---|---|---|---|",
@@ -195,14 +248,17 @@ def main(argv: list[str] | None = None) -> int:
         "--bandwidth", type=float, default=125e6, help="bytes/s of the projected network (1 Gb/s)"
     )
     ap.add_argument("--out", default=None, help="write the results as JSON here")
-    ap.add_argument("--modes", nargs="+", default=["local", "ray"], choices=["local", "cache", "ray"])
+    ap.add_argument(
+        "--modes", nargs="+", default=["local", "ray"], choices=["local", "cache", "ray", "raycache"]
+    )
     ap.add_argument(
         "--cache-dir", default=None, help="feature cache folder (default: a temporary one, removed)"
     )
     ap.add_argument("--address", default=None, help="Ray address (auto: the cluster of ray start)")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
-    if "ray" in args.modes:
+    uses_ray = "ray" in args.modes or "raycache" in args.modes
+    if uses_ray:
         ray = require_ray()
         if args.address:
             ray.init(address=args.address, include_dashboard=False, log_to_driver=False)
@@ -223,12 +279,19 @@ def main(argv: list[str] | None = None) -> int:
                     finally:
                         if args.cache_dir is None:
                             shutil.rmtree(root, ignore_errors=True)
+                elif mode == "raycache":  # every worker memory-maps its shard in its own subfolder
+                    root = Path(args.cache_dir or tempfile.mkdtemp(prefix="learch_cache_")) / "ray"
+                    try:
+                        r["raycache"] = run_ray(maps, args.size, args.iterations, args.workers, root)
+                        r["raycache"]["cache_bytes"] = cache_bytes(root)
+                    finally:
+                        shutil.rmtree(root, ignore_errors=True)
                 else:
                     r["ray"] = run_ray(maps, args.size, args.iterations, args.workers)
             results.append(r)
             print(json.dumps(results[-1]), file=sys.stderr, flush=True)
     finally:
-        if "ray" in args.modes:
+        if uses_ray:
             ray.shutdown()
     print(
         f"\n{os.cpu_count()} CPUs (load average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} now); "
@@ -251,35 +314,45 @@ def main(argv: list[str] | None = None) -> int:
                     )
     if not ("local" in args.modes and "ray" in args.modes):
         for r in results:
-            for mode in ("local", "ray"):
+            for mode in ("local", "ray", "raycache"):
                 if mode in r:
                     m = r[mode]
                     print(
                         f"{mode} {r['maps']} x {r['size']}^2: {m['iteration_s']:.3f} s/it ({m['cpu_s']:.3f} CPU s)"
                         + (
-                            f", bytes out/in {m['bytes_out'] / 1e3:.0f} KB / {m['bytes_in'] / 1e6:.2f} MB"
-                            if mode == "ray"
+                            f", bytes out/in {m['bytes_out'] / 1e3:.0f} KB / {m['bytes_in'] / 1e6:.2f} MB, "
+                            f"worker RSS {', '.join(f'{x:.0f}' for x in m['worker_rss_mb'])} MB (private "
+                            f"{', '.join(f'{x:.0f}' for x in m['worker_anon_rss_mb'])} MB)"
+                            if mode != "local"
                             else ""
                         )
+                        + (f", cache {m['cache_bytes'] / 2**30:.2f} GiB" if "cache_bytes" in m else "")
                     )
+        if len(results) >= 3:
+            print("\nlinearity: least-squares seconds per iteration = a + b * maps")
+            print("\n".join(linearity(results)))
         if args.out:
             with open(args.out, "w") as f:
                 json.dump(results, f, indent=1)
         return 0
     print(
-        "| maps | cells | local s/it (CPU s) | Ray s/it (CPU s) | Ray/local | shard | fit | round trip | "
-        "bytes out/in per it | worker RSS MB |"
+        "| maps | cells | local s/it (CPU s) | Ray s/it (CPU s) | Ray/local wall (CPU) | shard | fit | "
+        "round trip | bytes out/in per it | worker RSS MB |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
     for r in results:
         lo, ra = r["local"], r["ray"]
         print(
             f"| {r['maps']} x {r['size']}^2 | {lo['cells']:,} | {lo['iteration_s']:.3f} ({lo['cpu_s']:.3f}) | "
-            f"{ra['iteration_s']:.3f} ({ra['cpu_s']:.3f}) | {ra['iteration_s'] / lo['iteration_s']:.2f} | "
+            f"{ra['iteration_s']:.3f} ({ra['cpu_s']:.3f}) | {ra['iteration_s'] / lo['iteration_s']:.2f} "
+            f"({ra['cpu_s'] / lo['cpu_s']:.2f}) | "
             f"{ra['shard_s']:.3f} | {ra['fitting_s']:.3f} | {ra['round_trip_s']:.3f} | "
             f"{ra['bytes_out'] / 1e3:.0f} KB / {ra['bytes_in'] / 1e6:.2f} MB | "
             f"{', '.join(f'{m:.0f}' for m in ra['worker_rss_mb'])} |"
         )
+    if len(results) >= 3:
+        print("\nlinearity: least-squares seconds per iteration = a + b * maps")
+        print("\n".join(linearity(results)))
     print("\nprojection from the largest size (shard work and the driver's fit in CPU seconds):")
     print("\n".join(project(results, args.workers, args.bandwidth)))
     if args.out:

@@ -19,7 +19,6 @@ import torch
 from learch_torch.apps.common import load_trained
 from learch_torch.core.cost_function import Standardizer
 from learch_torch.core.example import take_shard
-from learch_torch.core.learners.bundle import FunctionalBundle
 from learch_torch.core.learners.functional_gradient import (
     AdditiveLearch,
     ExponentiatedLearch,
@@ -28,7 +27,7 @@ from learch_torch.core.learners.functional_gradient import (
 from learch_torch.core.regressors import MLPEnsembleRegressor
 from learch_torch.core.task import examples_shard
 from learch_torch.core.trainer import Trainer
-from learch_torch.distributed import RAY_BUNDLE_ERROR, assign_blocks, combine_metrics, fit_ray, require_ray
+from learch_torch.distributed import assign_blocks, combine_metrics, fit_ray, require_ray
 from learch_torch.tasks.navigation import NavigationTask
 
 ROOT = Path(__file__).resolve().parents[1] / "data" / "navigation_example"
@@ -91,10 +90,6 @@ def local_run(tmp_path_factory):
 
 # ---------------------------------------------------------------------------------------------- no cluster
 def test_unsupported_learners_get_one_line():
-    with pytest.raises(ValueError, match=r"supports learner=bundle with learner.variant=combination only"):
-        fit_ray(trainer(""), FunctionalBundle(variant="values", l2=50.0), TASK)
-    assert "\n" not in RAY_BUNDLE_ERROR
-
     class Custom(FunctionalGradientLearch):
         def update(self, model, data):  # an update the backend cannot see into
             return super().update(model, data)
@@ -247,12 +242,7 @@ def test_learch_train_with_the_ray_backend(tmp_path):
 
     assert load_checkpoint(tmp_path / "a" / "checkpoints" / "last.pt")["iteration"] == 1
     bad = run_script(
-        "train.py",
-        *common,
-        "learner=bundle",
-        "learner.variant=values",
-        f"hydra.run.dir={tmp_path / 'b'}",
-        check=False,
+        "train.py", *common, "trainer.ray.workers=0", f"hydra.run.dir={tmp_path / 'b'}", check=False
     )
-    assert bad.returncode == 2 and "learner.variant=combination only" in bad.stderr
+    assert bad.returncode == 2 and "trainer.ray.workers must be a positive integer, got 0" in bad.stderr
     assert "Traceback" not in bad.stderr

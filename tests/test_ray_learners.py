@@ -48,6 +48,9 @@ def make_proximal_bundle() -> FunctionalBundle:
 
 LEARNERS = {
     "bundle": make_bundle,
+    "bundle_values": lambda: FunctionalBundle(
+        regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30), variant="values", l2=50.0
+    ),
     "bundle_proximal": make_proximal_bundle,
     "loglinear": lambda: LogLinearLearch(),
     "linear_mmp": lambda: LinearMMP(),

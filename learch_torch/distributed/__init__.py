@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from learch_torch.core.example import assign_blocks
 from learch_torch.distributed.ray_backend import (
-    RAY_BUNDLE_ERROR,
     RAY_LEARNERS,
     RayPool,
     check_ray_learner,
@@ -20,7 +19,6 @@ from learch_torch.distributed.ray_backend import (
 )
 
 __all__ = [
-    "RAY_BUNDLE_ERROR",
     "RAY_LEARNERS",
     "RayPool",
     "assign_blocks",

@@ -16,10 +16,10 @@ problems with the compiled planner and returns what the learner needs, and nothi
   example D-vectors (risk subgradients) and D x D matrices (log-linear's whitening), the most violated
   positivity constraints of Algorithm 10 (at most 512 rows of D values per actor and refresh), impulse rows
   under given weights, and plans under given weights (which stay on the actors).
-- the functional bundle (``bundle``, variant ``combination``): every worker keeps its shard's columns of the
-  approximators' values and its part of every cut and returns partial sums of the QP's matrices
-  (:mod:`learch_torch.distributed.ray_bundle`); the driver fits each approximator on the gathered impulses and
-  solves the QP. The ``values`` variant is refused with a one-line error (:data:`RAY_BUNDLE_ERROR`).
+- the functional bundle (``bundle``): every worker keeps its part of every cut and (variant ``combination``) its
+  shard's columns of the approximators' values, and returns partial sums of the QP's matrices; the driver fits
+  each approximator on the gathered impulses and solves the QP (variant ``values``: the local step on the
+  driver, the fitted points' feature rows from the shards; :mod:`learch_torch.distributed.ray_bundle`).
 
 The standardiser is fitted from per-block sums and sums of squared deviations computed on the actors and added
 in block order, the same two passes and the same additions as :meth:`Standardizer.fit` (bitwise equal).
@@ -71,11 +71,11 @@ from learch_torch.core.learners.novelty import NoveltySettings, demo_rows
 from learch_torch.core.regressors import LinearCombination, function_from_state, function_state
 from learch_torch.core.task import examples_shard
 from learch_torch.core.trainer import Trainer, TrainResult, _Run
-from learch_torch.distributed.ray_bundle import RAY_BUNDLE_ERROR, RayBundleStep, ShardBundle, bundle_settings
+from learch_torch.distributed.ray_bundle import RayBundleStep, ShardBundle, bundle_settings
 from learch_torch.io.tensorboard import NullLogger
 
 RAY_EXTRA_ERROR = "trainer.backend=ray needs Ray: pip install 'learch-torch[ray]' (or pip install 'ray>=2.9')"
-RAY_LEARNERS = "exp_learch, additive, loglinear, linear_mmp, mmpboost, bundle (variant=combination)"
+RAY_LEARNERS = "exp_learch, additive, loglinear, linear_mmp, mmpboost, bundle"
 MAX_REPLACEMENTS = 3
 
 
@@ -93,11 +93,8 @@ def check_ray_learner(learner: Any) -> str:
     ``bundle``.
 
     Raises:
-        ValueError: one line naming the learner and why it cannot (the bundle's values variant; learners the
-            backend does not know).
+        ValueError: one line naming the learner the backend does not know (an ``update`` of its own).
     """
-    if isinstance(learner, FunctionalBundle) and learner.variant != "combination":
-        raise ValueError(RAY_BUNDLE_ERROR)
     kinds = (
         (FunctionalBundle, "bundle"),
         (FunctionalGradientLearch, "functional"),
@@ -469,6 +466,17 @@ class ShardWorker:
         if self._bundle is None or self.model is None:
             raise RuntimeError(f"shard {self.shard} has no bundle state: load() with bundle settings first")
         out: dict[str, Any] = dict(self._bundle.add_column(self.model, function_from_state(dict(fn_state))))
+        out.update(fetched=fetched, cpu=time.process_time() - c0)
+        out["bytes"] = payload_bytes(out)
+        return out
+
+    def bundle_rows(self, version: int, term_box: list[Any] | None, points: np.ndarray) -> dict:
+        """Raw feature rows at the global training ``points`` this shard holds (the bundle's values variant)."""
+        c0 = time.process_time()
+        fetched = self._sync(version, term_box)
+        if self._bundle is None:
+            raise RuntimeError(f"shard {self.shard} has no bundle state: load() with bundle settings first")
+        out: dict[str, Any] = dict(self._bundle.rows(points))
         out.update(fetched=fetched, cpu=time.process_time() - c0)
         out["bytes"] = payload_bytes(out)
         return out
@@ -869,7 +877,8 @@ class _RayRun(_Run):
             "normalize": learner.normalize,
             "l2": 0.0 if self.kind == "bundle" else learner.l2,  # the bundle's l2 is its lambda
             "train_with_prior": bool(getattr(learner, "train_with_prior", True)),
-            "impulses": self.kind in ("functional", "bundle"),
+            "impulses": self.kind == "functional"
+            or (self.kind == "bundle" and cast(FunctionalBundle, learner).variant == "combination"),
             "bundle": None,
             "design": None
             if self.kind in ("functional", "bundle")
@@ -956,16 +965,28 @@ class _RayRun(_Run):
         """The learner's step of iteration t: on the gathered impulses (functional gradient) or against the
         :class:`ShardedDesign` (the linear learners' own ``step``)."""
         learner = self.learner
-        if self.kind in ("functional", "bundle"):
+        if self.bundle is not None:
+
+            def add_column(fn: torch.nn.Module) -> list[dict[str, Any]]:
+                return self._dispatch("bundle_column", to_cpu(function_state(fn)))
+
+            def rows_of(points: np.ndarray) -> torch.Tensor:
+                out = torch.zeros(len(points), self.pool.dim)
+                for r in self._dispatch("bundle_rows", points):  # every shard answers for its own points
+                    out[torch.from_numpy(np.array(r["at"]))] = torch.from_numpy(
+                        np.array(r["rows"])
+                    )  # writable
+                return out
+
+            imp = None
+            if self.settings["impulses"]:
+                parts = [(r["ids"], r["impulses"]) for r in res]
+                imp = gather_impulses(parts, self.pool.dim, self.model.standardizer, self.device)
+            return self.bundle.step(self.model, res, imp, self.generator, add_column, rows_of)
+        if self.kind == "functional":
             imp = gather_impulses(
                 [(r["ids"], r["impulses"]) for r in res], self.pool.dim, self.model.standardizer, self.device
             )
-            if self.bundle is not None:
-
-                def add_column(fn: torch.nn.Module) -> list[dict[str, Any]]:
-                    return self._dispatch("bundle_column", to_cpu(function_state(fn)))
-
-                return self.bundle.step(self.model, res, imp, self.generator, add_column)
             return cast(FunctionalGradientLearch, learner).fit_impulses(imp, t, self.generator, self.pool.dim)
         data = IterationInput(t, cast(ExampleSet, None), (), cast(Any, MODEL_PLANS), self.generator)
         design = cast(ShardedDesign, self.design)

@@ -1,4 +1,4 @@
-"""The functional bundle (thesis 4.3.3, ``learner=bundle variant=combination``) on the Ray backend.
+"""The functional bundle (thesis 4.3.3 and 11.2, ``learner=bundle``) on the Ray backend.
 
 Locally, :class:`~learch_torch.core.learners.bundle.FunctionalBundle` keeps every approximator's values g_k at
 every training element (G, K x N) and every cut a_t (sparse over the demonstrated and planned elements), and
@@ -10,7 +10,15 @@ learner keeps for checkpoints). The driver (:class:`RayBundleStep`) fits each ne
 gathered impulses, as locally; the workers evaluate g on their shard once (:meth:`ShardBundle.add_column`) and
 keep the column. The driver adds the partial sums in shard order, solves the QP and appends the combination.
 
-Per iteration that is two calls per worker (plan and cut; the new column) and nothing per cell. The driver's
+Per iteration that is two calls per worker (plan and cut; the new column) and nothing per cell.
+
+The ``values`` variant (11.2) needs no columns: its QP matrix ``A D^-1 A^T`` and the optimal values on the cuts'
+support come from the cuts alone, which the driver keeps anyway, so the driver runs the local learner's own
+step and asks the shards only for the raw feature rows of the points it fits (the support and the random
+background points, :meth:`ShardBundle.rows`): about the cuts' size, growing with the iterations, not with the
+cells.
+
+The driver's
 learner keeps the cuts in global element indices, so its checkpoints are the local learner's and a Ray run
 resumes from a local checkpoint and back; a replaced worker rebuilds its columns from the model's components
 and its cut parts from the driver's, as the local learner does on resume.
@@ -19,7 +27,7 @@ and its cut parts from the driver's, as the local learner does on resume.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -27,14 +35,9 @@ import torch
 from learch_torch.core.cost_function import CostFunction, Term
 from learch_torch.core.example import ExampleSet
 from learch_torch.core.impulses import ImpulseSet
-from learch_torch.core.learners.base import IterationOutput
+from learch_torch.core.learners.base import IterationInput, IterationOutput
 from learch_torch.core.learners.bundle import FunctionalBundle, _dual_stats, combination_coefficients
 from learch_torch.core.regressors import LinearCombination
-
-RAY_BUNDLE_ERROR = (
-    "trainer.backend=ray supports learner=bundle with learner.variant=combination only (the values variant "
-    "fits one function to the bundle's optimal values at every cut's elements); use trainer.backend=local"
-)
 
 
 def bundle_settings(learner: FunctionalBundle, block_rows: np.ndarray) -> dict[str, Any]:
@@ -95,6 +98,8 @@ class ShardBundle:
             self.cuts.append(self._own(np.asarray(pts, np.int64), np.asarray(val, np.float64)))
         current = model.terms[-1].fn if model.terms else None
         comps = list(current.components) if isinstance(current, LinearCombination) else []
+        if self.learner.variant != "combination":  # the values variant keeps no columns
+            comps = []
         for comp in comps:  # resumed or replaced: the columns from the model's components (as _prepare)
             self.g.append(self._values(model, comp))
         kk, tt = len(self.g), len(self.cuts)
@@ -106,6 +111,20 @@ class ShardBundle:
         """Global point indices of local ``points`` (ascending stays ascending: blocks keep their order)."""
         b = np.searchsorted(self._local_start, points, side="right") - 1
         return points - self._local_start[b] + self._global_start[b]
+
+    def rows(self, points: np.ndarray) -> dict[str, np.ndarray]:
+        """Raw feature rows at those of the global ``points`` (n,) this shard holds: ``at`` their positions in
+        ``points``, ``rows`` (n_s, d) float32."""
+        local, at = self._own(np.asarray(points, np.int64), np.arange(len(points), dtype=np.float64))
+        idx, pos = local.numpy(), at.numpy().astype(np.int64)
+        dim = self.train.blocks[0].shape[1] if self.train.blocks else 0
+        out = np.zeros((len(idx), dim), np.float32)
+        b = np.searchsorted(self._local_start, idx, side="right") - 1
+        for bi in np.unique(b).tolist():
+            mask = b == bi
+            rows = torch.from_numpy(idx[mask] - self._local_start[bi])
+            out[mask] = self.train.blocks[bi][rows.to(self.train.blocks[bi].device)].float().cpu().numpy()
+        return {"at": pos, "rows": out}
 
     def _own(self, points: np.ndarray, values: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
         """The part of a cut (global points) on this shard's elements, in local points."""
@@ -187,8 +206,6 @@ class RayBundleStep:
     """
 
     def __init__(self, learner: FunctionalBundle, num_points: int) -> None:
-        if learner.variant != "combination":
-            raise ValueError(RAY_BUNDLE_ERROR)
         self.learner, self.num_points = learner, int(num_points)
 
     def cut(self, results: Sequence[Mapping[str, Any]], num_examples: int) -> dict[str, float]:
@@ -215,26 +232,40 @@ class RayBundleStep:
         self,
         model: CostFunction,
         results: Sequence[Mapping[str, Any]],
-        impulses: ImpulseSet,
+        impulses: ImpulseSet | None,
         generator: torch.Generator,
         add_column: Any,
+        rows_of: Any = None,
     ) -> IterationOutput:
-        """The bundle's step: cut, fit g to the impulses, the new column on the shards, the QP.
+        """The bundle's step: cut, fit g to the impulses, the new column on the shards, the QP (``values``:
+        the local learner's step, its points' features from the shards).
 
         Args:
             model: the driver's model.
             results: the shards' ``iterate`` answers (with their ``bundle`` parts).
-            impulses: the gathered, standardised impulses (as the local learner builds them).
+            impulses: the gathered, standardised impulses (as the local learner builds them; ``combination``).
             generator: the run's generator (the regressor's randomness).
             add_column: ``add_column(fn) -> list of the shards' {"p", "k"}`` (the workers' new columns).
+            rows_of: ``rows_of(points) -> (n, d) float32 tensor``, raw features at global points (``values``).
         """
         learner = self.learner
+        if learner.variant != "combination":
+            stats = self.cut(results, sum(len(r["ids"]) for r in results))
+            rho = 1.0 / self.num_points
+            driver = _PointsOnShards(learner, self.num_points, rows_of)
+            data = IterationInput(0, cast(ExampleSet, None), (), (), generator)
+            b = np.asarray(learner._offsets_b)
+            term, more = FunctionalBundle._function_values(
+                cast(FunctionalBundle, driver), model, data, b, learner.l2, rho
+            )
+            return IterationOutput(term, {**stats, **more})
         current = model.terms[-1].fn if model.terms else None
         learner._components = list(current.components) if isinstance(current, LinearCombination) else []
         stats: dict[str, float] = self.cut(results, sum(len(r["ids"]) for r in results))
         prox = float(getattr(learner, "prox", 0.0))
         if prox > 0:  # the proximal bundle: the centre moves on a serious step (the local learner's own rule)
             stats.update(learner._serious_step(model, stats["bundle/regularized"]))
+        assert impulses is not None, "the combination variant fits the gathered impulses"
         stats["impulses"] = float(len(impulses))
         sums: Sequence[Mapping[str, Any]] = [r["bundle"] for r in results]
         if len(impulses) > 0:
@@ -265,3 +296,19 @@ class RayBundleStep:
         fn = LinearCombination.of(dim, bias=model.init, components=learner._components, gamma=gamma)
         stats.update(_dual_stats(sol))
         return IterationOutput(Term(fn, 1.0, 0.0), stats)
+
+
+class _PointsOnShards:
+    """The driver's bundle as the local ``values`` step sees it, with the training elements on the shards:
+    every attribute is the learner's, except N (``_n``) and the features at given points, fetched raw from the
+    shards and standardised here (:meth:`FunctionalBundle._point_features` does the same per block)."""
+
+    def __init__(self, learner: FunctionalBundle, num_points: int, rows_of: Any) -> None:
+        self._learner, self._n, self._rows_of = learner, int(num_points), rows_of
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._learner, name)
+
+    def _point_features(self, model: CostFunction, points: np.ndarray) -> torch.Tensor:
+        rows = self._rows_of(np.asarray(points, np.int64))
+        return model.standardizer(rows.to(model.standardizer.mean.device).float()).cpu()

@@ -3,7 +3,7 @@ learner.objective_kind=nll``, the MLP ensemble fitted to the functional gradient
 data sets: train, then ``learch-evaluate split=test`` of ``best.pt``; prints the docs/pedestrian.md table.
 
     python scripts/repro_pedestrian_maxent.py --roots data/pedestrian_example DIR1 DIR2 DIR3 --out OUT \\
-        [--temperature 0.5 --floor 2.5 --alpha0 1.0 --iterations 15]
+        [--temperature 2.0 --floor 2.0 --alpha0 1.0 --iterations 15 --novelty 0]
 
 Per data set: the best iteration (lowest validation objective = T x NLL), its validation NLL per step, the
 test ``nll_per_step``, ``next_step_accuracy`` and ``coverage`` (with the uniform-cost baseline), and wall and CPU
@@ -48,6 +48,7 @@ def one(root: str, args: argparse.Namespace, run_dir: Path) -> dict:
         f"task.temperature={args.temperature}",
         f"task.floor={args.floor}",
         f"learner.step_size.alpha0={args.alpha0}",
+        *([] if args.novelty is None else [f"learner.novelty={args.novelty}"]),
         f"trainer.iterations={args.iterations}",
         "trainer.train_metrics=false",
         "trainer.torch_threads=1",
@@ -93,10 +94,11 @@ def one(root: str, args: argparse.Namespace, run_dir: Path) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--roots", nargs="+", required=True)
-    ap.add_argument("--temperature", type=float, default=0.5)
-    ap.add_argument("--floor", type=float, default=2.5)
+    ap.add_argument("--temperature", type=float, default=2.0)
+    ap.add_argument("--floor", type=float, default=2.0)
     ap.add_argument("--alpha0", type=float, default=1.0)
     ap.add_argument("--iterations", type=int, default=15)
+    ap.add_argument("--novelty", type=float, default=None, help="learner.novelty (default: the learner's)")
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)

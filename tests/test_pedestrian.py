@@ -175,6 +175,10 @@ def test_the_cost_floor_keeps_the_maxent_model_finite_for_any_costs(tmp_path):
         plan_many([e.planner for e in bare], zero)
     with pytest.raises(ValueError, match="task.floor must be >= 0"):
         PedestrianTask(data={"root": root}, floor=-1.0)
+    with pytest.raises(ValueError, match="task.learner_defaults has unknown key 'steps'"):
+        PedestrianTask(data={"root": root}, learner_defaults={"steps": 3})
+    with pytest.raises(ValueError, match=r"task.learner_defaults.novelty must be a number >= 0, got -1"):
+        PedestrianTask(data={"root": root}, learner_defaults={"novelty": -1})
 
 
 def test_gibbs_models_are_fitted_by_the_task_not_by_a_learner(tmp_path):

@@ -29,6 +29,8 @@ coverage_mass: 0.9
 futures: 10
 seed: ${seed}
 device: ${device}
+learner_defaults:       # learner options this task sets (conf/learner/exp_learch.yaml reads them; learner.X=... wins)
+  novelty: 0.0          # exp LEARCH's novelty prior off: it raised the validation NLL of seeds 4-5 (docs/pedestrian.md)
 fit:                    # Algorithm 15 of task.model=gibbs|iohc (the learner and regressor are then unused)
   step: 2.0             # alpha_0 of the exponentiated-gradient step on the log-weights (chosen on seeds 4-5's val)
   schedule: sqrt        # sqrt: alpha_0 / sqrt(k + 1) | constant

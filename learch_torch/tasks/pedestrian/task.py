@@ -46,6 +46,8 @@ from learch_torch.tasks.pedestrian.simulate import CrowdConfig, simulate_tracks
 from learch_torch.tasks.pedestrian.tracks import check_track
 
 MODELS = ("maxent", "gibbs", "iohc")
+# learner options this task sets when the command line does not (conf/learner/*.yaml read task.learner_defaults)
+LEARNER_DEFAULT_KEYS = ("novelty", "alpha0")
 SOURCES = ("example", "generated")
 STRATEGIES = ("joint", "three_step")
 
@@ -186,6 +188,10 @@ class PedestrianTask:
         seed: seed of the metric's and predict's sampling.
         device: torch device of the features.
         fit: :class:`FitSettings` of the gibbs / iohc models.
+        learner_defaults: learner options this task sets by default (:data:`LEARNER_DEFAULT_KEYS`; the learner
+            configs read them and a command-line ``learner.*`` wins). ``novelty: 0``: exp LEARCH's novelty prior
+            is off for pedestrians (it raised the validation NLL/step of seeds 4-5 from 1.31 to 1.47 at the chosen
+            T and floor: every other office's cells look novel, docs/pedestrian.md).
     """
 
     name = "pedestrian"
@@ -209,7 +215,15 @@ class PedestrianTask:
         seed: int = 0,
         device: str = "cpu",
         fit: dict[str, Any] | None = None,
+        learner_defaults: dict[str, Any] | None = None,
     ) -> None:
+        for key, value in dict(learner_defaults or {}).items():
+            if key not in LEARNER_DEFAULT_KEYS:
+                raise ValueError(
+                    f"task.learner_defaults has unknown key {key!r}; known: {list(LEARNER_DEFAULT_KEYS)}"
+                )
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
+                raise ValueError(f"task.learner_defaults.{key} must be a number >= 0, got {value!r}")
         if model not in MODELS:
             raise ValueError(f"task.model must be one of {MODELS}, got {model!r}")
         data = dict(data or {})

@@ -18,10 +18,9 @@ step and asks the shards only for the raw feature rows of the points it fits (th
 background points, :meth:`ShardBundle.rows`): about the cuts' size, growing with the iterations, not with the
 cells.
 
-The driver's
-learner keeps the cuts in global element indices, so its checkpoints are the local learner's and a Ray run
-resumes from a local checkpoint and back; a replaced worker rebuilds its columns from the model's components
-and its cut parts from the driver's, as the local learner does on resume.
+The driver's learner keeps the cuts in global element indices, so its checkpoints are the local learner's and
+a Ray run resumes from a local checkpoint and back; a replaced worker rebuilds its columns from the model's
+components and its cut parts from the driver's, as the local learner does on resume.
 """
 
 from __future__ import annotations
@@ -92,7 +91,7 @@ class ShardBundle:
         self._local_start = local_rows[:-1]
         self._global_start = glob[np.asarray(blocks, np.int64)] if len(blocks) else np.zeros(0, np.int64)
         self._sizes = np.diff(local_rows)
-        self.g: list[torch.Tensor] = []  # (N_s,) float64 column per approximator
+        self.g: list[torch.Tensor] = []  # (N_s,) float32 column per approximator (4 B per element each)
         self.cuts: list[tuple[torch.Tensor, torch.Tensor]] = []  # local points, coefficients
         for pts, val in zip(settings["cut_points"], settings["cut_values"], strict=True):
             self.cuts.append(self._own(np.asarray(pts, np.int64), np.asarray(val, np.float64)))
@@ -104,7 +103,8 @@ class ShardBundle:
             self.g.append(self._values(model, comp))
         kk, tt = len(self.g), len(self.cuts)
         self.p = np.array([[self._dot(g, c) for c in self.cuts] for g in self.g], np.float64).reshape(kk, tt)
-        self.k = np.array([[float(a @ b) for b in self.g] for a in self.g], np.float64).reshape(kk, kk)
+        self.k = np.array([[float(a.double() @ b.double()) for b in self.g] for a in self.g], np.float64)
+        self.k = self.k.reshape(kk, kk)
 
     # ------------------------------------------------------------------ points
     def to_global(self, points: np.ndarray) -> np.ndarray:
@@ -140,13 +140,13 @@ class ShardBundle:
         return torch.from_numpy(local[order2]), torch.from_numpy(values[ok][order2])
 
     def _values(self, model: CostFunction, fn: torch.nn.Module) -> torch.Tensor:
-        """(N_s,) values of ``fn`` at the shard's elements, float32 as the local learner keeps them, as
-        float64 (the local learner's ``G.double()``)."""
-        return torch.cat([model.evaluate(fn, b).float().cpu() for b in self.train.blocks]).double()
+        """(N_s,) float32 values of ``fn`` at the shard's elements, as the local learner keeps them (sums use
+        them in float64, as its ``G.double()``)."""
+        return torch.cat([model.evaluate(fn, b).float().cpu() for b in self.train.blocks])
 
     @staticmethod
     def _dot(g: torch.Tensor, cut: tuple[torch.Tensor, torch.Tensor]) -> float:
-        return float(g[cut[0]] @ cut[1])
+        return float(g[cut[0]].double() @ cut[1])
 
     # ------------------------------------------------------------------ per iteration
     def add_cut(self, model: CostFunction, scores: Sequence[torch.Tensor], aug_plans: Sequence[Any]) -> dict:
@@ -186,13 +186,14 @@ class ShardBundle:
         """Evaluate the newest approximator g on the shard once, keep its column; the partial sums after it."""
         g = self._values(model, fn)
         row = np.array([self._dot(g, c) for c in self.cuts], np.float64).reshape(1, len(self.cuts))
-        kr = np.array([float(a @ g) for a in self.g], np.float64)
+        g64 = g.double()
+        kr = np.array([float(a.double() @ g64) for a in self.g], np.float64)
         self.g.append(g)
         self.p = np.concatenate([self.p, row], axis=0)
         k = np.zeros((len(self.g), len(self.g)))
         k[:-1, :-1] = self.k
         k[-1, :-1] = k[:-1, -1] = kr
-        k[-1, -1] = float(g @ g)
+        k[-1, -1] = float(g64 @ g64)
         self.k = k
         return {"p": self.p, "k": self.k}
 

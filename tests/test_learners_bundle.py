@@ -196,5 +196,11 @@ def test_bad_settings_are_refused():
         FunctionalBundle(prox=-1.0)
     with pytest.raises(ValueError, match="variant=combination"):
         FunctionalBundle(prox=1.0, variant="values")
+    with pytest.raises(ValueError, match="learner.prox"):
+        FunctionalBundle(prox="some")
+    assert (
+        FunctionalBundle(prox="auto").prox == 2.0
+        and FunctionalBundle(prox="auto", variant="values").prox == 0
+    )
     with pytest.raises(ValueError, match="lambda"):
         solve_simplex_qp(np.eye(2), np.zeros(2), 0.0)

@@ -14,4 +14,7 @@ objective_kind: mmp     # mmp (Eq. 6.1, loss-augmented) | nll (Eq. 9.3, for soft
 normalize: path_length
 min_cost: 0.01
 background: 1.0         # values variant: cut-free points added to the fit, per point with a cut
+prox: auto              # mu of the proximal term around the best iterate so far (0: the plain bundle of 4.3); auto:
+                        # 2 for combination (chosen on the validation maps of data seeds 5-6 from {0, 0.5, 2, 8},
+                        # issue 15), 0 for values (no centre)
 cuts: auto              # local (risk as evaluated, truncated cells left out) | convex (untruncated functional) | auto

@@ -45,6 +45,9 @@ from learch_torch.core.qp import DualSolution, solve_simplex_qp
 from learch_torch.core.regressors import LinearCombination, MLPEnsembleRegressor
 
 VARIANTS = ("combination", "values")
+PROX_AUTO = (
+    2.0  # mu of learner.prox=auto (combination), chosen on the validation maps of data seeds 5-6 (issue 15)
+)
 CUTS = ("auto", "local", "convex")
 
 
@@ -131,7 +134,8 @@ class FunctionalBundle(ObjectiveSettings):
             when the new iterate's regularised risk is lower; otherwise the cut is kept and the centre stays: the
             proximal bundle method, Kiwiel 1990). 0 is the plain cutting-plane bundle of 4.3, whose iterates
             jump between cuts on MMP: its regularised risk and validation objective swing by 2x from one
-            iteration to the next (:func:`combination_coefficients` solves the proximal QP).
+            iteration to the next (:func:`combination_coefficients` solves the proximal QP). ``auto`` (the
+            command line's default): :data:`PROX_AUTO` for ``combination``, 0 for ``values``.
     """
 
     regressor: Any = field(default_factory=MLPEnsembleRegressor)
@@ -143,7 +147,7 @@ class FunctionalBundle(ObjectiveSettings):
     min_cost: float = 0.01
     background: float = 1.0
     cuts: str = "auto"
-    prox: float = 0.0
+    prox: float | str = 0.0
 
     def __post_init__(self) -> None:
         if self.cuts not in CUTS:
@@ -164,8 +168,11 @@ class FunctionalBundle(ObjectiveSettings):
             raise ValueError(f"learner.min_cost must be > 0, got {self.min_cost!r}")
         if self.normalize not in NORMALIZATIONS:
             raise ValueError(f"learner.normalize must be one of {NORMALIZATIONS}, got {self.normalize!r}")
-        if not self.prox >= 0:
-            raise ValueError(f"learner.prox (the proximal weight mu) must be >= 0, got {self.prox!r}")
+        if self.prox == "auto":
+            self.prox = PROX_AUTO if self.variant == "combination" else 0.0
+        if isinstance(self.prox, str) or isinstance(self.prox, bool) or not self.prox >= 0:
+            raise ValueError(f"learner.prox (the proximal weight mu) must be >= 0 or auto, got {self.prox!r}")
+        self.prox = float(self.prox)
         if self.prox > 0 and self.variant != "combination":
             raise ValueError(
                 "learner.prox needs learner.variant=combination (the values variant has no centre)"

@@ -306,7 +306,7 @@ def table(stats: dict[str, dict]) -> str:
         "|---|---|---|---|---|---|",
     ]
     for robot, st in stats.items():
-        for setting in _settings(st):
+        for setting in ("best-first",):  # greedy search: a perfect heuristic expands the optimal plan only
             for name in HEURISTICS:
                 k = f"{setting}/{name}"
                 lines.append(

@@ -1,0 +1,38 @@
+"""The board families of the heuristic-learning experiments (thesis 6.6.2): the footstep task's boards, rougher
+ones, and boards with impassable walls across the way (default size, and 4.5 x 2.25 m with up to six obstacles,
+meant for the finer 2.5 cm / 32-heading lattice)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from learch_torch.tasks.footstep.terrain import (
+    Board,
+    ObstacleConfig,
+    TerrainConfig,
+    generate_board,
+    generate_obstacle_board,
+)
+
+BOARD_FAMILIES: dict[str, TerrainConfig | ObstacleConfig] = {
+    "default": TerrainConfig(),
+    "rough": TerrainConfig(rock_height=(0.03, 0.12), gap_fraction=0.3),
+    "walls": ObstacleConfig(),
+    "walls-large": ObstacleConfig(
+        base=TerrainConfig(length=4.5, width=2.25), count=(2, 6), span=(0.75, 3.75)
+    ),
+}
+
+
+def draw_board(family: str, rng: np.random.Generator) -> tuple[Board, TerrainConfig]:
+    """A board of a family and the terrain config of its base (its length and width).
+
+    Raises:
+        ValueError: an unknown family.
+    """
+    if family not in BOARD_FAMILIES:
+        raise ValueError(f"unknown board family {family!r}: choose one of {', '.join(BOARD_FAMILIES)}")
+    cfg = BOARD_FAMILIES[family]
+    if isinstance(cfg, ObstacleConfig):
+        return generate_obstacle_board(rng, cfg), cfg.base
+    return generate_board(rng, cfg), cfg

@@ -20,7 +20,8 @@ The step size ``--alpha0`` (default 0.5) and the loss scale ``--loss-scale`` (de
 seeds 1 and 2, disjoint from the reported ones (alpha0 0.5 / 1.0 at loss scale 1, then loss scale 0.1 at 0.5; by the
 learned planner's mean test body-path distance there); the other settings were fixed beforehand. ``--novelty 1``
 adds exp LEARCH's novelty prior and a row ``learned_no_prior`` (the same model without it) with where the prior acts.
-``--method hmc`` plans with HMC (expert, learner and plain CHOMP alike).
+``--method hmc`` plans with HMC (expert, learner and plain CHOMP alike; ``--expert-method covariant`` keeps a
+descent expert).
 Wall times on a loaded machine are inflated; CPU time (``time.process_time``) is printed beside them.
 """
 
@@ -61,6 +62,7 @@ def run_seed(seed: int, args: argparse.Namespace) -> dict:
         data={"generated": gen},
         preference=args.preference,
         chomp=chomp_settings(args),
+        expert_chomp={} if args.expert_method is None else {"method": args.expert_method},
         loss_scale=args.loss_scale,
     )
     train, val, test = task.examples("train"), task.examples("val"), task.examples("test")
@@ -206,6 +208,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--novelty", type=float, default=0.0, help="exp LEARCH's novelty prior weight")
     p.add_argument("--novelty-in-training", action="store_true", help="the training plans see the prior too")
     p.add_argument("--method", default=None, help="task.chomp.method: covariant | hmc (default: the task's)")
+    p.add_argument("--expert-method", default=None, help="task.expert_chomp.method (default: as --method)")
     args = p.parse_args(argv)
     if args.collect:
         collect(args.collect)

@@ -102,7 +102,7 @@ def scenes(
 
 
 def compare_threads(
-    planner: ArmPlanner, start, goal, counts: list[int], iterations: int, repeats: int
+    planner: ArmPlanner, start, goal, counts: list[int | str], iterations: int, repeats: int
 ) -> list[dict]:
     """Wall and CPU time of one covariant batch (no restarts) at each torch thread count, alternated."""
     out = {c: {"threads": c, "wall_s": [], "cpu_s": []} for c in counts}
@@ -150,12 +150,15 @@ def main() -> None:
         "--voxel", type=float, default=0.025, help="voxel edge (m) of generated scenes' grids"
     )
     parser.add_argument(
-        "--threads", type=int, default=None, help="torch CPU threads (default: the planner's)"
+        "--threads",
+        type=lambda v: v if v == "auto" else int(v),
+        default=None,
+        help="torch CPU threads, or auto (default: the planner's)",
     )
     parser.add_argument(
         "--compare-threads",
         default="",
-        help="e.g. 1,2: time a 100-iteration covariant batch per thread count and exit",
+        help="e.g. 1,2,auto: time a 100-iteration covariant batch per thread count and exit",
     )
     parser.add_argument(
         "--load",
@@ -174,9 +177,9 @@ def main() -> None:
 
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         cfg = compose(config_name="plan_arm", overrides=list(args.overrides))
-    threads = args.threads if args.threads is not None else int(cfg.arm.planner.threads)
-    if threads:  # also for what runs outside the planner: scene generation, field timing, checks
-        torch.set_num_threads(threads)
+    threads = args.threads if args.threads is not None else cfg.arm.planner.threads
+    if threads and threads != "auto":  # also for what runs outside the planner: scene generation, checks
+        torch.set_num_threads(int(threads))
     cache = Path(args.cache) if args.family == "hard" else None
     results = {"family": args.family, "scenes": {}, "summary": []}
     rows = []
@@ -194,7 +197,7 @@ def main() -> None:
         start, goal = ends[[a for a, _ in pairs]], ends[[b for _, b in pairs]]
         B = len(pairs)
         if args.compare_threads:
-            counts = [int(c) for c in args.compare_threads.split(",")]
+            counts = [c if c == "auto" else int(c) for c in args.compare_threads.split(",")]
             print(f"load average before: {os.getloadavg()[0]:.1f}", flush=True)
             timings = compare_threads(planner, start, goal, counts, 100, 3)
             for t in timings:

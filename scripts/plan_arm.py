@@ -52,8 +52,10 @@ def build_planner(cfg: DictConfig) -> ArmPlanner:
     kwargs = {}
     threads = cfg.get("threads")
     if threads is not None:
-        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 0:
-            raise ValueError(f"threads must be a non-negative integer (0: torch's default), got {threads!r}")
+        if threads != "auto" and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 0):
+            raise ValueError(
+                f"threads must be a non-negative integer (0: torch's default) or auto, got {threads!r}"
+            )
         kwargs["threads"] = threads
     if cfg.get("scene"):
         kwargs["scene"] = load_scene(str(cfg.scene))

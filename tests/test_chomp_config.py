@@ -73,7 +73,7 @@ def test_the_arm_planner_settings_are_apart_from_the_arm_learning_task():
     learning = (ROOT / "conf" / "task" / "arm.yaml").read_text()
     assert "_target_: learch_torch.tasks.arm.ArmTask" in learning
     cfg = _compose([])
-    assert "task" not in cfg and cfg.arm.planner.init == "auto" and cfg.arm.planner.threads == 1
+    assert "task" not in cfg and cfg.arm.planner.init == "auto" and cfg.arm.planner.threads == "auto"
 
 
 @pytest.mark.parametrize(
@@ -115,6 +115,34 @@ def test_thread_setting_is_scoped():
             pass
 
 
+def test_auto_threads_follow_the_free_cores(monkeypatch):
+    """arm.planner.threads=auto: each plan gets the cores other processes left free (the trainer's governor, here
+    on a scripted machine where the other processes hold one of two cores, then none); bad values are refused."""
+    import learch_torch.threads as governor
+
+    cfg = _compose(["arm.planner.threads=auto", "arm.planner.prior.waypoints=8"])
+    planner = instantiate(cfg.arm.planner)
+    assert planner.threads == "auto"
+    state = {"wall": 0.0, "busy": 0.0, "others": 0.0}
+
+    def advance(self):  # one more second, in which the other processes used state["others"] cores
+        state["wall"] += 1.0
+        state["busy"] += state["others"]
+        return state["wall"], state["busy"], 0.0  # (wall, busy seconds of the usable CPUs, own CPU seconds)
+
+    monkeypatch.setattr(governor, "_usable_cpus", lambda: {0, 1})
+    monkeypatch.setattr(governor.ThreadGovernor, "_sample", advance)
+    planner._governor = governor.ThreadGovernor(2)
+    state["others"] = 1.0  # one core held by another process
+    assert planner.thread_count() == 1
+    state["others"] = 0.0
+    assert planner.thread_count() == 2
+    from learch_torch.chomp import ArmPlanner
+
+    with pytest.raises(ValueError, match="non-negative integer or auto, got 'many'"):
+        ArmPlanner(planner.robot, planner.scene, planner.grid, planner.objective.prior, threads="many")
+
+
 @pytest.mark.slow
 def test_plan_with_a_scene_file_fits_the_grid_to_it(tmp_path):
     cfg = _compose(
@@ -130,5 +158,5 @@ def test_plan_with_a_scene_file_fits_the_grid_to_it(tmp_path):
     )
     summary = _plan_arm().plan(cfg)
     record = json.loads((tmp_path / "trajectory.json").read_text())
-    assert summary["init"] == "line" and summary["threads"] == 1
+    assert summary["init"] == "line" and summary["threads"] == "auto"
     assert [b["name"] for b in record["boxes"]][-1] == "pillar" and len(record["boxes"]) == 15

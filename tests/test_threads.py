@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 import torch
 
+from learch_torch import threads as threads_mod
 from learch_torch.core import ExponentiatedLearch, Trainer
-from learch_torch.core import threads as threads_mod
 from learch_torch.core.example import Example
-from learch_torch.core.threads import ThreadGovernor
 from learch_torch.planning.elements import ArgminPlanner, Visitation
+from learch_torch.threads import ThreadGovernor
 
 
 class _Machine:

@@ -10,7 +10,7 @@ planner:
   upsample: 4                   # dense check: configurations per waypoint interval
   margin: 0.0                   # dense check: success needs a clearance above this (m)
   init: auto                    # line, rrt (RRT-Connect + shortcuts) or auto (line; RRT for the restarts)
-  threads: 1                    # torch CPU threads while planning (0: torch's default); 1 is robust, see docs/arm.md
+  threads: auto                 # torch threads while planning: auto (the cores others leave free, per plan), N, or 0 (torch default); docs/arm.md
   voxel: 0.044                  # voxel edge of a fitted grid (grid: null)
   robot:
     _target_: learch_torch.chomp.ArmRobot.from_urdf

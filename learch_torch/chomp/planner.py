@@ -7,6 +7,7 @@ benchmark use it.
 from __future__ import annotations
 
 import dataclasses
+import os
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -22,6 +23,7 @@ from learch_torch.chomp.robot import ArmRobot
 from learch_torch.chomp.rrt import RRTConfig, RRTResult, resample_path, rrt_connect
 from learch_torch.chomp.scene import Scene
 from learch_torch.chomp.sdf import SignedDistanceField, VoxelGrid
+from learch_torch.threads import ThreadGovernor
 
 __all__ = ["ArmPlanner", "INITS", "resolve_device", "torch_threads"]
 
@@ -68,11 +70,13 @@ class ArmPlanner:
         margin: safety margin (m) of the dense check: success needs a clearance above it.
         init: default initialisation of :meth:`plan` (``line``, ``rrt`` or ``auto``).
         rrt: settings of the RRT-Connect initialiser.
-        threads: torch CPU threads while planning (0: torch's setting). The default 1 is robust: the batch's
-            operations are small (about fifty per iteration, thousands to a hundred thousand elements each), so
-            on an idle 2-core machine a second intra-op thread makes a batch 1.7x faster, while on a machine
-            whose cores are busy it made the same batch 12x slower (its threads wait for a descheduled partner
-            at every operation; docs/arm.md has the measurements).
+        threads: torch CPU threads while planning (0: torch's setting), or ``auto``: before each plan, the cores
+            other processes left free (:class:`~learch_torch.threads.ThreadGovernor`, as the trainer's
+            ``torch_threads=auto``). The default 1 is robust and bitwise repeatable: the batch's operations are
+            small (about fifty per iteration, thousands to a hundred thousand elements each), so on an idle
+            2-core machine a second intra-op thread makes a batch 1.4-1.7x faster, while on a machine whose cores
+            are busy it made the same batch 4-12x slower (its threads wait for a descheduled partner at every
+            operation; docs/arm.md has the measurements).
         voxel: voxel edge (m) of a fitted grid.
         dtype: ``"float32"`` or ``"float64"``.
         device: ``"auto"``, ``"cpu"``, ``"cuda"``, ...
@@ -91,7 +95,7 @@ class ArmPlanner:
         margin: float = 0.0,
         init: str = "auto",
         rrt: RRTConfig | None = None,
-        threads: int = 1,
+        threads: int | str = 1,
         voxel: float = 0.044,
         dtype: str = "float32",
         device: str = "auto",
@@ -100,8 +104,12 @@ class ArmPlanner:
             raise ValueError(f"dtype must be 'float32' or 'float64', got {dtype!r}")
         if init not in INITS:
             raise ValueError(f"init must be one of {INITS}, got {init!r}")
-        if int(threads) != threads or threads < 0:
-            raise ValueError(f"threads must be a non-negative integer, got {threads}")
+        if threads != "auto" and (
+            isinstance(threads, (str, bool)) or int(threads) != threads or int(threads) < 0
+        ):
+            raise ValueError(f"threads must be a non-negative integer or auto, got {threads!r}")
+        self.threads: int | str = threads if threads == "auto" else int(threads)
+        self._governor: ThreadGovernor | None = None
         self.dtype = getattr(torch, dtype)
         self.device = resolve_device(device)
         self.robot = robot.to(self.device)
@@ -115,14 +123,13 @@ class ArmPlanner:
         else:
             clip = False
         self.grid = grid
-        with torch_threads(int(threads)):
+        with torch_threads(self.thread_count()):
             self.field = SignedDistanceField.from_scene(scene, grid, clip=clip).to(self.device)
         self.objective = ChompObjective(self.robot, self.field, prior.to(self.device), **objective)
         self.config = ChompConfig() if config is None else config
         self.checker = DenseCollisionChecker(scene, self.robot, upsample=upsample, margin=margin)
         self.init = init
         self.rrt = RRTConfig() if rrt is None else rrt
-        self.threads = int(threads)
         self.configurations = {str(k): [float(v) for v in vals] for k, vals in (configurations or {}).items()}
         for name, q in self.configurations.items():
             if len(q) != self.robot.dof:
@@ -173,6 +180,17 @@ class ArmPlanner:
             d, _ = self.field.sample(x, need_grad=False)
             return (d - self.robot.radii(d)).amin(dim=-1) > self.config.free_margin
 
+    def thread_count(self) -> int:
+        """Torch threads for the next operation: ``threads``, or with ``auto`` the cores of this process's CPUs
+        that other processes left free since the previous call (at least 1)."""
+        if self.threads != "auto":
+            return int(self.threads)
+        if self._governor is None:
+            self._governor = ThreadGovernor(
+                len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
+            )
+        return self._governor.choose()
+
     def verify(self, trajectory: Tensor) -> Tensor:
         """The dense check's verdict ``(N, T, m) -> (N,)`` bool: collision-free with ``margin``, within limits."""
         return self.checker.check(trajectory).success
@@ -180,7 +198,7 @@ class ArmPlanner:
     def rrt_path(self, start: Tensor, goal: Tensor, seeds: Tensor | None = None) -> RRTResult:
         """RRT-Connect with shortcutting between ``(B, m)`` ends against :meth:`is_free` (one batched search)."""
         lo, hi = self.robot.limits(start)
-        with torch_threads(self.threads):
+        with torch_threads(self.thread_count()):
             return rrt_connect(start, goal, self.is_free, lo, hi, seeds=seeds, config=self.rrt)
 
     def sample_init(self, start: Tensor, goal: Tensor, seeds: Tensor | None = None) -> tuple[Tensor, Tensor]:
@@ -241,7 +259,7 @@ class ArmPlanner:
         optimizer.objective.check_problem(start, goal)
         B = start.shape[0]
         seeds = torch.arange(B, device=self.device) if seeds is None else seeds.to(self.device)
-        with torch_threads(self.threads):
+        with torch_threads(self.thread_count()):
             t0, c0 = time.perf_counter(), time.process_time()
             restart_base = None
             xi0 = None

@@ -25,9 +25,9 @@ from learch_torch.core.example import Example, ExampleSet
 from learch_torch.core.learners.base import IterationInput, Learner, state_of
 from learch_torch.core.objective import MMPObjective
 from learch_torch.core.task import TaskHooks
-from learch_torch.core.threads import ThreadGovernor
 from learch_torch.io.checkpoint import load_checkpoint, save_checkpoint
 from learch_torch.io.tensorboard import NullLogger
+from learch_torch.threads import ThreadGovernor
 
 RESUME_MUST_MATCH = ("task", "learner", "regressor", "seed")
 
@@ -55,7 +55,7 @@ class Trainer:
             fitting alternate, so the two share one budget instead of oversubscribing the cores.
         torch_threads: torch intra-op threads while training (restored afterwards). ``auto`` (default): before
             each iteration, the cores of the budget that other processes left free over the last iteration
-            (:class:`~learch_torch.core.threads.ThreadGovernor`): all of them on an idle machine (1.6x faster per
+            (:class:`~learch_torch.threads.ThreadGovernor`): all of them on an idle machine (1.6x faster per
             iteration than one thread on 2 cores), one when another job holds a core (two threads were then 1.6x
             slower than one: an OpenMP region waits for the thread whose core is taken). An integer fixes the
             count (capped at ``threads``) and makes runs bitwise repeatable whatever the load (torch's float32

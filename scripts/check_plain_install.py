@@ -55,6 +55,14 @@ TASK_OPTIONS = (
     ["task=taxi", "task.data.generated.rows=4", "task.data.generated.cols=4",
      "task.data.generated.num_train=10", "task.data.generated.num_val=5", "task.data.generated.num_test=5",
      *_SMALL],
+    ["task=pedestrian", "task.model=iohc"],
+    ["task=taxi", "task.model=iohc", "task.data.generated.rows=4", "task.data.generated.cols=4",
+     "task.data.generated.num_train=10", "task.data.generated.num_val=5", "task.data.generated.num_test=5"],
+    ["task=arm", "task.data.generated.num_train=1", "task.data.generated.num_val=1",
+     "task.data.generated.num_test=1", "task.data.generated.problems_per_scene=2", "task.grid.voxel=0.2",
+     "task.grid.lower=[-0.6,-1.0,-0.4]", "task.grid.upper=[1.2,1.0,1.4]", "task.chomp.waypoints=6",
+     "task.chomp.iterations=20", "task.chomp.max_iterations=40", "task.chomp.restart_every=20",
+     "task.chomp.voxel=0.08", *_SMALL],
 )  # fmt: skip
 
 

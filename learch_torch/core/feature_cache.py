@@ -138,30 +138,13 @@ def cached_examples(task: Any, split: str, directory: str | os.PathLike[str]) ->
         split: ``train``, ``val`` or ``test``.
         directory: where the ``.npy`` files go (created; existing files of this split are overwritten).
     """
-    out = Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
-    blocks: dict[int, torch.Tensor] = {}
-    examples: dict[int, tuple] = {}
-    if callable(getattr(task, "examples_shard", None)):
-        first = task.examples_shard(split, 0, MANY_SHARDS)
-        total_examples, n_shards = first.total_examples, max(first.total_blocks, 1)
-        del first
-        for k in range(n_shards):
-            _spill_shard(task.examples_shard(split, k, n_shards), out, blocks, examples)
-    else:
-        whole = task.examples(split)
-        total_examples = len(whole)
-        _spill_shard(take_shard(whole, 0, 1), out, blocks, examples)
-        del whole
-    if sorted(examples) != list(range(total_examples)) or sorted(blocks) != list(range(len(blocks))):
+    whole = cached_shard(task, split, 0, 1, directory)  # the one shard of one: the whole split
+    if not (
+        np.array_equal(whole.ids, np.arange(whole.total_examples))
+        and np.array_equal(whole.blocks, np.arange(whole.total_blocks))
+    ):
         raise RuntimeError(f"feature cache: the shards of split {split!r} do not cover it exactly once")
-    ordered = [examples[i] for i in range(total_examples)]
-    return ExampleSet(
-        [blocks[g] for g in range(len(blocks))],
-        [ex for ex, _, _ in ordered],
-        [g for _, g, _ in ordered],
-        [off for _, _, off in ordered],
-    )
+    return whole.examples
 
 
 def cache_bytes(directory: str | os.PathLike[str]) -> int:

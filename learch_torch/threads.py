@@ -53,7 +53,8 @@ class ThreadGovernor:
     """Picks torch's thread count from the cores the rest of the machine left idle.
 
     Args:
-        budget: the most threads (the run's CPU budget, ``trainer.threads``).
+        budget: the most threads (the run's CPU budget, ``trainer.threads``; None: every CPU this process may
+            use).
         margin: a core counts as free when others used less than ``1 - margin`` of it (0.25: a competitor
             using a quarter of a core or more keeps torch off that core).
 
@@ -63,9 +64,9 @@ class ThreadGovernor:
     (macOS, Windows) it always gives 1, the safe choice on a shared machine.
     """
 
-    def __init__(self, budget: int, margin: float = 0.25) -> None:
+    def __init__(self, budget: int | None = None, margin: float = 0.25) -> None:
         self.cpus = _usable_cpus()
-        self.budget = max(1, min(int(budget), len(self.cpus)))
+        self.budget = max(1, min(len(self.cpus) if budget is None else int(budget), len(self.cpus)))
         self.margin = float(margin)
         self.others = 0.0  # cores the other processes used over the last interval
         self._mark = self._sample()

@@ -7,7 +7,6 @@ benchmark use it.
 from __future__ import annotations
 
 import dataclasses
-import os
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -186,9 +185,7 @@ class ArmPlanner:
         if self.threads != "auto":
             return int(self.threads)
         if self._governor is None:
-            self._governor = ThreadGovernor(
-                len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
-            )
+            self._governor = ThreadGovernor()  # budget: every CPU this process may use
         return self._governor.choose()
 
     def verify(self, trajectory: Tensor) -> Tensor:

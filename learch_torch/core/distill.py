@@ -7,9 +7,9 @@ pre-truncation cost under the linear link) on a sample of the training elements,
 feature space; the student keeps the teacher's standardisation and link. A fixed prior term of the teacher (the
 novelty prior, :meth:`CostFunction.set_prior`) is not part of the sum over iterations and is not distilled: the
 student fits the recursion alone and carries the same prior, so its caution where the features are unlike the
-demonstrations (which the training sample, by construction, barely shows) is exactly the teacher's. What it costs in accuracy is measured
-on all training elements and on held-out blocks (RMSE and worst error of s), and by the caller on the task's
-metrics.
+demonstrations (which the training sample, by construction, barely shows) is exactly the teacher's. What it
+costs in accuracy is measured on all training elements and on held-out blocks (RMSE and worst error of s), and
+by the caller on the task's metrics.
 """
 
 from __future__ import annotations
@@ -33,7 +33,8 @@ class DistillReport:
         rmse_train: RMSE of s over every training element.
         rmse_heldout: RMSE of s over the held-out blocks (nan without any).
         max_error_heldout: worst |s_student - s_teacher| on the held-out blocks (train when none given).
-        score_std: standard deviation of the fitted score (the recursion) on the training elements (the scale of the RMSEs).
+        score_std: standard deviation of the fitted score (the recursion) on the training elements (the scale of
+            the RMSEs).
         teacher_terms: number of terms the teacher evaluates.
         teacher_parameters, student_parameters: parameter counts.
         seconds: fitting time.

@@ -31,11 +31,11 @@ from typing import Any, cast
 import numpy as np
 import torch
 
-from learch_torch.core.cost_function import CostFunction, Term
+from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.example import ExampleSet
 from learch_torch.core.impulses import ImpulseSet
 from learch_torch.core.learners.base import IterationInput, IterationOutput
-from learch_torch.core.learners.bundle import FunctionalBundle, _dual_stats, combination_coefficients
+from learch_torch.core.learners.bundle import FunctionalBundle
 from learch_torch.core.regressors import LinearCombination
 
 
@@ -263,8 +263,7 @@ class RayBundleStep:
         current = model.terms[-1].fn if model.terms else None
         learner._components = list(current.components) if isinstance(current, LinearCombination) else []
         stats: dict[str, float] = self.cut(results, sum(len(r["ids"]) for r in results))
-        prox = float(getattr(learner, "prox", 0.0))
-        if prox > 0:  # the proximal bundle: the centre moves on a serious step (the local learner's own rule)
+        if learner.prox > 0:  # the proximal bundle: the centre moves on a serious step, as locally
             stats.update(learner._serious_step(model, stats["bundle/regularized"]))
         assert impulses is not None, "the combination variant fits the gathered impulses"
         stats["impulses"] = float(len(impulses))
@@ -275,28 +274,16 @@ class RayBundleStep:
             learner._components = [*learner._components, g]
             sums = add_column(g)
             stats["fit/loss"] = fit_loss
-        dim = model.standardizer.mean.shape[0]
+        b = np.asarray(learner._offsets_b)
         if not learner._components:
-            return IterationOutput(Term(LinearCombination.of(dim, bias=model.init), 1.0, 0.0), stats)
+            term, more = learner.combination_term(model, None, None, b)
+            return IterationOutput(term, {**stats, **more})
         rho = 1.0 / self.num_points
-        kk = len(learner._components)
-        tt = len(learner._offsets_b)
+        kk, tt = len(learner._components), len(b)
         p = sum((np.asarray(s["p"]).reshape(kk, tt) for s in sums), np.zeros((kk, tt)))
         k = rho * sum((np.asarray(s["k"]).reshape(kk, kk) for s in sums), np.zeros((kk, kk)))
-        centre = {"prox": prox, "center": learner._center_coefficients(kk)} if prox > 0 else {}
-        gamma, sol = combination_coefficients(
-            p,
-            k,
-            np.asarray(learner._offsets_b),
-            learner.l2,
-            ridge=learner.ridge,
-            tol=learner.gap_tol,
-            max_iter=learner.max_qp_iterations,
-            **centre,
-        )
-        fn = LinearCombination.of(dim, bias=model.init, components=learner._components, gamma=gamma)
-        stats.update(_dual_stats(sol))
-        return IterationOutput(Term(fn, 1.0, 0.0), stats)
+        term, more = learner.combination_term(model, p, k, b)
+        return IterationOutput(term, {**stats, **more})
 
 
 class _PointsOnShards:

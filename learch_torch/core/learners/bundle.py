@@ -45,9 +45,8 @@ from learch_torch.core.qp import DualSolution, solve_simplex_qp
 from learch_torch.core.regressors import LinearCombination, MLPEnsembleRegressor
 
 VARIANTS = ("combination", "values")
-PROX_AUTO = (
-    2.0  # mu of learner.prox=auto (combination), chosen on the validation maps of data seeds 5-6 (issue 15)
-)
+# mu of learner.prox=auto (combination), chosen on the validation maps of data seeds 5-6 (issue 15)
+PROX_AUTO = 2.0
 CUTS = ("auto", "local", "convex")
 
 
@@ -170,7 +169,7 @@ class FunctionalBundle(ObjectiveSettings):
             raise ValueError(f"learner.normalize must be one of {NORMALIZATIONS}, got {self.normalize!r}")
         if self.prox == "auto":
             self.prox = PROX_AUTO if self.variant == "combination" else 0.0
-        if isinstance(self.prox, str) or isinstance(self.prox, bool) or not self.prox >= 0:
+        if isinstance(self.prox, (str, bool)) or not self.prox >= 0:
             raise ValueError(f"learner.prox (the proximal weight mu) must be >= 0 or auto, got {self.prox!r}")
         self.prox = float(self.prox)
         if self.prox > 0 and self.variant != "combination":
@@ -340,14 +339,14 @@ class FunctionalBundle(ObjectiveSettings):
         if self.prox > 0:
             stats.update(self._serious_step(model, regularized))
         if self.variant == "combination":
-            term, more = self._combination(model, data, b, lam, rho)
+            term, more = self._combination(model, data, b, rho)
         else:
             term, more = self._function_values(model, data, b, lam, rho)
         stats.update(more)
         return IterationOutput(term, stats)
 
     def _combination(
-        self, model: CostFunction, data: IterationInput, b: np.ndarray, lam: float, rho: float
+        self, model: CostFunction, data: IterationInput, b: np.ndarray, rho: float
     ) -> tuple[Term, dict[str, float]]:
         imp = build_impulses(
             data.examples,
@@ -364,28 +363,43 @@ class FunctionalBundle(ObjectiveSettings):
             self._g = torch.cat([g_prev, self._values(model, g)[None]])
             stats["fit/loss"] = fit_loss
         if not self._components or self._g is None:
-            return Term(
-                LinearCombination.of(model.standardizer.mean.shape[0], bias=model.init), 1.0, 0.0
-            ), stats
+            return self.combination_term(model, None, None, b), stats
         gd = self._g.double()
         p = np.stack([(gd[:, idx] @ val).numpy() for idx, val in self._cuts], axis=1)  # (K, T): P = G A^T
         k = rho * (gd @ gd.T).numpy()
+        term, more = self.combination_term(model, p, k, b)
+        return term, {**stats, **more}
+
+    def combination_term(
+        self, model: CostFunction, p: np.ndarray | None, k: np.ndarray | None, b: np.ndarray
+    ) -> tuple[Term, dict[str, float]]:
+        """The hypothesis ``s_0 + sum_k gamma_k g_k`` over :attr:`_components` from the bundle's QP (with the
+        proximal term around the centre when ``prox`` > 0), and the dual's statistics; with no approximator yet
+        (``p`` None) the constant ``s_0``. Shared by the local step and the Ray backend, which sums ``p`` and
+        ``k`` over its shards.
+
+        Args:
+            model: the current model (its standardiser's dimension and ``init`` s_0).
+            p: (K, T) ``P = G A^T``, or None.
+            k: (K, K) ``rho G G^T``, or None.
+            b: (T,) cut offsets.
+        """
+        dim = model.standardizer.mean.shape[0]
+        if p is None or k is None:
+            return Term(LinearCombination.of(dim, bias=model.init), 1.0, 0.0), {}
         gamma, sol = combination_coefficients(
             p,
             k,
             b,
-            lam,
+            self.l2,
             ridge=self.ridge,
             prox=self.prox,
             center=self._center_coefficients(len(self._components)),
             tol=self.gap_tol,
             max_iter=self.max_qp_iterations,
         )
-        fn = LinearCombination.of(
-            model.standardizer.mean.shape[0], bias=model.init, components=self._components, gamma=gamma
-        )
-        stats.update(_dual_stats(sol))
-        return Term(fn, 1.0, 0.0), stats
+        fn = LinearCombination.of(dim, bias=model.init, components=self._components, gamma=gamma)
+        return Term(fn, 1.0, 0.0), _dual_stats(sol)
 
     def _serious_step(self, model: CostFunction, regularized: float) -> dict[str, float]:
         """Make the current iterate the centre when its regularised risk is the lowest so far (a serious step)."""

@@ -9,6 +9,8 @@ from dataclasses import fields
 from typing import Any, TypeVar
 
 T = TypeVar("T")
+# learner options a task may set when the command line does not (conf/learner/*.yaml read task.learner_defaults)
+LEARNER_DEFAULT_KEYS = ("novelty", "alpha0")
 
 
 def parse_data_config(data: dict[str, Any] | None, generated: type[T]) -> tuple[Any, T]:
@@ -37,6 +39,23 @@ def check_counts(generated: object, names: Iterable[str]) -> None:
         v = getattr(generated, name)
         if isinstance(v, bool) or not isinstance(v, int) or v < 0:
             raise ValueError(f"task.data.generated.{name} must be a non-negative integer, got {v!r}")
+
+
+def check_learner_defaults(value: Any) -> dict[str, Any]:
+    """A task's ``task.learner_defaults`` as a dict, each of :data:`LEARNER_DEFAULT_KEYS` a number >= 0.
+
+    Raises:
+        ValueError: one line naming an unknown key or a bad value.
+    """
+    out = dict(value or {})
+    for key, v in out.items():
+        if key not in LEARNER_DEFAULT_KEYS:
+            raise ValueError(
+                f"task.learner_defaults has unknown key {key!r}; known: {list(LEARNER_DEFAULT_KEYS)}"
+            )
+        if isinstance(v, bool) or not (isinstance(v, (int, float)) and v >= 0):
+            raise ValueError(f"task.learner_defaults.{key} must be a number >= 0, got {v!r}")
+    return out
 
 
 def plain(value: Any) -> Any:

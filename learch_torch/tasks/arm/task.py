@@ -45,7 +45,12 @@ from learch_torch.tasks.arm.features import FEATURE_NAMES, preference_costs, vox
 from learch_torch.tasks.arm.field import CostGrid, VoxelCostField, occupancy
 from learch_torch.tasks.arm.folder import SPLITS, ArmFolder, ArmRecord
 from learch_torch.tasks.arm.scenes import HOUSEHOLD_CONFIGURATIONS, generated_scene
-from learch_torch.tasks.data_config import check_counts, parse_data_config, plain
+from learch_torch.tasks.data_config import (
+    check_counts,
+    check_learner_defaults,
+    parse_data_config,
+    plain,
+)
 
 __all__ = ["ArmTask", "ArmPlan", "ChompElementPlanner", "GeneratedData", "SceneContext"]
 
@@ -67,8 +72,6 @@ CHOMP_KEYS = {
 }
 # ChompConfig fields the generated expert may plan with instead of ``chomp``'s (task.expert_chomp)
 EXPERT_KEYS = ("method", "iterations", "max_iterations", "restart_every", "chains", "temperature", "anneal")
-# learner options this task sets when the command line does not (conf/learner/*.yaml read task.learner_defaults)
-LEARNER_DEFAULT_KEYS = ("novelty", "alpha0")
 # trainer options this task sets when the command line does not (conf/trainer/default.yaml reads them)
 TRAINER_DEFAULT_KEYS = ("monitor",)
 
@@ -215,11 +218,12 @@ class ArmTask:
             baseline, predictions and (unless ``expert_chomp`` says otherwise) the generated expert use them.
         expert_chomp: :data:`EXPERT_KEYS` the generated expert plans with instead (e.g. ``{method: covariant}``
             to learn with HMC from descent demonstrations); empty: the expert is the learner's CHOMP.
-        learner_defaults: learner options this task sets by default (:data:`LEARNER_DEFAULT_KEYS`); the
-            learner configs read them (``conf/learner/exp_learch.yaml``: ``novelty``, ``alpha0`` of its step
-            size) and a command-line ``learner.*`` still wins. ``novelty: 0``: exp LEARCH's novelty prior is off
-            for the arm (docs/arm.md: it multiplies the cost of most of a held-out scene's workspace, which a
-            local optimiser between fixed configurations cannot route around).
+        learner_defaults: learner options this task sets by default
+            (:data:`~learch_torch.tasks.data_config.LEARNER_DEFAULT_KEYS`); the learner configs read them
+            (``conf/learner/exp_learch.yaml``: ``novelty``, ``alpha0`` of its step size) and a command-line
+            ``learner.*`` still wins. ``novelty: 0``: exp LEARCH's novelty prior is off for the arm (docs/arm.md:
+            it multiplies the cost of most of a held-out scene's workspace, which a local optimiser between fixed
+            configurations cannot route around).
         trainer_defaults: trainer options this task sets by default (:data:`TRAINER_DEFAULT_KEYS`, read by
             ``conf/trainer/default.yaml``): ``monitor: val/path_distance_cm`` (the MMP objective of a local
             planner can fall while its plans leave the demonstrations, docs/arm.md).
@@ -278,14 +282,7 @@ class ArmTask:
             )
         self.expert_chomp = dict(expert_chomp or {})
         ChompConfig(**self._config_kwargs({**self.chomp, **self.expert_chomp}))  # validates both
-        self.learner_defaults = dict(learner_defaults or {})
-        for key, v in self.learner_defaults.items():
-            if key not in LEARNER_DEFAULT_KEYS:
-                raise ValueError(
-                    f"task.learner_defaults has unknown key {key!r}; known: {list(LEARNER_DEFAULT_KEYS)}"
-                )
-            if isinstance(v, bool) or not (isinstance(v, (int, float)) and v >= 0):
-                raise ValueError(f"task.learner_defaults.{key} must be a number >= 0, got {v!r}")
+        self.learner_defaults = check_learner_defaults(learner_defaults)
         self.trainer_defaults = dict(trainer_defaults or {})
         for key, v in self.trainer_defaults.items():
             if key not in TRAINER_DEFAULT_KEYS:

@@ -32,6 +32,7 @@ from learch_torch.iohc.rollout import GridPolicy, occupancy, sample_futures, sum
 from learch_torch.planning import ElementPlan, visitation_from_path
 from learch_torch.planning.soft import soft_cost_to_go
 from learch_torch.planning.soft_elements import SoftGridPlanner, SoftPlanDivergedError
+from learch_torch.tasks.data_config import check_learner_defaults
 from learch_torch.tasks.pedestrian.features import DEFAULT_SIGMAS, feature_names, state_features
 from learch_torch.tasks.pedestrian.floorplan import generate_floorplan
 from learch_torch.tasks.pedestrian.folder import (
@@ -46,8 +47,6 @@ from learch_torch.tasks.pedestrian.simulate import CrowdConfig, simulate_tracks
 from learch_torch.tasks.pedestrian.tracks import check_track
 
 MODELS = ("maxent", "gibbs", "iohc")
-# learner options this task sets when the command line does not (conf/learner/*.yaml read task.learner_defaults)
-LEARNER_DEFAULT_KEYS = ("novelty", "alpha0")
 SOURCES = ("example", "generated")
 STRATEGIES = ("joint", "three_step")
 
@@ -188,10 +187,11 @@ class PedestrianTask:
         seed: seed of the metric's and predict's sampling.
         device: torch device of the features.
         fit: :class:`FitSettings` of the gibbs / iohc models.
-        learner_defaults: learner options this task sets by default (:data:`LEARNER_DEFAULT_KEYS`; the learner
-            configs read them and a command-line ``learner.*`` wins). ``novelty: 0``: exp LEARCH's novelty prior
-            is off for pedestrians (it raised the validation NLL/step of seeds 4-5 from 1.31 to 1.47 at the chosen
-            T and floor: every other office's cells look novel, docs/pedestrian.md).
+        learner_defaults: learner options this task sets by default
+            (:data:`~learch_torch.tasks.data_config.LEARNER_DEFAULT_KEYS`; the learner configs read them and a
+            command-line ``learner.*`` wins). ``novelty: 0``: exp LEARCH's novelty prior is off for pedestrians
+            (it raised the validation NLL/step of seeds 4-5 from 1.31 to 1.47 at the chosen T and floor: every
+            other office's cells look novel, docs/pedestrian.md).
     """
 
     name = "pedestrian"
@@ -217,13 +217,7 @@ class PedestrianTask:
         fit: dict[str, Any] | None = None,
         learner_defaults: dict[str, Any] | None = None,
     ) -> None:
-        for key, value in dict(learner_defaults or {}).items():
-            if key not in LEARNER_DEFAULT_KEYS:
-                raise ValueError(
-                    f"task.learner_defaults has unknown key {key!r}; known: {list(LEARNER_DEFAULT_KEYS)}"
-                )
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
-                raise ValueError(f"task.learner_defaults.{key} must be a number >= 0, got {value!r}")
+        check_learner_defaults(learner_defaults)
         if model not in MODELS:
             raise ValueError(f"task.model must be one of {MODELS}, got {model!r}")
         data = dict(data or {})

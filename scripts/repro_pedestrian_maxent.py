@@ -24,8 +24,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from _pedestrian_maxent import ROOT, maxent_train_command
 
-ROOT = Path(__file__).resolve().parents[1]
 KEYS = ("nll_per_step", "next_step_accuracy", "coverage")
 
 
@@ -39,22 +39,16 @@ def one(root: str, args: argparse.Namespace, run_dir: Path) -> dict:
     if done.is_file():
         return json.loads(done.read_text())
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    train = [
-        sys.executable,
-        str(ROOT / "scripts" / "train.py"),
-        "task=pedestrian",
-        f"task.data.root={root}",
-        "learner.objective_kind=nll",
-        f"task.temperature={args.temperature}",
-        f"task.floor={args.floor}",
-        f"learner.step_size.alpha0={args.alpha0}",
-        *([] if args.novelty is None else [f"learner.novelty={args.novelty}"]),
-        f"trainer.iterations={args.iterations}",
-        "trainer.train_metrics=false",
-        "trainer.torch_threads=1",
-        "logger=none",
-        f"hydra.run.dir={run_dir}",
-    ]
+    extra = [] if args.novelty is None else [f"learner.novelty={args.novelty}"]
+    train = maxent_train_command(
+        root,
+        temperature=args.temperature,
+        floor=args.floor,
+        alpha0=args.alpha0,
+        iterations=args.iterations,
+        run_dir=run_dir,
+        extra=[*extra, "trainer.torch_threads=1"],
+    )
     cpu0, t0 = _child_cpu(), time.perf_counter()
     subprocess.run(train, check=True, env=env, capture_output=True, text=True)
     wall, cpu = time.perf_counter() - t0, _child_cpu() - cpu0

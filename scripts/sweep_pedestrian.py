@@ -25,17 +25,15 @@ import json
 import os
 import shutil
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
+from _pedestrian_maxent import maxent_train_command
 
 from learch_torch.iohc import GibbsModel, algorithm15
 from learch_torch.tasks.pedestrian import PedestrianTask
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def linear(roots: list[str], temps: list[float], steps: list[float], iterations: int) -> dict:
@@ -71,21 +69,15 @@ def maxent_run(root: str, T: float, alpha0: float, iterations: int, run_dir: Pat
         return json.loads(done.read_text())
     if run_dir.exists():
         shutil.rmtree(run_dir)
-    args = [
-        sys.executable,
-        str(ROOT / "scripts" / "train.py"),
-        "task=pedestrian",
-        f"task.data.root={root}",
-        "learner.objective_kind=nll",
-        f"task.temperature={T}",
-        f"task.floor={floor}",
-        f"learner.step_size.alpha0={alpha0}",
-        f"trainer.iterations={iterations}",
-        "task.samples=20",
-        "trainer.train_metrics=false",
-        "logger=none",
-        f"hydra.run.dir={run_dir}",
-    ]
+    args = maxent_train_command(
+        root,
+        temperature=T,
+        floor=floor,
+        alpha0=alpha0,
+        iterations=iterations,
+        run_dir=run_dir,
+        extra=["task.samples=20"],
+    )
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.run(args, capture_output=True, text=True, env=env)
     best = run_dir / "checkpoints" / "best.pt"

@@ -14,6 +14,16 @@ the table, histograms and pictures are rebuilt from the results every call.
     python scripts/bench_footstep_heuristic.py --terrain walls --fill # boards with walls across the way
     python scripts/bench_footstep_heuristic.py --terrain walls-large --fill --cell 0.025 --headings 32 \
         --grid-cell 0.05 --clearance --select-stages 60,120      # larger boards, finer lattice (Fig. 6.10)
+
+--select-scale then chooses each heuristic's scale on --scale-val validation boards (seeds [seed, 2, i]) among
+the least-squares scale times --scale-factors and the --scale-quantiles rules fitted on the training plans: the
+largest mean uninflated speed-up over Euclidean whose mean cost excess over the optimum is <= --max-excess %
+(`select_scale`), the same rule for the learned and the engineered map; the chosen scales go into
+OUT/ROBOT/{learned,engineered}.pt and every candidate's numbers into OUT/ROBOT/scale_selection.json.
+--block-infeasible select also measures both maps with grid cells that no feasible state occupies blocked
+(--block-by: by the state's stance cell, the default, or its body position), and keeps
+the blocking (for both maps) only if it raises the learned map's validation best-first speed-up without lowering
+its chosen uninflated speed-up.
 """
 
 from __future__ import annotations
@@ -36,16 +46,22 @@ from learch_torch.planning.footstep import (
     Quadruped,
     build_lattice,
     euclidean_heuristic,
+    goal_region,
+    grid_heuristic,
     plan_footsteps,
+    start_state,
 )
 from learch_torch.tasks.footstep_heuristic import (
     BOARD_FAMILIES,
     NavigationHeuristic,
+    ScaleCandidate,
     body_path,
     demonstrate,
     draw_board,
     engineered_heuristic,
+    fit_scale,
     sample_query,
+    select_scale,
     train_heuristic,
 )
 
@@ -148,6 +164,327 @@ def train_stage(args, robot, rdir: Path) -> tuple[NavigationHeuristic, Navigatio
         flush=True,
     )
     return learned, engineered
+
+
+def _floats(text: str) -> list[float]:
+    return [float(v) for v in text.split(",") if v.strip()]
+
+
+def scale_candidates(args, heuristic: NavigationHeuristic, train: list) -> dict[str, float]:
+    """Candidate scales of a heuristic: the least-squares fit times each factor, and each quantile rule."""
+    lsq = fit_scale(heuristic, train)
+    out = {f"lsq x{f:g}": f * lsq for f in args.scale_factors}
+    out.update({f"quantile {q:g}": fit_scale(heuristic, train, quantile=q) for q in args.scale_quantiles})
+    return out
+
+
+def scale_stage(args, robot, rdir: Path, learned: NavigationHeuristic, engineered: NavigationHeuristic):
+    """--select-scale: choose the scales (and with --block-infeasible select, the blocking) on validation boards,
+    write them into learned.pt / engineered.pt and scale_selection.json; a folder that has the json is kept."""
+    sel_p = rdir / "scale_selection.json"
+    if sel_p.exists():
+        return learned, engineered
+    t0, c0 = time.perf_counter(), time.process_time()
+    blocks = (False, True) if args.block_infeasible == "select" else (args.block_infeasible == "yes",)
+    variants = {
+        (kind, b): dataclasses.replace(
+            h, block_infeasible=b, block_by=args.block_by, block_core=args.block_core
+        )
+        for kind, h in (("learned", learned), ("engineered", engineered))
+        for b in blocks
+    }
+    train, _ = demonstrations(args, robot, "train", args.train, keep_edges=False)
+    cands = {key: scale_candidates(args, h, train) for key, h in variants.items()}
+    del train
+    print(f"[{robot.name}] scale candidates from {args.train} training plans: {cands}", flush=True)
+    rows_p = rdir / "scale_validation.jsonl"
+    done = {r["board"]: r for r in load_rows(rows_p)}
+    i = reached = 0
+    with rows_p.open("a") as f:
+        while reached < args.scale_val and i < 3 * args.scale_val:
+            if i not in done:
+                done[i] = validate_board(args, robot, i, variants, cands)
+                f.write(json.dumps(done[i]) + "\n")
+                f.flush()
+            reached += "optimal_cost" in done[i]
+            i += 1
+    rows = [done[j] for j in range(i) if "optimal_cost" in done[j]]
+    result: dict = {"validation_boards": [r["board"] for r in rows], "max_excess_pct": args.max_excess}
+    chosen = {}
+    for (kind, b), cs in cands.items():
+        tag = f"{kind}{' blocked' if b else ''}"
+        measured = []
+        for name, scale in cs.items():
+            sp = [r["euclidean_expanded"] / r[tag][name]["expanded"] for r in rows]
+            ex = [100 * (r[tag][name]["cost"] - r["optimal_cost"]) / r["optimal_cost"] for r in rows]
+            measured.append(ScaleCandidate(name, scale, float(np.mean(sp)), float(np.mean(ex))))
+        best = select_scale(measured, args.max_excess)
+        bf = [r["euclidean_best_first_expanded"] / r[tag]["best-first"]["expanded"] for r in rows]
+        chosen[(kind, b)] = best
+        result[tag] = {
+            "candidates": {
+                c.name: {
+                    "scale": c.scale,
+                    "speedup_mean": c.speedup,
+                    "excess_pct_mean": c.excess_pct,
+                    "speedup_geomean": float(
+                        np.exp(
+                            np.mean(
+                                [np.log(r["euclidean_expanded"] / r[tag][c.name]["expanded"]) for r in rows]
+                            )
+                        )
+                    ),
+                    "excess_pct_worst": float(
+                        max(
+                            100 * (r[tag][c.name]["cost"] - r["optimal_cost"]) / r["optimal_cost"]
+                            for r in rows
+                        )
+                    ),
+                }
+                for c in measured
+            },
+            "chosen": best.name,
+            "scale": best.scale,
+            "best_first_speedup_mean": float(np.mean(bf)),
+            "best_first_speedup_median": float(np.median(bf)),
+        }
+        print(f"[{robot.name}] {tag}: chose {best} (best-first {np.mean(bf):.1f}x)", flush=True)
+    block = blocks[0]
+    if len(blocks) == 2:  # keep the blocking only if it helps the learned map on the validation boards
+        plain, masked = result["learned"], result["learned blocked"]
+        block = bool(
+            masked["best_first_speedup_mean"] > plain["best_first_speedup_mean"]
+            and chosen[("learned", True)].speedup >= chosen[("learned", False)].speedup
+        )
+    result["block_infeasible"], result["block_by"], result["block_core"] = (
+        block,
+        args.block_by,
+        args.block_core,
+    )
+    result["seconds"], result["cpu_seconds"] = time.perf_counter() - t0, time.process_time() - c0
+    learned = dataclasses.replace(
+        learned,
+        block_infeasible=block,
+        block_by=args.block_by,
+        block_core=args.block_core,
+        scale=chosen[("learned", block)].scale,
+    )
+    engineered = dataclasses.replace(
+        engineered,
+        block_infeasible=block,
+        block_by=args.block_by,
+        block_core=args.block_core,
+        scale=chosen[("engineered", block)].scale,
+    )
+    learned.save(rdir / "learned.pt")
+    engineered.save(rdir / "engineered.pt")
+    sel_p.write_text(json.dumps(result, indent=1))
+    print(
+        f"[{robot.name}] scales: learned {learned.scale:.4f}, engineered {engineered.scale:.4f}, "
+        f"block_infeasible {block} ({result['seconds']:.0f} s)",
+        flush=True,
+    )
+    return learned, engineered
+
+
+def validate_board(args, robot, i: int, variants: dict, cands: dict) -> dict:
+    """One validation board: the optimal cost, Euclidean's expansions (uninflated, best-first) and, per variant,
+    every candidate scale's uninflated plan and the best-first plan (which no scale changes)."""
+    board, q, _ = board_and_query(args, "val", i)
+    lat = build_lattice(robot, board.heights, board.cell_size, cell=args.cell, headings=args.headings)
+    he = euclidean_heuristic(lat, q.goal, q.radius)
+    try:
+        pe = plan_footsteps(lat, q.start, q.goal, radius=q.radius, heuristic=he)
+    except NoPathError as exc:
+        return {"board": i, "skipped": str(exc)}
+    pb = plan_footsteps(lat, q.start, q.goal, radius=q.radius, heuristic=he, weight=SETTINGS["best-first"])
+    row: dict = {
+        "board": i,
+        "optimal_cost": pe.cost,
+        "optimal_steps": pe.num_steps,
+        "euclidean_expanded": pe.expanded,
+        "euclidean_best_first_expanded": pb.expanded,
+        "euclidean_best_first_cost": pb.cost,
+    }
+    for (kind, b), h in variants.items():
+        unit = grid_heuristic(
+            lat, h.field(board.heights, board.cell_size, lat, q.goal), 1.0, cell=h.grid_cell
+        )
+        out = {}
+        for name, scale in cands[(kind, b)].items():
+            p = plan_footsteps(lat, q.start, q.goal, radius=q.radius, heuristic=scale * unit)
+            out[name] = {"expanded": p.expanded, "cost": p.cost}
+        p = plan_footsteps(
+            lat, q.start, q.goal, radius=q.radius, heuristic=unit, weight=SETTINGS["best-first"]
+        )
+        out["best-first"] = {"expanded": p.expanded, "cost": p.cost, "steps": p.num_steps}
+        row[f"{kind}{' blocked' if b else ''}"] = out
+    return row
+
+
+def best_first_reached(lattice, query, heuristic: np.ndarray) -> tuple[np.ndarray, int]:
+    """(S,) bool states greedy best-first search generated (it expands about as many), and its expansions: the
+    same search as ``plan_footsteps(..., weight=BEST_FIRST_WEIGHT)``, reading the kernel's distance array."""
+    from learch_torch.planning._kernel import core
+
+    n = lattice.num_states
+    region = goal_region(lattice, query.goal, query.radius)
+    h = np.zeros(n + 1)
+    h[:n] = np.where(region, 1.0, 2.0 + np.where(region, 0.0, heuristic[:n]))
+    indptr, indices, _ = lattice.csr(region)
+    dist = np.full(n + 1, np.inf)
+    s = start_state(lattice, query.start)
+    _, expanded, _ = core.graph_search(
+        indptr.astype(np.int64), indices.astype(np.int64), lattice.zero_weights, n + 1, s, n, h, 1.0, dist
+    )
+    return np.isfinite(dist[:n]), int(expanded)
+
+
+def _distance_to(points: np.ndarray, to: np.ndarray) -> np.ndarray:
+    """(K,) distance from each of ``points`` (K, 2) to the nearest of ``to`` (M, 2)."""
+    return np.sqrt(((points[:, None, :] - to[None, :, :]) ** 2).sum(-1)).min(1)
+
+
+def examine_boards(args, robot, learned, engineered, rdir: Path, boards: list[int]) -> list[dict]:
+    """--examine: for held-out boards, where greedy search under the learned heuristic floods and why.
+
+    Per board: the learned and engineered maps' optimal 2-D paths (start cell to goal cell), the optimal footstep
+    plan's body path, the best-first learned plan and the states its search generated, and the grid cells that
+    hold no feasible state's body (:func:`open_cells`). Measures: the 2-D path's cells that are not open (it
+    crosses a wall or terrain no stance can take), its clearance (distance to the nearest closed cell), and how
+    far the optimal body path strays from it (the largest distance of a body position to the 2-D path: large
+    when the two take different corridors). Writes ROBOT/examine/board_I.png and ROBOT/examine.json.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from scipy import ndimage
+
+    from learch_torch.planning import astar
+    from learch_torch.planning.footstep import body_cells
+    from learch_torch.tasks.footstep_heuristic import goal_cell, open_cells
+
+    edir = rdir / "examine"
+    edir.mkdir(exist_ok=True)
+    out = []
+    for i in boards:
+        board, q, cfg = board_and_query(args, "test", i)
+        lat = build_lattice(robot, board.heights, board.cell_size, cell=args.cell, headings=args.headings)
+        gc = learned.grid_cell or lat.cell
+        opened = open_cells(lat, learned.grid_cell, args.block_by)
+        wall_zone = (
+            None  # wall pixels grown by 5 cm: a closed cell there is a wall, not the terrain beside it
+        )
+        if board.walls is not None:
+            wall_zone = ndimage.binary_dilation(
+                board.walls > 0, iterations=int(round(0.05 / board.cell_size))
+            )
+        closed_xy = np.argwhere(~opened)[:, ::-1] * gc
+        start_rc = goal_cell(lat, q.start[:2], learned.grid_cell)
+        goal_rc = goal_cell(lat, q.goal, learned.grid_cell)
+        opt = plan_footsteps(
+            lat, q.start, q.goal, radius=q.radius, heuristic=euclidean_heuristic(lat, q.goal, q.radius)
+        )
+        row: dict = {"board": i, "optimal_steps": opt.num_steps, "optimal_cost": opt.cost}
+        paths = {}
+        for name, h in (("learned", learned), ("engineered", engineered)):
+            path = astar(h.cost_map(board.heights, board.cell_size, lat), start_rc, goal_rc).path
+            xy = path[:, ::-1] * gc
+            paths[name] = xy
+            crossing = ~opened[path[:, 0], path[:, 1]]
+            cx = xy[crossing]
+            px = np.clip(
+                np.rint(cx[:, ::-1] / board.cell_size).astype(np.int64), 0, np.array(board.heights.shape) - 1
+            )
+            on_wall = (
+                wall_zone[px[:, 0], px[:, 1]] if wall_zone is not None else np.zeros(len(cx), dtype=bool)
+            )
+            at_edge = (
+                np.minimum.reduce([cx[:, 0], cx[:, 1], cfg.length - cx[:, 0], cfg.width - cx[:, 1]]) < 0.2
+            )
+            row[name] = {
+                "path_closed_cells": int(crossing.sum()),
+                "closed_on_wall": int(on_wall.sum()),
+                "closed_at_board_edge": int((at_edge & ~on_wall).sum()),
+                "closed_elsewhere": int((~at_edge & ~on_wall).sum()),
+                "path_clearance_m": float(_distance_to(xy, closed_xy).min()) if len(closed_xy) else None,
+                "body_path_to_2d_path_max_m": float(_distance_to(opt.body[:, :2], xy).max()),
+            }
+            hv = h(board.heights, board.cell_size, lat, q.goal)
+            reached, expanded = best_first_reached(lat, q, hv)
+            row[name]["best_first_expanded"] = expanded
+            if name == "learned":
+                flood = reached
+                bf = plan_footsteps(
+                    lat, q.start, q.goal, radius=q.radius, heuristic=hv, weight=SETTINGS["best-first"]
+                )
+                row["learned"]["best_first_steps"] = bf.num_steps
+                blocked = dataclasses.replace(
+                    learned, block_infeasible=True, block_by=args.block_by, block_core=args.block_core
+                )
+                _, row["learned"]["best_first_expanded_blocked"] = best_first_reached(
+                    lat, q, blocked(board.heights, board.cell_size, lat, q.goal)
+                )
+        out.append(row)
+        fig, ax = plt.subplots(figsize=(9, 5))
+        ext = (0, cfg.length, cfg.width, 0)
+        ax.imshow(board.heights, cmap="gray", extent=ext)
+        ax.imshow(
+            np.ma.masked_where(opened, np.ones_like(opened, dtype=float)),
+            cmap="autumn",
+            alpha=0.45,
+            extent=(-gc / 2, (opened.shape[1] - 0.5) * gc, (opened.shape[0] - 0.5) * gc, -gc / 2),
+        )
+        fc = body_cells(lat, np.flatnonzero(flood), learned.grid_cell)
+        dens = np.zeros(opened.shape)
+        np.add.at(dens, (fc[:, 0], fc[:, 1]), 1.0)
+        ax.imshow(
+            np.ma.masked_where(dens == 0, np.log10(dens + 1)),
+            cmap="Blues",
+            alpha=0.8,
+            vmin=0,
+            extent=(-gc / 2, (opened.shape[1] - 0.5) * gc, (opened.shape[0] - 0.5) * gc, -gc / 2),
+        )
+        ax.plot(paths["learned"][:, 0], paths["learned"][:, 1], "c-", lw=2, label="learned 2-D path")
+        ax.plot(
+            paths["engineered"][:, 0],
+            paths["engineered"][:, 1],
+            "-",
+            color="tab:orange",
+            lw=1.5,
+            label="engineered 2-D path",
+        )
+        ax.plot(
+            opt.body[:, 0],
+            opt.body[:, 1],
+            "-",
+            color="lime",
+            lw=1.5,
+            label=f"optimal plan ({opt.num_steps} steps)",
+        )
+        ax.plot(
+            bf.body[:, 0],
+            bf.body[:, 1],
+            "--",
+            color="magenta",
+            lw=1,
+            label=f"best-first learned ({bf.num_steps} steps, {row['learned']['best_first_expanded']} expanded)",
+        )
+        ax.add_patch(plt.Circle(q.goal, q.radius, fill=False, color="lime"))
+        ax.set_title(
+            f"{robot.name}, held-out board {i}: red = no feasible stance, blue = states best-first "
+            "learned generated",
+            fontsize=8,
+        )
+        ax.legend(fontsize=7, loc="lower right")
+        fig.tight_layout()
+        fig.savefig(edir / f"board_{i}.png", dpi=100)
+        plt.close(fig)
+        print(f"[{robot.name}] examined board {i}: {row}", flush=True)
+        del lat
+    (rdir / "examine.json").write_text(json.dumps(out, indent=1))
+    return out
 
 
 def validation_speedups(learned: NavigationHeuristic, val: list) -> dict:
@@ -449,10 +786,50 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--no-diagnostic", action="store_true", help="skip the weighted-A* w=1e6 diagnostic plans"
     )
+    ap.add_argument(
+        "--select-scale",
+        action="store_true",
+        help="choose each heuristic's scale on validation boards (see the module docstring); written into the .pt files",
+    )
+    ap.add_argument("--scale-factors", type=_floats, default=[0.5, 0.6, 0.7, 0.8, 0.9, 1.0])
+    ap.add_argument("--scale-quantiles", type=_floats, default=[0.5, 0.75, 0.9])
+    ap.add_argument("--scale-val", type=int, default=16, help="validation boards for --select-scale")
+    ap.add_argument(
+        "--max-excess", type=float, default=3.0, help="--select-scale: largest mean cost excess (%%) allowed"
+    )
+    ap.add_argument(
+        "--block-infeasible",
+        choices=["no", "yes", "select"],
+        default="no",
+        help="block 2-D cells without a feasible lattice state (select: keep it only if it helps on validation; "
+        "needs --select-scale)",
+    )
+    ap.add_argument(
+        "--examine",
+        type=lambda text: [int(v) for v in text.split(",")],
+        default=None,
+        help="comma-separated held-out boards: draw and measure where best-first learned search floods "
+        "(ROBOT/examine/, ROBOT/examine.json); no table is written",
+    )
+    ap.add_argument(
+        "--block-by",
+        choices=["stance", "body"],
+        default="stance",
+        help="--block-infeasible: a cell is open if a feasible state's stance cell (biped: the stance foot) or its "
+        "body lies in it (open_cells)",
+    )
+    ap.add_argument(
+        "--block-core",
+        type=int,
+        default=0,
+        help="--block-infeasible: block only closed regions holding a fully closed (2 K + 1)-cell square (0: all)",
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--out", type=Path, default=Path("outputs/footstep_heuristic"))
     args = ap.parse_args(argv)
+    if args.block_infeasible == "select" and not args.select_scale:
+        ap.error("--block-infeasible select chooses on validation boards: add --select-scale")
     torch.set_num_threads(1)
     out = args.out / args.terrain
     stats = {}
@@ -461,6 +838,15 @@ def main(argv: list[str] | None = None) -> int:
         rdir = out / name
         rdir.mkdir(parents=True, exist_ok=True)
         learned, engineered = train_stage(args, robot, rdir)
+        if args.select_scale:
+            learned, engineered = scale_stage(args, robot, rdir, learned, engineered)
+        elif args.block_infeasible == "yes":
+            kw = dict(block_infeasible=True, block_by=args.block_by, block_core=args.block_core)
+            learned = dataclasses.replace(learned, **kw)
+            engineered = dataclasses.replace(engineered, **kw)
+        if args.examine is not None:
+            examine_boards(args, robot, learned, engineered, rdir, args.examine)
+            continue
         res = rdir / "results.jsonl"
         done = {r["board"]: r for r in load_rows(res)}
         # test boards 0, 1, ...: --test of them, or with --fill as many as give --test reachable queries

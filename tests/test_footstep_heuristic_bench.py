@@ -1,11 +1,14 @@
 """scripts/bench_footstep_heuristic.py end to end on a tiny setting of the walls family: training with stage
-selection on validation boards, --fill, the table, summary and pictures."""
+selection on validation boards, --fill, the table, summary and pictures; scale selection (--select-scale,
+--block-infeasible select) and the trapped-board diagnostic (--examine)."""
 
 from __future__ import annotations
 
 import json
 
 from helpers import run_script
+
+from learch_torch.tasks.footstep_heuristic import NavigationHeuristic
 
 
 def test_bench_runs_on_the_walls_family_with_stage_selection_and_fill(tmp_path):
@@ -29,3 +32,41 @@ def test_bench_runs_on_the_walls_family_with_stage_selection_and_fill(tmp_path):
     for name in ("plans.png", "speedup_histograms.png", "speedup_histograms_best_first.png"):
         assert (out / "quadruped" / name).stat().st_size > 0
     assert "| quadruped | best-first | euclidean |" in (out / "table.md").read_text()
+
+
+def test_bench_selects_the_scale_on_validation_boards_and_examines_boards(tmp_path):
+    common = ("--terrain", "walls", "--fill", "--robots", "quadruped", "--train", "2", "--val", "1")
+    common += (
+        "--stages",
+        "2",
+        "--cell",
+        "0.05",
+        "--headings",
+        "8",
+        "--no-diagnostic",
+        "--out",
+        str(tmp_path),
+    )
+    run_script(
+        "bench_footstep_heuristic.py",
+        *common,
+        *("--test", "1", "--select-scale", "--scale-val", "2", "--scale-factors", "0.5,1"),
+        *("--scale-quantiles", "0.9", "--block-infeasible", "select"),
+        threads=1,
+    )
+    rdir = tmp_path / "walls" / "quadruped"
+    sel = json.loads((rdir / "scale_selection.json").read_text())
+    assert len(sel["validation_boards"]) == 2 and isinstance(sel["block_infeasible"], bool)
+    for kind in ("learned", "engineered", "learned blocked", "engineered blocked"):
+        assert set(sel[kind]["candidates"]) == {"lsq x0.5", "lsq x1", "quantile 0.9"}
+        chosen = sel[kind]["candidates"][sel[kind]["chosen"]]
+        within = [c for c in sel[kind]["candidates"].values() if c["excess_pct_mean"] <= 3.0]
+        if within:  # the fastest candidate within the 3 % bound
+            assert chosen["speedup_mean"] == max(c["speedup_mean"] for c in within)
+    learned = NavigationHeuristic.load(rdir / "learned.pt")
+    tag = "learned blocked" if sel["block_infeasible"] else "learned"
+    assert learned.scale == sel[tag]["scale"] and learned.block_infeasible == sel["block_infeasible"]
+    run_script("bench_footstep_heuristic.py", *common, "--examine", "0", threads=1)
+    (row,) = json.loads((rdir / "examine.json").read_text())
+    assert row["board"] == 0 and row["learned"]["best_first_expanded"] > 0
+    assert (rdir / "examine" / "board_0.png").stat().st_size > 0

@@ -10,9 +10,12 @@ from learch_torch.tasks.footstep_heuristic.features import (
     map_features,
 )
 from learch_torch.tasks.footstep_heuristic.learning import (
+    OPEN_BY,
     Demonstration,
     NavigationHeuristic,
     Query,
+    ScaleCandidate,
+    blocked_cells,
     body_path,
     demonstrate,
     engineered_heuristic,
@@ -20,7 +23,11 @@ from learch_torch.tasks.footstep_heuristic.learning import (
     goal_cell,
     loss_field,
     make_examples,
+    open_cells,
+    quantile_scale,
     sample_query,
+    scale_samples,
+    select_scale,
     train_heuristic,
 )
 
@@ -29,8 +36,11 @@ __all__ = [
     "CLEARANCE_NAMES",
     "FEATURE_NAMES",
     "Demonstration",
+    "OPEN_BY",
     "NavigationHeuristic",
     "Query",
+    "ScaleCandidate",
+    "blocked_cells",
     "body_path",
     "demonstrate",
     "draw_board",
@@ -42,6 +52,10 @@ __all__ = [
     "loss_field",
     "make_examples",
     "map_features",
+    "open_cells",
+    "quantile_scale",
     "sample_query",
+    "scale_samples",
+    "select_scale",
     "train_heuristic",
 ]

@@ -10,6 +10,9 @@
    the least-squares fit ``sum(R g) / sum(g^2)`` of the footstep planner's true remaining cost R to the 2-D
    cost-to-go g over every state of the training plans, so that the uninflated heuristic is the 2-D planner's
    best estimate of the footstep cost-to-go (not a bound). The engineered map gets its scale the same way.
+   :func:`fit_scale` also has a quantile rule (the largest scale at which the heuristic is at most the true
+   remaining cost on a given fraction of the training-plan states), and :func:`select_scale` picks among
+   candidate scales on validation boards: the fastest whose mean cost excess over the optimum is within a bound.
 """
 
 from __future__ import annotations
@@ -118,6 +121,63 @@ def goal_cell(lattice: FootstepLattice, goal: Sequence[float], cell: float | Non
     return min(max(r, 0), ny - 1), min(max(c, 0), nx - 1)
 
 
+OPEN_BY = ("stance", "body")
+
+
+def open_cells(lattice: FootstepLattice, cell: float | None = None, by: str = "stance") -> np.ndarray:
+    """(ny, nx) bool over the 2-D grid of ``cell`` m (default the lattice's): cells that some feasible lattice
+    state (any heading, any stance foot) occupies.
+
+    Args:
+        lattice: the board's lattice.
+        cell: metres per cell of the 2-D grid.
+        by: ``"stance"``: the cell nearest the state's own lattice cell (the biped's stance foot, the quadruped's
+            body centre); ``"body"``: the cell nearest its body position (the biped's body stands 5 cm beside
+            the stance foot, so body cells reach 5 cm further over an obstacle than footholds; the quadruped's
+            body is its lattice cell, so both give the same cells).
+
+    Raises:
+        ValueError: an unknown ``by``.
+    """
+    if by not in OPEN_BY:
+        raise ValueError(f"open cells by {by!r}: choose one of {', '.join(OPEN_BY)}")
+    ny, nx = grid_shape(lattice, cell)
+    states = np.flatnonzero(lattice.feasible)
+    if by == "body":
+        rc = body_cells(lattice, states, cell)
+    else:
+        _, _, r, c = lattice.decompose(states)
+        step = lattice.cell if cell is None else float(cell)
+        rc = np.rint(np.column_stack([r, c]) * lattice.cell / step).astype(np.int64)
+        rc = np.column_stack([np.clip(rc[:, 0], 0, ny - 1), np.clip(rc[:, 1], 0, nx - 1)])
+    out = np.zeros((ny, nx), dtype=bool)
+    out[rc[:, 0], rc[:, 1]] = True
+    return out
+
+
+def blocked_cells(
+    lattice: FootstepLattice, cell: float | None = None, by: str = "stance", core: int = 0
+) -> np.ndarray:
+    """(ny, nx) bool: the cells a blocking 2-D planner treats as impassable.
+
+    Every cell no feasible state occupies (:func:`open_cells`) with ``core = 0``; with ``core = k > 0`` only the
+    closed regions (8-connected) that hold a fully closed square of ``2 k + 1`` cells somewhere, the map's
+    outside counting as closed (thinner regions, such as cracks a step can cross, stay open).
+
+    Raises:
+        ValueError: an unknown ``by`` or a negative ``core``.
+    """
+    if core < 0:
+        raise ValueError(f"block core must be >= 0 cells, got {core!r}")
+    blocked = ~open_cells(lattice, cell, by)
+    if core > 0:
+        labels, _ = ndimage.label(blocked, structure=np.ones((3, 3)))
+        k = 2 * core + 1
+        inner = ndimage.binary_erosion(blocked, np.ones((k, k)), border_value=1)
+        blocked = np.isin(labels, np.unique(labels[inner & (labels > 0)]))
+    return blocked
+
+
 @dataclass
 class NavigationHeuristic:
     """A 2-D navigation planner used as the footstep planner's heuristic.
@@ -127,12 +187,22 @@ class NavigationHeuristic:
         scale: footstep-cost units per unit of 2-D cost-to-go.
         grid_cell: metres per cell of the 2-D planner's grid (None: the footstep lattice's cell).
         clearance: the model reads the clearance features too (:data:`CLEARANCE_NAMES`).
+        block_infeasible: the 2-D planner treats as blocked every grid cell that no feasible lattice state
+            occupies (:func:`open_cells`, at any heading or stance foot); blocked cells read the field of their
+            nearest reachable cell.
+        block_by: which cell of a state counts for ``block_infeasible`` (``by`` of :func:`open_cells`).
+        block_core: with ``block_infeasible``, block only the closed regions (8-connected) that hold a fully
+            closed square of ``2 block_core + 1`` cells somewhere (the map's outside counts as closed): thinner
+            ones, such as cracks a step can cross, stay open. 0 blocks every closed cell.
     """
 
     model: CostFunction | None = None
     scale: float = 1.0
     grid_cell: float | None = None
     clearance: bool = False
+    block_infeasible: bool = False
+    block_by: str = "stance"
+    block_core: int = 0
 
     def shape(self, lattice: FootstepLattice) -> tuple[int, int]:
         """(ny, nx) of the 2-D planner's grid over the lattice's extent."""
@@ -151,9 +221,20 @@ class NavigationHeuristic:
         self, heights: np.ndarray, cell_size: float, lattice: FootstepLattice, goal: Sequence[float]
     ) -> np.ndarray:
         """(ny, nx) unscaled 2-D cost-to-go to the goal's cell."""
-        return cost_to_go(
-            self.cost_map(heights, cell_size, lattice), goal_cell(lattice, goal, self.grid_cell)
-        )
+        costs = self.cost_map(heights, cell_size, lattice)
+        goal_rc = goal_cell(lattice, goal, self.grid_cell)
+        if not self.block_infeasible:
+            return cost_to_go(costs, goal_rc)
+        blocked = blocked_cells(lattice, self.grid_cell, self.block_by, self.block_core)
+        blocked[goal_rc] = False
+        field = cost_to_go(np.where(blocked, np.inf, costs), goal_rc)
+        bad = ~np.isfinite(field)
+        if (
+            bad.any()
+        ):  # blocked or cut-off cells read their nearest reachable cell (bilinear reads stay finite)
+            _, (ri, ci) = ndimage.distance_transform_edt(bad, return_indices=True)
+            field = field[ri, ci]
+        return field
 
     def __call__(
         self, heights: np.ndarray, cell_size: float, lattice: FootstepLattice, goal: Sequence[float]
@@ -169,6 +250,9 @@ class NavigationHeuristic:
                 "scale": self.scale,
                 "grid_cell": self.grid_cell,
                 "clearance": self.clearance,
+                "block_infeasible": self.block_infeasible,
+                "block_by": self.block_by,
+                "block_core": self.block_core,
             },
             path,
         )
@@ -179,7 +263,13 @@ class NavigationHeuristic:
         model = None if state["model"] is None else CostFunction.from_state_dict(state["model"])
         cell = state.get("grid_cell")
         return cls(
-            model, float(state["scale"]), None if cell is None else float(cell), bool(state.get("clearance"))
+            model,
+            float(state["scale"]),
+            None if cell is None else float(cell),
+            bool(state.get("clearance")),
+            bool(state.get("block_infeasible", False)),
+            str(state.get("block_by", "stance")),
+            int(state.get("block_core", 0)),
         )
 
 
@@ -208,17 +298,94 @@ def demonstrate(
     return Demonstration(heights, cell_size, lattice, query, plan)
 
 
-def fit_scale(heuristic: NavigationHeuristic, demos: Sequence[Demonstration]) -> float:
-    """Least-squares footstep-cost units per 2-D cost unit over every state of the demonstrations."""
-    num = den = 0.0
+def scale_samples(
+    heuristic: NavigationHeuristic, demos: Sequence[Demonstration]
+) -> tuple[np.ndarray, np.ndarray]:
+    """(R, g): the true remaining cost R and the unscaled 2-D cost-to-go g at every state of the demonstrations'
+    plans whose g is finite (1-D float64 arrays of equal length)."""
+    rs, gs = [], []
     for d in demos:
         f = heuristic.field(d.heights, d.cell_size, d.lattice, d.query.goal)
         rc = body_cells(d.lattice, d.plan.states, heuristic.grid_cell)
         g = f[rc[:, 0], rc[:, 1]]
         ok = np.isfinite(g)
-        num += float((d.remaining[ok] * g[ok]).sum())
-        den += float((g[ok] ** 2).sum())
-    return num / den if den > 0 else 1.0
+        rs.append(d.remaining[ok])
+        gs.append(g[ok])
+    if not rs:
+        return np.zeros(0), np.zeros(0)
+    return np.concatenate(rs).astype(np.float64), np.concatenate(gs).astype(np.float64)
+
+
+def quantile_scale(remaining: np.ndarray, field: np.ndarray, quantile: float) -> float:
+    """The largest scale s with ``s * g <= R`` on at least ``quantile`` of the samples whose g is > 0.
+
+    Those are the samples with ``R / g >= s``: s is the ``floor(n (1 - quantile))``-th smallest ratio (0-based).
+
+    Raises:
+        ValueError: ``quantile`` outside (0, 1], or no sample with g > 0.
+    """
+    if not (0.0 < quantile <= 1.0):
+        raise ValueError(f"scale quantile must be in (0, 1], got {quantile!r}")
+    R, g = np.asarray(remaining, dtype=np.float64), np.asarray(field, dtype=np.float64)
+    pos = g > 0
+    if not pos.any():
+        raise ValueError("quantile scale needs states with a positive 2-D cost-to-go: got none")
+    ratios = np.sort(R[pos] / g[pos])
+    k = int(np.floor(len(ratios) * (1.0 - quantile) + 1e-9))
+    return float(ratios[k])
+
+
+def fit_scale(
+    heuristic: NavigationHeuristic, demos: Sequence[Demonstration], quantile: float | None = None
+) -> float:
+    """Footstep-cost units per 2-D cost unit, fitted on every state of the demonstrations' plans.
+
+    Args:
+        heuristic: the 2-D navigation heuristic (its own scale is ignored).
+        demos: demonstrations (optimal plans).
+        quantile: None: the least-squares ratio ``sum(R g) / sum(g^2)``; a fraction q in (0, 1]: the largest
+            scale at which the heuristic is at most the true remaining cost on a fraction q of the states with
+            g > 0 (:func:`quantile_scale`; q = 1 is the largest scale admissible on every training state).
+    """
+    R, g = scale_samples(heuristic, demos)
+    if quantile is not None:
+        return quantile_scale(R, g, quantile)
+    den = float((g**2).sum())
+    return float((R * g).sum()) / den if den > 0 else 1.0
+
+
+@dataclass(frozen=True)
+class ScaleCandidate:
+    """A candidate heuristic scale measured on validation boards.
+
+    Attributes:
+        name: how the scale was made (e.g. ``"lsq x0.7"``, ``"quantile 0.9"``).
+        scale: footstep-cost units per 2-D cost unit.
+        speedup: mean over the validation boards of expansions(Euclidean) / expansions(this scale), uninflated.
+        excess_pct: mean over the validation boards of 100 (cost - optimal cost) / optimal cost, uninflated.
+    """
+
+    name: str
+    scale: float
+    speedup: float
+    excess_pct: float
+
+
+def select_scale(candidates: Sequence[ScaleCandidate], max_excess_pct: float = 3.0) -> ScaleCandidate:
+    """The candidate with the largest validation speed-up among those whose mean cost excess is at most
+    ``max_excess_pct``; if none is, the one with the smallest excess (ties: the smaller scale).
+
+    Raises:
+        ValueError: no candidates, or a negative or non-finite ``max_excess_pct``.
+    """
+    if not candidates:
+        raise ValueError("select_scale needs at least one candidate scale")
+    if not (np.isfinite(max_excess_pct) and max_excess_pct >= 0):
+        raise ValueError(f"max_excess_pct must be finite and >= 0, got {max_excess_pct!r}")
+    within = [c for c in candidates if c.excess_pct <= max_excess_pct]
+    if within:
+        return max(within, key=lambda c: (c.speedup, -c.scale))
+    return min(candidates, key=lambda c: (c.excess_pct, c.scale))
 
 
 def train_heuristic(

@@ -46,7 +46,7 @@ from learch_torch.core.trainer import Trainer
 from learch_torch.io.checkpoint import load_checkpoint
 from learch_torch.tasks.arm import ArmTask, ChompElementPlanner, occupancy
 
-METRICS = ("path_distance_cm", "preference_ratio", "expert_objective_excess", "success")
+METRICS = ("path_distance_cm", "preference_ratio", "expert_objective_excess", "success", "rrt_starts")
 
 
 def run_seed(seed: int, args: argparse.Namespace) -> dict:
@@ -67,9 +67,10 @@ def run_seed(seed: int, args: argparse.Namespace) -> dict:
     )
     train, val, test = task.examples("train"), task.examples("val"), task.examples("test")
     t_data = time.process_time() - c0
+    train_plans = count_training_plans(train)
     learner = ExponentiatedLearch(
         regressor=MLPEnsembleRegressor(),
-        step_size=StepSize(schedule="sqrt", alpha0=args.alpha0),
+        step_size=StepSize(schedule=args.schedule, alpha0=args.alpha0),
         novelty=args.novelty,
         novelty_in_training=args.novelty_in_training,
     )
@@ -83,7 +84,10 @@ def run_seed(seed: int, args: argparse.Namespace) -> dict:
             torch_threads=1,
             seed=seed,
         )
-        result = trainer.fit(learner, train, val, hooks=task)
+        try:
+            result = trainer.fit(learner, train, val, hooks=task)
+        finally:
+            ChompElementPlanner.plan_batch = train_plans.original  # type: ignore[method-assign]
         best = load_checkpoint(Path(ckdir) / "best.pt")
     model = CostFunction.from_state_dict(best["model"], train.device)
     learned = example_costs(test, model.score, model.costs_from_score)
@@ -105,6 +109,8 @@ def run_seed(seed: int, args: argparse.Namespace) -> dict:
         out[name]["per_problem_cm"] = [
             100 * task.path_distance(ex, p.path) for ex, p in zip(test, plans, strict=True)
         ]
+    # the loss-augmented training plans, one row per iteration: RRT starts, dense-check successes, problems
+    out["train_plans"] = train_plans.rows
     out["history"] = [
         {k: v for k, v in r.items() if k.startswith(("val/", "train/")) or k == "iteration"}
         for r in result.history
@@ -119,8 +125,43 @@ def run_seed(seed: int, args: argparse.Namespace) -> dict:
 
 
 def chomp_settings(args: argparse.Namespace) -> dict:
-    """The task's CHOMP settings changed on the command line (the rest are conf/task/arm.yaml's)."""
-    return {} if args.method is None else {"method": args.method}
+    """The task's CHOMP settings changed on the command line (the rest are the task's defaults, as
+    conf/task/arm.yaml's)."""
+    out = {} if args.method is None else {"method": args.method}
+    if args.init is not None:
+        out["init"] = args.init
+    if args.rrt_fallback is not None:
+        out["rrt_fallback"] = bool(args.rrt_fallback)
+    if args.max_iterations is not None:
+        out["max_iterations"] = args.max_iterations
+    return out
+
+
+class count_training_plans:  # noqa: N801 (used like a function)
+    """Tally the training split's CHOMP batches (the loss-augmented plans of each iteration: the trainer runs
+    with ``train_metrics=False``, so no other batch holds only training problems) while training runs:
+    ``rows`` gets ``{"rrt": RRT starts, "success": dense-check successes, "problems": n}`` per batch.
+    ``original`` is the unwrapped ``ChompElementPlanner.plan_batch`` (restore it afterwards)."""
+
+    def __init__(self, train) -> None:
+        ids = {id(ex.planner) for ex in train}
+        self.rows: list[dict] = []
+        self.original = ChompElementPlanner.plan_batch
+        original = self.original
+
+        def plan_batch(planners, costs, threads=None):
+            plans = original(planners, costs, threads)
+            if planners and all(id(p) in ids for p in planners):
+                self.rows.append(
+                    {
+                        "rrt": sum(bool(p.rrt) for p in plans),
+                        "success": sum(bool(p.success) for p in plans),
+                        "problems": len(plans),
+                    }
+                )
+            return plans
+
+        ChompElementPlanner.plan_batch = staticmethod(plan_batch)  # type: ignore[method-assign]
 
 
 def prior_diagnosis(model: CostFunction, train, test) -> dict:
@@ -189,6 +230,25 @@ def collect(files: list[str]) -> None:
         for r in runs:
             print(f"seed {r['seed']} novelty prior (score):", {k: round(v, 3) for k, v in r["prior"].items()})
     print("best iterations:", [r["best_iteration"] for r in runs])
+    for name in names:
+        if "rrt_starts" in runs[0][name]:
+            n = [round(r[name]["rrt_starts"] * r["problems"]) for r in runs]
+            ok = [round(r[name]["success"] * r["problems"]) for r in runs]
+            print(f"{name}: RRT starts {n}, successes {ok} of {[r['problems'] for r in runs]}")
+    if "train_plans" in runs[0]:
+        for r in runs:
+            rows = r["train_plans"]
+            print(
+                f"seed {r['seed']} loss-augmented training plans: RRT starts per iteration "
+                f"{[row['rrt'] for row in rows]}, in collision {[row['problems'] - row['success'] for row in rows]}"
+                f" of {rows[0]['problems'] if rows else 0}"
+            )
+    per = [np.array(r["learned"]["per_problem_cm"]) - np.array(r["uniform"]["per_problem_cm"]) for r in runs]
+    d = np.concatenate(per)
+    print(
+        f"learned - uniform path distance (cm), paired over {d.size} problems: {d.mean():.2f} (s.e. "
+        f"{d.std(ddof=1) / np.sqrt(d.size):.2f}); closer on {int((d < 0).sum())}, farther on {int((d > 0).sum())}"
+    )
     print("wall / CPU s per seed:", [(round(r["wall_s"]), round(r["cpu_s"])) for r in runs])
 
 
@@ -200,6 +260,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--preference", default="above")
     p.add_argument("--iterations", type=int, default=15)
     p.add_argument("--alpha0", type=float, default=0.5, help="chosen on validation seeds 1-2 (docs/arm.md)")
+    p.add_argument("--schedule", default="sqrt", help="exp LEARCH's step schedule: constant | sqrt | linear")
+    p.add_argument("--init", default=None, help="task.chomp.init: line | auto | rrt (default: the task's)")
+    p.add_argument("--max-iterations", type=int, default=None, help="task.chomp.max_iterations")
+    p.add_argument("--rrt-fallback", type=int, choices=(0, 1), default=None, help="task.chomp.rrt_fallback")
     p.add_argument("--train-scenes", type=int, default=4)
     p.add_argument("--val-scenes", type=int, default=2)
     p.add_argument("--test-scenes", type=int, default=3)

@@ -119,6 +119,62 @@ def test_bad_planner_options_and_learner_defaults():
         ArmTask(learner_defaults={"steps": 3})
     with pytest.raises(ValueError, match=r"task.learner_defaults.novelty must be a number >= 0, got -1"):
         ArmTask(learner_defaults={"novelty": -1})
+    with pytest.raises(
+        ValueError, match=r"task.chomp.init must be one of \['line', 'rrt', 'auto'\], got 'prm'"
+    ):
+        ArmTask(chomp={"init": "prm"})
+    with pytest.raises(ValueError, match=r"task.expert_chomp.init must be one of .* got 'random'"):
+        ArmTask(expert_chomp={"init": "random"})
+    with pytest.raises(ValueError, match="task.chomp.rrt_fallback must be true or false, got 'yes'"):
+        ArmTask(chomp={"rrt_fallback": "yes"})
+    with pytest.raises(ValueError, match="task.chomp.rrt_margin must be a number"):
+        ArmTask(chomp={"rrt_margin": None})
+
+
+def test_a_problem_whose_line_start_stays_in_collision_gets_the_rrt_start(task):
+    """rrt_fallback (the task's default): home -> side_low in the household scene stays in collision from the
+    straight line within the tiny budget (20 iterations and one perturbed restart: it fails without the
+    fallback), and the task's planner plans it once more from an RRT path, solves it and says so (plan, metrics
+    and prediction); a problem the line solves is planned bit-identically with and without the fallback, and the
+    expert's demonstrations do not use it."""
+    from learch_torch.chomp import household_scene
+    from learch_torch.tasks.arm import ChompElementPlanner
+
+    assert task.chomp["rrt_fallback"] and task.chomp["init"] == "line"
+    off = ArmTask(data={"generated": GEN}, **{**TINY, "chomp": {**TINY["chomp"], "rrt_fallback": False}})
+    ones = np.ones(task.grid.size)
+
+    def plan(t: ArmTask, a: str, b: str):
+        ctx = t.context("household", household_scene(), "test")
+        qa, qb = t.configurations[a], t.configurations[b]
+        return ChompElementPlanner(ctx, t.grid, qa, qb, 0, t.cost_weight).plan(ones)
+
+    line, fallback = plan(off, "home", "side_low"), plan(task, "home", "side_low")
+    assert not line.success and not line.rrt and line.restarts == 1
+    assert fallback.success and fallback.rrt and fallback.restarts >= 2
+    assert fallback.path[0] == pytest.approx(task.configurations["home"])
+    assert fallback.path[-1] == pytest.approx(task.configurations["side_low"])
+    assert plan(task, "home", "side_low").path.tolist() == fallback.path.tolist()  # seeded: repeatable
+    easy_off, easy = plan(off, "home", "table_near"), plan(task, "home", "table_near")
+    assert easy.success and not easy.rrt
+    np.testing.assert_array_equal(easy.path, easy_off.path)
+    assert easy.value == easy_off.value
+    ex = task.examples("train")[0]
+    m = task.metrics([ex, ex], [ones] * 2, [fallback, line])
+    assert m["rrt_starts"] == 0.5 and m["success"] == 0.5
+
+    class Uniform:
+        def costs(self, features: torch.Tensor) -> torch.Tensor:
+            return torch.ones(features.shape[0], dtype=torch.float64)
+
+    answer = task.predict(Uniform(), {"start": "home", "goal": "side_low"}).answer
+    assert answer["rrt_start"] and answer["success"] and answer["restarts"] >= 2
+    # the expert plans without the fallback: the demonstrations are those of the task without it
+    for split in ("train", "test"):
+        for r1, r2 in zip(task.records(split), off.records(split), strict=True):
+            assert len(r1.trajectories) == len(r2.trajectories)
+            for q1, q2 in zip(r1.trajectories, r2.trajectories, strict=True):
+                np.testing.assert_array_equal(q1, q2)
 
 
 def test_task_arm_sets_its_learner_and_trainer_defaults_and_the_command_line_wins():

@@ -32,12 +32,17 @@ chomp:                    # the planner (expert, learner and plain CHOMP alike)
   epsilon: 0.2
   voxel: 0.05             # m, distance field
   margin: 0.0
-  init: line
+  init: line              # the straight line and its perturbed restarts (auto: RRT paths as the restarts)
+  rrt_fallback: true      # a problem still colliding after the whole budget is planned once more from an
+                          # RRT-Connect path; plans solved from the line stay as they were (docs/arm.md)
+  rrt_margin: -0.02       # m, clearance the fallback RRT's test needs from the (conservative) distance field:
+                          # with the optimiser's 0.01, 12 of 27 problems' 2 cm-clear ends read as colliding
   dtype: float32
   chains: 1               # chains per problem (the best collision-free one is returned)
   temperature: 1.0        # HMC (method: hmc): initial temperature T_0 of the velocity draws
   anneal: 0.98            # HMC: temperature factor per iteration since the chain's last (re)start
-expert_chomp: {}          # the generated expert's own method/iterations/... (empty: the learner's CHOMP above)
+expert_chomp: {}          # the generated expert's own method/iterations/.../init/rrt_fallback (empty: the learner's
+                          # CHOMP above without the RRT fallback: demonstrations are CHOMP from the straight line)
 learner_defaults:         # learner options this task sets (conf/learner/exp_learch.yaml reads them; learner.X=... wins)
   novelty: 0.0            # exp LEARCH's novelty prior off: it made held-out arm plans worse (docs/arm.md)
   alpha0: 0.5             # exp LEARCH's step size alpha0, chosen on validation data seeds 1-2 (docs/arm.md)

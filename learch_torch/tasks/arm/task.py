@@ -36,8 +36,9 @@ import torch
 from scipy.spatial import cKDTree
 
 from learch_torch.chomp import ArmPlanner, ArmRobot, ChompConfig, SmoothnessPrior, household_scene, load_scene
+from learch_torch.chomp.planner import INITS, torch_threads
 from learch_torch.chomp.render import joint_traces, pose_picture
-from learch_torch.chomp.rrt import resample_path
+from learch_torch.chomp.rrt import resample_path, rrt_connect
 from learch_torch.chomp.scene import Scene
 from learch_torch.core.example import Example, ExampleSet
 from learch_torch.planning.elements import ElementPlan, Visitation
@@ -52,7 +53,16 @@ from learch_torch.tasks.data_config import (
     plain,
 )
 
-__all__ = ["ArmTask", "ArmPlan", "ChompElementPlanner", "GeneratedData", "SceneContext"]
+__all__ = [
+    "ArmTask",
+    "ArmPlan",
+    "ChompElementPlanner",
+    "FallbackResult",
+    "GeneratedData",
+    "SceneContext",
+    "plan_with_fallback",
+    "rrt_start",
+]
 
 CHOMP_KEYS = {
     "waypoints": 16,
@@ -65,13 +75,29 @@ CHOMP_KEYS = {
     "voxel": 0.05,
     "margin": 0.0,
     "init": "line",
+    "rrt_fallback": True,
+    "rrt_margin": -0.02,
     "dtype": "float32",
     "chains": 1,
     "temperature": 1.0,
     "anneal": 0.98,
 }
 # ChompConfig fields the generated expert may plan with instead of ``chomp``'s (task.expert_chomp)
-EXPERT_KEYS = ("method", "iterations", "max_iterations", "restart_every", "chains", "temperature", "anneal")
+EXPERT_KEYS = (
+    "method",
+    "iterations",
+    "max_iterations",
+    "restart_every",
+    "chains",
+    "temperature",
+    "anneal",
+    "init",
+    "rrt_fallback",
+)
+# the generated expert's RRT fallback unless task.expert_chomp.rrt_fallback says otherwise: off, so the
+# demonstrations are what the hidden cost makes of the straight line (a problem the expert leaves in collision
+# is dropped), not of a random RRT path (docs/arm.md)
+EXPERT_FALLBACK = False
 # trainer options this task sets when the command line does not (conf/trainer/default.yaml reads them)
 TRAINER_DEFAULT_KEYS = ("monitor",)
 
@@ -117,6 +143,8 @@ class SceneContext:
         planner: the scene's :class:`~learch_torch.chomp.ArmPlanner`.
         features: ``(M, d)`` float32 voxel features.
         hidden: ``(M,)`` hidden preference cost per voxel (None without a preference).
+        rrt_fallback: plan a problem CHOMP leaves in collision once more from an RRT path (the task's setting).
+        rrt_margin: clearance (m) the fallback RRT's collision test needs (:func:`rrt_start`).
     """
 
     name: str
@@ -124,13 +152,19 @@ class SceneContext:
     planner: ArmPlanner
     features: torch.Tensor
     hidden: np.ndarray | None
+    rrt_fallback: bool = False
+    rrt_margin: float = -0.02
 
 
 @dataclass(frozen=True)
 class ArmPlan(ElementPlan):
-    """A CHOMP plan: ``path`` is the ``(T, 7)`` trajectory; ``success`` the dense check's verdict."""
+    """A CHOMP plan: ``path`` is the ``(T, 7)`` trajectory; ``success`` the dense check's verdict; ``rrt``
+    whether it started from an RRT-Connect path (the task's ``rrt_fallback``, or ``init: auto | rrt``);
+    ``restarts`` the restarts it took (a fallback counts as one more)."""
 
     success: bool = False
+    rrt: bool = False
+    restarts: int = 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -187,18 +221,110 @@ class ChompElementPlanner:
             if costs is not None:
                 values = torch.tensor(np.stack([np.asarray(costs[i], np.float64) for i in idx]), **kw)
                 extra = VoxelCostField(values, grid, weight)
-            result, report = pl.plan(start, goal, seeds=seeds, extra=extra)
+            r = plan_with_fallback(pl, start, goal, seeds, extra, ctx.rrt_fallback, ctx.rrt_margin)
             with torch.no_grad():
-                x, _ = pl.robot.body_points_planar(result.trajectory)
+                x, _ = pl.robot.body_points_planar(r.trajectory)
             visits = occupancy(x, grid, weight)
             for k, i in enumerate(idx):
                 out[i] = ArmPlan(
                     visits[k],
-                    float(result.objective[k]) - planners[i].offset,
-                    result.trajectory[k].double().cpu().numpy(),
-                    bool(report.success[k]),
+                    float(r.objective[k]) - planners[i].offset,
+                    r.trajectory[k].double().cpu().numpy(),
+                    bool(r.success[k]),
+                    bool(r.rrt[k]),
+                    int(r.restarts[k]),
                 )
         return out  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class FallbackResult:
+    """What :func:`plan_with_fallback` returns per problem: ``trajectory (B, T, 7)``, ``objective (B,)``,
+    ``success (B,)`` (dense check), ``rrt (B,)`` (started from an RRT path), ``restarts (B,)``."""
+
+    trajectory: torch.Tensor
+    objective: torch.Tensor
+    success: torch.Tensor
+    rrt: torch.Tensor
+    restarts: torch.Tensor
+
+
+def rrt_start(
+    pl: ArmPlanner, start: torch.Tensor, goal: torch.Tensor, seeds: torch.Tensor, margin: float
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """RRT-Connect with shortcutting (``pl.rrt``'s settings) between ``(B, 7)`` ends, as CHOMP's ``(B, n, 7)``
+    initial free waypoints, and ``(B,)`` whether a path was found.
+
+    Its collision test is the optimiser's model (body spheres against the distance field) with clearance
+    ``margin`` instead of the optimiser's ``free_margin`` (0.01 m): the field errs on the safe side by up to a
+    voxel, so end configurations a few cm from a box read as colliding there, and an RRT that cannot leave its
+    start runs its whole budget for nothing. CHOMP and the dense check take the path from there.
+    """
+
+    def free(q: torch.Tensor) -> torch.Tensor:
+        with torch.no_grad():
+            x, _ = pl.robot.body_points_planar(q)
+            d, _ = pl.field.sample(x, need_grad=False)
+            return (d - pl.robot.radii(d)).amin(dim=-1) > margin
+
+    lo, hi = pl.robot.limits(start)
+    with torch_threads(pl.thread_count()):
+        res = rrt_connect(start, goal, free, lo, hi, seeds=seeds, config=pl.rrt)
+    lengths = torch.full((start.shape[0],), res.path.shape[1], dtype=torch.int64, device=start.device)
+    xi = resample_path(res.path, lengths, pl.objective.waypoints + 2)[:, 1:-1]
+    return xi, res.success
+
+
+def plan_with_fallback(
+    pl: ArmPlanner,
+    start: torch.Tensor,
+    goal: torch.Tensor,
+    seeds: torch.Tensor,
+    extra: VoxelCostField | None,
+    fallback: bool,
+    margin: float = -0.02,
+    init: str | None = None,
+    **overrides: Any,
+) -> FallbackResult:
+    """CHOMP on a batch (``pl.plan`` with ``init`` and ``overrides``) and, with ``fallback``, once more from an
+    RRT-Connect path (:func:`rrt_start` with ``margin``; same seeds, same budget and restarts) for the problems
+    the dense check still finds in collision; a fallback result replaces the first one only where it passes the
+    dense check. Problems solved by the first run are untouched, so a plan that was collision-free without the
+    fallback stays bit-identical.
+    """
+    result, report = pl.plan(start, goal, seeds=seeds, init=init, extra=extra, **overrides)
+    traj, obj = result.trajectory.clone(), result.objective.clone()
+    success = report.success.clone()
+    restarts = result.restarts.clone().to(torch.int64)
+    mode = pl.init if init is None else init
+    if isinstance(mode, str) and mode == "rrt":
+        rrt = torch.ones_like(success)
+    elif result.rebased is not None:
+        rrt = result.rebased.clone().to(torch.bool)
+    else:
+        rrt = torch.zeros_like(success)
+    failed = torch.nonzero(~success).flatten()
+    if fallback and len(failed):
+        xi, found = rrt_start(pl, start[failed], goal[failed], seeds[failed], margin)
+        restarts[failed] += 1
+        sel, idx = torch.nonzero(found).flatten(), failed[found]
+        if len(idx):
+            sub = None
+            if extra is not None:
+                sub = VoxelCostField(extra.values.view(-1, extra.size)[idx], extra.grid, extra.weight)
+            res2, rep2 = pl.plan(
+                start[idx], goal[idx], seeds=seeds[idx], init=xi[sel], extra=sub, **overrides
+            )
+            restarts[idx] += res2.restarts.to(torch.int64)
+            ok = rep2.success
+            take = idx[ok]
+            traj[take], obj[take], success[take], rrt[take] = (
+                res2.trajectory[ok],
+                res2.objective[ok],
+                True,
+                True,
+            )
+    return FallbackResult(traj, obj, success, rrt, restarts)
 
 
 class ArmTask:
@@ -214,10 +340,19 @@ class ArmTask:
         loss_scale, loss_width: the loss field ``loss_scale (1 - exp(-d^2 / loss_width^2))`` (d in m).
         chomp: planner settings (:data:`CHOMP_KEYS`): waypoints, method (``covariant`` or ``hmc``, thesis
             10.2.3), iterations, max_iterations, restart_every, obstacle_weight, epsilon, voxel (distance field),
-            margin, init, dtype, chains, and HMC's temperature and anneal. The learner's plans, the plain-CHOMP
-            baseline, predictions and (unless ``expert_chomp`` says otherwise) the generated expert use them.
+            margin, init, dtype, chains, and HMC's temperature and anneal. The learner's plans (loss-augmented
+            ones included), the plain-CHOMP baseline, predictions and (unless ``expert_chomp`` says otherwise)
+            the generated expert use them. ``init`` is :meth:`~learch_torch.chomp.ArmPlanner.plan`'s (``line``,
+            the default: the straight line and its perturbed restarts; ``auto``: RRT paths as the restarts);
+            ``rrt_fallback`` (default true): a problem still in collision after the whole budget is planned once
+            more from an RRT-Connect path (:func:`plan_with_fallback`), so the planner returns a collision-free
+            plan whenever the RRT finds one, while every plan CHOMP solved from the line stays as it was;
+            ``rrt_margin`` (-0.02 m) is the clearance the fallback RRT's collision test needs (:func:`rrt_start`).
         expert_chomp: :data:`EXPERT_KEYS` the generated expert plans with instead (e.g. ``{method: covariant}``
-            to learn with HMC from descent demonstrations); empty: the expert is the learner's CHOMP.
+            to learn with HMC from descent demonstrations); empty: the expert is the learner's CHOMP, except its
+            ``rrt_fallback``, which is off (:data:`EXPERT_FALLBACK`) unless given here: the demonstrations are
+            what the hidden cost makes of the straight line, and a problem the expert leaves in collision is
+            dropped, not demonstrated along a random RRT path.
         learner_defaults: learner options this task sets by default
             (:data:`~learch_torch.tasks.data_config.LEARNER_DEFAULT_KEYS`); the learner configs read them
             (``conf/learner/exp_learch.yaml``: ``novelty``, ``alpha0`` of its step size) and a command-line
@@ -281,6 +416,18 @@ class ArmTask:
                 f"task.expert_chomp has unknown keys {sorted(unknown)}; known: {sorted(EXPERT_KEYS)}"
             )
         self.expert_chomp = dict(expert_chomp or {})
+        for key, v in (("chomp", self.chomp.get("init")), ("expert_chomp", self.expert_chomp.get("init"))):
+            if v is not None and v not in INITS:
+                raise ValueError(f"task.{key}.init must be one of {list(INITS)}, got {v!r}")
+        for key, v in (
+            ("chomp", self.chomp.get("rrt_fallback")),
+            ("expert_chomp", self.expert_chomp.get("rrt_fallback")),
+        ):
+            if v is not None and not isinstance(v, bool):
+                raise ValueError(f"task.{key}.rrt_fallback must be true or false, got {v!r}")
+        v = self.chomp["rrt_margin"]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+            raise ValueError(f"task.chomp.rrt_margin must be a number (m), got {v!r}")
         ChompConfig(**self._config_kwargs({**self.chomp, **self.expert_chomp}))  # validates both
         self.learner_defaults = check_learner_defaults(learner_defaults)
         self.trainer_defaults = dict(trainer_defaults or {})
@@ -350,7 +497,13 @@ class ArmTask:
             feats = voxel_features(scene, self.grid.centers())
             hidden = None if self.preference is None else preference_costs(self.preference, feats)
             self._contexts[k] = SceneContext(
-                name, scene, self.make_planner(scene), torch.from_numpy(feats).to(self.device), hidden
+                name,
+                scene,
+                self.make_planner(scene),
+                torch.from_numpy(feats).to(self.device),
+                hidden,
+                bool(self.chomp["rrt_fallback"]),
+                float(self.chomp["rrt_margin"]),
             )
         return self._contexts[k]
 
@@ -415,11 +568,24 @@ class ArmTask:
             start = torch.tensor(np.stack([configs[a] for a, _ in pairs]), dtype=pl.dtype)
             goal = torch.tensor(np.stack([configs[b] for _, b in pairs]), dtype=pl.dtype)
             field = self.hidden_field([ctx] * len(pairs))
-            expert = self._config_kwargs({**self.chomp, **self.expert_chomp}) if self.expert_chomp else {}
-            result, report = pl.plan(start, goal, seeds=torch.tensor(seeds), extra=field, **expert)
+            expert_keys = set(self.expert_chomp) - {"init", "rrt_fallback"}
+            expert = self._config_kwargs({**self.chomp, **self.expert_chomp}) if expert_keys else {}
+            init = str(self.expert_chomp.get("init", self.chomp["init"]))
+            fallback = bool(self.expert_chomp.get("rrt_fallback", EXPERT_FALLBACK))
+            result = plan_with_fallback(
+                pl,
+                start,
+                goal,
+                torch.tensor(seeds),
+                field,
+                fallback,
+                self.chomp["rrt_margin"],
+                init,
+                **expert,
+            )
             rec = ArmRecord(name, scene, [], [], {**params, "pairs": []})
             for k, (a, b) in enumerate(pairs):
-                if bool(report.success[k]):
+                if bool(result.success[k]):
                     rec.trajectories.append(result.trajectory[k].double().numpy())
                     rec.seeds.append(seeds[k])
                     rec.params["pairs"].append([a, b])
@@ -518,8 +684,9 @@ class ArmTask:
     def metrics(
         self, examples: Sequence[Example], costs: Sequence[np.ndarray], plans: Sequence[ElementPlan]
     ) -> dict[str, float]:
-        """Mean body-path distance to the demonstration (cm), the dense check's success rate and, with a hidden
-        preference, the plans' hidden cost over the demonstrations' (``preference_ratio``, 1 = as good)."""
+        """Mean body-path distance to the demonstration (cm), the dense check's success rate, the fraction of plans
+        that started from the RRT path (``rrt_starts``) and, with a hidden preference, the plans' hidden cost over
+        the demonstrations' (``preference_ratio``, 1 = as good)."""
         if not examples:
             return {}
         dist = [100 * self.path_distance(ex, p.path) for ex, p in zip(examples, plans, strict=True)]
@@ -527,6 +694,7 @@ class ArmTask:
             "path_distance_cm": float(np.mean(dist)),
             "worst_path_distance_cm": float(np.max(dist)),
             "success": float(np.mean([bool(getattr(p, "success", True)) for p in plans])),
+            "rrt_starts": float(np.mean([bool(getattr(p, "rrt", False)) for p in plans])),
         }
         ratios, excess = [], []
         for ex, c, p in zip(examples, costs, plans, strict=True):
@@ -601,8 +769,8 @@ class ArmTask:
 
         Returns:
             :class:`~learch_torch.core.task.Prediction` with answer ``{"scene", "start", "goal", "trajectory":
-            [[q1..q7] per waypoint], "success", "clearance_m", "learned_cost", "objective", "restarts"}`` and
-            pictures ``poses`` (the arm along the trajectory) and ``joints`` (joint traces with limits).
+            [[q1..q7] per waypoint], "success", "clearance_m", "learned_cost", "objective", "restarts",
+            "rrt_start"}`` and pictures ``poses`` (the arm along the trajectory) and ``joints`` (joint traces with limits).
         """
         from learch_torch.core.task import Prediction
 
@@ -635,6 +803,8 @@ class ArmTask:
             "clearance_m": float(report.min_clearance[0]),
             "learned_cost": float(plan.visitation.dot(costs)),
             "objective": float(plan.value),
+            "restarts": int(getattr(plan, "restarts", 0)),
+            "rrt_start": bool(getattr(plan, "rrt", False)),
         }
         pictures = {
             "poses": self.picture(scene, [(plan.path, (40, 160, 40), f"{sname}: learned-cost CHOMP")], pl),

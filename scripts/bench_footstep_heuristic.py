@@ -194,7 +194,13 @@ def scale_stage(args, robot, rdir: Path, learned: NavigationHeuristic, engineere
         for b in blocks
     }
     train, _ = demonstrations(args, robot, "train", args.train, keep_edges=False)
-    cands = {key: scale_candidates(args, h, train) for key, h in variants.items()}
+    if (
+        args.block_by == "lattice"
+    ):  # the training lattices keep no steps: blocked maps take the plain candidates
+        cands = {key: scale_candidates(args, h, train) for key, h in variants.items() if not key[1]}
+        cands.update({(kind, True): cands[(kind, False)] for kind, b in variants if b})
+    else:
+        cands = {key: scale_candidates(args, h, train) for key, h in variants.items()}
     del train
     print(f"[{robot.name}] scale candidates from {args.train} training plans: {cands}", flush=True)
     rows_p = rdir / "scale_validation.jsonl"
@@ -372,7 +378,7 @@ def examine_boards(args, robot, learned, engineered, rdir: Path, boards: list[in
         board, q, cfg = board_and_query(args, "test", i)
         lat = build_lattice(robot, board.heights, board.cell_size, cell=args.cell, headings=args.headings)
         gc = learned.grid_cell or lat.cell
-        opened = open_cells(lat, learned.grid_cell, args.block_by)
+        opened = open_cells(lat, learned.grid_cell, "stance" if args.block_by == "lattice" else args.block_by)
         wall_zone = (
             None  # wall pixels grown by 5 cm: a closed cell there is a wall, not the terrain beside it
         )
@@ -485,6 +491,79 @@ def examine_boards(args, robot, learned, engineered, rdir: Path, boards: list[in
         del lat
     (rdir / "examine.json").write_text(json.dumps(out, indent=1))
     return out
+
+
+def best_first_variant(args, robot, learned, engineered, rdir: Path) -> dict:
+    """--best-first-variant: on the held-out boards of ROBOT/results.jsonl, greedy best-first search under the
+    learned and engineered maps with ``block_infeasible`` by --block-by (scale-free: best-first orders by the
+    heuristic alone), against the Euclidean best-first expansions of results.jsonl. Writes
+    ROBOT/results_best_first_BLOCKBY.jsonl (resumable) and returns the summary."""
+    kw = dict(block_infeasible=True, block_by=args.block_by, block_core=args.block_core)
+    variants = {
+        "learned": dataclasses.replace(learned, **kw),
+        "engineered": dataclasses.replace(engineered, **kw),
+    }
+    base = {r["board"]: r for r in load_rows(rdir / "results.jsonl") if "plans" in r}
+    out_p = rdir / f"results_best_first_{args.block_by}.jsonl"
+    done = {r["board"]: r for r in load_rows(out_p)}
+    with out_p.open("a") as f:
+        for i in sorted(base):
+            if i in done:
+                continue
+            board, q, _ = board_and_query(args, "test", i)
+            lat = build_lattice(robot, board.heights, board.cell_size, cell=args.cell, headings=args.headings)
+            row: dict = {"board": i}
+            for name, h in variants.items():
+                t0 = time.perf_counter()
+                hv = h(board.heights, board.cell_size, lat, q.goal)
+                p = plan_footsteps(
+                    lat, q.start, q.goal, radius=q.radius, heuristic=hv, weight=SETTINGS["best-first"]
+                )
+                row[name] = {
+                    "expanded": p.expanded,
+                    "cost": p.cost,
+                    "steps": p.num_steps,
+                    "heuristic_seconds": time.perf_counter() - t0 - p.seconds,
+                }
+            done[i] = row
+            f.write(json.dumps(row) + "\n")
+            f.flush()
+            del lat
+    boards = sorted(base)
+    eu = np.array([base[i]["plans"]["best-first/euclidean"]["expanded"] for i in boards], dtype=np.float64)
+    eu_cost = np.array([base[i]["plans"]["best-first/euclidean"]["cost"] for i in boards])
+    steps_opt = np.array(
+        [base[i]["plans"]["uninflated/euclidean"]["steps"] for i in boards], dtype=np.float64
+    )
+    summary: dict = {"boards": len(boards), "block_by": args.block_by}
+    for name in variants:
+        e = np.array([done[i][name]["expanded"] for i in boards], dtype=np.float64)
+        c = np.array([done[i][name]["cost"] for i in boards])
+        st = np.array([done[i][name]["steps"] for i in boards], dtype=np.float64)
+        plain = np.array(
+            [base[i]["plans"][f"best-first/{name}"]["expanded"] for i in boards], dtype=np.float64
+        )
+        sp = eu / e
+        summary[name] = {
+            "speedup_vs_euclidean_mean": float(sp.mean()),
+            "speedup_vs_euclidean_std": float(sp.std()),
+            "speedup_vs_euclidean_median": float(np.median(sp)),
+            "expanded_mean": float(e.mean()),
+            "expanded_median": float(np.median(e)),
+            "stuck_fraction": float(np.mean(e > 5 * st + 10)),
+            "cost_diff_pct_vs_euclidean_mean": float(np.mean(100 * (c - eu_cost) / eu_cost)),
+            "speedup_vs_plain_mean": float(np.mean(plain / e)),
+            "speedup_vs_plain_median": float(np.median(plain / e)),
+            "perfect_speedup_mean": float(np.mean(e / (steps_opt + 2))),
+            "heuristic_ms_mean": 1e3 * float(np.mean([done[i][name]["heuristic_seconds"] for i in boards])),
+        }
+    lb = np.array([done[i]["learned"]["expanded"] for i in boards], dtype=np.float64)
+    eb = np.array([done[i]["engineered"]["expanded"] for i in boards], dtype=np.float64)
+    summary["learned_vs_engineered_speedup_mean"] = float(np.mean(eb / lb))
+    summary["learned_vs_engineered_speedup_median"] = float(np.median(eb / lb))
+    (rdir / f"best_first_{args.block_by}.json").write_text(json.dumps(summary, indent=1))
+    print(f"[{robot.name}] best-first with block_by={args.block_by}: {json.dumps(summary)}", flush=True)
+    return summary
 
 
 def validation_speedups(learned: NavigationHeuristic, val: list) -> dict:
@@ -813,16 +892,23 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument(
         "--block-by",
-        choices=["stance", "body"],
+        choices=["stance", "body", "lattice"],
         default="stance",
         help="--block-infeasible: a cell is open if a feasible state's stance cell (biped: the stance foot) or its "
-        "body lies in it (open_cells)",
+        "body lies in it (open_cells); lattice: the 2-D planner moves along the body moves of feasible steps "
+        "(lattice_cost_to_go; blocked maps then take the plain maps' scale candidates)",
     )
     ap.add_argument(
         "--block-core",
         type=int,
         default=0,
         help="--block-infeasible: block only closed regions holding a fully closed (2 K + 1)-cell square (0: all)",
+    )
+    ap.add_argument(
+        "--best-first-variant",
+        action="store_true",
+        help="re-plan the held-out boards of OUT/ROBOT/results.jsonl in best-first with both maps blocked by "
+        "--block-by (ROBOT/results_best_first_BLOCKBY.jsonl, best_first_BLOCKBY.json); no table is written",
     )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=None)
@@ -846,6 +932,9 @@ def main(argv: list[str] | None = None) -> int:
             engineered = dataclasses.replace(engineered, **kw)
         if args.examine is not None:
             examine_boards(args, robot, learned, engineered, rdir, args.examine)
+            continue
+        if args.best_first_variant:
+            best_first_variant(args, robot, learned, engineered, rdir)
             continue
         res = rdir / "results.jsonl"
         done = {r["board"]: r for r in load_rows(res)}

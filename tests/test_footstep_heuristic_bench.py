@@ -1,11 +1,12 @@
 """scripts/bench_footstep_heuristic.py end to end on a tiny setting of the walls family: training with stage
 selection on validation boards, --fill, the table, summary and pictures; scale selection (--select-scale,
---block-infeasible select) and the trapped-board diagnostic (--examine)."""
+--block-infeasible select), the trapped-board diagnostic (--examine) and --best-first-variant."""
 
 from __future__ import annotations
 
 import json
 
+import pytest
 from helpers import run_script
 
 from learch_torch.tasks.footstep_heuristic import NavigationHeuristic
@@ -34,8 +35,10 @@ def test_bench_runs_on_the_walls_family_with_stage_selection_and_fill(tmp_path):
     assert "| quadruped | best-first | euclidean |" in (out / "table.md").read_text()
 
 
-def test_bench_selects_the_scale_on_validation_boards_and_examines_boards(tmp_path):
+@pytest.mark.parametrize("block_by", ["stance", "lattice"])
+def test_bench_selects_the_scale_on_validation_boards_and_examines_boards(tmp_path, block_by):
     common = ("--terrain", "walls", "--fill", "--robots", "quadruped", "--train", "2", "--val", "1")
+    common += ("--block-by", block_by)
     common += (
         "--stages",
         "2",
@@ -66,7 +69,26 @@ def test_bench_selects_the_scale_on_validation_boards_and_examines_boards(tmp_pa
     learned = NavigationHeuristic.load(rdir / "learned.pt")
     tag = "learned blocked" if sel["block_infeasible"] else "learned"
     assert learned.scale == sel[tag]["scale"] and learned.block_infeasible == sel["block_infeasible"]
+    assert sel["block_by"] == block_by
+    if (
+        block_by == "lattice"
+    ):  # the training lattices keep no steps: the blocked maps take the plain candidates
+        assert (
+            sel["learned blocked"]["candidates"]["lsq x1"]["scale"]
+            == sel["learned"]["candidates"]["lsq x1"]["scale"]
+        )
     run_script("bench_footstep_heuristic.py", *common, "--examine", "0", threads=1)
     (row,) = json.loads((rdir / "examine.json").read_text())
     assert row["board"] == 0 and row["learned"]["best_first_expanded"] > 0
     assert (rdir / "examine" / "board_0.png").stat().st_size > 0
+    run_script("bench_footstep_heuristic.py", *common, "--best-first-variant", threads=1)
+    bf = json.loads((rdir / f"best_first_{block_by}.json").read_text())
+    (res,) = [json.loads(line) for line in (rdir / "results.jsonl").read_text().splitlines()]
+    (var,) = [
+        json.loads(line) for line in (rdir / f"results_best_first_{block_by}.jsonl").read_text().splitlines()
+    ]
+    euclid = res["plans"]["best-first/euclidean"]["expanded"]
+    assert (
+        bf["boards"] == 1
+        and bf["learned"]["speedup_vs_euclidean_mean"] == euclid / var["learned"]["expanded"]
+    )

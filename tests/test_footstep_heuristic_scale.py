@@ -1,8 +1,11 @@
 """Choosing the footstep heuristic's scale (thesis 6.6.2, issue 10): the quantile rule against a brute-force
-search over scales, fit_scale's quantile option, select_scale's criterion, and blocking the 2-D grid cells that
-hold no feasible stance (open_cells against a loop over the states, the blocked field against cost_to_go)."""
+search over scales, fit_scale's quantile option, select_scale's criterion, blocking the 2-D grid cells that
+hold no feasible stance (open_cells against a loop over the states, the blocked field against cost_to_go), and
+the 2-D planner over the lattice's body moves against a heapq Dijkstra."""
 
 from __future__ import annotations
+
+import heapq
 
 import numpy as np
 import pytest
@@ -18,6 +21,7 @@ from learch_torch.tasks.footstep_heuristic import (
     demonstrate,
     fit_scale,
     goal_cell,
+    lattice_cost_to_go,
     open_cells,
     quantile_scale,
     scale_samples,
@@ -187,3 +191,46 @@ def test_blocked_cells_with_a_core_keep_only_closed_regions_thick_somewhere(wall
     assert got.sum() < closed.sum()  # some thin closed regions (rock gaps) are opened
     with pytest.raises(ValueError, match="block core must be >= 0 cells, got -1"):
         blocked_cells(lat, core=-1)
+
+
+def test_lattice_cost_to_go_is_dijkstra_over_the_body_moves_of_feasible_steps(walls_demo, tmp_path):
+    d = walls_demo
+    lat = d.lattice
+    rng = np.random.default_rng(3)
+    costs = rng.uniform(1.0, 5.0, lat.shape)
+    goal = goal_cell(lat, d.query.goal)
+    ny, nx = lat.shape
+    rc = body_cells(lat)
+    moves: dict[tuple, list] = {}  # oracle: every feasible step by hand, reversed, then a heapq Dijkstra
+    for s in range(lat.num_states):
+        for t in lat.targets[s]:
+            if t < 0:
+                continue
+            a, b = tuple(rc[s]), tuple(rc[t])
+            if a != b:
+                w = np.hypot(a[0] - b[0], a[1] - b[1]) * 0.5 * (costs[a] + costs[b])
+                moves.setdefault(b, []).append((a, w))
+    dist = np.full(lat.shape, np.inf)
+    dist[goal] = 0.0
+    heap = [(0.0, goal)]
+    while heap:
+        g, u = heapq.heappop(heap)
+        if g > dist[u]:
+            continue
+        for v, w in moves.get(u, []):
+            if g + w < dist[v]:
+                dist[v] = g + w
+                heapq.heappush(heap, (g + w, v))
+    got = lattice_cost_to_go(lat, costs, goal)
+    np.testing.assert_array_equal(np.isfinite(got), np.isfinite(dist))
+    np.testing.assert_allclose(got[np.isfinite(dist)], dist[np.isfinite(dist)], rtol=1e-12)
+    assert np.isfinite(got).sum() > 0.5 * ny * nx and not np.isfinite(got).all()  # walls are not crossed
+    with pytest.raises(ValueError, match="the lattice has no steps"):
+        lattice_cost_to_go(lat.without_edges(), costs, goal)
+    with pytest.raises(ValueError, match="costs must have the 2-D grid's shape"):
+        lattice_cost_to_go(lat, costs[:-1], goal)
+    h = NavigationHeuristic(None, block_infeasible=True, block_by="lattice")
+    f = h.field(d.heights, d.cell_size, lat, d.query.goal)
+    assert np.isfinite(f).all()  # unreachable cells read their nearest reachable one
+    h.save(tmp_path / "l.pt")
+    assert NavigationHeuristic.load(tmp_path / "l.pt").block_by == "lattice"

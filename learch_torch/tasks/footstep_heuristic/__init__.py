@@ -10,6 +10,7 @@ from learch_torch.tasks.footstep_heuristic.features import (
     map_features,
 )
 from learch_torch.tasks.footstep_heuristic.learning import (
+    BLOCK_BY,
     OPEN_BY,
     Demonstration,
     NavigationHeuristic,
@@ -21,6 +22,7 @@ from learch_torch.tasks.footstep_heuristic.learning import (
     engineered_heuristic,
     fit_scale,
     goal_cell,
+    lattice_cost_to_go,
     loss_field,
     make_examples,
     open_cells,
@@ -36,6 +38,7 @@ __all__ = [
     "CLEARANCE_NAMES",
     "FEATURE_NAMES",
     "Demonstration",
+    "BLOCK_BY",
     "OPEN_BY",
     "NavigationHeuristic",
     "Query",
@@ -49,6 +52,7 @@ __all__ = [
     "feature_names",
     "fit_scale",
     "goal_cell",
+    "lattice_cost_to_go",
     "loss_field",
     "make_examples",
     "map_features",

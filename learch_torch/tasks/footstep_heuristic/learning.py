@@ -122,6 +122,7 @@ def goal_cell(lattice: FootstepLattice, goal: Sequence[float], cell: float | Non
 
 
 OPEN_BY = ("stance", "body")
+BLOCK_BY = (*OPEN_BY, "lattice")
 
 
 def open_cells(lattice: FootstepLattice, cell: float | None = None, by: str = "stance") -> np.ndarray:
@@ -178,6 +179,43 @@ def blocked_cells(
     return blocked
 
 
+def lattice_cost_to_go(
+    lattice: FootstepLattice, costs: np.ndarray, goal: Sequence[int], cell: float | None = None
+) -> np.ndarray:
+    """(ny, nx) cost-to-go to the ``goal`` cell of a 2-D planner that moves only as the footstep robot's body can.
+
+    The graph's nodes are the cells of the 2-D grid of ``cell`` m; it has an edge a -> b wherever a feasible step
+    of the lattice moves the body from cell a to cell b (a != b), of cost ``|b - a| (costs[a] + costs[b]) / 2``
+    (cells; the 8-connected grid's geometric model for neighbours). Steps over a crack stay possible and walls
+    are impassable, whatever the costs say. Cells that cannot reach the goal are ``inf``.
+
+    Raises:
+        ValueError: a lattice without steps (:meth:`FootstepLattice.without_edges`) or a cost map of another shape.
+    """
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    ny, nx = grid_shape(lattice, cell)
+    c = np.asarray(costs, dtype=np.float64)
+    if c.shape != (ny, nx):
+        raise ValueError(f"costs must have the 2-D grid's shape {(ny, nx)}, got {c.shape}")
+    if lattice.targets.shape[1] == 0:
+        raise ValueError("the lattice has no steps (without_edges): the lattice-graph 2-D planner needs them")
+    n = ny * nx
+    rc = body_cells(lattice, None, cell)
+    node = rc[:, 0] * nx + rc[:, 1]
+    src, act = np.nonzero(lattice.targets >= 0)
+    a, b = node[src], node[lattice.targets[src, act]]
+    keep = a != b
+    key = np.unique(a[keep] * n + b[keep])
+    a, b = key // n, key % n
+    flat = c.reshape(-1)
+    w = np.hypot(a // nx - b // nx, a % nx - b % nx) * 0.5 * (flat[a] + flat[b])
+    reverse = csr_matrix((w, (b, a)), shape=(n, n))  # Dijkstra from the goal along reversed moves
+    g = int(goal[0]) * nx + int(goal[1])
+    return dijkstra(reverse, directed=True, indices=g).reshape(ny, nx)
+
+
 @dataclass
 class NavigationHeuristic:
     """A 2-D navigation planner used as the footstep planner's heuristic.
@@ -190,7 +228,9 @@ class NavigationHeuristic:
         block_infeasible: the 2-D planner treats as blocked every grid cell that no feasible lattice state
             occupies (:func:`open_cells`, at any heading or stance foot); blocked cells read the field of their
             nearest reachable cell.
-        block_by: which cell of a state counts for ``block_infeasible`` (``by`` of :func:`open_cells`).
+        block_by: which cell of a state counts for ``block_infeasible`` (``by`` of :func:`open_cells`), or
+            ``"lattice"``: the 2-D planner moves along the body moves of the lattice's feasible steps
+            (:func:`lattice_cost_to_go`; needs a lattice with its steps).
         block_core: with ``block_infeasible``, block only the closed regions (8-connected) that hold a fully
             closed square of ``2 block_core + 1`` cells somewhere (the map's outside counts as closed): thinner
             ones, such as cracks a step can cross, stay open. 0 blocks every closed cell.
@@ -225,9 +265,12 @@ class NavigationHeuristic:
         goal_rc = goal_cell(lattice, goal, self.grid_cell)
         if not self.block_infeasible:
             return cost_to_go(costs, goal_rc)
-        blocked = blocked_cells(lattice, self.grid_cell, self.block_by, self.block_core)
-        blocked[goal_rc] = False
-        field = cost_to_go(np.where(blocked, np.inf, costs), goal_rc)
+        if self.block_by == "lattice":
+            field = lattice_cost_to_go(lattice, costs, goal_rc, self.grid_cell)
+        else:
+            blocked = blocked_cells(lattice, self.grid_cell, self.block_by, self.block_core)
+            blocked[goal_rc] = False
+            field = cost_to_go(np.where(blocked, np.inf, costs), goal_rc)
         bad = ~np.isfinite(field)
         if (
             bad.any()

@@ -272,9 +272,8 @@ class NavigationHeuristic:
             blocked[goal_rc] = False
             field = cost_to_go(np.where(blocked, np.inf, costs), goal_rc)
         bad = ~np.isfinite(field)
-        if (
-            bad.any()
-        ):  # blocked or cut-off cells read their nearest reachable cell (bilinear reads stay finite)
+        # blocked or cut-off cells read their nearest reachable cell (bilinear reads stay finite)
+        if bad.any():
             _, (ri, ci) = ndimage.distance_transform_edt(bad, return_indices=True)
             field = field[ri, ci]
         return field

@@ -16,9 +16,10 @@ over the demonstrations' (``pref``), the expert's whole objective of the plans m
     python scripts/repro_arm_learch.py --seeds 10 11 12 --out results.json       # one process per seed list
     python scripts/repro_arm_learch.py --collect r10.json r11.json r12.json       # the table
 
-The step size ``--alpha0`` (default 0.5) and the loss scale ``--loss-scale`` (default 0.1) were chosen on validation
-seeds 1 and 2, disjoint from the reported ones (alpha0 0.5 / 1.0 at loss scale 1, then loss scale 0.1 at 0.5; by the
-learned planner's mean test body-path distance there); the other settings were fixed beforehand. ``--novelty 1``
+The step size ``--alpha0`` (default 0.25) was re-chosen on validation seeds 1-3 with the RRT fallback (0.5 / 0.25
+/ 0.5 with 6 training scenes; by the learned planner's mean test body-path distance there), the loss scale
+``--loss-scale`` (default 0.1) earlier on validation seeds 1 and 2 (alpha0 0.5 / 1.0 at loss scale 1, then loss scale
+0.1 at 0.5); all are disjoint from the reported seeds; the other settings were fixed beforehand. ``--novelty 1``
 adds exp LEARCH's novelty prior and a row ``learned_no_prior`` (the same model without it) with where the prior acts.
 ``--method hmc`` plans with HMC (expert, learner and plain CHOMP alike; ``--expert-method covariant`` keeps a
 descent expert).
@@ -259,7 +260,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--collect", nargs="+", default=None, help="JSON files of earlier runs: print the table")
     p.add_argument("--preference", default="above")
     p.add_argument("--iterations", type=int, default=15)
-    p.add_argument("--alpha0", type=float, default=0.5, help="chosen on validation seeds 1-2 (docs/arm.md)")
+    p.add_argument("--alpha0", type=float, default=0.25, help="chosen on validation seeds 1-3 (docs/arm.md)")
     p.add_argument("--schedule", default="sqrt", help="exp LEARCH's step schedule: constant | sqrt | linear")
     p.add_argument("--init", default=None, help="task.chomp.init: line | auto | rrt (default: the task's)")
     p.add_argument("--max-iterations", type=int, default=None, help="task.chomp.max_iterations")

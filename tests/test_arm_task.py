@@ -196,8 +196,8 @@ def test_task_arm_sets_its_learner_and_trainer_defaults_and_the_command_line_win
             cfg = compose(config_name="train", overrides=ov)
             got[tuple(ov)] = (cfg.learner.novelty, cfg.learner.step_size.alpha0, cfg.trainer.monitor)
     assert got[()] == got[("task=footstep",)] == (1.0, 1.0, "val/objective")
-    assert got[("task=arm",)] == (0.0, 0.5, "val/path_distance_cm")
-    assert got[("task=arm", "learner.novelty=0.5", "trainer.monitor=val/x")] == (0.5, 0.5, "val/x")
+    assert got[("task=arm",)] == (0.0, 0.25, "val/path_distance_cm")
+    assert got[("task=arm", "learner.novelty=0.5", "trainer.monitor=val/x")] == (0.5, 0.25, "val/x")
     with pytest.raises(ValueError, match="task.trainer_defaults has unknown key 'iterations'"):
         ArmTask(trainer_defaults={"iterations": 3})
     with pytest.raises(ValueError, match="task.trainer_defaults.monitor must be a validation metric"):

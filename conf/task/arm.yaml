@@ -45,7 +45,7 @@ expert_chomp: {}          # the generated expert's own method/iterations/.../ini
                           # CHOMP above without the RRT fallback: demonstrations are CHOMP from the straight line)
 learner_defaults:         # learner options this task sets (conf/learner/exp_learch.yaml reads them; learner.X=... wins)
   novelty: 0.0            # exp LEARCH's novelty prior off: it made held-out arm plans worse (docs/arm.md)
-  alpha0: 0.5             # exp LEARCH's step size alpha0, chosen on validation data seeds 1-2 (docs/arm.md)
+  alpha0: 0.25            # exp LEARCH step size alpha0, chosen on validation data seeds 1-3 (docs/arm.md)
 trainer_defaults:         # trainer options this task sets (conf/trainer/default.yaml reads them; trainer.X=... wins)
   monitor: val/path_distance_cm  # best.pt by body-path distance: the MMP objective falls as CHOMP's plans get worse
 device: ${device}

@@ -156,7 +156,7 @@ def end_configurations(
     """
     from learch_torch.chomp.planner import torch_threads
 
-    with torch_threads(planner.threads):
+    with torch_threads(planner.thread_count()):  # threads may be auto (the plan_arm/bench_chomp default)
         return _end_configurations(planner, layout, count, samples, seed, margin)
 
 

@@ -70,9 +70,8 @@ def test_bench_selects_the_scale_on_validation_boards_and_examines_boards(tmp_pa
     tag = "learned blocked" if sel["block_infeasible"] else "learned"
     assert learned.scale == sel[tag]["scale"] and learned.block_infeasible == sel["block_infeasible"]
     assert sel["block_by"] == block_by
-    if (
-        block_by == "lattice"
-    ):  # the training lattices keep no steps: the blocked maps take the plain candidates
+    # the training lattices keep no steps: the blocked maps take the plain candidates
+    if block_by == "lattice":
         assert (
             sel["learned blocked"]["candidates"]["lsq x1"]["scale"]
             == sel["learned"]["candidates"]["lsq x1"]["scale"]

@@ -177,16 +177,15 @@ def main() -> None:
 
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         cfg = compose(config_name="plan_arm", overrides=list(args.overrides))
-    threads = args.threads if args.threads is not None else cfg.arm.planner.threads
+    if args.threads is not None:  # every planner, the scene generation's included
+        cfg.arm.planner.threads = args.threads
+    threads = cfg.arm.planner.threads
     if threads and threads != "auto":  # also for what runs outside the planner: scene generation, checks
         torch.set_num_threads(int(threads))
     cache = Path(args.cache) if args.family == "hard" else None
     results = {"family": args.family, "scenes": {}, "summary": []}
     rows = []
     for scene_name, planner, configs in scenes(args.family, cfg, args.configurations, cache, args.voxel):
-        if args.threads is not None:
-            planner.threads = args.threads
-
         names = list(configs)
         ends = torch.stack([planner.configuration(n) for n in names])  # (K, m)
         end_check = planner.checker.check(ends.unsqueeze(1).repeat(1, 2, 1))

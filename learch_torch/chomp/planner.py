@@ -7,6 +7,7 @@ benchmark use it.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -171,13 +172,15 @@ class ArmPlanner:
         """A :class:`Chomp` with this planner's settings, some replaced (e.g. ``method="hmc"``)."""
         return Chomp(self.objective, dataclasses.replace(self.config, **overrides))
 
-    def is_free(self, q: Tensor) -> Tensor:
-        """Collision test of the optimiser's model: body spheres against the distance field with the
-        optimiser's ``free_margin``, ``(N, m) -> (N,)`` bool. The RRT initialiser uses it."""
+    def is_free(self, q: Tensor, margin: float | None = None) -> Tensor:
+        """Collision test of the optimiser's model: body spheres against the distance field with clearance
+        ``margin`` (m; default the optimiser's ``free_margin``), ``(N, m) -> (N,)`` bool. The RRT initialiser
+        uses it."""
+        margin = self.config.free_margin if margin is None else margin
         with torch.no_grad():
             x, _ = self.robot.body_points_planar(q)  # (3, N, P)
             d, _ = self.field.sample(x, need_grad=False)
-            return (d - self.robot.radii(d)).amin(dim=-1) > self.config.free_margin
+            return (d - self.robot.radii(d)).amin(dim=-1) > margin
 
     def thread_count(self) -> int:
         """Torch threads for the next operation: ``threads``, or with ``auto`` the cores of this process's CPUs
@@ -192,25 +195,32 @@ class ArmPlanner:
         """The dense check's verdict ``(N, T, m) -> (N,)`` bool: collision-free with ``margin``, within limits."""
         return self.checker.check(trajectory).success
 
-    def rrt_path(self, start: Tensor, goal: Tensor, seeds: Tensor | None = None) -> RRTResult:
-        """RRT-Connect with shortcutting between ``(B, m)`` ends against :meth:`is_free` (one batched search)."""
+    def rrt_path(
+        self, start: Tensor, goal: Tensor, seeds: Tensor | None = None, margin: float | None = None
+    ) -> RRTResult:
+        """RRT-Connect with shortcutting between ``(B, m)`` ends against :meth:`is_free` with ``margin`` (one
+        batched search)."""
         lo, hi = self.robot.limits(start)
+        free = self.is_free if margin is None else functools.partial(self.is_free, margin=margin)
         with torch_threads(self.thread_count()):
-            return rrt_connect(start, goal, self.is_free, lo, hi, seeds=seeds, config=self.rrt)
+            return rrt_connect(start, goal, free, lo, hi, seeds=seeds, config=self.rrt)
 
-    def sample_init(self, start: Tensor, goal: Tensor, seeds: Tensor | None = None) -> tuple[Tensor, Tensor]:
+    def sample_init(
+        self, start: Tensor, goal: Tensor, seeds: Tensor | None = None, margin: float | None = None
+    ) -> tuple[Tensor, Tensor]:
         """RRT-Connect with shortcutting (10.3.3), as CHOMP's initial free waypoints.
 
         Args:
             start, goal: ``(B, m)``.
             seeds: ``(B,)`` integer seeds.
+            margin: the RRT's collision clearance (m, :meth:`is_free`); default the optimiser's ``free_margin``.
 
         Returns:
             ``((B, n, m) free waypoints, (B,) found)``; the straight line where no path was found. The full
             result is kept in :attr:`last_rrt`.
         """
         n = self.objective.waypoints
-        res = self.rrt_path(start, goal, seeds)
+        res = self.rrt_path(start, goal, seeds, margin)
         self.last_rrt = res
         lengths = torch.full((start.shape[0],), res.path.shape[1], dtype=torch.int64, device=start.device)
         xi = resample_path(res.path, lengths, n + 2)[:, 1:-1]

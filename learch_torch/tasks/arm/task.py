@@ -36,9 +36,9 @@ import torch
 from scipy.spatial import cKDTree
 
 from learch_torch.chomp import ArmPlanner, ArmRobot, ChompConfig, SmoothnessPrior, household_scene, load_scene
-from learch_torch.chomp.planner import INITS, torch_threads
+from learch_torch.chomp.planner import INITS
 from learch_torch.chomp.render import joint_traces, pose_picture
-from learch_torch.chomp.rrt import resample_path, rrt_connect
+from learch_torch.chomp.rrt import resample_path
 from learch_torch.chomp.scene import Scene
 from learch_torch.core.example import Example, ExampleSet
 from learch_torch.planning.elements import ElementPlan, Visitation
@@ -61,7 +61,6 @@ __all__ = [
     "GeneratedData",
     "SceneContext",
     "plan_with_fallback",
-    "rrt_start",
 ]
 
 CHOMP_KEYS = {
@@ -144,7 +143,7 @@ class SceneContext:
         features: ``(M, d)`` float32 voxel features.
         hidden: ``(M,)`` hidden preference cost per voxel (None without a preference).
         rrt_fallback: plan a problem CHOMP leaves in collision once more from an RRT path (the task's setting).
-        rrt_margin: clearance (m) the fallback RRT's collision test needs (:func:`rrt_start`).
+        rrt_margin: clearance (m) the fallback RRT's collision test needs (:func:`plan_with_fallback`).
     """
 
     name: str
@@ -249,32 +248,6 @@ class FallbackResult:
     restarts: torch.Tensor
 
 
-def rrt_start(
-    pl: ArmPlanner, start: torch.Tensor, goal: torch.Tensor, seeds: torch.Tensor, margin: float
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """RRT-Connect with shortcutting (``pl.rrt``'s settings) between ``(B, 7)`` ends, as CHOMP's ``(B, n, 7)``
-    initial free waypoints, and ``(B,)`` whether a path was found.
-
-    Its collision test is the optimiser's model (body spheres against the distance field) with clearance
-    ``margin`` instead of the optimiser's ``free_margin`` (0.01 m): the field errs on the safe side by up to a
-    voxel, so end configurations a few cm from a box read as colliding there, and an RRT that cannot leave its
-    start runs its whole budget for nothing. CHOMP and the dense check take the path from there.
-    """
-
-    def free(q: torch.Tensor) -> torch.Tensor:
-        with torch.no_grad():
-            x, _ = pl.robot.body_points_planar(q)
-            d, _ = pl.field.sample(x, need_grad=False)
-            return (d - pl.robot.radii(d)).amin(dim=-1) > margin
-
-    lo, hi = pl.robot.limits(start)
-    with torch_threads(pl.thread_count()):
-        res = rrt_connect(start, goal, free, lo, hi, seeds=seeds, config=pl.rrt)
-    lengths = torch.full((start.shape[0],), res.path.shape[1], dtype=torch.int64, device=start.device)
-    xi = resample_path(res.path, lengths, pl.objective.waypoints + 2)[:, 1:-1]
-    return xi, res.success
-
-
 def plan_with_fallback(
     pl: ArmPlanner,
     start: torch.Tensor,
@@ -287,7 +260,8 @@ def plan_with_fallback(
     **overrides: Any,
 ) -> FallbackResult:
     """CHOMP on a batch (``pl.plan`` with ``init`` and ``overrides``) and, with ``fallback``, once more from an
-    RRT-Connect path (:func:`rrt_start` with ``margin``; same seeds, same budget and restarts) for the problems
+    RRT-Connect path (:meth:`~learch_torch.chomp.ArmPlanner.sample_init` with clearance ``margin``; same seeds, same budget
+    and restarts) for the problems
     the dense check still finds in collision; a fallback result replaces the first one only where it passes the
     dense check. Problems solved by the first run are untouched, so a plan that was collision-free without the
     fallback stays bit-identical.
@@ -305,7 +279,7 @@ def plan_with_fallback(
         rrt = torch.zeros_like(success)
     failed = torch.nonzero(~success).flatten()
     if fallback and len(failed):
-        xi, found = rrt_start(pl, start[failed], goal[failed], seeds[failed], margin)
+        xi, found = pl.sample_init(start[failed], goal[failed], seeds[failed], margin=margin)
         restarts[failed] += 1
         sel, idx = torch.nonzero(found).flatten(), failed[found]
         if len(idx):
@@ -347,7 +321,7 @@ class ArmTask:
             ``rrt_fallback`` (default true): a problem still in collision after the whole budget is planned once
             more from an RRT-Connect path (:func:`plan_with_fallback`), so the planner returns a collision-free
             plan whenever the RRT finds one, while every plan CHOMP solved from the line stays as it was;
-            ``rrt_margin`` (-0.02 m) is the clearance the fallback RRT's collision test needs (:func:`rrt_start`).
+            ``rrt_margin`` (-0.02 m) is the clearance the fallback RRT's collision test needs (:func:`plan_with_fallback`).
         expert_chomp: :data:`EXPERT_KEYS` the generated expert plans with instead (e.g. ``{method: covariant}``
             to learn with HMC from descent demonstrations); empty: the expert is the learner's CHOMP, except its
             ``rrt_fallback``, which is off (:data:`EXPERT_FALLBACK`) unless given here: the demonstrations are

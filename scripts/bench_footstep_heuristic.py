@@ -194,9 +194,8 @@ def scale_stage(args, robot, rdir: Path, learned: NavigationHeuristic, engineere
         for b in blocks
     }
     train, _ = demonstrations(args, robot, "train", args.train, keep_edges=False)
-    if (
-        args.block_by == "lattice"
-    ):  # the training lattices keep no steps: blocked maps take the plain candidates
+    # the training lattices keep no steps: blocked maps take the plain candidates
+    if args.block_by == "lattice":
         cands = {key: scale_candidates(args, h, train) for key, h in variants.items() if not key[1]}
         cands.update({(kind, True): cands[(kind, False)] for kind, b in variants if b})
     else:
@@ -219,11 +218,15 @@ def scale_stage(args, robot, rdir: Path, learned: NavigationHeuristic, engineere
     chosen = {}
     for (kind, b), cs in cands.items():
         tag = f"{kind}{' blocked' if b else ''}"
-        measured = []
-        for name, scale in cs.items():
-            sp = [r["euclidean_expanded"] / r[tag][name]["expanded"] for r in rows]
-            ex = [100 * (r[tag][name]["cost"] - r["optimal_cost"]) / r["optimal_cost"] for r in rows]
-            measured.append(ScaleCandidate(name, scale, float(np.mean(sp)), float(np.mean(ex))))
+        # per candidate, per validation board: Euclidean / candidate expansions, and the cost excess in %
+        sp = {n: np.array([r["euclidean_expanded"] / r[tag][n]["expanded"] for r in rows]) for n in cs}
+        ex = {
+            n: np.array([100 * (r[tag][n]["cost"] - r["optimal_cost"]) / r["optimal_cost"] for r in rows])
+            for n in cs
+        }
+        measured = [
+            ScaleCandidate(n, scale, float(np.mean(sp[n])), float(np.mean(ex[n]))) for n, scale in cs.items()
+        ]
         best = select_scale(measured, args.max_excess)
         bf = [r["euclidean_best_first_expanded"] / r[tag]["best-first"]["expanded"] for r in rows]
         chosen[(kind, b)] = best
@@ -233,19 +236,8 @@ def scale_stage(args, robot, rdir: Path, learned: NavigationHeuristic, engineere
                     "scale": c.scale,
                     "speedup_mean": c.speedup,
                     "excess_pct_mean": c.excess_pct,
-                    "speedup_geomean": float(
-                        np.exp(
-                            np.mean(
-                                [np.log(r["euclidean_expanded"] / r[tag][c.name]["expanded"]) for r in rows]
-                            )
-                        )
-                    ),
-                    "excess_pct_worst": float(
-                        max(
-                            100 * (r[tag][c.name]["cost"] - r["optimal_cost"]) / r["optimal_cost"]
-                            for r in rows
-                        )
-                    ),
+                    "speedup_geomean": float(np.exp(np.mean(np.log(sp[c.name])))),
+                    "excess_pct_worst": float(ex[c.name].max()),
                 }
                 for c in measured
             },
@@ -268,19 +260,15 @@ def scale_stage(args, robot, rdir: Path, learned: NavigationHeuristic, engineere
         args.block_core,
     )
     result["seconds"], result["cpu_seconds"] = time.perf_counter() - t0, time.process_time() - c0
-    learned = dataclasses.replace(
-        learned,
-        block_infeasible=block,
-        block_by=args.block_by,
-        block_core=args.block_core,
-        scale=chosen[("learned", block)].scale,
-    )
-    engineered = dataclasses.replace(
-        engineered,
-        block_infeasible=block,
-        block_by=args.block_by,
-        block_core=args.block_core,
-        scale=chosen[("engineered", block)].scale,
+    learned, engineered = (
+        dataclasses.replace(
+            h,
+            block_infeasible=block,
+            block_by=args.block_by,
+            block_core=args.block_core,
+            scale=chosen[(kind, block)].scale,
+        )
+        for kind, h in (("learned", learned), ("engineered", engineered))
     )
     learned.save(rdir / "learned.pt")
     engineered.save(rdir / "engineered.pt")

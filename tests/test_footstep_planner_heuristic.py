@@ -16,6 +16,7 @@ from learch_torch.planning.footstep import (
     build_lattice,
     grid_heuristic,
     grid_shape,
+    nearest_cells,
     plan_footsteps,
 )
 from learch_torch.tasks.footstep.terrain import TerrainConfig, generate_board
@@ -200,3 +201,18 @@ def test_clearance_features_are_distances_to_height_jumps():
     expected = np.clip(np.abs(x - 0.595) - 0.005, 0, 0.4)
     np.testing.assert_allclose(d3, np.broadcast_to(expected, (8, 20)), atol=1e-6)
     np.testing.assert_allclose(d12, 0.4)  # no 12 cm jump anywhere
+
+
+@pytest.mark.parametrize("cell", [None, 0.1])
+def test_nearest_cells_is_the_nearest_cell_centre_by_brute_force(cell):
+    board = generate_board(np.random.default_rng(0), SMALL)
+    lat = build_lattice(Biped(), board.heights, board.cell_size)
+    ny, nx = grid_shape(lat, cell)
+    step = lat.cell if cell is None else cell
+    rng = np.random.default_rng(1)
+    xy = rng.uniform([-0.2, -0.2], [nx * step + 0.2, ny * step + 0.2], (200, 2))  # some off the grid
+    got = nearest_cells(lat, xy, cell)
+    rows = np.abs(xy[:, 1:2] - np.arange(ny)[None] * step).argmin(1)  # nearest row centre, off-grid clipped
+    cols = np.abs(xy[:, 0:1] - np.arange(nx)[None] * step).argmin(1)
+    np.testing.assert_array_equal(got, np.column_stack([rows, cols]))
+    np.testing.assert_array_equal(body_cells(lat, None, cell), nearest_cells(lat, lat.body, cell))

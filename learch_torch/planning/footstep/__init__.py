@@ -14,6 +14,7 @@ from learch_torch.planning.footstep.planner import (
     goal_region,
     grid_heuristic,
     grid_shape,
+    nearest_cells,
     plan_footsteps,
     start_state,
 )
@@ -38,6 +39,7 @@ __all__ = [
     "goal_region",
     "grid_heuristic",
     "grid_shape",
+    "nearest_cells",
     "plan_footsteps",
     "start_state",
 ]

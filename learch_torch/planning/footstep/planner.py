@@ -171,9 +171,15 @@ def body_cells(
     """(K, 2) int64 (row, col) of the 2-D grid (``cell`` m per cell, default the lattice's) nearest each state's
     body (all states by default)."""
     body = lattice.body if states is None else lattice.body[np.asarray(states, dtype=np.int64)]
+    return nearest_cells(lattice, body, cell)
+
+
+def nearest_cells(lattice: FootstepLattice, xy: np.ndarray, cell: float | None = None) -> np.ndarray:
+    """(K, 2) int64 (row, col) of the 2-D grid over the lattice's extent (``cell`` m per cell, default the
+    lattice's) nearest each of the ``(K, 2)`` points ``xy`` (metres, x along columns), clipped to the grid."""
     step = lattice.cell if cell is None else float(cell)
     ny, nx = grid_shape(lattice, cell)
-    rc = np.rint(body[:, ::-1] / step).astype(np.int64)
+    rc = np.rint(np.asarray(xy)[:, ::-1] / step).astype(np.int64)
     return np.column_stack([np.clip(rc[:, 0], 0, ny - 1), np.clip(rc[:, 1], 0, nx - 1)])
 
 

@@ -40,6 +40,7 @@ from learch_torch.planning.footstep import (
     euclidean_heuristic,
     grid_heuristic,
     grid_shape,
+    nearest_cells,
     plan_footsteps,
 )
 from learch_torch.tasks.footstep_heuristic.features import engineered_costs, map_features
@@ -115,10 +116,8 @@ def make_examples(
 
 def goal_cell(lattice: FootstepLattice, goal: Sequence[float], cell: float | None = None) -> tuple[int, int]:
     """(row, col) of the 2-D grid of ``cell`` m (default the lattice's xy grid) nearest the goal point."""
-    ny, nx = grid_shape(lattice, cell)
-    step = lattice.cell if cell is None else float(cell)
-    r, c = int(np.rint(goal[1] / step)), int(np.rint(goal[0] / step))
-    return min(max(r, 0), ny - 1), min(max(c, 0), nx - 1)
+    r, c = nearest_cells(lattice, np.array([[goal[0], goal[1]]], dtype=np.float64), cell)[0]
+    return int(r), int(c)
 
 
 OPEN_BY = ("stance", "body")
@@ -148,9 +147,7 @@ def open_cells(lattice: FootstepLattice, cell: float | None = None, by: str = "s
         rc = body_cells(lattice, states, cell)
     else:
         _, _, r, c = lattice.decompose(states)
-        step = lattice.cell if cell is None else float(cell)
-        rc = np.rint(np.column_stack([r, c]) * lattice.cell / step).astype(np.int64)
-        rc = np.column_stack([np.clip(rc[:, 0], 0, ny - 1), np.clip(rc[:, 1], 0, nx - 1)])
+        rc = nearest_cells(lattice, np.column_stack([c, r]) * lattice.cell, cell)
     out = np.zeros((ny, nx), dtype=bool)
     out[rc[:, 0], rc[:, 1]] = True
     return out

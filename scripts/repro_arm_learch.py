@@ -88,7 +88,7 @@ def run_seed(seed: int, args: argparse.Namespace) -> dict:
         try:
             result = trainer.fit(learner, train, val, hooks=task)
         finally:
-            ChompElementPlanner.plan_batch = train_plans.original  # type: ignore[method-assign]
+            train_plans.restore()
         best = load_checkpoint(Path(ckdir) / "best.pt")
     model = CostFunction.from_state_dict(best["model"], train.device)
     learned = example_costs(test, model.score, model.costs_from_score)
@@ -142,13 +142,14 @@ class count_training_plans:  # noqa: N801 (used like a function)
     """Tally the training split's CHOMP batches (the loss-augmented plans of each iteration: the trainer runs
     with ``train_metrics=False``, so no other batch holds only training problems) while training runs:
     ``rows`` gets ``{"rrt": RRT starts, "success": dense-check successes, "problems": n}`` per batch.
-    ``original`` is the unwrapped ``ChompElementPlanner.plan_batch`` (restore it afterwards)."""
+    Call :meth:`restore` afterwards: it puts back the original ``plan_batch`` (its staticmethod, so that
+    ``planner.plan_batch(...)`` stays unbound)."""
 
     def __init__(self, train) -> None:
         ids = {id(ex.planner) for ex in train}
         self.rows: list[dict] = []
-        self.original = ChompElementPlanner.plan_batch
-        original = self.original
+        self._descriptor = ChompElementPlanner.__dict__["plan_batch"]
+        original = ChompElementPlanner.plan_batch
 
         def plan_batch(planners, costs, threads=None):
             plans = original(planners, costs, threads)
@@ -163,6 +164,10 @@ class count_training_plans:  # noqa: N801 (used like a function)
             return plans
 
         ChompElementPlanner.plan_batch = staticmethod(plan_batch)  # type: ignore[method-assign]
+
+    def restore(self) -> None:
+        """Put back the original ``ChompElementPlanner.plan_batch``."""
+        ChompElementPlanner.plan_batch = self._descriptor  # type: ignore[method-assign]
 
 
 def prior_diagnosis(model: CostFunction, train, test) -> dict:

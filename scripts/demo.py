@@ -18,6 +18,7 @@ from pathlib import Path
 
 import cv2
 
+from learch_torch.apps.common import unused_dir
 from learch_torch.tasks.navigation import GeneratedData, generate_split
 
 SCRIPTS = Path(__file__).resolve().parent
@@ -38,14 +39,11 @@ def main() -> None:
     p.add_argument("--iterations", type=int, default=30)
     p.add_argument("--maps", type=int, default=4, help="held-out maps to predict on")
     a = p.parse_args()
-    out = Path(a.out).resolve()
-    if out.exists():
-        # Never overwrite an earlier demo (its checkpoints may be someone's work): version the folder instead.
-        k = 2
-        while Path(f"{out}-{k}").exists():
-            k += 1
-        print(f"{out} holds an earlier demo; writing this one to {out}-{k} instead")
-        out = Path(f"{out}-{k}")
+    asked = Path(a.out).resolve()
+    # Never overwrite an earlier demo (its checkpoints may be someone's work): version the folder instead.
+    out = unused_dir(asked)
+    if out != asked:
+        print(f"{asked} holds an earlier demo; writing this one to {out} instead")
     run_dir = out / "run"
     print(run("train.py", f"trainer.iterations={a.iterations}", f"hydra.run.dir={run_dir}"), end="")
 

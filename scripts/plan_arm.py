@@ -7,7 +7,8 @@
 The planner is ``conf/arm/wam.yaml`` (config group ``arm``). Into the run directory go ``trajectory.json``
 (joint angles of every waypoint, ends included, and the dense check's verdict), ``poses.png`` (arm poses along
 the trajectory among the scene's boxes, from two viewpoints), ``joints.png`` (joint traces with their limits,
-as Fig. 10.5) and TensorBoard curves of the objective under ``tb/``. Bad input (an unknown configuration name,
+as Fig. 10.5) and TensorBoard curves of the objective under ``tb/``; a run directory that already holds a plan
+is kept and the new one goes to DIR-2 (-3, ...), as it says. Bad input (an unknown configuration name,
 the wrong number of joint values, values outside the limits or not finite, a bad thread count or scene file)
 ends with a one-line ``error: ...`` and exit status 2.
 """
@@ -28,6 +29,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from torch.utils.tensorboard import SummaryWriter
 
+from learch_torch.apps.common import unused_dir
 from learch_torch.chomp import INITS, ArmPlanner, joint_traces, load_scene, pose_picture
 
 
@@ -81,7 +83,9 @@ def plan(cfg: DictConfig) -> dict:
     planner = build_planner(cfg)
     start, goal = planner.configuration(start_spec), planner.configuration(goal_spec)
     result, report = planner.plan(start, goal, seeds=torch.tensor([seed]), init=init)
-    out = Path(cfg.out_dir)
+    out = unused_dir(Path(cfg.out_dir), ("trajectory.json", "poses.png"))  # an earlier plan there is kept
+    if out != Path(cfg.out_dir):
+        print(f"{cfg.out_dir} holds an earlier plan; writing this one to {out} instead")
     out.mkdir(parents=True, exist_ok=True)
 
     traj = result.trajectory[0].detach().cpu().double().numpy()  # (T, m)

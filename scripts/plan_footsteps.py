@@ -10,7 +10,7 @@
 ``--heights`` is an (H, W) .npy of heights in metres (x along columns, y along rows, ``--cell-size`` metres per
 cell); ``--board-seed`` generates a footstep-task board instead (``--terrain walls``: one with impassable walls).
 Writes OUT/plan.json (footholds, body poses, step costs, cost, expansions) and OUT/plan.png (height map with the
-steps). Errors are one line on stderr
+steps); when OUT already holds a plan, OUT-2 (-3, ...) instead, and it says so. Errors are one line on stderr
 (``error: ...``) with exit status 2: an infeasible start stance and an unreachable goal say which.
 """
 
@@ -102,7 +102,12 @@ def run(args: argparse.Namespace) -> dict:
         "stance": [("left", "right")[f] if f >= 0 else None for f in plan.stance.tolist()],
         "step_costs": plan.step_costs.round(4).tolist(),
     }
-    odir = Path(args.out)
+    from learch_torch.apps.common import unused_dir
+
+    odir = unused_dir(Path(args.out), ("plan.json", "plan.png"))  # an earlier plan there is kept
+    if odir != Path(args.out):
+        print(f"{args.out} holds an earlier plan; writing this one to {odir} instead")
+    args.out = str(odir)
     odir.mkdir(parents=True, exist_ok=True)
     (odir / "plan.json").write_text(json.dumps(out, indent=1))
     draw(heights, cell_size, plan, goal, args.radius, robot, odir / "plan.png")

@@ -66,6 +66,9 @@ def test_plan_script_writes_trajectory_pictures_and_curves(tmp_path):
     for name in ("poses.png", "joints.png"):
         assert (tmp_path / name).stat().st_size > 1000
     assert list((tmp_path / "tb").glob("events.out.tfevents.*"))
+    plan_arm.plan(cfg)  # planning again into the same folder keeps the first plan and writes beside it
+    assert json.loads((tmp_path / "trajectory.json").read_text()) == record
+    assert json.loads((tmp_path.parent / f"{tmp_path.name}-2" / "trajectory.json").read_text())["trajectory"]
 
 
 def test_the_arm_planner_settings_are_apart_from_the_arm_learning_task():

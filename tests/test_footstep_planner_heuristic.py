@@ -135,6 +135,22 @@ def test_plan_footsteps_cli_writes_the_plan_and_refuses_bad_starts_in_one_line(t
     lat = build_lattice(Quadruped(), board.heights, 0.01)
     ref = plan_footsteps(lat, (0.15, 0.3, 0.0), (1.05, 0.3))
     assert out["cost"] == pytest.approx(ref.cost) and (tmp_path / "o" / "plan.png").stat().st_size > 1000
+    again = run_script(
+        "plan_footsteps.py",
+        *common,
+        "--robot",
+        "quadruped",
+        "--start",
+        "0.15,0.3,0",
+        "--out",
+        str(tmp_path / "o"),
+    )  # the first plan is kept, the second goes beside it
+    assert f"writing this one to {tmp_path / 'o'}-2" in again.stdout
+    second = json.loads((tmp_path / "o-2" / "plan.json").read_text())
+    assert (
+        second["footholds"] == out["footholds"]
+        and json.loads((tmp_path / "o" / "plan.json").read_text()) == out
+    )
     bad = run_script(
         "plan_footsteps.py", *common, "--start", "0.0,0.3,0", "--out", str(tmp_path / "b"), check=False
     )

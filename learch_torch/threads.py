@@ -69,6 +69,7 @@ class ThreadGovernor:
         self.budget = max(1, min(len(self.cpus) if budget is None else int(budget), len(self.cpus)))
         self.margin = float(margin)
         self.others = 0.0  # cores the other processes used over the last interval
+        self._chosen: int | None = None  # the last choice, kept while intervals are too short to measure
         self._mark = self._sample()
 
     def _sample(self) -> tuple[float, float, float] | None:
@@ -78,23 +79,28 @@ class ThreadGovernor:
         return time.perf_counter(), busy, time.process_time()
 
     def choose(self) -> int:
-        """Threads for the next iteration: the free cores over the interval since the last call, in [1, budget].
+        """Threads for the next iteration: the free cores over the interval since the last measurement, in
+        [1, budget].
 
-        An interval shorter than 0.1 s (clock ticks are 10 ms) is first stretched to 0.1 s by sleeping.
+        Clock ticks are 10 ms, so an interval shorter than 0.1 s is too short to measure: the previous choice is
+        kept and the interval grows until a later call (fast iterations are measured over several). Only the first
+        choice, having none to keep, waits out its 0.1 s (once per governor).
         """
         if self._mark is None:
             return 1
         wall = time.perf_counter() - self._mark[0]
         if wall < 0.1:
+            if self._chosen is not None:
+                return self._chosen
             time.sleep(0.1 - wall)
         now = self._sample()
         if now is None:
             return 1
-        if now[0] <= self._mark[0]:  # a clock that did not move: keep the previous view
-            return self._threads()
-        others = ((now[1] - self._mark[1]) - (now[2] - self._mark[2])) / (now[0] - self._mark[0])
-        self.others, self._mark = max(0.0, others), now
-        return self._threads()
+        if now[0] > self._mark[0]:  # a clock that did not move keeps the previous view
+            others = ((now[1] - self._mark[1]) - (now[2] - self._mark[2])) / (now[0] - self._mark[0])
+            self.others, self._mark = max(0.0, others), now
+        self._chosen = self._threads()
+        return self._chosen
 
     def _threads(self) -> int:
         free = len(self.cpus) - self.others

@@ -61,6 +61,26 @@ def test_auto_takes_the_cores_others_leave_free(tmp_path, monkeypatch) -> None:
     assert ThreadGovernor(budget=1).choose() == 1
 
 
+def test_intervals_too_short_to_measure_keep_the_choice_without_sleeping(tmp_path, monkeypatch) -> None:
+    m = _Machine(tmp_path, monkeypatch)
+    slept: list[float] = []
+
+    def sleep(seconds: float) -> None:
+        slept.append(seconds)
+        m.run(seconds, own_cores=0.0, other_cores=(0, 0, 0, 0))
+
+    monkeypatch.setattr(threads_mod.time, "sleep", sleep)
+    g = ThreadGovernor(budget=2)
+    m.run(0.02, own_cores=1.0, other_cores=(0, 0, 0, 0))
+    assert g.choose() == 2 and slept == [pytest.approx(0.08)]  # the first choice waits out its 0.1 s
+    for _ in range(3):  # fast iterations of 0.03 s with a competitor on CPU 1: too short to measure
+        m.run(0.03, own_cores=1.0, other_cores=(0, 1.0, 0, 0))
+        assert g.choose() == 2 and g.others == 0.0  # the choice is kept, nothing slept
+    m.run(0.03, own_cores=1.0, other_cores=(0, 1.0, 0, 0))
+    assert g.choose() == 1 and g.others == pytest.approx(1.0)  # measured over the 0.12 s since the first
+    assert len(slept) == 1
+
+
 def test_auto_is_one_thread_where_proc_stat_cannot_be_read(tmp_path, monkeypatch) -> None:
     monkeypatch.setattr(threads_mod, "_PROC_STAT", tmp_path / "missing")
     assert ThreadGovernor(budget=2).choose() == 1

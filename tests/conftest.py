@@ -1,4 +1,5 @@
-"""Shared pytest configuration: hypothesis profiles (deterministic in CI)."""
+"""Shared pytest configuration: hypothesis profiles (deterministic in CI), and under ``pytest -n N`` (pytest-xdist,
+as ``make test`` runs it) each worker pinned to its own share of the CPUs."""
 
 import os
 
@@ -11,6 +12,24 @@ settings.register_profile(
 )
 settings.register_profile("dev", deadline=None, max_examples=60, derandomize=True)
 settings.load_profile("ci" if os.environ.get("CI") else "dev")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Pin an xdist worker (and the processes it starts) to a disjoint share of this process's CPUs.
+
+    ``trainer.torch_threads=auto`` and ``threads: auto`` give torch the cores other processes leave free; with two
+    workers on two cores that count would change with whatever the other worker is doing, and runs a test
+    compares bit for bit would differ in the last float bits. On its own CPUs each worker's count is fixed (the
+    governor reads the affinity) and the workers do not oversubscribe the cores.
+    """
+    worker, count = os.environ.get("PYTEST_XDIST_WORKER"), os.environ.get("PYTEST_XDIST_WORKER_COUNT")
+    if not worker or not count or not hasattr(os, "sched_setaffinity"):
+        return
+    cpus, n = sorted(os.sched_getaffinity(0)), int(count)
+    if 1 < n <= len(cpus):
+        share = cpus[int(worker.removeprefix("gw")) % n :: n]
+        os.sched_setaffinity(0, share)
+        torch.set_num_threads(len(share))
 
 
 @pytest.fixture

@@ -15,7 +15,10 @@ from learch_torch.core.regressors import MLPEnsembleRegressor
 from learch_torch.core.trainer import Trainer
 from learch_torch.tasks.navigation import NavigationTask
 
-pytestmark = pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+pytestmark = [
+    pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device"),
+    pytest.mark.xdist_group("ray"),  # one Ray cluster at a time under pytest -n
+]
 
 ROOT = Path(__file__).resolve().parents[1] / "data" / "navigation_example"
 

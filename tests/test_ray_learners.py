@@ -26,6 +26,8 @@ from learch_torch.core.trainer import Trainer
 from learch_torch.distributed import fit_ray
 from learch_torch.tasks.navigation import NavigationTask
 
+pytestmark = pytest.mark.xdist_group("ray")  # one Ray cluster at a time under pytest -n
+
 ROOT = Path(__file__).resolve().parents[1] / "data" / "navigation_example"
 TASK = {
     "_target_": "learch_torch.tasks.navigation.NavigationTask",

@@ -20,6 +20,8 @@ from learch_torch.core.task import examples_shard
 from learch_torch.core.trainer import Trainer
 from learch_torch.tasks.navigation import NavigationTask
 
+pytestmark = pytest.mark.xdist_group("ray")  # one Ray cluster at a time under pytest -n
+
 ROOT = Path(__file__).resolve().parents[1] / "data" / "navigation_example"
 
 

@@ -121,30 +121,13 @@ def test_plan_footsteps_cli_writes_the_plan_and_refuses_bad_starts_in_one_line(t
     board = generate_board(np.random.default_rng(0), SMALL)
     np.save(tmp_path / "h.npy", board.heights)
     common = ["--heights", str(tmp_path / "h.npy"), "--goal", "1.05,0.3"]
-    run_script(
-        "plan_footsteps.py",
-        *common,
-        "--robot",
-        "quadruped",
-        "--start",
-        "0.15,0.3,0",
-        "--out",
-        str(tmp_path / "o"),
-    )
+    quadruped = [*common, "--robot", "quadruped", "--start", "0.15,0.3,0", "--out", str(tmp_path / "o")]
+    run_script("plan_footsteps.py", *quadruped)
     out = json.loads((tmp_path / "o" / "plan.json").read_text())
     lat = build_lattice(Quadruped(), board.heights, 0.01)
     ref = plan_footsteps(lat, (0.15, 0.3, 0.0), (1.05, 0.3))
     assert out["cost"] == pytest.approx(ref.cost) and (tmp_path / "o" / "plan.png").stat().st_size > 1000
-    again = run_script(
-        "plan_footsteps.py",
-        *common,
-        "--robot",
-        "quadruped",
-        "--start",
-        "0.15,0.3,0",
-        "--out",
-        str(tmp_path / "o"),
-    )  # the first plan is kept, the second goes beside it
+    again = run_script("plan_footsteps.py", *quadruped)  # the first plan is kept, the second goes beside it
     assert f"writing this one to {tmp_path / 'o'}-2" in again.stdout
     second = json.loads((tmp_path / "o-2" / "plan.json").read_text())
     assert (

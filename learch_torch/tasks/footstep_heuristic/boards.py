@@ -1,6 +1,6 @@
 """The board families of the heuristic-learning experiments (thesis 6.6.2): the footstep task's boards, rougher
-ones, and boards with impassable walls across the way (default size, and 4.5 x 2.25 m with up to six obstacles,
-meant for the finer 2.5 cm / 32-heading lattice)."""
+ones, and boards with impassable walls across the way (default size, 4.5 x 2.25 m with up to six obstacles and
+9 x 4.5 m with up to twelve, the larger two meant for the finer 2.5 cm / 32-heading lattice)."""
 
 from __future__ import annotations
 
@@ -21,6 +21,11 @@ BOARD_FAMILIES: dict[str, TerrainConfig | ObstacleConfig] = {
     "walls-large": ObstacleConfig(
         base=TerrainConfig(length=4.5, width=2.25), count=(2, 6), span=(0.75, 3.75)
     ),
+    # walls-large with its board, obstacle span and obstacle count doubled (the flat ends, walls and openings as
+    # they are): 9 x 4.5 m, about 2M quadruped states on the 2.5 cm / 32-heading lattice. Greedy Euclidean search
+    # floods about 6.5x more states here (scripts/footstep_best_first_bound.py), so the speed-up a heuristic can
+    # have in best-first search is about 3x larger.
+    "walls-xl": ObstacleConfig(base=TerrainConfig(length=9.0, width=4.5), count=(4, 12), span=(0.75, 8.25)),
 }
 
 

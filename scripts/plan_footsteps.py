@@ -154,10 +154,10 @@ def main(argv: list[str] | None = None) -> int:
     src.add_argument("--board-seed", type=int, help="generate a footstep-task board with this seed")
     ap.add_argument(
         "--terrain",
-        choices=["default", "rough", "walls", "walls-large"],
+        choices=["default", "rough", "walls", "walls-large", "walls-xl"],
         default="default",
         help="board family of --board-seed: the footstep task's boards, rougher ones, the same with impassable "
-        "walls, or 4.5 x 2.25 m boards with walls (use --lattice-cell 0.025 --headings 32)",
+        "walls, or 4.5 x 2.25 m (9 x 4.5 m) boards with walls (use --lattice-cell 0.025 --headings 32)",
     )
     ap.add_argument("--cell-size", type=float, default=0.01, help="metres per height-map cell")
     ap.add_argument("--robot", choices=["biped", "quadruped"], default="biped")

@@ -1,5 +1,7 @@
 """Learners on small problems with known answers, the regressor, the score cache and resumable training."""
 
+import os
+
 import numpy as np
 import pytest
 import torch
@@ -187,3 +189,33 @@ def test_a_monitor_that_is_not_a_validation_metric_is_refused():
         ValueError, match=r"trainer.monitor=val/bogus is not a validation metric.*val/objective"
     ):
         trainer.fit(learner, examples, val, hooks=NavigationTask())
+
+
+def test_an_interrupt_during_a_checkpoint_write_takes_effect_after_it(tmp_path, monkeypatch):
+    """SIGTERM (the CLI's handler raises KeyboardInterrupt) while torch.save writes: the checkpoint is completed and
+    renamed, no temporary file stays, and the interrupt is raised after the write (not inside torch's writer,
+    where it aborted the process)."""
+    import signal
+
+    import learch_torch.io.checkpoint as ck
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    real_save = torch.save
+
+    def save_with_a_signal(obj, f, *args, **kwargs):
+        os.kill(os.getpid(), signal.SIGTERM)  # delivered to this (main) thread before the next bytecode
+        real_save(obj, f, *args, **kwargs)
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        monkeypatch.setattr(ck.torch, "save", save_with_a_signal)
+        with pytest.raises(KeyboardInterrupt):
+            save_checkpoint(tmp_path / "last.pt", {"config": {}, "model": {}, "iteration": 3})
+        assert signal.getsignal(signal.SIGTERM) is interrupt  # the handler is put back
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    monkeypatch.undo()
+    assert load_checkpoint(tmp_path / "last.pt")["iteration"] == 3
+    assert [p.name for p in tmp_path.iterdir()] == ["last.pt"]

@@ -8,7 +8,11 @@ states and the metric history.
 from __future__ import annotations
 
 import os
+import signal
 import tempfile
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -23,25 +27,61 @@ class CheckpointError(RuntimeError):
     """A checkpoint file is missing, corrupt, truncated or from an incompatible version."""
 
 
+_DEFERRED = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextmanager
+def deferred_interrupts() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM until the block is done, then act on them as their handlers would have.
+
+    An interrupt handler that raises (Ctrl-C's KeyboardInterrupt, the CLI's SIGTERM) inside ``torch.save`` can
+    land in one of its write callbacks: the exception then unwinds through torch's C++ zip writer, whose
+    destructor later writes to the closed file and aborts the process (``terminate called after throwing an
+    instance of 'pybind11::error_already_set'``, exit -6 instead of a clean 130). Held here, the interrupt takes
+    effect after the checkpoint is complete. Outside the main thread (where handlers cannot be set) the block
+    runs as it is.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending: list[int] = []
+    # a handler installed outside Python (getsignal: None) cannot be put back, so that signal is left alone
+    held = [s for s in _DEFERRED if signal.getsignal(s) is not None]
+    previous = {s: signal.signal(s, lambda signum, frame: pending.append(signum)) for s in held}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        for s in dict.fromkeys(pending):  # each held signal once, in the order they came
+            handler = previous[s]
+            if callable(handler):
+                handler(s, None)
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(s)  # the default action: the process ends
+
+
 def save_checkpoint(path: str | os.PathLike, payload: dict[str, Any]) -> Path:
     """Write ``payload`` to ``path`` atomically: a temporary file in the same folder, fsync, then rename.
 
-    A run killed mid-write leaves the previous checkpoint intact.
+    A run killed mid-write leaves the previous checkpoint intact; an interrupt (Ctrl-C, SIGTERM) that arrives
+    during the write takes effect once it is complete (:func:`deferred_interrupts`).
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     data = {"format": FORMAT, "version": VERSION, **payload}
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(data, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with deferred_interrupts():
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                torch.save(data, f)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
     return path
 
 

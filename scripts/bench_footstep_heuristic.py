@@ -898,6 +898,13 @@ def main(argv: list[str] | None = None) -> int:
         help="re-plan the held-out boards of OUT/ROBOT/results.jsonl in best-first with both maps blocked by "
         "--block-by (ROBOT/results_best_first_BLOCKBY.jsonl, best_first_BLOCKBY.json); no table is written",
     )
+    ap.add_argument(
+        "--first-board",
+        type=int,
+        default=0,
+        help="held-out boards from this index on (to split the held-out boards over processes with separate --out "
+        "folders holding the same trained heuristics; their results.jsonl lines concatenate)",
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--out", type=Path, default=Path("outputs/footstep_heuristic"))
@@ -927,8 +934,8 @@ def main(argv: list[str] | None = None) -> int:
         res = rdir / "results.jsonl"
         done = {r["board"]: r for r in load_rows(res)}
         # test boards 0, 1, ...: --test of them, or with --fill as many as give --test reachable queries
-        limit = 3 * args.test if args.fill else args.test
-        i = reached = new = 0
+        limit = args.first_board + (3 * args.test if args.fill else args.test)
+        i, reached, new = args.first_board, 0, 0
         t0 = time.perf_counter()
         with res.open("a") as f:
             while i < limit and (reached < args.test if args.fill else True):
@@ -943,7 +950,7 @@ def main(argv: list[str] | None = None) -> int:
                         print(f"[{name}] {new} new boards, {time.perf_counter() - t0:.0f} s", flush=True)
                 reached += "plans" in done[i]
                 i += 1
-        rows = [done[j] for j in range(i)]
+        rows = [done[j] for j in range(args.first_board, i)]
         if not any("plans" in r for r in rows):
             continue
         stats[name] = statistics(rows)

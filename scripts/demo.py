@@ -18,7 +18,7 @@ from pathlib import Path
 
 import cv2
 
-from learch_torch.apps.common import unused_dir
+from learch_torch.io.output_dirs import unused_dir
 from learch_torch.tasks.navigation import GeneratedData, generate_split
 
 SCRIPTS = Path(__file__).resolve().parent

@@ -29,8 +29,8 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from torch.utils.tensorboard import SummaryWriter
 
-from learch_torch.apps.common import unused_dir
 from learch_torch.chomp import INITS, ArmPlanner, joint_traces, load_scene, pose_picture
+from learch_torch.io.output_dirs import unused_dir
 
 
 def _spec(name: str, value) -> str | list[float]:

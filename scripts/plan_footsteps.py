@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from learch_torch.io.output_dirs import unused_dir
+
 
 def _floats(text: str, n: tuple[int, ...], name: str) -> tuple[float, ...]:
     try:
@@ -35,7 +37,7 @@ def _floats(text: str, n: tuple[int, ...], name: str) -> tuple[float, ...]:
     return vals
 
 
-def run(args: argparse.Namespace) -> dict:
+def run(args: argparse.Namespace) -> tuple[dict, Path]:
     from learch_torch.planning.footstep import (
         BEST_FIRST_WEIGHT,
         Biped,
@@ -102,16 +104,13 @@ def run(args: argparse.Namespace) -> dict:
         "stance": [("left", "right")[f] if f >= 0 else None for f in plan.stance.tolist()],
         "step_costs": plan.step_costs.round(4).tolist(),
     }
-    from learch_torch.apps.common import unused_dir
-
     odir = unused_dir(Path(args.out), ("plan.json", "plan.png"))  # an earlier plan there is kept
     if odir != Path(args.out):
         print(f"{args.out} holds an earlier plan; writing this one to {odir} instead")
-    args.out = str(odir)
     odir.mkdir(parents=True, exist_ok=True)
     (odir / "plan.json").write_text(json.dumps(out, indent=1))
     draw(heights, cell_size, plan, goal, args.radius, robot, odir / "plan.png")
-    return out
+    return out, odir
 
 
 def draw(heights, cell_size, plan, goal, radius, robot, path: Path) -> None:
@@ -178,14 +177,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="outputs/plan_footsteps")
     args = ap.parse_args(argv)
     try:
-        out = run(args)
+        out, odir = run(args)
     except (ValueError, TypeError, RuntimeError) as exc:  # NoPathError (unreachable goal) is a RuntimeError
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(
         f"{out['robot']}: {out['steps']} steps, cost {out['cost']:.3f}, {out['expanded']} expanded; "
         f"lattice {out['lattice']['states']} states, build {out['seconds']['build']:.2f} s, "
-        f"plan {out['seconds']['plan']:.2f} s -> {args.out}/plan.json, plan.png"
+        f"plan {out['seconds']['plan']:.2f} s -> {odir}/plan.json, plan.png"
     )
     return 0
 

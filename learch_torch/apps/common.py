@@ -91,29 +91,6 @@ def check_out_file(path: object, key: str, overwrite: bool) -> Path:
     return p
 
 
-def unused_dir(path: Path, holds: tuple[str, ...] = ()) -> Path:
-    """``path``, or ``path-2`` (``-3``, ...) when ``path`` already holds an earlier run's output.
-
-    A folder "holds" output when it contains any of the names in ``holds`` (any entry at all when ``holds`` is
-    empty). Versioning instead of refusing suits tools whose default output folder is fixed: a second run keeps
-    the first one's files and says where it wrote instead.
-    """
-
-    def taken(p: Path) -> bool:
-        if not p.exists():
-            return False
-        if not p.is_dir():
-            return True
-        return any((p / n).exists() for n in holds) if holds else any(p.iterdir())
-
-    if not taken(path):
-        return path
-    k = 2
-    while taken(Path(f"{path}-{k}")):
-        k += 1
-    return Path(f"{path}-{k}")
-
-
 def resolve_data_root(task_cfg: Any) -> None:
     """Store ``task.data.root`` as an absolute path (in place), so a checkpoint finds its data from any working
     directory and a resumed run compares folders, not spellings."""

@@ -1,8 +1,8 @@
-"""Shared application helpers: output folders that keep earlier runs."""
+"""Output folders that keep earlier runs (learch_torch.io.output_dirs)."""
 
 from __future__ import annotations
 
-from learch_torch.apps.common import unused_dir
+from learch_torch.io.output_dirs import unused_dir
 
 
 def test_unused_dir_versions_a_folder_that_holds_output(tmp_path):

@@ -69,7 +69,7 @@ class ThreadGovernor:
         self.budget = max(1, min(len(self.cpus) if budget is None else int(budget), len(self.cpus)))
         self.margin = float(margin)
         self.others = 0.0  # cores the other processes used over the last interval
-        self._chosen: int | None = None  # the last choice, kept while intervals are too short to measure
+        self._measured = False  # whether a choice was measured yet (the first waits out its 0.1 s)
         self._mark = self._sample()
 
     def _sample(self) -> tuple[float, float, float] | None:
@@ -90,8 +90,8 @@ class ThreadGovernor:
             return 1
         wall = time.perf_counter() - self._mark[0]
         if wall < 0.1:
-            if self._chosen is not None:
-                return self._chosen
+            if self._measured:  # keep the previous view: others changes only when measured
+                return self._threads()
             time.sleep(0.1 - wall)
         now = self._sample()
         if now is None:
@@ -99,8 +99,8 @@ class ThreadGovernor:
         if now[0] > self._mark[0]:  # a clock that did not move keeps the previous view
             others = ((now[1] - self._mark[1]) - (now[2] - self._mark[2])) / (now[0] - self._mark[0])
             self.others, self._mark = max(0.0, others), now
-        self._chosen = self._threads()
-        return self._chosen
+        self._measured = True
+        return self._threads()
 
     def _threads(self) -> int:
         free = len(self.cpus) - self.others

@@ -40,13 +40,12 @@ def grown(family: str, grow: float) -> ObstacleConfig:
     """The obstacle family ``family`` with its board, obstacle span and obstacle count scaled by ``grow``."""
     cfg = BOARD_FAMILIES[family]
     if not isinstance(cfg, ObstacleConfig):
-        raise ValueError(f"--family {family}: only the wall families grow (choose walls, walls-large or walls-xl)")
+        raise ValueError(
+            f"--family {family}: only the wall families grow (choose walls, walls-large or walls-xl)"
+        )
     base = dataclasses.replace(cfg.base, length=cfg.base.length * grow, width=cfg.base.width * grow)
-    lo, hi = cfg.span
-    span = (
-        lo,
-        base.length - (cfg.base.length - hi),
-    )  # the flat end beyond the last obstacle keeps its length
+    # the flat end beyond the last obstacle keeps its length
+    span = (cfg.span[0], base.length - (cfg.base.length - cfg.span[1]))
     count = (max(1, round(cfg.count[0] * grow)), max(1, round(cfg.count[1] * grow)))
     return dataclasses.replace(cfg, base=base, span=span, count=count)
 

@@ -55,7 +55,8 @@ class Trainer:
             fitting alternate, so the two share one budget instead of oversubscribing the cores.
         torch_threads: torch intra-op threads while training (restored afterwards). ``auto`` (default): before
             each iteration, the cores of the budget that other processes left free since the last measurement
-            (at least 0.1 s back: fast iterations keep the previous count; :class:`~learch_torch.threads.ThreadGovernor`): all of them on an idle machine (1.6x faster per
+            (at least 0.1 s back: fast iterations keep the previous count;
+            :class:`~learch_torch.threads.ThreadGovernor`): all of them on an idle machine (1.6x faster per
             iteration than one thread on 2 cores), one when another job holds a core (two threads were then 1.6x
             slower than one: an OpenMP region waits for the thread whose core is taken). An integer fixes the
             count (capped at ``threads``) and makes runs bitwise repeatable whatever the load (torch's float32

@@ -260,11 +260,10 @@ def plan_with_fallback(
     **overrides: Any,
 ) -> FallbackResult:
     """CHOMP on a batch (``pl.plan`` with ``init`` and ``overrides``) and, with ``fallback``, once more from an
-    RRT-Connect path (:meth:`~learch_torch.chomp.ArmPlanner.sample_init` with clearance ``margin``; same seeds, same budget
-    and restarts) for the problems
-    the dense check still finds in collision; a fallback result replaces the first one only where it passes the
-    dense check. Problems solved by the first run are untouched, so a plan that was collision-free without the
-    fallback stays bit-identical.
+    RRT-Connect path (:meth:`~learch_torch.chomp.ArmPlanner.sample_init` with clearance ``margin``; same seeds,
+    same budget and restarts) for the problems the dense check still finds in collision; a fallback result
+    replaces the first one only where it passes the dense check. Problems solved by the first run are untouched,
+    so a plan that was collision-free without the fallback stays bit-identical.
     """
     result, report = pl.plan(start, goal, seeds=seeds, init=init, extra=extra, **overrides)
     traj, obj = result.trajectory.clone(), result.objective.clone()
@@ -321,7 +320,8 @@ class ArmTask:
             ``rrt_fallback`` (default true): a problem still in collision after the whole budget is planned once
             more from an RRT-Connect path (:func:`plan_with_fallback`), so the planner returns a collision-free
             plan whenever the RRT finds one, while every plan CHOMP solved from the line stays as it was;
-            ``rrt_margin`` (-0.02 m) is the clearance the fallback RRT's collision test needs (:func:`plan_with_fallback`).
+            ``rrt_margin`` (-0.02 m) is the clearance the fallback RRT's collision test needs
+            (:func:`plan_with_fallback`).
         expert_chomp: :data:`EXPERT_KEYS` the generated expert plans with instead (e.g. ``{method: covariant}``
             to learn with HMC from descent demonstrations); empty: the expert is the learner's CHOMP, except its
             ``rrt_fallback``, which is off (:data:`EXPERT_FALLBACK`) unless given here: the demonstrations are

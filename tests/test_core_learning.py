@@ -144,6 +144,40 @@ def test_resume_equals_uninterrupted(tmp_path):
     assert last["iteration"] == 6 and len(last["model"]["terms"]) == 6
 
 
+def test_save_every_writes_last_pt_on_its_multiples_and_a_run_killed_between_resumes_from_it(tmp_path):
+    examples, _ = two_terrain_examples(n=3)
+    val, _ = two_terrain_examples(n=2, seed=5)
+    task = NavigationTask()
+
+    def run(folder, resume=False, kill_at=None):
+        def on_iteration(t, row):
+            if t == kill_at:
+                raise KeyboardInterrupt
+
+        learner = ExponentiatedLearch(regressor=small_regressor(), step_size=StepSize("sqrt", 0.5))
+        trainer = Trainer(
+            iterations=7, checkpoint_dir=str(folder), progress=False, resume=resume, seed=3, save_every=3
+        )
+        return trainer.fit(learner, examples, val, hooks=task, config={"seed": 3}, on_iteration=on_iteration)
+
+    full = run(tmp_path / "full")
+    assert (
+        load_checkpoint(tmp_path / "full" / "last.pt")["iteration"] == 7
+    )  # the last iteration, not a multiple
+    with pytest.raises(KeyboardInterrupt):
+        run(tmp_path / "part", kill_at=5)
+    assert load_checkpoint(tmp_path / "part" / "last.pt")["iteration"] == 3
+    resumed = run(tmp_path / "part", resume=True)
+    drop = ("time/",)
+    for a, b in zip(full.history, resumed.history, strict=True):
+        assert {k: v for k, v in a.items() if not k.startswith(drop)} == {
+            k: v for k, v in b.items() if not k.startswith(drop)
+        }
+    for bad in (0, 1.5, True):
+        with pytest.raises(ValueError, match=f"trainer.save_every must be a positive integer, got {bad!r}"):
+            Trainer(save_every=bad)
+
+
 def test_resume_with_other_config_is_refused(tmp_path):
     examples, _ = two_terrain_examples(n=2)
     learner = ExponentiatedLearch(regressor=small_regressor())

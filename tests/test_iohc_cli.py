@@ -112,7 +112,13 @@ def test_pedestrian_gibbs_train_evaluate_predict(tmp_path):
 def test_taxi_iohc_train_evaluate_predict(tmp_path):
     run_dir = tmp_path / "run"
     run_script(
-        "train.py", *TAXI, "task.model=iohc", "trainer.iterations=3", f"hydra.run.dir={run_dir}", threads=1
+        "train.py",
+        *TAXI,
+        "task.model=iohc",
+        "trainer.iterations=3",
+        "trainer.save_every=2",  # last.pt still holds the last iteration
+        f"hydra.run.dir={run_dir}",
+        threads=1,
     )
     ck = _check_run(run_dir, 3)
     metrics = json.loads(run_script("evaluate.py", f"checkpoint={ck}", "split=test", threads=1).stdout)

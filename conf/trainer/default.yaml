@@ -10,6 +10,7 @@ torch_threads: auto       # torch intra-op threads while training, within the bu
 seed: ${seed}
 resume: false
 checkpoint_dir: ${hydra:runtime.output_dir}/checkpoints
+save_every: 1             # write checkpoints/last.pt every this many iterations (and after the last)
 train_metrics: true
 progress: true
 backend: local            # local | ray (examples sharded over Ray workers; pip install 'learch-torch[ray]', docs/scale.md)

@@ -237,10 +237,18 @@ def _train_by_task(
         if monitor in row and (monitor not in best or row[monitor] < best[monitor]):
             best = {"iteration": t, **row}
             save("best.pt", t, model, fit_state)
-        save("last.pt", t, model, fit_state)
+        unsaved.clear()
+        if t % every == 0 or t >= int(trainer.iterations):
+            save("last.pt", t, model, fit_state)
+        else:  # written at the next multiple of trainer.save_every, or when the fit ends first
+            unsaved.append((t, model, fit_state))
 
+    every = int(trainer.save_every)
+    unsaved: list[tuple[int, FittedModel, dict[str, Any]]] = []
     try:
         task.fit(FitRun(int(trainer.iterations), int(trainer.seed), int(trainer.thread_budget), report, at))
+        if unsaved:
+            save("last.pt", *unsaved[0])
     finally:
         logger.close()
     initial = history[0] if history and history[0]["iteration"] == 0 else {}

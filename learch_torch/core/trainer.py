@@ -65,6 +65,11 @@ class Trainer:
         seed: seeds the regressor fits (the only randomness of training).
         resume: continue from ``checkpoint_dir/last.pt`` if it exists.
         checkpoint_dir: where ``last.pt`` and ``best.pt`` go ('' disables checkpoints).
+        save_every: write ``last.pt`` every this many iterations and after the last one (1: every iteration).
+            Each write is a full checkpoint with an fsync; for runs of many fast iterations that is most of the
+            time. A killed run resumes from the last written iteration (``best.pt`` is still written whenever
+            the monitored metric improves; without validation data it is the newest model, written with
+            ``last.pt``).
         train_metrics: also plan the unaugmented training problems for train metrics (cost ratio, match).
         progress: show a console progress bar.
         backend: ``local`` (this process, threads) or ``ray`` (examples sharded over Ray workers;
@@ -85,6 +90,7 @@ class Trainer:
     seed: int = 0
     resume: bool = False
     checkpoint_dir: str = "checkpoints"
+    save_every: int = 1
     train_metrics: bool = True
     progress: bool = True
     backend: str = "local"
@@ -96,8 +102,10 @@ class Trainer:
             raise ValueError(f"trainer.backend must be local or ray, got {self.backend!r}")
         if not isinstance(self.iterations, int) or self.iterations < 0:
             raise ValueError(f"trainer.iterations must be a non-negative integer, got {self.iterations!r}")
-        if not isinstance(self.eval_every, int) or self.eval_every < 1:
-            raise ValueError(f"trainer.eval_every must be a positive integer, got {self.eval_every!r}")
+        for name in ("eval_every", "save_every"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                raise ValueError(f"trainer.{name} must be a positive integer, got {value!r}")
         if self.patience is not None and (not isinstance(self.patience, int) or self.patience < 1):
             raise ValueError(f"trainer.patience must be a positive integer or null, got {self.patience!r}")
         for name in ("threads", "torch_threads"):
@@ -191,17 +199,20 @@ class Trainer:
             row["time/torch_threads"] = float(torch.get_num_threads())
             if run.n_val and (t % self.eval_every == 0 or t == self.iterations):
                 run.validate(t, row)
-            elif not run.n_val:
+            stopped = self.patience is not None and run.bad >= self.patience
+            save = t % self.save_every == 0 or t == self.iterations or stopped
+            if not run.n_val:
                 run.best = dict(row)  # nothing to validate on: the newest model is the best we know
-                run.save("best.pt", t)
+                if save:
+                    run.save("best.pt", t)
             run.history.append(row)
             run.logger.scalars({k: v for k, v in row.items() if k != "iteration"}, t)
-            run.save("last.pt", t)
+            if save:
+                run.save("last.pt", t)
             if on_iteration is not None:
                 on_iteration(t, row)
             bar.update(row)
-            if self.patience is not None and run.bad >= self.patience:
-                stopped = True
+            if stopped:
                 break
         bar.close()
         last = run.history[-1]["iteration"] if run.history else run.start

@@ -31,9 +31,15 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import multiprocessing
 import os
 import sys
 import time
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import closing
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -55,6 +61,7 @@ from learch_torch.tasks.footstep_heuristic import (
     BOARD_FAMILIES,
     NavigationHeuristic,
     ScaleCandidate,
+    body_moves,
     body_path,
     demonstrate,
     draw_board,
@@ -79,7 +86,8 @@ def make_robot(name: str) -> Biped | Quadruped:
 
 
 def board_and_query(args, split: str, i: int):
-    rng = np.random.default_rng([args.seed, SPLIT_ID[split], i])
+    stream = args.test_stream if split == "test" else SPLIT_ID[split]
+    rng = np.random.default_rng([args.seed, stream, i])
     board, cfg = draw_board(args.terrain, rng)
     return board, sample_query((cfg.length, cfg.width), rng), cfg
 
@@ -94,19 +102,61 @@ def line_blocked(board, query) -> bool | None:
     return bool(board.walls[rc[:, 0], rc[:, 1]].any())
 
 
-def demonstrations(args, robot, split: str, n: int, keep_edges: bool = True) -> tuple[list, int]:
+def _worker_init() -> None:
+    torch.set_num_threads(1)
+
+
+def in_order(fn: Callable, items: Iterable, jobs: int = 1) -> Iterator[tuple]:
+    """``(item, fn(item))`` for each item, in order; with ``jobs`` > 1 in that many spawned processes, keeping
+    ``jobs`` items in flight (a consumer that stops early discards the ones computed ahead)."""
+    if jobs <= 1:
+        for item in items:
+            yield item, fn(item)
+        return
+    pool = ProcessPoolExecutor(
+        jobs, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init
+    )
+    try:
+        pending: deque = deque()
+        for item in items:
+            pending.append((item, pool.submit(fn, item)))
+            if len(pending) >= jobs:
+                first, fut = pending.popleft()
+                yield first, fut.result()
+        while pending:
+            first, fut = pending.popleft()
+            yield first, fut.result()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _demonstration(args, robot, split: str, keep_edges: bool, moves: bool, i: int):
+    board, query, _ = board_and_query(args, split, i)
+    lat = build_lattice(robot, board.heights, board.cell_size, cell=args.cell, headings=args.headings)
+    try:
+        d = demonstrate(board.heights, board.cell_size, lat, query)
+    except NoPathError:
+        return None
+    if moves:
+        d = dataclasses.replace(d, moves=body_moves(lat, args.grid_cell))
+    return d if keep_edges else dataclasses.replace(d, lattice=lat.without_edges())
+
+
+def demonstrations(
+    args, robot, split: str, n: int, keep_edges: bool = True, moves: bool = False
+) -> tuple[list, int]:
     """n optimal plans of a split; without ``keep_edges`` each lattice keeps its states only (learning reads no
-    steps; a 2.5 cm / 32-heading lattice of a large board holds about 0.7 GB of steps)."""
-    out, skipped, i = [], 0, 0
-    while len(out) < n and i < 4 * n:  # boards whose goal cannot be reached are replaced by the next
-        board, query, _ = board_and_query(args, split, i)
-        lat = build_lattice(robot, board.heights, board.cell_size, cell=args.cell, headings=args.headings)
-        try:
-            d = demonstrate(board.heights, board.cell_size, lat, query)
-            out.append(d if keep_edges else dataclasses.replace(d, lattice=lat.without_edges()))
-        except NoPathError:
+    steps; a 2.5 cm / 32-heading lattice of a large board holds about 0.7 GB of steps), with ``moves`` its
+    body moves on the 2-D grid (for the lattice-move 2-D planner). --jobs boards at a time."""
+    out, skipped = [], 0
+    make = partial(_demonstration, args, robot, split, keep_edges, moves)
+    for _, d in in_order(make, range(4 * n), args.jobs):  # unreachable goals are replaced by the next board
+        if d is None:
             skipped += 1
-        i += 1
+        else:
+            out.append(d)
+        if len(out) == n:
+            break
     return out, skipped
 
 
@@ -193,22 +243,32 @@ def scale_stage(args, robot, rdir: Path, learned: NavigationHeuristic, engineere
         for kind, h in (("learned", learned), ("engineered", engineered))
         for b in blocks
     }
-    train, _ = demonstrations(args, robot, "train", args.train, keep_edges=False)
-    # the training lattices keep no steps: blocked maps take the plain candidates
-    if args.block_by == "lattice":
+    own = args.block_by != "lattice" or args.lattice_scales == "own"
+    train, _ = demonstrations(
+        args, robot, "train", args.train, keep_edges=False, moves=args.block_by == "lattice" and own
+    )
+    if (
+        own
+    ):  # the lattice-move maps read the training lattices' body moves, kept before their steps are dropped
+        cands = {key: scale_candidates(args, h, train) for key, h in variants.items()}
+    else:  # --lattice-scales plain: blocked maps take the plain maps' candidates
         cands = {key: scale_candidates(args, h, train) for key, h in variants.items() if not key[1]}
         cands.update({(kind, True): cands[(kind, False)] for kind, b in variants if b})
-    else:
-        cands = {key: scale_candidates(args, h, train) for key, h in variants.items()}
     del train
     print(f"[{robot.name}] scale candidates from {args.train} training plans: {cands}", flush=True)
     rows_p = rdir / "scale_validation.jsonl"
     done = {r["board"]: r for r in load_rows(rows_p)}
+    # rows of an earlier selection are completed with the variants and candidates they lack
+    known = {j: r for j, r in done.items() if missing_entries(r, variants, cands)}
+    todo = [j for j in range(3 * args.scale_val) if j not in done or j in known]
+    validate = partial(validate_board, args, robot, variants, cands, dict(known))
     i = reached = 0
-    with rows_p.open("a") as f:
+    with closing(in_order(validate, todo, args.jobs)) as results, rows_p.open("a") as f:
         while reached < args.scale_val and i < 3 * args.scale_val:
-            if i not in done:
-                done[i] = validate_board(args, robot, i, variants, cands)
+            if i not in done or i in known:
+                j, done[i] = next(results)
+                assert j == i
+                known.pop(i, None)
                 f.write(json.dumps(done[i]) + "\n")
                 f.flush()
             reached += "optimal_cost" in done[i]
@@ -281,37 +341,67 @@ def scale_stage(args, robot, rdir: Path, learned: NavigationHeuristic, engineere
     return learned, engineered
 
 
-def validate_board(args, robot, i: int, variants: dict, cands: dict) -> dict:
+def missing_entries(row: dict, variants: dict, cands: dict) -> dict[tuple, list[str]]:
+    """Per variant, the plans a validation row lacks (candidate names and ``"best-first"``); {} when complete.
+
+    A candidate's plan counts as there when the row has its name at the same scale (rows written before the
+    scale was recorded, 2026-12-22, are taken by name: their candidates came from the same training plans)."""
+    if "skipped" in row:
+        return {}
+    out = {}
+    for kind, b in variants:
+        have = row.get(f"{kind}{' blocked' if b else ''}", {})
+        names = [
+            n
+            for n in (*cands[(kind, b)], "best-first")
+            if n not in have or have[n].get("scale", cands[(kind, b)].get(n)) != cands[(kind, b)].get(n)
+        ]
+        if names:
+            out[(kind, b)] = names
+    return out
+
+
+def validate_board(args, robot, variants: dict, cands: dict, known: dict, i: int) -> dict:
     """One validation board: the optimal cost, Euclidean's expansions (uninflated, best-first) and, per variant,
-    every candidate scale's uninflated plan and the best-first plan (which no scale changes)."""
+    every candidate scale's uninflated plan and the best-first plan (which no scale changes). ``known[i]``, an
+    earlier row of this board, is completed with what it lacks."""
     board, q, _ = board_and_query(args, "val", i)
     lat = build_lattice(robot, board.heights, board.cell_size, cell=args.cell, headings=args.headings)
-    he = euclidean_heuristic(lat, q.goal, q.radius)
-    try:
-        pe = plan_footsteps(lat, q.start, q.goal, radius=q.radius, heuristic=he)
-    except NoPathError as exc:
-        return {"board": i, "skipped": str(exc)}
-    pb = plan_footsteps(lat, q.start, q.goal, radius=q.radius, heuristic=he, weight=SETTINGS["best-first"])
-    row: dict = {
-        "board": i,
-        "optimal_cost": pe.cost,
-        "optimal_steps": pe.num_steps,
-        "euclidean_expanded": pe.expanded,
-        "euclidean_best_first_expanded": pb.expanded,
-        "euclidean_best_first_cost": pb.cost,
-    }
-    for (kind, b), h in variants.items():
+    row: dict = dict(known.get(i) or {})
+    if not row:
+        he = euclidean_heuristic(lat, q.goal, q.radius)
+        try:
+            pe = plan_footsteps(lat, q.start, q.goal, radius=q.radius, heuristic=he)
+        except NoPathError as exc:
+            return {"board": i, "skipped": str(exc)}
+        pb = plan_footsteps(
+            lat, q.start, q.goal, radius=q.radius, heuristic=he, weight=SETTINGS["best-first"]
+        )
+        row = {
+            "board": i,
+            "optimal_cost": pe.cost,
+            "optimal_steps": pe.num_steps,
+            "euclidean_expanded": pe.expanded,
+            "euclidean_best_first_expanded": pb.expanded,
+            "euclidean_best_first_cost": pb.cost,
+        }
+    for (kind, b), names in missing_entries(row, variants, cands).items():
+        h = variants[(kind, b)]
         unit = grid_heuristic(
             lat, h.field(board.heights, board.cell_size, lat, q.goal), 1.0, cell=h.grid_cell
         )
-        out = {}
-        for name, scale in cands[(kind, b)].items():
-            p = plan_footsteps(lat, q.start, q.goal, radius=q.radius, heuristic=scale * unit)
-            out[name] = {"expanded": p.expanded, "cost": p.cost}
-        p = plan_footsteps(
-            lat, q.start, q.goal, radius=q.radius, heuristic=unit, weight=SETTINGS["best-first"]
-        )
-        out["best-first"] = {"expanded": p.expanded, "cost": p.cost, "steps": p.num_steps}
+        out = dict(row.get(f"{kind}{' blocked' if b else ''}", {}))
+        for name in names:
+            if name == "best-first":
+                p = plan_footsteps(
+                    lat, q.start, q.goal, radius=q.radius, heuristic=unit, weight=SETTINGS["best-first"]
+                )
+                out[name] = {"expanded": p.expanded, "cost": p.cost, "steps": p.num_steps}
+            else:
+                p = plan_footsteps(
+                    lat, q.start, q.goal, radius=q.radius, heuristic=cands[(kind, b)][name] * unit
+                )
+                out[name] = {"expanded": p.expanded, "cost": p.cost, "scale": cands[(kind, b)][name]}
         row[f"{kind}{' blocked' if b else ''}"] = out
     return row
 
@@ -491,7 +581,7 @@ def best_first_variant(args, robot, learned, engineered, rdir: Path) -> dict:
         "learned": dataclasses.replace(learned, **kw),
         "engineered": dataclasses.replace(engineered, **kw),
     }
-    base = {r["board"]: r for r in load_rows(rdir / "results.jsonl") if "plans" in r}
+    base = {r["board"]: r for r in held_out_rows(args, rdir / "results.jsonl") if "plans" in r}
     out_p = rdir / f"results_best_first_{args.block_by}.jsonl"
     done = {r["board"]: r for r in load_rows(out_p)}
     with out_p.open("a") as f:
@@ -577,14 +667,19 @@ def validation_speedups(learned: NavigationHeuristic, val: list) -> dict:
 
 
 def evaluate_board(args, robot, i: int, learned, engineered) -> dict:
+    """One held-out board: the lattice, the three heuristics and every (setting, heuristic) plan, with times."""
     board, q, _ = board_and_query(args, "test", i)
-    row: dict = {"board": i, "line_blocked": line_blocked(board, q)}
+    row: dict = {"board": i, "stream": args.test_stream, "line_blocked": line_blocked(board, q)}
     c0 = time.process_time()
     t0 = time.perf_counter()
     lat = build_lattice(robot, board.heights, board.cell_size, cell=args.cell, headings=args.headings)
     row["build_seconds"] = time.perf_counter() - t0
     row["states"], row["edges"] = lat.num_states, lat.num_edges
     heur, row["heuristic_seconds"] = {}, {}
+    if any(h.block_infeasible and h.block_by == "lattice" for h in (learned, engineered)):
+        t0 = time.perf_counter()
+        body_moves(lat, args.grid_cell)  # kept for both maps of this board
+        row["moves_seconds"] = time.perf_counter() - t0
     for name, make in (
         ("euclidean", lambda: euclidean_heuristic(lat, q.goal, q.radius)),
         ("engineered", lambda: engineered(board.heights, board.cell_size, lat, q.goal)),
@@ -621,6 +716,22 @@ def load_rows(path: Path) -> list[dict]:
             rows.append(json.loads(line))
         except json.JSONDecodeError:  # a line cut short by an interrupted run: redo that board
             continue
+    return rows
+
+
+def held_out_rows(args, path: Path) -> list[dict]:
+    """The held-out rows of ``path`` (results.jsonl); rows before --test-stream existed are of stream 3.
+
+    Raises:
+        SystemExit: the file holds boards of another --test-stream (one line naming the file and what to do).
+    """
+    rows = load_rows(path)
+    other = sorted({r.get("stream", SPLIT_ID["test"]) for r in rows} - {args.test_stream})
+    if other:
+        raise SystemExit(
+            f"error: {path} holds held-out boards of --test-stream {other[0]}, not {args.test_stream}: "
+            "use another --out for another held-out set"
+        )
     return rows
 
 
@@ -884,7 +995,7 @@ def main(argv: list[str] | None = None) -> int:
         default="stance",
         help="--block-infeasible: a cell is open if a feasible state's stance cell (biped: the stance foot) or its "
         "body lies in it (open_cells); lattice: the 2-D planner moves along the body moves of feasible steps "
-        "(lattice_cost_to_go; blocked maps then take the plain maps' scale candidates)",
+        "(lattice_cost_to_go, body_moves; see --lattice-scales)",
     )
     ap.add_argument(
         "--block-core",
@@ -905,12 +1016,38 @@ def main(argv: list[str] | None = None) -> int:
         help="held-out boards from this index on (to split the held-out boards over processes with separate --out "
         "folders holding the same trained heuristics; their results.jsonl lines concatenate)",
     )
+    ap.add_argument(
+        "--lattice-scales",
+        choices=["own", "plain"],
+        default="own",
+        help="--block-by lattice: fit the lattice-move maps' scale candidates on their own 2-D cost-to-go (own; the "
+        "training lattices keep their body moves) or take the plain maps' candidates (plain, before 2026-12-22)",
+    )
+    ap.add_argument(
+        "--test-stream",
+        type=int,
+        default=SPLIT_ID["test"],
+        help="held-out boards are seeded [seed, STREAM, i]: 3 (default) or another set, e.g. 4, disjoint from the "
+        "training (1) and validation (2) boards",
+    )
+    ap.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        help="boards planned at a time, each in its own process (one thread each)",
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--out", type=Path, default=Path("outputs/footstep_heuristic"))
     args = ap.parse_args(argv)
     if args.block_infeasible == "select" and not args.select_scale:
         ap.error("--block-infeasible select chooses on validation boards: add --select-scale")
+    if args.test_stream in (SPLIT_ID["train"], SPLIT_ID["val"]) or args.test_stream < 0:
+        ap.error(
+            f"--test-stream {args.test_stream} would reuse training (1) or validation (2) boards: use 3, 4, ..."
+        )
+    if args.jobs < 1:
+        ap.error(f"--jobs must be >= 1, got {args.jobs}")
     torch.set_num_threads(1)
     out = args.out / args.terrain
     stats = {}
@@ -932,17 +1069,20 @@ def main(argv: list[str] | None = None) -> int:
             best_first_variant(args, robot, learned, engineered, rdir)
             continue
         res = rdir / "results.jsonl"
-        done = {r["board"]: r for r in load_rows(res)}
+        done = {r["board"]: r for r in held_out_rows(args, res)}
         # test boards 0, 1, ...: --test of them, or with --fill as many as give --test reachable queries
         limit = args.first_board + (3 * args.test if args.fill else args.test)
         i, reached, new = args.first_board, 0, 0
         t0 = time.perf_counter()
-        with res.open("a") as f:
+        todo = [j for j in range(args.first_board, limit) if j not in done]
+        evaluate = partial(evaluate_board, args, robot, learned=learned, engineered=engineered)
+        with closing(in_order(evaluate, todo, args.jobs)) as results, res.open("a") as f:
             while i < limit and (reached < args.test if args.fill else True):
                 if i not in done:
                     if args.chunk is not None and new >= args.chunk:
                         break
-                    done[i] = evaluate_board(args, robot, i, learned, engineered)
+                    j, done[i] = next(results)
+                    assert j == i
                     f.write(json.dumps(done[i]) + "\n")
                     f.flush()
                     new += 1

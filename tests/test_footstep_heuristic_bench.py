@@ -70,11 +70,12 @@ def test_bench_selects_the_scale_on_validation_boards_and_examines_boards(tmp_pa
     tag = "learned blocked" if sel["block_infeasible"] else "learned"
     assert learned.scale == sel[tag]["scale"] and learned.block_infeasible == sel["block_infeasible"]
     assert sel["block_by"] == block_by
-    # the training lattices keep no steps: the blocked maps take the plain candidates
+    # the lattice-move maps' candidates are fitted on their own 2-D cost-to-go (the training lattices keep
+    # their body moves); tests/test_footstep_heuristic_scale.py checks that fit against the full lattice
     if block_by == "lattice":
         assert (
             sel["learned blocked"]["candidates"]["lsq x1"]["scale"]
-            == sel["learned"]["candidates"]["lsq x1"]["scale"]
+            != sel["learned"]["candidates"]["lsq x1"]["scale"]
         )
     run_script("bench_footstep_heuristic.py", *common, "--examine", "0", threads=1)
     (row,) = json.loads((rdir / "examine.json").read_text())
@@ -90,4 +91,70 @@ def test_bench_selects_the_scale_on_validation_boards_and_examines_boards(tmp_pa
     assert (
         bf["boards"] == 1
         and bf["learned"]["speedup_vs_euclidean_mean"] == euclid / var["learned"]["expanded"]
+    )
+
+
+def test_bench_completes_earlier_validation_rows_runs_boards_in_parallel_and_keeps_held_out_sets_apart(
+    tmp_path,
+):
+    common = ("--terrain", "walls", "--fill", "--robots", "quadruped", "--train", "2", "--val", "1")
+    common += ("--stages", "2", "--cell", "0.05", "--headings", "8", "--no-diagnostic", "--test", "2")
+    common += ("--select-scale", "--scale-val", "2", "--scale-quantiles", "0.9", "--block-by", "lattice")
+    common += ("--block-infeasible", "select")
+    one, two = tmp_path / "one", tmp_path / "two"
+    run_script(
+        "bench_footstep_heuristic.py", *common, "--scale-factors", "0.5,1", "--out", str(one), threads=1
+    )
+    rdir = one / "walls" / "quadruped"
+
+    def rows(path):
+        return {r["board"]: r for r in map(json.loads, path.read_text().splitlines())}
+
+    first = rows(rdir / "scale_validation.jsonl")
+    # another candidate and the plain maps' candidates for the lattice-move maps: the earlier rows are completed
+    # (one more line per board), their plans at unchanged scales kept, the blocked maps' re-planned
+    (rdir / "scale_selection.json").unlink()
+    again = ("--scale-factors", "0.5,0.8,1", "--lattice-scales", "plain", "--jobs", "2")
+    run_script("bench_footstep_heuristic.py", *common, *again, "--out", str(one), threads=1)
+    lines = (rdir / "scale_validation.jsonl").read_text().splitlines()
+    second = rows(rdir / "scale_validation.jsonl")
+    assert len(lines) == 2 * len(first) and set(second) == set(first)
+    sel = json.loads((rdir / "scale_selection.json").read_text())
+    plain, blocked = sel["learned"]["candidates"], sel["learned blocked"]["candidates"]
+    assert {n: c["scale"] for n, c in plain.items()} == {n: c["scale"] for n, c in blocked.items()}
+    for i, r in first.items():
+        if "skipped" in r:
+            continue
+        for name in ("lsq x0.5", "lsq x1", "quantile 0.9", "best-first"):
+            assert second[i]["learned"][name] == r["learned"][name]  # plain map, same scale: kept
+        assert second[i]["learned blocked"]["lsq x1"]["scale"] == plain["lsq x1"]["scale"]
+        assert r["learned blocked"]["lsq x1"]["scale"] != plain["lsq x1"]["scale"]
+        assert "lsq x0.8" in second[i]["learned"] and "lsq x0.8" in second[i]["engineered blocked"]
+    # the held-out boards in two processes give the rows of one (times aside)
+    for name in ("learned.pt", "engineered.pt", "training.json", "scale_selection.json"):
+        (two / "walls" / "quadruped").mkdir(parents=True, exist_ok=True)
+        (two / "walls" / "quadruped" / name).write_bytes((rdir / name).read_bytes())
+    (rdir / "results.jsonl").unlink()
+    for out, jobs in ((one, "1"), (two, "2")):
+        run_script(
+            "bench_footstep_heuristic.py", *common, *again, "--jobs", jobs, "--out", str(out), threads=1
+        )
+
+    def untimed(row):
+        return {k: untimed(v) for k, v in row.items() if "seconds" not in k} if isinstance(row, dict) else row
+
+    got = [untimed(r) for r in rows(two / "walls" / "quadruped" / "results.jsonl").values()]
+    assert got == [untimed(r) for r in rows(rdir / "results.jsonl").values()] and len(got) >= 2
+    # another held-out set goes to another folder
+    proc = run_script(
+        "bench_footstep_heuristic.py", *common, "--test-stream", "4", "--out", str(one), check=False
+    )
+    assert proc.returncode != 0 and "holds held-out boards of --test-stream 3, not 4" in proc.stderr
+    assert proc.stderr.count("\n") == 1
+    proc = run_script(
+        "bench_footstep_heuristic.py", *common, "--test-stream", "2", "--out", str(one), check=False
+    )
+    assert (
+        proc.returncode == 2
+        and "--test-stream 2 would reuse training (1) or validation (2) boards" in proc.stderr
     )

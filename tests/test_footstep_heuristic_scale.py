@@ -1,23 +1,26 @@
 """Choosing the footstep heuristic's scale (thesis 6.6.2, issue 10): the quantile rule against a brute-force
 search over scales, fit_scale's quantile option, select_scale's criterion, blocking the 2-D grid cells that
 hold no feasible stance (open_cells against a loop over the states, the blocked field against cost_to_go), and
-the 2-D planner over the lattice's body moves against a heapq Dijkstra."""
+the 2-D planner over the lattice's body moves against a heapq Dijkstra (its moves against a loop over the
+steps, read from a lattice that kept them after dropping its steps)."""
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 
 import numpy as np
 import pytest
 
 from learch_torch.planning import cost_to_go
-from learch_torch.planning.footstep import Biped, Quadruped, body_cells, build_lattice
+from learch_torch.planning.footstep import Biped, Quadruped, body_cells, build_lattice, grid_shape
 from learch_torch.tasks.footstep.terrain import ObstacleConfig, TerrainConfig, generate_obstacle_board
 from learch_torch.tasks.footstep_heuristic import (
     NavigationHeuristic,
     Query,
     ScaleCandidate,
     blocked_cells,
+    body_moves,
     demonstrate,
     fit_scale,
     goal_cell,
@@ -234,3 +237,35 @@ def test_lattice_cost_to_go_is_dijkstra_over_the_body_moves_of_feasible_steps(wa
     assert np.isfinite(f).all()  # unreachable cells read their nearest reachable one
     h.save(tmp_path / "l.pt")
     assert NavigationHeuristic.load(tmp_path / "l.pt").block_by == "lattice"
+
+
+@pytest.mark.parametrize("cell", [None, 0.1])
+def test_body_moves_are_the_distinct_cell_moves_of_the_feasible_steps(walls_demo, cell):
+    lat = walls_demo.lattice
+    nx = grid_shape(lat, cell)[1]
+    rc = body_cells(lat, None, cell)
+    expected = set()  # oracle: every feasible step by hand
+    for s in range(lat.num_states):
+        for t in lat.targets[s][lat.targets[s] >= 0]:
+            a, b = int(rc[s, 0] * nx + rc[s, 1]), int(rc[t, 0] * nx + rc[t, 1])
+            if a != b:
+                expected.add((a, b))
+    moves = body_moves(lat, cell)
+    got = list(zip(moves.src.tolist(), moves.dst.tolist(), strict=True))
+    assert len(got) == len(set(got)) and set(got) == expected
+    assert moves.shape == grid_shape(lat, cell) and body_moves(lat, cell) is moves  # kept for the lattice
+    with pytest.raises(ValueError, match="the lattice has no steps"):
+        body_moves(lat.without_edges(), cell)
+
+
+def test_the_lattice_move_planner_reads_body_moves_kept_from_a_lattice_without_its_steps(walls_demo):
+    d = walls_demo
+    h = NavigationHeuristic(None, block_infeasible=True, block_by="lattice", grid_cell=0.1)
+    moves = body_moves(d.lattice, 0.1)
+    bare = dataclasses.replace(d, lattice=d.lattice.without_edges(), moves=moves)
+    full = h.field(d.heights, d.cell_size, d.lattice, d.query.goal)
+    np.testing.assert_array_equal(h.field(d.heights, d.cell_size, bare.lattice, d.query.goal, moves), full)
+    assert fit_scale(h, [bare]) == fit_scale(h, [d])
+    assert fit_scale(h, [bare]) != fit_scale(dataclasses.replace(h, block_infeasible=False), [d])
+    with pytest.raises(ValueError, match=r"body moves are of a \(\d+, \d+\) grid"):
+        h.field(d.heights, d.cell_size, d.lattice, d.query.goal, body_moves(d.lattice))

@@ -17,7 +17,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import weakref
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -176,18 +177,98 @@ def blocked_cells(
     return blocked
 
 
+@dataclass(frozen=True)
+class BodyMoves:
+    """The graph of a 2-D planner that moves as the footstep robot's body can: every distinct cell-to-cell body
+    move of a lattice's feasible steps on a 2-D grid.
+
+    Attributes:
+        shape: (ny, nx) of the 2-D grid.
+        cell: metres per cell of the grid (None: the lattice's own cell).
+        src, dst: (M,) int64 flat cell indices ``r * nx + c`` of each move, ``src != dst``, no move twice.
+    """
+
+    shape: tuple[int, int]
+    cell: float | None
+    src: np.ndarray
+    dst: np.ndarray
+
+
+_MOVE_BLOCK = 1 << 17  # states per block of body_moves' passes
+_MOVES: dict[tuple[int, float | None], BodyMoves] = {}  # body_moves per live lattice (its targets array)
+
+
+def body_moves(lattice: FootstepLattice, cell: float | None = None) -> BodyMoves:
+    """The distinct body moves of the lattice's feasible steps on the 2-D grid of ``cell`` m (:class:`BodyMoves`).
+
+    Two passes over the steps in blocks of states, no sort of the S * A steps: the first finds how many cells a
+    step can move the body, the second marks each step's move in an (ny * nx, K) table of the K cell offsets. Computed once per lattice and
+    grid cell and kept while the lattice lives (the moves do not depend on the goal), so the learned and the
+    engineered map on one board share it.
+
+    Raises:
+        ValueError: a lattice without steps (:meth:`FootstepLattice.without_edges`).
+    """
+    key = (id(lattice.targets), None if cell is None else float(cell))
+    hit = _MOVES.get(key)
+    if hit is not None:
+        return hit
+    if lattice.targets.shape[1] == 0:
+        raise ValueError("the lattice has no steps (without_edges): the lattice-graph 2-D planner needs them")
+    ny, nx = grid_shape(lattice, cell)
+    rc = body_cells(lattice, None, cell).astype(np.int32)
+    r, c = rc[:, 0], rc[:, 1]
+
+    def steps() -> Iterator[tuple[np.ndarray, np.ndarray]]:  # (source, target) states, in row blocks
+        for i in range(0, lattice.num_states, _MOVE_BLOCK):
+            block = lattice.targets[i : i + _MOVE_BLOCK]
+            s, a = np.nonzero(block >= 0)
+            yield s + i, block[s, a]
+
+    reach = 0
+    for s, t in steps():
+        if len(s):
+            reach = max(reach, int(np.abs(r[t] - r[s]).max()), int(np.abs(c[t] - c[s]).max()))
+    width = 2 * reach + 1
+    seen = np.zeros((ny * nx, width * width), dtype=bool)
+    for s, t in steps():
+        seen[r[s] * nx + c[s], (r[t] - r[s] + reach) * width + (c[t] - c[s] + reach)] = True
+    seen[:, reach * width + reach] = False  # a step that keeps the body in its cell is no 2-D move
+    src, k = np.nonzero(seen)
+    dr, dc = k // width - reach, k % width - reach
+    dst = (src // nx + dr) * nx + (src % nx + dc)
+    moves = BodyMoves((ny, nx), key[1], src.astype(np.int64), dst.astype(np.int64))
+    _MOVES[key] = moves
+    weakref.finalize(lattice.targets, _MOVES.pop, key, None)
+    return moves
+
+
 def lattice_cost_to_go(
-    lattice: FootstepLattice, costs: np.ndarray, goal: Sequence[int], cell: float | None = None
+    lattice: FootstepLattice,
+    costs: np.ndarray,
+    goal: Sequence[int],
+    cell: float | None = None,
+    moves: BodyMoves | None = None,
 ) -> np.ndarray:
     """(ny, nx) cost-to-go to the ``goal`` cell of a 2-D planner that moves only as the footstep robot's body can.
 
     The graph's nodes are the cells of the 2-D grid of ``cell`` m; it has an edge a -> b wherever a feasible step
-    of the lattice moves the body from cell a to cell b (a != b), of cost ``|b - a| (costs[a] + costs[b]) / 2``
-    (cells; the 8-connected grid's geometric model for neighbours). Steps over a crack stay possible and walls
-    are impassable, whatever the costs say. Cells that cannot reach the goal are ``inf``.
+    of the lattice moves the body from cell a to cell b (a != b, :func:`body_moves`), of cost
+    ``|b - a| (costs[a] + costs[b]) / 2`` (cells; the 8-connected grid's geometric model for neighbours). Steps
+    over a crack stay possible and walls are impassable, whatever the costs say. Cells that cannot reach the goal
+    are ``inf``.
+
+    Args:
+        lattice: the board's lattice (with its steps unless ``moves`` is given).
+        costs: (ny, nx) positive 2-D costs.
+        goal: (row, col) of the goal cell.
+        cell: metres per cell of the 2-D grid (None: the lattice's).
+        moves: the lattice's :func:`body_moves` on that grid, e.g. kept from before
+            :meth:`FootstepLattice.without_edges` (None: computed from the lattice's steps).
 
     Raises:
-        ValueError: a lattice without steps (:meth:`FootstepLattice.without_edges`) or a cost map of another shape.
+        ValueError: a lattice without steps and no ``moves``, moves of another grid, or a cost map of another
+            shape.
     """
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import dijkstra
@@ -196,16 +277,15 @@ def lattice_cost_to_go(
     c = np.asarray(costs, dtype=np.float64)
     if c.shape != (ny, nx):
         raise ValueError(f"costs must have the 2-D grid's shape {(ny, nx)}, got {c.shape}")
-    if lattice.targets.shape[1] == 0:
-        raise ValueError("the lattice has no steps (without_edges): the lattice-graph 2-D planner needs them")
+    if moves is None:
+        moves = body_moves(lattice, cell)
+    elif moves.shape != (ny, nx):
+        raise ValueError(
+            f"body moves are of a {moves.shape} grid, the 2-D planner's is {(ny, nx)}: pass the "
+            "moves of this lattice and grid cell"
+        )
     n = ny * nx
-    rc = body_cells(lattice, None, cell)
-    node = rc[:, 0] * nx + rc[:, 1]
-    src, act = np.nonzero(lattice.targets >= 0)
-    a, b = node[src], node[lattice.targets[src, act]]
-    keep = a != b
-    key = np.unique(a[keep] * n + b[keep])
-    a, b = key // n, key % n
+    a, b = moves.src, moves.dst
     flat = c.reshape(-1)
     w = np.hypot(a // nx - b // nx, a % nx - b % nx) * 0.5 * (flat[a] + flat[b])
     reverse = csr_matrix((w, (b, a)), shape=(n, n))  # Dijkstra from the goal along reversed moves
@@ -255,15 +335,21 @@ class NavigationHeuristic:
             return self.model.costs(feats).cpu().numpy().astype(np.float64).reshape(shape)
 
     def field(
-        self, heights: np.ndarray, cell_size: float, lattice: FootstepLattice, goal: Sequence[float]
+        self,
+        heights: np.ndarray,
+        cell_size: float,
+        lattice: FootstepLattice,
+        goal: Sequence[float],
+        moves: BodyMoves | None = None,
     ) -> np.ndarray:
-        """(ny, nx) unscaled 2-D cost-to-go to the goal's cell."""
+        """(ny, nx) unscaled 2-D cost-to-go to the goal's cell; ``moves``: the lattice's :func:`body_moves` for
+        ``block_by="lattice"`` on a lattice kept without its steps (None: from the lattice's steps)."""
         costs = self.cost_map(heights, cell_size, lattice)
         goal_rc = goal_cell(lattice, goal, self.grid_cell)
         if not self.block_infeasible:
             return cost_to_go(costs, goal_rc)
         if self.block_by == "lattice":
-            field = lattice_cost_to_go(lattice, costs, goal_rc, self.grid_cell)
+            field = lattice_cost_to_go(lattice, costs, goal_rc, self.grid_cell, moves)
         else:
             blocked = blocked_cells(lattice, self.grid_cell, self.block_by, self.block_core)
             blocked[goal_rc] = False
@@ -321,6 +407,7 @@ class Demonstration:
     lattice: FootstepLattice
     query: Query
     plan: FootstepPlan
+    moves: BodyMoves | None = None  # the lattice's body_moves, kept when the lattice drops its steps
 
     @property
     def remaining(self) -> np.ndarray:
@@ -344,7 +431,7 @@ def scale_samples(
     plans whose g is finite (1-D float64 arrays of equal length)."""
     rs, gs = [], []
     for d in demos:
-        f = heuristic.field(d.heights, d.cell_size, d.lattice, d.query.goal)
+        f = heuristic.field(d.heights, d.cell_size, d.lattice, d.query.goal, d.moves)
         rc = body_cells(d.lattice, d.plan.states, heuristic.grid_cell)
         g = f[rc[:, 0], rc[:, 1]]
         ok = np.isfinite(g)

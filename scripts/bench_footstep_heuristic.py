@@ -233,7 +233,7 @@ def scale_stage(args, robot, rdir: Path, learned: NavigationHeuristic, engineere
     write them into learned.pt / engineered.pt and scale_selection.json; a folder that has the json is kept."""
     sel_p = rdir / "scale_selection.json"
     if sel_p.exists():
-        return learned, engineered
+        return learned, engineered, best_first_maps(json.loads(sel_p.read_text()), learned, engineered)
     t0, c0 = time.perf_counter(), time.process_time()
     blocks = (False, True) if args.block_infeasible == "select" else (args.block_infeasible == "yes",)
     variants = {
@@ -319,6 +319,15 @@ def scale_stage(args, robot, rdir: Path, learned: NavigationHeuristic, engineere
         args.block_by,
         args.block_core,
     )
+    # --best-first-map select: best-first search, which no scale changes, takes the maps with the larger
+    # learned validation best-first speed-up (blocked or not), whatever the uninflated rule chose
+    bf_block = block
+    if len(blocks) == 2 and args.best_first_map == "select":
+        bf_block = bool(
+            result["learned blocked"]["best_first_speedup_mean"]
+            > result["learned"]["best_first_speedup_mean"]
+        )
+    result["best_first_block_infeasible"] = bf_block
     result["seconds"], result["cpu_seconds"] = time.perf_counter() - t0, time.process_time() - c0
     learned, engineered = (
         dataclasses.replace(
@@ -335,10 +344,20 @@ def scale_stage(args, robot, rdir: Path, learned: NavigationHeuristic, engineere
     sel_p.write_text(json.dumps(result, indent=1))
     print(
         f"[{robot.name}] scales: learned {learned.scale:.4f}, engineered {engineered.scale:.4f}, "
-        f"block_infeasible {block} ({result['seconds']:.0f} s)",
+        f"block_infeasible {block}, best-first block_infeasible {bf_block} ({result['seconds']:.0f} s)",
         flush=True,
     )
-    return learned, engineered
+    return learned, engineered, best_first_maps(result, learned, engineered)
+
+
+def best_first_maps(selection: dict, learned, engineered) -> tuple | None:
+    """The (learned, engineered) maps of best-first search when scale_selection.json chose other ones than the
+    scaled settings' (``best_first_block_infeasible``), else None."""
+    block = selection.get("best_first_block_infeasible", selection["block_infeasible"])
+    if block == learned.block_infeasible:
+        return None
+    kw = dict(block_infeasible=block, block_by=selection["block_by"], block_core=selection["block_core"])
+    return dataclasses.replace(learned, **kw), dataclasses.replace(engineered, **kw)
 
 
 def missing_entries(row: dict, variants: dict, cands: dict) -> dict[tuple, list[str]]:
@@ -666,8 +685,9 @@ def validation_speedups(learned: NavigationHeuristic, val: list) -> dict:
     return out
 
 
-def evaluate_board(args, robot, i: int, learned, engineered) -> dict:
-    """One held-out board: the lattice, the three heuristics and every (setting, heuristic) plan, with times."""
+def evaluate_board(args, robot, i: int, learned, engineered, best_first: tuple | None = None) -> dict:
+    """One held-out board: the lattice, the three heuristics and every (setting, heuristic) plan, with times;
+    ``best_first``: other (learned, engineered) maps for best-first search (:func:`best_first_maps`)."""
     board, q, _ = board_and_query(args, "test", i)
     row: dict = {"board": i, "stream": args.test_stream, "line_blocked": line_blocked(board, q)}
     c0 = time.process_time()
@@ -676,15 +696,23 @@ def evaluate_board(args, robot, i: int, learned, engineered) -> dict:
     row["build_seconds"] = time.perf_counter() - t0
     row["states"], row["edges"] = lat.num_states, lat.num_edges
     heur, row["heuristic_seconds"] = {}, {}
-    if any(h.block_infeasible and h.block_by == "lattice" for h in (learned, engineered)):
+    maps = (learned, engineered, *(best_first or ()))
+    if any(h.block_infeasible and h.block_by == "lattice" for h in maps):
         t0 = time.perf_counter()
-        body_moves(lat, args.grid_cell)  # kept for both maps of this board
+        body_moves(lat, args.grid_cell)  # kept for every map of this board
         row["moves_seconds"] = time.perf_counter() - t0
-    for name, make in (
+    makers = [
         ("euclidean", lambda: euclidean_heuristic(lat, q.goal, q.radius)),
         ("engineered", lambda: engineered(board.heights, board.cell_size, lat, q.goal)),
         ("learned", lambda: learned(board.heights, board.cell_size, lat, q.goal)),
-    ):
+    ]
+    if best_first is not None:
+        row["best_first_maps"] = maps_label(best_first)
+        makers += [
+            ("learned best-first", lambda: best_first[0](board.heights, board.cell_size, lat, q.goal)),
+            ("engineered best-first", lambda: best_first[1](board.heights, board.cell_size, lat, q.goal)),
+        ]
+    for name, make in makers:
         t0 = time.perf_counter()
         heur[name] = make()
         row["heuristic_seconds"][name] = time.perf_counter() - t0
@@ -692,8 +720,10 @@ def evaluate_board(args, robot, i: int, learned, engineered) -> dict:
     try:
         for setting, w in {**SETTINGS, **({} if args.no_diagnostic else DIAGNOSTIC)}.items():
             for name in HEURISTICS:
+                own = best_first is not None and setting == "best-first" and name != "euclidean"
+                h = heur[f"{name} best-first" if own else name]
                 t0 = time.perf_counter()
-                p = plan_footsteps(lat, q.start, q.goal, radius=q.radius, heuristic=heur[name], weight=w)
+                p = plan_footsteps(lat, q.start, q.goal, radius=q.radius, heuristic=h, weight=w)
                 row["plans"][f"{setting}/{name}"] = {
                     "expanded": p.expanded,
                     "cost": p.cost,
@@ -719,11 +749,19 @@ def load_rows(path: Path) -> list[dict]:
     return rows
 
 
-def held_out_rows(args, path: Path) -> list[dict]:
+def maps_label(best_first: tuple | None) -> str | None:
+    """How a held-out row's best-first plans were made: None (the scaled settings' maps) or the other maps."""
+    if best_first is None:
+        return None
+    return f"blocked by {best_first[0].block_by}" if best_first[0].block_infeasible else "plain"
+
+
+def held_out_rows(args, path: Path, best_first: tuple | None = None) -> list[dict]:
     """The held-out rows of ``path`` (results.jsonl); rows before --test-stream existed are of stream 3.
 
     Raises:
-        SystemExit: the file holds boards of another --test-stream (one line naming the file and what to do).
+        SystemExit: the file holds boards of another --test-stream, or best-first plans of other maps (one line
+            naming the file and what to do).
     """
     rows = load_rows(path)
     other = sorted({r.get("stream", SPLIT_ID["test"]) for r in rows} - {args.test_stream})
@@ -731,6 +769,12 @@ def held_out_rows(args, path: Path) -> list[dict]:
         raise SystemExit(
             f"error: {path} holds held-out boards of --test-stream {other[0]}, not {args.test_stream}: "
             "use another --out for another held-out set"
+        )
+    label = maps_label(best_first)
+    if any(r.get("best_first_maps") != label for r in rows if "plans" in r):
+        raise SystemExit(
+            f"error: {path} holds best-first plans of other maps than this run's "
+            f"({label or 'those of the scaled settings'}): use another --out, or remove the file to re-plan"
         )
     return rows
 
@@ -778,6 +822,15 @@ def statistics(rows: list[dict]) -> dict:
     out["build_ms_mean"] = 1e3 * float(np.mean([r["build_seconds"] for r in ok]))
     for name in HEURISTICS:
         out[f"heuristic_ms_mean/{name}"] = 1e3 * float(np.mean([r["heuristic_seconds"][name] for r in ok]))
+    label = ok[0].get("best_first_maps")  # held_out_rows keeps one kind per file
+    if label is not None:
+        out["best_first_maps"] = label
+        for name in ("learned best-first", "engineered best-first"):
+            out[f"heuristic_ms_mean/{name}"] = 1e3 * float(
+                np.mean([r["heuristic_seconds"][name] for r in ok])
+            )
+    if any("moves_seconds" in r for r in ok):
+        out["moves_ms_mean"] = 1e3 * float(np.mean([r.get("moves_seconds", 0.0) for r in ok]))
     out["cpu_seconds_per_board"] = float(np.mean([r["cpu_seconds"] for r in ok]))
     out["states"], out["edges_mean"] = ok[0]["states"], float(np.mean([r["edges"] for r in ok]))
     return out
@@ -843,6 +896,14 @@ def table(stats: dict[str, dict]) -> str:
             f"{st['heuristic_ms_mean/engineered']:.1f} / {st['heuristic_ms_mean/learned']:.1f} | "
             f"{st['cpu_seconds_per_board']:.2f} |"
         )
+    for robot, st in stats.items():
+        if "best_first_maps" in st:
+            lines.append(
+                f"\n{robot}: best-first rows with the learned and engineered maps {st['best_first_maps']} "
+                f"(--best-first-map select; heuristic ms {st['heuristic_ms_mean/learned best-first']:.1f} / "
+                f"{st['heuristic_ms_mean/engineered best-first']:.1f}, body moves {st.get('moves_ms_mean', 0):.0f} ms "
+                "per board)"
+            )
     return "\n".join(lines)
 
 
@@ -872,7 +933,9 @@ def histograms(rows: list[dict], path: Path, robot: str, setting: str = "uninfla
     plt.close(fig)
 
 
-def pictures(args, robot, learned, engineered, path: Path, board_index: int = 0) -> None:
+def pictures(
+    args, robot, learned, engineered, path: Path, board_index: int = 0, best_first: tuple | None = None
+) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -901,11 +964,20 @@ def pictures(args, robot, learned, engineered, path: Path, board_index: int = 0)
     axes[0, 1].plot(bp[:, 1], bp[:, 0], "c-", lw=1.5, label="optimal body path")
     axes[0, 1].legend(fontsize=7, loc="lower right")
     colours = {"euclidean": "tab:red", "engineered": "tab:orange", "learned": "tab:cyan"}
+    if best_first is not None:  # best-first plans under their own maps (--best-first-map select)
+        heur["learned best-first"] = best_first[0](board.heights, board.cell_size, lat, q.goal)
+        heur["engineered best-first"] = best_first[1](board.heights, board.cell_size, lat, q.goal)
     for ax, setting in ((axes[1, 1], "uninflated"), (axes[2, 0], "inflated"), (axes[2, 1], "best-first")):
         ax.imshow(board.heights, cmap="gray", extent=ext)
         for name in HEURISTICS:
+            own = best_first is not None and setting == "best-first" and name != "euclidean"
             p = plan_footsteps(
-                lat, q.start, q.goal, radius=q.radius, heuristic=heur[name], weight=SETTINGS[setting]
+                lat,
+                q.start,
+                q.goal,
+                radius=q.radius,
+                heuristic=heur[f"{name} best-first" if own else name],
+                weight=SETTINGS[setting],
             )
             feet = p.footholds.reshape(-1, 2)
             ax.plot(
@@ -1024,6 +1096,14 @@ def main(argv: list[str] | None = None) -> int:
         "training lattices keep their body moves) or take the plain maps' candidates (plain, before 2026-12-22)",
     )
     ap.add_argument(
+        "--best-first-map",
+        choices=["same", "select"],
+        default="same",
+        help="--block-infeasible select: best-first search uses the maps the uninflated rule chose (same) or, since "
+        "it ignores the scale, the ones (blocked or not) with the larger learned validation best-first speed-up "
+        "(select)",
+    )
+    ap.add_argument(
         "--test-stream",
         type=int,
         default=SPLIT_ID["test"],
@@ -1042,6 +1122,10 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.block_infeasible == "select" and not args.select_scale:
         ap.error("--block-infeasible select chooses on validation boards: add --select-scale")
+    if args.best_first_map == "select" and args.block_infeasible != "select":
+        ap.error(
+            "--best-first-map select chooses between the plain and blocked maps: add --block-infeasible select"
+        )
     if args.test_stream in (SPLIT_ID["train"], SPLIT_ID["val"]) or args.test_stream < 0:
         ap.error(
             f"--test-stream {args.test_stream} would reuse training (1) or validation (2) boards: use 3, 4, ..."
@@ -1056,8 +1140,9 @@ def main(argv: list[str] | None = None) -> int:
         rdir = out / name
         rdir.mkdir(parents=True, exist_ok=True)
         learned, engineered = train_stage(args, robot, rdir)
+        best_first = None
         if args.select_scale:
-            learned, engineered = scale_stage(args, robot, rdir, learned, engineered)
+            learned, engineered, best_first = scale_stage(args, robot, rdir, learned, engineered)
         elif args.block_infeasible == "yes":
             kw = dict(block_infeasible=True, block_by=args.block_by, block_core=args.block_core)
             learned = dataclasses.replace(learned, **kw)
@@ -1069,13 +1154,15 @@ def main(argv: list[str] | None = None) -> int:
             best_first_variant(args, robot, learned, engineered, rdir)
             continue
         res = rdir / "results.jsonl"
-        done = {r["board"]: r for r in held_out_rows(args, res)}
+        done = {r["board"]: r for r in held_out_rows(args, res, best_first)}
         # test boards 0, 1, ...: --test of them, or with --fill as many as give --test reachable queries
         limit = args.first_board + (3 * args.test if args.fill else args.test)
         i, reached, new = args.first_board, 0, 0
         t0 = time.perf_counter()
         todo = [j for j in range(args.first_board, limit) if j not in done]
-        evaluate = partial(evaluate_board, args, robot, learned=learned, engineered=engineered)
+        evaluate = partial(
+            evaluate_board, args, robot, learned=learned, engineered=engineered, best_first=best_first
+        )
         with closing(in_order(evaluate, todo, args.jobs)) as results, res.open("a") as f:
             while i < limit and (reached < args.test if args.fill else True):
                 if i not in done:
@@ -1102,7 +1189,7 @@ def main(argv: list[str] | None = None) -> int:
             histograms(rows, rdir / f"speedup_histograms{suffix}.png", name, setting)
         ok = [r for r in rows if "plans" in r]  # boards with an unreachable goal have no plans
         first = next((r for r in ok if r.get("line_blocked")), ok[0])["board"]
-        pictures(args, robot, learned, engineered, rdir / "plans.png", first)
+        pictures(args, robot, learned, engineered, rdir / "plans.png", first, best_first)
     if stats:
         text = table(stats)
         (out / "table.md").write_text(text + "\n")

@@ -1,14 +1,18 @@
 """scripts/bench_footstep_heuristic.py end to end on a tiny setting of the walls family: training with stage
 selection on validation boards, --fill, the table, summary and pictures; scale selection (--select-scale,
---block-infeasible select), the trapped-board diagnostic (--examine) and --best-first-variant."""
+--block-infeasible select, validation rows completed), --best-first-map select, --jobs, --test-stream, the
+trapped-board diagnostic (--examine) and --best-first-variant."""
 
 from __future__ import annotations
 
+import argparse
+import importlib.util
 import json
 
 import pytest
-from helpers import run_script
+from helpers import ROOT, run_script
 
+from learch_torch.planning.footstep import Quadruped, build_lattice, plan_footsteps
 from learch_torch.tasks.footstep_heuristic import NavigationHeuristic
 
 
@@ -157,4 +161,69 @@ def test_bench_completes_earlier_validation_rows_runs_boards_in_parallel_and_kee
     assert (
         proc.returncode == 2
         and "--test-stream 2 would reuse training (1) or validation (2) boards" in proc.stderr
+    )
+
+
+def _bench_module():
+    spec = importlib.util.spec_from_file_location(
+        "bench_footstep_heuristic", ROOT / "scripts" / "bench_footstep_heuristic.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_best_first_search_can_take_other_maps_than_the_scaled_settings(tmp_path):
+    """--best-first-map select: best_first_maps reads the choice from scale_selection.json; a held-out board's
+    best-first plans then come from those maps (against plans made here), the scaled settings' from the chosen
+    ones; results of other best-first maps are refused."""
+    bench = _bench_module()
+    learned = NavigationHeuristic(None, scale=0.4)  # the engineered map stands in for a learned one
+    engineered = NavigationHeuristic(None, scale=0.3)
+    selection = {"block_infeasible": False, "block_by": "lattice", "block_core": 0}
+    assert bench.best_first_maps(selection, learned, engineered) is None  # files written before the option
+    assert (
+        bench.best_first_maps({**selection, "best_first_block_infeasible": False}, learned, engineered)
+        is None
+    )
+    bf = bench.best_first_maps({**selection, "best_first_block_infeasible": True}, learned, engineered)
+    assert all(h.block_infeasible and h.block_by == "lattice" for h in bf) and bf[0].scale == 0.4
+    args = argparse.Namespace(
+        terrain="walls", seed=0, test_stream=3, cell=0.05, headings=8, grid_cell=None, no_diagnostic=True
+    )
+    robot = Quadruped()
+    row = bench.evaluate_board(args, robot, 0, learned, engineered, best_first=bf)
+    assert row["best_first_maps"] == "blocked by lattice" and row["moves_seconds"] >= 0
+    board, q, _ = bench.board_and_query(args, "test", 0)
+    lat = build_lattice(robot, board.heights, board.cell_size, cell=0.05, headings=8)
+    for name, scaled, own in (("learned", learned, bf[0]), ("engineered", engineered, bf[1])):
+        for setting, h in (("best-first", own), ("uninflated", scaled), ("inflated", scaled)):
+            hv = h(board.heights, board.cell_size, lat, q.goal)
+            p = plan_footsteps(
+                lat, q.start, q.goal, radius=q.radius, heuristic=hv, weight=bench.SETTINGS[setting]
+            )
+            assert row["plans"][f"{setting}/{name}"]["expanded"] == p.expanded
+        plain = scaled(board.heights, board.cell_size, lat, q.goal)
+        p = plan_footsteps(
+            lat, q.start, q.goal, radius=q.radius, heuristic=plain, weight=bench.SETTINGS["best-first"]
+        )
+        assert (
+            row["plans"][f"best-first/{name}"]["expanded"] != p.expanded
+        )  # the two maps are told apart here
+    st = bench.statistics([row])
+    assert st["best_first_maps"] == "blocked by lattice" and "heuristic_ms_mean/learned best-first" in st
+    assert "best-first rows with the learned and engineered maps blocked by lattice" in bench.table({"q": st})
+    res = tmp_path / "results.jsonl"
+    res.write_text(json.dumps(row) + "\n")
+    assert bench.held_out_rows(args, res, bf) == [row]
+    with pytest.raises(
+        SystemExit, match=r"holds best-first plans of other maps than this run's \(those of the scaled"
+    ):
+        bench.held_out_rows(args, res, None)
+    proc = run_script(
+        "bench_footstep_heuristic.py", "--best-first-map", "select", "--out", str(tmp_path), check=False
+    )
+    assert (
+        proc.returncode == 2
+        and "--best-first-map select chooses between the plain and blocked maps" in proc.stderr
     )

@@ -431,7 +431,8 @@ def scale_samples(
     plans whose g is finite (1-D float64 arrays of equal length)."""
     rs, gs = [], []
     for d in demos:
-        f = heuristic.field(d.heights, d.cell_size, d.lattice, d.query.goal, d.moves)
+        extra = {} if d.moves is None else {"moves": d.moves}  # duck-typed fields may not take moves
+        f = heuristic.field(d.heights, d.cell_size, d.lattice, d.query.goal, **extra)
         rc = body_cells(d.lattice, d.plan.states, heuristic.grid_cell)
         g = f[rc[:, 0], rc[:, 1]]
         ok = np.isfinite(g)

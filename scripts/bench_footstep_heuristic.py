@@ -23,7 +23,12 @@ OUT/ROBOT/{learned,engineered}.pt and every candidate's numbers into OUT/ROBOT/s
 --block-infeasible select also measures both maps with grid cells that no feasible state occupies blocked
 (--block-by: by the state's stance cell, the default, or its body position), and keeps
 the blocking (for both maps) only if it raises the learned map's validation best-first speed-up without lowering
-its chosen uninflated speed-up.
+its chosen uninflated speed-up; --best-first-map select lets best-first search (which ignores the scale) take
+the maps with the larger learned validation best-first speed-up on its own. --block-by lattice: the 2-D planner
+moves along the body moves of the lattice's feasible steps (walls impassable).
+
+--test-stream 4 plans a second held-out set (seeds [seed, 4, i]); --jobs N plans N boards at a time in spawned
+processes (one thread each; the same rows as one process).
 """
 
 from __future__ import annotations
@@ -247,9 +252,8 @@ def scale_stage(args, robot, rdir: Path, learned: NavigationHeuristic, engineere
     train, _ = demonstrations(
         args, robot, "train", args.train, keep_edges=False, moves=args.block_by == "lattice" and own
     )
-    if (
-        own
-    ):  # the lattice-move maps read the training lattices' body moves, kept before their steps are dropped
+    # the lattice-move maps read the training lattices' body moves, kept before their steps were dropped
+    if own:
         cands = {key: scale_candidates(args, h, train) for key, h in variants.items()}
     else:  # --lattice-scales plain: blocked maps take the plain maps' candidates
         cands = {key: scale_candidates(args, h, train) for key, h in variants.items() if not key[1]}

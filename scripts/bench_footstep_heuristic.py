@@ -71,8 +71,10 @@ from learch_torch.tasks.footstep_heuristic import (
     demonstrate,
     draw_board,
     engineered_heuristic,
-    fit_scale,
+    lsq_scale,
+    quantile_scale,
     sample_query,
+    scale_samples,
     select_scale,
     train_heuristic,
 )
@@ -227,9 +229,10 @@ def _floats(text: str) -> list[float]:
 
 def scale_candidates(args, heuristic: NavigationHeuristic, train: list) -> dict[str, float]:
     """Candidate scales of a heuristic: the least-squares fit times each factor, and each quantile rule."""
-    lsq = fit_scale(heuristic, train)
+    R, g = scale_samples(heuristic, train)  # one 2-D field per training plan for every candidate
+    lsq = lsq_scale(R, g)
     out = {f"lsq x{f:g}": f * lsq for f in args.scale_factors}
-    out.update({f"quantile {q:g}": fit_scale(heuristic, train, quantile=q) for q in args.scale_quantiles})
+    out.update({f"quantile {q:g}": quantile_scale(R, g, q) for q in args.scale_quantiles})
     return out
 
 

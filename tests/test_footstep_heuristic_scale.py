@@ -25,6 +25,7 @@ from learch_torch.tasks.footstep_heuristic import (
     fit_scale,
     goal_cell,
     lattice_cost_to_go,
+    lsq_scale,
     open_cells,
     quantile_scale,
     scale_samples,
@@ -105,6 +106,7 @@ def test_fit_scale_quantile_reads_the_plan_states_like_the_least_squares_fit(wal
     R, g = scale_samples(h, [walls_demo])
     assert len(R) == walls_demo.plan.num_steps + 1 and R[-1] == 0.0
     assert fit_scale(h, [walls_demo]) == pytest.approx(float((R * g).sum() / (g * g).sum()), rel=1e-12)
+    assert lsq_scale(R, g) == fit_scale(h, [walls_demo]) and lsq_scale(R, 0 * g) == 1.0
     for q in (0.5, 0.9):
         assert fit_scale(h, [walls_demo], quantile=q) == quantile_scale(R, g, q)
     # a lower quantile gives a larger scale: fewer states need h <= R

@@ -475,8 +475,13 @@ def fit_scale(
             g > 0 (:func:`quantile_scale`; q = 1 is the largest scale admissible on every training state).
     """
     R, g = scale_samples(heuristic, demos)
-    if quantile is not None:
-        return quantile_scale(R, g, quantile)
+    return quantile_scale(R, g, quantile) if quantile is not None else lsq_scale(R, g)
+
+
+def lsq_scale(remaining: np.ndarray, field: np.ndarray) -> float:
+    """The least-squares scale ``sum(R g) / sum(g^2)`` of the remaining cost R to the 2-D cost-to-go g (1 when
+    every g is 0)."""
+    R, g = np.asarray(remaining, dtype=np.float64), np.asarray(field, dtype=np.float64)
     den = float((g**2).sum())
     return float((R * g).sum()) / den if den > 0 else 1.0
 

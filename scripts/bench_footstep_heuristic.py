@@ -59,6 +59,7 @@ from learch_torch.planning.footstep import (
     euclidean_heuristic,
     goal_region,
     grid_heuristic,
+    perfect_speedup,
     plan_footsteps,
     start_state,
 )
@@ -658,7 +659,7 @@ def best_first_variant(args, robot, learned, engineered, rdir: Path) -> dict:
             "cost_diff_pct_vs_euclidean_mean": float(np.mean(100 * (c - eu_cost) / eu_cost)),
             "speedup_vs_plain_mean": float(np.mean(plain / e)),
             "speedup_vs_plain_median": float(np.median(plain / e)),
-            "perfect_speedup_mean": float(np.mean(e / (steps_opt + 2))),
+            "perfect_speedup_mean": float(np.mean(perfect_speedup(e, steps_opt))),
             "heuristic_ms_mean": 1e3 * float(np.mean([done[i][name]["heuristic_seconds"] for i in boards])),
         }
     lb = np.array([done[i]["learned"]["expanded"] for i in boards], dtype=np.float64)
@@ -816,9 +817,7 @@ def statistics(rows: list[dict]) -> dict:
             steps = np.array([r["plans"][key]["steps"] for r in ok], dtype=np.float64)
             out[f"{key}/expanded_median"] = float(np.median(exp))
             out[f"{key}/stuck_fraction"] = float(np.mean(exp > 5 * steps + 10))
-            # a perfect heuristic (the exact cost-to-go) expands only the optimal plan's states and the goal
-            # node: the largest speed-up any heuristic can have over this one in greedy best-first search
-            bound = exp / (steps_opt + 2)
+            bound = perfect_speedup(exp, steps_opt)  # what a perfect heuristic would gain over this one
             out[f"{key}/perfect_speedup_mean"] = float(bound.mean())
             out[f"{key}/perfect_speedup_median"] = float(np.median(bound))
             out[f"{key}/expanded_mean"] = float(np.mean([r["plans"][key]["expanded"] for r in ok]))

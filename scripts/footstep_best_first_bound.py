@@ -30,6 +30,7 @@ from learch_torch.planning.footstep import (
     Quadruped,
     build_lattice,
     euclidean_heuristic,
+    perfect_speedup,
     plan_footsteps,
 )
 from learch_torch.tasks.footstep.terrain import ObstacleConfig, generate_obstacle_board
@@ -95,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
             except NoPathError:
                 print(f"grow {g:g} board {i}: goal unreachable, skipped", flush=True)
                 continue
-            bounds.append(greedy.expanded / (best.num_steps + 2))
+            bounds.append(float(perfect_speedup(greedy.expanded, best.num_steps)))
             floods.append(greedy.expanded)
             print(
                 f"grow {g:g} board {i}: {lat.num_states} states, best-first Euclidean {greedy.expanded} expanded, "

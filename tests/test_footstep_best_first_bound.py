@@ -15,6 +15,7 @@ from learch_torch.planning.footstep import (
     Quadruped,
     build_lattice,
     euclidean_heuristic,
+    perfect_speedup,
     plan_footsteps,
 )
 from learch_torch.tasks.footstep.terrain import generate_obstacle_board
@@ -73,3 +74,8 @@ def test_the_printed_bound_is_best_first_expansions_over_optimal_steps_plus_two(
     assert bad.returncode == 2 and bad.stderr.strip() == (
         "error: --family rough: only the wall families grow (choose walls, walls-large or walls-xl)"
     )
+
+
+def test_perfect_speedup_is_expansions_over_the_optimal_plan_and_goal_node():
+    assert perfect_speedup(100, 8) == 10.0
+    np.testing.assert_array_equal(perfect_speedup(np.array([12, 30]), np.array([4, 13])), [2.0, 2.0])

@@ -15,6 +15,7 @@ from learch_torch.planning.footstep.planner import (
     grid_heuristic,
     grid_shape,
     nearest_cells,
+    perfect_speedup,
     plan_footsteps,
     start_state,
 )
@@ -40,6 +41,7 @@ __all__ = [
     "grid_heuristic",
     "grid_shape",
     "nearest_cells",
+    "perfect_speedup",
     "plan_footsteps",
     "start_state",
 ]

@@ -35,6 +35,17 @@ BEST_FIRST_WEIGHT = float("inf")
 FOOT_NAMES = ("left", "right")
 
 
+def perfect_speedup(expanded: np.ndarray | float, optimal_steps: np.ndarray | float) -> np.ndarray:
+    """The speed-up over a best-first search that expanded ``expanded`` states of one that expands only the optimal
+    plan's states (``optimal_steps + 1``) and the virtual goal node: ``expanded / (optimal_steps + 2)``
+    (element-wise, float64), the reference for a perfect heuristic.
+
+    Not a strict bound: greedy search may return a plan of fewer, dearer steps than the optimal one and so expand
+    fewer states (on 1 of 90 held-out walls-large quadruped boards a learned heuristic did).
+    """
+    return np.asarray(expanded, dtype=np.float64) / (np.asarray(optimal_steps, dtype=np.float64) + 2.0)
+
+
 class InfeasibleStartError(ValueError):
     """The start stance cannot be stood on (off the board, too steep, too uneven, beyond the legs' reach)."""
 

@@ -368,6 +368,11 @@ def best_first_maps(selection: dict, learned, engineered) -> tuple | None:
     return dataclasses.replace(learned, **kw), dataclasses.replace(engineered, **kw)
 
 
+def _stale(entry: dict | None, scale: float | None) -> bool:
+    """A validation plan to make (again): absent, or made at another scale than its candidate's now."""
+    return entry is None or ("scale" in entry and entry["scale"] != scale)
+
+
 def missing_entries(row: dict, variants: dict, cands: dict) -> dict[tuple, list[str]]:
     """Per variant, the plans a validation row lacks (candidate names and ``"best-first"``); {} when complete.
 
@@ -377,12 +382,8 @@ def missing_entries(row: dict, variants: dict, cands: dict) -> dict[tuple, list[
         return {}
     out = {}
     for kind, b in variants:
-        have = row.get(f"{kind}{' blocked' if b else ''}", {})
-        names = [
-            n
-            for n in (*cands[(kind, b)], "best-first")
-            if n not in have or have[n].get("scale", cands[(kind, b)].get(n)) != cands[(kind, b)].get(n)
-        ]
+        have, scales = row.get(f"{kind}{' blocked' if b else ''}", {}), cands[(kind, b)]
+        names = [n for n in (*scales, "best-first") if _stale(have.get(n), scales.get(n))]
         if names:
             out[(kind, b)] = names
     return out
@@ -716,10 +717,7 @@ def evaluate_board(args, robot, i: int, learned, engineered, best_first: tuple |
     ]
     if best_first is not None:
         row["best_first_maps"] = maps_label(best_first)
-        makers += [
-            ("learned best-first", lambda: best_first[0](board.heights, board.cell_size, lat, q.goal)),
-            ("engineered best-first", lambda: best_first[1](board.heights, board.cell_size, lat, q.goal)),
-        ]
+        makers += best_first_makers(best_first, board.heights, board.cell_size, lat, q.goal)
     for name, make in makers:
         t0 = time.perf_counter()
         heur[name] = make()
@@ -728,8 +726,7 @@ def evaluate_board(args, robot, i: int, learned, engineered, best_first: tuple |
     try:
         for setting, w in {**SETTINGS, **({} if args.no_diagnostic else DIAGNOSTIC)}.items():
             for name in HEURISTICS:
-                own = best_first is not None and setting == "best-first" and name != "euclidean"
-                h = heur[f"{name} best-first" if own else name]
+                h = heur[heuristic_key(setting, name, best_first)]
                 t0 = time.perf_counter()
                 p = plan_footsteps(lat, q.start, q.goal, radius=q.radius, heuristic=h, weight=w)
                 row["plans"][f"{setting}/{name}"] = {
@@ -755,6 +752,21 @@ def load_rows(path: Path) -> list[dict]:
         except json.JSONDecodeError:  # a line cut short by an interrupted run: redo that board
             continue
     return rows
+
+
+def heuristic_key(setting: str, name: str, best_first: tuple | None) -> str:
+    """Which heuristic a (setting, heuristic) plan reads: with ``best_first`` maps, best-first plans of the learned
+    and engineered maps read ``"NAME best-first"``, everything else ``NAME``."""
+    own = best_first is not None and setting == "best-first" and name != "euclidean"
+    return f"{name} best-first" if own else name
+
+
+def best_first_makers(best_first: tuple, heights: np.ndarray, cell_size: float, lat, goal) -> list[tuple]:
+    """(key, thunk) of the best-first maps' heuristics on a board, keys as :func:`heuristic_key` reads them."""
+    return [
+        (f"{kind} best-first", lambda h=h: h(heights, cell_size, lat, goal))
+        for kind, h in zip(("learned", "engineered"), best_first, strict=True)
+    ]
 
 
 def maps_label(best_first: tuple | None) -> str | None:
@@ -971,18 +983,21 @@ def pictures(
     axes[0, 1].legend(fontsize=7, loc="lower right")
     colours = {"euclidean": "tab:red", "engineered": "tab:orange", "learned": "tab:cyan"}
     if best_first is not None:  # best-first plans under their own maps (--best-first-map select)
-        heur["learned best-first"] = best_first[0](board.heights, board.cell_size, lat, q.goal)
-        heur["engineered best-first"] = best_first[1](board.heights, board.cell_size, lat, q.goal)
+        heur.update(
+            {
+                k: make()
+                for k, make in best_first_makers(best_first, board.heights, board.cell_size, lat, q.goal)
+            }
+        )
     for ax, setting in ((axes[1, 1], "uninflated"), (axes[2, 0], "inflated"), (axes[2, 1], "best-first")):
         ax.imshow(board.heights, cmap="gray", extent=ext)
         for name in HEURISTICS:
-            own = best_first is not None and setting == "best-first" and name != "euclidean"
             p = plan_footsteps(
                 lat,
                 q.start,
                 q.goal,
                 radius=q.radius,
-                heuristic=heur[f"{name} best-first" if own else name],
+                heuristic=heur[heuristic_key(setting, name, best_first)],
                 weight=SETTINGS[setting],
             )
             feet = p.footholds.reshape(-1, 2)

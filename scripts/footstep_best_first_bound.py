@@ -1,9 +1,10 @@
 """How much any heuristic could gain over Euclidean distance in best-first footstep search, as boards grow.
 
-A perfect heuristic (the exact cost-to-go) makes greedy best-first search expand only the optimal plan's states and
-the goal node, so (best-first Euclidean expansions) / (optimal steps + 2) bounds every heuristic's speed-up over
-Euclidean distance in that setting (bench_footstep_heuristic.py's "perfect heuristic" column). This script measures
-that bound on a board family whose length, width, obstacle span and obstacle count are multiplied by ``--grow``
+A search that expands only the optimal plan's states and the goal node, as greedy best-first search under a perfect
+heuristic (the exact cost-to-go) about does, beats best-first Euclidean search by (its expansions) / (optimal steps +
+2) (`perfect_speedup`, bench_footstep_heuristic.py's "perfect heuristic" column): a reference for what any heuristic
+can gain there, not a strict bound (a greedy plan of fewer, dearer steps can expand fewer states). This script
+measures it on a board family whose length, width, obstacle span and obstacle count are multiplied by ``--grow``
 (the flat ends, wall shapes, openings and the lattice stay as they are), to see how board size moves it: issue 10
 compares against the thesis's about 1100x for the quadruped. It learns nothing and plans with Euclidean distance
 only (best-first for the expansions, uninflated A* for the optimal plan).

@@ -225,8 +225,12 @@ def _train_by_task(
             },
         )
 
+    every = int(trainer.save_every)
+    # the latest report whose last.pt is not written yet (trainer.save_every > 1)
+    unsaved: tuple[int, FittedModel, dict[str, Any]] | None = None
+
     def report(t: int, row: dict[str, float], model: FittedModel, fit_state: dict[str, Any]) -> None:
-        nonlocal best
+        nonlocal best, unsaved
         if t == 0 and monitor not in row:
             known = sorted(k for k in row if k.startswith("val/"))
             raise ValueError(
@@ -237,18 +241,16 @@ def _train_by_task(
         if monitor in row and (monitor not in best or row[monitor] < best[monitor]):
             best = {"iteration": t, **row}
             save("best.pt", t, model, fit_state)
-        unsaved.clear()
+        unsaved = None
         if t % every == 0 or t >= int(trainer.iterations):
             save("last.pt", t, model, fit_state)
         else:  # written at the next multiple of trainer.save_every, or when the fit ends first
-            unsaved.append((t, model, fit_state))
+            unsaved = (t, model, fit_state)
 
-    every = int(trainer.save_every)
-    unsaved: list[tuple[int, FittedModel, dict[str, Any]]] = []
     try:
         task.fit(FitRun(int(trainer.iterations), int(trainer.seed), int(trainer.thread_budget), report, at))
-        if unsaved:
-            save("last.pt", *unsaved[0])
+        if unsaved is not None:
+            save("last.pt", *unsaved)
     finally:
         logger.close()
     initial = history[0] if history and history[0]["iteration"] == 0 else {}

@@ -202,9 +202,9 @@ def body_moves(lattice: FootstepLattice, cell: float | None = None) -> BodyMoves
     """The distinct body moves of the lattice's feasible steps on the 2-D grid of ``cell`` m (:class:`BodyMoves`).
 
     Two passes over the steps in blocks of states, no sort of the S * A steps: the first finds how many cells a
-    step can move the body, the second marks each step's move in an (ny * nx, K) table of the K cell offsets. Computed once per lattice and
-    grid cell and kept while the lattice lives (the moves do not depend on the goal), so the learned and the
-    engineered map on one board share it.
+    step can move the body, the second marks each step's move in an (ny * nx, K) table of the K cell offsets.
+    Computed once per lattice and grid cell and kept while the lattice lives (the moves do not depend on the
+    goal), so the learned and the engineered map on one board share it.
 
     Raises:
         ValueError: a lattice without steps (:meth:`FootstepLattice.without_edges`).

@@ -152,3 +152,15 @@ def test_the_disk_cache_returns_the_same_examples_without_simulating(tmp_path, m
     )
     monkeypatch.setattr(rays, "choose", no_simulation)
     assert rays.examples("train").dim == 2 and len(calls) == 2
+
+
+def test_the_fixed_cell_baseline_is_the_cell_of_least_mean_train_loss_by_brute_force():
+    from types import SimpleNamespace
+
+    rng = np.random.default_rng(3)
+    train = [SimpleNamespace(info={"tip_loss": rng.uniform(0, 0.2, 50)}) for _ in range(7)]
+    best = min(range(50), key=lambda c: sum(ex.info["tip_loss"][c] for ex in train))
+    task = GraspTask.__new__(GraspTask)  # baselines() reads only the examples
+    costs = task.baselines(train, [None, None, None])["fixed_cell"]
+    assert len(costs) == 3 and all(int(np.argmin(c)) == best for c in costs)
+    assert all(np.unique(c).size == 50 for c in costs)  # a strict ranking: the next best cell is defined

@@ -8,8 +8,15 @@ import torch
 
 from learch_torch.core import CostFunction, Example, ScoreCache, Standardizer, Trainer
 from learch_torch.core.learners import ExponentiatedLearch, LogLinearLearch
-from learch_torch.core.regressors import LinearCombination, NoveltyDistance, fit_novelty, function_state
+from learch_torch.core.regressors import (
+    DegenerateNoveltyError,
+    LinearCombination,
+    NoveltyDistance,
+    fit_novelty,
+    function_state,
+)
 from learch_torch.core.step_sizes import StepSize
+from learch_torch.io.notes import DataNote
 from learch_torch.planning import GridPathPlanner, astar, plan_many, visitation_from_path
 from learch_torch.tasks.navigation.loss import hamming_loss_field
 
@@ -134,3 +141,20 @@ def test_the_trainer_runs_torch_on_its_thread_budget_and_restores_it():
         Trainer(torch_threads=0)
     with pytest.raises(ValueError, match="trainer.threads must be a positive integer or null"):
         Trainer(threads=-2)
+
+
+def test_a_degenerate_prior_is_refused_in_one_line_naming_the_keys():
+    """One demonstrated element per example (grasp) gives as many rows as examples: with more centres than half
+    of them the familiar radius collapses and every other element would get the cap: refused. Rows without
+    spread (discrete features) are kept with a note."""
+    few = torch.from_numpy(np.random.default_rng(2).normal(size=(24, 5)).astype(np.float32))
+    with pytest.raises(DegenerateNoveltyError, match="24 reference rows for 32 centres"):
+        fit_novelty(few, torch.Generator().manual_seed(0), clusters=32)
+    same = torch.ones(200, 3)  # discrete features: familiar is equal, and the user is told
+    with pytest.warns(DataNote, match=r"no spread \(200 rows, 1 distinct, for 4 centres\)"):
+        assert float(fit_novelty(same, torch.Generator().manual_seed(0), clusters=4).scale) == 1e-6
+    assert float(fit_novelty(few, torch.Generator().manual_seed(0), clusters=4).scale) > 0.1
+    model = CostFunction(Standardizer.fit([few]), link="exp")
+    with pytest.raises(DegenerateNoveltyError, match=r"^learner.novelty=1: .* set learner.novelty=0") as info:
+        ExponentiatedLearch(novelty=1.0).fit_prior(model, few, torch.Generator().manual_seed(0))
+    assert "\n" not in str(info.value)

@@ -40,5 +40,9 @@ expert:
   palm_weight: 0.05
   centre_weight: 0.05
   candidates: 400
+learner_defaults:         # learner options this task sets (conf/learner/*.yaml read them; learner.X=... wins)
+  novelty: 0.0            # no novelty prior: one demonstrated cell per example is too few rows for its centres
+trainer_defaults:         # trainer options this task sets (conf/trainer/default.yaml reads them; trainer.X=... wins)
+  monitor: val/fingertip_loss_cm  # best.pt by the headline metric (docs/grasp.md)
 device: ${device}
 cache_dir: null           # a folder for simulations and expert choices on disk (reruns skip them); null: memory only

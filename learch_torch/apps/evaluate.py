@@ -7,12 +7,14 @@ from typing import Any
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from learch_torch.apps.common import TaskFittedModel, check_int, load_model, resolve_data_root
+from learch_torch.apps.common import TaskFittedModel, check_int, load_model, resolve_data_root, say
 from learch_torch.core.evaluation import evaluate as evaluate_examples
+from learch_torch.core.task import HasBaselines
 
 
 def evaluate(cfg: DictConfig) -> dict[str, Any]:
-    """Metrics of the learned costs on ``cfg.split``, and of uniform costs (the straight-line baseline)."""
+    """Metrics of the learned costs on ``cfg.split``, of uniform costs (the straight-line baseline) and of the
+    task's own baselines (:class:`~learch_torch.core.task.HasBaselines`)."""
     if cfg.get("task") is not None:
         resolve_data_root(cfg.task)
     overrides = OmegaConf.to_container(cfg.task, resolve=True) if cfg.get("task") is not None else {}
@@ -32,12 +34,24 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     metrics, _, _ = evaluate_examples(examples, costs, trained.objective, trained.task, cfg.threads)
     uniform = examples.costs(lambda _b, block: torch.zeros(block.shape[0], dtype=torch.float64), torch.exp)
     baseline, _, _ = evaluate_examples(examples, uniform, trained.objective, trained.task, cfg.threads)
+    others = {}
+    if isinstance(trained.task, HasBaselines):  # the rules the task's docs compare with, fitted on train
+        try:
+            train = trained.task.examples("train")
+        except (FileNotFoundError, ValueError) as exc:  # e.g. a data root holding only test/
+            say(f"note: the task's baselines are fitted on the train split, which cannot be read: {exc}")
+        else:
+            for name, rule in trained.task.baselines(train, examples).items():
+                others[f"baseline_{name}"] = evaluate_examples(
+                    examples, rule, trained.objective, trained.task, cfg.threads
+                )[0]
     return {
         "split": cfg.split,
         "examples": len(examples),
         "iteration": int(trained.checkpoint["iteration"]),
         **metrics,
         "baseline_uniform": baseline,
+        **others,
     }
 
 

@@ -17,6 +17,7 @@ import torch
 from torch import nn
 
 from learch_torch.core.impulses import ImpulseSet
+from learch_torch.io.notes import note
 
 _ACTIVATIONS = {"sigmoid": torch.sigmoid, "tanh": torch.tanh, "relu": torch.relu}
 # in-place versions, for a fresh (N, k*h) pre-activation that nothing else reads (saves one (N, k*h) tensor)
@@ -245,6 +246,17 @@ class NoveltyDistance(nn.Module):
         return (self.distance(x) / self.scale - 1.0).clamp(0.0, float(self.cap))
 
 
+MIN_ROWS_PER_CENTRE = 2
+"""Fewer reference rows than this per k-means centre make most rows their own centre (:func:`fit_novelty`)."""
+DEGENERATE_SCALE = 1e-6
+"""The smallest familiar radius; radii at or below it (rows on their centres: discrete features) are noted."""
+
+
+class DegenerateNoveltyError(ValueError):
+    """Too few reference rows for the novelty prior's centres: most rows would be their own centre, the familiar
+    radius would collapse and every unseen element would be maximally novel."""
+
+
 def fit_novelty(
     x: torch.Tensor,
     generator: torch.Generator,
@@ -260,11 +272,16 @@ def fit_novelty(
     Args:
         x: (n, d) reference rows (e.g. the standardised features of every demonstrated element).
         generator: draws the subsample and the initial centres.
-        clusters: centres K (at most n).
+        clusters: centres K (n must be at least ``MIN_ROWS_PER_CENTRE * K``).
         quantile: ``scale`` is this quantile of the reference rows' distances to their nearest centre.
         cap: largest novelty.
         iterations: Lloyd iterations.
         max_samples: rows used (a uniform subsample beyond this).
+
+    Raises:
+        DegenerateNoveltyError: fewer than :data:`MIN_ROWS_PER_CENTRE` rows per centre. A radius of at most
+            :data:`DEGENERATE_SCALE` (rows on their centres, as discrete features give) is kept, with a
+            :class:`~learch_torch.io.notes.DataNote`.
     """
     if x.ndim != 2 or x.shape[0] < 1:
         raise ValueError(f"novelty needs (n, d) reference rows with n >= 1, got shape {tuple(x.shape)}")
@@ -273,9 +290,14 @@ def fit_novelty(
     if not cap > 0:
         raise ValueError(f"novelty cap must be > 0, got {cap!r}")
     x = x.detach().float()
+    if x.shape[0] < MIN_ROWS_PER_CENTRE * int(clusters):
+        raise DegenerateNoveltyError(
+            f"the novelty prior is degenerate: {x.shape[0]} reference rows for {int(clusters)} centres (at least "
+            f"{MIN_ROWS_PER_CENTRE} rows a centre are needed, or most rows become their own centre)"
+        )
     if x.shape[0] > max_samples:
         x = x[torch.randperm(x.shape[0], generator=generator)[:max_samples].to(x.device)]
-    k = max(1, min(int(clusters), x.shape[0]))
+    k = int(clusters)
     centers = x[torch.randperm(x.shape[0], generator=generator)[:k].to(x.device)].clone()
     for _ in range(iterations):
         assign = torch.cdist(x, centers).argmin(dim=1)
@@ -285,7 +307,15 @@ def fit_novelty(
         centers[keep] = sums[keep] / counts[keep, None]
     out = NoveltyDistance(x.shape[1], k).to(x.device)
     out.centers.copy_(centers)
-    out.scale.fill_(float(torch.quantile(out.distance(x), quantile).clamp_min(1e-6)))
+    scale = float(torch.quantile(out.distance(x), quantile))
+    if not scale > DEGENERATE_SCALE:  # discrete features: familiar means equal to a reference row
+        distinct = int(torch.unique(x, dim=0).shape[0])
+        note(
+            f"the novelty prior's reference rows have no spread ({x.shape[0]} rows, {distinct} distinct, for {k} "
+            f"centres): only elements equal to a reference row count as familiar, every other gets up to the cap "
+            f"{cap:g}"
+        )
+    out.scale.fill_(max(scale, DEGENERATE_SCALE))
     out.cap.fill_(float(cap))
     return out
 

@@ -114,6 +114,17 @@ class Task(TaskHooks, Protocol):
 
 
 @runtime_checkable
+class HasBaselines(Protocol):
+    """A task whose docs compare the learned costs with simple rules a user would try first (grasp: the best
+    fixed cell); ``learch-evaluate`` reports each as ``baseline_NAME`` beside ``baseline_uniform``."""
+
+    def baselines(self, train: ExampleSet, examples: ExampleSet) -> dict[str, list[np.ndarray]]:
+        """Per baseline name, per example of ``examples`` (M_i,) costs whose plans are that rule's answers;
+        fitted on ``train`` only."""
+        ...
+
+
+@runtime_checkable
 class FittedModel(Protocol):
     """A model a task fits itself (not a LEARCH cost function), saved in checkpoints by its state."""
 

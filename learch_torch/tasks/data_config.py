@@ -11,6 +11,7 @@ from typing import Any, TypeVar
 T = TypeVar("T")
 # learner options a task may set when the command line does not (conf/learner/*.yaml read task.learner_defaults)
 LEARNER_DEFAULT_KEYS = ("novelty", "alpha0")
+TRAINER_DEFAULT_KEYS = ("monitor",)
 
 
 def parse_data_config(data: dict[str, Any] | None, generated: type[T]) -> tuple[Any, T]:
@@ -55,6 +56,23 @@ def check_learner_defaults(value: Any) -> dict[str, Any]:
             )
         if isinstance(v, bool) or not (isinstance(v, (int, float)) and v >= 0):
             raise ValueError(f"task.learner_defaults.{key} must be a number >= 0, got {v!r}")
+    return out
+
+
+def check_trainer_defaults(value: Any) -> dict[str, Any]:
+    """A task's ``task.trainer_defaults`` as a dict: each of :data:`TRAINER_DEFAULT_KEYS` a validation metric.
+
+    Raises:
+        ValueError: one line naming an unknown key or a bad value.
+    """
+    out = dict(value or {})
+    for key, v in out.items():
+        if key not in TRAINER_DEFAULT_KEYS:
+            raise ValueError(
+                f"task.trainer_defaults has unknown key {key!r}; known: {list(TRAINER_DEFAULT_KEYS)}"
+            )
+        if not (isinstance(v, str) and v.startswith("val/")):
+            raise ValueError(f"task.trainer_defaults.{key} must be a validation metric val/..., got {v!r}")
     return out
 
 

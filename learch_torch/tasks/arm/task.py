@@ -49,6 +49,7 @@ from learch_torch.tasks.arm.scenes import HOUSEHOLD_CONFIGURATIONS, generated_sc
 from learch_torch.tasks.data_config import (
     check_counts,
     check_learner_defaults,
+    check_trainer_defaults,
     parse_data_config,
     plain,
 )
@@ -98,7 +99,6 @@ EXPERT_KEYS = (
 # is dropped), not of a random RRT path (docs/arm.md)
 EXPERT_FALLBACK = False
 # trainer options this task sets when the command line does not (conf/trainer/default.yaml reads them)
-TRAINER_DEFAULT_KEYS = ("monitor",)
 
 
 @dataclass(frozen=True)
@@ -333,8 +333,9 @@ class ArmTask:
             ``learner.*`` still wins. ``novelty: 0``: exp LEARCH's novelty prior is off for the arm (docs/arm.md:
             it multiplies the cost of most of a held-out scene's workspace, which a local optimiser between fixed
             configurations cannot route around).
-        trainer_defaults: trainer options this task sets by default (:data:`TRAINER_DEFAULT_KEYS`, read by
-            ``conf/trainer/default.yaml``): ``monitor: val/path_distance_cm`` (the MMP objective of a local
+        trainer_defaults: trainer options this task sets by default
+            (:data:`~learch_torch.tasks.data_config.TRAINER_DEFAULT_KEYS`, read by ``conf/trainer/default.yaml``):
+            ``monitor: val/path_distance_cm`` (the MMP objective of a local
             planner can fall while its plans leave the demonstrations, docs/arm.md).
         device: torch device of the features.
     """
@@ -404,16 +405,7 @@ class ArmTask:
             raise ValueError(f"task.chomp.rrt_margin must be a number (m), got {v!r}")
         ChompConfig(**self._config_kwargs({**self.chomp, **self.expert_chomp}))  # validates both
         self.learner_defaults = check_learner_defaults(learner_defaults)
-        self.trainer_defaults = dict(trainer_defaults or {})
-        for key, v in self.trainer_defaults.items():
-            if key not in TRAINER_DEFAULT_KEYS:
-                raise ValueError(
-                    f"task.trainer_defaults has unknown key {key!r}; known: {list(TRAINER_DEFAULT_KEYS)}"
-                )
-            if not (isinstance(v, str) and v.startswith("val/")):
-                raise ValueError(
-                    f"task.trainer_defaults.{key} must be a validation metric val/..., got {v!r}"
-                )
+        self.trainer_defaults = check_trainer_defaults(trainer_defaults)
         self.device = torch.device(device)
         self.robot = ArmRobot.from_urdf()
         self.lower, self.upper = (v.double().numpy() for v in self.robot.limits(torch.zeros(1, 7)))

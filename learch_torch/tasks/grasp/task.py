@@ -27,7 +27,13 @@ import torch
 
 from learch_torch.core.example import Example, ExampleSet
 from learch_torch.planning.elements import ArgminPlanner, ElementPlan, Visitation
-from learch_torch.tasks.data_config import check_counts, parse_data_config, plain
+from learch_torch.tasks.data_config import (
+    check_counts,
+    check_learner_defaults,
+    check_trainer_defaults,
+    parse_data_config,
+    plain,
+)
 from learch_torch.tasks.grasp.controller import GraspSet, PreshapeGrid, simulate_grasps
 from learch_torch.tasks.grasp.features import (
     PCAProjection,
@@ -114,6 +120,13 @@ class GraspTask:
         cache_dir: a folder where every (object, approach) simulation and expert choice is stored, keyed by a
             hash of the mesh, the approach and every setting that changes them (null: memory only). Reruns
             then skip the controller, the rays and the expert.
+        learner_defaults: learner options this task sets by default
+            (:data:`~learch_torch.tasks.data_config.LEARNER_DEFAULT_KEYS`, read by ``conf/learner/*.yaml``; a
+            command-line ``learner.*`` still wins). ``novelty: 0``: one demonstrated cell per example leaves
+            too few rows for the prior's centres (docs/grasp.md).
+        trainer_defaults: trainer options this task sets by default
+            (:data:`~learch_torch.tasks.data_config.TRAINER_DEFAULT_KEYS`): ``monitor: val/fingertip_loss_cm``,
+            the headline metric, picks ``best.pt``.
     """
 
     name = "grasp"
@@ -139,7 +152,11 @@ class GraspTask:
         expert: dict[str, Any] | None = None,
         device: str = "cpu",
         cache_dir: str | None = None,
+        learner_defaults: dict[str, Any] | None = None,
+        trainer_defaults: dict[str, Any] | None = None,
     ) -> None:
+        self.learner_defaults = check_learner_defaults(learner_defaults)
+        self.trainer_defaults = check_trainer_defaults(trainer_defaults)
         self.root, self.generated = parse_data_config(data, GeneratedData)
         pk = {f.name for f in fields(PreshapeGrid)}
         if set(preshapes or {}) - pk:
@@ -457,6 +474,15 @@ class GraspTask:
         if good.any():
             out["quality_ratio"] = float(np.mean(eps[good] / ref[good]))
         return out
+
+    def baselines(self, train: ExampleSet, examples: ExampleSet) -> dict[str, list[np.ndarray]]:
+        """``fixed_cell``: the preshape cell with the least mean Eq. 6.3 loss over ``train``'s demonstrations,
+        the same for every object and approach (costs ``1 + rank / C`` of the C cells ranked by that loss)."""
+        mean_loss = np.mean([ex.info["tip_loss"] for ex in train], axis=0)
+        rank = np.empty(mean_loss.shape[0])
+        rank[np.argsort(mean_loss, kind="stable")] = np.arange(mean_loss.shape[0])
+        costs = 1.0 + rank / mean_loss.shape[0]
+        return {"fixed_cell": [costs.copy() for _ in examples]}
 
     def hand_points(self, grasps: GraspSet, cell: int) -> tuple[np.ndarray, np.ndarray]:
         return grasps.points[cell].double().cpu().numpy(), self.hand.point_radius.cpu().numpy()

@@ -1,8 +1,10 @@
 """Write the goldens: ``python -m tests.golden.generate [--only PATTERN ...]`` from the repository root.
 
 A deliberate step: regenerate only when a change of numbers is intended, and say so in the commit. Each case's
-result goes to ``tests/golden/data/NAME.json``; the ``checkpoint/*`` cases first train and store their
-checkpoint (``tests/golden/data/checkpoint/NAME.pt``). The tests never write.
+result goes to ``tests/golden/data/NAME.json``. The ``checkpoint/*`` cases evaluate the stored checkpoints
+(``tests/golden/data/checkpoint/NAME.pt``): they pin that checkpoints written by today's code keep loading, so an
+existing one is kept, and a missing one is trained and stored; ``--new-checkpoints`` trains them all again. The
+tests never write.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from pathlib import Path
 
 import torch
 
-from .cases import all_cases, dumps, make_checkpoint
+from .cases import all_cases, checkpoint_file, dumps, make_checkpoint
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -35,6 +37,11 @@ def main(argv: list[str] | None = None) -> int:
         metavar="NAME",
         help="a case name or fnmatch pattern (e.g. learner/bundle_values, 'config/*'); repeatable",
     )
+    parser.add_argument(
+        "--new-checkpoints",
+        action="store_true",
+        help="train and store the checkpoints of the selected checkpoint/* cases again (default: keep them)",
+    )
     parser.add_argument("--list", action="store_true", help="print the case names and exit")
     args = parser.parse_args(argv)
     cases = all_cases()
@@ -50,7 +57,9 @@ def main(argv: list[str] | None = None) -> int:
     for case in cases:
         t0 = time.perf_counter()
         with tempfile.TemporaryDirectory(prefix="golden-") as scratch:
-            if case.checkpoint is not None:
+            if case.checkpoint is not None and (
+                args.new_checkpoints or not checkpoint_file(case.checkpoint).is_file()
+            ):
                 make_checkpoint(case.checkpoint, Path(scratch) / "checkpoint")
             result = case.compute(Path(scratch) / "case")
         case.path.parent.mkdir(parents=True, exist_ok=True)

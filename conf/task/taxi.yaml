@@ -17,6 +17,8 @@ data:
     num_test: 250
 temperature: 0.5
 device: ${device}
+learner_defaults:       # learner options this task sets (conf/learner/*.yaml read them; learner.X=... wins)
+  novelty: 0.0          # no novelty prior: it lowered MaxEnt's validation log-probability (seeds 3-4, docs/taxi.md)
 fit:                    # the fit of task.model=gibbs|iohc: log-weights, Adam steps on the per-decision NLL
   lr: 0.1               # Adam step (repro_taxi.py picks 0.1 on validation in 11 of 15 fits)
   l2: 0.0               # l2/2 |w|^2 on the per-segment weights (features=full)

@@ -39,6 +39,7 @@ from learch_torch.iohc.optimize import GibbsModel
 from learch_torch.planning.elements import ElementPlan, Visitation
 from learch_torch.planning.graph import graph_astar
 from learch_torch.planning.soft import graph_gibbs_policy, graph_soft_cost_to_go, graph_soft_plan
+from learch_torch.tasks.data_config import check_learner_defaults
 from learch_torch.tasks.taxi.data import (
     SPLITS,
     GeneratedTaxi,
@@ -125,6 +126,10 @@ class TaxiTask:
         device: torch device of the features.
         features: ``basic`` (6 per segment) or ``full`` (plus a unique cost per segment).
         fit: :class:`FitSettings` of the gibbs / iohc models.
+        learner_defaults: learner options this task sets by default
+            (:data:`~learch_torch.tasks.data_config.LEARNER_DEFAULT_KEYS`, read by ``conf/learner/*.yaml``; a
+            command-line ``learner.*`` still wins). ``novelty: 0``: the novelty prior lowered the validation
+            turn log-probability of MaxEnt and made ``best.pt`` an early iterate (docs/taxi.md).
     """
 
     name = "taxi"
@@ -140,7 +145,9 @@ class TaxiTask:
         device: str = "cpu",
         features: str = "basic",
         fit: dict[str, Any] | None = None,
+        learner_defaults: dict[str, Any] | None = None,
     ) -> None:
+        check_learner_defaults(learner_defaults)
         if model not in MODELS:
             raise ValueError(f"task.model must be one of {MODELS}, got {model!r}")
         data = dict(data or {})

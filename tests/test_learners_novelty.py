@@ -9,7 +9,6 @@ import torch
 from learch_torch.core import CostFunction, Example, ScoreCache, Standardizer, Trainer
 from learch_torch.core.learners import ExponentiatedLearch, LogLinearLearch
 from learch_torch.core.regressors import (
-    DegenerateNoveltyError,
     LinearCombination,
     NoveltyDistance,
     fit_novelty,
@@ -143,18 +142,22 @@ def test_the_trainer_runs_torch_on_its_thread_budget_and_restores_it():
         Trainer(threads=-2)
 
 
-def test_a_degenerate_prior_is_refused_in_one_line_naming_the_keys():
-    """One demonstrated element per example (grasp) gives as many rows as examples: with more centres than half
-    of them the familiar radius collapses and every other element would get the cap: refused. Rows without
-    spread (discrete features) are kept with a note."""
-    few = torch.from_numpy(np.random.default_rng(2).normal(size=(24, 5)).astype(np.float32))
-    with pytest.raises(DegenerateNoveltyError, match="24 reference rows for 32 centres"):
-        fit_novelty(few, torch.Generator().manual_seed(0), clusters=32)
+def test_a_degenerate_prior_is_reported_and_kept_from_collapsing():
+    """One demonstrated element per example (grasp) gives as many rows as examples: with K >= n every row was
+    its own centre, the familiar radius 0 and every other element at the cap. Fewer centres are used, with a
+    note; rows without spread (discrete features) keep the zero radius, with a note."""
+    rng = np.random.default_rng(2)
+    few = torch.from_numpy(rng.normal(size=(24, 5)).astype(np.float32))
+    with pytest.warns(DataNote, match="24 reference rows for 32 centres: using 12"):
+        nov = fit_novelty(few, torch.Generator().manual_seed(0), clusters=32)
+    assert nov.clusters == 12
+    # the radius is the 90% quantile of the rows' distances to their nearest centre, by brute force
+    d = torch.cdist(few, nov.centers).min(1).values.double()
+    assert (
+        float(nov.scale) == pytest.approx(float(torch.quantile(d, 0.9)), rel=1e-6) and float(nov.scale) > 0.1
+    )
+    held_out = torch.from_numpy(rng.normal(size=(200, 5)).astype(np.float32))
+    assert float((nov(held_out) == float(nov.cap)).double().mean()) < 0.5  # not every unseen row at the cap
     same = torch.ones(200, 3)  # discrete features: familiar is equal, and the user is told
     with pytest.warns(DataNote, match=r"no spread \(200 rows, 1 distinct, for 4 centres\)"):
         assert float(fit_novelty(same, torch.Generator().manual_seed(0), clusters=4).scale) == 1e-6
-    assert float(fit_novelty(few, torch.Generator().manual_seed(0), clusters=4).scale) > 0.1
-    model = CostFunction(Standardizer.fit([few]), link="exp")
-    with pytest.raises(DegenerateNoveltyError, match=r"^learner.novelty=1: .* set learner.novelty=0") as info:
-        ExponentiatedLearch(novelty=1.0).fit_prior(model, few, torch.Generator().manual_seed(0))
-    assert "\n" not in str(info.value)

@@ -252,11 +252,6 @@ DEGENERATE_SCALE = 1e-6
 """The smallest familiar radius; radii at or below it (rows on their centres: discrete features) are noted."""
 
 
-class DegenerateNoveltyError(ValueError):
-    """Too few reference rows for the novelty prior's centres: most rows would be their own centre, the familiar
-    radius would collapse and every unseen element would be maximally novel."""
-
-
 def fit_novelty(
     x: torch.Tensor,
     generator: torch.Generator,
@@ -272,16 +267,17 @@ def fit_novelty(
     Args:
         x: (n, d) reference rows (e.g. the standardised features of every demonstrated element).
         generator: draws the subsample and the initial centres.
-        clusters: centres K (n must be at least ``MIN_ROWS_PER_CENTRE * K``).
+        clusters: centres K (fewer when there are fewer than ``MIN_ROWS_PER_CENTRE * K`` rows).
         quantile: ``scale`` is this quantile of the reference rows' distances to their nearest centre.
         cap: largest novelty.
         iterations: Lloyd iterations.
         max_samples: rows used (a uniform subsample beyond this).
 
-    Raises:
-        DegenerateNoveltyError: fewer than :data:`MIN_ROWS_PER_CENTRE` rows per centre. A radius of at most
-            :data:`DEGENERATE_SCALE` (rows on their centres, as discrete features give) is kept, with a
-            :class:`~learch_torch.io.notes.DataNote`.
+    Degenerate cases are reported as :class:`~learch_torch.io.notes.DataNote` warnings: fewer than
+    :data:`MIN_ROWS_PER_CENTRE` rows per centre (as one demonstrated element per example gives) lowers the
+    centres to ``n // MIN_ROWS_PER_CENTRE`` (with K >= n every row would be its own centre, the familiar radius
+    zero and every unseen element at the cap); a radius of at most :data:`DEGENERATE_SCALE` (rows on their
+    centres, as discrete features give) is kept: only elements equal to a reference row are familiar.
     """
     if x.ndim != 2 or x.shape[0] < 1:
         raise ValueError(f"novelty needs (n, d) reference rows with n >= 1, got shape {tuple(x.shape)}")
@@ -290,14 +286,15 @@ def fit_novelty(
     if not cap > 0:
         raise ValueError(f"novelty cap must be > 0, got {cap!r}")
     x = x.detach().float()
-    if x.shape[0] < MIN_ROWS_PER_CENTRE * int(clusters):
-        raise DegenerateNoveltyError(
-            f"the novelty prior is degenerate: {x.shape[0]} reference rows for {int(clusters)} centres (at least "
-            f"{MIN_ROWS_PER_CENTRE} rows a centre are needed, or most rows become their own centre)"
+    k = int(clusters)
+    if x.shape[0] < MIN_ROWS_PER_CENTRE * k:  # else most rows would be their own centre, at distance 0
+        k = max(1, x.shape[0] // MIN_ROWS_PER_CENTRE)
+        note(
+            f"the novelty prior has {x.shape[0]} reference rows for {int(clusters)} centres: using {k} "
+            f"(at least {MIN_ROWS_PER_CENTRE} rows a centre)"
         )
     if x.shape[0] > max_samples:
         x = x[torch.randperm(x.shape[0], generator=generator)[:max_samples].to(x.device)]
-    k = int(clusters)
     centers = x[torch.randperm(x.shape[0], generator=generator)[:k].to(x.device)].clone()
     for _ in range(iterations):
         assign = torch.cdist(x, centers).argmin(dim=1)

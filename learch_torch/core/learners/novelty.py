@@ -25,7 +25,7 @@ import torch
 
 from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.example import ExampleSet
-from learch_torch.core.regressors import MIN_ROWS_PER_CENTRE, DegenerateNoveltyError, fit_novelty
+from learch_torch.core.regressors import fit_novelty
 
 
 @dataclass
@@ -75,20 +75,13 @@ class NoveltySettings:
         it on ``model``; the Ray backend gathers the rows from its workers."""
         own = torch.Generator(device=generator.device)
         own.set_state(generator.get_state())  # a copy: training draws the same numbers as without the prior
-        try:
-            fn = fit_novelty(
-                model.standardizer(rows.float()),
-                own,
-                clusters=self.novelty_clusters,
-                quantile=self.novelty_quantile,
-                cap=self.novelty_cap,
-            )
-        except DegenerateNoveltyError as exc:
-            raise DegenerateNoveltyError(
-                f"learner.novelty={self.novelty:g}: {exc}; the training split demonstrates too few elements for "
-                f"learner.novelty_clusters={self.novelty_clusters}: set learner.novelty=0 (no prior) or "
-                f"learner.novelty_clusters={max(1, rows.shape[0] // MIN_ROWS_PER_CENTRE)} or fewer"
-            ) from None
+        fn = fit_novelty(
+            model.standardizer(rows.float()),
+            own,
+            clusters=self.novelty_clusters,
+            quantile=self.novelty_quantile,
+            cap=self.novelty_cap,
+        )
         model.set_prior(fn, float(self.novelty))
 
 

@@ -83,10 +83,8 @@ def test_pedestrian_gibbs_train_evaluate_predict(tmp_path):
     from learch_torch.core.task import FitRun
     from learch_torch.tasks.pedestrian import PedestrianTask
 
-    rows: list = []
-    PedestrianTask(model="iohc", data={"root": str(root)}, samples=10).fit(
-        FitRun(6, 0, 1, lambda t, row, model, state: rows.append(row))
-    )
+    task = PedestrianTask(model="iohc", data={"root": str(root)}, samples=10)
+    rows = [r.row for r in task.fit_steps(FitRun(6, 0, 1))]
     hist = torch.load(run_dir / "checkpoints" / "last.pt", weights_only=True)["history"]
     assert [h["val/objective"] for h in hist] == [r["val/objective"] for r in rows]
     other = run_script(

@@ -190,9 +190,9 @@ def test_gibbs_models_are_fitted_by_the_task_not_by_a_learner(tmp_path):
     assert not fits_itself(PedestrianTask(data={"root": root}))
     with pytest.raises(ValueError, match=r"task.model=iohc .* fits itself .* no LEARCH examples"):
         task.examples("train")
-    rows = []
-    last = task.fit(FitRun(3, 0, 1, lambda t, row, model, state: rows.append((t, row, model))))
-    assert [t for t, _, _ in rows] == [0, 1, 2, 3] and rows[-1][2] is last
+    rows = [(r.t, r.row, r.model) for r in task.fit_steps(FitRun(3, 0, 1))]
+    assert [t for t, _, _ in rows] == [0, 1, 2, 3]
+    last = rows[-1][2]
     # the reported validation NLL is the NLL of Eq. 9.3 per step, recomputed independently here
     from learch_torch.iohc import per_step_nll
 
@@ -257,13 +257,11 @@ def test_a_resumed_gibbs_fit_equals_the_uninterrupted_one(tmp_path, strategy):
 
     root = str(tiny_root(tmp_path))
     task = PedestrianTask(model="iohc", data={"root": root}, samples=5, fit={"strategy": strategy})
-    full: list = []
-    task.fit(FitRun(7, 0, 1, lambda t, row, model, state: full.append((t, row, model, state))))
+    full = [(r.t, r.row, r.model, r.state) for r in task.fit_steps(FitRun(7, 0, 1))]
     t, _, model, state = full[4]
     again = PedestrianTask(model="iohc", data={"root": root}, samples=5, fit={"strategy": strategy})
-    rest: list = []
     resume = FitResume(t, again.fitted_from_state(model.state_dict()), state)
-    again.fit(FitRun(7, 0, 1, lambda t, row, model, state: rest.append((t, row, model, state)), resume))
+    rest = [(r.t, r.row, r.model, r.state) for r in again.fit_steps(FitRun(7, 0, 1, resume))]
     assert [r[0] for r in rest] == [5, 6, 7]
     drop = "time/"
     for a, b in zip(full[5:], rest, strict=True):
@@ -276,4 +274,4 @@ def test_a_resumed_gibbs_fit_equals_the_uninterrupted_one(tmp_path, strategy):
         with pytest.raises(
             ValueError, match=r"trainer.iterations=9 splits the three-step strategy into \[3, 3, 3\]"
         ):
-            again.fit(FitRun(9, 0, 1, lambda *a: None, resume))
+            list(again.fit_steps(FitRun(9, 0, 1, resume)))

@@ -264,8 +264,8 @@ def test_task_fit_reports_validation_metrics_and_restores(small):
 
     gen = {"seed": 1, "rows": 4, "cols": 4, "num_train": 10, "num_val": 5, "num_test": 5}
     task = TaxiTask(model="iohc", features="full", data={"generated": gen})
-    rows = []
-    last = task.fit(FitRun(3, 0, 1, lambda t, row, model, state: rows.append((t, row, model))))
+    rows = [(r.t, r.row, r.model) for r in task.fit_steps(FitRun(3, 0, 1))]
+    last = rows[-1][2]
     val = task.demos("val")
     assert [t for t, _, _ in rows] == [0, 1, 2, 3]
     for _, row, model in rows:
@@ -285,13 +285,11 @@ def test_a_resumed_task_fit_equals_the_uninterrupted_one(small):
 
     gen = {"seed": 1, "rows": 4, "cols": 4, "num_train": 10, "num_val": 5, "num_test": 5}
     task = TaxiTask(model="iohc", features="full", data={"generated": gen})
-    full: list = []
-    task.fit(FitRun(5, 0, 1, lambda t, row, model, state: full.append((t, row, model, state))))
+    full = [(r.t, r.row, r.model, r.state) for r in task.fit_steps(FitRun(5, 0, 1))]
     t, _, model, state = full[2]
     assert state["done"] == 2 and set(state) == {"done", "theta_c", "theta_v", "adam"}
-    rest: list = []
     resume = FitResume(t, task.fitted_from_state(model.state_dict()), state)
-    task.fit(FitRun(5, 0, 1, lambda t, row, model, state: rest.append((t, row, model)), resume))
+    rest = [(r.t, r.row, r.model) for r in task.fit_steps(FitRun(5, 0, 1, resume))]
     assert [r[0] for r in rest] == [3, 4, 5]
     for a, b in zip(full[3:], rest, strict=True):
         assert a[1]["val/objective"] == b[1]["val/objective"]

@@ -1,7 +1,8 @@
 _target_: learch_torch.core.trainer.Trainer
 iterations: 30
 patience: null            # early stopping after this many validations without improvement
-monitor: ${oc.select:task.trainer_defaults.monitor,val/objective}  # lower is better; picks checkpoints/best.pt (a task may set its own: task=arm)
+monitor: ${oc.select:task.trainer_defaults.monitor,val/objective}  # picks checkpoints/best.pt (a task may set its own: task=arm, grasp)
+mode: ${oc.select:task.trainer_defaults.mode,min}  # min: lower monitor is better | max (e.g. val/turn_accuracy)
 eval_every: 1
 threads: null             # CPU thread budget of the run (planner threads); null = the CPUs this process may use
 torch_threads: auto       # torch intra-op threads while training, within the budget. auto: before each iteration,

@@ -9,9 +9,8 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from learch_torch.apps.common import build_task, check_device, check_int, describe, resolve_data_root, say
-from learch_torch.core.learners.base import state_of
-from learch_torch.core.task import FitResume, FitRun, FittedModel, SelfFitting, Task, fits_itself
-from learch_torch.io.checkpoint import load_checkpoint, save_checkpoint
+from learch_torch.core.task import SelfFitting, Task, fits_itself
+from learch_torch.core.trainer import Trainer, TrainResult
 
 
 def _checkpoint_dir(cfg: DictConfig, run_dir: Path) -> Path | None:
@@ -87,15 +86,14 @@ def train(cfg: DictConfig, run_dir: str | Path = ".") -> dict[str, Any]:
     with open_dict(cfg):
         resolve_data_root(cfg.task)
     ckdir = _checkpoint_dir(cfg, run_dir)
-    resume = bool(cfg.trainer.get("resume", False))
-    _check_run_dir(run_dir, ckdir, resume)
+    _check_run_dir(run_dir, ckdir, bool(cfg.trainer.get("resume", False)))
     resolved = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
     task = build_task(cfg.task, f"task={cfg.task.get('name', '?')}")
+    trainer = instantiate(cfg.trainer)
     if fits_itself(task):  # the task's model is not a LEARCH cost function: the task fits it (SelfFitting)
-        return _train_by_task(cast(SelfFitting, task), cfg, resolved, run_dir, ckdir, resume)
+        return _fit_task(cast(SelfFitting, task), trainer, cfg, resolved, run_dir, ckdir)
     # The regressor is injected; passing it through instantiate() would turn it into a config node.
     learner = instantiate(cfg.learner, _partial_=True)(regressor=instantiate(cfg.regressor))
-    trainer = instantiate(cfg.trainer)
     distributed = getattr(trainer, "backend", "local") == "ray"
     if distributed:  # the workers build their shards of the examples where they live (docs/scale.md)
         from learch_torch.distributed import check_ray_learner, require_ray
@@ -119,11 +117,7 @@ def train(cfg: DictConfig, run_dir: str | Path = ".") -> dict[str, Any]:
         say(describe(task, "train", train_examples))
         if len(val_examples) or getattr(task, "root", None) is None:
             say(describe(task, "val", val_examples))
-    run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(resolved)))
-    logger = instantiate(cfg.logger)
-    if hasattr(logger, "log_config"):
-        logger.log_config(resolved, _hparams(resolved), metrics=[trainer.monitor, "train/objective"])
+    logger = _start_run(cfg, resolved, run_dir, str(trainer.monitor))
     try:
         if distributed:
             from learch_torch.distributed import fit_ray
@@ -145,6 +139,11 @@ def train(cfg: DictConfig, run_dir: str | Path = ".") -> dict[str, Any]:
             )
     finally:
         logger.close()
+    return _summary(result, run_dir, ckdir, logger)
+
+
+def _summary(result: TrainResult, run_dir: Path, ckdir: Path | None, logger: Any) -> dict[str, Any]:
+    """What ``learch-train`` prints about a finished run."""
     initial = result.history[0] if result.history and result.history[0]["iteration"] == 0 else {}
     return {
         "run_dir": str(run_dir),
@@ -158,109 +157,36 @@ def train(cfg: DictConfig, run_dir: str | Path = ".") -> dict[str, Any]:
     }
 
 
-def _train_by_task(
+def _start_run(cfg: DictConfig, resolved: dict[str, Any], run_dir: Path, monitor: str) -> Any:
+    """Write the run's ``config.yaml`` and start its logger (with the config and hparams)."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(resolved)))
+    logger = instantiate(cfg.logger)
+    if hasattr(logger, "log_config"):
+        logger.log_config(resolved, _hparams(resolved), metrics=[monitor, "train/objective"])
+    return logger
+
+
+def _fit_task(
     task: SelfFitting,
+    trainer: Trainer,
     cfg: DictConfig,
     resolved: dict[str, Any],
     run_dir: Path,
     ckdir: Path | None,
-    resume: bool,
 ) -> dict[str, Any]:
-    """Train a :class:`~learch_torch.core.task.SelfFitting` task's own model: the task optimises, this logs
-    every reported iteration (TensorBoard scalars) and writes ``checkpoints/{last,best}.pt`` with the config and
-    the fit's state; ``trainer.resume=true`` hands that state back (:class:`~learch_torch.core.task.FitResume`)
-    so the fit continues after ``last.pt``'s iteration with its history and best iterate."""
-    trainer = instantiate(cfg.trainer)
+    """Fit a :class:`~learch_torch.core.task.SelfFitting` task's own model in the trainer's fit loop
+    (:meth:`~learch_torch.core.trainer.Trainer.fit_task`): the same checkpoints, resume, selection, patience and
+    TensorBoard scalars as a LEARCH run."""
     what = f"task={getattr(task, 'name', '?')} with task.model={cfg.task.get('model', '?')}"
-    if getattr(trainer, "backend", "local") != "local":
+    if trainer.backend != "local":  # refused before anything is written
         raise ValueError(f"trainer.backend={trainer.backend}: {what} fits its own model, only locally")
-    history: list[dict[str, float]] = []
-    best: dict[str, float] = {}
-    at: FitResume | None = None
-    if resume and ckdir is not None and (ckdir / "last.pt").is_file():  # continue the task's own optimiser
-        ck = load_checkpoint(ckdir / "last.pt")
-        if ck.get("fitted_by") != "task" or "fit_state" not in ck:
-            raise ValueError(
-                f"trainer.resume=true: {ckdir / 'last.pt'} is not a checkpoint of {what} that can be continued; "
-                "give a new hydra.run.dir=..."
-            )
-        diff = [k for k in ("task", "seed") if k in ck["config"] and ck["config"][k] != resolved.get(k)]
-        if diff:
-            raise ValueError(
-                f"trainer.resume=true but the config differs from the checkpoint's in {diff}; resume with the "
-                "same task and seed, or start a new run directory"
-            )
-        at = FitResume(int(ck["iteration"]), task.fitted_from_state(ck["model"]), dict(ck["fit_state"]))
-        history, best = list(ck["history"]), dict(ck["best"])
-        say(f"resuming {what} after iteration {at.iteration} of {int(trainer.iterations)}")
-    if trainer.patience is not None:
-        say(
-            f"note: trainer.patience is ignored for {what}; best.pt is the iterate with the best {trainer.monitor}"
-        )
     if callable(getattr(task, "describe", None)):
         for split in ("train", "val"):
             say(describe(cast(Task, task), split, None))
-    run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(resolved)))
-    logger = instantiate(cfg.logger)
-    monitor = str(trainer.monitor)
-    if hasattr(logger, "log_config"):
-        logger.log_config(resolved, _hparams(resolved), metrics=[monitor, "train/objective"])
-    task_state = state_of(task)
-
-    def save(name: str, t: int, model: FittedModel, fit_state: dict[str, Any]) -> None:
-        if ckdir is None:
-            return
-        save_checkpoint(
-            ckdir / name,
-            {
-                "config": resolved,
-                "fitted_by": "task",
-                "model": model.state_dict(),
-                "iteration": t,
-                "history": history,
-                "best": best,
-                "fit_state": fit_state,
-                **({"task_state": task_state} if task_state is not None else {}),
-            },
-        )
-
-    every = int(trainer.save_every)
-    # the latest report whose last.pt is not written yet (trainer.save_every > 1)
-    unsaved: tuple[int, FittedModel, dict[str, Any]] | None = None
-
-    def report(t: int, row: dict[str, float], model: FittedModel, fit_state: dict[str, Any]) -> None:
-        nonlocal best, unsaved
-        if t == 0 and monitor not in row:
-            known = sorted(k for k in row if k.startswith("val/"))
-            raise ValueError(
-                f"trainer.monitor={monitor} is not a validation metric of {what}; known: {known}"
-            )
-        history.append({"iteration": t, **row})
-        logger.scalars({k: v for k, v in row.items() if v is not None}, t)
-        if monitor in row and (monitor not in best or row[monitor] < best[monitor]):
-            best = {"iteration": t, **row}
-            save("best.pt", t, model, fit_state)
-        unsaved = None
-        if t % every == 0 or t >= int(trainer.iterations):
-            save("last.pt", t, model, fit_state)
-        else:  # written at the next multiple of trainer.save_every, or when the fit ends first
-            unsaved = (t, model, fit_state)
-
+    logger = _start_run(cfg, resolved, run_dir, str(trainer.monitor))
     try:
-        task.fit(FitRun(int(trainer.iterations), int(trainer.seed), int(trainer.thread_budget), report, at))
-        if unsaved is not None:
-            save("last.pt", *unsaved)
+        result = trainer.fit_task(task, logger=logger, config=resolved, what=what)
     finally:
         logger.close()
-    initial = history[0] if history and history[0]["iteration"] == 0 else {}
-    return {
-        "run_dir": str(run_dir),
-        "iterations": int(history[-1]["iteration"]) if history else 0,
-        "stopped_early": False,
-        "final": history[-1] if history else {},
-        "best": best,
-        "initial": initial,
-        "checkpoint_dir": None if ckdir is None else str(ckdir),
-        "tensorboard": getattr(logger, "log_dir", None),
-    }
+    return _summary(result, run_dir, ckdir, logger)

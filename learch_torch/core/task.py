@@ -12,7 +12,7 @@ Queries and answers are the task's own JSON-able records (navigation: ``{"image"
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
@@ -149,34 +149,47 @@ class FitResume:
 
 @dataclass
 class FitRun:
-    """What ``learch-train`` hands a :class:`SelfFitting` task's ``fit``.
+    """What the fit loop hands a :class:`SelfFitting` task's ``fit_steps``.
 
     Attributes:
         iterations: optimiser iterations in all (``trainer.iterations``; a resumed fit does the rest).
         seed: the run's seed (``trainer.seed``).
         threads: CPU threads the fit may use.
-        report: ``report(t, row, model, state)`` after iteration t (t = 0: the initial model, before any step),
-            with ``row`` the metrics (``train/...``, ``val/...``, ``time/...`` keys; ``val/objective`` is what
-            ``trainer.monitor`` selects ``best.pt`` by by default), ``model`` the current iterate and ``state`` a
-            dict of what the fit needs to continue after t (saved in ``last.pt``, handed back as
-            :attr:`resume`); the application logs the row (TensorBoard) and writes ``checkpoints/last.pt`` and
-            ``best.pt``.
         resume: ``None`` for a new fit, else where to continue (:class:`FitResume`).
     """
 
     iterations: int
     seed: int
     threads: int
-    report: Callable[[int, dict[str, float], FittedModel, dict[str, Any]], None]
     resume: FitResume | None = None
+
+
+@dataclass
+class FitReport:
+    """One iteration of a task's own fit, as ``fit_steps`` yields it.
+
+    Attributes:
+        t: the iteration (0: the initial model, before any step).
+        row: its metrics (``train/...``, ``val/...``, ``time/...`` keys; ``val/objective`` is what
+            ``trainer.monitor`` selects ``best.pt`` by by default).
+        model: the iterate after iteration t.
+        state: what the fit needs to continue after t (saved in ``last.pt``, handed back as
+            :attr:`FitRun.resume`).
+    """
+
+    t: int
+    row: dict[str, float]
+    model: FittedModel
+    state: dict[str, Any]
 
 
 @runtime_checkable
 class SelfFitting(Protocol):
     """Optional task hook: a task whose configured model is not a LEARCH cost function fits it itself.
 
-    ``learch-train`` calls :meth:`fit` instead of the LEARCH trainer when :meth:`fits_itself` is true (the
-    learner and regressor configs are then unused); ``learch-evaluate`` and ``learch-predict`` rebuild the model
+    ``learch-train`` runs :meth:`fit_steps` in the fit loop (:class:`~learch_torch.core.task_fit.TaskFitRun`)
+    instead of a LEARCH learner when :meth:`fits_itself` is true (the learner and regressor configs are then
+    unused); ``learch-evaluate`` and ``learch-predict`` rebuild the model
     from a checkpoint with :meth:`fitted_from_state` and call :meth:`evaluate_fitted` / :meth:`predict_fitted`.
     (Pedestrian and taxi ``task.model=gibbs|iohc``: the linear Gibbs / IOHC models of thesis chapter 9 and
     their own optimiser.)
@@ -186,10 +199,11 @@ class SelfFitting(Protocol):
         """True when the configured model is fitted by :meth:`fit`, not by a LEARCH learner."""
         ...
 
-    def fit(self, run: FitRun) -> FittedModel:
-        """Fit the model on the train split, reporting every iteration (validation metrics included) through
-        ``run.report``; returns the last iterate. With ``run.resume`` continue after its iteration, so that
-        the reports and the result equal those of an uninterrupted fit (to floating-point tolerance)."""
+    def fit_steps(self, run: FitRun) -> Iterator[FitReport]:
+        """Fit the model on the train split one iteration at a time: yield iteration 0 (the initial model),
+        then every iteration (validation metrics included), up to ``run.iterations``; the fit loop decides
+        when to stop pulling (early stopping). With ``run.resume`` start after its iteration (no iteration 0),
+        so that the reports equal those of an uninterrupted fit (to floating-point tolerance)."""
         ...
 
     def fitted_from_state(self, state: dict[str, Any]) -> FittedModel:

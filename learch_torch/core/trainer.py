@@ -9,7 +9,6 @@ term; the caches advance by that term alone; validation plans with the new model
 from __future__ import annotations
 
 import os
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -24,17 +23,22 @@ from learch_torch.core.evaluation import evaluate, loss_augmented, plan_examples
 from learch_torch.core.example import Example, ExampleSet
 from learch_torch.core.learners.base import IterationInput, Learner, state_of
 from learch_torch.core.objective import MMPObjective
-from learch_torch.core.task import TaskHooks
-from learch_torch.io.checkpoint import load_checkpoint, save_checkpoint
+from learch_torch.core.task import FitRun, SelfFitting, TaskHooks
+from learch_torch.core.task_fit import TaskFitRun
+from learch_torch.engine import RESUME_MUST_MATCH, LoopSettings, check_mode, fit_loop, resume_checkpoint
 from learch_torch.io.tensorboard import NullLogger
+from learch_torch.planning.elements import planning_seconds
 from learch_torch.threads import ThreadGovernor
 
-RESUME_MUST_MATCH = ("task", "learner", "regressor", "seed")
+__all__ = ["RESUME_MUST_MATCH", "TrainResult", "Trainer"]
 
 
 @dataclass
 class TrainResult:
-    model: CostFunction
+    """The final model (a :class:`CostFunction`, or the model a task fitted), the metric history (iteration 0
+    first), the selected row, the last iteration and whether patience stopped the run."""
+
+    model: Any
     history: list[dict[str, float]]
     best: dict[str, float]
     iterations: int
@@ -48,7 +52,8 @@ class Trainer:
     Args:
         iterations: total iterations T.
         patience: stop when ``monitor`` has not improved for this many validations (None: never).
-        monitor: validation metric for early stopping and ``best.pt`` (lower is better).
+        monitor: validation metric for early stopping and ``best.pt``.
+        mode: ``min`` (lower ``monitor`` is better) or ``max``.
         eval_every: validate every this many iterations.
         threads: the run's CPU thread budget (None: the CPUs this process may use, ``os.sched_getaffinity``).
             The batched planner uses up to ``threads`` threads; torch uses ``torch_threads`` of them. Planning and
@@ -72,8 +77,9 @@ class Trainer:
             ``last.pt``).
         train_metrics: also plan the unaugmented training problems for train metrics (cost ratio, match).
         progress: show a console progress bar.
-        backend: ``local`` (this process, threads) or ``ray`` (examples sharded over Ray workers;
-            ``learch_torch.distributed.fit_ray``, run by ``learch-train``; docs/scale.md).
+        backend: ``local`` (this process, threads) or ``ray`` (examples sharded over Ray workers:
+            ``learch_torch.distributed.fit_ray``, run by ``learch-train``; docs/scale.md). :meth:`fit` trains
+            locally and refuses ``ray``, whose workers build the examples from the task's config.
         ray: Ray settings for ``backend=ray``: ``address`` (null: a local cluster; ``auto``: the running one),
             ``workers``, ``threads_per_worker``.
         feature_cache: a folder for out-of-core example sets (``learch-train`` builds the splits shard by shard
@@ -84,6 +90,7 @@ class Trainer:
     iterations: int = 30
     patience: int | None = None
     monitor: str = "val/objective"
+    mode: str = "min"
     eval_every: int = 1
     threads: int | None = None
     torch_threads: int | str | None = "auto"
@@ -106,6 +113,7 @@ class Trainer:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise ValueError(f"trainer.{name} must be a positive integer, got {value!r}")
+        check_mode(self.mode)
         if self.patience is not None and (not isinstance(self.patience, int) or self.patience < 1):
             raise ValueError(f"trainer.patience must be a positive integer or null, got {self.patience!r}")
         for name in ("threads", "torch_threads"):
@@ -135,6 +143,21 @@ class Trainer:
         n = self.torch_threads if isinstance(self.torch_threads, int) else torch.get_num_threads()
         return max(1, min(n, self.thread_budget))
 
+    @property
+    def loop_settings(self) -> LoopSettings:
+        """The fit loop's rules from these settings (:class:`~learch_torch.engine.LoopSettings`)."""
+        return LoopSettings(
+            iterations=self.iterations,
+            eval_every=self.eval_every,
+            monitor=self.monitor,
+            mode=self.mode,
+            patience=self.patience,
+            save_every=self.save_every,
+            checkpoint_dir=Path(self.checkpoint_dir) if self.checkpoint_dir else None,
+            resume=self.resume,
+            progress=self.progress,
+        )
+
     # ------------------------------------------------------------------ main loop
     def fit(
         self,
@@ -156,71 +179,124 @@ class Trainer:
             logger: scalars, images and histograms sink (None: nothing is logged).
             config: the resolved run config, saved in checkpoints and compared on resume.
             on_iteration: called with (t, metrics row) after each iteration.
+
+        Raises:
+            ValueError: ``backend="ray"`` (its workers build the examples from a task config:
+                ``learch_torch.distributed.fit_ray`` or ``learch-train trainer.backend=ray``), or no training
+                examples.
         """
+        if self.backend != "local":
+            raise ValueError(
+                f"Trainer(backend={self.backend!r}).fit trains on examples in this process; for Ray call "
+                "learch_torch.distributed.fit_ray(trainer, learner, task_config) or learch-train "
+                "trainer.backend=ray"
+            )
         train, val = ExampleSet.of(train), ExampleSet.of(val)
         if not len(train):
             raise ValueError("no training examples: check the task's data (train/ split)")
         previous = torch.get_num_threads()
         torch.set_num_threads(self.torch_thread_count)
         try:
-            return self._fit(learner, train, val, hooks, logger, config, on_iteration)
+            config = config or {}
+            resumed = resume_checkpoint(self.loop_settings, config)
+            run = _Run(self, learner, train, val, hooks, logger or NullLogger(), config, resumed)
+            return self._loop(run, hooks, on_iteration, resumed)
         finally:
             torch.set_num_threads(previous)
 
-    def _fit(
+    def fit_task(
         self,
-        learner: Learner,
-        train: ExampleSet,
-        val: ExampleSet,
-        hooks: TaskHooks | None,
-        logger: Any,
-        config: dict[str, Any] | None,
-        on_iteration: Callable[[int, dict[str, float]], None] | None,
+        task: SelfFitting,
+        *,
+        logger: Any = None,
+        config: dict[str, Any] | None = None,
+        what: str = "the task",
+        on_iteration: Callable[[int, dict[str, float]], None] | None = None,
     ) -> TrainResult:
-        run = _Run(self, learner, train, val, hooks, logger or NullLogger(), config or {})
-        return self._loop(run, hooks, on_iteration)
+        """Fit a task's own model (:class:`~learch_torch.core.task.SelfFitting`: pedestrian and taxi
+        ``task.model=gibbs|iohc``) in the same fit loop as :meth:`fit`: the same checkpoints, resume, selection
+        by ``monitor``/``mode``, ``patience`` and logging.
+
+        Args:
+            task: the task.
+            logger, config, on_iteration: as :meth:`fit`.
+            what: how error messages name the run (``task=taxi with task.model=iohc``).
+
+        Raises:
+            ValueError: ``backend`` is not ``local`` (such fits run in this process only).
+        """
+        if self.backend != "local":
+            raise ValueError(f"trainer.backend={self.backend}: {what} fits its own model, only locally")
+        config = config or {}
+        resumed = resume_checkpoint(self.loop_settings, config)
+        run = TaskFitRun(task, FitRun(self.iterations, self.seed, self.thread_budget), resumed, what)
+        out = fit_loop(
+            run,
+            self.loop_settings,
+            config=config,
+            logger=logger or NullLogger(),
+            resumed=resumed,
+            headline=tuple(getattr(task, "headline_metrics", ())),
+            on_iteration=on_iteration,
+        )
+        return TrainResult(run.model, out.history, out.best, out.iterations, out.stopped_early)
 
     def _loop(
         self,
         run: _Run,
         hooks: TaskHooks | None,
         on_iteration: Callable[[int, dict[str, float]], None] | None,
+        resumed: dict[str, Any] | None,
     ) -> TrainResult:
-        """Iterations ``run.start + 1 .. iterations`` of ``run`` (a :class:`_Run`, or the Ray backend's)."""
+        """Iterations ``run.start + 1 .. iterations`` of ``run`` (a :class:`_Run`, or the Ray backend's) in the
+        fit loop, with this trainer's thread policy."""
         governor = ThreadGovernor(self.thread_budget) if self.torch_threads == "auto" else None
-        if run.start == 0:
-            run.record_initial()
-        bar = _progress(self.progress, run.start, self.iterations, _progress_keys(hooks))
-        stopped = False
-        for t in range(run.start + 1, self.iterations + 1):
-            if governor is not None:
-                torch.set_num_threads(governor.choose())
-            row = run.iteration(t)
-            row["time/torch_threads"] = float(torch.get_num_threads())
-            if run.n_val and (t % self.eval_every == 0 or t == self.iterations):
-                run.validate(t, row)
-            stopped = self.patience is not None and run.bad >= self.patience
-            save = t % self.save_every == 0 or t == self.iterations or stopped
-            if not run.n_val:
-                run.best = dict(row)  # nothing to validate on: the newest model is the best we know
-                if save:
-                    run.save("best.pt", t)
-            run.history.append(row)
-            run.logger.scalars({k: v for k, v in row.items() if k != "iteration"}, t)
-            if save:
-                run.save("last.pt", t)
-            if on_iteration is not None:
-                on_iteration(t, row)
-            bar.update(row)
-            if stopped:
-                break
-        bar.close()
-        last = run.history[-1]["iteration"] if run.history else run.start
-        return TrainResult(run.model, run.history, run.best, int(last), stopped)
+        out = fit_loop(
+            _Governed(run, governor),
+            self.loop_settings,
+            config=run.config,
+            logger=run.logger,
+            resumed=resumed,
+            headline=tuple(getattr(hooks, "headline_metrics", ())) if hooks is not None else (),
+            on_iteration=on_iteration,
+        )
+        return TrainResult(run.model, out.history, out.best, out.iterations, out.stopped_early)
+
+
+class _Governed:
+    """A run whose torch thread count the governor chooses before each step (``torch_threads=auto``); rows
+    record the count used."""
+
+    def __init__(self, run: _Run, governor: ThreadGovernor | None) -> None:
+        self.run, self.governor = run, governor
+        self.start, self.family = run.start, run.family
+
+    @property
+    def has_validation(self) -> bool:
+        return self.run.has_validation
+
+    def initial(self) -> dict[str, float]:
+        return self.run.initial()
+
+    def step(self, t: int) -> dict[str, float]:
+        if self.governor is not None:
+            torch.set_num_threads(self.governor.choose())
+        row = self.run.step(t)
+        row["time/torch_threads"] = float(torch.get_num_threads())
+        return row
+
+    def validate(self, t: int, row: dict[str, float]) -> None:
+        self.run.validate(t, row)
+
+    def checkpoint(self) -> dict[str, Any]:
+        return self.run.checkpoint()
 
 
 class _Run:
-    """The state of one training run (model, score caches, history, best) and its steps."""
+    """The state of one LEARCH training run (model, score caches, RNG) and its steps: a
+    :class:`~learch_torch.engine.Fittable` of the ``learch`` checkpoint family."""
+
+    family = "learch"
 
     def __init__(
         self,
@@ -231,10 +307,13 @@ class _Run:
         hooks: TaskHooks | None,
         logger: Any,
         config: dict[str, Any],
+        resumed: dict[str, Any] | None = None,
     ) -> None:
         self._init_run(trainer, learner, hooks, logger, config, len(val))
         self.train, self.val = train, val
-        if not self._resume_if_asked(train.device):
+        if resumed is not None:
+            self._resume(resumed, train.device)
+        else:
             self.model = learner.init_model(Standardizer.fit(train.blocks).to(train.device))
             setup = getattr(learner, "setup", None)
             if callable(setup):  # fixed parts of the model fitted to the data (the novelty prior)
@@ -258,25 +337,23 @@ class _Run:
         self.trainer, self.learner, self.n_val = trainer, learner, int(n_val)
         self.hooks, self.logger, self.config = hooks, logger, config
         self.objective: MMPObjective = learner.objective
-        self.ckdir = Path(trainer.checkpoint_dir) if trainer.checkpoint_dir else None
         self.generator = torch.Generator().manual_seed(int(trainer.seed))
-        self.history: list[dict[str, float]] = []
-        self.best: dict[str, float] = {}
-        self.start, self.bad = 0, 0
+        self.start = 0
 
-    def _resume_if_asked(self, device: torch.device | str) -> bool:
-        """Continue from ``last.pt`` when ``trainer.resume`` and it exists (returns whether it did)."""
-        if self.trainer.resume and self.ckdir is not None and (self.ckdir / "last.pt").is_file():
-            self._resume(load_checkpoint(self.ckdir / "last.pt"), device)
-            return True
-        return False
+    @property
+    def has_validation(self) -> bool:
+        return self.n_val > 0
 
     def _resume(self, ck: dict[str, Any], device: torch.device | str = "cpu") -> None:
-        _check_resume_config(ck["config"], self.config)
+        """Continue from the checkpoint ``ck`` (the fit loop compared its config)."""
+        if ck.get("family", "learch") != "learch":
+            raise ValueError(
+                "trainer.resume=true: last.pt holds a model its task fitted (task.model=...), not a LEARCH cost "
+                "function; resume with the same task.model or start a new run directory"
+            )
         self.model = CostFunction.from_state_dict(ck["model"], device)
         self.start = int(ck["iteration"])
         self.generator.set_state(ck["rng"]["torch"])
-        self.history, self.best, self.bad = list(ck["history"]), dict(ck["best"]), int(ck["bad"])
         if hasattr(
             self.learner, "load_state_dict"
         ):  # learners with state of their own (iterate averages, ...)
@@ -288,47 +365,23 @@ class _Run:
         """Per example (M_i,) costs from the cached per-block scores."""
         return examples.costs(lambda b, _block: cache.score(b), model.costs_from_score)
 
-    def save(self, name: str, t: int) -> None:
-        """Write ``checkpoints/NAME`` atomically (no-op without a checkpoint directory)."""
-        if self.ckdir is None:
-            return
+    def checkpoint(self) -> dict[str, Any]:
+        """The model, the objective, the RNG and the learner's and task's state (the ``learch`` family)."""
         learner_state = state_of(self.learner)
         task_state = state_of(self.hooks) if self.hooks is not None else None
-        save_checkpoint(
-            self.ckdir / name,
-            {
-                "config": self.config,
-                "model": self.model.state_dict(),
-                "objective": self.objective.state_dict(),
-                "iteration": t,
-                "rng": {"torch": self.generator.get_state()},
-                "history": self.history,
-                "best": self.best,
-                "bad": self.bad,
-                **({"learner": learner_state} if learner_state is not None else {}),
-                **({"task_state": task_state} if task_state is not None else {}),
-            },
-        )
+        return {
+            "model": self.model.state_dict(),
+            "objective": self.objective.state_dict(),
+            "rng": {"torch": self.generator.get_state()},
+            **({"learner": learner_state} if learner_state is not None else {}),
+            **({"task_state": task_state} if task_state is not None else {}),
+        }
 
-    def record_initial(self) -> None:
-        """Iteration 0: the initial model's validation metrics, saved as both checkpoints."""
-        row: dict[str, float] = {"iteration": 0}
-        if self.n_val:
-            vals, _ = self.evaluate_val(())
-            row.update(vals)
-            monitor = self.trainer.monitor
-            if monitor not in row:
-                known = sorted(k for k in row if k.startswith("val/"))
-                raise ValueError(
-                    f"trainer.monitor={monitor} is not a validation metric of this task; known: {known}"
-                )
-        self.history.append(row)
-        self.logger.scalars({k: v for k, v in row.items() if k != "iteration"}, 0)
-        self.best = dict(row)
-        self.save("best.pt", 0)
-        self.save("last.pt", 0)
+    def initial(self) -> dict[str, float]:
+        """Iteration 0: the initial model's validation metrics."""
+        return self.evaluate_val(())[0] if self.n_val else {}
 
-    def iteration(self, t: int) -> dict[str, float]:
+    def step(self, t: int) -> dict[str, float]:
         """Plan, let the learner step, advance the caches; returns the iteration's metrics row."""
         trainer, train, model = self.trainer, self.train, self.model
         row: dict[str, float] = {"iteration": t}
@@ -336,12 +389,15 @@ class _Run:
         costs = self.costs(model, self.train_cache, train)
         t1 = time.perf_counter()
         aug_plans, obj = loss_augmented(train, costs, self.objective, trainer.thread_budget)
+        tm = time.perf_counter()
         if trainer.train_metrics and self.hooks is not None:
             plans = plan_examples(train, costs, trainer.thread_budget)
             row.update({f"train/{k}": v for k, v in self.hooks.metrics(train, costs, plans).items()})
         t2 = time.perf_counter()
         scores = train.split(self.train_cache.scores)
+        planned = planning_seconds()
         out = self.learner.update(model, IterationInput(t, train, scores, aug_plans, self.generator))
+        replanned = planning_seconds() - planned  # plans inside the step (MmpBoost, averaged linear MMP)
         t3 = time.perf_counter()
         model.append(out.term.fn, out.term.alpha, out.term.decay)
         self.train_cache.advance(model.terms[-1])
@@ -350,7 +406,12 @@ class _Run:
         row["train/objective"] = float(np.mean(obj))
         row.update(out.stats)
         row.update(
-            {"time/cost_eval": (t1 - t0) + (t4 - t3), "time/planning": t2 - t1, "time/fitting": t3 - t2}
+            {
+                "time/cost_eval": (t1 - t0) + (t4 - t3),
+                "time/planning": (tm - t1) + replanned,
+                "time/metrics": t2 - tm,
+                "time/fitting": (t3 - t2) - replanned,
+            }
         )
         if out.impulses is not None:
             self.logger.histogram("impulses/weights", out.impulses.signed.cpu().numpy(), t)
@@ -369,7 +430,7 @@ class _Run:
         return vals, pictures
 
     def validate(self, t: int, row: dict[str, float]) -> None:
-        """Validation metrics into ``row``, pictures, ``best.pt`` and the early-stopping count."""
+        """Validation metrics into ``row`` and the pictures of the logger's validation examples."""
         t5 = time.perf_counter()
         every = getattr(self.logger, "images_every", 0)
         render: Sequence[int] = ()
@@ -381,51 +442,3 @@ class _Run:
         for i in render:
             if i in pictures:
                 self.logger.image(f"val/costmap_{i}", pictures[i], t)
-        monitor = self.trainer.monitor
-        if monitor in row and (monitor not in self.best or row[monitor] < self.best[monitor]):
-            self.best, self.bad = dict(row), 0
-            self.save("best.pt", t)
-        else:
-            self.bad += 1
-
-
-def _progress_keys(hooks: TaskHooks | None) -> tuple[str, ...]:
-    headline = tuple(getattr(hooks, "headline_metrics", ())) if hooks is not None else ()
-    return ("train/objective", "val/objective", *(f"val/{k}" for k in headline))
-
-
-def _check_resume_config(saved: dict[str, Any], current: dict[str, Any]) -> None:
-    diff = [k for k in RESUME_MUST_MATCH if k in saved and k in current and saved[k] != current[k]]
-    if diff:
-        raise ValueError(
-            f"trainer.resume=true but the config differs from the checkpoint's in {diff}; resume with the same "
-            "task, learner, regressor and seed, or start a new run directory"
-        )
-
-
-class _progress:
-    """A tqdm bar showing iteration and key metrics (silent when disabled or when stderr is not a terminal, so
-    logs are not filled with bar redraws)."""
-
-    def __init__(self, enabled: bool, start: int, total: int, keys: Sequence[str]) -> None:
-        self.keys = tuple(keys)
-        self._bar = None
-        if enabled and sys.stderr.isatty():
-            from tqdm import tqdm
-
-            self._bar = tqdm(total=total, initial=start, desc="LEARCH", unit="it", dynamic_ncols=True)
-
-    def update(self, row: dict[str, float]) -> None:
-        if self._bar is not None:
-            self._bar.set_postfix(
-                {
-                    k.split("/", 1)[0][0] + ":" + k.split("/", 1)[1]: f"{row[k]:.3g}"
-                    for k in self.keys
-                    if k in row
-                }
-            )
-            self._bar.update(1)
-
-    def close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()

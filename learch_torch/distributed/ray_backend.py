@@ -72,6 +72,7 @@ from learch_torch.core.regressors import LinearCombination, function_from_state,
 from learch_torch.core.task import examples_shard
 from learch_torch.core.trainer import Trainer, TrainResult, _Run
 from learch_torch.distributed.ray_bundle import RayBundleStep, ShardBundle, bundle_settings
+from learch_torch.engine import resume_checkpoint
 from learch_torch.io.tensorboard import NullLogger
 
 RAY_EXTRA_ERROR = "trainer.backend=ray needs Ray: pip install 'learch-torch[ray]' (or pip install 'ray>=2.9')"
@@ -855,6 +856,7 @@ class _RayRun(_Run):
         config: dict[str, Any],
         fault: Callable[[int, str, RayPool], None] | None,
         device: torch.device | str = "cpu",
+        resumed: dict[str, Any] | None = None,
     ) -> None:
         self.kind = check_ray_learner(learner)
         self.device = torch.device(device)
@@ -863,7 +865,9 @@ class _RayRun(_Run):
         state = pool.infos[0]["task_state"]
         if state is not None and hooks is not None and hasattr(hooks, "load_state_dict"):
             hooks.load_state_dict(state)  # what the task fitted on its training data, for checkpoints
-        if not self._resume_if_asked(self.device):
+        if resumed is not None:
+            self._resume(resumed, self.device)
+        else:
             self.model = learner.init_model(pool.fit_standardizer().to(self.device))
             if isinstance(learner, NoveltySettings) and learner.novelty:  # the prior, from the shards' rows
                 learner.fit_prior(self.model, pool.demo_rows().to(self.device), self.generator)
@@ -950,9 +954,10 @@ class _RayRun(_Run):
             out.update({f"val/{k}": v for k, v in combine_metrics(records, self.hooks).items()})
         return out, pictures
 
-    def record_initial(self) -> None:
-        super().record_initial()
+    def initial(self) -> dict[str, float]:
+        row = super().initial()
         self._traffic_row()
+        return row
 
     def validate(self, t: int, row: dict[str, float]) -> None:
         self.t = t
@@ -961,7 +966,7 @@ class _RayRun(_Run):
             row[k] = row.get(k, 0.0) + v
 
     # ------------------------------------------------------------------ one iteration
-    def step(self, t: int, res: Sequence[dict[str, Any]]) -> IterationOutput:
+    def learner_step(self, t: int, res: Sequence[dict[str, Any]]) -> IterationOutput:
         """The learner's step of iteration t: on the gathered impulses (functional gradient) or against the
         :class:`ShardedDesign` (the linear learners' own ``step``)."""
         learner = self.learner
@@ -1007,7 +1012,7 @@ class _RayRun(_Run):
         self.term_box = self.pool.put(state)
         self.version += 1
 
-    def iteration(self, t: int) -> dict[str, float]:
+    def step(self, t: int) -> dict[str, float]:
         """One iteration over every shard; returns the same metrics row as the local trainer (plus traffic)."""
         self.t = t
         row: dict[str, float] = {"iteration": t}
@@ -1023,7 +1028,7 @@ class _RayRun(_Run):
                 records[i] = rec
         if metrics:
             row.update({f"train/{k}": v for k, v in combine_metrics(records, self.hooks).items()})
-        out = self.step(t, res)
+        out = self.learner_step(t, res)
         self.append(out)
         t2 = time.perf_counter()
         row["train/objective"] = float(np.mean(obj.tolist()))
@@ -1118,8 +1123,10 @@ def fit_ray(
     previous = torch.get_num_threads()
     torch.set_num_threads(trainer.torch_thread_count)
     try:
-        run = _RayRun(trainer, learner, pool, hooks, logger or NullLogger(), config or {}, fault, device)
-        return trainer._loop(run, hooks, on_iteration)
+        config = config or {}
+        resumed = resume_checkpoint(trainer.loop_settings, config)
+        run = _RayRun(trainer, learner, pool, hooks, logger or NullLogger(), config, fault, device, resumed)
+        return trainer._loop(run, hooks, on_iteration, resumed)
     finally:
         torch.set_num_threads(previous)
         pool.reload = None

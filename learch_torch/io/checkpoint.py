@@ -1,8 +1,12 @@
 """Checkpoints: atomic writes and loads that say what is wrong with a bad file.
 
 A checkpoint is a ``torch.save`` of plain containers and tensors (loadable with ``weights_only=True``): the
-resolved config, the cost function (every term with its step size, the standardisation), the iteration, RNG
-states and the metric history.
+resolved config, the model, the iteration, the metric history, the selection state and what its family needs
+to continue (:data:`FAMILIES`).
+
+Format version 2 (one schema for every family) adds ``family`` (``learch``: a LEARCH cost function, with
+``objective``, ``rng`` and the learner's state; ``task``: a model its task fitted, with ``fitted_by: task`` and
+``fit_state``) and ``bad`` for both. Version 1 files are upgraded on load (:func:`upgrade`).
 """
 
 from __future__ import annotations
@@ -19,8 +23,10 @@ from typing import Any
 import torch
 
 FORMAT = "learch-torch-checkpoint"
-VERSION = 1
+VERSION = 2
+READS = (1, 2)
 REQUIRED = ("format", "version", "config", "model", "iteration")
+FAMILIES = ("learch", "task")
 
 
 class CheckpointError(RuntimeError):
@@ -112,12 +118,23 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
         ) from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise CheckpointError(f"{path} is not a learch-torch checkpoint (no '{FORMAT}' marker)")
-    if data.get("version") != VERSION:
+    if data.get("version") not in READS:
         raise CheckpointError(
-            f"checkpoint {path} has format version {data.get('version')!r}; this learch-torch reads version "
-            f"{VERSION}"
+            f"checkpoint {path} has format version {data.get('version')!r}; this learch-torch reads versions "
+            f"{list(READS)}"
         )
     missing = [k for k in REQUIRED if k not in data]
     if missing:
         raise CheckpointError(f"checkpoint {path} lacks {missing}: it is incomplete")
+    return upgrade(data)
+
+
+def upgrade(data: dict[str, Any]) -> dict[str, Any]:
+    """A checkpoint of any readable version in the current schema (version 1: ``family`` from ``fitted_by``,
+    ``bad`` 0 where a task-fitted run did not record it)."""
+    if data["version"] == 1:
+        data = dict(data)
+        data["family"] = "task" if data.get("fitted_by") == "task" else "learch"
+        data.setdefault("bad", 0)
+        data["version"] = VERSION
     return data

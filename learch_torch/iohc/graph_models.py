@@ -24,9 +24,9 @@ from __future__ import annotations
 
 import copy
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -348,7 +348,54 @@ def fit_graph_model(
     on_state: Callable[[dict[str, Any]], None] | None = None,
     resume: dict[str, Any] | None = None,
 ) -> GraphFit:
-    """Fit a linear Gibbs (Eq. 9.1) or IOHC (Eq. 9.2) model by minimising the per-decision NLL (Eq. 9.3).
+    """Fit a linear Gibbs (Eq. 9.1) or IOHC (Eq. 9.2) model by minimising the per-decision NLL (Eq. 9.3):
+    :func:`graph_model_steps` (the same arguments) run to the end.
+
+    Args:
+        callback: called with (iteration, record, model) after each step.
+        on_state: called before ``callback`` with the optimiser state after that step (what ``resume`` takes).
+    """
+    steps = graph_model_steps(
+        train, model=model, iterations=iterations, lr=lr, l2=l2, l2_mask=l2_mask, init_c=init_c,
+        init_v=init_v, val=val, resume=resume, states=on_state is not None,
+    )  # fmt: skip
+    while True:
+        try:
+            step = next(steps)
+        except StopIteration as done:
+            return cast(GraphFit, done.value)
+        if on_state is not None and step.state is not None:
+            on_state(step.state)
+        if callback is not None:
+            callback(step.iteration, step.record, step.model)
+
+
+@dataclass
+class GraphStep:
+    """One step of :func:`graph_model_steps`: its iteration, record, iterate and (when asked) optimiser state."""
+
+    iteration: int
+    record: dict[str, float]
+    model: GibbsModel
+    state: dict[str, Any] | None = None
+
+
+def graph_model_steps(
+    train: GraphDemos,
+    *,
+    model: str = "iohc",
+    iterations: int = 100,
+    lr: float = 0.1,
+    l2: float = 0.0,
+    l2_mask: np.ndarray | None = None,
+    init_c: np.ndarray | None = None,
+    init_v: np.ndarray | None = None,
+    val: GraphDemos | None = None,
+    resume: dict[str, Any] | None = None,
+    states: bool = False,
+) -> Generator[GraphStep, None, GraphFit]:
+    """:func:`fit_graph_model` step by step: yields a :class:`GraphStep` after each Adam step and returns the
+    :class:`GraphFit`.
 
     As Algorithm 15 the weights are ``w = exp(theta)`` (positive, so costs ``f w_c`` stay positive) and F* is
     recomputed for the current ``w_c`` every iteration; the step on ``theta`` is Adam's per-coordinate one
@@ -364,11 +411,11 @@ def fit_graph_model(
         init_c: (d,) starting cost weights (default 1).
         init_v: (2,) starting value weights (default 1).
         val: validation trips; the returned model is the iterate with the lowest validation NLL.
-        callback: called with (iteration, record, model).
-        on_state: called before ``callback`` with the optimiser state after that iteration (``done``, the
-            log-weights ``theta_c`` / ``theta_v`` and Adam's state): what ``resume`` takes to continue.
-        resume: such a state; the fit continues after its ``done`` iterations exactly as if never stopped
-            (``init_c`` / ``init_v`` are then unused; the best-iterate search covers the resumed part only).
+        resume: a :attr:`GraphStep.state`; the fit continues after its ``done`` iterations exactly as if never
+            stopped (``init_c`` / ``init_v`` are then unused; the best-iterate search covers the resumed part
+            only).
+        states: give each step its optimiser state (``done``, the log-weights ``theta_c`` / ``theta_v`` and
+            Adam's state, copied): what ``resume`` takes to continue.
 
     Returns:
         The :class:`GraphFit` (the last iterate without ``val``).
@@ -413,17 +460,15 @@ def fit_graph_model(
             best, best_it = cur, k + 1
         rec["seconds"] = time.perf_counter() - t0
         hist.append(rec)
-        if on_state is not None:
-            on_state(
-                {
-                    "done": k + 1,
-                    "theta_c": th_c.detach().clone(),
-                    "theta_v": th_v.detach().clone(),
-                    "adam": copy.deepcopy(opt.state_dict()),
-                }
-            )
-        if callback is not None:
-            callback(k + 1, rec, cur)
+        state = None
+        if states:
+            state = {
+                "done": k + 1,
+                "theta_c": th_c.detach().clone(),
+                "theta_v": th_v.detach().clone(),
+                "adam": copy.deepcopy(opt.state_dict()),
+            }
+        yield GraphStep(k + 1, rec, cur, state)
     return GraphFit(best, best_it, hist)
 
 

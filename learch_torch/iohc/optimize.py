@@ -13,8 +13,9 @@ validation demonstrations, on those.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 import torch
@@ -67,6 +68,10 @@ class FitResult:
     history: list[dict[str, float]] = field(default_factory=list)
 
 
+Step = tuple[int, dict[str, float], GibbsModel]
+"""What a step generator yields after each iteration: (iteration, record, iterate)."""
+
+
 def per_step_nll(model: GibbsModel, demos: GridDemos) -> float:
     """Mean NLL per demonstrated step of ``demos`` under ``model``."""
     batch = demos.batch(model.w_c, value=model.kind == "iohc")
@@ -74,7 +79,7 @@ def per_step_nll(model: GibbsModel, demos: GridDemos) -> float:
     return float(nll(batch, w_v, torch.from_numpy(model.w_c))) / max(batch.num_steps, 1)
 
 
-def algorithm15(
+def algorithm15_steps(
     train: GridDemos,
     *,
     model: str = "iohc",
@@ -88,11 +93,11 @@ def algorithm15(
     update: str = "both",
     stage: int = 0,
     history: list[dict[str, float]] | None = None,
-    callback: Callable[[int, dict[str, float], GibbsModel], None] | None = None,
     done: int = 0,
     t0: int = 0,
-) -> FitResult:
-    """Optimise a linear Gibbs / IOHC model by exponentiated gradient (Algorithm 15).
+) -> Generator[Step, None, FitResult]:
+    """Algorithm 15 step by step: yields (iteration, record, iterate) after each step and returns the
+    :class:`FitResult`; :func:`algorithm15` runs it to the end.
 
     Args:
         train: training demonstrations.
@@ -108,11 +113,10 @@ def algorithm15(
         update: ``both``, ``cost`` (w_v fixed) or ``value`` (w_c fixed): the stages of 9.3.
         stage: recorded in the history.
         history: continue this history list.
-        callback: called with (iteration, record, model) after each iteration; iteration = ``t0`` +
-            ``len(history)``.
         done: iterations of this schedule already done (resuming: ``init`` is the iterate after them and the
             loop runs k = done, ..., iterations - 1, with the step sizes of those k).
-        t0: added to the iteration numbers the callback gets (iterations reported before ``history`` began).
+        t0: added to the iteration numbers yielded (``t0 + len(history)``: iterations reported before
+            ``history`` began).
     """
     if model not in MODELS:
         raise ValueError(f"model must be one of {MODELS}, got {model!r}")
@@ -147,9 +151,50 @@ def algorithm15(
         if val is not None:
             rec["val_nll_per_step"] = per_step_nll(cur, val)
         hist.append(rec)
-        if callback is not None:
-            callback(t0 + len(hist), rec, cur)
+        yield t0 + len(hist), rec, cur
     return FitResult(cur, hist)
+
+
+def algorithm15(
+    train: GridDemos,
+    *,
+    model: str = "iohc",
+    objective: str = "nll",
+    iterations: int = 50,
+    step: float = 0.1,
+    schedule: str = "sqrt",
+    l2: float = 0.0,
+    val: GridDemos | None = None,
+    init: GibbsModel | None = None,
+    update: str = "both",
+    stage: int = 0,
+    history: list[dict[str, float]] | None = None,
+    callback: Callable[[int, dict[str, float], GibbsModel], None] | None = None,
+    done: int = 0,
+    t0: int = 0,
+) -> FitResult:
+    """Optimise a linear Gibbs / IOHC model by exponentiated gradient (Algorithm 15): :func:`algorithm15_steps`
+    (the same arguments) run to the end, ``callback(iteration, record, model)`` after each iteration."""
+    steps = algorithm15_steps(
+        train, model=model, objective=objective, iterations=iterations, step=step, schedule=schedule, l2=l2,
+        val=val, init=init, update=update, stage=stage, history=history, done=done, t0=t0,
+    )  # fmt: skip
+    return run_steps(steps, callback)
+
+
+def run_steps(
+    steps: Generator[Step, None, FitResult],
+    callback: Callable[[int, dict[str, float], GibbsModel], None] | None = None,
+) -> FitResult:
+    """Run a step generator (:func:`algorithm15_steps`, :func:`three_step_steps`) to its end, calling
+    ``callback(iteration, record, model)`` after each step; returns what it returns."""
+    while True:
+        try:
+            t, rec, model = next(steps)
+        except StopIteration as done:
+            return cast(FitResult, done.value)
+        if callback is not None:
+            callback(t, rec, model)
 
 
 def three_step(
@@ -165,12 +210,41 @@ def three_step(
     resume: tuple[int, int, GibbsModel] | None = None,
     t0: int = 0,
 ) -> FitResult:
+    """The strategy of 9.3 (:func:`three_step_steps`, the same arguments) run to the end,
+    ``callback(iteration, record, model)`` after each iteration."""
+    steps = three_step_steps(
+        train,
+        iterations=iterations,
+        step=step,
+        schedule=schedule,
+        l2=l2,
+        val=val,
+        w0=w0,
+        resume=resume,
+        t0=t0,
+    )
+    return run_steps(steps, callback)
+
+
+def three_step_steps(
+    train: GridDemos,
+    *,
+    iterations: tuple[int, int, int] = (30, 30, 30),
+    step: float = 0.1,
+    schedule: str = "sqrt",
+    l2: float = 0.0,
+    val: GridDemos | None = None,
+    w0: float = 1.0,
+    resume: tuple[int, int, GibbsModel] | None = None,
+    t0: int = 0,
+) -> Generator[Step, None, FitResult]:
     """The strategy of 9.3: (1) the Gibbs model (w_v = 0), (2) w_c fixed, the value weights (convex in w_v),
     (3) both jointly; each stage by Algorithm 15 on the NLL, starting from weights ``w0`` (Algorithm 15: 1).
 
     ``resume=(stage, done, model)`` continues stage ``stage`` (1-3) after its first ``done`` iterations from
     ``model`` (the iterate then) and runs the later stages as an uninterrupted fit would; ``t0`` is the
-    iteration number reached before (the callback's numbering goes on from it).
+    iteration number reached before (the yielded numbering goes on from it). Yields and returns as
+    :func:`algorithm15_steps`.
     """
     L, d = train.dims
     stage0, done0, model0 = resume if resume is not None else (1, 0, None)
@@ -178,7 +252,7 @@ def three_step(
         raise ValueError(
             f"resume must be (stage 1-3, done <= that stage's iterations, model), got {resume!r}"
         )
-    common = dict(step=step, schedule=schedule, l2=l2, val=val, callback=callback, t0=t0)
+    common = dict(step=step, schedule=schedule, l2=l2, val=val, t0=t0)
     hist: list[dict[str, float]] = []
     cur = model0 or GibbsModel("gibbs", np.full(d, w0), np.full(L, w0), tuple(train.lags))
     for stage, kind, update in ((1, "gibbs", "both"), (2, "iohc", "value"), (3, "iohc", "both")):
@@ -186,7 +260,7 @@ def three_step(
             continue
         if stage == 2 and stage0 < 2:  # the value weights start at w0 with the Gibbs model's cost weights
             cur = GibbsModel("iohc", cur.w_c, np.full(L, w0), tuple(train.lags))
-        cur = algorithm15(
+        fit = yield from algorithm15_steps(
             train,
             model=kind,
             iterations=iterations[stage - 1],
@@ -196,5 +270,6 @@ def three_step(
             history=hist,
             done=done0 if stage == stage0 else 0,
             **common,  # type: ignore[arg-type]
-        ).model
+        )
+        cur = fit.model
     return FitResult(cur, hist)

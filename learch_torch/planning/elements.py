@@ -12,6 +12,8 @@ over candidates. Learners call :func:`plan_many`, which hands each group of plan
 
 from __future__ import annotations
 
+import threading
+import time
 from collections import defaultdict
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -282,10 +284,37 @@ def visitation_from_path(path: np.ndarray, width: int) -> Visitation:
     return Visitation(uniq, np.bincount(inv, weights=w, minlength=len(uniq)))
 
 
+class _PlanningClock(threading.local):
+    """Seconds this thread spent in :func:`plan_many` (per thread, so parallel callers do not mix)."""
+
+    seconds = 0.0
+
+
+_CLOCK = _PlanningClock()
+
+
+def planning_seconds() -> float:
+    """Wall seconds the calling thread has spent in :func:`plan_many` so far: the planning clock that phase
+    times read, so that plans a learner makes inside its step (MmpBoost, averaged linear MMP) count as
+    planning, not fitting."""
+    return _CLOCK.seconds
+
+
 def plan_many(
     planners: Sequence[ElementPlanner], costs: Sequence[np.ndarray], threads: int | None = None
 ) -> list[ElementPlan]:
-    """Plan every (planner, costs) pair; planners with a ``plan_batch`` are batched by type."""
+    """Plan every (planner, costs) pair; planners with a ``plan_batch`` are batched by type. The time goes to
+    the calling thread's planning clock (:func:`planning_seconds`)."""
+    start = time.perf_counter()
+    try:
+        return _plan_many(planners, costs, threads)
+    finally:
+        _CLOCK.seconds += time.perf_counter() - start
+
+
+def _plan_many(
+    planners: Sequence[ElementPlanner], costs: Sequence[np.ndarray], threads: int | None
+) -> list[ElementPlan]:
     out: list[ElementPlan | None] = [None] * len(planners)
     groups: dict[type, list[int]] = defaultdict(list)
     for i, p in enumerate(planners):

@@ -8,10 +8,12 @@ from collections.abc import Iterable
 from dataclasses import fields
 from typing import Any, TypeVar
 
+from learch_torch.engine.selection import check_mode
+
 T = TypeVar("T")
 # learner options a task may set when the command line does not (conf/learner/*.yaml read task.learner_defaults)
 LEARNER_DEFAULT_KEYS = ("novelty", "alpha0")
-TRAINER_DEFAULT_KEYS = ("monitor",)
+TRAINER_DEFAULT_KEYS = ("monitor", "mode")
 
 
 def parse_data_config(data: dict[str, Any] | None, generated: type[T]) -> tuple[Any, T]:
@@ -60,7 +62,7 @@ def check_learner_defaults(value: Any) -> dict[str, Any]:
 
 
 def check_trainer_defaults(value: Any) -> dict[str, Any]:
-    """A task's ``task.trainer_defaults`` as a dict: each of :data:`TRAINER_DEFAULT_KEYS` a validation metric.
+    """A task's ``task.trainer_defaults`` as a dict: ``monitor`` a validation metric, ``mode`` min or max.
 
     Raises:
         ValueError: one line naming an unknown key or a bad value.
@@ -71,7 +73,9 @@ def check_trainer_defaults(value: Any) -> dict[str, Any]:
             raise ValueError(
                 f"task.trainer_defaults has unknown key {key!r}; known: {list(TRAINER_DEFAULT_KEYS)}"
             )
-        if not (isinstance(v, str) and v.startswith("val/")):
+        if key == "mode":
+            check_mode(v, "task.trainer_defaults.mode")
+        elif not (isinstance(v, str) and v.startswith("val/")):
             raise ValueError(f"task.trainer_defaults.{key} must be a validation metric val/..., got {v!r}")
     return out
 

@@ -13,7 +13,7 @@ settings of ``task.fit`` and ``learch-evaluate`` / ``learch-predict`` use its ch
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -23,11 +23,11 @@ import torch
 
 from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.example import Example, ExampleSet
-from learch_torch.core.task import FitRun, FittedModel, Prediction
+from learch_torch.core.task import FitReport, FitRun, FittedModel, Prediction
 from learch_torch.iohc.data import GridDemos
 from learch_torch.iohc.grid import DEFAULT_LAGS, NEIGHBOURS, optimal_path_features
 from learch_torch.iohc.objectives import OBJECTIVES, nll, step_log_probs
-from learch_torch.iohc.optimize import GibbsModel, algorithm15, three_step
+from learch_torch.iohc.optimize import GibbsModel, algorithm15_steps, three_step_steps
 from learch_torch.iohc.rollout import GridPolicy, occupancy, sample_futures, summarize, track_metrics
 from learch_torch.planning import ElementPlan, visitation_from_path
 from learch_torch.planning.soft import soft_cost_to_go
@@ -526,9 +526,10 @@ class PedestrianTask:
             acc = float((step_log_probs(batch, w_v, w_c).argmax(1) == batch.chosen).double().sum())
         return {"nll_per_step": total / n, "next_step_accuracy": acc / n}
 
-    def fit(self, run: FitRun) -> FittedModel:
+    def fit_steps(self, run: FitRun) -> Iterator[FitReport]:
         """Algorithm 15 (or the three-step strategy) on the train tracks, the validation tracks' per-step NLL
-        (``val/objective`` = ``val/nll_per_step``) and next-step accuracy reported after every iteration.
+        (``val/objective`` = ``val/nll_per_step``) and next-step accuracy reported after every iteration (and for
+        the initial weights first, unless resuming).
 
         The reported state is where the schedule stands (``done`` iterations of ``stage``; three-step: the
         stage lengths ``split``); the iterate is the weights alone, so ``run.resume`` continues exactly."""
@@ -566,12 +567,8 @@ class PedestrianTask:
             return {"stage": stage, "done": t - sum(split[: max(stage - 1, 0)]), "split": split}
 
         if resume is None:
-            run.report(0, row(None, init), init, state(0, 1 if fs.strategy == "three_step" else 0))
-
-        def callback(t: int, rec: dict[str, float], model: GibbsModel) -> None:
-            run.report(t, row(rec, model), model, state(t, int(rec["stage"])))
-
-        common = dict(step=fs.step, schedule=fs.schedule, l2=fs.l2, callback=callback)
+            yield FitReport(0, row(None, init), init, state(0, 1 if fs.strategy == "three_step" else 0))
+        common = dict(step=fs.step, schedule=fs.schedule, l2=fs.l2)
         t0 = 0 if resume is None else resume.iteration
         if fs.strategy == "three_step":
             at = (
@@ -579,9 +576,9 @@ class PedestrianTask:
                 if resume is None
                 else (int(resume.state["stage"]), int(resume.state["done"]), resume.model)
             )
-            result = three_step(train, iterations=tuple(split), w0=w0, resume=at, t0=t0, **common)  # type: ignore[arg-type]
+            steps = three_step_steps(train, iterations=tuple(split), w0=w0, resume=at, t0=t0, **common)  # type: ignore[arg-type]
         else:
-            result = algorithm15(
+            steps = algorithm15_steps(
                 train,
                 model=self.model,
                 objective=fs.objective,
@@ -591,7 +588,8 @@ class PedestrianTask:
                 t0=t0,
                 **common,  # type: ignore[arg-type]
             )
-        return result.model
+        for t, rec, model in steps:
+            yield FitReport(t, row(rec, model), model, state(t, int(rec["stage"])))
 
     def fitted_from_state(self, state: dict[str, Any]) -> GibbsModel:
         model = GibbsModel.from_state_dict(state)

@@ -13,7 +13,7 @@ optimiser (:func:`~learch_torch.iohc.graph_models.fit_graph_model`): the task fi
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -24,11 +24,11 @@ import torch
 
 from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.example import Example, ExampleSet
-from learch_torch.core.task import FitRun, FittedModel, Prediction
+from learch_torch.core.task import FitReport, FitRun, FittedModel, Prediction
 from learch_torch.iohc.graph_models import (
     GraphDemos,
     check_trip,
-    fit_graph_model,
+    graph_model_steps,
     log_probs,
     next_turn_log_probs,
     per_step_nll,
@@ -377,7 +377,7 @@ class TaxiTask:
         w_c[len(BASE_FEATURES) :] = self.fit_settings.init_segment
         return GibbsModel(self.model if self.model != "maxent" else "gibbs", w_c, np.ones(2), ())
 
-    def fit(self, run: FitRun) -> FittedModel:
+    def fit_steps(self, run: FitRun) -> Iterator[FitReport]:
         """``fit_graph_model`` (log-weights, Adam steps on the per-decision NLL) on the train trips; the validation
         NLL per decision (``val/objective``) and turn accuracy reported after every iteration, with the
         optimiser state (log-weights, Adam moments) that ``run.resume`` continues from."""
@@ -402,10 +402,9 @@ class TaxiTask:
                 out["val/objective"] = m["nll_per_step"]
             return out
 
-        latest: dict[str, Any] = {}
         if run.resume is None:
-            run.report(0, row(None, init), init, {})
-        fit = fit_graph_model(
+            yield FitReport(0, row(None, init), init, {})
+        steps = graph_model_steps(
             train,
             model=self.model,
             iterations=run.iterations,
@@ -413,11 +412,11 @@ class TaxiTask:
             l2=fs.l2,
             l2_mask=mask,
             init_c=init.w_c,
-            callback=lambda t, rec, model: run.report(t, row(rec, model), model, dict(latest)),
-            on_state=latest.update,
             resume=run.resume.state if run.resume is not None and run.resume.state else None,
+            states=True,
         )
-        return fit.model
+        for st in steps:
+            yield FitReport(st.iteration, row(st.record, st.model), st.model, dict(st.state or {}))
 
     def fitted_from_state(self, state: dict[str, Any]) -> GibbsModel:
         model = GibbsModel.from_state_dict(state)

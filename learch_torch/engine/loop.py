@@ -1,0 +1,236 @@
+"""The one fit loop: every task, learner family and backend trains through :func:`fit_loop`.
+
+What is fitted is a :class:`Fittable` (a LEARCH run of :class:`~learch_torch.core.trainer.Trainer`, its Ray
+variant, or a model its task fits, such as the pedestrian and taxi Gibbs / IOHC models); everything that
+happens around its iterations is written here once: resume from ``last.pt`` (the same config keys compared for
+every family), iteration 0, validation every ``eval_every``, ``best.pt`` by a monitor and mode
+(:class:`~learch_torch.engine.selection.Selection`), early stopping by ``patience``, ``last.pt`` every
+``save_every`` (atomic; one checkpoint schema, :mod:`learch_torch.io.checkpoint`), TensorBoard scalars, the
+progress bar and a per-iteration callback.
+
+Per iteration t = start + 1 .. T: ``row = run.step(t)``; when validated (``t % eval_every == 0`` or t = T)
+``run.validate(t, row)`` adds the ``val/`` keys and the selection is offered the row (a new best writes
+``best.pt``); without validation data the newest model is the best one. The row joins the history, goes to the
+logger, and ``last.pt`` is written when due (and when the run stops early).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+from learch_torch.engine.selection import Selection
+from learch_torch.io.checkpoint import load_checkpoint, save_checkpoint
+
+RESUME_MUST_MATCH = ("task", "learner", "regressor", "seed")
+"""Config keys a resumed run must share with its checkpoint, whatever the family."""
+
+
+class Fittable(Protocol):
+    """One run of one model, as the loop drives it.
+
+    Attributes:
+        start: the last completed iteration (0 for a new run; a resumed run's checkpoint iteration).
+        family: the checkpoint family (``learch`` or ``task``, :data:`~learch_torch.io.checkpoint.FAMILIES`).
+        has_validation: whether there is validation data (else the newest model is the best).
+    """
+
+    start: int
+    family: str
+
+    @property
+    def has_validation(self) -> bool: ...
+
+    def initial(self) -> dict[str, float]:
+        """Iteration 0's metrics (the untrained model; ``val/`` keys when there is validation data)."""
+        ...
+
+    def step(self, t: int) -> dict[str, float]:
+        """Iteration t: one step of the learner; its metrics (``train/``, ``time/``, the learner's own)."""
+        ...
+
+    def validate(self, t: int, row: dict[str, float]) -> None:
+        """Add the ``val/`` metrics of the current model to ``row`` (and log pictures)."""
+        ...
+
+    def checkpoint(self) -> dict[str, Any]:
+        """The family's part of a checkpoint: ``model`` and what resuming needs (RNG, learner, fit state)."""
+        ...
+
+
+@dataclass
+class LoopSettings:
+    """How the loop runs (``trainer.*`` keys).
+
+    Args:
+        iterations: total iterations T.
+        eval_every: validate every this many iterations (and at T).
+        monitor, mode, patience: the selection rule (:class:`~learch_torch.engine.selection.Selection`).
+        save_every: write ``last.pt`` every this many iterations (and at T, and on an early stop).
+        checkpoint_dir: where ``last.pt`` and ``best.pt`` go (None: no checkpoints).
+        resume: continue from ``checkpoint_dir/last.pt`` when it exists.
+        progress: a progress bar on a terminal.
+    """
+
+    iterations: int = 30
+    eval_every: int = 1
+    monitor: str = "val/objective"
+    mode: str = "min"
+    patience: int | None = None
+    save_every: int = 1
+    checkpoint_dir: Path | None = None
+    resume: bool = False
+    progress: bool = True
+
+
+@dataclass
+class LoopResult:
+    """The run's metric history (iteration 0 first), the selected row and whether patience stopped it."""
+
+    history: list[dict[str, float]]
+    best: dict[str, float]
+    iterations: int
+    stopped_early: bool = False
+    selection: Selection = field(default_factory=Selection)
+
+
+def resume_checkpoint(settings: LoopSettings, config: Mapping[str, Any]) -> dict[str, Any] | None:
+    """``last.pt`` to continue from (upgraded to the current schema), or None for a new run.
+
+    Raises:
+        ValueError: the checkpoint's config differs in :data:`RESUME_MUST_MATCH`; one line naming the keys.
+    """
+    if not settings.resume or settings.checkpoint_dir is None:
+        return None
+    path = settings.checkpoint_dir / "last.pt"
+    if not path.is_file():
+        return None
+    ck = load_checkpoint(path)
+    saved = ck["config"]
+    diff = [k for k in RESUME_MUST_MATCH if k in saved and k in config and saved[k] != config[k]]
+    if diff:
+        raise ValueError(
+            f"trainer.resume=true but the config differs from the checkpoint's in {diff}; resume with the same "
+            "task, learner, regressor and seed, or start a new run directory"
+        )
+    return ck
+
+
+def fit_loop(
+    run: Fittable,
+    settings: LoopSettings,
+    *,
+    config: Mapping[str, Any],
+    logger: Any,
+    resumed: Mapping[str, Any] | None = None,
+    headline: Sequence[str] = (),
+    on_iteration: Callable[[int, dict[str, float]], None] | None = None,
+) -> LoopResult:
+    """Drive ``run`` for iterations ``run.start + 1 .. settings.iterations``.
+
+    Args:
+        run: what is fitted (already at ``resumed``'s iteration when resuming).
+        settings: the loop's rules.
+        config: the resolved run config, saved in every checkpoint.
+        logger: scalars sink (``scalars(dict, step)``).
+        resumed: the checkpoint ``run`` continues from (its history, best row and bad count go on).
+        headline: metric names (no split prefix) shown in the progress bar.
+        on_iteration: called with (t, row) after each iteration.
+
+    Raises:
+        ValueError: ``settings.monitor`` is not among the initial validation metrics.
+    """
+    selection = Selection(settings.monitor, settings.mode, settings.patience)
+    history: list[dict[str, float]] = []
+    if resumed is not None:
+        history = list(resumed["history"])
+        selection.best, selection.bad = dict(resumed["best"]), int(resumed.get("bad", 0))
+
+    def save(name: str, t: int) -> None:
+        if settings.checkpoint_dir is None:
+            return
+        payload = {
+            "config": dict(config),
+            "family": run.family,
+            "iteration": t,
+            "history": history,
+            "best": selection.best,
+            "bad": selection.bad,
+            **run.checkpoint(),
+        }
+        save_checkpoint(settings.checkpoint_dir / name, payload)
+
+    if run.start == 0:
+        row: dict[str, float] = {"iteration": 0, **run.initial()}
+        if run.has_validation and settings.monitor not in row:
+            known = sorted(k for k in row if k.startswith("val/"))
+            raise ValueError(
+                f"trainer.monitor={settings.monitor} is not a validation metric of this task; known: {known}"
+            )
+        history.append(row)
+        logger.scalars(_scalars(row), 0)
+        selection.best = dict(row)
+        save("best.pt", 0)
+        save("last.pt", 0)
+    bar = _Progress(settings.progress, run.start, settings.iterations, headline)
+    stopped = False
+    for t in range(run.start + 1, settings.iterations + 1):
+        row = {"iteration": t, **run.step(t)}
+        improved = False
+        if run.has_validation:
+            if t % settings.eval_every == 0 or t == settings.iterations:
+                run.validate(t, row)
+                improved = selection.offer(row)
+        else:  # nothing to validate on: the newest model is the best we know
+            selection.best = dict(row)
+        stopped = selection.stop
+        due = t % settings.save_every == 0 or t == settings.iterations or stopped
+        history.append(row)
+        logger.scalars(_scalars(row), t)
+        if improved or (not run.has_validation and due):
+            save("best.pt", t)
+        if due:
+            save("last.pt", t)
+        if on_iteration is not None:
+            on_iteration(t, row)
+        bar.update(row)
+        if stopped:
+            break
+    bar.close()
+    last = int(history[-1]["iteration"]) if history else run.start
+    return LoopResult(history, selection.best, last, stopped, selection)
+
+
+def _scalars(row: Mapping[str, float | None]) -> dict[str, float]:
+    return {k: v for k, v in row.items() if k != "iteration" and v is not None}
+
+
+class _Progress:
+    """A tqdm bar showing iteration and key metrics (silent when disabled or when stderr is not a terminal, so
+    logs are not filled with bar redraws)."""
+
+    def __init__(self, enabled: bool, start: int, total: int, headline: Sequence[str]) -> None:
+        self.keys = ("train/objective", "val/objective", *(f"val/{k}" for k in headline))
+        self._bar = None
+        if enabled and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, initial=start, desc="LEARCH", unit="it", dynamic_ncols=True)
+
+    def update(self, row: Mapping[str, float]) -> None:
+        if self._bar is not None:
+            self._bar.set_postfix(
+                {
+                    k.split("/", 1)[0][0] + ":" + k.split("/", 1)[1]: f"{row[k]:.3g}"
+                    for k in self.keys
+                    if k in row
+                }
+            )
+            self._bar.update(1)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()

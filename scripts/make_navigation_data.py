@@ -19,7 +19,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from learch_torch.io.navigation_folder import SPLITS, write_split
+from learch_torch.core.splits import SPLITS
+from learch_torch.io.navigation_folder import write_split
 from learch_torch.tasks.navigation import GeneratedData, generate_split
 
 

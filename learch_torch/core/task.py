@@ -21,9 +21,8 @@ import numpy as np
 
 from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.example import Example, ExampleSet, ExampleShard, take_shard
+from learch_torch.core.splits import SPLITS as SPLITS  # re-export: the name's old home
 from learch_torch.planning.elements import ElementPlan
-
-SPLITS = ("train", "val", "test")
 
 
 @dataclass

@@ -23,7 +23,6 @@ import numpy as np
 
 from learch_torch.io.notes import note
 
-SPLITS = ("train", "val", "test")
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 COST_SUFFIX = ".cost.npy"
 

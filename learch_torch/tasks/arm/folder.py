@@ -20,10 +20,10 @@ from typing import Any
 import numpy as np
 
 from learch_torch.chomp.scene import Scene, load_scene
+from learch_torch.core.splits import SPLITS
 
 __all__ = ["SPLITS", "ArmRecord", "ArmFolder", "check_waypoints"]
 
-SPLITS = ("train", "val", "test")
 SCENE_SUFFIXES = (".yaml", ".yml", ".json")
 
 

@@ -41,10 +41,11 @@ from learch_torch.chomp.render import joint_traces, pose_picture
 from learch_torch.chomp.rrt import resample_path
 from learch_torch.chomp.scene import Scene
 from learch_torch.core.example import Example, ExampleSet
+from learch_torch.core.splits import SPLITS, check_split
 from learch_torch.planning.elements import ElementPlan, Visitation
 from learch_torch.tasks.arm.features import FEATURE_NAMES, preference_costs, voxel_features
 from learch_torch.tasks.arm.field import CostGrid, VoxelCostField, occupancy
-from learch_torch.tasks.arm.folder import SPLITS, ArmFolder, ArmRecord
+from learch_torch.tasks.arm.folder import ArmFolder, ArmRecord
 from learch_torch.tasks.arm.scenes import HOUSEHOLD_CONFIGURATIONS, generated_scene
 from learch_torch.tasks.data_config import (
     check_counts,
@@ -481,8 +482,7 @@ class ArmTask:
     # ------------------------------------------------------------------ data
     def records(self, split: str) -> list[ArmRecord]:
         """Records of a split, read from ``data.root`` or generated (cached)."""
-        if split not in SPLITS:
-            raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+        check_split(split)
         if split not in self._records:
             if self.root:
                 self._records[split] = self.data_format.read_split(self.root, split)

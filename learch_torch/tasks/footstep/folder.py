@@ -25,8 +25,6 @@ import numpy as np
 
 from learch_torch.tasks.footstep.expert import ExpertParams
 
-SPLITS = ("train", "val", "test")
-
 
 @dataclass(frozen=True)
 class Step:

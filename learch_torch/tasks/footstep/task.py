@@ -18,6 +18,7 @@ import numpy as np
 import torch
 
 from learch_torch.core.example import Example, ExampleSet
+from learch_torch.core.splits import SPLITS, check_split
 from learch_torch.planning.elements import ArgminPlanner, ElementPlan, Visitation
 from learch_torch.tasks.data_config import check_counts, parse_data_config, plain
 from learch_torch.tasks.footstep.expert import (
@@ -29,7 +30,6 @@ from learch_torch.tasks.footstep.expert import (
 )
 from learch_torch.tasks.footstep.features import decision_features, feature_names
 from learch_torch.tasks.footstep.folder import (
-    SPLITS,
     FootstepFolder,
     FootstepRecord,
     Step,
@@ -225,8 +225,7 @@ class FootstepTask:
         return [b.record for b in self.boards(split)]
 
     def boards(self, split: str) -> list[_Board]:
-        if split not in SPLITS:
-            raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+        check_split(split)
         if split not in self._boards:
             recs = (
                 self._format.read_split(self.root, split)

@@ -18,11 +18,10 @@ from typing import Any
 
 import numpy as np
 
+from learch_torch.core.splits import SPLITS
 from learch_torch.tasks.grasp.objects import MESH_SUFFIXES, GraspObject, load_mesh
 
 __all__ = ["SPLITS", "Demonstration", "GraspRecord", "GraspFolder", "check_grasp"]
-
-SPLITS = ("train", "val", "test")
 
 
 @dataclass(frozen=True)

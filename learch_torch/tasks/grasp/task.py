@@ -26,6 +26,7 @@ import numpy as np
 import torch
 
 from learch_torch.core.example import Example, ExampleSet
+from learch_torch.core.splits import SPLITS, check_split
 from learch_torch.planning.elements import ArgminPlanner, ElementPlan, Visitation
 from learch_torch.tasks.data_config import (
     check_counts,
@@ -42,7 +43,7 @@ from learch_torch.tasks.grasp.features import (
     ray_features,
     ray_set,
 )
-from learch_torch.tasks.grasp.folder import SPLITS, Demonstration, GraspFolder, GraspRecord, check_grasp
+from learch_torch.tasks.grasp.folder import Demonstration, GraspFolder, GraspRecord, check_grasp
 from learch_torch.tasks.grasp.hand import BarrettHand
 from learch_torch.tasks.grasp.loss import fingertip_loss
 from learch_torch.tasks.grasp.objects import KINDS, GraspObject, ObjectField, generate_object, load_mesh
@@ -333,8 +334,7 @@ class GraspTask:
     # ------------------------------------------------------------------ data
     def records(self, split: str) -> list[GraspRecord]:
         """Records of a split, read from ``data.root`` or generated (cached)."""
-        if split not in SPLITS:
-            raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+        check_split(split)
         if split not in self._records:
             if self.root:
                 recs = self.data_format.read_split(self.root, split)

@@ -13,8 +13,9 @@ import torch
 
 from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.example import Example, ExampleSet, ExampleShard, assign_blocks, block_work
+from learch_torch.core.splits import SPLITS, check_split
 from learch_torch.core.task import Prediction
-from learch_torch.io.navigation_folder import SPLITS, NavigationRecord, read_image, read_split, write_split
+from learch_torch.io.navigation_folder import NavigationRecord, read_image, read_split, write_split
 from learch_torch.planning import ElementPlan, GridPathPlanner, astar, visitation_from_path
 from learch_torch.tasks.data_config import check_counts, parse_data_config
 from learch_torch.tasks.navigation.experts import EXPERTS, demonstrate, expert_costs, sample_endpoints
@@ -176,8 +177,7 @@ class NavigationTask:
 
     def records(self, split: str) -> list[NavigationRecord]:
         """Records of a split, read from ``data.root`` or generated (cached)."""
-        if split not in SPLITS:
-            raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+        check_split(split)
         if split not in self._records:
             self._records[split] = (
                 read_split(self.root, split) if self.root else generate_split(self.generated, split)

@@ -17,8 +17,6 @@ import numpy as np
 
 from learch_torch.tasks.pedestrian.tracks import Track, check_track
 
-SPLITS = ("train", "val", "test")
-
 
 @dataclass
 class PedestrianRecord:

@@ -23,6 +23,7 @@ import torch
 
 from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.example import Example, ExampleSet
+from learch_torch.core.splits import SPLITS, check_split
 from learch_torch.core.task import FitRun, FittedModel, Prediction
 from learch_torch.iohc.data import GridDemos
 from learch_torch.iohc.grid import DEFAULT_LAGS, NEIGHBOURS, optimal_path_features
@@ -36,7 +37,6 @@ from learch_torch.tasks.data_config import check_learner_defaults
 from learch_torch.tasks.pedestrian.features import DEFAULT_SIGMAS, feature_names, state_features
 from learch_torch.tasks.pedestrian.floorplan import generate_floorplan
 from learch_torch.tasks.pedestrian.folder import (
-    SPLITS,
     PedestrianFolder,
     PedestrianRecord,
     read_occupancy,
@@ -271,8 +271,7 @@ class PedestrianTask:
 
     def records(self, split: str) -> list[PedestrianRecord]:
         """Records of a split: from ``data.root``, the shipped example, or simulated (cached)."""
-        if split not in SPLITS:
-            raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+        check_split(split)
         if split not in self._records:
             if self.root:
                 self._records[split] = read_split(self.root, split)

@@ -15,11 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
+from learch_torch.core.splits import SPLITS
 from learch_torch.iohc.graph_models import check_trip
 from learch_torch.tasks.taxi.drivers import DriverConfig, World, make_world, simulate_trips
 from learch_torch.tasks.taxi.network import RoadNetwork, generate_network
-
-SPLITS = ("train", "val", "test")
 
 
 @dataclass

@@ -24,6 +24,7 @@ import torch
 
 from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.example import Example, ExampleSet
+from learch_torch.core.splits import SPLITS, check_split
 from learch_torch.core.task import FitRun, FittedModel, Prediction
 from learch_torch.iohc.graph_models import (
     GraphDemos,
@@ -41,7 +42,6 @@ from learch_torch.planning.graph import graph_astar
 from learch_torch.planning.soft import graph_gibbs_policy, graph_soft_cost_to_go, graph_soft_plan
 from learch_torch.tasks.data_config import check_learner_defaults
 from learch_torch.tasks.taxi.data import (
-    SPLITS,
     GeneratedTaxi,
     TaxiData,
     TaxiFolder,
@@ -208,8 +208,7 @@ class TaxiTask:
         return self.network.features(self.features == "full")
 
     def trips(self, split: str) -> list[np.ndarray]:
-        if split not in SPLITS:
-            raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+        check_split(split)
         if split not in self.data.trips:
             raise FileNotFoundError(f"{self.root}/{split}.json does not exist")
         return [n for _, n in self.data.trips[split]]

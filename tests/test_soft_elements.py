@@ -1,4 +1,4 @@
-"""The soft element planner (MaxEnt value and expected visitation as an ElementPlan) against dense linear algebra
+"""The soft element planners (grid and graph: MaxEnt value and expected visitation as an ElementPlan) against dense linear algebra
 of the path-sum equations, soft_plan itself, finite differences through the trainer's NLL objective, and the
 hard planner for the most likely path."""
 
@@ -19,8 +19,15 @@ from learch_torch.core import (
 )
 from learch_torch.core.evaluation import loss_augmented
 from learch_torch.core.learners.base import IterationInput
-from learch_torch.planning import astar, plan_many, soft_plan, visitation_from_path
-from learch_torch.planning.soft_elements import SoftGridPlanner, SoftPlanDivergedError
+from learch_torch.planning import (
+    astar,
+    graph_astar,
+    graph_soft_plan,
+    plan_many,
+    soft_plan,
+    visitation_from_path,
+)
+from learch_torch.planning.soft_elements import SoftGraphPlanner, SoftGridPlanner, SoftPlanDivergedError
 
 
 def test_value_and_visitation_equal_the_dense_path_sum_solution():
@@ -138,3 +145,47 @@ def test_bad_planner_arguments_are_refused():
         SoftGridPlanner((3, 3), (0, 0), (2, 2), 0.5, free=free)
     with pytest.raises(ValueError, match=r"costs must have shape \(9,\)"):
         SoftGridPlanner((3, 3), (0, 0), (2, 2), 0.5).plan(np.ones(8))
+
+
+def grid_graph(rows: int, cols: int) -> tuple[np.ndarray, np.ndarray]:
+    """CSR (indptr, head) of a 4-connected rows x cols grid graph, every edge in both directions."""
+    heads = []
+    for v in range(rows * cols):
+        r, c = divmod(v, cols)
+        heads.append(
+            [
+                (r + dr) * cols + c + dc
+                for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1))
+                if 0 <= r + dr < rows and 0 <= c + dc < cols
+            ]
+        )
+    indptr = np.cumsum([0] + [len(h) for h in heads]).astype(np.int64)
+    return indptr, np.concatenate(heads).astype(np.int64)
+
+
+def test_soft_graph_planner_gradient_is_visitation():
+    indptr, head = grid_graph(4, 5)
+    c = np.random.default_rng(3).uniform(1.0, 3.0, head.size)
+    p = SoftGraphPlanner(indptr, head, 0, 19, 0.5)
+    plan = p.plan(c)
+    assert p.num_elements == head.size
+    assert plan.value == graph_soft_plan(indptr, head, c, 0, 19, temperature=0.5).soft_cost
+    dense = plan.visitation.dense(head.size)
+    for e in np.argsort(-dense)[:3]:
+        d = np.zeros_like(c)
+        d[e] = 1e-6
+        fd = (p.plan(c + d).value - p.plan(c - d).value) / 2e-6
+        assert fd == pytest.approx(dense[e], rel=1e-4)
+    # the most likely path of exp(-cost / T) is the minimum-cost path
+    np.testing.assert_array_equal(plan.path, graph_astar(indptr, head, c, 0, 19).path)
+    assert plan.path[0] == 0 and plan.path[-1] == 19
+
+
+def test_soft_graph_planner_costs_too_small_for_the_temperature_raise_the_one_error():
+    indptr, head = grid_graph(4, 4)
+    planner = SoftGraphPlanner(indptr, head, 0, 15, temperature=2.0)
+    with pytest.raises(
+        SoftPlanDivergedError, match=r"too small for task.temperature=2.0: no finite soft value"
+    ):
+        planner.plan(np.full(head.size, 0.1))
+    assert issubclass(SoftPlanDivergedError, ValueError)

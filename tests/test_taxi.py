@@ -28,7 +28,7 @@ from learch_torch.iohc.graph_models import (
 )
 from learch_torch.iohc.objectives import nll
 from learch_torch.iohc.optimize import GibbsModel
-from learch_torch.tasks.taxi import SoftGraphPlanner, TaxiTask
+from learch_torch.tasks.taxi import TaxiTask
 from learch_torch.tasks.taxi.data import GeneratedTaxi, generate, read_split, write
 from learch_torch.tasks.taxi.network import generate_network
 
@@ -194,20 +194,6 @@ def test_data_roundtrip_and_errors(small, tmp_path):
         _ = TaxiTask(data={"root": str(tmp_path / "nope")}).network
 
 
-def test_soft_graph_planner_gradient_is_visitation(small):
-    net = small.network
-    c = net.features() @ np.ones(6) + 0.5
-    p = SoftGraphPlanner(net.indptr, net.head, 0, net.num_nodes - 1, 0.5)
-    plan = p.plan(c)
-    dense = plan.visitation.dense(net.num_edges)
-    for e in np.argsort(-dense)[:3]:
-        d = np.zeros_like(c)
-        d[e] = 1e-6
-        fd = (p.plan(c + d).value - p.plan(c - d).value) / 2e-6
-        assert fd == pytest.approx(dense[e], rel=1e-4)
-    assert plan.path[0] == 0 and plan.path[-1] == net.num_nodes - 1
-
-
 def test_task_examples_metrics_predict():
     gen = {"seed": 1, "rows": 4, "cols": 4, "num_train": 8, "num_val": 4, "num_test": 4}
     task = TaxiTask(data={"generated": gen})
@@ -318,3 +304,13 @@ def test_maxent_trip_nll_is_the_sum_of_its_turns_and_its_gradient_matches_finite
             ) / 2e-6
             assert grad[j] == pytest.approx(fd, rel=1e-4, abs=1e-6)
     assert maxent_nll_and_gradient(demos, w * 1e-3, 1.0) is None  # costs too small: the path sum diverges
+
+
+def test_taxi_raises_the_planning_packages_one_soft_plan_diverged_error():
+    from learch_torch.planning import SoftGraphPlanner as planning_planner
+    from learch_torch.planning import SoftPlanDivergedError
+    from learch_torch.tasks import taxi
+    from learch_torch.tasks.taxi import task as taxi_task
+
+    assert taxi_task.SoftPlanDivergedError is SoftPlanDivergedError
+    assert taxi.SoftGraphPlanner is planning_planner  # the old import path keeps working

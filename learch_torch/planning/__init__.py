@@ -11,7 +11,7 @@ from learch_torch.planning.elements import (
     plan_many,
     visitation_from_path,
 )
-from learch_torch.planning.errors import NoPathError
+from learch_torch.planning.errors import NoPathError, SoftPlanDivergedError
 from learch_torch.planning.footstep import (
     BEST_FIRST_WEIGHT,
     Biped,
@@ -45,7 +45,7 @@ from learch_torch.planning.soft import (
     soft_plan,
     soft_plan_batch,
 )
-from learch_torch.planning.soft_elements import SoftGridPlanner, SoftPlanDivergedError
+from learch_torch.planning.soft_elements import SoftGraphPlanner, SoftGridPlanner
 
 __all__ = [
     "BEST_FIRST_WEIGHT",
@@ -82,6 +82,7 @@ __all__ = [
     "GraphSoftPlan",
     "GraphSoftValue",
     "SampledPaths",
+    "SoftGraphPlanner",
     "SoftGridPlanner",
     "SoftPlan",
     "SoftPlanDivergedError",

@@ -1,6 +1,6 @@
 """Soft (MaxEnt / Gibbs) element planners: the learner-facing side of :mod:`learch_torch.planning.soft`.
 
-A :class:`SoftGridPlanner` plans *by value and gradient* like every element planner (see
+A :class:`SoftGridPlanner` (and its graph twin :class:`SoftGraphPlanner`) plans *by value and gradient* like every element planner (see
 :mod:`learch_torch.planning.elements`), but its value is the soft cost-to-go of the start,
 ``-T log sum_xi exp(-cost(xi) / T)`` over every goal-reaching 8- (or 4-) connected path, and its visitation is
 the gradient of that value with respect to the per-element costs: the expected visitation of the MaxEnt path
@@ -26,15 +26,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from learch_torch.planning.elements import ElementPlan, Visitation
+from learch_torch.planning.errors import SoftPlanDivergedError
+from learch_torch.planning.graph import graph_astar
 from learch_torch.planning.grid import PlanProblem, astar_batch
-from learch_torch.planning.soft import SoftPlan, SoftPlanProblem, soft_plan_batch
+from learch_torch.planning.soft import SoftPlan, SoftPlanProblem, graph_soft_plan, soft_plan_batch
+
+__all__ = ["EMPTY_PATH", "SoftGraphPlanner", "SoftGridPlanner", "SoftPlanDivergedError", "floor_bound"]
 
 EMPTY_PATH = np.zeros((0, 2), dtype=np.int64)
 EMPTY_PATH.flags.writeable = False
-
-
-class SoftPlanDivergedError(ValueError):
-    """The MaxEnt path sum is infinite: the costs are too small for the temperature."""
 
 
 def floor_bound(connectivity: int = 8) -> float:
@@ -207,3 +207,43 @@ def _check_diverged(res: SoftPlan, planner: SoftGridPlanner, i: int) -> None:
             f"costs (smallest {finite.min():.3g}) are too small for temperature T={planner.temperature:g} "
             "(a uniform 8-connected grid needs cost / T > 1.78); lower the temperature or raise the costs"
         )
+
+
+@dataclass(frozen=True, eq=False)
+class SoftGraphPlanner:
+    """MaxEnt path distribution between two nodes of a CSR graph; the elements are its (E,) directed edges.
+
+    ``plan(costs)``: value = soft cost ``-T log sum_xi exp(-cost(xi) / T)`` from ``start`` to ``goal``, visitation
+    = its gradient (expected edge traversals, ``graph_soft_plan``), path = the most likely (min-cost) node path.
+    It knows no task: the taxi task plans each trip with one (origin -> destination on the road network).
+
+    Args:
+        indptr: (n + 1,) CSR row pointers of the directed graph.
+        head: (E,) head node of each edge; edge e's cost is ``costs[e]``.
+        start: start node.
+        goal: absorbing goal node.
+        temperature: T > 0 of ``P(xi) ∝ exp(-cost(xi) / T)``.
+
+    Raises:
+        SoftPlanDivergedError: from ``plan``, when the path sum is infinite (costs too small for T).
+    """
+
+    indptr: np.ndarray
+    head: np.ndarray
+    start: int
+    goal: int
+    temperature: float
+
+    @property
+    def num_elements(self) -> int:
+        return int(self.head.size)
+
+    def plan(self, costs: np.ndarray) -> ElementPlan:
+        c = np.asarray(costs, dtype=np.float64)
+        res = graph_soft_plan(self.indptr, self.head, c, self.start, self.goal, temperature=self.temperature)
+        if res.field.diverged or not np.isfinite(res.soft_cost):
+            raise SoftPlanDivergedError(
+                f"the costs are too small for task.temperature={self.temperature}: no finite soft value"
+            )
+        path = graph_astar(self.indptr, self.head, c, self.start, self.goal).path
+        return ElementPlan(Visitation.from_dense(res.edge_visits), float(res.soft_cost), path)

@@ -2,10 +2,11 @@
 segment the driver takes at the next intersection.
 
 ``task.model=maxent`` trains through ``learch-train`` (``learner.objective_kind=nll``): each trip is an example
-over the network's directed segments whose planner is :class:`SoftGraphPlanner`, the MaxEnt soft planner from
-the trip's origin to its destination, so the objective is T x the trip's NLL under the MaxEnt path
-distribution. ``task.model=gibbs|iohc`` are the linear Gibbs (Eq. 9.1) and IOHC (Eq. 9.2) models with their own
-optimiser (:func:`~learch_torch.iohc.graph_models.fit_graph_model`): the task fits them itself
+over the network's directed segments whose planner is
+:class:`~learch_torch.planning.soft_elements.SoftGraphPlanner`, the MaxEnt soft planner from the trip's origin
+to its destination, so the objective is T x the trip's NLL under the MaxEnt path distribution.
+``task.model=gibbs|iohc`` are the linear Gibbs (Eq. 9.1) and IOHC (Eq. 9.2) models with their own optimiser
+(:func:`~learch_torch.iohc.graph_models.fit_graph_model`): the task fits them itself
 (:class:`~learch_torch.core.task.SelfFitting`), so ``learch-train task=taxi task.model=iohc`` trains them and
 ``learch-evaluate`` / ``learch-predict`` use the checkpoints; ``scripts/repro_taxi.py`` compares them all.
 ``task.features=full`` adds a unique cost per segment (the thesis' Full models) to the 6 basic features.
@@ -38,8 +39,8 @@ from learch_torch.iohc.graph_models import (
 )
 from learch_torch.iohc.optimize import GibbsModel
 from learch_torch.planning.elements import ElementPlan, Visitation
-from learch_torch.planning.graph import graph_astar
-from learch_torch.planning.soft import graph_gibbs_policy, graph_soft_cost_to_go, graph_soft_plan
+from learch_torch.planning.soft import graph_gibbs_policy, graph_soft_cost_to_go
+from learch_torch.planning.soft_elements import SoftGraphPlanner, SoftPlanDivergedError
 from learch_torch.tasks.data_config import check_learner_defaults
 from learch_torch.tasks.taxi.data import (
     GeneratedTaxi,
@@ -76,39 +77,6 @@ class FitSettings:
                 raise ValueError(f"task.fit.{key} must be > 0, got {v!r}")
         if not (isinstance(self.l2, (int, float)) and self.l2 >= 0):
             raise ValueError(f"task.fit.l2 must be >= 0, got {self.l2!r}")
-
-
-class SoftPlanDivergedError(ValueError):
-    """The MaxEnt path sum over the road graph is infinite: costs too small for the temperature."""
-
-
-@dataclass(frozen=True, eq=False)
-class SoftGraphPlanner:
-    """MaxEnt path distribution between two nodes of a CSR graph; the elements are its (E,) directed edges.
-
-    ``plan(costs)``: value = soft cost ``-T log sum_xi exp(-cost(xi) / T)`` from ``start`` to ``goal``, visitation
-    = its gradient (expected edge traversals, ``graph_soft_plan``), path = the most likely (min-cost) node path.
-    """
-
-    indptr: np.ndarray
-    head: np.ndarray
-    start: int
-    goal: int
-    temperature: float
-
-    @property
-    def num_elements(self) -> int:
-        return int(self.head.size)
-
-    def plan(self, costs: np.ndarray) -> ElementPlan:
-        c = np.asarray(costs, dtype=np.float64)
-        res = graph_soft_plan(self.indptr, self.head, c, self.start, self.goal, temperature=self.temperature)
-        if res.field.diverged or not np.isfinite(res.soft_cost):
-            raise SoftPlanDivergedError(
-                f"the costs are too small for task.temperature={self.temperature}: no finite soft value"
-            )
-        path = graph_astar(self.indptr, self.head, c, self.start, self.goal).path
-        return ElementPlan(Visitation.from_dense(res.edge_visits), float(res.soft_cost), path)
 
 
 class TaxiTask:

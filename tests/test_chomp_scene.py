@@ -184,3 +184,23 @@ def test_a_mesh_is_held_by_its_voxel_boxes(tmp_path):
     corners = np.array([c for b in scene.boxes for c in b.corners()])
     assert (corners.min(0) >= [0.5 - 0.1 - 0.05, -0.15, 0.05 - 0.05]).all()  # and exceed it by < 2.5 voxels
     assert (corners.max(0) <= [0.5 + 0.1 + 0.05, 0.15, 0.35 + 0.05]).all()
+
+
+def test_scene_is_geometry_only_and_the_scene_modules_import_one_way():
+    """``scene`` <- ``mesh`` <- ``scene_files``: scene.py imports no other chomp module (no cycle with mesh.py)."""
+    import ast
+    import importlib
+    import pathlib
+
+    def chomp_imports(module: str) -> set[str]:
+        tree = ast.parse(pathlib.Path(importlib.import_module(module).__file__).read_text())
+        names = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+        names |= {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
+        return {n for n in names if n.startswith("learch_torch.chomp")}
+
+    assert chomp_imports("learch_torch.chomp.scene") == set()
+    assert chomp_imports("learch_torch.chomp.mesh") == {"learch_torch.chomp.scene"}
+    assert chomp_imports("learch_torch.chomp.scene_files") == {
+        "learch_torch.chomp.mesh",
+        "learch_torch.chomp.scene",
+    }

@@ -26,7 +26,8 @@ from learch_torch.chomp.render import View, joint_traces, pose_picture
 from learch_torch.chomp.rng import counter_normal, counter_uniform
 from learch_torch.chomp.robot import ArmRobot, default_urdf_path
 from learch_torch.chomp.rrt import RRTConfig, RRTResult, resample_path, rrt_connect, shortcut
-from learch_torch.chomp.scene import Box, Scene, household_scene, load_scene, scene_from_config
+from learch_torch.chomp.scene import Box, Scene, household_scene
+from learch_torch.chomp.scene_files import load_scene, scene_from_config
 from learch_torch.chomp.sdf import SignedDistanceField, VoxelGrid, occupancy_grid, signed_distance_grid
 
 __all__ = [

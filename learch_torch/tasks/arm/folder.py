@@ -19,7 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from learch_torch.chomp.scene import Scene, load_scene
+from learch_torch.chomp.scene import Scene
+from learch_torch.chomp.scene_files import load_scene
 from learch_torch.core.splits import SPLITS
 
 __all__ = ["SPLITS", "ArmRecord", "ArmFolder", "check_waypoints"]

@@ -20,8 +20,8 @@ import tempfile
 from pathlib import Path
 
 from learch_torch.core.splits import SPLITS
-from learch_torch.io.navigation_folder import write_split
 from learch_torch.tasks.navigation import GeneratedData, generate_split
+from learch_torch.tasks.navigation.folder import write_split
 
 
 class _Parser(argparse.ArgumentParser):

@@ -5,8 +5,8 @@ import json
 import pytest
 from helpers import ROOT, run_script
 
-from learch_torch.io.navigation_folder import read_split, write_split
 from learch_torch.tasks.navigation import GeneratedData, generate_split
+from learch_torch.tasks.navigation.folder import read_split, write_split
 
 
 def run(script, *args, check=True):

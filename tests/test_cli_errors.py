@@ -23,8 +23,8 @@ import pytest
 from helpers import ROOT, run_script
 
 from learch_torch.io.checkpoint import load_checkpoint
-from learch_torch.io.navigation_folder import write_split
 from learch_torch.tasks.navigation import GeneratedData, generate_split
+from learch_torch.tasks.navigation.folder import write_split
 
 RUNNER = r"""
 import contextlib, hashlib, io, json, os, runpy, sys, time, traceback

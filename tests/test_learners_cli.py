@@ -9,8 +9,8 @@ from hydra import compose, initialize_config_dir
 
 from learch_torch.apps.predict import predict
 from learch_torch.io.checkpoint import load_checkpoint
-from learch_torch.io.navigation_folder import write_split
 from learch_torch.tasks.navigation import GeneratedData, generate_split
+from learch_torch.tasks.navigation.folder import write_split
 
 LEARNERS = ("exp_learch", "additive", "loglinear", "linear_mmp", "mmpboost", "bundle")
 

@@ -1,1 +1,1 @@
-"""Input and output: checkpoints, datasets on disk, TensorBoard logging, pictures."""
+"""Input and output: checkpoints, run directories, data notes, TensorBoard logging (task formats: in tasks/)."""

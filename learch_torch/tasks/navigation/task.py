@@ -15,7 +15,6 @@ from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.example import Example, ExampleSet, ExampleShard, assign_blocks, block_work
 from learch_torch.core.splits import SPLITS, check_split
 from learch_torch.core.task import Prediction
-from learch_torch.io.navigation_folder import NavigationRecord, read_image, read_split, write_split
 from learch_torch.planning import ElementPlan, GridPathPlanner, astar, visitation_from_path
 from learch_torch.tasks.data_config import check_counts, parse_data_config
 from learch_torch.tasks.navigation.experts import EXPERTS, demonstrate, expert_costs, sample_endpoints
@@ -26,6 +25,7 @@ from learch_torch.tasks.navigation.features import (
     feature_tensor,
     feature_tiles,
 )
+from learch_torch.tasks.navigation.folder import NavigationRecord, read_image, read_split, write_split
 from learch_torch.tasks.navigation.loss import hamming_loss_field
 from learch_torch.tasks.navigation.metrics import cost_ratio, path_cost, path_match
 from learch_torch.tasks.navigation.render import costmap_picture, overlay
@@ -93,7 +93,7 @@ def generate_split(cfg: GeneratedData, split: str) -> list[NavigationRecord]:
 
 
 class NavigationFolder:
-    """The navigation user data format (:mod:`learch_torch.io.navigation_folder`) as a task's ``data_format``."""
+    """The navigation user data format (:mod:`learch_torch.tasks.navigation.folder`) as a task's ``data_format``."""
 
     def read_split(self, root: str | Path, split: str) -> list[NavigationRecord]:
         return read_split(root, split)
@@ -123,7 +123,7 @@ class NavigationTask:
     "cost"}`` with the pictures ``costmap`` (learned cost map) and ``overlay`` (image | cost map with the path).
 
     Args:
-        data: ``root`` (a folder in the format of ``learch_torch.io.navigation_folder``; null: generate) and
+        data: ``root`` (a folder in the format of ``learch_torch.tasks.navigation.folder``; null: generate) and
             ``generated`` (:class:`GeneratedData` fields).
         sigmas: Gaussian smoothing scales of the features.
         loss_radius: cells over which the Hamming loss rises from 0 to 1.

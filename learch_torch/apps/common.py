@@ -9,13 +9,11 @@ from pathlib import Path
 from typing import Any, cast
 
 import torch
-from hydra.errors import InstantiationException
-from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
 from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.objective import MMPObjective, objective_from_state
-from learch_torch.core.task import FittedModel, SelfFitting, Task, check_task, fits_itself
+from learch_torch.core.task import FittedModel, SelfFitting, Task, build_task, fits_itself
 from learch_torch.io.checkpoint import CheckpointError, load_checkpoint
 
 
@@ -98,17 +96,6 @@ def resolve_data_root(task_cfg: Any) -> None:
     root = data.get("root") if data is not None and OmegaConf.is_dict(data) else None
     if data is not None and root is not None and str(root) != "":
         data.root = str(Path(str(root)).expanduser().resolve())
-
-
-def build_task(task_cfg: Any, where: str) -> Task:
-    """Instantiate a task config; the task's own ValueError/TypeError come through unwrapped."""
-    try:
-        task = instantiate(task_cfg, _convert_="all")
-    except InstantiationException as exc:
-        if isinstance(exc.__cause__, (ValueError, TypeError, FileNotFoundError)):
-            raise exc.__cause__ from None
-        raise
-    return check_task(task, where)
 
 
 def load_trained(

@@ -8,9 +8,9 @@ from typing import Any, cast
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from learch_torch.apps.common import build_task, check_device, check_int, describe, resolve_data_root, say
+from learch_torch.apps.common import check_device, check_int, describe, resolve_data_root, say
 from learch_torch.core.learners.base import state_of
-from learch_torch.core.task import FitResume, FitRun, FittedModel, SelfFitting, Task, fits_itself
+from learch_torch.core.task import FitResume, FitRun, FittedModel, SelfFitting, Task, build_task, fits_itself
 from learch_torch.io.checkpoint import load_checkpoint, save_checkpoint
 
 

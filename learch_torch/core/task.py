@@ -252,3 +252,29 @@ def check_task(task: object, where: str = "task") -> Task:
             f"(learch_torch.core.task.Task): it lacks {missing}"
         )
     return task  # type: ignore[return-value]
+
+
+def build_task(task_cfg: Any, where: str) -> Task:
+    """Instantiate a task config; the task's own ValueError/TypeError come through unwrapped.
+
+    Args:
+        task_cfg: a Hydra config with the task's ``_target_`` (an OmegaConf node or a plain mapping).
+        where: how error messages name the config (``task=navigation``, ``the checkpoint's task (PATH)``).
+
+    Returns:
+        The task, checked against :class:`Task` (:func:`check_task`).
+
+    Raises:
+        ValueError, TypeError, FileNotFoundError: the task's own, from its constructor.
+        TypeError: the object built does not implement :class:`Task`.
+    """
+    from hydra.errors import InstantiationException  # imported here: core itself needs no Hydra
+    from hydra.utils import instantiate
+
+    try:
+        task = instantiate(task_cfg, _convert_="all")
+    except InstantiationException as exc:
+        if isinstance(exc.__cause__, (ValueError, TypeError, FileNotFoundError)):
+            raise exc.__cause__ from None
+        raise
+    return check_task(task, where)

@@ -262,7 +262,7 @@ class ShardWorker:
     ) -> None:
         from omegaconf import OmegaConf
 
-        from learch_torch.apps.common import build_task
+        from learch_torch.core.task import build_task
 
         torch.set_num_threads(int(torch_threads))
         t0 = time.perf_counter()

@@ -15,32 +15,13 @@ from collections.abc import Sequence
 import cv2
 import numpy as np
 
+from learch_torch.tasks.common.render import cost_colours, log_range
+
 DEMO, AUG, PLAN = (0, 225, 255), (255, 255, 255), (255, 40, 220)  # RGB: cyan, white, magenta
 OUTLINE, BACKGROUND, TEXT = (0, 0, 0), (250, 250, 250), (20, 20, 20)
 LABELS = {"demo": "demonstration", "aug": "loss-augmented plan", "plan": "learned plan"}
 _FONT, _FS = cv2.FONT_HERSHEY_SIMPLEX, 0.45
 _LINE = 20  # pixels per text line
-
-
-def _log_range(logc: np.ndarray) -> tuple[float, float]:
-    finite = logc[np.isfinite(logc)]
-    if not finite.size:
-        return 0.0, 1.0
-    lo, hi = np.percentile(finite, [1, 99])
-    return float(lo), float(max(hi, lo + 1e-9))
-
-
-def _colour(logc: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    scaled = np.clip((np.nan_to_num(logc, nan=lo, posinf=hi, neginf=lo) - lo) / (hi - lo), 0, 1)
-    bgr = cv2.applyColorMap((255 * scaled).astype(np.uint8), cv2.COLORMAP_INFERNO)
-    return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
-
-
-def costmap_image(costs: np.ndarray) -> np.ndarray:
-    """(H, W, 3) uint8 RGB picture of a positive cost map, log-scaled (dark = cheap, bright = dear), one pixel
-    per cell, without annotations."""
-    logc = np.log(np.maximum(np.asarray(costs, np.float64), 1e-12))
-    return _colour(logc, *_log_range(logc))
 
 
 def _scale(shape: Sequence[int], target: int, max_side: int) -> float:
@@ -125,7 +106,7 @@ def _colour_bar(height: int, lo: float, hi: float) -> np.ndarray:
     top, bottom = 24, height - 8
     n = max(2, bottom - top)
     ramp = np.linspace(hi, lo, n)[:, None] * np.ones((1, 14))
-    bar[top : top + n, 4:18] = _colour(ramp, lo, hi)
+    bar[top : top + n, 4:18] = cost_colours(ramp, lo, hi)
     cv2.rectangle(bar, (3, top - 1), (18, top + n), OUTLINE, 1)
     _text(bar, "cost", (2, 13))
     for frac in (0.0, 0.5, 1.0):
@@ -177,8 +158,8 @@ def _picture(
                 break
     arr = np.asarray(costs, np.float64)
     logc = np.log(np.maximum(_resize(arr, s, shape) if s < 1 else arr, 1e-12))  # reduce first: bounded memory
-    lo, hi = _log_range(logc)
-    cmap = _colour(logc, lo, hi)
+    lo, hi = log_range(logc)
+    cmap = cost_colours(logc, lo, hi)
     if s > 1:
         cmap = _resize(cmap, s, shape)
     panels = []

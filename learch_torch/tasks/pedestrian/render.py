@@ -8,7 +8,7 @@ from collections.abc import Sequence
 import cv2
 import numpy as np
 
-from learch_torch.tasks.navigation.render import costmap_image
+from learch_torch.tasks.common.render import costmap_image
 
 OBSTACLE = (60, 60, 60)
 OBSERVED, TRUE_FUTURE, PLAN, GOAL = (0, 200, 255), (255, 255, 255), (60, 255, 60), (255, 40, 40)

@@ -1,0 +1,1 @@
+"""What several tasks share without importing each other (tasks never import each other): drawing helpers."""

@@ -28,6 +28,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m ruff check learch_torch scripts tests
 	$(PY) -m mypy
+	$(VENV)/bin/lint-imports
 	$(PY) -m pytest -q -n 2 --dist loadgroup
 
 lint: $(STAMP)

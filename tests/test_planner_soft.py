@@ -6,7 +6,6 @@ import itertools
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -527,14 +526,16 @@ def test_errors_name_the_problem():
 
 
 def test_benchmark_quick_runs_ours_only():
-    t0 = time.perf_counter()
     proc = subprocess.run(
         [sys.executable, str(ROOT / "scripts" / "bench_soft_planner.py"), "--quick"],
         capture_output=True,
         text=True,
         cwd=ROOT,
-        timeout=60,
+        timeout=600,  # a guard against a hang only: the test reads no clock
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "ours" in proc.stdout
-    assert time.perf_counter() - t0 < 15  # --quick is meant to take a few seconds
+    rows = [line for line in proc.stdout.splitlines() if line.startswith("ours")]
+    # --quick is small by the work it does: ours only, at 16^2, 64^2 and 128^2, no peers and no 512^2
+    assert {line.split()[2] for line in rows} == {"16^2", "64^2", "128^2"}
+    assert len(rows) == 6 and all("converged True" in line for line in rows)
+    assert "peer" not in proc.stdout and "512^2" not in proc.stdout

@@ -19,8 +19,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from learch_torch.io.navigation_folder import SPLITS, write_split
+from learch_torch.core.splits import SPLITS
 from learch_torch.tasks.navigation import GeneratedData, generate_split
+from learch_torch.tasks.navigation.folder import write_split
 
 
 class _Parser(argparse.ArgumentParser):

@@ -8,8 +8,8 @@ from typing import Any, cast
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from learch_torch.apps.common import build_task, check_device, check_int, describe, resolve_data_root, say
-from learch_torch.core.task import SelfFitting, Task, fits_itself
+from learch_torch.apps.common import check_device, check_int, describe, resolve_data_root, say
+from learch_torch.core.task import SelfFitting, Task, build_task, fits_itself
 from learch_torch.core.trainer import Trainer, TrainResult
 
 

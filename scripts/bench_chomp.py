@@ -32,13 +32,13 @@ import time
 from pathlib import Path
 
 import torch
-from _repro import Competitor
 from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 
 from learch_torch.chomp import METHODS, ArmPlanner, DenseCollisionChecker, SignedDistanceField, straight_line
 from learch_torch.chomp.families import LAYOUTS, end_configurations, layout
 from learch_torch.chomp.sdf import occupancy_grid, signed_distance_grid
+from learch_torch.experiments.common import Competitor
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 VARIANTS = ("none", "restarts", "restarts+rrt", "rrt")

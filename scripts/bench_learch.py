@@ -21,9 +21,9 @@ import os
 import time
 
 import torch
-from _repro import Competitor
 
 from learch_torch.core import ExponentiatedLearch, MLPEnsembleRegressor, StepSize, Trainer
+from learch_torch.experiments.common import Competitor
 from learch_torch.tasks.navigation import NavigationTask
 
 PHASES = ("time/cost_eval", "time/planning", "time/fitting")

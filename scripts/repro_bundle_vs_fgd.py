@@ -29,11 +29,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-from _repro import markdown_table, out_dir, save, set_threads  # noqa: E402
 from repro_kernel_vs_euclidean import digits_pair  # noqa: E402
 
 from learch_torch.core.learners.bundle import combination_coefficients  # noqa: E402
 from learch_torch.core.qp import solve_simplex_qp  # noqa: E402
+from learch_torch.experiments.common import markdown_table, out_dir, save, set_threads  # noqa: E402
 
 PAIRS = ((3, 8), (4, 5), (2, 5), (3, 7), (4, 8), (5, 9), (0, 1), (1, 7), (2, 7), (3, 6))
 STEPS = (0.005, 0.011, 0.022, 0.047, 0.1)

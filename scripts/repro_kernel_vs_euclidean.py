@@ -24,11 +24,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from _repro import markdown_table, out_dir, save, set_threads  # noqa: E402
 from scipy.optimize import minimize_scalar  # noqa: E402
 from scipy.special import expit  # noqa: E402
 from sklearn.datasets import load_digits  # noqa: E402
 from sklearn.model_selection import train_test_split  # noqa: E402
+
+from learch_torch.experiments.common import markdown_table, out_dir, save, set_threads  # noqa: E402
 
 PAIRS = ((2, 5), (3, 8), (5, 9))
 LAM, GAMMA = 1e-3, 5.0

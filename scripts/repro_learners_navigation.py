@@ -19,7 +19,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-from _repro import (  # noqa: E402
+
+from learch_torch.core import MLPEnsembleRegressor, Trainer  # noqa: E402
+from learch_torch.core.distill import distill, parameter_count  # noqa: E402
+from learch_torch.core.evaluation import evaluate, example_costs  # noqa: E402
+from learch_torch.core.regressors import LinearCombination  # noqa: E402
+from learch_torch.experiments.common import (  # noqa: E402
     Timer,
     configured_learner,
     markdown_table,
@@ -29,11 +34,6 @@ from _repro import (  # noqa: E402
     set_threads,
     warm_up,
 )
-
-from learch_torch.core import MLPEnsembleRegressor, Trainer  # noqa: E402
-from learch_torch.core.distill import distill, parameter_count  # noqa: E402
-from learch_torch.core.evaluation import evaluate, example_costs  # noqa: E402
-from learch_torch.core.regressors import LinearCombination  # noqa: E402
 
 
 def size_of(model) -> tuple[int, int]:

@@ -21,7 +21,13 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from _repro import (  # noqa: E402
+
+from learch_torch.core import AdditiveLearch, StepSize, Trainer  # noqa: E402
+from learch_torch.core.evaluation import evaluate, example_costs  # noqa: E402
+from learch_torch.core.learners.linear_mmp import LinearMMP, SubgradientStep  # noqa: E402
+from learch_torch.core.learners.loglinear import LogLinearLearch  # noqa: E402
+from learch_torch.core.regressors import LinearRegressor  # noqa: E402
+from learch_torch.experiments.common import (  # noqa: E402
     Timer,
     draw_costmap,
     dynamic_range,
@@ -32,12 +38,6 @@ from _repro import (  # noqa: E402
     set_threads,
     warm_up,
 )
-
-from learch_torch.core import AdditiveLearch, StepSize, Trainer  # noqa: E402
-from learch_torch.core.evaluation import evaluate, example_costs  # noqa: E402
-from learch_torch.core.learners.linear_mmp import LinearMMP, SubgradientStep  # noqa: E402
-from learch_torch.core.learners.loglinear import LogLinearLearch  # noqa: E402
-from learch_torch.core.regressors import LinearRegressor  # noqa: E402
 from learch_torch.tasks.navigation.metrics import path_match  # noqa: E402
 
 LOGLIN, LINEAR, BOOST = (

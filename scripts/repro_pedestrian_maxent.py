@@ -24,7 +24,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from _pedestrian_maxent import ROOT, maxent_train_command
+
+from learch_torch.experiments.pedestrian_maxent import ROOT, maxent_train_command
 
 KEYS = ("nll_per_step", "next_step_accuracy", "coverage")
 

@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from _pedestrian_maxent import maxent_train_command
 
+from learch_torch.experiments.pedestrian_maxent import maxent_train_command
 from learch_torch.iohc import GibbsModel, algorithm15
 from learch_torch.tasks.pedestrian import PedestrianTask
 

@@ -1,7 +1,6 @@
 """The arm planner configs (conf/arm/wam.yaml via plan_arm.yaml) compose, their end configurations are valid, and the planning script runs."""
 
 import json
-import sys
 from pathlib import Path
 
 import pytest
@@ -10,6 +9,7 @@ from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 
 from learch_torch.chomp import torch_threads
+from learch_torch.experiments import plan_arm
 from tests.helpers import run_script
 
 # one torch thread: the batches are small, and a second thread only waits on a busy machine
@@ -19,11 +19,6 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _plan_arm():
-    sys.path.insert(0, str(ROOT / "scripts"))
-    try:
-        import plan_arm
-    finally:
-        sys.path.pop(0)
     return plan_arm
 
 

@@ -1,15 +1,15 @@
-"""scripts/footstep_best_first_bound.py: the grown board families and the bound it prints, against an independent
+"""scripts/footstep_best_first_bound.py (learch_torch.experiments.footstep_best_first_bound): the grown board families and the bound it prints, against an independent
 best-first and Dijkstra run of the planner on the same board."""
 
 from __future__ import annotations
 
 import re
-import sys
 
 import numpy as np
 import pytest
-from helpers import ROOT, run_script
+from helpers import run_script
 
+from learch_torch.experiments.footstep_best_first_bound import grown
 from learch_torch.planning.footstep import (
     BEST_FIRST_WEIGHT,
     Quadruped,
@@ -20,9 +20,6 @@ from learch_torch.planning.footstep import (
 )
 from learch_torch.tasks.footstep.terrain import generate_obstacle_board
 from learch_torch.tasks.footstep_heuristic import BOARD_FAMILIES, sample_query
-
-sys.path.insert(0, str(ROOT / "scripts"))
-from footstep_best_first_bound import grown  # noqa: E402
 
 
 def test_grown_families_scale_the_board_span_and_count_and_keep_the_walls():

@@ -1,4 +1,4 @@
-"""scripts/bench_footstep_heuristic.py end to end on a tiny setting of the walls family: training with stage
+"""scripts/bench_footstep_heuristic.py (learch_torch.experiments.footstep_heuristic) end to end on a tiny setting of the walls family: training with stage
 selection on validation boards, --fill, the table, summary and pictures; scale selection (--select-scale,
 --block-infeasible select, validation rows completed), --best-first-map select, --jobs, --test-stream, the
 trapped-board diagnostic (--examine) and --best-first-variant."""
@@ -6,12 +6,12 @@ trapped-board diagnostic (--examine) and --best-first-variant."""
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 
 import pytest
-from helpers import ROOT, run_script
+from helpers import run_script
 
+from learch_torch.experiments import footstep_heuristic
 from learch_torch.planning.footstep import Quadruped, build_lattice, plan_footsteps
 from learch_torch.tasks.footstep_heuristic import NavigationHeuristic
 
@@ -165,12 +165,7 @@ def test_bench_completes_earlier_validation_rows_runs_boards_in_parallel_and_kee
 
 
 def _bench_module():
-    spec = importlib.util.spec_from_file_location(
-        "bench_footstep_heuristic", ROOT / "scripts" / "bench_footstep_heuristic.py"
-    )
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return footstep_heuristic
 
 
 def test_best_first_search_can_take_other_maps_than_the_scaled_settings(tmp_path):

@@ -121,21 +121,13 @@ def test_quick_reproduction_reproduces_its_result(script, tmp_path):
 
 
 def _sweep_module():
-    import importlib.util
-    import sys
+    from learch_torch.experiments import rare_terrain
 
-    if str(ROOT / "scripts") not in sys.path:
-        sys.path.insert(0, str(ROOT / "scripts"))  # the script imports its sibling _repro.py
-    spec = importlib.util.spec_from_file_location(
-        "sweep_rare_terrain", ROOT / "scripts" / "sweep_rare_terrain.py"
-    )
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return rare_terrain
 
 
 def test_sweep_selection_rules():
-    """scripts/sweep_rare_terrain.py's selection rules against a hand-worked validation history: best.pt is the
+    """scripts/sweep_rare_terrain.py's selection rules (learch_torch.experiments.rare_terrain) against a hand-worked validation history: best.pt is the
     lowest objective, patience K stops after K validations without a lower one and keeps the best so far."""
     mod = _sweep_module()
     obj = [10.0, 6.0, 7.0, 5.0, 5.5, 5.2, 5.1, 4.0]  # iterations 0..7

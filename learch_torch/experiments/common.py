@@ -1,5 +1,6 @@
-"""Shared pieces of the reproduction scripts (``scripts/repro_*.py``): navigation data with the thesis's
-grayscale features, an extra held-out metric, output folders, tables and timing. Not a public API."""
+"""Shared pieces of the reproduction studies (``learch_torch.experiments``, run by ``scripts/repro_*.py``):
+navigation data with the thesis's grayscale features, an extra held-out metric, output folders, tables and
+timing."""
 
 from __future__ import annotations
 
@@ -22,6 +23,8 @@ from learch_torch.planning import ElementPlan, plan_many
 from learch_torch.tasks.navigation import NavigationTask
 from learch_torch.tasks.navigation.metrics import path_match
 
+REPO_ROOT = Path(__file__).resolve().parents[2]  # the checkout: conf/, data/ and scripts/ sit here
+CONF_DIR = REPO_ROOT / "conf"
 GRAY_SIGMAS = (1.0, 3.0, 5.0, 7.0, 9.0)
 
 
@@ -89,7 +92,7 @@ def configured_learner(
     (default ``mlp_ensemble``) unless ``regressor`` passes one built already."""
     from hydra.utils import instantiate
 
-    root = Path(__file__).resolve().parents[1] / "conf"
+    root = CONF_DIR
     cfg = OmegaConf.create(
         {
             "learner": OmegaConf.load(root / "learner" / f"{name}.yaml"),
@@ -129,7 +132,7 @@ def navigation(
     expert: str = "road",
 ) -> ReproNavigation:
     """Generated navigation worlds, with the loss settings of the shipped task config (conf/task/navigation.yaml)."""
-    conf = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "task" / "navigation.yaml")
+    conf = OmegaConf.load(CONF_DIR / "task" / "navigation.yaml")
     return ReproNavigation(
         data={
             "generated": {

@@ -1,5 +1,5 @@
-"""The ``learch-train task=pedestrian`` MaxEnt command shared by ``repro_pedestrian_maxent.py`` and
-``sweep_pedestrian.py``. Not a public API."""
+"""The ``learch-train task=pedestrian`` MaxEnt command shared by ``scripts/repro_pedestrian_maxent.py``
+and ``scripts/sweep_pedestrian.py``."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]  # the checkout holding scripts/train.py
 
 
 def maxent_train_command(

@@ -2,7 +2,7 @@
 
     python scripts/bench_footstep.py [--boards 12] [--iterations 3] [--threads 2] [--torch-threads auto]
 
-Targets on 2 CPU cores (issue 9): an iteration in at most 1.5 s, a 20-step rollout in at most 0.1 s. Prints one
+Targets on 2 CPU cores (docs/footstep.md): an iteration in at most 1.5 s, a 20-step rollout in at most 0.1 s. Prints one
 JSON object: decisions, rows, per-iteration seconds split as the trainer logs them (cost evaluation, planning,
 fitting, and the torch threads ``trainer.torch_threads`` gave the iteration), the featurisation time, the CPU
 seconds of the whole training (``time.process_time``, all threads), the load average before the run, and the

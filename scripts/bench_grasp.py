@@ -1,4 +1,4 @@
-"""Timings of the grasp task (issue 11): one object's field, its 2,496 grasp configurations (the controller),
+"""Timings of the grasp task (docs/grasp.md): one object's field, its 2,496 grasp configurations (the controller),
 their ray and contact features and the expert's choice, and one exponentiated-LEARCH iteration over 22 examples (8 x 3-unit
 sigmoid ensemble).
 

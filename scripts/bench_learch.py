@@ -8,7 +8,7 @@ without the cache would pay per iteration).
     python scripts/bench_learch.py [--maps 16] [--size 256] [--iterations 30]
     python scripts/bench_learch.py --load [--load-iterations 8]
 
-``--load`` measures the thread policy (issue 15): the median time per iteration with ``trainer.torch_threads``
+``--load`` measures the thread policy (docs/learners.md#thread-policy): the median time per iteration with ``trainer.torch_threads``
 ``auto`` (the default: the cores other processes left free), 1 and 2 (torch's own default on a 2-core machine),
 each on the machine as it is and with one competing CPU-bound process (a busy loop in a subprocess) for the whole
 run, and the thread counts ``auto`` chose.

@@ -1,4 +1,4 @@
-"""Peak memory and time of ``learch-predict`` on large images (issue 16): costs are evaluated in tiles, so memory
+"""Peak memory and time of ``learch-predict`` on large images (docs/cli.md): costs are evaluated in tiles, so memory
 beyond the image, its cost map and the planner's arrays stays bounded, and time grows linearly with the pixels.
 
     python scripts/bench_predict_memory.py --checkpoint RUN/checkpoints/best.pt [--sizes 1000 2000 4000]

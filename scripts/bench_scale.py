@@ -1,4 +1,4 @@
-"""Iteration time against data size: local threads vs Ray on a local cluster (issue 14).
+"""Iteration time against data size: local threads vs Ray on a local cluster (docs/scale.md).
 
 For each data size (generated navigation maps, 3 demonstrations each) the script trains exponentiated LEARCH
 with the default 8 x 15 MLP ensemble for a few iterations twice on the same cores: the local trainer with

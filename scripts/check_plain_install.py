@@ -1,5 +1,5 @@
 """Install the package without extras into a fresh virtual environment and run every documented command-line
-option for one iteration: what a new user gets from ``pip install .`` must be enough (issue 15, item 4).
+option for one iteration: what a new user gets from ``pip install .`` must be enough (docs/learners.md, "Dependencies").
 
 Takes minutes (torch alone is ~200 MB; the CPU build is installed first, as ``make`` does), so it is a script to
 run before a release rather than a test; ``tests/test_dependencies.py`` checks the imports statically in seconds.

@@ -1,4 +1,4 @@
-"""A cheap scan of the novelty prior's settings on models already trained (issue 15, item 1).
+"""A cheap scan of the novelty prior's settings on models already trained (docs/learners.md).
 
 Loads the best models saved by ``scripts/sweep_rare_terrain.py --save-models DIR`` (trained without the prior),
 fits :func:`~learch_torch.core.regressors.fit_novelty` to each seed's demonstrated training features, adds

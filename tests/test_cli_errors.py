@@ -1,4 +1,4 @@
-"""Bad inputs and faults through the real command line (issue 16): one line ``error: ...`` naming the file, key
+"""Bad inputs and faults through the real command line (docs/cli.md): one line ``error: ...`` naming the file, key
 or value (exit status 2, no traceback), nothing the user made overwritten without being asked, and what was
 converted or left out said as ``note: ...`` lines.
 

@@ -1,4 +1,4 @@
-"""Prediction on large images (issue 16): costs evaluated in tiles equal the untiled ones, and the pictures mark
+"""Prediction on large images (docs/cli.md): costs evaluated in tiles equal the untiled ones, and the pictures mark
 what they show (paths in their colours, start and goal, legend, colour bar, title) at any image size."""
 
 from __future__ import annotations

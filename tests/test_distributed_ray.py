@@ -1,4 +1,4 @@
-"""trainer.backend=ray (issue 14): a Ray run on a local 2-worker cluster equals the local run, its checkpoint
+"""trainer.backend=ray (docs/scale.md): a Ray run on a local 2-worker cluster equals the local run, its checkpoint
 predicts through the local application path, resume works, and a worker killed mid-iteration is replaced with
 its shard recomputed and the run unchanged.
 

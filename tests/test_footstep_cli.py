@@ -1,6 +1,6 @@
 """train -> resume -> evaluate -> predict for task=footstep through the real command line, on tiny boards.
 
-Needs the task-agnostic applications of issue 8 (``learch-predict`` answering any Task's queries); skipped until
+Needs the task-agnostic applications (``learch-predict`` answering any Task's queries); skipped until
 they are in.
 """
 
@@ -15,9 +15,7 @@ from learch_torch.tasks.footstep import GeneratedData, generate_split, write_spl
 predict_app = pytest.importorskip("learch_torch.apps.predict")
 pytestmark = [
     pytest.mark.slow,
-    pytest.mark.skipif(
-        not hasattr(predict_app, "APP_KEYS"), reason="needs the generic Task applications (issue 8)"
-    ),
+    pytest.mark.skipif(not hasattr(predict_app, "APP_KEYS"), reason="needs the generic Task applications"),
 ]
 
 

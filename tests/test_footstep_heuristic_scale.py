@@ -1,4 +1,4 @@
-"""Choosing the footstep heuristic's scale (thesis 6.6.2, issue 10): the quantile rule against a brute-force
+"""Choosing the footstep heuristic's scale (thesis 6.6.2, docs/footstep_planner.md): the quantile rule against a brute-force
 search over scales, fit_scale's quantile option, select_scale's criterion, blocking the 2-D grid cells that
 hold no feasible stance (open_cells against a loop over the states, the blocked field against cost_to_go), and
 the 2-D planner over the lattice's body moves against a heapq Dijkstra (its moves against a loop over the

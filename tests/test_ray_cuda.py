@@ -1,4 +1,4 @@
-"""CUDA (issue 14 item 4): cost evaluation and regressor fits on the GPU with ``device=cuda``, planning on CPU
+"""CUDA (docs/scale.md): cost evaluation and regressor fits on the GPU with ``device=cuda``, planning on CPU
 threads, locally and through the Ray backend. Skipped where no CUDA device exists (never run on the machines of
 this project so far: none had a GPU)."""
 

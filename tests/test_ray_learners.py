@@ -1,4 +1,4 @@
-"""Every learner through trainer.backend=ray (issue 14): a Ray run on a local 2-worker cluster equals the local
+"""Every learner through trainer.backend=ray (docs/scale.md): a Ray run on a local 2-worker cluster equals the local
 run of the same learner (2 iterations on the shipped navigation example, same seeds) to floating-point tolerance,
 history row by row and the learned scores. The linear learners' steps run on the driver against
 :class:`~learch_torch.distributed.ray_backend.ShardedDesign`; exp_learch with its default novelty prior fits the

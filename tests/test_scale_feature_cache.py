@@ -1,4 +1,4 @@
-"""Out-of-core example sets (issue 14): features built shard by shard, written as .npy and memory-mapped
+"""Out-of-core example sets (docs/scale.md): features built shard by shard, written as .npy and memory-mapped
 (:func:`~learch_torch.core.feature_cache.cached_examples`); training on them equals training in memory. With the
 Ray backend every worker caches its own shard in its own folder (:func:`~learch_torch.core.feature_cache.cached_shard`).
 """

@@ -4,7 +4,7 @@
 # values (variant: values, thesis 11.2).
 _target_: learch_torch.core.learners.bundle.FunctionalBundle
 l2: 0.5                 # lambda of the functional regulariser (per training element); values variant: ~50.
-                        # 0.5 chosen on the validation maps of data seeds 5-6 from {0.5, 1, 2} (issue 15; was 2)
+                        # 0.5 chosen on the validation maps of data seeds 5-6 from {0.5, 1, 2} (docs/learners.md; was 2)
 variant: combination    # combination | values
 gap_tol: 1.0e-09        # relative primal-dual gap of the dual QP
 max_qp_iterations: 20000
@@ -16,5 +16,5 @@ min_cost: 0.01
 background: 1.0         # values variant: cut-free points added to the fit, per point with a cut
 prox: auto              # mu of the proximal term around the best iterate so far (0: the plain bundle of 4.3); auto:
                         # 2 for combination (chosen on the validation maps of data seeds 5-6 from {0, 0.5, 2, 8},
-                        # issue 15), 0 for values (no centre)
+                        # docs/learners.md), 0 for values (no centre)
 cuts: auto              # local (risk as evaluated, truncated cells left out) | convex (untruncated functional) | auto

@@ -4,7 +4,7 @@ _target_: learch_torch.core.learners.loglinear.LogLinearLearch
 step_size:
   _target_: learch_torch.core.step_sizes.StepSize
   # constant | sqrt (alpha0/sqrt(t)) | linear (alpha0/t). sqrt 0.5 chosen on the validation maps of data seeds 5-6
-  # (docs/learners.md, issue 15): the former constant 0.5 cycles between two iterates with period 2, and the lowest
+  # (docs/learners.md, "Rare terrain"): the former constant 0.5 cycles between two iterates with period 2, and the lowest
   # validation objective then picks the worse of the two.
   schedule: sqrt
   alpha0: 0.5

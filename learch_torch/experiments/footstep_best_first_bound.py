@@ -5,8 +5,8 @@ heuristic (the exact cost-to-go) about does, beats best-first Euclidean search b
 2) (`perfect_speedup`, bench_footstep_heuristic.py's "perfect heuristic" column): a reference for what any heuristic
 can gain there, not a strict bound (a greedy plan of fewer, dearer steps can expand fewer states). This study
 measures it on a board family whose length, width, obstacle span and obstacle count are multiplied by ``--grow``
-(the flat ends, wall shapes, openings and the lattice stay as they are), to see how board size moves it: issue 10
-compares against the thesis's about 1100x for the quadruped. It learns nothing and plans with Euclidean distance
+(the flat ends, wall shapes, openings and the lattice stay as they are), to see how board size moves it, against the
+thesis's about 1100x for the quadruped (docs/footstep_planner.md). It learns nothing and plans with Euclidean distance
 only (best-first for the expansions, uninflated A* for the optimal plan).
 
     python scripts/footstep_best_first_bound.py --robot quadruped --family walls-large --grow 1 2 --boards 16

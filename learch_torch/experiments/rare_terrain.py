@@ -1,4 +1,4 @@
-"""Held-out cost ratio of the shipped learners over several generated data seeds (issue 15, item 1).
+"""Held-out cost ratio of the shipped learners over several generated data seeds (docs/learners.md, "Rare terrain").
 
 Every learner is built from its Hydra config (``conf/learner/NAME.yaml`` with ``conf/regressor/*.yaml``, plus
 ``--set key=value`` overrides), trained in-process on the default benchmark of ``conf/task/navigation.yaml``
@@ -14,8 +14,8 @@ where the learners fail). Selection seeds and reported seeds must be disjoint: u
     python scripts/sweep_rare_terrain.py --seeds 10 11 12 13 14 --learners exp_learch loglinear --out R.json
     python scripts/sweep_rare_terrain.py --seeds 1 2 3 --learners exp_learch --set learner.novelty=0 --out A.json
 
-Choosing a setting on validation maps of seeds disjoint from the reported ones (issue 15 used seeds 5-6, with 16
-validation maps; training and test maps of a seed do not depend on ``num_val``):
+Choosing a setting on validation maps of seeds disjoint from the reported ones (the defaults of
+docs/learners.md were chosen on seeds 5-6, with 16 validation maps; training and test maps of a seed do not depend on ``num_val``):
 
     python scripts/sweep_rare_terrain.py --seeds 5 6 --learners bundle --val 16 --split val --set learner.l2=1 --out B.json
     python scripts/sweep_rare_terrain.py --seeds 5 6 --learners exp_learch --val 16 --split val \

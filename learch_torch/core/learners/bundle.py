@@ -45,7 +45,7 @@ from learch_torch.core.qp import DualSolution, solve_simplex_qp
 from learch_torch.core.regressors import LinearCombination, MLPEnsembleRegressor
 
 VARIANTS = ("combination", "values")
-# mu of learner.prox=auto (combination), chosen on the validation maps of data seeds 5-6 (issue 15)
+# mu of learner.prox=auto (combination), chosen on the validation maps of data seeds 5-6 (docs/learners.md)
 PROX_AUTO = 2.0
 CUTS = ("auto", "local", "convex")
 

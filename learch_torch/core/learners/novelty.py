@@ -1,4 +1,4 @@
-"""Caution where the demonstrations show nothing alike: a novelty prior on the score (issue 15).
+"""Caution where the demonstrations show nothing alike: a novelty prior on the score (docs/learners.md).
 
 MMP only separates terrain as far as the training demonstrations need (thesis 5.6): terrain the experts never
 cross and the loss-augmented plans rarely reach keeps costs near the initial ones, and held-out plans cut

@@ -1,4 +1,4 @@
-"""LEARCH through CHOMP: a workspace cost for the WAM arm learned from demonstrated trajectories (issue 13)."""
+"""LEARCH through CHOMP: a workspace cost for the WAM arm learned from demonstrated trajectories (docs/arm.md)."""
 
 from learch_torch.tasks.arm.field import CostGrid, VoxelCostField, occupancy, trilinear
 from learch_torch.tasks.arm.folder import ArmFolder, ArmRecord

@@ -301,7 +301,7 @@ def plan_with_fallback(
 
 
 class ArmTask:
-    """Learn a workspace cost for the WAM arm from demonstrated trajectories (LEARCH through CHOMP, issue 13).
+    """Learn a workspace cost for the WAM arm from demonstrated trajectories (LEARCH through CHOMP, docs/arm.md).
 
     Args:
         data: ``root`` (a folder in the format of :mod:`learch_torch.tasks.arm.folder`; null: generate) and

@@ -1,4 +1,4 @@
-"""Grasp quality and the hidden expert (issue 11, item 6).
+"""Grasp quality and the hidden expert (docs/grasp.md).
 
 Contacts are hard point contacts with Coulomb friction: each friction cone (coefficient mu) is approximated by
 ``edges`` forces on its boundary, and each force f at contact point p gives the wrench ``(f, (p - c) x f / rho)``

@@ -94,7 +94,7 @@ class _Simulation:
 
 
 class GraspTask:
-    """Grasp prediction with a Barrett BH8-280 (thesis 6.5.2, issue 11).
+    """Grasp prediction with a Barrett BH8-280 (thesis 6.5.2; docs/grasp.md).
 
     Args:
         data: ``root`` (a folder in the format of :mod:`learch_torch.tasks.grasp.folder`; null: generate) and

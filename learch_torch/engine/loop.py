@@ -143,65 +143,93 @@ def fit_loop(
     Raises:
         ValueError: ``settings.monitor`` is not among the initial validation metrics.
     """
-    selection = Selection(settings.monitor, settings.mode, settings.patience)
-    history: list[dict[str, float]] = []
-    if resumed is not None:
-        history = list(resumed["history"])
-        selection.best, selection.bad = dict(resumed["best"]), int(resumed.get("bad", 0))
-
-    def save(name: str, t: int) -> None:
-        if settings.checkpoint_dir is None:
-            return
-        payload = {
-            "config": dict(config),
-            "family": run.family,
-            "iteration": t,
-            "history": history,
-            "best": selection.best,
-            "bad": selection.bad,
-            **run.checkpoint(),
-        }
-        save_checkpoint(settings.checkpoint_dir / name, payload)
-
+    loop = _Loop(run, settings, config, logger, resumed)
     if run.start == 0:
-        row: dict[str, float] = {"iteration": 0, **run.initial()}
-        if run.has_validation and settings.monitor not in row:
-            known = sorted(k for k in row if k.startswith("val/"))
-            raise ValueError(
-                f"trainer.monitor={settings.monitor} is not a validation metric of this task; known: {known}"
-            )
-        history.append(row)
-        logger.scalars(_scalars(row), 0)
-        selection.best = dict(row)
-        save("best.pt", 0)
-        save("last.pt", 0)
+        loop.initial()
     bar = _Progress(settings.progress, run.start, settings.iterations, headline)
     stopped = False
     for t in range(run.start + 1, settings.iterations + 1):
-        row = {"iteration": t, **run.step(t)}
-        improved = False
-        if run.has_validation:
-            if t % settings.eval_every == 0 or t == settings.iterations:
-                run.validate(t, row)
-                improved = selection.offer(row)
-        else:  # nothing to validate on: the newest model is the best we know
-            selection.best = dict(row)
-        stopped = selection.stop
-        due = t % settings.save_every == 0 or t == settings.iterations or stopped
-        history.append(row)
-        logger.scalars(_scalars(row), t)
-        if improved or (not run.has_validation and due):
-            save("best.pt", t)
-        if due:
-            save("last.pt", t)
+        row, stopped = loop.iteration(t)
         if on_iteration is not None:
             on_iteration(t, row)
         bar.update(row)
         if stopped:
             break
     bar.close()
-    last = int(history[-1]["iteration"]) if history else run.start
-    return LoopResult(history, selection.best, last, stopped, selection)
+    last = int(loop.history[-1]["iteration"]) if loop.history else run.start
+    return LoopResult(loop.history, loop.selection.best, last, stopped, loop.selection)
+
+
+class _Loop:
+    """The state :func:`fit_loop` keeps around a run: history, selection, and the checkpoints it writes."""
+
+    def __init__(
+        self,
+        run: Fittable,
+        settings: LoopSettings,
+        config: Mapping[str, Any],
+        logger: Any,
+        resumed: Mapping[str, Any] | None,
+    ) -> None:
+        self.run, self.settings, self.config, self.logger = run, settings, dict(config), logger
+        self.selection = Selection(settings.monitor, settings.mode, settings.patience)
+        self.history: list[dict[str, float]] = []
+        if resumed is not None:
+            self.history = list(resumed["history"])
+            self.selection.best, self.selection.bad = dict(resumed["best"]), int(resumed.get("bad", 0))
+
+    def save(self, name: str, t: int) -> None:
+        """Write ``checkpoint_dir/NAME`` (atomic; no-op without a checkpoint directory)."""
+        if self.settings.checkpoint_dir is None:
+            return
+        payload = {
+            "config": self.config,
+            "family": self.run.family,
+            "iteration": t,
+            "history": self.history,
+            "best": self.selection.best,
+            "bad": self.selection.bad,
+            **self.run.checkpoint(),
+        }
+        save_checkpoint(self.settings.checkpoint_dir / name, payload)
+
+    def record(self, row: dict[str, float]) -> None:
+        self.history.append(row)
+        self.logger.scalars(_scalars(row), int(row["iteration"]))
+
+    def initial(self) -> None:
+        """Iteration 0: the untrained model's row, saved as both checkpoints."""
+        row: dict[str, float] = {"iteration": 0, **self.run.initial()}
+        monitor = self.settings.monitor
+        if self.run.has_validation and monitor not in row:
+            known = sorted(k for k in row if k.startswith("val/"))
+            raise ValueError(
+                f"trainer.monitor={monitor} is not a validation metric of this task; known: {known}"
+            )
+        self.record(row)
+        self.selection.best = dict(row)
+        self.save("best.pt", 0)
+        self.save("last.pt", 0)
+
+    def iteration(self, t: int) -> tuple[dict[str, float], bool]:
+        """Step, validate when due, select, record and save; returns the row and whether to stop."""
+        settings, selection = self.settings, self.selection
+        row = {"iteration": t, **self.run.step(t)}
+        improved = False
+        if self.run.has_validation:
+            if t % settings.eval_every == 0 or t == settings.iterations:
+                self.run.validate(t, row)
+                improved = selection.offer(row)
+        else:  # nothing to validate on: the newest model is the best we know
+            selection.best = dict(row)
+        stopped = selection.stop
+        due = t % settings.save_every == 0 or t == settings.iterations or stopped
+        self.record(row)
+        if improved or (not self.run.has_validation and due):
+            self.save("best.pt", t)
+        if due:
+            self.save("last.pt", t)
+        return row, stopped
 
 
 def _scalars(row: Mapping[str, float | None]) -> dict[str, float]:

@@ -336,29 +336,20 @@ def per_step_nll(model: GibbsModel, demos: GraphDemos) -> float:
 def fit_graph_model(
     train: GraphDemos,
     *,
-    model: str = "iohc",
-    iterations: int = 100,
-    lr: float = 0.1,
-    l2: float = 0.0,
-    l2_mask: np.ndarray | None = None,
-    init_c: np.ndarray | None = None,
-    init_v: np.ndarray | None = None,
-    val: GraphDemos | None = None,
     callback: Callable[[int, dict[str, float], GibbsModel], None] | None = None,
     on_state: Callable[[dict[str, Any]], None] | None = None,
-    resume: dict[str, Any] | None = None,
+    **settings: Any,
 ) -> GraphFit:
     """Fit a linear Gibbs (Eq. 9.1) or IOHC (Eq. 9.2) model by minimising the per-decision NLL (Eq. 9.3):
-    :func:`graph_model_steps` (the same arguments) run to the end.
+    :func:`graph_model_steps` with the keyword arguments ``settings`` run to the end.
 
     Args:
+        train: training trips.
         callback: called with (iteration, record, model) after each step.
         on_state: called before ``callback`` with the optimiser state after that step (what ``resume`` takes).
+        settings: :func:`graph_model_steps`' keyword arguments (``model``, ``iterations``, ``lr``, ...).
     """
-    steps = graph_model_steps(
-        train, model=model, iterations=iterations, lr=lr, l2=l2, l2_mask=l2_mask, init_c=init_c,
-        init_v=init_v, val=val, resume=resume, states=on_state is not None,
-    )  # fmt: skip
+    steps = graph_model_steps(train, states=on_state is not None, **settings)
     while True:
         try:
             step = next(steps)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -158,28 +158,13 @@ def algorithm15_steps(
 def algorithm15(
     train: GridDemos,
     *,
-    model: str = "iohc",
-    objective: str = "nll",
-    iterations: int = 50,
-    step: float = 0.1,
-    schedule: str = "sqrt",
-    l2: float = 0.0,
-    val: GridDemos | None = None,
-    init: GibbsModel | None = None,
-    update: str = "both",
-    stage: int = 0,
-    history: list[dict[str, float]] | None = None,
     callback: Callable[[int, dict[str, float], GibbsModel], None] | None = None,
-    done: int = 0,
-    t0: int = 0,
+    **settings: Any,
 ) -> FitResult:
     """Optimise a linear Gibbs / IOHC model by exponentiated gradient (Algorithm 15): :func:`algorithm15_steps`
-    (the same arguments) run to the end, ``callback(iteration, record, model)`` after each iteration."""
-    steps = algorithm15_steps(
-        train, model=model, objective=objective, iterations=iterations, step=step, schedule=schedule, l2=l2,
-        val=val, init=init, update=update, stage=stage, history=history, done=done, t0=t0,
-    )  # fmt: skip
-    return run_steps(steps, callback)
+    with the keyword arguments ``settings`` run to the end, ``callback(iteration, record, model)`` after each
+    iteration."""
+    return run_steps(algorithm15_steps(train, **settings), callback)
 
 
 def run_steps(
@@ -200,30 +185,12 @@ def run_steps(
 def three_step(
     train: GridDemos,
     *,
-    iterations: tuple[int, int, int] = (30, 30, 30),
-    step: float = 0.1,
-    schedule: str = "sqrt",
-    l2: float = 0.0,
-    val: GridDemos | None = None,
     callback: Callable[[int, dict[str, float], GibbsModel], None] | None = None,
-    w0: float = 1.0,
-    resume: tuple[int, int, GibbsModel] | None = None,
-    t0: int = 0,
+    **settings: Any,
 ) -> FitResult:
-    """The strategy of 9.3 (:func:`three_step_steps`, the same arguments) run to the end,
+    """The strategy of 9.3: :func:`three_step_steps` with the keyword arguments ``settings`` run to the end,
     ``callback(iteration, record, model)`` after each iteration."""
-    steps = three_step_steps(
-        train,
-        iterations=iterations,
-        step=step,
-        schedule=schedule,
-        l2=l2,
-        val=val,
-        w0=w0,
-        resume=resume,
-        t0=t0,
-    )
-    return run_steps(steps, callback)
+    return run_steps(three_step_steps(train, **settings), callback)
 
 
 def three_step_steps(

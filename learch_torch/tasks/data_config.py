@@ -44,21 +44,28 @@ def check_counts(generated: object, names: Iterable[str]) -> None:
             raise ValueError(f"task.data.generated.{name} must be a non-negative integer, got {v!r}")
 
 
+def _check_defaults(group: str, value: Any, keys: tuple[str, ...], check: Any) -> dict[str, Any]:
+    """``task.GROUP`` as a dict whose keys are among ``keys``, each value passed through ``check(key, v)``."""
+    out = dict(value or {})
+    for key, v in out.items():
+        if key not in keys:
+            raise ValueError(f"task.{group} has unknown key {key!r}; known: {list(keys)}")
+        check(key, v)
+    return out
+
+
 def check_learner_defaults(value: Any) -> dict[str, Any]:
     """A task's ``task.learner_defaults`` as a dict, each of :data:`LEARNER_DEFAULT_KEYS` a number >= 0.
 
     Raises:
         ValueError: one line naming an unknown key or a bad value.
     """
-    out = dict(value or {})
-    for key, v in out.items():
-        if key not in LEARNER_DEFAULT_KEYS:
-            raise ValueError(
-                f"task.learner_defaults has unknown key {key!r}; known: {list(LEARNER_DEFAULT_KEYS)}"
-            )
+
+    def check(key: str, v: Any) -> None:
         if isinstance(v, bool) or not (isinstance(v, (int, float)) and v >= 0):
             raise ValueError(f"task.learner_defaults.{key} must be a number >= 0, got {v!r}")
-    return out
+
+    return _check_defaults("learner_defaults", value, LEARNER_DEFAULT_KEYS, check)
 
 
 def check_trainer_defaults(value: Any) -> dict[str, Any]:
@@ -67,17 +74,14 @@ def check_trainer_defaults(value: Any) -> dict[str, Any]:
     Raises:
         ValueError: one line naming an unknown key or a bad value.
     """
-    out = dict(value or {})
-    for key, v in out.items():
-        if key not in TRAINER_DEFAULT_KEYS:
-            raise ValueError(
-                f"task.trainer_defaults has unknown key {key!r}; known: {list(TRAINER_DEFAULT_KEYS)}"
-            )
+
+    def check(key: str, v: Any) -> None:
         if key == "mode":
             check_mode(v, "task.trainer_defaults.mode")
         elif not (isinstance(v, str) and v.startswith("val/")):
             raise ValueError(f"task.trainer_defaults.{key} must be a validation metric val/..., got {v!r}")
-    return out
+
+    return _check_defaults("trainer_defaults", value, TRAINER_DEFAULT_KEYS, check)
 
 
 def plain(value: Any) -> Any:

@@ -28,6 +28,7 @@ samples: 100
 coverage_mass: 0.9
 futures: 10
 seed: ${seed}
+metric_rng: sequential   # coverage sampling: sequential (one stream over a split's tracks) | per_track (trainer.backend=ray needs it)
 device: ${device}
 learner_defaults:       # learner options this task sets (conf/learner/exp_learch.yaml reads them; learner.X=... wins)
   novelty: 0.0          # exp LEARCH's novelty prior off: it raised the validation NLL of seeds 4-5 (docs/pedestrian.md)

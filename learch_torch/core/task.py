@@ -113,6 +113,27 @@ class Task(TaskHooks, Protocol):
 
 
 @runtime_checkable
+class AdditiveMetrics(Protocol):
+    """Optional: a task whose metrics are ratios of sums over examples (pedestrian and taxi: NLL per step,
+    accuracy per decision). ``metrics`` is ``combine_metrics(metric_parts(...))``, so a backend that holds the
+    examples in shards gathers the parts (in example order) and combines them exactly as the task would: the
+    Ray backend's metrics then equal the local ones. A task whose parts cannot be computed shard by shard (a
+    random stream shared across examples) sets ``shardable_metrics`` to False; the Ray backend refuses it."""
+
+    shardable_metrics: bool
+
+    def metric_parts(
+        self, examples: ExampleSet, costs: Sequence[np.ndarray], plans: Sequence[ElementPlan]
+    ) -> list[dict[str, float]]:
+        """Per example, the additive parts of the metrics (sums and counts), in example order."""
+        ...
+
+    def combine_metrics(self, parts: Sequence[Mapping[str, float]]) -> dict[str, float]:
+        """The metrics of the examples whose parts are ``parts`` (in example order)."""
+        ...
+
+
+@runtime_checkable
 class HasBaselines(Protocol):
     """A task whose docs compare the learned costs with simple rules a user would try first (grasp: the best
     fixed cell); ``learch-evaluate`` reports each as ``baseline_NAME`` beside ``baseline_uniform``."""

@@ -69,7 +69,7 @@ from learch_torch.core.learners.loglinear import LogLinearLearch
 from learch_torch.core.learners.mmpboost import MmpBoost
 from learch_torch.core.learners.novelty import NoveltySettings, demo_rows
 from learch_torch.core.regressors import LinearCombination, function_from_state, function_state
-from learch_torch.core.task import examples_shard
+from learch_torch.core.task import AdditiveMetrics, examples_shard
 from learch_torch.core.trainer import Trainer, TrainResult, _Run
 from learch_torch.distributed.ray_bundle import RayBundleStep, ShardBundle, bundle_settings
 from learch_torch.engine import resume_checkpoint
@@ -157,6 +157,7 @@ def gather_impulses(
         transform: row-wise map of the float32 rows.
         device: where the result goes (the driver's fit device).
     """
+    parts = [(ids, imp) for ids, imp in parts if len(imp["example"])]  # a shard without impulses adds nothing
     example = np.concatenate([ids[imp["example"]] for ids, imp in parts] or [np.zeros(0, np.int64)])
     order = np.argsort(example, kind="stable")
 
@@ -377,6 +378,10 @@ class ShardWorker:
         return int(state["bytes"])
 
     def _metrics(self, examples: ExampleSet, costs: Sequence[np.ndarray], plans: Sequence[Any]) -> list[dict]:
+        """Per example its metric record: the task's additive parts where it has them (combined on the driver by
+        the task's ``combine_metrics``: ratios of sums come out as in one process), else its metrics."""
+        if isinstance(self.task, AdditiveMetrics):
+            return [dict(r) for r in self.task.metric_parts(examples, costs, plans)]
         return [
             dict(self.task.metrics(ExampleSet.of([ex]), [c], [p]))
             for ex, c, p in zip(examples, costs, plans, strict=True)
@@ -1095,6 +1100,11 @@ def fit_ray(
             ``trainer.feature_cache``, where ``auto`` needs the run directory that ``learch-train`` resolves).
     """
     check_ray_learner(learner)
+    if isinstance(hooks, AdditiveMetrics) and not hooks.shardable_metrics:
+        raise ValueError(
+            f"trainer.backend=ray: task={getattr(hooks, 'name', '?')} computes its metrics with one random stream "
+            "over all examples, which shards cannot share; set task.metric_rng=per_track (or train locally)"
+        )
     settings = dict(getattr(trainer, "ray", None) or {})
     address = address if address is not None else settings.get("address")
     workers = workers if workers is not None else int(settings.get("workers", 2))

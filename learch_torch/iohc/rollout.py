@@ -7,7 +7,7 @@ samples a move by the Gumbel-max trick. A particle that reaches the goal stays t
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -152,7 +152,7 @@ def track_metrics(
     return out
 
 
-def summarize(per_track: Sequence[dict[str, float]]) -> dict[str, float]:
+def summarize(per_track: Sequence[Mapping[str, float]]) -> dict[str, float]:
     """``nll_per_step``, ``next_step_accuracy`` and ``coverage`` (fraction of true future cells inside the mass
     region) over tracks."""
     tot = {k: sum(d[k] for d in per_track) for k in ("nll", "correct", "steps", "covered", "future")}

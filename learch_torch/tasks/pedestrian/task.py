@@ -13,6 +13,7 @@ settings of ``task.fit`` and ``learch-evaluate`` / ``learch-predict`` use its ch
 
 from __future__ import annotations
 
+import zlib
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -49,6 +50,7 @@ from learch_torch.tasks.pedestrian.tracks import check_track
 MODELS = ("maxent", "gibbs", "iohc")
 SOURCES = ("example", "generated")
 STRATEGIES = ("joint", "three_step")
+METRIC_RNGS = ("sequential", "per_track")
 
 
 @dataclass(frozen=True)
@@ -185,6 +187,9 @@ class PedestrianTask:
         coverage_mass: probability mass of the predicted region the coverage metric checks.
         futures: sampled futures returned by predict.
         seed: seed of the metric's and predict's sampling.
+        metric_rng: ``sequential`` (one random stream over the tracks of a split, in order: the default, as
+            every reported coverage was measured) or ``per_track`` (a stream per track from ``seed`` and its
+            name, so shards compute the same coverage: what ``trainer.backend=ray`` needs).
         device: torch device of the features.
         fit: :class:`FitSettings` of the gibbs / iohc models.
         learner_defaults: learner options this task sets by default
@@ -213,11 +218,15 @@ class PedestrianTask:
         coverage_mass: float = 0.9,
         futures: int = 10,
         seed: int = 0,
+        metric_rng: str = "sequential",
         device: str = "cpu",
         fit: dict[str, Any] | None = None,
         learner_defaults: dict[str, Any] | None = None,
     ) -> None:
         check_learner_defaults(learner_defaults)
+        if metric_rng not in METRIC_RNGS:
+            raise ValueError(f"task.metric_rng must be one of {METRIC_RNGS}, got {metric_rng!r}")
+        self.metric_rng = metric_rng
         if model not in MODELS:
             raise ValueError(f"task.model must be one of {MODELS}, got {model!r}")
         data = dict(data or {})
@@ -362,35 +371,63 @@ class PedestrianTask:
         )
 
     def policy_metrics(
-        self, policies: Sequence[GridPolicy], tracks: Sequence[np.ndarray]
+        self, policies: Sequence[GridPolicy], tracks: Sequence[np.ndarray], names: Sequence[str] | None = None
     ) -> dict[str, float]:
         """``nll_per_step``, ``next_step_accuracy`` and ``coverage`` of policies on their tracks."""
-        rng = np.random.default_rng(self.seed)
-        per = [
-            track_metrics(
-                p,
-                c,
-                horizon=self.horizon,
-                cut_every=self.cut_every,
-                samples=self.samples,
-                mass=self.coverage_mass,
-                rng=rng,
+        return self.combine_metrics(self.track_parts(policies, tracks, names))
+
+    def track_parts(
+        self, policies: Sequence[GridPolicy], tracks: Sequence[np.ndarray], names: Sequence[str] | None = None
+    ) -> list[dict[str, float]]:
+        """Per track the sums of :func:`~learch_torch.iohc.rollout.track_metrics` (NLL, correct steps, covered
+        and future cells), the coverage sampled from one stream over the tracks in order or, with
+        ``metric_rng=per_track``, from a stream per track (seeded by ``seed`` and the track's name)."""
+        shared = np.random.default_rng(self.seed)
+        names = list(names) if names is not None else [str(i) for i in range(len(tracks))]
+        parts = []
+        for p, c, name in zip(policies, tracks, names, strict=True):
+            rng = (
+                shared if self.metric_rng == "sequential" else np.random.default_rng([self.seed, _key(name)])
             )
-            for p, c in zip(policies, tracks, strict=True)
-        ]
-        return summarize(per)
+            parts.append(
+                track_metrics(
+                    p,
+                    c,
+                    horizon=self.horizon,
+                    cut_every=self.cut_every,
+                    samples=self.samples,
+                    mass=self.coverage_mass,
+                    rng=rng,
+                )
+            )
+        return parts
 
     # ------------------------------------------------------------------ hooks for the trainer
+    @property
+    def shardable_metrics(self) -> bool:
+        """Whether shards compute the same metrics as one process (``metric_rng=per_track``)."""
+        return self.metric_rng == "per_track"
+
     def metrics(
         self, examples: ExampleSet, costs: Sequence[np.ndarray], plans: Sequence[ElementPlan]
     ) -> dict[str, float]:
         """Per-step NLL and next-step accuracy of the MaxEnt policy on the tracks, and the coverage of the true
         next ``horizon`` cells by the ``coverage_mass`` region of the predicted occupancy."""
+        return self.combine_metrics(self.metric_parts(examples, costs, plans))
+
+    def metric_parts(
+        self, examples: ExampleSet, costs: Sequence[np.ndarray], plans: Sequence[ElementPlan]
+    ) -> list[dict[str, float]]:
+        """Per track the additive parts of :meth:`metrics` (:meth:`track_parts`)."""
         policies = [
             self.maxent_policy(ex.planner.grid_costs(c), ex.info["goal"])  # type: ignore[attr-defined]
             for ex, c in zip(examples, costs, strict=True)
         ]
-        return self.policy_metrics(policies, [ex.info["cells"] for ex in examples])
+        return self.track_parts(policies, [ex.info["cells"] for ex in examples], [ex.name for ex in examples])
+
+    def combine_metrics(self, parts: Sequence[Mapping[str, float]]) -> dict[str, float]:
+        """The metrics of the tracks whose parts are ``parts`` (ratios of their sums)."""
+        return summarize(parts)
 
     def render(
         self, example: Example, costs: np.ndarray, aug_plan: ElementPlan | None, plan: ElementPlan | None
@@ -617,3 +654,8 @@ class PedestrianTask:
         assert isinstance(model, GibbsModel)
         free, observed, goal, horizon, name = self.parse_query(query, base_dir)
         return self.answer(self.gibbs_policy(model, free, goal), free, observed, horizon, name)
+
+
+def _key(name: str) -> int:
+    """A stable integer of a track's name (seeds its own random stream: the same in every process)."""
+    return zlib.crc32(name.encode())

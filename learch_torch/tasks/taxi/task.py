@@ -231,17 +231,38 @@ class TaxiTask:
         taken = net.graph.edge_between(nodes[:-1], nodes[1:])
         return logp, np.argmax(acts == taken[:, None], axis=1), acts
 
+    shardable_metrics = True
+
     def metrics(
         self, examples: ExampleSet, costs: Sequence[np.ndarray], plans: Sequence[ElementPlan]
     ) -> dict[str, float]:
         """``turn_accuracy`` (most likely out-segment is the driver's) and ``turn_log_prob`` (mean log p of the
         driver's turns) of the MaxEnt policy over all decisions."""
-        correct, lp, n = 0.0, 0.0, 0
+        return self.combine_metrics(self.metric_parts(examples, costs, plans))
+
+    def metric_parts(
+        self, examples: ExampleSet, costs: Sequence[np.ndarray], plans: Sequence[ElementPlan]
+    ) -> list[dict[str, float]]:
+        """Per trip: correct most likely turns, the summed log-probability of its turns, and its decisions."""
+        parts = []
         for ex, c in zip(examples, costs, strict=True):
             logp, chosen, _ = self.turn_log_probs(np.asarray(c, float), ex.info["nodes"])
-            correct += float((np.argmax(logp, axis=1) == chosen).sum())
-            lp += float(logp[np.arange(len(chosen)), chosen].sum())
-            n += len(chosen)
+            parts.append(
+                {
+                    "correct": float((np.argmax(logp, axis=1) == chosen).sum()),
+                    "log_prob": float(logp[np.arange(len(chosen)), chosen].sum()),
+                    "decisions": float(len(chosen)),
+                }
+            )
+        return parts
+
+    def combine_metrics(self, parts: Sequence[Mapping[str, float]]) -> dict[str, float]:
+        """Accuracy and mean log-probability per decision over the trips whose parts are ``parts``."""
+        correct, lp, n = 0.0, 0.0, 0.0
+        for part in parts:
+            correct += part["correct"]
+            lp += part["log_prob"]
+            n += part["decisions"]
         return _with_aliases({"turn_accuracy": correct / max(n, 1), "turn_log_prob": lp / max(n, 1)})
 
     def render(

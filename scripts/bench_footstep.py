@@ -43,6 +43,7 @@ def main() -> None:
     learner = ExponentiatedLearch(
         regressor=MLPEnsembleRegressor(members=8, hidden=15, steps=150, max_samples=4096),
         step_size=StepSize("sqrt", 1.0),
+        novelty=0.0,
     )
     torch_threads = a.torch_threads if a.torch_threads == "auto" else int(a.torch_threads)
     trainer = Trainer(

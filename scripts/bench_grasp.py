@@ -89,7 +89,7 @@ def main() -> None:
         items.append((_Simulation(f, gs, raw), info))
     pca = PCAProjection.fit(torch.cat([s.raw for s, _ in items]), task.pca_dim)
     train = task.build_examples(items, pca)
-    learner = ExponentiatedLearch(regressor=MLPEnsembleRegressor(hidden=3, members=8))
+    learner = ExponentiatedLearch(regressor=MLPEnsembleRegressor(hidden=3, members=8), novelty=0.0)
     times = []
     cpu = []
 

@@ -67,7 +67,9 @@ def main() -> None:
         load_table(train, a.load_iterations, [v if v == "auto" else int(v) for v in a.torch_threads])
         return
     rows: dict[int, dict[str, float]] = {}
-    learner = ExponentiatedLearch(regressor=MLPEnsembleRegressor(), step_size=StepSize("sqrt", 1.0))
+    learner = ExponentiatedLearch(
+        regressor=MLPEnsembleRegressor(), step_size=StepSize("sqrt", 1.0), novelty=0.0
+    )
     trainer = Trainer(iterations=a.iterations, checkpoint_dir="", progress=False, train_metrics=False)
     print(f"trainer.torch_threads={trainer.torch_threads}, planner threads {trainer.thread_budget}")
     result = trainer.fit(learner, train, on_iteration=lambda t, row: rows.__setitem__(t, row))
@@ -97,7 +99,9 @@ def iteration_seconds(train, iterations: int, torch_threads: int | str) -> tuple
     """Per-iteration seconds (cost evaluation + planning + fitting) of a fresh exponentiated-LEARCH run, and the
     torch thread count of each iteration."""
     rows: dict[int, dict[str, float]] = {}
-    learner = ExponentiatedLearch(regressor=MLPEnsembleRegressor(), step_size=StepSize("sqrt", 1.0))
+    learner = ExponentiatedLearch(
+        regressor=MLPEnsembleRegressor(), step_size=StepSize("sqrt", 1.0), novelty=0.0
+    )
     trainer = Trainer(
         iterations=iterations,
         checkpoint_dir="",

@@ -134,7 +134,9 @@ def run_local(
     setup = time.perf_counter() - t0
     anon_setup = rss_anon()
     clock = Clock()
-    trainer(iterations, threads).fit(ExponentiatedLearch(), train, (), hooks=task, on_iteration=clock)
+    trainer(iterations, threads).fit(
+        ExponentiatedLearch(novelty=0.0), train, (), hooks=task, on_iteration=clock
+    )
     extra = {} if cache_dir is None else {"cache_bytes": cache_bytes(cache_dir)}
     return {
         **extra,
@@ -162,7 +164,7 @@ def run_ray(
         clock = Clock([int(i["pid"]) for i in pool.infos])
         fit_ray(
             trainer(iterations, workers),
-            ExponentiatedLearch(),
+            ExponentiatedLearch(novelty=0.0),
             cfg,
             hooks=None,
             pool=pool,

@@ -35,6 +35,7 @@ from learch_torch.core import (
     Trainer,
     TreeRegressor,
 )
+from learch_torch.core.step_sizes import SubgradientStep
 from learch_torch.planning.elements import ArgminPlanner
 from learch_torch.tasks.footstep import FootstepTask
 
@@ -59,13 +60,13 @@ def make_learner(kind: str, step: float | None = None):
         members=8, hidden=15, activation="sigmoid", steps=150, lr=0.03, max_samples=4096
     )
     if kind == "exp":
-        return ExponentiatedLearch(regressor=mlp, step_size=StepSize("sqrt", eta))
+        return ExponentiatedLearch(regressor=mlp, step_size=StepSize("sqrt", eta), novelty=0.0)
     if kind == "additive":
         return AdditiveLearch(regressor=mlp, step_size=StepSize("sqrt", eta), min_cost=0.01)
     if kind == "loglinear":
         return LogLinearLearch(step_size=StepSize("constant", eta))
     if kind == "mmpboost":
-        return MmpBoost(regressor=TreeRegressor(max_leaf_nodes=10))
+        return MmpBoost(regressor=TreeRegressor(max_leaf_nodes=10), step_size=SubgradientStep(alpha0=0.1))
     raise ValueError(kind)
 
 

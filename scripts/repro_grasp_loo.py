@@ -120,7 +120,11 @@ def run_fold(task, items, i, args, seed):
     for name in ("exp_learch", "loglinear"):
         if name not in args.learners:
             continue
-        learner = exp_learner(args) if name == "exp_learch" else LogLinearLearch()
+        learner = (
+            exp_learner(args)
+            if name == "exp_learch"
+            else LogLinearLearch(step_size=StepSize("constant", 0.5))
+        )
         res = Trainer(
             iterations=args.iterations, checkpoint_dir="", progress=False, train_metrics=False, seed=seed
         ).fit(learner, train, [])

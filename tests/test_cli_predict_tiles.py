@@ -22,7 +22,9 @@ def trained():
         tile=16,
     )
     learner = ExponentiatedLearch(
-        regressor=MLPEnsembleRegressor(members=2, hidden=6, steps=30), step_size=StepSize("sqrt", 1.0)
+        regressor=MLPEnsembleRegressor(members=2, hidden=6, steps=30),
+        step_size=StepSize("sqrt", 1.0),
+        novelty=0.0,
     )
     res = Trainer(iterations=3, checkpoint_dir="", progress=False, train_metrics=False, threads=1).fit(
         learner, task.examples("train")

@@ -47,7 +47,9 @@ class ChoiceMetrics:
 def test_argmin_examples_are_learned():
     train, test = candidate_examples(20, 0), candidate_examples(10, 1)
     learner = ExponentiatedLearch(
-        regressor=MLPEnsembleRegressor(members=4, hidden=8, steps=100), step_size=StepSize("sqrt", 1.0)
+        regressor=MLPEnsembleRegressor(members=4, hidden=8, steps=100),
+        step_size=StepSize("sqrt", 1.0),
+        novelty=0.0,
     )
     res = Trainer(iterations=15, checkpoint_dir="", progress=False).fit(
         learner, train, test, hooks=ChoiceMetrics()

@@ -51,7 +51,7 @@ def test_learned_paths_follow_the_cheap_band_on_held_out_maps():
     train, _ = two_terrain_examples(n=4, seed=0)
     test, _ = two_terrain_examples(n=3, seed=9)
     task = NavigationTask()  # only its metrics are used
-    learner = ExponentiatedLearch(regressor=small_regressor(), step_size=StepSize("sqrt", 0.5))
+    learner = ExponentiatedLearch(regressor=small_regressor(), step_size=StepSize("sqrt", 0.5), novelty=0.0)
     result = Trainer(iterations=8, checkpoint_dir="", progress=False).fit(learner, train, test, hooks=task)
     assert result.history[0]["val/cost_ratio"] > 1.2  # uniform costs: straight line across terrain B
     assert result.history[-1]["val/cost_ratio"] < 1.05
@@ -107,7 +107,9 @@ def test_standardizer_and_constant_columns():
 
 def test_score_cache_equals_replay_and_model_round_trips():
     examples, _ = two_terrain_examples(n=2)
-    learner = ExponentiatedLearch(regressor=small_regressor(), step_size=StepSize("constant", 0.3))
+    learner = ExponentiatedLearch(
+        regressor=small_regressor(), step_size=StepSize("constant", 0.3), novelty=0.0
+    )
     res = Trainer(iterations=4, checkpoint_dir="", progress=False, train_metrics=False).fit(learner, examples)
     model = res.model
     assert len(model.terms) == 4
@@ -126,7 +128,9 @@ def test_resume_equals_uninterrupted(tmp_path):
     task = NavigationTask()
 
     def run(iterations, folder, resume=False):
-        learner = ExponentiatedLearch(regressor=small_regressor(), step_size=StepSize("sqrt", 0.5))
+        learner = ExponentiatedLearch(
+            regressor=small_regressor(), step_size=StepSize("sqrt", 0.5), novelty=0.0
+        )
         trainer = Trainer(
             iterations=iterations, checkpoint_dir=str(folder), progress=False, resume=resume, seed=3
         )
@@ -154,7 +158,9 @@ def test_save_every_writes_last_pt_on_its_multiples_and_a_run_killed_between_res
             if t == kill_at:
                 raise KeyboardInterrupt
 
-        learner = ExponentiatedLearch(regressor=small_regressor(), step_size=StepSize("sqrt", 0.5))
+        learner = ExponentiatedLearch(
+            regressor=small_regressor(), step_size=StepSize("sqrt", 0.5), novelty=0.0
+        )
         trainer = Trainer(
             iterations=7, checkpoint_dir=str(folder), progress=False, resume=resume, seed=3, save_every=3
         )
@@ -180,7 +186,7 @@ def test_save_every_writes_last_pt_on_its_multiples_and_a_run_killed_between_res
 
 def test_resume_with_other_config_is_refused(tmp_path):
     examples, _ = two_terrain_examples(n=2)
-    learner = ExponentiatedLearch(regressor=small_regressor())
+    learner = ExponentiatedLearch(regressor=small_regressor(), novelty=0.0)
     Trainer(iterations=1, checkpoint_dir=str(tmp_path), progress=False).fit(
         learner, examples, config={"seed": 1}
     )
@@ -217,7 +223,7 @@ def test_checkpoint_errors(tmp_path):
 def test_a_monitor_that_is_not_a_validation_metric_is_refused():
     examples, _ = two_terrain_examples(n=2)
     val, _ = two_terrain_examples(n=1, seed=5)
-    learner = ExponentiatedLearch(regressor=small_regressor())
+    learner = ExponentiatedLearch(regressor=small_regressor(), novelty=0.0)
     trainer = Trainer(iterations=1, monitor="val/bogus", checkpoint_dir="", progress=False)
     with pytest.raises(
         ValueError, match=r"trainer.monitor=val/bogus is not a validation metric.*val/objective"

@@ -17,6 +17,7 @@ def test_training_runs_on_device(device, tmp_path):
     learner = ExponentiatedLearch(
         regressor=MLPEnsembleRegressor(members=2, hidden=4, steps=20, device=device),
         step_size=StepSize("sqrt", 0.5),
+        novelty=0.0,
     )
     res = Trainer(iterations=2, checkpoint_dir=str(tmp_path), progress=False, train_metrics=False).fit(
         learner, examples

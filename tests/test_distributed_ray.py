@@ -25,6 +25,7 @@ from learch_torch.core.learners.functional_gradient import (
     FunctionalGradientLearch,
 )
 from learch_torch.core.regressors import MLPEnsembleRegressor
+from learch_torch.core.step_sizes import StepSize
 from learch_torch.core.task import examples_shard
 from learch_torch.core.trainer import Trainer
 from learch_torch.distributed import assign_blocks, combine_metrics, fit_ray, require_ray
@@ -47,7 +48,7 @@ def make_task() -> NavigationTask:
 
 
 def make_learner():
-    return ExponentiatedLearch(regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30))
+    return ExponentiatedLearch(regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30), novelty=0.0)
 
 
 def trainer(ckdir: Path | str, iterations: int = ITERATIONS, resume: bool = False) -> Trainer:
@@ -219,7 +220,11 @@ def test_additive_learch_runs_on_ray_as_locally(pool, tmp_path):
     task = make_task()
 
     def learner():
-        return AdditiveLearch(regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30))
+        return AdditiveLearch(
+            regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30),
+            min_cost=1e-3,
+            step_size=StepSize("sqrt", 1.0),
+        )
 
     local = trainer("", 2).fit(learner(), task.examples("train"), task.examples("val"), hooks=task)
     result = fit_ray(trainer("", 2), learner(), TASK, hooks=make_task(), pool=pool)

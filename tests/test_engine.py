@@ -13,6 +13,7 @@ from helpers import two_terrain_examples
 
 from learch_torch.core import Trainer
 from learch_torch.core.learners import ExponentiatedLearch
+from learch_torch.core.step_sizes import SubgradientStep
 from learch_torch.engine import LoopSettings, Selection, fit_loop, resume_checkpoint, select
 from learch_torch.io.checkpoint import VERSION, load_checkpoint
 from learch_torch.io.tensorboard import NullLogger
@@ -98,7 +99,9 @@ def test_old_checkpoints_of_both_families_are_read_in_the_current_schema():
 def test_a_ray_trainer_refuses_to_train_locally_without_a_word():
     examples, _ = two_terrain_examples(n=2)
     with pytest.raises(ValueError, match=r"Trainer\(backend='ray'\).fit trains on examples in this process"):
-        Trainer(iterations=1, backend="ray", checkpoint_dir="").fit(ExponentiatedLearch(), examples)
+        Trainer(iterations=1, backend="ray", checkpoint_dir="").fit(
+            ExponentiatedLearch(novelty=0.0), examples
+        )
 
 
 def test_task_fitted_models_honour_patience_and_max_mode(tmp_path):
@@ -155,7 +158,9 @@ def test_plans_inside_a_learner_step_count_as_planning_not_fitting():
     for ex in examples:
         ex.planner = CountingPlanner(ex.planner, pause, calls)
     trainer = Trainer(iterations=1, checkpoint_dir="", train_metrics=False, progress=False, torch_threads=1)
-    row = trainer.fit(MmpBoost(inner_iterations=2), examples).history[-1]
+    row = trainer.fit(MmpBoost(inner_iterations=2, step_size=SubgradientStep(alpha0=0.1)), examples).history[
+        -1
+    ]
     assert len(calls) > 2 * len(examples)  # the step planned beyond the two loss-augmented plans
     assert row["time/planning"] >= pause * len(calls)
     assert row["time/fitting"] >= 0.0

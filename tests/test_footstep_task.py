@@ -21,7 +21,7 @@ TINY = {
 
 @pytest.fixture(scope="module")
 def task():
-    return FootstepTask(data={"generated": TINY})
+    return FootstepTask(data={"generated": TINY}, loss_scale=1.0)
 
 
 class Oracle:
@@ -57,7 +57,7 @@ def test_loss_fields_squared_and_bounded(task):
     v = ex.info["candidates"]
     d2 = ((v - v[int(ex.demo.indices[0])]) ** 2).sum(1)
     np.testing.assert_allclose(ex.loss, 0.5 * d2 / 0.02**2, rtol=1e-9)
-    bounded = FootstepTask(data={"generated": TINY}, loss="bounded").examples("train")[3]
+    bounded = FootstepTask(data={"generated": TINY}, loss="bounded", loss_scale=1.0).examples("train")[3]
     np.testing.assert_allclose(bounded.loss, 1 - np.exp(-0.5 * d2 / 0.02**2), rtol=1e-9)
     assert bounded.loss.max() <= 1.0
     with pytest.raises(ValueError, match="task.loss must be one of"):
@@ -147,7 +147,7 @@ def test_exponentiated_learch_beats_the_nominal_foothold_on_regret(one_torch_thr
     data = {**TINY, "num_train": 2, "sequences_per_board": 2, "max_steps": 40, "length": 1.8, "seed": 3}
     task = FootstepTask(data={"generated": data}, loss_scale=0.3)
     learner = ExponentiatedLearch(
-        regressor=MLPEnsembleRegressor(members=2, hidden=15, steps=60, max_samples=2048)
+        regressor=MLPEnsembleRegressor(members=2, hidden=15, steps=60, max_samples=2048), novelty=0.0
     )
     res = Trainer(iterations=5, checkpoint_dir="", progress=False, train_metrics=False).fit(
         learner, task.examples("train"), task.examples("val"), hooks=task

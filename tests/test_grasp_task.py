@@ -19,6 +19,7 @@ SMALL = {
     "rays": {"tip_rings": 1, "tip_ring_size": 4, "palm_grid": 2, "palm_cone": 4},
     "pca_dim": 5,
     "expert": {"candidates": 24},
+    "contact_features": False,
 }
 
 
@@ -88,7 +89,7 @@ def test_folder_errors_name_the_file_and_key(folder, tmp_path):
 
 def test_train_metrics_render_and_predict_from_the_pca_state(task, folder):
     torch.manual_seed(0)
-    learner = ExponentiatedLearch(regressor=MLPEnsembleRegressor(hidden=3, members=2, steps=20))
+    learner = ExponentiatedLearch(regressor=MLPEnsembleRegressor(hidden=3, members=2, steps=20), novelty=0.0)
     res = Trainer(iterations=2, checkpoint_dir="", progress=False).fit(
         learner, task.examples("train"), task.examples("val"), hooks=task
     )

@@ -165,7 +165,7 @@ def test_bundle_learns_the_two_terrain_world(variant):
     train, _ = two_terrain_examples(n=4, seed=0)
     test, _ = two_terrain_examples(n=3, seed=9)
     reg = MLPEnsembleRegressor(members=4, hidden=6, steps=60, max_samples=512)
-    learner = FunctionalBundle(regressor=reg, variant=variant, l2=1.0)
+    learner = FunctionalBundle(regressor=reg, variant=variant, l2=1.0, prox=0.0)
     res = Trainer(iterations=5, checkpoint_dir="", progress=False).fit(
         learner, train, test, hooks=NavigationTask()
     )
@@ -180,7 +180,7 @@ def test_bundle_learns_the_two_terrain_world(variant):
 def test_bundle_with_trees_learns_a_nonlinear_cost():
     train = nonlinear_terrain_examples(n=4, seed=0)
     test = nonlinear_terrain_examples(n=3, seed=9)
-    learner = FunctionalBundle(regressor=TreeRegressor(), l2=1.0)
+    learner = FunctionalBundle(regressor=TreeRegressor(), l2=1.0, prox=0.0)
     res = Trainer(iterations=6, checkpoint_dir="", progress=False).fit(
         learner, train, test, hooks=NavigationTask()
     )
@@ -189,18 +189,18 @@ def test_bundle_with_trees_learns_a_nonlinear_cost():
 
 def test_bad_settings_are_refused():
     with pytest.raises(ValueError, match="variant"):
-        FunctionalBundle(variant="both")
+        FunctionalBundle(variant="both", l2=2.0, prox=0.0)
     with pytest.raises(ValueError, match="lambda"):
-        FunctionalBundle(l2=0.0)
+        FunctionalBundle(l2=0.0, prox=0.0)
     with pytest.raises(ValueError, match="learner.prox"):
-        FunctionalBundle(prox=-1.0)
+        FunctionalBundle(prox=-1.0, l2=2.0)
     with pytest.raises(ValueError, match="variant=combination"):
-        FunctionalBundle(prox=1.0, variant="values")
+        FunctionalBundle(prox=1.0, variant="values", l2=2.0)
     with pytest.raises(ValueError, match="learner.prox"):
-        FunctionalBundle(prox="some")
+        FunctionalBundle(prox="some", l2=2.0)
     assert (
-        FunctionalBundle(prox="auto").prox == 2.0
-        and FunctionalBundle(prox="auto", variant="values").prox == 0
+        FunctionalBundle(prox="auto", l2=2.0).prox == 2.0
+        and FunctionalBundle(prox="auto", variant="values", l2=2.0).prox == 0
     )
     with pytest.raises(ValueError, match="lambda"):
         solve_simplex_qp(np.eye(2), np.zeros(2), 0.0)

@@ -19,7 +19,9 @@ def test_distilled_network_reproduces_the_ensembles_log_cost():
     )
     train, val = task.examples("train"), task.examples("val")
     learner = ExponentiatedLearch(
-        regressor=MLPEnsembleRegressor(members=4, hidden=8, steps=60), step_size=StepSize("sqrt", 1.0)
+        regressor=MLPEnsembleRegressor(members=4, hidden=8, steps=60),
+        step_size=StepSize("sqrt", 1.0),
+        novelty=0.0,
     )
     teacher = (
         Trainer(iterations=4, checkpoint_dir="", progress=False, train_metrics=False)

@@ -127,7 +127,11 @@ def test_averaged_iterate_reaches_the_qp_optimum(mode, iterations):
     examples, _ = argmin_examples(n=8, candidates=6, seed=2)
     l2 = 0.5
     learner = LinearMMP(
-        step_size=SubgradientStep("inverse_lambda"), l2=l2, mode=mode, average=True, normalize="none"
+        step_size=SubgradientStep("inverse_lambda", alpha0=0.1),
+        l2=l2,
+        mode=mode,
+        average=True,
+        normalize="none",
     )
     res = Trainer(iterations=iterations, checkpoint_dir="", progress=False, train_metrics=False).fit(
         learner, examples
@@ -164,12 +168,12 @@ def test_linear_mmp_learns_the_two_terrain_world(mode, average):
 
 def test_bad_settings_are_refused():
     with pytest.raises(ValueError, match="schedule"):
-        SubgradientStep("cubic")
+        SubgradientStep("cubic", alpha0=0.1)
     with pytest.raises(ValueError, match="l2 > 0"):
-        LinearMMP(step_size=SubgradientStep("inverse_lambda"), l2=0.0)
+        LinearMMP(step_size=SubgradientStep("inverse_lambda", alpha0=0.1), l2=0.0)
     with pytest.raises(ValueError, match="mode"):
-        LinearMMP(mode="online")
+        LinearMMP(mode="online", step_size=SubgradientStep(alpha0=0.1))
     with pytest.raises(ValueError, match="positivity"):
-        LinearMMP(positivity="sometimes")
-    assert SubgradientStep("inverse_lambda")(4, l2=0.5) == 0.5
+        LinearMMP(positivity="sometimes", step_size=SubgradientStep(alpha0=0.1))
+    assert SubgradientStep("inverse_lambda", alpha0=0.1)(4, l2=0.5) == 0.5
     assert SubgradientStep("sqrt", 2.0)(4) == 1.0

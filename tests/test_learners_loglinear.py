@@ -92,6 +92,6 @@ def test_loglinear_learns_the_two_terrain_world_and_stays_one_linear_function():
 
 def test_bad_settings_are_refused():
     with pytest.raises(ValueError, match="ridge"):
-        LogLinearLearch(ridge=-1.0)
+        LogLinearLearch(ridge=-1.0, step_size=StepSize("constant", 0.5))
     with pytest.raises(ValueError, match="normalize"):
-        LogLinearLearch(normalize="example")
+        LogLinearLearch(normalize="example", step_size=StepSize("constant", 0.5))

@@ -98,6 +98,6 @@ def test_mmpboost_learns_a_cost_linear_mmp_cannot_express():
 
 def test_bad_settings_are_refused():
     with pytest.raises(ValueError, match="inner_iterations"):
-        MmpBoost(inner_iterations=0)
+        MmpBoost(inner_iterations=0, step_size=SubgradientStep(alpha0=0.1))
     with pytest.raises(ValueError, match="max_leaf_nodes"):
         TreeRegressor(max_leaf_nodes=1)

@@ -132,7 +132,9 @@ def test_the_trainer_runs_torch_on_its_thread_budget_and_restores_it():
     seen = []
     before = torch.get_num_threads()
     Trainer(iterations=1, checkpoint_dir="", progress=False, torch_threads=1).fit(
-        ExponentiatedLearch(), train, on_iteration=lambda t, row: seen.append(torch.get_num_threads())
+        ExponentiatedLearch(novelty=0.0),
+        train,
+        on_iteration=lambda t, row: seen.append(torch.get_num_threads()),
     )
     assert seen == [1] and torch.get_num_threads() == before
     assert Trainer(threads=3, torch_threads=8).torch_thread_count == 3

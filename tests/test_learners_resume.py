@@ -26,13 +26,17 @@ LEARNERS = {
         step_size=SubgradientStep("sqrt", 0.5), mode="incremental", average=True
     ),
     "linear_mmp_batch_last": lambda: LinearMMP(
-        step_size=SubgradientStep("inverse_lambda"), l2=0.1, average=False
+        step_size=SubgradientStep("inverse_lambda", alpha0=0.1), l2=0.1, average=False
     ),
     "loglinear": lambda: LogLinearLearch(step_size=StepSize("sqrt", 0.5)),
-    "mmpboost_tree": lambda: MmpBoost(regressor=TreeRegressor(), inner_iterations=3),
-    "mmpboost_mlp": lambda: MmpBoost(regressor=small(), inner_iterations=3),
-    "bundle": lambda: FunctionalBundle(regressor=small()),
-    "bundle_values": lambda: FunctionalBundle(regressor=small(), variant="values"),
+    "mmpboost_tree": lambda: MmpBoost(
+        regressor=TreeRegressor(), inner_iterations=3, step_size=SubgradientStep(alpha0=0.1)
+    ),
+    "mmpboost_mlp": lambda: MmpBoost(
+        regressor=small(), inner_iterations=3, step_size=SubgradientStep(alpha0=0.1)
+    ),
+    "bundle": lambda: FunctionalBundle(regressor=small(), l2=2.0, prox=0.0),
+    "bundle_values": lambda: FunctionalBundle(regressor=small(), variant="values", l2=2.0, prox=0.0),
 }
 
 

@@ -104,7 +104,10 @@ def test_soft_impulses_are_minus_the_nll_gradient_by_finite_differences():
     costs = [c, c]
     plans, _ = loss_augmented(examples, costs, NLLObjective())
     learner = ExponentiatedLearch(
-        regressor=MLPEnsembleRegressor(members=2, hidden=3, steps=5), objective_kind="nll", normalize="none"
+        regressor=MLPEnsembleRegressor(members=2, hidden=3, steps=5),
+        objective_kind="nll",
+        normalize="none",
+        novelty=0.0,
     )
     scores = [torch.from_numpy(np.log(c)) for _ in examples]
     out = learner.update(

@@ -12,6 +12,7 @@ import torch
 from learch_torch.core.learners.functional_gradient import ExponentiatedLearch
 from learch_torch.core.learners.linear_mmp import LinearMMP
 from learch_torch.core.regressors import MLPEnsembleRegressor
+from learch_torch.core.step_sizes import SubgradientStep
 from learch_torch.core.trainer import Trainer
 from learch_torch.tasks.navigation import NavigationTask
 
@@ -34,8 +35,10 @@ def task_config(device: str) -> dict:
 
 def make_learner(name: str, device: str):
     if name == "linear_mmp":
-        return LinearMMP()
-    return ExponentiatedLearch(regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30, device=device))
+        return LinearMMP(step_size=SubgradientStep(alpha0=0.1))
+    return ExponentiatedLearch(
+        regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30, device=device), novelty=0.0
+    )
 
 
 def local_run(name: str, device: str):

@@ -22,6 +22,7 @@ from learch_torch.core.learners.linear_mmp import LinearMMP
 from learch_torch.core.learners.loglinear import LogLinearLearch
 from learch_torch.core.learners.mmpboost import MmpBoost
 from learch_torch.core.regressors import MLPEnsembleRegressor, TreeRegressor
+from learch_torch.core.step_sizes import StepSize, SubgradientStep
 from learch_torch.core.trainer import Trainer
 from learch_torch.distributed import fit_ray
 from learch_torch.tasks.navigation import NavigationTask
@@ -39,7 +40,7 @@ TASK = {
 def make_bundle() -> FunctionalBundle:
     # lambda 2: at the shipped 0.5 the first step truncates a fifth of the cells at min_cost and some
     # validation paths tie exactly, so a last-bit difference in the QP's sums may pick the other path of a tie
-    return FunctionalBundle(regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30), l2=2.0)
+    return FunctionalBundle(regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30), l2=2.0, prox=0.0)
 
 
 def make_proximal_bundle() -> FunctionalBundle:
@@ -51,13 +52,15 @@ def make_proximal_bundle() -> FunctionalBundle:
 LEARNERS = {
     "bundle": make_bundle,
     "bundle_values": lambda: FunctionalBundle(
-        regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30), variant="values", l2=50.0
+        regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30), variant="values", l2=50.0, prox=0.0
     ),
     "bundle_proximal": make_proximal_bundle,
-    "loglinear": lambda: LogLinearLearch(),
-    "linear_mmp": lambda: LinearMMP(),
-    "linear_mmp_incremental": lambda: LinearMMP(mode="incremental"),
-    "mmpboost": lambda: MmpBoost(regressor=TreeRegressor(), inner_iterations=3),
+    "loglinear": lambda: LogLinearLearch(step_size=StepSize("constant", 0.5)),
+    "linear_mmp": lambda: LinearMMP(step_size=SubgradientStep(alpha0=0.1)),
+    "linear_mmp_incremental": lambda: LinearMMP(mode="incremental", step_size=SubgradientStep(alpha0=0.1)),
+    "mmpboost": lambda: MmpBoost(
+        regressor=TreeRegressor(), inner_iterations=3, step_size=SubgradientStep(alpha0=0.1)
+    ),
     "exp_learch_novelty": lambda: ExponentiatedLearch(
         regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30), novelty=1.0, novelty_clusters=8
     ),
@@ -104,19 +107,33 @@ def test_linear_mmp_survives_a_worker_killed_during_a_design_question(pool, tmp_
     """A worker killed while it answers a ShardedDesign question (its plans of this iteration lost) is replaced;
     the new one replans under the current model and the run equals the local one; resume too."""
     task = make_task()
-    local = trainer().fit(LinearMMP(), task.examples("train"), task.examples("val"), hooks=task)
+    local = trainer().fit(
+        LinearMMP(step_size=SubgradientStep(alpha0=0.1)),
+        task.examples("train"),
+        task.examples("val"),
+        hooks=task,
+    )
     replacements = pool.replacements
 
     def kill(t, method, p):
         if t == 2 and method == "linear" and p.replacements == replacements:
             p.ray.kill(p.actors[1], no_restart=True)
 
-    remote = fit_ray(trainer(), LinearMMP(), TASK, hooks=make_task(), pool=pool, fault=kill)
+    remote = fit_ray(
+        trainer(),
+        LinearMMP(step_size=SubgradientStep(alpha0=0.1)),
+        TASK,
+        hooks=make_task(),
+        pool=pool,
+        fault=kill,
+    )
     assert pool.replacements == replacements + 1
     first = Trainer(iterations=1, checkpoint_dir=str(tmp_path), progress=False, seed=0)
-    fit_ray(first, LinearMMP(), TASK, hooks=make_task(), pool=pool)
+    fit_ray(first, LinearMMP(step_size=SubgradientStep(alpha0=0.1)), TASK, hooks=make_task(), pool=pool)
     again = Trainer(iterations=2, checkpoint_dir=str(tmp_path), progress=False, seed=0, resume=True)
-    resumed = fit_ray(again, LinearMMP(), TASK, hooks=make_task(), pool=pool)
+    resumed = fit_ray(
+        again, LinearMMP(step_size=SubgradientStep(alpha0=0.1)), TASK, hooks=make_task(), pool=pool
+    )
     for run in (remote, resumed):
         for a, b in zip(local.history, run.history, strict=True):
             for k, v in a.items():

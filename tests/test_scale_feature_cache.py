@@ -135,7 +135,7 @@ def test_ray_workers_train_on_their_own_caches_as_locally(tmp_path):
     from learch_torch.distributed import RayPool, fit_ray
 
     def learner():
-        return ExponentiatedLearch(regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30))
+        return ExponentiatedLearch(regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30), novelty=0.0)
 
     def trainer():
         return Trainer(iterations=2, checkpoint_dir="", progress=False, seed=0)

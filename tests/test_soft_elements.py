@@ -111,7 +111,10 @@ def test_objective_is_t_times_the_nll_and_impulses_its_negative_gradient_by_fini
     for ex, term in zip(examples, terms, strict=True):
         assert term == pytest.approx(T * nll(c, ex), rel=1e-10)
     learner = ExponentiatedLearch(
-        regressor=MLPEnsembleRegressor(members=2, hidden=3, steps=2), objective_kind="nll", normalize="none"
+        regressor=MLPEnsembleRegressor(members=2, hidden=3, steps=2),
+        objective_kind="nll",
+        normalize="none",
+        novelty=0.0,
     )
     out = learner.update(
         learner.init_model(Standardizer(3)),

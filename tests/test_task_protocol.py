@@ -98,7 +98,7 @@ def test_what_a_task_fits_on_its_training_data_travels_in_the_checkpoint(tmp_pat
     from learch_torch.core import ExponentiatedLearch, MLPEnsembleRegressor, Trainer
 
     task = StatefulArgminTask()
-    learner = ExponentiatedLearch(regressor=MLPEnsembleRegressor(members=2, hidden=3, steps=5))
+    learner = ExponentiatedLearch(regressor=MLPEnsembleRegressor(members=2, hidden=3, steps=5), novelty=0.0)
     config = {"task": {"_target_": "argmin_task.StatefulArgminTask"}}
     Trainer(iterations=1, checkpoint_dir=str(tmp_path), progress=False).fit(
         learner, task.examples("train"), task.examples("val"), hooks=task, config=config

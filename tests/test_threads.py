@@ -104,7 +104,7 @@ def test_the_trainer_chooses_threads_per_iteration_and_restores_torch() -> None:
     trainer = Trainer(iterations=3, checkpoint_dir="", progress=False, threads=2)
     assert trainer.torch_threads == "auto" and trainer.torch_thread_count == 1
     trainer.fit(
-        ExponentiatedLearch(),
+        ExponentiatedLearch(novelty=0.0),
         _examples(),
         on_iteration=lambda t, row: seen.append((torch.get_num_threads(), row["time/torch_threads"])),
     )

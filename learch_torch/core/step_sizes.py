@@ -44,7 +44,8 @@ class StepSize:
 
 @dataclass(frozen=True)
 class SubgradientStep(StepSize):
-    """The step sizes of the subgradient method (chapter 3): :class:`StepSize` with a smaller default alpha0."""
+    """The step sizes of the subgradient method (chapter 3): :class:`StepSize` with a smaller default alpha0
+    (0.3: linear MMP and MmpBoost on the navigation benchmark, docs/learners.md)."""
 
     schedule: str = "sqrt"
-    alpha0: float = 0.1
+    alpha0: float = 0.3

@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -101,7 +101,9 @@ class Trainer:
     train_metrics: bool = True
     progress: bool = True
     backend: str = "local"
-    ray: dict[str, Any] | None = None
+    ray: dict[str, Any] | None = field(
+        default_factory=lambda: {"address": None, "workers": 2, "threads_per_worker": 1, "gpus_per_worker": 0}
+    )
     feature_cache: str | None = None
 
     def __post_init__(self) -> None:

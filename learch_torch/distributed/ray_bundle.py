@@ -82,6 +82,8 @@ class ShardBundle:
             min_cost=float(settings["min_cost"]),
             cuts=str(settings["cuts"]),
             variant=str(settings["variant"]),
+            l2=2.0,
+            prox=0.0,
         )
         local_rows = train.block_rows
         self.row = local_rows[train.block_of] + train.offsets  # (n_s,) first local point of each example

@@ -194,7 +194,7 @@ def warm_up(train: Sequence[Example], val: Sequence[Example], task: Any) -> None
     the first learner timed."""
     from learch_torch.core import ExponentiatedLearch, MLPEnsembleRegressor, Trainer
 
-    learner = ExponentiatedLearch(regressor=MLPEnsembleRegressor(members=1, hidden=2, steps=2))
+    learner = ExponentiatedLearch(regressor=MLPEnsembleRegressor(members=1, hidden=2, steps=2), novelty=0.0)
     Trainer(iterations=1, checkpoint_dir="", progress=False).fit(learner, train[:1], val[:1], hooks=task)
 
 

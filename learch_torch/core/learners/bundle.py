@@ -134,11 +134,11 @@ class FunctionalBundle(ObjectiveSettings):
             proximal bundle method, Kiwiel 1990). 0 is the plain cutting-plane bundle of 4.3, whose iterates
             jump between cuts on MMP: its regularised risk and validation objective swing by 2x from one
             iteration to the next (:func:`combination_coefficients` solves the proximal QP). ``auto`` (the
-            command line's default): :data:`PROX_AUTO` for ``combination``, 0 for ``values``.
+            default): :data:`PROX_AUTO` for ``combination``, 0 for ``values``.
     """
 
     regressor: Any = field(default_factory=MLPEnsembleRegressor)
-    l2: float = 2.0
+    l2: float = 0.5
     variant: str = "combination"
     gap_tol: float = 1e-9
     max_qp_iterations: int = 20000
@@ -146,7 +146,7 @@ class FunctionalBundle(ObjectiveSettings):
     min_cost: float = 0.01
     background: float = 1.0
     cuts: str = "auto"
-    prox: float | str = 0.0
+    prox: float | str = "auto"
 
     def __post_init__(self) -> None:
         if self.cuts not in CUTS:

@@ -79,11 +79,20 @@ class FunctionalGradientLearch(ObjectiveSettings, NoveltySettings):
         return IterationOutput(Term(fn, alpha), stats, imp)
 
 
-def ExponentiatedLearch(**kwargs: Any) -> FunctionalGradientLearch:  # noqa: N802 - a config target
-    """Exponentiated functional-gradient LEARCH (Algorithm 11)."""
-    return FunctionalGradientLearch(link="exp", **kwargs)
+def ExponentiatedLearch(*, novelty: float = 1.0, **kwargs: Any) -> FunctionalGradientLearch:  # noqa: N802
+    """Exponentiated functional-gradient LEARCH (Algorithm 11): :class:`FunctionalGradientLearch` with
+    ``link="exp"`` and the novelty prior on (``novelty`` 1.0, chosen by a scan on data seeds 3-4, disjoint from
+    the reported ones; a task may switch it off: ``task.learner_defaults``)."""
+    return FunctionalGradientLearch(link="exp", novelty=novelty, **kwargs)
 
 
-def AdditiveLearch(**kwargs: Any) -> FunctionalGradientLearch:  # noqa: N802 - a config target
-    """Additive functional-gradient LEARCH (gradient boosting, 6.3), costs truncated at ``min_cost``."""
-    return FunctionalGradientLearch(link="linear", **kwargs)
+ADDITIVE_STEP = StepSize("sqrt", 0.5)
+"""Additive LEARCH's default step sizes (a frozen dataclass: one shared instance is safe)."""
+
+
+def AdditiveLearch(  # noqa: N802 - a config target
+    *, min_cost: float = 0.01, step_size: StepSize = ADDITIVE_STEP, **kwargs: Any
+) -> FunctionalGradientLearch:
+    """Additive functional-gradient LEARCH (gradient boosting, 6.3): :class:`FunctionalGradientLearch` with
+    ``link="linear"``, costs truncated at ``min_cost`` and steps ``step_size``."""
+    return FunctionalGradientLearch(link="linear", min_cost=min_cost, step_size=step_size, **kwargs)

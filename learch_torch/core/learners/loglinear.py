@@ -82,7 +82,7 @@ class LogLinearLearch(ObjectiveSettings, NoveltySettings):
             (:class:`~learch_torch.core.learners.novelty.NoveltySettings`; 0 disables it).
     """
 
-    step_size: StepSize = field(default_factory=lambda: StepSize("constant", 0.5))
+    step_size: StepSize = field(default_factory=lambda: StepSize("sqrt", 0.5))
     ridge: float = 1e-3
     regressor: Any = None
 

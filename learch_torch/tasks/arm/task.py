@@ -341,6 +341,7 @@ class ArmTask:
         device: torch device of the features.
     """
 
+    Generated = GeneratedData  # the fields of task.data.generated
     name = "arm"
     query_keys = ("scene", "start", "goal")
     headline_metrics = ("path_distance_cm", "preference_ratio")

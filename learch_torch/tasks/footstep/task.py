@@ -160,6 +160,7 @@ class FootstepTask:
         device: torch device of the features.
     """
 
+    Generated = GeneratedData  # the fields of task.data.generated
     name = "footstep"
     query_keys = ("heights", "cell_size", "stance", "heading", "foot", "steps")
     headline_metrics = ("foothold_error_cm", "within_2cm", "regret")
@@ -173,7 +174,7 @@ class FootstepTask:
         radius_scale: float = 0.03,
         loss: str = "squared",
         loss_sigma: float = 0.02,
-        loss_scale: float = 1.0,
+        loss_scale: float = 0.3,
         within: float = 0.02,
         rollout_steps: int = 20,
         cell_size: float = 0.01,

@@ -110,7 +110,7 @@ class GraspTask:
         contact_features: append the 20 contact features of
             :func:`~learch_torch.tasks.grasp.features.contact_features` (which groups touch, how far each finger
             closed, the cosines between contact normals and the distances between contacts of each pair) to the
-            PCA-projected rays (features (C, pca_dim + 20)); false: the rays alone, as the thesis.
+            PCA-projected rays (features (C, pca_dim + 20), the default); false: the rays alone, as the thesis.
         pca: a fitted PCA as ``{"mean", "components"}`` (what :meth:`state_dict` returns), or null.
         loss_scale: multiplier of the Eq. 6.3 loss in metres (the margin in cost units; costs start at 1).
         friction: friction coefficient of the quality measure.
@@ -130,6 +130,7 @@ class GraspTask:
             the headline metric, picks ``best.pt``.
     """
 
+    Generated = GeneratedData  # the fields of task.data.generated
     name = "grasp"
     query_keys = ("object", "approach")
     headline_metrics = ("fingertip_loss_cm", "force_closure")
@@ -146,7 +147,7 @@ class GraspTask:
         ray_scale: float = 0.02,
         max_range: float = 0.15,
         pca_dim: int = 15,
-        contact_features: bool = False,
+        contact_features: bool = True,
         pca: dict[str, Any] | None = None,
         loss_scale: float = 2.0,
         friction: float = 0.5,

@@ -45,9 +45,9 @@ class GeneratedData:
         min_distance: endpoint separation as a fraction of ``size``.
     """
 
-    num_train: int = 16
+    num_train: int = 32
     num_val: int = 4
-    num_test: int = 8
+    num_test: int = 16
     size: int = 128
     paths_per_map: int = 3
     expert: str = "road"
@@ -127,7 +127,8 @@ class NavigationTask:
             ``generated`` (:class:`GeneratedData` fields).
         sigmas: Gaussian smoothing scales of the features.
         loss_radius: cells over which the Hamming loss rises from 0 to 1.
-        loss_scale: multiplier of the loss field (the margin, in cost units).
+        loss_scale: multiplier of the loss field (the margin, in cost units; 0.1: chosen by a sweep over data
+            seeds 1-3).
         connectivity: planner neighbourhood, 8 or 4.
         match_radius: cells within which a learned-path cell counts as matching the expert's path.
         device: torch device for features.
@@ -136,6 +137,7 @@ class NavigationTask:
             images; the costs equal the untiled ones. Training featurises its (small) images whole.
     """
 
+    Generated = GeneratedData  # the fields of task.data.generated
     name = "navigation"
     headline_metrics = ("cost_ratio", "path_match")
     query_keys = ("image", "start", "goal")
@@ -146,7 +148,7 @@ class NavigationTask:
         data: dict[str, Any] | None = None,
         sigmas: Sequence[float] = DEFAULT_SIGMAS,
         loss_radius: float = 3.0,
-        loss_scale: float = 1.0,
+        loss_scale: float = 0.1,
         connectivity: int = 8,
         match_radius: float = 3.0,
         device: str = "cpu",

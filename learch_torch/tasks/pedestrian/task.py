@@ -199,6 +199,7 @@ class PedestrianTask:
             other office's cells look novel, docs/pedestrian.md).
     """
 
+    Generated = GeneratedData  # the fields of task.data.generated
     name = "pedestrian"
     headline_metrics = ("nll_per_step", "next_step_accuracy")
     query_keys = ("map", "observed", "goal", "horizon")

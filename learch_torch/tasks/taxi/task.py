@@ -100,6 +100,7 @@ class TaxiTask:
             turn log-probability of MaxEnt and made ``best.pt`` an early iterate (docs/taxi.md).
     """
 
+    Generated = GeneratedTaxi  # the fields of task.data.generated
     name = "taxi"
     headline_metrics = ("turn_accuracy", "turn_log_prob")
     query_keys = ("trip", "destination")

@@ -102,10 +102,30 @@ def distill(
         raise ValueError("distillation needs training features")
     generator = generator or torch.Generator().manual_seed(0)
     t0 = time.perf_counter()
-    dev = model.device
     blocks = list({id(b): b for b in train_blocks}.values())
     # (N,) float64, replays the teacher once; the recursion alone (the prior is carried over, not fitted)
-    targets = torch.cat([model.score_terms(b).to(dev) for b in blocks])
+    targets = torch.cat([model.score_terms(b).to(model.device) for b in blocks])
+    net = _fit_student_net(model, blocks, targets, members, hidden, activation, steps, lr, samples, generator)
+    student = _student(model, net)
+    seconds = time.perf_counter() - t0
+    return student, _report(model, student, blocks, heldout_blocks, targets, seconds)
+
+
+def _fit_student_net(
+    model: CostFunction,
+    blocks: Sequence[torch.Tensor],
+    targets: torch.Tensor,
+    members: int,
+    hidden: int,
+    activation: str,
+    steps: int,
+    lr: float,
+    samples: int,
+    generator: torch.Generator,
+) -> MLPEnsemble:
+    """The student network fitted to the standardised teacher scores ``targets`` (N,) of ``samples`` drawn
+    elements, with the target standardisation folded into its output layer (``s = sd * net + mu``)."""
+    dev = model.device
     n = targets.shape[0]
     pick = torch.randperm(n, generator=generator)[: min(samples, n)].to(dev)
     x_all = torch.cat([model.standardizer(b.to(dev, torch.float32)) for b in blocks])
@@ -131,19 +151,33 @@ def distill(
     with torch.no_grad():  # fold the target standardisation into the output layer: s = sd * net + mu
         net.w2.mul_(sd)
         net.b2.mul_(sd).add_(mu)
+    return net
 
-    std = Standardizer(model.standardizer.mean.shape[0]).to(dev)
+
+def _student(model: CostFunction, net: MLPEnsemble) -> CostFunction:
+    """A cost function of one term ``net`` with the teacher's standardisation, link and prior."""
+    std = Standardizer(model.standardizer.mean.shape[0]).to(model.device)
     std.load_state_dict(model.standardizer.state_dict())
     student = CostFunction(std, link=model.link, init=model.init, min_cost=model.min_cost)
     student.append(net, 1.0, 0.0)
     if model.prior is not None:
         student.set_prior(model.prior.fn, model.prior.alpha)
-    seconds = time.perf_counter() - t0
+    return student
 
+
+def _report(
+    model: CostFunction,
+    student: CostFunction,
+    blocks: Sequence[torch.Tensor],
+    heldout_blocks: Sequence[torch.Tensor],
+    targets: torch.Tensor,
+    seconds: float,
+) -> DistillReport:
+    """The student's score errors against the teacher on the training and held-out blocks."""
     err_train = torch.cat([student.score(b) - model.score(b) for b in blocks])
     held = list({id(b): b for b in heldout_blocks}.values())
     err_held = torch.cat([student.score(b) - model.score(b) for b in held]) if held else None
-    report = DistillReport(
+    return DistillReport(
         rmse_train=float(err_train.pow(2).mean().sqrt()),
         rmse_heldout=float(err_held.pow(2).mean().sqrt()) if err_held is not None else float("nan"),
         max_error_heldout=float((err_held if err_held is not None else err_train).abs().max()),
@@ -153,4 +187,3 @@ def distill(
         student_parameters=parameter_count(student),
         seconds=seconds,
     )
-    return student, report

@@ -1054,6 +1054,34 @@ class _RayRun(_Run):
         return row
 
 
+def _new_pool(
+    trainer: Trainer,
+    task_config: Mapping[str, Any],
+    address: str | None,
+    workers: int | None,
+    threads_per_worker: int | None,
+    gpus_per_worker: float | None,
+    feature_cache: str | os.PathLike[str] | None,
+) -> RayPool:
+    """A :class:`RayPool` of ``task_config`` with the given settings, each defaulting to ``trainer.ray``'s."""
+    settings = dict(getattr(trainer, "ray", None) or {})
+    address = address if address is not None else settings.get("address")
+    workers = workers if workers is not None else int(settings.get("workers", 2))
+    threads_per_worker = (
+        threads_per_worker if threads_per_worker is not None else int(settings.get("threads_per_worker", 1))
+    )
+    gpus = gpus_per_worker if gpus_per_worker is not None else settings.get("gpus_per_worker", 0.0)
+    return RayPool(
+        task_config,
+        workers,
+        address=address,
+        threads_per_worker=threads_per_worker,
+        torch_threads=trainer.torch_thread_count,
+        gpus_per_worker=gpus if gpus is not None else 0.0,
+        feature_cache=feature_cache if feature_cache is not None else getattr(trainer, "feature_cache", None),
+    )
+
+
 def fit_ray(
     trainer: Trainer,
     learner: Any,
@@ -1105,26 +1133,11 @@ def fit_ray(
             f"trainer.backend=ray: task={getattr(hooks, 'name', '?')} computes its metrics with one random stream "
             "over all examples, which shards cannot share; set task.metric_rng=per_track (or train locally)"
         )
-    settings = dict(getattr(trainer, "ray", None) or {})
-    address = address if address is not None else settings.get("address")
-    workers = workers if workers is not None else int(settings.get("workers", 2))
-    threads_per_worker = (
-        threads_per_worker if threads_per_worker is not None else int(settings.get("threads_per_worker", 1))
-    )
-    gpus = gpus_per_worker if gpus_per_worker is not None else settings.get("gpus_per_worker", 0.0)
     device = device if device is not None else str(dict(_plain(task_config)).get("device", "cpu"))
     own = pool is None
     if pool is None:
-        pool = RayPool(
-            task_config,
-            workers,
-            address=address,
-            threads_per_worker=threads_per_worker,
-            torch_threads=trainer.torch_thread_count,
-            gpus_per_worker=gpus if gpus is not None else 0.0,
-            feature_cache=feature_cache
-            if feature_cache is not None
-            else getattr(trainer, "feature_cache", None),
+        pool = _new_pool(
+            trainer, task_config, address, workers, threads_per_worker, gpus_per_worker, feature_cache
         )
     elif pool.task_config != _plain(task_config):
         raise ValueError("fit_ray: the pool holds another task config's examples; build a new RayPool")

@@ -41,12 +41,13 @@ from learch_torch.chomp.render import joint_traces, pose_picture
 from learch_torch.chomp.rrt import resample_path
 from learch_torch.chomp.scene import Scene
 from learch_torch.core.example import Example, ExampleSet
-from learch_torch.core.splits import SPLITS, check_split
+from learch_torch.core.splits import SPLITS
 from learch_torch.planning.elements import ElementPlan, Visitation
 from learch_torch.tasks.arm.features import FEATURE_NAMES, preference_costs, voxel_features
 from learch_torch.tasks.arm.field import CostGrid, VoxelCostField, occupancy
 from learch_torch.tasks.arm.folder import ArmFolder, ArmRecord
 from learch_torch.tasks.arm.scenes import HOUSEHOLD_CONFIGURATIONS, generated_scene
+from learch_torch.tasks.base import CachedRecords, GeneratedSplits
 from learch_torch.tasks.data_config import (
     check_counts,
     check_learner_defaults,
@@ -103,7 +104,7 @@ EXPERT_FALLBACK = False
 
 
 @dataclass(frozen=True)
-class GeneratedData:
+class GeneratedData(GeneratedSplits):
     """The generated benchmark: household scenes per split, each with demonstrations between end configurations.
 
     Args:
@@ -128,9 +129,6 @@ class GeneratedData:
             raise ValueError(f"task.data.generated.config_noise must be >= 0, got {v!r}")
         if self.problems_per_scene < 1:
             raise ValueError("task.data.generated.problems_per_scene must be at least 1")
-
-    def count(self, split: str) -> int:
-        return {"train": self.num_train, "val": self.num_val, "test": self.num_test}[split]
 
 
 @dataclass(eq=False)
@@ -301,7 +299,7 @@ def plan_with_fallback(
     return FallbackResult(traj, obj, success, rrt, restarts)
 
 
-class ArmTask:
+class ArmTask(CachedRecords[ArmRecord]):
     """Learn a workspace cost for the WAM arm from demonstrated trajectories (LEARCH through CHOMP, docs/arm.md).
 
     Args:
@@ -412,7 +410,6 @@ class ArmTask:
         self.robot = ArmRobot.from_urdf()
         self.lower, self.upper = (v.double().numpy() for v in self.robot.limits(torch.zeros(1, 7)))
         self.configurations = {k: np.asarray(v) for k, v in HOUSEHOLD_CONFIGURATIONS.items()}
-        self._records: dict[str, list[ArmRecord]] = {}
         self._contexts: dict[tuple[str, str], SceneContext] = {}
         self._examples: dict[str, ExampleSet] = {}
 
@@ -481,16 +478,6 @@ class ArmTask:
         return VoxelCostField(values, self.grid, self.cost_weight)
 
     # ------------------------------------------------------------------ data
-    def records(self, split: str) -> list[ArmRecord]:
-        """Records of a split, read from ``data.root`` or generated (cached)."""
-        check_split(split)
-        if split not in self._records:
-            if self.root:
-                self._records[split] = self.data_format.read_split(self.root, split)
-            else:
-                self._records[split] = self.generate_split(split)
-        return self._records[split]
-
     def _pairs(self, split: str) -> list[tuple[str, str]]:
         """The split's share of the 105 start-goal pairs (disjoint across splits)."""
         names = list(self.configurations)

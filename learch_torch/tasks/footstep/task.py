@@ -20,6 +20,7 @@ import torch
 from learch_torch.core.example import Example, ExampleSet
 from learch_torch.core.splits import SPLITS, check_split
 from learch_torch.planning.elements import ArgminPlanner, ElementPlan, Visitation
+from learch_torch.tasks.base import GeneratedSplits
 from learch_torch.tasks.data_config import check_counts, parse_data_config, plain
 from learch_torch.tasks.footstep.expert import (
     ExpertParams,
@@ -47,7 +48,7 @@ LOSSES = ("squared", "bounded")
 
 
 @dataclass(frozen=True)
-class GeneratedData:
+class GeneratedData(GeneratedSplits):
     """The default benchmark: generated boards walked by the hidden expert.
 
     Args:
@@ -75,9 +76,6 @@ class GeneratedData:
             raise ValueError(
                 f"task.data.generated.length and width must be at least 0.8 m and 0.5 m, got {self.length}, {self.width}"
             )
-
-    def count(self, split: str) -> int:
-        return {"train": self.num_train, "val": self.num_val, "test": self.num_test}[split]
 
 
 def generate_record(

@@ -26,8 +26,9 @@ import numpy as np
 import torch
 
 from learch_torch.core.example import Example, ExampleSet
-from learch_torch.core.splits import SPLITS, check_split
+from learch_torch.core.splits import SPLITS
 from learch_torch.planning.elements import ArgminPlanner, ElementPlan, Visitation
+from learch_torch.tasks.base import CachedRecords, GeneratedSplits
 from learch_torch.tasks.data_config import (
     check_counts,
     check_learner_defaults,
@@ -57,7 +58,7 @@ CACHE_VERSION = 2  # bump when the controller or the features change what a cach
 
 
 @dataclass(frozen=True)
-class GeneratedData:
+class GeneratedData(GeneratedSplits):
     """The default benchmark: generated objects, each with demonstrations from several approach directions.
 
     Args:
@@ -77,9 +78,6 @@ class GeneratedData:
         if self.approaches_per_object < 1:
             raise ValueError("task.data.generated.approaches_per_object must be at least 1")
 
-    def count(self, split: str) -> int:
-        return {"train": self.num_train, "val": self.num_val, "test": self.num_test}[split]
-
 
 def random_approach(rng: np.random.Generator) -> np.ndarray:
     """A unit approach direction, uniform on the sphere."""
@@ -94,7 +92,7 @@ class _Simulation:
     raw: torch.Tensor  # (C, R) raw ray features
 
 
-class GraspTask:
+class GraspTask(CachedRecords[GraspRecord]):
     """Grasp prediction with a Barrett BH8-280 (thesis 6.5.2; docs/grasp.md).
 
     Args:
@@ -204,7 +202,6 @@ class GraspTask:
         self.device = torch.device(device)
         self.hand = BarrettHand().to(self.device)
         self._pca = PCAProjection.from_state_dict(pca) if pca else None
-        self._records: dict[str, list[GraspRecord]] = {}
         self._sims: dict[tuple[str, str, int], _Simulation] = {}
         self._fields: dict[tuple[str, str], ObjectField] = {}
         self.cache_dir = Path(cache_dir) if cache_dir else None
@@ -333,21 +330,13 @@ class GraspTask:
         os.replace(tmp, path)  # atomic: readers never see half a file
 
     # ------------------------------------------------------------------ data
-    def records(self, split: str) -> list[GraspRecord]:
-        """Records of a split, read from ``data.root`` or generated (cached)."""
-        check_split(split)
-        if split not in self._records:
-            if self.root:
-                recs = self.data_format.read_split(self.root, split)
-                for rec in recs:
-                    for i, g in enumerate(rec.grasps):
-                        self.grid.nearest(
-                            g.roll, g.spread, g.standoff, f"{split}/{rec.name}.json grasps[{i}]"
-                        )
-                self._records[split] = recs
-            else:
-                self._records[split] = self.generate_split(split)
-        return self._records[split]
+    def read_records(self, split: str) -> list[GraspRecord]:
+        """The records under ``data.root``, each grasp checked against the preshape grid."""
+        recs = self.data_format.read_split(self.root, split)
+        for rec in recs:
+            for i, g in enumerate(rec.grasps):
+                self.grid.nearest(g.roll, g.spread, g.standoff, f"{split}/{rec.name}.json grasps[{i}]")
+        return recs
 
     def generate_split(self, split: str) -> list[GraspRecord]:
         """Generated objects with the hidden expert's grasps (deterministic in the seed and the split)."""

@@ -13,9 +13,10 @@ import torch
 
 from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.example import Example, ExampleSet, ExampleShard, assign_blocks, block_work
-from learch_torch.core.splits import SPLITS, check_split
+from learch_torch.core.splits import SPLITS
 from learch_torch.core.task import Prediction
 from learch_torch.planning import ElementPlan, GridPathPlanner, astar, visitation_from_path
+from learch_torch.tasks.base import CachedRecords, GeneratedSplits
 from learch_torch.tasks.data_config import check_counts, parse_data_config
 from learch_torch.tasks.navigation.experts import EXPERTS, demonstrate, expert_costs, sample_endpoints
 from learch_torch.tasks.navigation.features import (
@@ -33,7 +34,7 @@ from learch_torch.tasks.navigation.world import generate_world
 
 
 @dataclass(frozen=True)
-class GeneratedData:
+class GeneratedData(GeneratedSplits):
     """The default benchmark: generated worlds with one expert's demonstrations.
 
     Args:
@@ -72,9 +73,6 @@ class GeneratedData:
                 f"task.data.generated.min_distance must be a fraction of the size in [0, 1.5], got "
                 f"{self.min_distance!r}"
             )
-
-    def count(self, split: str) -> int:
-        return {"train": self.num_train, "val": self.num_val, "test": self.num_test}[split]
 
 
 def generate_split(cfg: GeneratedData, split: str) -> list[NavigationRecord]:
@@ -116,7 +114,7 @@ def _cell(value: Any, name: str) -> tuple[int, int]:
     return int(v[0]), int(v[1])
 
 
-class NavigationTask:
+class NavigationTask(CachedRecords[NavigationRecord]):
     """Overhead navigation (thesis 5.6, 6.6.1).
 
     Queries: ``{"image": PNG, "start": [r, c], "goal": [r, c]}``; answers ``{"image", "path": [[r, c], ...],
@@ -170,21 +168,17 @@ class NavigationTask:
         self.match_radius = float(match_radius)
         self.device = device
         self.tile = tile
-        self._records: dict[str, list[NavigationRecord]] = {}
 
     # ------------------------------------------------------------------ data
     @property
     def feature_names(self) -> list[str]:
         return feature_names(self.sigmas)
 
-    def records(self, split: str) -> list[NavigationRecord]:
-        """Records of a split, read from ``data.root`` or generated (cached)."""
-        check_split(split)
-        if split not in self._records:
-            self._records[split] = (
-                read_split(self.root, split) if self.root else generate_split(self.generated, split)
-            )
-        return self._records[split]
+    def read_records(self, split: str) -> list[NavigationRecord]:
+        return read_split(self.root, split)
+
+    def generate_split(self, split: str) -> list[NavigationRecord]:
+        return generate_split(self.generated, split)
 
     def describe(self, split: str) -> str:
         """One line saying what a split holds, e.g. ``train: 32 images, 96 paths (generated: ...)``."""

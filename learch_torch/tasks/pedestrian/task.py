@@ -34,6 +34,7 @@ from learch_torch.iohc.rollout import GridPolicy, occupancy, sample_futures, sum
 from learch_torch.planning import ElementPlan, visitation_from_path
 from learch_torch.planning.soft import soft_cost_to_go
 from learch_torch.planning.soft_elements import SoftGridPlanner, SoftPlanDivergedError
+from learch_torch.tasks.base import GeneratedSplits
 from learch_torch.tasks.data_config import check_learner_defaults
 from learch_torch.tasks.pedestrian.features import DEFAULT_SIGMAS, feature_names, state_features
 from learch_torch.tasks.pedestrian.floorplan import generate_floorplan
@@ -106,7 +107,7 @@ EXAMPLE_ROOT = _example_root()
 
 
 @dataclass(frozen=True)
-class GeneratedData:
+class GeneratedData(GeneratedSplits):
     """Simulated default data: one generated office per ``seed``, tracks split in order of entry.
 
     Args:
@@ -125,9 +126,6 @@ class GeneratedData:
     height: float = 9.0
     cell_size: float = 0.15
     waypoints: tuple[int, int] = (0, 1)
-
-    def count(self, split: str) -> int:
-        return {"train": self.num_train, "val": self.num_val, "test": self.num_test}[split]
 
 
 def generate_records(cfg: GeneratedData) -> dict[str, list[PedestrianRecord]]:

@@ -11,6 +11,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from learch_torch.apps.common import check_device, check_int, describe, resolve_data_root, say
 from learch_torch.core.task import SelfFitting, Task, build_task, fits_itself
 from learch_torch.core.trainer import Trainer, TrainResult
+from learch_torch.io.checkpoint import load_checkpoint
 
 
 def _checkpoint_dir(cfg: DictConfig, run_dir: Path) -> Path | None:
@@ -41,6 +42,8 @@ def _check_run_dir(run_dir: Path, ckdir: Path | None, resume: bool) -> None:
         )
     if resume and not (ckdir / "last.pt").is_file():
         say(f"note: trainer.resume=true but {ckdir / 'last.pt'} does not exist: starting a new run")
+    elif resume:
+        say(f"resuming {ckdir / 'last.pt'} after iteration {load_checkpoint(ckdir / 'last.pt')['iteration']}")
     if ckdir.is_dir():
         for tmp in sorted(ckdir.glob(".*.pt.*.tmp")):
             tmp.unlink()

@@ -11,17 +11,21 @@ differently from the whole (and navigation's loss field used to come from OpenCV
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 import torch
 
+from learch_torch.core.cost_function import CostFunction, Term
+from learch_torch.core.impulses import build_impulses
+from learch_torch.core.learners.base import IterationOutput, ObjectiveSettings
 from learch_torch.core.learners.bundle import FunctionalBundle
 from learch_torch.core.learners.functional_gradient import ExponentiatedLearch
 from learch_torch.core.learners.linear_mmp import LinearMMP
 from learch_torch.core.learners.loglinear import LogLinearLearch
 from learch_torch.core.learners.mmpboost import MmpBoost
-from learch_torch.core.regressors import MLPEnsembleRegressor, TreeRegressor
+from learch_torch.core.regressors import LinearRegressor, MLPEnsembleRegressor, TreeRegressor
 from learch_torch.core.step_sizes import StepSize, SubgradientStep
 from learch_torch.core.trainer import Trainer
 from learch_torch.distributed import fit_ray
@@ -101,6 +105,49 @@ def test_ray_run_equals_local_run(name, pool):
     assert remote.history[-1]["ray/bytes_in"] > 0
     feats = task.examples("val").blocks[0]
     torch.testing.assert_close(remote.model.score(feats), local.model.score(feats), rtol=1e-8, atol=1e-10)
+
+
+@dataclass
+class ToyLearner(ObjectiveSettings):
+    """A learner written here, not in the library: exponentiated steps along a linear fit to the impulses, with
+    a constant step. It trains on Ray through the ShardedLearner seam alone: no backend file knows it."""
+
+    alpha: float = 0.5
+
+    def init_model(self, standardizer):
+        return CostFunction(standardizer, link="exp")
+
+    def _step(self, imp, dim, generator):
+        if len(imp) == 0:
+            return IterationOutput(Term(LinearRegressor().zero(dim), 0.0), {"toy/impulses": 0.0}, imp)
+        fn, loss = LinearRegressor().fit(imp, generator)
+        return IterationOutput(Term(fn, self.alpha), {"toy/impulses": float(len(imp)), "fit/loss": loss}, imp)
+
+    def update(self, model, data):
+        imp = build_impulses(
+            data.examples,
+            [p.visitation for p in data.aug_plans],
+            normalize=self.normalize,
+            transform=model.standardizer,
+        )
+        return self._step(imp, data.examples.dim, data.generator)
+
+    def shard_settings(self, block_rows):
+        return {"normalize": self.normalize, "l2": 0.0, "impulses": True, "design": None, "bundle": None}
+
+    def sharded_step(self, model, ctx):
+        return self._step(ctx.impulses(), ctx.dim, ctx.generator)
+
+
+def test_a_learner_defined_in_a_test_trains_on_ray_as_locally(pool):
+    task = make_task()
+    local = trainer().fit(ToyLearner(), task.examples("train"), task.examples("val"), hooks=task)
+    remote = fit_ray(trainer(), ToyLearner(), TASK, hooks=make_task(), pool=pool)
+    assert local.history[-1]["toy/impulses"] > 0
+    for a, b in zip(local.history, remote.history, strict=True):
+        for k, v in a.items():
+            if not k.startswith("time/"):
+                assert b[k] == pytest.approx(v, rel=1e-8, abs=1e-10), (a["iteration"], k)
 
 
 def test_linear_mmp_survives_a_worker_killed_during_a_design_question(pool, tmp_path):

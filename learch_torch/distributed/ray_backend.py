@@ -5,21 +5,16 @@ Each actor (:class:`ShardWorker`) instantiates the task from its config and buil
 blocks, so the paths of one image stay together), so features are computed where they live and never shipped.
 Per iteration the driver puts the newest :class:`Term` (its ``function_state``) in the object store once; every
 actor advances its :class:`ScoreCache` by that term alone (as the local cache does), plans its loss-augmented
-problems with the compiled planner and returns what the learner needs, and nothing per cell:
+problems with the compiled planner and returns what the learner asked for, and nothing per cell.
 
-- functional-gradient LEARCH (``exp_learch``, ``additive``): the impulse rows (raw features of the touched
-  elements), their coefficients, the per-example objective terms and metrics; the driver concatenates them in
-  global example order, standardises them and fits the regressor (:meth:`FunctionalGradientLearch.fit_impulses`).
-  The novelty prior is fitted once on the driver from the demonstrated rows the actors send at setup.
-- the linear learners (``loglinear``, ``linear_mmp``, ``mmpboost``) run their own step on the driver against a
-  :class:`ShardedDesign`, which answers what the step asks of its :class:`LinearDesign` from the actors: per
-  example D-vectors (risk subgradients) and D x D matrices (log-linear's whitening), the most violated
-  positivity constraints of Algorithm 10 (at most 512 rows of D values per actor and refresh), impulse rows
-  under given weights, and plans under given weights (which stay on the actors).
-- the functional bundle (``bundle``): every worker keeps its part of every cut and (variant ``combination``) its
-  shard's columns of the approximators' values, and returns partial sums of the QP's matrices; the driver fits
-  each approximator on the gathered impulses and solves the QP (variant ``values``: the local step on the
-  driver, the fitted points' feature rows from the shards; :mod:`learch_torch.distributed.ray_bundle`).
+The backend knows learners only through :class:`~learch_torch.core.learners.base.ShardedLearner`: a learner's
+``shard_settings`` say what every actor computes (impulse rows; answers to a linear design's questions; the
+bundle's cut parts and columns) and its ``sharded_step`` takes the step on the driver from the gathered answers
+through a :class:`~learch_torch.core.learners.base.ShardContext` (the impulses in global example order; a
+:class:`ShardedDesign` that answers a :class:`LinearDesign`'s questions from the actors: per example D-vectors
+and D x D matrices, the most violated positivity constraints of Algorithm 10, impulse rows and plans under
+given weights; new bundle columns; feature rows at given points). A fixed part of the model fitted to the
+data (the novelty prior) comes from the learner's ``setup_sharded`` with the demonstrated rows the actors send.
 
 The standardiser is fitted from per-block sums and sums of squared deviations computed on the actors and added
 in block order, the same two passes and the same additions as :meth:`Standardizer.fit` (bitwise equal).
@@ -27,7 +22,8 @@ in block order, the same two passes and the same additions as :meth:`Standardize
 Metrics: every actor calls the task's ``metrics`` on each of its examples alone, and the driver averages each
 key over the examples that report it (keys starting with ``median_`` take the median). That equals the local
 value exactly for metrics that are means over examples (navigation, footstep, argmin, grasp); a task whose
-metrics are not may offer ``combine_metrics(records) -> dict`` (one record per example, in example order).
+metrics are ratios of sums (:class:`~learch_torch.core.task.AdditiveMetrics`: pedestrian, taxi) has its actors
+return each example's additive parts, which the driver combines with the task's ``combine_metrics``.
 
 A worker that dies (or is killed) is replaced: a new actor rebuilds its shard from the task config (features
 recomputed), loads the driver's current model and repeats the call, so the run continues with the same results.
@@ -52,26 +48,21 @@ from learch_torch.core.evaluation import loss_augmented, plan_examples
 from learch_torch.core.example import ExampleSet, ExampleShard
 from learch_torch.core.feature_cache import cached_shard
 from learch_torch.core.impulses import ImpulseSet, build_impulses
-from learch_torch.core.learners.base import IterationInput, IterationOutput, state_of
-from learch_torch.core.learners.bundle import FunctionalBundle
-from learch_torch.core.learners.functional_gradient import FunctionalGradientLearch
+from learch_torch.core.learners.base import IterationInput, IterationOutput, ShardedLearner, state_of
+from learch_torch.core.learners.bundle_shards import ShardBundle
 from learch_torch.core.learners.linear_mmp import (
     PROJECTION_TOL,
     LinearDesign,
-    LinearMMP,
     ProjectionInfo,
     Violations,
     merge_violations,
     projection_loop,
     top_violations,
 )
-from learch_torch.core.learners.loglinear import LogLinearLearch
-from learch_torch.core.learners.mmpboost import MmpBoost
-from learch_torch.core.learners.novelty import NoveltySettings, demo_rows
+from learch_torch.core.learners.novelty import demo_rows
 from learch_torch.core.regressors import LinearCombination, function_from_state, function_state
 from learch_torch.core.task import AdditiveMetrics, examples_shard
 from learch_torch.core.trainer import Trainer, TrainResult, _Run
-from learch_torch.distributed.ray_bundle import RayBundleStep, ShardBundle, bundle_settings
 from learch_torch.engine import resume_checkpoint
 from learch_torch.io.tensorboard import NullLogger
 
@@ -89,27 +80,28 @@ def require_ray() -> Any:
     return ray
 
 
-def check_ray_learner(learner: Any) -> str:
-    """How the Ray backend trains ``learner``: ``functional``, ``loglinear``, ``linear_mmp``, ``mmpboost`` or
-    ``bundle``.
+def check_ray_learner(learner: Any) -> ShardedLearner:
+    """``learner`` if it trains on shards: a :class:`~learch_torch.core.learners.base.ShardedLearner` whose
+    ``sharded_step`` is written for its ``update`` (a subclass that overrides ``update`` alone would train
+    differently on Ray than locally).
 
     Raises:
-        ValueError: one line naming the learner the backend does not know (an ``update`` of its own).
+        ValueError: one line naming the learner and what it lacks.
     """
-    kinds = (
-        (FunctionalBundle, "bundle"),
-        (FunctionalGradientLearch, "functional"),
-        (LogLinearLearch, "loglinear"),
-        (LinearMMP, "linear_mmp"),
-        (MmpBoost, "mmpboost"),
-    )
-    for cls, kind in kinds:
-        if isinstance(learner, cls) and type(learner).update is cls.update:
-            return kind
-    raise ValueError(
-        f"trainer.backend=ray does not know how to shard the learner {type(learner).__name__} (its update "
-        f"sees every example); supported: {RAY_LEARNERS}"
-    )
+    if not isinstance(learner, ShardedLearner):
+        raise ValueError(
+            f"trainer.backend=ray does not know how to shard the learner {type(learner).__name__}: it offers no "
+            f"shard_settings/sharded_step (learch_torch.core.learners.base.ShardedLearner); supported: {RAY_LEARNERS}"
+        )
+    mro = type(learner).__mro__
+    step_owner = next(c for c in mro if "sharded_step" in vars(c))
+    update_owner = next((c for c in mro if "update" in vars(c)), step_owner)
+    if update_owner is not step_owner and issubclass(update_owner, step_owner):
+        raise ValueError(
+            f"trainer.backend=ray does not know how to shard the learner {type(learner).__name__} (its update "
+            f"sees every example and its sharded_step is {step_owner.__name__}'s); supported: {RAY_LEARNERS}"
+        )
+    return learner
 
 
 def combine_metrics(records: Sequence[Mapping[str, float]], hooks: Any = None) -> dict[str, float]:
@@ -489,7 +481,8 @@ class ShardWorker:
 
     # ------------------------------------------------------------------ the linear learners' design
     def _linear_design(self) -> LinearDesign:
-        """This shard's :class:`LinearDesign`, with one column per learned component of the model (MmpBoost)."""
+        """This shard's :class:`LinearDesign`, with one column per learned component of the model (when the
+        learner's design has ``columns``)."""
         assert self.model is not None
         spec = self.settings["design"]
         current = self.model.terms[-1].fn if self.model.terms else None
@@ -773,7 +766,7 @@ class ShardedDesign(LinearDesign):
     Args:
         run: the Ray run (its pool, model version and newest term).
         positivity, loss_floor, min_cost: as :class:`LinearDesign`.
-        columns: learned feature columns so far (MmpBoost).
+        columns: learned feature columns so far (a design with learned columns).
     """
 
     def __init__(
@@ -863,7 +856,7 @@ class _RayRun(_Run):
         device: torch.device | str = "cpu",
         resumed: dict[str, Any] | None = None,
     ) -> None:
-        self.kind = check_ray_learner(learner)
+        self.learner_spec = check_ray_learner(learner)
         self.device = torch.device(device)
         self._init_run(trainer, learner, hooks, logger, config, pool.n_val)
         self.pool, self.fault = pool, fault
@@ -874,50 +867,30 @@ class _RayRun(_Run):
             self._resume(resumed, self.device)
         else:
             self.model = learner.init_model(pool.fit_standardizer().to(self.device))
-            if isinstance(learner, NoveltySettings) and learner.novelty:  # the prior, from the shards' rows
-                learner.fit_prior(self.model, pool.demo_rows().to(self.device), self.generator)
-        self.bundle: RayBundleStep | None = None
-        bundle_rows = None
-        if self.kind == "bundle":
-            bundle_rows = pool.block_rows()
-            self.bundle = RayBundleStep(cast(FunctionalBundle, learner), int(bundle_rows[-1]))
-        self.settings = {
-            "objective": self.objective,
-            "normalize": learner.normalize,
-            "l2": 0.0 if self.kind == "bundle" else learner.l2,  # the bundle's l2 is its lambda
-            "train_with_prior": bool(getattr(learner, "train_with_prior", True)),
-            "impulses": self.kind == "functional"
-            or (self.kind == "bundle" and cast(FunctionalBundle, learner).variant == "combination"),
-            "bundle": None,
-            "design": None
-            if self.kind in ("functional", "bundle")
-            else {
-                "loss_floor": learner.loss_floor,
-                "positivity": "none" if self.kind == "loglinear" else learner.positivity,
-                "min_cost": getattr(learner, "min_cost", 1e-3),
-                "columns": self.kind == "mmpboost",
-            },
-        }
+            setup = getattr(learner, "setup_sharded", None)
+            if callable(setup):  # fixed parts of the model fitted to the shards' data (the novelty prior)
+                setup(self.model, lambda: pool.demo_rows().to(self.device), self.generator)
+        self._block_rows = pool.block_rows()
+        self.settings = self._worker_settings()
+        spec = self.settings["design"]
         self.design = (
-            None
-            if self.settings["design"] is None
-            else ShardedDesign(self, **{k: v for k, v in self.settings["design"].items() if k != "columns"})
+            None if spec is None else ShardedDesign(self, **{k: v for k, v in spec.items() if k != "columns"})
         )
-        self._bundle_rows = bundle_rows
         self.version, self.t = 0, 0
         self.term_box: list[Any] | None = None
         self.traffic = {"out": 0, "in": 0, "cpu": 0.0}
         state_box = pool.put(to_cpu(self.model.state_dict()))
         pool.reload = lambda: (to_cpu(self.model.state_dict()), self.version, self._worker_settings())
-        pool.call("load", state_box, 0, self._worker_settings())
+        pool.call("load", state_box, 0, self.settings)
 
     def _worker_settings(self) -> dict[str, Any]:
-        """The settings a worker loads with (the bundle's: with the driver's cuts so far, for resume and
-        replaced workers)."""
-        if self._bundle_rows is None:
-            return self.settings
-        learner = cast(FunctionalBundle, self.learner)
-        return {**self.settings, "bundle": bundle_settings(learner, self._bundle_rows)}
+        """The settings a worker loads with: the learner's (:meth:`ShardedLearner.shard_settings`: with its
+        state so far, for resume and replaced workers) and the run's objective."""
+        return {
+            "objective": self.objective,
+            "train_with_prior": bool(getattr(self.learner, "train_with_prior", True)),
+            **self.learner_spec.shard_settings(self._block_rows),
+        }
 
     # ------------------------------------------------------------------ calls to the shards
     def _dispatch(self, method: str, *args: Any, shards: Sequence[int] | None = None) -> list[dict[str, Any]]:
@@ -972,41 +945,8 @@ class _RayRun(_Run):
 
     # ------------------------------------------------------------------ one iteration
     def learner_step(self, t: int, res: Sequence[dict[str, Any]]) -> IterationOutput:
-        """The learner's step of iteration t: on the gathered impulses (functional gradient) or against the
-        :class:`ShardedDesign` (the linear learners' own ``step``)."""
-        learner = self.learner
-        if self.bundle is not None:
-
-            def add_column(fn: torch.nn.Module) -> list[dict[str, Any]]:
-                return self._dispatch("bundle_column", to_cpu(function_state(fn)))
-
-            def rows_of(points: np.ndarray) -> torch.Tensor:
-                out = torch.zeros(len(points), self.pool.dim)
-                for r in self._dispatch("bundle_rows", points):  # every shard answers for its own points
-                    out[torch.from_numpy(np.array(r["at"]))] = torch.from_numpy(
-                        np.array(r["rows"])
-                    )  # writable
-                return out
-
-            imp = None
-            if self.settings["impulses"]:
-                parts = [(r["ids"], r["impulses"]) for r in res]
-                imp = gather_impulses(parts, self.pool.dim, self.model.standardizer, self.device)
-            return self.bundle.step(self.model, res, imp, self.generator, add_column, rows_of)
-        if self.kind == "functional":
-            imp = gather_impulses(
-                [(r["ids"], r["impulses"]) for r in res], self.pool.dim, self.model.standardizer, self.device
-            )
-            return cast(FunctionalGradientLearch, learner).fit_impulses(imp, t, self.generator, self.pool.dim)
-        data = IterationInput(t, cast(ExampleSet, None), (), cast(Any, MODEL_PLANS), self.generator)
-        design = cast(ShardedDesign, self.design)
-        if self.kind == "mmpboost":
-            boost = cast(MmpBoost, learner)
-            current = self.model.terms[-1].fn if self.model.terms else None
-            boost._components = list(current.components) if isinstance(current, LinearCombination) else []
-            design.columns = len(boost._components)
-            return boost.step(self.model, design, boost._weights(self.model, design), data)
-        return cast(Any, learner).step(self.model, design, data)
+        """The learner's step of iteration t from the shards' answers (:meth:`ShardedLearner.sharded_step`)."""
+        return self.learner_spec.sharded_step(self.model, _RayContext(self, t, res))
 
     def append(self, out: IterationOutput) -> None:
         """Append the newest term to the driver's model and put it in the object store for the actors."""
@@ -1052,6 +992,30 @@ class _RayRun(_Run):
         if out.impulses is not None:
             self.logger.histogram("impulses/weights", out.impulses.signed.cpu().numpy(), t)
         return row
+
+
+class _RayContext:
+    """A :class:`~learch_torch.core.learners.base.ShardContext` over a :class:`_RayRun`'s shards."""
+
+    def __init__(self, run: _RayRun, t: int, results: Sequence[dict[str, Any]]) -> None:
+        self.run, self.t, self.results = run, t, results
+        self.generator, self.dim = run.generator, run.pool.dim
+        self.num_points = int(run._block_rows[-1])
+        self.design = run.design
+        self.data = IterationInput(t, cast(ExampleSet, None), (), cast(Any, MODEL_PLANS), run.generator)
+
+    def impulses(self) -> ImpulseSet:
+        parts = [(r["ids"], r["impulses"]) for r in self.results]
+        return gather_impulses(parts, self.dim, self.run.model.standardizer, self.run.device)
+
+    def add_column(self, fn: torch.nn.Module) -> list[dict[str, Any]]:
+        return self.run._dispatch("bundle_column", to_cpu(function_state(fn)))
+
+    def rows_of(self, points: np.ndarray) -> torch.Tensor:
+        out = torch.zeros(len(points), self.dim)
+        for r in self.run._dispatch("bundle_rows", points):  # every shard answers for its own points
+            out[torch.from_numpy(np.array(r["at"]))] = torch.from_numpy(np.array(r["rows"]))  # writable
+        return out
 
 
 def _new_pool(

@@ -62,6 +62,61 @@ class Learner(Protocol):
     def update(self, model: CostFunction, data: IterationInput) -> IterationOutput: ...
 
 
+class ShardContext(Protocol):
+    """What a learner's step sees when the examples live on shards (the Ray backend's workers): the gathered
+    answers of this iteration and the questions it may ask the shards. Knows no backend.
+
+    Attributes:
+        t: iteration number (1-based).
+        generator: the run's only source of randomness.
+        dim: feature dimension d.
+        num_points: training elements in all (every example's rows; the bundle's rho = 1 / N).
+        results: the shards' answers to this iteration (``ids``, ``objective``, ``bundle`` parts, ...).
+        data: the :class:`IterationInput` of a linear learner's step (plans: the model's, on the shards).
+        design: the linear learners' design over the shards (a
+            :class:`~learch_torch.core.learners.linear_mmp.LinearDesign` whose questions go to the shards), or
+            None when the learner asked for none.
+    """
+
+    t: int
+    generator: torch.Generator
+    dim: int
+    num_points: int
+    results: Sequence[dict[str, Any]]
+    data: IterationInput
+    design: Any
+
+    def impulses(self) -> ImpulseSet:
+        """The shards' impulses gathered in global example order, standardised as the local learner's."""
+        ...
+
+    def add_column(self, fn: torch.nn.Module) -> list[dict[str, Any]]:
+        """Every shard evaluates ``fn`` on its elements once and keeps the column; their partial sums."""
+        ...
+
+    def rows_of(self, points: Any) -> torch.Tensor:
+        """(n, d) raw float32 feature rows at global training ``points`` (n,), from the shards holding them."""
+        ...
+
+
+@runtime_checkable
+class ShardedLearner(Protocol):
+    """A learner that trains on sharded examples: it says what every shard computes per iteration
+    (:meth:`shard_settings`) and takes its step from the gathered answers (:meth:`sharded_step`), the same
+    arithmetic in the same order as its local ``update``. A backend knows learners only through this."""
+
+    def shard_settings(self, block_rows: Any) -> dict[str, Any]:
+        """What every worker loads: ``normalize``, ``l2`` (0 where the learner's l2 is not the impulses'),
+        ``impulses`` (whether shards build impulses), ``design`` (None, or the linear design's ``loss_floor``,
+        ``positivity``, ``min_cost``, ``columns``), ``bundle`` (None, or the bundle's shard settings; with
+        ``block_rows`` (B + 1,) the global first row of each training block, and the cuts so far)."""
+        ...
+
+    def sharded_step(self, model: CostFunction, ctx: ShardContext) -> IterationOutput:
+        """The step of iteration ``ctx.t`` from the shards' answers (may ask them further questions)."""
+        ...
+
+
 @dataclass
 class ObjectiveSettings:
     """The objective's settings as learner config keys (``learner.loss_floor`` etc.), read through

@@ -39,7 +39,7 @@ import torch
 from learch_torch.core.cost_function import CostFunction, Standardizer, Term
 from learch_torch.core.example import Example, ExampleSet
 from learch_torch.core.impulses import ImpulseSet, build_impulses
-from learch_torch.core.learners.base import IterationInput, IterationOutput, ObjectiveSettings
+from learch_torch.core.learners.base import IterationInput, IterationOutput, ObjectiveSettings, ShardContext
 from learch_torch.core.objective import NORMALIZATIONS
 from learch_torch.core.qp import DualSolution, solve_simplex_qp
 from learch_torch.core.regressors import LinearCombination, MLPEnsembleRegressor
@@ -369,6 +369,28 @@ class FunctionalBundle(ObjectiveSettings):
         k = rho * (gd @ gd.T).numpy()
         term, more = self.combination_term(model, p, k, b)
         return term, {**stats, **more}
+
+    def shard_settings(self, block_rows: Any) -> dict[str, Any]:
+        """Shards build their part of every cut (:class:`~learch_torch.core.learners.bundle_shards.ShardBundle`)
+        and, for ``combination``, the impulses; the l2 of the settings is 0 (the bundle's ``l2`` is its lambda)."""
+        from learch_torch.core.learners.bundle_shards import bundle_settings
+
+        return {
+            "normalize": self.normalize,
+            "l2": 0.0,
+            "impulses": self.variant == "combination",
+            "design": None,
+            "bundle": bundle_settings(self, block_rows),
+        }
+
+    def sharded_step(self, model: CostFunction, ctx: ShardContext) -> IterationOutput:
+        """The bundle's step from the shards' cut parts and new columns
+        (:class:`~learch_torch.core.learners.bundle_shards.ShardedBundleStep`)."""
+        from learch_torch.core.learners.bundle_shards import ShardedBundleStep
+
+        imp = ctx.impulses() if self.variant == "combination" else None
+        step = ShardedBundleStep(self, ctx.num_points)
+        return step.step(model, ctx.results, imp, ctx.generator, ctx.add_column, ctx.rows_of)
 
     def combination_term(
         self, model: CostFunction, p: np.ndarray | None, k: np.ndarray | None, b: np.ndarray

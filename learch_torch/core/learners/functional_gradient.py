@@ -12,7 +12,7 @@ import torch
 
 from learch_torch.core.cost_function import CostFunction, Standardizer, Term
 from learch_torch.core.impulses import ImpulseSet, build_impulses
-from learch_torch.core.learners.base import IterationInput, IterationOutput, ObjectiveSettings
+from learch_torch.core.learners.base import IterationInput, IterationOutput, ObjectiveSettings, ShardContext
 from learch_torch.core.learners.novelty import NoveltySettings
 from learch_torch.core.regressors import MLPEnsembleRegressor, Regressor
 from learch_torch.core.step_sizes import StepSize
@@ -77,6 +77,14 @@ class FunctionalGradientLearch(ObjectiveSettings, NoveltySettings):
         fn, fit_loss = self.regressor.fit(imp, generator)
         stats: dict[str, Any] = {"fit/loss": fit_loss, "step_size": alpha, "impulses": float(len(imp))}
         return IterationOutput(Term(fn, alpha), stats, imp)
+
+    def shard_settings(self, block_rows: Any) -> dict[str, Any]:
+        """Shards build the impulses (Eq. 6.2, with the l2 term's scores); no design, no bundle."""
+        return {"normalize": self.normalize, "l2": self.l2, "impulses": True, "design": None, "bundle": None}
+
+    def sharded_step(self, model: CostFunction, ctx: ShardContext) -> IterationOutput:
+        """Fit the regressor to the gathered impulses, as :meth:`update` does to its own."""
+        return self.fit_impulses(ctx.impulses(), ctx.t, ctx.generator, ctx.dim)
 
 
 def ExponentiatedLearch(*, novelty: float = 1.0, **kwargs: Any) -> FunctionalGradientLearch:  # noqa: N802

@@ -29,7 +29,7 @@ import torch
 from learch_torch.core.cost_function import CostFunction, Standardizer, Term
 from learch_torch.core.example import Example, ExampleSet
 from learch_torch.core.impulses import ImpulseSet, build_impulses
-from learch_torch.core.learners.base import IterationInput, IterationOutput, ObjectiveSettings
+from learch_torch.core.learners.base import IterationInput, IterationOutput, ObjectiveSettings, ShardContext
 from learch_torch.core.objective import MMPObjective
 from learch_torch.core.regressors import LinearCombination
 from learch_torch.core.step_sizes import SubgradientStep
@@ -452,6 +452,26 @@ class LinearMMP(ObjectiveSettings):
 
     def update(self, model: CostFunction, data: IterationInput) -> IterationOutput:
         return self.step(model, self._prepare(model, data.examples), data)
+
+    def shard_settings(self, block_rows: Any) -> dict[str, Any]:
+        """Shards answer the linear design's questions under this learner's positivity constraints."""
+        design = {
+            "loss_floor": self.loss_floor,
+            "positivity": self.positivity,
+            "min_cost": self.min_cost,
+            "columns": False,
+        }
+        return {
+            "normalize": self.normalize,
+            "l2": self.l2,
+            "impulses": False,
+            "design": design,
+            "bundle": None,
+        }
+
+    def sharded_step(self, model: CostFunction, ctx: ShardContext) -> IterationOutput:
+        """:meth:`step` on the shards' design."""
+        return self.step(model, ctx.design, ctx.data)
 
     def step(self, model: CostFunction, design: LinearDesign, data: IterationInput) -> IterationOutput:
         """One iteration on ``design`` (the local :class:`LinearDesign`, or the Ray backend's sharded one);

@@ -16,7 +16,7 @@ import torch
 
 from learch_torch.core.cost_function import CostFunction, Standardizer
 from learch_torch.core.example import ExampleSet
-from learch_torch.core.learners.base import IterationInput, IterationOutput, ObjectiveSettings
+from learch_torch.core.learners.base import IterationInput, IterationOutput, ObjectiveSettings, ShardContext
 from learch_torch.core.learners.linear_mmp import LinearDesign, SubgradientStep, _check_common
 from learch_torch.core.objective import NORMALIZATIONS
 from learch_torch.core.regressors import LinearCombination, TreeRegressor
@@ -128,3 +128,26 @@ class MmpBoost(ObjectiveSettings):
         )  # the new feature enters with weight 0
         stats.update({"fit/loss": fit_loss, "mmpboost/features": float(len(self._components))})
         return IterationOutput(design.term(w, self._components), stats, imp)
+
+    def shard_settings(self, block_rows: Any) -> dict[str, Any]:
+        """Shards answer the linear design's questions with one column per learned feature."""
+        design = {
+            "loss_floor": self.loss_floor,
+            "positivity": self.positivity,
+            "min_cost": self.min_cost,
+            "columns": True,
+        }
+        return {
+            "normalize": self.normalize,
+            "l2": self.l2,
+            "impulses": False,
+            "design": design,
+            "bundle": None,
+        }
+
+    def sharded_step(self, model: CostFunction, ctx: ShardContext) -> IterationOutput:
+        """:meth:`step` on the shards' design, whose learned columns are the model's components."""
+        current = model.terms[-1].fn if model.terms else None
+        self._components = list(current.components) if isinstance(current, LinearCombination) else []
+        ctx.design.columns = len(self._components)
+        return self.step(model, ctx.design, self._weights(model, ctx.design), ctx.data)

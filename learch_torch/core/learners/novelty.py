@@ -19,6 +19,7 @@ shows it wrong; on the selection seeds that undid much of the caution (docs/lear
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import torch
@@ -69,6 +70,15 @@ class NoveltySettings:
         if self.novelty == 0:
             return
         self.fit_prior(model, demo_rows(train), generator)
+
+    def setup_sharded(
+        self, model: CostFunction, demo_rows: Callable[[], torch.Tensor], generator: torch.Generator
+    ) -> None:
+        """:meth:`setup` with the demonstrated rows gathered from the shards (``demo_rows()``, fetched only when
+        the prior is on)."""
+        if self.novelty == 0:
+            return
+        self.fit_prior(model, demo_rows(), generator)
 
     def fit_prior(self, model: CostFunction, rows: torch.Tensor, generator: torch.Generator) -> None:
         """Fit the prior to (n, d) raw demonstrated feature rows (:func:`demo_rows`, in example order) and set

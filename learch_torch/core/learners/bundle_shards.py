@@ -1,4 +1,4 @@
-"""The functional bundle (thesis 4.3.3 and 11.2, ``learner=bundle``) on the Ray backend.
+"""The functional bundle (thesis 4.3.3 and 11.2, ``learner=bundle``) on sharded examples (the Ray backend).
 
 Locally, :class:`~learch_torch.core.learners.bundle.FunctionalBundle` keeps every approximator's values g_k at
 every training element (G, K x N) and every cut a_t (sparse over the demonstrated and planned elements), and
@@ -6,11 +6,12 @@ forms ``P = G A^T`` (K x T) and ``K = rho G G^T`` (K x K) for the dual QP each i
 whole feature blocks and blocks to one shard, so both sums split over the shards: each worker keeps its
 shard's columns of G and its part of every cut (:class:`ShardBundle`), and sends back only its partial (K, T)
 and (K, K) sums, its examples' risk terms and its part of the newest cut (the same sparse points the local
-learner keeps for checkpoints). The driver (:class:`RayBundleStep`) fits each new approximator g on the
+learner keeps for checkpoints). The driver (:class:`ShardedBundleStep`) fits each new approximator g on the
 gathered impulses, as locally; the workers evaluate g on their shard once (:meth:`ShardBundle.add_column`) and
 keep the column. The driver adds the partial sums in shard order, solves the QP and appends the combination.
 
-Per iteration that is two calls per worker (plan and cut; the new column) and nothing per cell.
+Per iteration that is two calls per worker (plan and cut; the new column) and nothing per cell. Nothing here
+knows the backend: the driver's questions to the shards come in as callables (``add_column``, ``rows_of``).
 
 The ``values`` variant (11.2) needs no columns: its QP matrix ``A D^-1 A^T`` and the optimal values on the cuts'
 support come from the cuts alone, which the driver keeps anyway, so the driver runs the local learner's own
@@ -200,8 +201,8 @@ class ShardBundle:
         return {"p": self.p, "k": self.k}
 
 
-class RayBundleStep:
-    """The driver's half of a bundle iteration on Ray (the local :meth:`FunctionalBundle.update`).
+class ShardedBundleStep:
+    """The driver's half of a bundle iteration on sharded examples (the local :meth:`FunctionalBundle.update`).
 
     Args:
         learner: the driver's bundle (its cuts, offsets b_t and approximators; checkpoints save its state).

@@ -216,6 +216,64 @@ def test_a_worker_killed_mid_iteration_is_replaced_and_the_run_is_unchanged(pool
     assert_same_history(local.history, result.history)
 
 
+def test_a_replacement_that_dies_while_it_rebuilds_is_replaced_again(pool, local_run, tmp_path):
+    """Shard 0's worker is killed during iterate and its first replacement while it rebuilds the shard: three
+    replacements are promised per call, so the run goes on, unchanged (this ended in an ActorDiedError from
+    the replacement itself before)."""
+    local, _ = local_run
+    replacements = pool.replacements
+
+    def kill(t, method, p):
+        if t == 2 and method == "iterate" and p.replacements == replacements:
+            p.ray.kill(p.actors[0], no_restart=True)
+
+    def kill_rebuild(shard, p):
+        if p.replacements == replacements + 1:  # the first replacement, before it has built its shard
+            p.ray.kill(p.actors[shard], no_restart=True)
+
+    pool.on_spawn = kill_rebuild
+    try:
+        result = fit_ray(
+            trainer(tmp_path), make_learner(), TASK, hooks=make_task(), config=CONFIG, pool=pool, fault=kill
+        )
+    finally:
+        pool.on_spawn = None
+    assert pool.replacements == replacements + 2
+    assert_same_history(local.history, result.history)
+
+
+def test_deaths_past_the_limit_are_one_line(pool, tmp_path):
+    from learch_torch.distributed import WorkerLostError
+
+    def kill(t, method, p):
+        if t == 1 and method == "iterate":
+            p.ray.kill(p.actors[1], no_restart=True)
+
+    def kill_rebuild(shard, p):
+        p.ray.kill(p.actors[shard], no_restart=True)  # every replacement dies
+
+    pool.on_spawn = kill_rebuild
+    try:
+        with pytest.raises(
+            WorkerLostError, match=r"^the Ray workers of shard 1 died 4 times during iterate"
+        ) as err:
+            fit_ray(
+                trainer(tmp_path),
+                make_learner(),
+                TASK,
+                hooks=make_task(),
+                config=CONFIG,
+                pool=pool,
+                fault=kill,
+            )
+    finally:
+        pool.on_spawn = None
+    assert "\n" not in str(err.value) and isinstance(
+        err.value, OSError
+    )  # the CLI prints OSErrors in one line
+    pool.call("info")  # the pool recovers for the next test: shard 1 gets a live worker again
+
+
 def test_additive_learch_runs_on_ray_as_locally(pool, tmp_path):
     task = make_task()
 

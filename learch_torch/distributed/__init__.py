@@ -12,6 +12,7 @@ from learch_torch.core.example import assign_blocks
 from learch_torch.distributed.ray_backend import (
     RAY_LEARNERS,
     RayPool,
+    WorkerLostError,
     check_ray_learner,
     combine_metrics,
     fit_ray,
@@ -21,6 +22,7 @@ from learch_torch.distributed.ray_backend import (
 __all__ = [
     "RAY_LEARNERS",
     "RayPool",
+    "WorkerLostError",
     "assign_blocks",
     "check_ray_learner",
     "combine_metrics",

@@ -71,6 +71,10 @@ RAY_LEARNERS = "exp_learch, additive, loglinear, linear_mmp, mmpboost, bundle"
 MAX_REPLACEMENTS = 3
 
 
+class WorkerLostError(ConnectionError):
+    """A shard's Ray workers died more often than :data:`MAX_REPLACEMENTS` within one call."""
+
+
 def require_ray() -> Any:
     """The ``ray`` module, or an ImportError naming the extra to install."""
     try:
@@ -614,6 +618,8 @@ class RayPool:
         self._actor_cls = ray.remote(ShardWorker)
         self.replacements = 0
         self.reload: Callable[[], tuple[Any, int, dict[str, Any]]] | None = None
+        # called with (shard, pool) after a replacement actor is spawned, before it rebuilds (fault tests)
+        self.on_spawn: Callable[[int, RayPool], None] | None = None
         self.actors = [self._spawn(s) for s in range(workers)]
         self.infos = self._gather([a.info.remote() for a in self.actors], range(workers), "info", ())
         self.n_train, self.n_val = self.infos[0]["n_train"], self.infos[0]["n_val"]
@@ -642,7 +648,8 @@ class RayPool:
         )
 
     def _replace(self, shard: int) -> None:
-        """A new actor for ``shard``: rebuilds the shard from the task config, loads the current model."""
+        """A new actor for ``shard``: rebuilds the shard from the task config, loads the current model (a death
+        while it does is raised to :meth:`_gather`, which counts it and tries again)."""
         try:
             self.ray.kill(self.actors[shard], no_restart=True)
         except Exception:  # noqa: BLE001 - already gone
@@ -650,13 +657,21 @@ class RayPool:
         actor = self._spawn(shard)
         self.actors[shard] = actor
         self.replacements += 1
+        if self.on_spawn is not None:  # tests: fail the rebuild
+            self.on_spawn(shard, self)
         self.infos[shard] = self.ray.get(actor.info.remote())
         if self.reload is not None:
             state, version, settings = self.reload()
             self.ray.get(actor.load.remote(state, version, settings))
 
     def _gather(self, futures: list[Any], shards: Sequence[int], method: str, args: tuple) -> list[Any]:
-        """Results of one call per shard; a dead worker is replaced and its call repeated."""
+        """Results of one call per shard; a dead worker is replaced and its call repeated, up to
+        :data:`MAX_REPLACEMENTS` deaths of one shard's workers per call (a replacement that dies while it rebuilds
+        its shard counts too).
+
+        Raises:
+            WorkerLostError: one line, when a shard's workers died more often than that.
+        """
         dead = (self.ray.exceptions.RayActorError,) + (
             (self.ray.exceptions.ActorUnavailableError,)
             if hasattr(self.ray.exceptions, "ActorUnavailableError")
@@ -664,18 +679,23 @@ class RayPool:
         )
         out = []
         for shard, fut in zip(shards, futures, strict=True):
-            for attempt in range(MAX_REPLACEMENTS + 1):
+            deaths = 0
+            while True:
                 try:
+                    if fut is None:  # the previous worker died: a new one, then the call again
+                        self._replace(shard)
+                        fut = getattr(self.actors[shard], method).remote(*args)
                     out.append(self.ray.get(fut))
                     break
                 except dead:
-                    if attempt == MAX_REPLACEMENTS:
-                        raise RuntimeError(
-                            f"ray worker of shard {shard} died {MAX_REPLACEMENTS + 1} times in a row during "
-                            f"{method}; see the Ray logs (ray logs / /tmp/ray/session_latest/logs)"
+                    deaths += 1
+                    if deaths > MAX_REPLACEMENTS:
+                        raise WorkerLostError(
+                            f"the Ray workers of shard {shard} died {deaths} times during {method} (at most "
+                            f"{MAX_REPLACEMENTS} replacements a call); see the Ray logs "
+                            "(ray logs, /tmp/ray/session_latest/logs)"
                         ) from None
-                    self._replace(shard)
-                    fut = getattr(self.actors[shard], method).remote(*args)
+                    fut = None
         return out
 
     def call(

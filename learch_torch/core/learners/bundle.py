@@ -29,9 +29,9 @@ additive link, s_0 = 1).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -373,8 +373,6 @@ class FunctionalBundle(ObjectiveSettings):
     def shard_settings(self, block_rows: Any) -> dict[str, Any]:
         """Shards build their part of every cut (:class:`~learch_torch.core.learners.bundle_shards.ShardBundle`)
         and, for ``combination``, the impulses; the l2 of the settings is 0 (the bundle's ``l2`` is its lambda)."""
-        from learch_torch.core.learners.bundle_shards import bundle_settings
-
         return {
             "normalize": self.normalize,
             "l2": 0.0,
@@ -385,9 +383,7 @@ class FunctionalBundle(ObjectiveSettings):
 
     def sharded_step(self, model: CostFunction, ctx: ShardContext) -> IterationOutput:
         """The bundle's step from the shards' cut parts and new columns
-        (:class:`~learch_torch.core.learners.bundle_shards.ShardedBundleStep`)."""
-        from learch_torch.core.learners.bundle_shards import ShardedBundleStep
-
+        (:class:`ShardedBundleStep`)."""
         imp = ctx.impulses() if self.variant == "combination" else None
         step = ShardedBundleStep(self, ctx.num_points)
         return step.step(model, ctx.results, imp, ctx.generator, ctx.add_column, ctx.rows_of)
@@ -481,3 +477,122 @@ def _dual_stats(sol: DualSolution) -> dict[str, float]:
         "bundle/qp_iterations": float(sol.iterations),
         "bundle/active_cuts": float((sol.beta > 1e-9).sum()),
     }
+
+
+def bundle_settings(learner: FunctionalBundle, block_rows: np.ndarray) -> dict[str, Any]:
+    """What every worker needs of the driver's bundle: its cut settings, the global (B + 1,) first row of
+    each training block, and the cuts so far (global points, for a resumed run or a replaced worker)."""
+    return {
+        "normalize": learner.normalize,
+        "loss_floor": learner.loss_floor,
+        "min_cost": learner.min_cost,
+        "cuts": learner.cuts,
+        "variant": learner.variant,
+        "block_rows": np.asarray(block_rows, np.int64),
+        "cut_points": [i.numpy().astype(np.int64) for i, _ in learner._cuts],
+        "cut_values": [v.numpy().astype(np.float64) for _, v in learner._cuts],
+    }
+
+
+class ShardedBundleStep:
+    """The driver's half of a bundle iteration on sharded examples (the local :meth:`FunctionalBundle.update`).
+
+    Args:
+        learner: the driver's bundle (its cuts, offsets b_t and approximators; checkpoints save its state).
+        num_points: N, all training elements (rho = 1 / N).
+    """
+
+    def __init__(self, learner: FunctionalBundle, num_points: int) -> None:
+        self.learner, self.num_points = learner, int(num_points)
+
+    def cut(self, results: Sequence[Mapping[str, Any]], num_examples: int) -> dict[str, float]:
+        """Add the iteration's cut from the shards' parts; returns the bundle's risk statistics."""
+        learner, lam, rho = self.learner, self.learner.l2, 1.0 / self.num_points
+        risks = np.zeros(num_examples)
+        for r in results:
+            risks[r["ids"]] = r["bundle"]["risks"]
+        risk = float(np.mean(risks.tolist()))
+        parts = [r["bundle"] for r in results]
+        points = np.concatenate([p["points"] for p in parts]).astype(np.int64)
+        coef = np.concatenate([p["coef"] for p in parts]).astype(np.float64)
+        order = np.argsort(points, kind="stable")
+        learner._cuts.append((torch.from_numpy(points[order]), torch.from_numpy(coef[order])))
+        learner._offsets_b.append(risk - float(sum(p["dot"] for p in parts)))
+        f2 = float(sum(p["f2"] for p in parts))
+        return {
+            "bundle/risk": risk,
+            "bundle/regularized": risk + 0.5 * lam * rho * f2,
+            "bundle/cuts": len(learner._offsets_b),
+        }
+
+    def step(
+        self,
+        model: CostFunction,
+        results: Sequence[Mapping[str, Any]],
+        impulses: ImpulseSet | None,
+        generator: torch.Generator,
+        add_column: Any,
+        rows_of: Any = None,
+    ) -> IterationOutput:
+        """The bundle's step: cut, fit g to the impulses, the new column on the shards, the QP (``values``:
+        the local learner's step, its points' features from the shards).
+
+        Args:
+            model: the driver's model.
+            results: the shards' ``iterate`` answers (with their ``bundle`` parts).
+            impulses: the gathered, standardised impulses (as the local learner builds them; ``combination``).
+            generator: the run's generator (the regressor's randomness).
+            add_column: ``add_column(fn) -> list of the shards' {"p", "k"}`` (the workers' new columns).
+            rows_of: ``rows_of(points) -> (n, d) float32 tensor``, raw features at global points (``values``).
+        """
+        learner = self.learner
+        if learner.variant != "combination":
+            stats = self.cut(results, sum(len(r["ids"]) for r in results))
+            rho = 1.0 / self.num_points
+            driver = _PointsOnShards(learner, self.num_points, rows_of)
+            data = IterationInput(0, cast(ExampleSet, None), (), (), generator)
+            b = np.asarray(learner._offsets_b)
+            term, more = FunctionalBundle._function_values(
+                cast(FunctionalBundle, driver), model, data, b, learner.l2, rho
+            )
+            return IterationOutput(term, {**stats, **more})
+        current = model.terms[-1].fn if model.terms else None
+        learner._components = list(current.components) if isinstance(current, LinearCombination) else []
+        stats: dict[str, float] = self.cut(results, sum(len(r["ids"]) for r in results))
+        if learner.prox > 0:  # the proximal bundle: the centre moves on a serious step, as locally
+            stats.update(learner._serious_step(model, stats["bundle/regularized"]))
+        assert impulses is not None, "the combination variant fits the gathered impulses"
+        stats["impulses"] = float(len(impulses))
+        sums: Sequence[Mapping[str, Any]] = [r["bundle"] for r in results]
+        if len(impulses) > 0:
+            g, fit_loss = learner.regressor.fit(impulses, generator)
+            g.requires_grad_(False)
+            learner._components = [*learner._components, g]
+            sums = add_column(g)
+            stats["fit/loss"] = fit_loss
+        b = np.asarray(learner._offsets_b)
+        if not learner._components:
+            term, more = learner.combination_term(model, None, None, b)
+            return IterationOutput(term, {**stats, **more})
+        rho = 1.0 / self.num_points
+        kk, tt = len(learner._components), len(b)
+        p = sum((np.asarray(s["p"]).reshape(kk, tt) for s in sums), np.zeros((kk, tt)))
+        k = rho * sum((np.asarray(s["k"]).reshape(kk, kk) for s in sums), np.zeros((kk, kk)))
+        term, more = learner.combination_term(model, p, k, b)
+        return IterationOutput(term, {**stats, **more})
+
+
+class _PointsOnShards:
+    """The driver's bundle as the local ``values`` step sees it, with the training elements on the shards:
+    every attribute is the learner's, except N (``_n``) and the features at given points, fetched raw from the
+    shards and standardised here (:meth:`FunctionalBundle._point_features` does the same per block)."""
+
+    def __init__(self, learner: FunctionalBundle, num_points: int, rows_of: Any) -> None:
+        self._learner, self._n, self._rows_of = learner, int(num_points), rows_of
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._learner, name)
+
+    def _point_features(self, model: CostFunction, points: np.ndarray) -> torch.Tensor:
+        rows = self._rows_of(np.asarray(points, np.int64))
+        return model.standardizer(rows.to(model.standardizer.mean.device).float()).cpu()

@@ -1,4 +1,4 @@
-"""The functional bundle (thesis 4.3.3 and 11.2, ``learner=bundle``) on sharded examples (the Ray backend).
+"""The functional bundle's shard state (thesis 4.3.3 and 11.2, ``learner=bundle``) on sharded examples.
 
 Locally, :class:`~learch_torch.core.learners.bundle.FunctionalBundle` keeps every approximator's values g_k at
 every training element (G, K x N) and every cut a_t (sparse over the demonstrated and planned elements), and
@@ -6,7 +6,8 @@ forms ``P = G A^T`` (K x T) and ``K = rho G G^T`` (K x K) for the dual QP each i
 whole feature blocks and blocks to one shard, so both sums split over the shards: each worker keeps its
 shard's columns of G and its part of every cut (:class:`ShardBundle`), and sends back only its partial (K, T)
 and (K, K) sums, its examples' risk terms and its part of the newest cut (the same sparse points the local
-learner keeps for checkpoints). The driver (:class:`ShardedBundleStep`) fits each new approximator g on the
+learner keeps for checkpoints). The driver (the bundle's ``sharded_step``:
+:class:`~learch_torch.core.learners.bundle.ShardedBundleStep`) fits each new approximator g on the
 gathered impulses, as locally; the workers evaluate g on their shard once (:meth:`ShardBundle.add_column`) and
 keep the column. The driver adds the partial sums in shard order, solves the QP and appends the combination.
 
@@ -27,32 +28,15 @@ components and its cut parts from the driver's, as the local learner does on res
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 import torch
 
 from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.example import ExampleSet
-from learch_torch.core.impulses import ImpulseSet
-from learch_torch.core.learners.base import IterationInput, IterationOutput
 from learch_torch.core.learners.bundle import FunctionalBundle
 from learch_torch.core.regressors import LinearCombination
-
-
-def bundle_settings(learner: FunctionalBundle, block_rows: np.ndarray) -> dict[str, Any]:
-    """What every worker needs of the driver's bundle: its cut settings, the global (B + 1,) first row of
-    each training block, and the cuts so far (global points, for a resumed run or a replaced worker)."""
-    return {
-        "normalize": learner.normalize,
-        "loss_floor": learner.loss_floor,
-        "min_cost": learner.min_cost,
-        "cuts": learner.cuts,
-        "variant": learner.variant,
-        "block_rows": np.asarray(block_rows, np.int64),
-        "cut_points": [i.numpy().astype(np.int64) for i, _ in learner._cuts],
-        "cut_values": [v.numpy().astype(np.float64) for _, v in learner._cuts],
-    }
 
 
 class ShardBundle:
@@ -63,7 +47,7 @@ class ShardBundle:
         model: the worker's model (its newest term's components are the approximators so far).
         train: the shard's training examples.
         blocks: (B_s,) global index of each of the shard's blocks.
-        settings: :func:`bundle_settings`.
+        settings: :func:`~learch_torch.core.learners.bundle.bundle_settings`.
         num_examples: all training examples (the risk's 1/N).
     """
 
@@ -199,107 +183,3 @@ class ShardBundle:
         k[-1, -1] = float(g64 @ g64)
         self.k = k
         return {"p": self.p, "k": self.k}
-
-
-class ShardedBundleStep:
-    """The driver's half of a bundle iteration on sharded examples (the local :meth:`FunctionalBundle.update`).
-
-    Args:
-        learner: the driver's bundle (its cuts, offsets b_t and approximators; checkpoints save its state).
-        num_points: N, all training elements (rho = 1 / N).
-    """
-
-    def __init__(self, learner: FunctionalBundle, num_points: int) -> None:
-        self.learner, self.num_points = learner, int(num_points)
-
-    def cut(self, results: Sequence[Mapping[str, Any]], num_examples: int) -> dict[str, float]:
-        """Add the iteration's cut from the shards' parts; returns the bundle's risk statistics."""
-        learner, lam, rho = self.learner, self.learner.l2, 1.0 / self.num_points
-        risks = np.zeros(num_examples)
-        for r in results:
-            risks[r["ids"]] = r["bundle"]["risks"]
-        risk = float(np.mean(risks.tolist()))
-        parts = [r["bundle"] for r in results]
-        points = np.concatenate([p["points"] for p in parts]).astype(np.int64)
-        coef = np.concatenate([p["coef"] for p in parts]).astype(np.float64)
-        order = np.argsort(points, kind="stable")
-        learner._cuts.append((torch.from_numpy(points[order]), torch.from_numpy(coef[order])))
-        learner._offsets_b.append(risk - float(sum(p["dot"] for p in parts)))
-        f2 = float(sum(p["f2"] for p in parts))
-        return {
-            "bundle/risk": risk,
-            "bundle/regularized": risk + 0.5 * lam * rho * f2,
-            "bundle/cuts": len(learner._offsets_b),
-        }
-
-    def step(
-        self,
-        model: CostFunction,
-        results: Sequence[Mapping[str, Any]],
-        impulses: ImpulseSet | None,
-        generator: torch.Generator,
-        add_column: Any,
-        rows_of: Any = None,
-    ) -> IterationOutput:
-        """The bundle's step: cut, fit g to the impulses, the new column on the shards, the QP (``values``:
-        the local learner's step, its points' features from the shards).
-
-        Args:
-            model: the driver's model.
-            results: the shards' ``iterate`` answers (with their ``bundle`` parts).
-            impulses: the gathered, standardised impulses (as the local learner builds them; ``combination``).
-            generator: the run's generator (the regressor's randomness).
-            add_column: ``add_column(fn) -> list of the shards' {"p", "k"}`` (the workers' new columns).
-            rows_of: ``rows_of(points) -> (n, d) float32 tensor``, raw features at global points (``values``).
-        """
-        learner = self.learner
-        if learner.variant != "combination":
-            stats = self.cut(results, sum(len(r["ids"]) for r in results))
-            rho = 1.0 / self.num_points
-            driver = _PointsOnShards(learner, self.num_points, rows_of)
-            data = IterationInput(0, cast(ExampleSet, None), (), (), generator)
-            b = np.asarray(learner._offsets_b)
-            term, more = FunctionalBundle._function_values(
-                cast(FunctionalBundle, driver), model, data, b, learner.l2, rho
-            )
-            return IterationOutput(term, {**stats, **more})
-        current = model.terms[-1].fn if model.terms else None
-        learner._components = list(current.components) if isinstance(current, LinearCombination) else []
-        stats: dict[str, float] = self.cut(results, sum(len(r["ids"]) for r in results))
-        if learner.prox > 0:  # the proximal bundle: the centre moves on a serious step, as locally
-            stats.update(learner._serious_step(model, stats["bundle/regularized"]))
-        assert impulses is not None, "the combination variant fits the gathered impulses"
-        stats["impulses"] = float(len(impulses))
-        sums: Sequence[Mapping[str, Any]] = [r["bundle"] for r in results]
-        if len(impulses) > 0:
-            g, fit_loss = learner.regressor.fit(impulses, generator)
-            g.requires_grad_(False)
-            learner._components = [*learner._components, g]
-            sums = add_column(g)
-            stats["fit/loss"] = fit_loss
-        b = np.asarray(learner._offsets_b)
-        if not learner._components:
-            term, more = learner.combination_term(model, None, None, b)
-            return IterationOutput(term, {**stats, **more})
-        rho = 1.0 / self.num_points
-        kk, tt = len(learner._components), len(b)
-        p = sum((np.asarray(s["p"]).reshape(kk, tt) for s in sums), np.zeros((kk, tt)))
-        k = rho * sum((np.asarray(s["k"]).reshape(kk, kk) for s in sums), np.zeros((kk, kk)))
-        term, more = learner.combination_term(model, p, k, b)
-        return IterationOutput(term, {**stats, **more})
-
-
-class _PointsOnShards:
-    """The driver's bundle as the local ``values`` step sees it, with the training elements on the shards:
-    every attribute is the learner's, except N (``_n``) and the features at given points, fetched raw from the
-    shards and standardised here (:meth:`FunctionalBundle._point_features` does the same per block)."""
-
-    def __init__(self, learner: FunctionalBundle, num_points: int, rows_of: Any) -> None:
-        self._learner, self._n, self._rows_of = learner, int(num_points), rows_of
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._learner, name)
-
-    def _point_features(self, model: CostFunction, points: np.ndarray) -> torch.Tensor:
-        rows = self._rows_of(np.asarray(points, np.int64))
-        return model.standardizer(rows.to(model.standardizer.mean.device).float()).cpu()

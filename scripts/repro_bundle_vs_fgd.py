@@ -7,7 +7,13 @@ described there; ``--help`` lists the options).
     python scripts/repro_bundle_vs_fgd.py [--quick] [--out DIR]
 """
 
-from learch_torch.experiments.bundle_vs_fgd import main
+import matplotlib
+
+# Agg and pyplot before the study's imports, as the script always had them: the import order moves float32 sums
+matplotlib.use("Agg")
+import matplotlib.pyplot  # noqa: E402, F401
+
+from learch_torch.experiments.bundle_vs_fgd import main  # noqa: E402
 
 if __name__ == "__main__":
     main()

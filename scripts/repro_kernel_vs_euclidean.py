@@ -7,7 +7,13 @@ there; ``--help`` lists the options).
     python scripts/repro_kernel_vs_euclidean.py [--quick] [--out DIR]
 """
 
-from learch_torch.experiments.kernel_vs_euclidean import main
+import matplotlib
+
+# Agg and pyplot before the study's imports, as the script always had them: the import order moves float32 sums
+matplotlib.use("Agg")
+import matplotlib.pyplot  # noqa: E402, F401
+
+from learch_torch.experiments.kernel_vs_euclidean import main  # noqa: E402
 
 if __name__ == "__main__":
     main()

@@ -244,8 +244,9 @@ def _flatten(node: Any, prefix: str = "") -> list[tuple[str, Any]]:
     return [(prefix[:-1], node)]
 
 
-def _help(name: str, argv: list[str]) -> None:
-    """Print what the tool does, its config groups and every key of the chosen config with its meaning."""
+def _help(name: str, argv: list[str], extra: list[str] | None = None) -> None:
+    """Print what the tool does, its config groups and every key of the chosen config with its meaning (then
+    ``extra`` lines: learch-predict's single-query keys)."""
     from hydra.core.global_hydra import GlobalHydra
 
     overrides = [a for a in argv if not a.startswith("-")]
@@ -285,13 +286,66 @@ def _help(name: str, argv: list[str]) -> None:
         text = f"  {key}: {value}"
         comment = comments.get(key, "")
         lines.append(f"{text:<{width}} # {comment}" if comment else text)
-    lines += ["", "Hydra's own options: --hydra-help; the composed config: --cfg job"]
+    lines += [*(extra or []), "", "Hydra's own options: --hydra-help; the composed config: --cfg job"]
     print("\n".join(lines))
+
+
+def _predict_argv(argv: list[str]) -> list[str]:
+    """learch-predict's command line with the checkpoint's task's flat single-query keys mapped onto ``query``
+    (``apps.predict.query_overrides``); an unknown key or an unreadable checkpoint gets one line."""
+    from learch_torch.apps.predict import query_overrides
+    from learch_torch.io.checkpoint import CheckpointError
+
+    try:
+        return query_overrides(argv)
+    except (ValueError, TypeError, OSError, CheckpointError, OmegaConfBaseException) as exc:
+        _fail(_one_line(exc))
+        raise  # not reached: _fail exits
+
+
+def _query_help(argv: list[str]) -> list[str]:
+    """The ``--help`` lines on learch-predict's single-query keys: the checkpoint's task's when the command line
+    gives ``checkpoint=``, else those of every task in ``conf/task/``."""
+    from learch_torch.apps.predict import QueryKeys, checkpoint_arg, checkpoint_query_keys, task_query_keys
+
+    ck = checkpoint_arg([a for a in argv if not a.startswith("-")])
+    tasks: list[QueryKeys] = []
+    if ck is not None:
+        try:
+            tasks.append(checkpoint_query_keys(ck))
+        except Exception as exc:  # a help text reports the checkpoint's problem and goes on
+            return ["", f"single-query keys: unknown ({_one_line(exc)})"]
+        head = f"single-query keys of the checkpoint's task (task={tasks[0].task}; KEY=VALUE, null ones not given):"
+    else:
+        for path in sorted(Path(CONFIG_DIR, "task").glob("*.yaml")):
+            try:
+                tasks.append(task_query_keys(OmegaConf.to_container(OmegaConf.load(path))))  # type: ignore[arg-type]
+            except Exception:  # a task whose extra is not installed: its keys are not shown
+                continue
+        head = (
+            "single-query keys (KEY=VALUE): they depend on the checkpoint's task; "
+            f"{TOOLS['predict']} --help checkpoint=CK lists only its task's"
+        )
+    lines = ["", head]
+    indent = "  " if ck is not None else "    "
+    width = max([len(k) for qk in tasks for k in qk.keys] or [0]) + len(indent) + 9
+    for qk in tasks:
+        if ck is None:
+            lines.append(f"  task={qk.task}:" + ("" if qk.keys else " none (queries=Q.json only)"))
+        for key in qk.keys:
+            text, comment = f"{indent}{key}: null", qk.help.get(key, "")
+            lines.append(f"{text:<{width}} # {comment}" if comment else text)
+    return lines
 
 
 def _entry(name: str, main) -> None:
     _setup()
     argv = sys.argv[1:]
+    if name == "predict":
+        if any(a in ("--help", "-h") for a in argv):
+            _help(name, _predict_argv([a for a in argv if a not in ("--help", "-h")]), _query_help(argv))
+            return
+        argv = sys.argv[1:] = _predict_argv(argv)
     if any(a in ("--help", "-h") for a in argv):
         _help(name, argv)
         return

@@ -24,7 +24,7 @@ class NoFormat:
 
 
 class ArgminTask:
-    name, headline_metrics, query_keys, data_format = "argmin", ("accuracy",), (), NoFormat()
+    name, headline_metrics, query_keys, data_format = "argmin", ("accuracy",), ("features",), NoFormat()
 
     def __init__(self, candidates: int = 12, dim: int = 4, seed: int = 0, n: dict | None = None) -> None:
         self.k, self.d, self.seed, self.n = candidates, dim, seed, n or {"train": 40, "val": 10, "test": 10}

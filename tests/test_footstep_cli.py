@@ -75,7 +75,7 @@ def test_train_resume_evaluate_predict(tiny, tmp_path):
     assert len(preds) == 2 and "steps" not in preds[0] and len(preds[1]["steps"]) == 3
     assert (out / "decision_0.png").is_file() and (out / "sequence_1.png").is_file()
 
-    # single-query keys (conf/predict.yaml lists the footstep keys)
+    # single-query keys (the footstep task's query_keys, read from the checkpoint)
     args = [f"checkpoint={ck}", f"heights={board}", "cell_size=0.01", f"stance={stance}"]
     args += [f"heading={step['heading']}", f"foot={step['foot']}", f"out_dir={out}"]
     run_script("predict.py", *args, "steps=5", threads=1)

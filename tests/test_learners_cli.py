@@ -7,7 +7,7 @@ import pytest
 from helpers import ROOT, run_script
 from hydra import compose, initialize_config_dir
 
-from learch_torch.apps.predict import predict
+from learch_torch.apps.predict import predict, query_overrides
 from learch_torch.io.checkpoint import load_checkpoint
 from learch_torch.tasks.navigation import GeneratedData, generate_split
 from learch_torch.tasks.navigation.folder import write_split
@@ -59,6 +59,6 @@ def test_every_learner_trains_resumes_and_predicts(tmp_path):
             run("predict.py", *args, f"out_dir={out}")
         else:  # the same application function the command line calls, in this process (faster)
             with initialize_config_dir(str(ROOT / "conf"), version_base="1.3"):
-                predict(compose("predict", overrides=[*args, f"out_dir={out}"]))
+                predict(compose("predict", overrides=query_overrides([*args, f"out_dir={out}"])))
         pred = json.loads((out / "prediction.json").read_text())
         assert pred["path"][0] == [0, 0] and pred["path"][-1] == [23, 23] and pred["cost"] > 0, learner

@@ -35,7 +35,7 @@ def test_train_evaluate_predict_maxent(tmp_path):
     run_script(
         "predict.py",
         f"checkpoint={ck}",
-        # the pedestrian single-query keys of conf/predict.yaml
+        # the pedestrian single-query keys (its query_keys, read from the checkpoint)
         f"map={root / 'test' / 'office.png'}",
         "observed=[[2,2],[3,3]]",
         "goal=[10,11]",

@@ -3,6 +3,7 @@ checkpoints, resumes, evaluates, predicts and distils through the four command-l
 ``apps/``, ``cli.py`` or core; a class that is not a task gets a one-line error."""
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -13,7 +14,8 @@ from learch_torch.io.checkpoint import load_checkpoint
 
 TESTS = ROOT / "tests"
 SEARCH = f"hydra.searchpath=[file://{TESTS / 'conf'}]"
-ENV = {"PYTHONPATH": str(TESTS)}
+# this checkout's package, not an installed one
+ENV = {"PYTHONPATH": os.pathsep.join([str(TESTS), str(ROOT)])}
 
 
 def run(script, *args, check=True):
@@ -66,6 +68,13 @@ def test_a_new_task_works_through_the_four_command_line_tools(tmp_path):
     assert len(answers) == 3 and all(0 <= a["choice"] < 12 for a in answers)
     bad = run("predict.py", f"checkpoint={ck}", f"out_dir={out}", check=False)
     assert bad.returncode == 2 and "queries=Q.json" in bad.stderr and "Traceback" not in bad.stderr
+    # one query from its single-query keys (the task's query_keys; conf/predict.yaml names none of them)
+    one = json.dumps(rng.normal(size=(12, 4)).round(4).tolist())
+    run("predict.py", f"checkpoint={ck}", f"features={one}", f"out_dir={out}")
+    assert 0 <= json.loads((out / "prediction.json").read_text())["choice"] < 12
+    bad = run("predict.py", f"checkpoint={ck}", f"feature={one}", f"out_dir={out}", check=False)
+    assert bad.returncode == 2
+    assert bad.stderr.strip() == "error: unknown query key 'feature' for task=argmin; its keys: features"
 
     student = tmp_path / "student.pt"
     proc = run("distill.py", f"checkpoint={ck}", f"out={student}", "steps=100", "samples=400")

@@ -81,13 +81,16 @@ class Task(TaskHooks, Protocol):
     offers ``state_dict() -> dict`` and ``load_state_dict(dict)``: the trainer saves that state in every
     checkpoint (``"task_state"``) and the applications restore it, so a checkpoint alone predicts. An optional
     ``describe(split) -> str`` gives the one line ``learch-train`` prints about what a split holds (navigation:
-    ``train: 32 images (128x128), 96 paths``); without it the example count is printed.
+    ``train: 32 images (128x128), 96 paths``); without it the example count is printed. An optional class
+    attribute ``query_help`` (key -> one-line meaning) documents the ``query_keys`` in ``learch-predict --help``.
 
     Attributes:
         name: short name (the Hydra option ``task=NAME``).
         data_format: its user data format.
         query_keys: keys of a single query the predict application accepts as command-line overrides
             (navigation: ``image``, ``start``, ``goal``); empty when queries come only from a JSON file.
+            ``learch-predict`` reads them from the class of the checkpoint's task (a class attribute; a task
+            whose keys are an instance property is built to read them).
     """
 
     name: str

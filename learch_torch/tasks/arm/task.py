@@ -344,6 +344,11 @@ class ArmTask:
     Generated = GeneratedData  # the fields of task.data.generated
     name = "arm"
     query_keys = ("scene", "start", "goal")
+    query_help = {  # for learch-predict --help
+        "scene": "a scene file (YAML/JSON boxes, as plan_arm's scene=); null: the benchmark's household scene",
+        "start": "a configuration name of conf/arm/wam.yaml or [q1, ..., q7] joint angles in rad",
+        "goal": "a configuration name of conf/arm/wam.yaml or [q1, ..., q7] joint angles in rad",
+    }
     headline_metrics = ("path_distance_cm", "preference_ratio")
 
     def __init__(

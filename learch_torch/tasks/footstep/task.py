@@ -163,6 +163,14 @@ class FootstepTask:
     Generated = GeneratedData  # the fields of task.data.generated
     name = "footstep"
     query_keys = ("heights", "cell_size", "stance", "heading", "foot", "steps")
+    query_help = {  # for learch-predict --help
+        "heights": "(H, W) float32 height map in metres, a .npy file",
+        "cell_size": "metres per height-map cell (must equal the trained task.cell_size; null: the task's)",
+        "stance": "the four feet [[x, y], [x, y], [x, y], [x, y]] in metres",
+        "heading": "body heading in radians",
+        "foot": "which foot moves next (0-3)",
+        "steps": "closed-loop rollout steps K (null or 0: only the next foothold)",
+    }
     headline_metrics = ("foothold_error_cm", "within_2cm", "regret")
 
     def __init__(

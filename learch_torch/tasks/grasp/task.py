@@ -133,6 +133,10 @@ class GraspTask:
     Generated = GeneratedData  # the fields of task.data.generated
     name = "grasp"
     query_keys = ("object", "approach")
+    query_help = {  # for learch-predict --help
+        "object": "the object's mesh file (.obj, .stl or .ply)",
+        "approach": "approach direction of the hand [x, y, z], towards the object centre",
+    }
     headline_metrics = ("fingertip_loss_cm", "force_closure")
 
     def __init__(

@@ -141,6 +141,11 @@ class NavigationTask:
     name = "navigation"
     headline_metrics = ("cost_ratio", "path_match")
     query_keys = ("image", "start", "goal")
+    query_help = {  # for learch-predict --help
+        "image": "overhead image file (PNG/JPEG; grayscale, RGBA and 16-bit are converted, with a note)",
+        "start": "[row, col] start cell",
+        "goal": "[row, col] goal cell",
+    }
     data_format = NavigationFolder()
 
     def __init__(

@@ -203,6 +203,12 @@ class PedestrianTask:
     name = "pedestrian"
     headline_metrics = ("nll_per_step", "next_step_accuracy")
     query_keys = ("map", "observed", "goal", "horizon")
+    query_help = {  # for learch-predict --help
+        "map": "occupancy map PNG (0 obstacle, 255 free)",
+        "observed": "the observed track prefix [[r, c], ...], 8-connected",
+        "goal": "[row, col] cell the person walks to",
+        "horizon": "steps of the predicted occupancy and sampled futures",
+    }
     data_format = PedestrianFolder()
 
     def __init__(

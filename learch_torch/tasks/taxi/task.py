@@ -104,6 +104,10 @@ class TaxiTask:
     name = "taxi"
     headline_metrics = ("turn_accuracy", "turn_log_prob")
     query_keys = ("trip", "destination")
+    query_help = {  # for learch-predict --help
+        "trip": "the intersections driven so far [i, j, ...]",
+        "destination": "the destination intersection",
+    }
     data_format = TaxiFolder()
 
     def __init__(

@@ -363,6 +363,26 @@ def _check_common(learner: Any) -> None:
         raise ValueError("step_size.schedule=inverse_lambda (1/(lambda t)) needs learner.l2 > 0")
 
 
+def design_shard_settings(
+    learner: ObjectiveSettings, positivity: str, min_cost: float, *, columns: bool
+) -> dict[str, Any]:
+    """The :meth:`~learch_torch.core.learners.base.ShardedLearner.shard_settings` of a learner whose shards
+    answer a :class:`LinearDesign`'s questions (with one column per learned feature when ``columns``)."""
+    design = {
+        "loss_floor": learner.loss_floor,
+        "positivity": positivity,
+        "min_cost": min_cost,
+        "columns": columns,
+    }
+    return {
+        "normalize": learner.normalize,
+        "l2": learner.l2,
+        "impulses": False,
+        "design": design,
+        "bundle": None,
+    }
+
+
 @dataclass
 class LinearMMP(ObjectiveSettings):
     """Linear MMP by the subgradient method (5.3): batch or incremental, with the averaged iterate.
@@ -455,19 +475,7 @@ class LinearMMP(ObjectiveSettings):
 
     def shard_settings(self, block_rows: Any) -> dict[str, Any]:
         """Shards answer the linear design's questions under this learner's positivity constraints."""
-        design = {
-            "loss_floor": self.loss_floor,
-            "positivity": self.positivity,
-            "min_cost": self.min_cost,
-            "columns": False,
-        }
-        return {
-            "normalize": self.normalize,
-            "l2": self.l2,
-            "impulses": False,
-            "design": design,
-            "bundle": None,
-        }
+        return design_shard_settings(self, self.positivity, self.min_cost, columns=False)
 
     def sharded_step(self, model: CostFunction, ctx: ShardContext) -> IterationOutput:
         """:meth:`step` on the shards' design."""

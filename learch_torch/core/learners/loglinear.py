@@ -23,7 +23,7 @@ import torch
 from learch_torch.core.cost_function import CostFunction, Standardizer
 from learch_torch.core.example import ExampleSet
 from learch_torch.core.learners.base import IterationInput, IterationOutput, ObjectiveSettings, ShardContext
-from learch_torch.core.learners.linear_mmp import LinearDesign
+from learch_torch.core.learners.linear_mmp import LinearDesign, design_shard_settings
 from learch_torch.core.learners.novelty import NoveltySettings
 from learch_torch.core.regressors import LinearCombination
 from learch_torch.core.step_sizes import StepSize
@@ -130,14 +130,7 @@ class LogLinearLearch(ObjectiveSettings, NoveltySettings):
 
     def shard_settings(self, block_rows: Any) -> dict[str, Any]:
         """Shards answer the linear design's questions (no positivity projection)."""
-        design = {"loss_floor": self.loss_floor, "positivity": "none", "min_cost": 1e-3, "columns": False}
-        return {
-            "normalize": self.normalize,
-            "l2": self.l2,
-            "impulses": False,
-            "design": design,
-            "bundle": None,
-        }
+        return design_shard_settings(self, "none", 1e-3, columns=False)
 
     def sharded_step(self, model: CostFunction, ctx: ShardContext) -> IterationOutput:
         """:meth:`step` on the shards' design."""

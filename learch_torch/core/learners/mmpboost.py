@@ -17,7 +17,12 @@ import torch
 from learch_torch.core.cost_function import CostFunction, Standardizer
 from learch_torch.core.example import ExampleSet
 from learch_torch.core.learners.base import IterationInput, IterationOutput, ObjectiveSettings, ShardContext
-from learch_torch.core.learners.linear_mmp import LinearDesign, SubgradientStep, _check_common
+from learch_torch.core.learners.linear_mmp import (
+    LinearDesign,
+    SubgradientStep,
+    _check_common,
+    design_shard_settings,
+)
 from learch_torch.core.objective import NORMALIZATIONS
 from learch_torch.core.regressors import LinearCombination, TreeRegressor
 
@@ -131,19 +136,7 @@ class MmpBoost(ObjectiveSettings):
 
     def shard_settings(self, block_rows: Any) -> dict[str, Any]:
         """Shards answer the linear design's questions with one column per learned feature."""
-        design = {
-            "loss_floor": self.loss_floor,
-            "positivity": self.positivity,
-            "min_cost": self.min_cost,
-            "columns": True,
-        }
-        return {
-            "normalize": self.normalize,
-            "l2": self.l2,
-            "impulses": False,
-            "design": design,
-            "bundle": None,
-        }
+        return design_shard_settings(self, self.positivity, self.min_cost, columns=True)
 
     def sharded_step(self, model: CostFunction, ctx: ShardContext) -> IterationOutput:
         """:meth:`step` on the shards' design, whose learned columns are the model's components."""

@@ -28,7 +28,7 @@ import torch
 
 from learch_torch.core.learners.bundle import combination_coefficients
 from learch_torch.core.qp import solve_simplex_qp
-from learch_torch.experiments.common import markdown_table, out_dir, pyplot, save, set_threads
+from learch_torch.experiments.common import markdown_table, out_dir, pyplot, quick_parser, save, set_threads
 from learch_torch.experiments.kernel_vs_euclidean import digits_pair
 
 PAIRS = ((3, 8), (4, 5), (2, 5), (3, 7), (4, 8), (5, 9), (0, 1), (1, 7), (2, 7), (3, 6))
@@ -124,9 +124,7 @@ def bundle(
 
 def parser() -> argparse.ArgumentParser:
     """The command line of ``scripts/repro_bundle_vs_fgd.py``."""
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true", help="a tiny version (seconds), for tests")
-    p.add_argument("--out", default="outputs/repro/bundle_vs_fgd")
+    p = quick_parser(__doc__, "outputs/repro/bundle_vs_fgd")
     p.add_argument("--threads", type=int, default=1, help="torch threads")
     return p
 

@@ -4,6 +4,7 @@ timing."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import subprocess
 import sys
@@ -149,6 +150,15 @@ def navigation(
         loss_radius=float(conf.loss_radius),
         grayscale=grayscale,
     )
+
+
+def quick_parser(doc: str, out: str) -> argparse.ArgumentParser:
+    """A reproduction's command line so far: described by the first line of its ``doc``, ``--quick`` (the
+    tiny version the tests run) and ``--out`` (default ``out``)."""
+    p = argparse.ArgumentParser(description=doc.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="a tiny version (seconds), for tests")
+    p.add_argument("--out", default=out)
+    return p
 
 
 def out_dir(path: str) -> Path:

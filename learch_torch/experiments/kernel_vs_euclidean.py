@@ -25,7 +25,7 @@ from scipy.special import expit
 from sklearn.datasets import load_digits
 from sklearn.model_selection import train_test_split
 
-from learch_torch.experiments.common import markdown_table, out_dir, pyplot, save, set_threads
+from learch_torch.experiments.common import markdown_table, out_dir, pyplot, quick_parser, save, set_threads
 
 PAIRS = ((2, 5), (3, 8), (5, 9))
 LAM, GAMMA = 1e-3, 5.0
@@ -85,9 +85,7 @@ def accuracy(alpha: np.ndarray, xtr: np.ndarray, xte: np.ndarray, yte: np.ndarra
 
 def parser() -> argparse.ArgumentParser:
     """The command line of ``scripts/repro_kernel_vs_euclidean.py``."""
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true", help="a tiny version (seconds), for tests")
-    p.add_argument("--out", default="outputs/repro/kernel_vs_euclidean")
+    p = quick_parser(__doc__, "outputs/repro/kernel_vs_euclidean")
     p.add_argument("--threads", type=int, default=1, help="BLAS threads")
     return p
 

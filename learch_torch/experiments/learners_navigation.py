@@ -28,6 +28,7 @@ from learch_torch.experiments.common import (
     navigation,
     out_dir,
     pyplot,
+    quick_parser,
     save,
     set_threads,
     warm_up,
@@ -101,9 +102,7 @@ def learner_table(
 
 def parser() -> argparse.ArgumentParser:
     """The command line of ``scripts/repro_learners_navigation.py``."""
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true", help="a tiny version (seconds), for tests")
-    p.add_argument("--out", default="outputs/repro/learners_navigation")
+    p = quick_parser(__doc__, "outputs/repro/learners_navigation")
     p.add_argument("--threads", type=int, default=1, help="torch threads")
     p.add_argument("--seeds", type=int, default=None, help="data seeds (worlds) to repeat on (3; quick: 1)")
     return p

@@ -32,6 +32,7 @@ from learch_torch.experiments.common import (
     navigation,
     out_dir,
     pyplot,
+    quick_parser,
     save,
     set_threads,
     warm_up,
@@ -174,9 +175,7 @@ def experiment(
 
 def parser() -> argparse.ArgumentParser:
     """The command line of ``scripts/repro_loglinear_vs_linear_mmp.py``."""
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true", help="a tiny version (seconds), for tests")
-    p.add_argument("--out", default="outputs/repro/loglinear_vs_linear_mmp")
+    p = quick_parser(__doc__, "outputs/repro/loglinear_vs_linear_mmp")
     p.add_argument("--threads", type=int, default=1, help="torch threads")
     return p
 

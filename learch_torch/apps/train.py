@@ -182,8 +182,7 @@ def _fit_task(
     (:meth:`~learch_torch.core.trainer.Trainer.fit_task`): the same checkpoints, resume, selection, patience and
     TensorBoard scalars as a LEARCH run."""
     what = f"task={getattr(task, 'name', '?')} with task.model={cfg.task.get('model', '?')}"
-    if trainer.backend != "local":  # refused before anything is written
-        raise ValueError(f"trainer.backend={trainer.backend}: {what} fits its own model, only locally")
+    trainer.check_local_fit(what)  # refused before anything is written
     if callable(getattr(task, "describe", None)):
         for split in ("train", "val"):
             say(describe(cast(Task, task), split, None))

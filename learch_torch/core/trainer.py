@@ -206,6 +206,11 @@ class Trainer:
         finally:
             torch.set_num_threads(previous)
 
+    def check_local_fit(self, what: str) -> None:
+        """Refuse, in one line, a backend other than ``local`` for a model its task fits (``what`` names it)."""
+        if self.backend != "local":
+            raise ValueError(f"trainer.backend={self.backend}: {what} fits its own model, only locally")
+
     def fit_task(
         self,
         task: SelfFitting,
@@ -227,8 +232,7 @@ class Trainer:
         Raises:
             ValueError: ``backend`` is not ``local`` (such fits run in this process only).
         """
-        if self.backend != "local":
-            raise ValueError(f"trainer.backend={self.backend}: {what} fits its own model, only locally")
+        self.check_local_fit(what)
         config = config or {}
         resumed = resume_checkpoint(self.loop_settings, config)
         run = TaskFitRun(task, FitRun(self.iterations, self.seed, self.thread_budget), resumed, what)

@@ -67,9 +67,7 @@ class NoveltySettings:
     def setup(self, model: CostFunction, train: ExampleSet, generator: torch.Generator) -> None:
         """Fit the prior to the demonstrated elements of ``train`` and set it on ``model`` (the trainer calls
         this once, on a fresh model; a resumed model has it in its checkpoint). No-op when ``novelty = 0``."""
-        if self.novelty == 0:
-            return
-        self.fit_prior(model, demo_rows(train), generator)
+        self.setup_sharded(model, lambda: demo_rows(train), generator)
 
     def setup_sharded(
         self, model: CostFunction, demo_rows: Callable[[], torch.Tensor], generator: torch.Generator

@@ -215,3 +215,34 @@ def test_bundle_survives_a_killed_worker_and_resumes_from_a_local_checkpoint(poo
             for k, v in a.items():
                 if not k.startswith("time/"):
                     assert b[k] == pytest.approx(v, rel=1e-8, abs=1e-10), (a["iteration"], k)
+
+
+def test_ray_counts_the_shards_replans_as_planning(pool, monkeypatch):
+    """MmpBoost re-plans inside its step; on Ray the shards answer those questions (``linear``) and time them
+    with the planning clock: the row's time/planning is the iterate's planning plus, per question, the slowest
+    shard's re-planning (the shards plan at once), and that time leaves time/fitting."""
+    from learch_torch.distributed.ray_backend import _RayRun
+
+    answers: list[list[dict]] = []
+    dispatch = _RayRun._dispatch
+
+    def spy(self, method, *args, **kwargs):
+        res = dispatch(self, method, *args, **kwargs)
+        answers.append([{"method": method, **r} for r in res])
+        return res
+
+    monkeypatch.setattr(_RayRun, "_dispatch", spy)
+    run = fit_ray(
+        Trainer(iterations=1, checkpoint_dir="", progress=False, seed=0),
+        LEARNERS["mmpboost"](),
+        TASK,
+        hooks=make_task(),
+        pool=pool,
+    )
+    row = run.history[-1]
+    iterate = [a for a in answers if a[0]["method"] == "iterate"][-1]
+    questions = [a for a in answers if a[0]["method"] == "linear"]
+    replanned = sum(max(r["planned"] for r in a) for a in questions)
+    assert replanned > 0.0  # the inner plans were made on the shards and timed there
+    base = max(r["time"]["planning"] for r in iterate)
+    assert row["time/planning"] == pytest.approx(base + replanned, rel=1e-12)

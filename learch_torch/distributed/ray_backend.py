@@ -65,6 +65,7 @@ from learch_torch.core.task import AdditiveMetrics, examples_shard
 from learch_torch.core.trainer import Trainer, TrainResult, _Run
 from learch_torch.engine import resume_checkpoint
 from learch_torch.io.tensorboard import NullLogger
+from learch_torch.planning.elements import planning_seconds
 
 RAY_EXTRA_ERROR = "trainer.backend=ray needs Ray: pip install 'learch-torch[ray]' (or pip install 'ray>=2.9')"
 RAY_LEARNERS = "exp_learch, additive, loglinear, linear_mmp, mmpboost, bundle"
@@ -518,7 +519,7 @@ class ShardWorker:
     def linear(self, version: int, term_box: list[Any] | None, op: str, args: Mapping[str, Any]) -> dict:
         """One question of :class:`ShardedDesign` about this shard (``op``: ``risk_terms``, ``visit_terms``,
         ``violations`` or ``impulses``), answered from its :class:`LinearDesign`."""
-        c0 = time.process_time()
+        c0, p0 = time.process_time(), planning_seconds()
         fetched = self._sync(version, term_box)
         design = self._linear_design()
         n = len(self.train)
@@ -554,6 +555,7 @@ class ShardWorker:
             raise ValueError(f"unknown linear design question {op!r}")
         out["fetched"] = fetched
         out["cpu"] = time.process_time() - c0
+        out["planned"] = planning_seconds() - p0  # re-plans of the learner's step: planning, not fitting
         out["bytes"] = payload_bytes(out)
         return out
 
@@ -899,6 +901,7 @@ class _RayRun(_Run):
         self.version, self.t = 0, 0
         self.term_box: list[Any] | None = None
         self.traffic = {"out": 0, "in": 0, "cpu": 0.0}
+        self.replanned = 0.0  # seconds the shards planned for the learner's questions this iteration
         state_box = pool.put(to_cpu(self.model.state_dict()))
         pool.reload = lambda: (to_cpu(self.model.state_dict()), self.version, self._worker_settings())
         pool.call("load", state_box, 0, self.settings)
@@ -921,6 +924,7 @@ class _RayRun(_Run):
         self.traffic["out"] += sum(int(r["fetched"]) for r in res) + (_nbytes(args) * n if args else 0)
         self.traffic["in"] += sum(int(r["bytes"]) for r in res)
         self.traffic["cpu"] += sum(float(r.get("cpu", r.get("time", {}).get("cpu", 0.0))) for r in res)
+        self.replanned += max((float(r.get("planned", 0.0)) for r in res), default=0.0)  # shards plan at once
         return res
 
     def ask(self, op: str, args: dict[str, Any], shards: Sequence[int] | None = None) -> list[dict[str, Any]]:
@@ -993,6 +997,7 @@ class _RayRun(_Run):
                 records[i] = rec
         if metrics:
             row.update({f"train/{k}": v for k, v in combine_metrics(records, self.hooks).items()})
+        self.replanned = 0.0
         out = self.learner_step(t, res)
         self.append(out)
         t2 = time.perf_counter()
@@ -1001,8 +1006,8 @@ class _RayRun(_Run):
         row.update(
             {
                 "time/cost_eval": max(r["time"]["cost_eval"] for r in res),
-                "time/planning": max(r["time"]["planning"] for r in res),
-                "time/fitting": t2 - t1,
+                "time/planning": max(r["time"]["planning"] for r in res) + self.replanned,
+                "time/fitting": t2 - t1 - self.replanned,
                 "time/ray": t1 - t0,
                 **self._traffic_row(),
                 "ray/worker_rss_max": float(max(r["rss"] for r in res)),

@@ -16,14 +16,14 @@ logger, and ``last.pt`` is written when due (and when the run stops early).
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
+from learch_torch.engine.records import RunRecords
 from learch_torch.engine.selection import Selection
-from learch_torch.io.checkpoint import load_checkpoint, save_checkpoint
+from learch_torch.io.checkpoint import load_checkpoint
 
 RESUME_MUST_MATCH = ("task", "learner", "regressor", "seed")
 """Config keys a resumed run must share with its checkpoint, whatever the family."""
@@ -146,22 +146,23 @@ def fit_loop(
     loop = _Loop(run, settings, config, logger, resumed)
     if run.start == 0:
         loop.initial()
-    bar = _Progress(settings.progress, run.start, settings.iterations, headline)
+    loop.records.start_progress(settings.progress, settings.iterations, headline)
     stopped = False
     for t in range(run.start + 1, settings.iterations + 1):
         row, stopped = loop.iteration(t)
         if on_iteration is not None:
             on_iteration(t, row)
-        bar.update(row)
         if stopped:
             break
-    bar.close()
-    last = int(loop.history[-1]["iteration"]) if loop.history else run.start
-    return LoopResult(loop.history, loop.selection.best, last, stopped, loop.selection)
+    loop.records.close()
+    history = loop.records.history
+    last = int(history[-1]["iteration"]) if history else run.start
+    return LoopResult(history, loop.selection.best, last, stopped, loop.selection)
 
 
 class _Loop:
-    """The state :func:`fit_loop` keeps around a run: history, selection, and the checkpoints it writes."""
+    """One run's iterations: step the run, validate when due, let the selection judge, hand the row to the
+    records (:class:`~learch_torch.engine.records.RunRecords`)."""
 
     def __init__(
         self,
@@ -171,31 +172,18 @@ class _Loop:
         logger: Any,
         resumed: Mapping[str, Any] | None,
     ) -> None:
-        self.run, self.settings, self.config, self.logger = run, settings, dict(config), logger
+        self.run, self.settings = run, settings
         self.selection = Selection(settings.monitor, settings.mode, settings.patience)
-        self.history: list[dict[str, float]] = []
+        history: list[dict[str, float]] = []
         if resumed is not None:
-            self.history = list(resumed["history"])
+            history = list(resumed["history"])
             self.selection.best, self.selection.bad = dict(resumed["best"]), int(resumed.get("bad", 0))
+        self.records = RunRecords(settings.checkpoint_dir, config, logger, history)
 
-    def save(self, name: str, t: int) -> None:
-        """Write ``checkpoint_dir/NAME`` (atomic; no-op without a checkpoint directory)."""
-        if self.settings.checkpoint_dir is None:
-            return
-        payload = {
-            "config": self.config,
-            "family": self.run.family,
-            "iteration": t,
-            "history": self.history,
-            "best": self.selection.best,
-            "bad": self.selection.bad,
-            **self.run.checkpoint(),
-        }
-        save_checkpoint(self.settings.checkpoint_dir / name, payload)
-
-    def record(self, row: dict[str, float]) -> None:
-        self.history.append(row)
-        self.logger.scalars(_scalars(row), int(row["iteration"]))
+    def state(self) -> dict[str, Any]:
+        """The run's part of a checkpoint, with its family and the selection's state."""
+        best, bad = self.selection.best, self.selection.bad
+        return {"family": self.run.family, "best": best, "bad": bad, **self.run.checkpoint()}
 
     def initial(self) -> None:
         """Iteration 0: the untrained model's row, saved as both checkpoints."""
@@ -206,59 +194,19 @@ class _Loop:
             raise ValueError(
                 f"trainer.monitor={monitor} is not a validation metric of this task; known: {known}"
             )
-        self.record(row)
         self.selection.best = dict(row)
-        self.save("best.pt", 0)
-        self.save("last.pt", 0)
+        self.records.write(row, self.state(), best=True, last=True)
 
     def iteration(self, t: int) -> tuple[dict[str, float], bool]:
         """Step, validate when due, select, record and save; returns the row and whether to stop."""
-        settings, selection = self.settings, self.selection
-        row = {"iteration": t, **self.run.step(t)}
-        improved = False
-        if self.run.has_validation:
-            if t % settings.eval_every == 0 or t == settings.iterations:
-                self.run.validate(t, row)
-                improved = selection.offer(row)
-        else:  # nothing to validate on: the newest model is the best we know
-            selection.best = dict(row)
-        stopped = selection.stop
+        settings, run = self.settings, self.run
+        row = {"iteration": t, **run.step(t)}
+        validated = run.has_validation and (t % settings.eval_every == 0 or t == settings.iterations)
+        if validated:
+            run.validate(t, row)
+        improved = self.selection.judge(row, validated, run.has_validation)
+        state = self.state()  # the run's tensors by reference: written below only when due
+        stopped = self.selection.stop
         due = t % settings.save_every == 0 or t == settings.iterations or stopped
-        self.record(row)
-        if improved or (not self.run.has_validation and due):
-            self.save("best.pt", t)
-        if due:
-            self.save("last.pt", t)
+        self.records.write(row, state, best=improved or (not run.has_validation and due), last=due)
         return row, stopped
-
-
-def _scalars(row: Mapping[str, float | None]) -> dict[str, float]:
-    return {k: v for k, v in row.items() if k != "iteration" and v is not None}
-
-
-class _Progress:
-    """A tqdm bar showing iteration and key metrics (silent when disabled or when stderr is not a terminal, so
-    logs are not filled with bar redraws)."""
-
-    def __init__(self, enabled: bool, start: int, total: int, headline: Sequence[str]) -> None:
-        self.keys = ("train/objective", "val/objective", *(f"val/{k}" for k in headline))
-        self._bar = None
-        if enabled and sys.stderr.isatty():
-            from tqdm import tqdm
-
-            self._bar = tqdm(total=total, initial=start, desc="LEARCH", unit="it", dynamic_ncols=True)
-
-    def update(self, row: Mapping[str, float]) -> None:
-        if self._bar is not None:
-            self._bar.set_postfix(
-                {
-                    k.split("/", 1)[0][0] + ":" + k.split("/", 1)[1]: f"{row[k]:.3g}"
-                    for k in self.keys
-                    if k in row
-                }
-            )
-            self._bar.update(1)
-
-    def close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()

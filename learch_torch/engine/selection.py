@@ -58,6 +58,14 @@ class Selection:
         self.bad += 1
         return False
 
+    def judge(self, row: Mapping[str, float], validated: bool, has_validation: bool = True) -> bool:
+        """Whether ``row`` is the new best: offered when it was validated; without validation data the newest
+        row is the best one (and is never a "new best" to save early)."""
+        if not has_validation:
+            self.best = dict(row)
+            return False
+        return self.offer(row) if validated else False
+
     @property
     def stop(self) -> bool:
         """Whether ``patience`` validations went by without improvement."""

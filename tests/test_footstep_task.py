@@ -112,7 +112,7 @@ def test_render_and_predict_with_a_rollout(task, tmp_path):
         task.predict(Oracle([]), {**query, "cell_size": 0.02}, base_dir=tmp_path)
     with pytest.raises(FileNotFoundError, match=r"heights .*nope.npy does not exist"):
         task.predict(Oracle([]), {**query, "heights": "nope.npy"}, base_dir=tmp_path)
-    with pytest.raises(ValueError, match=r"footstep query lacks \['stance'\]"):
+    with pytest.raises(ValueError, match=r"the query lacks \['stance'\]"):
         task.predict(Oracle([]), {k: v for k, v in query.items() if k != "stance"}, base_dir=tmp_path)
 
 
@@ -160,3 +160,21 @@ def test_exponentiated_learch_beats_the_nominal_foothold_on_regret(one_torch_thr
     )
     assert res.history[-1]["val/regret"] < nominal["regret"]
     assert res.history[-1]["val/foothold_error_cm"] < res.history[0]["val/foothold_error_cm"]
+
+
+def test_baseline_nominal_chooses_the_nominal_foothold_computed_independently(task):
+    """The nominal foothold by hand: the swing foot's body-frame home spot (LittleDog: x +-0.101 m, y +-0.074 m)
+    moved 5/8 of a stride forward, placed from the stance's centroid along its heading."""
+    home = {0: (-0.101, 0.074), 1: (0.101, 0.074), 2: (-0.101, -0.074), 3: (0.101, -0.074)}
+    examples = task.examples("test")
+    rule = task.baselines(task.examples("train"), examples)
+    assert set(rule) == {"nominal"} and len(rule["nominal"]) == len(examples) > 0
+    for ex, costs in zip(examples, rule["nominal"], strict=True):
+        info = ex.info
+        x, y = home[int(info["foot"])]
+        x += 0.625 * task.robot.stride
+        c, s = np.cos(info["heading"]), np.sin(info["heading"])
+        want = np.asarray(info["stance"]).mean(0) + np.array([c * x - s * y, s * x + c * y])
+        chosen = info["candidates"][int(ArgminPlanner(len(costs)).plan(costs).path[0])]
+        assert np.linalg.norm(chosen - want) < 1e-9  # metres
+        assert costs.shape == (961,) and np.sum(costs == costs.min()) == 1

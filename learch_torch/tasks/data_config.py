@@ -4,7 +4,7 @@ small conversions and checks the tasks' configs and queries share."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import fields
 from typing import Any, TypeVar
 
@@ -16,23 +16,54 @@ LEARNER_DEFAULT_KEYS = ("novelty", "alpha0")
 TRAINER_DEFAULT_KEYS = ("monitor", "mode")
 
 
-def parse_data_config(data: dict[str, Any] | None, generated: type[T]) -> tuple[Any, T]:
+def parse_data_config(
+    data: dict[str, Any] | None, generated: type[T], extra: tuple[str, ...] = ()
+) -> tuple[Any, T]:
     """``(root, generated(**data["generated"]))`` from a task's ``data`` mapping.
+
+    Args:
+        data: ``task.data``.
+        generated: the task's generator dataclass.
+        extra: other keys ``task.data`` may have (the task reads them itself).
 
     Raises:
         ValueError: ``task.data`` or ``task.data.generated`` has keys the task does not know.
     """
     data = dict(data or {})
-    unknown = set(data) - {"root", "generated"}
+    keys = ("root", *extra, "generated")
+    unknown = set(data) - set(keys)
     if unknown:
-        raise ValueError(f"task.data has unknown keys {sorted(unknown)}; expected root and generated")
-    gen = dict(data.get("generated") or {})
-    known = {f.name for f in fields(generated)}  # type: ignore[arg-type]
-    if set(gen) - known:
-        raise ValueError(
-            f"task.data.generated has unknown keys {sorted(set(gen) - known)}; known: {sorted(known)}"
-        )
-    return data.get("root"), generated(**gen)
+        expected = f"{', '.join(keys[:-1])} and {keys[-1]}"
+        raise ValueError(f"task.data has unknown keys {sorted(unknown)}; expected {expected}")
+    return data.get("root"), parse_fields(generated, data.get("generated"), "task.data.generated")
+
+
+def check_keys(value: Mapping[str, Any] | None, known: Iterable[str], where: str) -> dict[str, Any]:
+    """``value`` as a dict (null: empty), or a one-line ``ValueError`` naming its keys outside ``known``.
+
+    Args:
+        value: a config mapping (``task.fit``, ``task.robot``, ...).
+        known: the keys it may have.
+        where: its config path, in the message.
+    """
+    out = dict(value or {})
+    known = set(known)
+    if set(out) - known:
+        raise ValueError(f"{where} has unknown keys {sorted(set(out) - known)}; known: {sorted(known)}")
+    return out
+
+
+def parse_fields(cls: type[T], value: Mapping[str, Any] | None, where: str) -> T:
+    """The dataclass ``cls`` built from a config mapping (null: its defaults); unknown keys are a one-line
+    ``ValueError`` naming them and ``where``."""
+    return cls(**check_keys(value, (f.name for f in fields(cls)), where))  # type: ignore[arg-type]
+
+
+def check_choice(value: Any, choices: Sequence[Any], key: str) -> Any:
+    """``value`` if it is one of ``choices``, else a one-line ``ValueError`` naming ``key`` (``task.model``)."""
+    if value not in choices:
+        raise ValueError(f"{key} must be one of {tuple(choices)}, got {value!r}")
+    return value
 
 
 def check_counts(generated: object, names: Iterable[str]) -> None:

@@ -10,7 +10,7 @@ evaluation covers every decision.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -18,10 +18,9 @@ import numpy as np
 import torch
 
 from learch_torch.core.example import Example, ExampleSet
-from learch_torch.core.splits import SPLITS, check_split
 from learch_torch.planning.elements import ArgminPlanner, ElementPlan, Visitation
-from learch_torch.tasks.base import GeneratedSplits
-from learch_torch.tasks.data_config import check_counts, parse_data_config, plain
+from learch_torch.tasks.base import CachedRecords, GeneratedSplits, check_query, query_int, query_path
+from learch_torch.tasks.data_config import check_choice, check_counts, parse_data_config, parse_fields, plain
 from learch_torch.tasks.footstep.expert import (
     ExpertParams,
     expert_chooser,
@@ -121,7 +120,7 @@ def generate_split(
     cell_size: float = 0.01,
 ) -> list[FootstepRecord]:
     """The boards and demonstrations of one split (deterministic in ``cfg.seed`` and the split)."""
-    rng = np.random.default_rng([cfg.seed, SPLITS.index(split), 7])
+    rng = cfg.rng(split, 7)
     robot, expert = robot or Robot(), expert or ExpertParams()
     return [
         generate_record(cfg, robot, expert, rng, f"{split}_{k:03d}", cell_size)
@@ -138,7 +137,7 @@ class _Board:
     emaps: torch.Tensor | None  # (5, H, W) float64 expert channels on the CPU (generated data only)
 
 
-class FootstepTask:
+class FootstepTask(CachedRecords[FootstepRecord]):
     """Quadruped footstep prediction (thesis 6.5.1).
 
     Args:
@@ -187,15 +186,8 @@ class FootstepTask:
         device: str = "cpu",
     ) -> None:
         self.root, self.generated = parse_data_config(data, GeneratedData)
-        rb = dict(robot or {})
-        rknown = {f.name for f in fields(Robot)}
-        if set(rb) - rknown:
-            raise ValueError(
-                f"task.robot has unknown keys {sorted(set(rb) - rknown)}; known: {sorted(rknown)}"
-            )
-        self.robot = Robot(**rb)
-        if loss not in LOSSES:
-            raise ValueError(f"task.loss must be one of {LOSSES}, got {loss!r}")
+        self.robot = parse_fields(Robot, robot, "task.robot")
+        check_choice(loss, LOSSES, "task.loss")
         for key, v in (
             ("loss_sigma", loss_sigma),
             ("loss_scale", loss_scale),
@@ -227,19 +219,13 @@ class FootstepTask:
     def feature_names(self) -> list[str]:
         return feature_names(self.sigmas, self.fit_radii)
 
-    def records(self, split: str) -> list[FootstepRecord]:
-        """Boards of a split, read from ``data.root`` or generated (cached)."""
-        return [b.record for b in self.boards(split)]
+    def generate_split(self, split: str) -> list[FootstepRecord]:
+        return generate_split(self.generated, split, self.robot, cell_size=self.cell_size)
 
     def boards(self, split: str) -> list[_Board]:
-        check_split(split)
+        """The records of a split with their maps (cached)."""
         if split not in self._boards:
-            recs = (
-                self._format.read_split(self.root, split)
-                if self.root
-                else generate_split(self.generated, split, self.robot, cell_size=self.cell_size)
-            )
-            self._boards[split] = [self._board(r) for r in recs]
+            self._boards[split] = [self._board(r) for r in self.records(split)]
         return self._boards[split]
 
     def _board(self, rec: FootstepRecord) -> _Board:
@@ -373,6 +359,15 @@ class FootstepTask:
             out["cost_ratio"] = float(np.mean(got / ref))
         return out
 
+    def baselines(self, train: ExampleSet, examples: ExampleSet) -> dict[str, list[np.ndarray]]:
+        """``nominal``: the kinematic default of docs/footstep.md, the candidate at the nominal target (the centre
+        of the square, :meth:`~learch_torch.tasks.footstep.geometry.Robot.nominal_target`) on every decision,
+        whatever the terrain (costs 1 there, 2 elsewhere); nothing is fitted on ``train``."""
+        centre = int(np.argmin(self.robot.offsets().norm(dim=1).numpy()))
+        costs = np.full(self.robot.num_candidates, 2.0)
+        costs[centre] = 1.0
+        return {"nominal": [costs.copy() for _ in examples]}
+
     def render(
         self, example: Example, costs: np.ndarray, aug_plan: ElementPlan | None, plan: ElementPlan | None
     ) -> np.ndarray:
@@ -473,17 +468,14 @@ class FootstepTask:
         self, query: Mapping[str, Any], base_dir: Path | None = None
     ) -> tuple[FootstepRecord, Step, int]:
         """Validate a query; returns (a record holding the heights, the step to decide, the number of steps)."""
-        missing = [k for k in ("heights", "stance", "heading", "foot") if query.get(k) is None]
-        if missing:
-            raise ValueError(
-                f"footstep query lacks {missing}: give heights=NAME.npy cell_size=0.01 "
-                "stance=[[x,y],[x,y],[x,y],[x,y]] heading=THETA foot=K [steps=K]"
-            )
+        check_query(
+            query,
+            ("heights", "stance", "heading", "foot"),
+            "heights=NAME.npy cell_size=0.01 stance=[[x,y],[x,y],[x,y],[x,y]] heading=THETA foot=K [steps=K]",
+        )
         heights = query["heights"]
         if isinstance(heights, (str, Path)):
-            path = Path(heights)
-            if not path.is_absolute() and base_dir is not None and (Path(base_dir) / path).exists():
-                path = Path(base_dir) / path
+            path = query_path(heights, base_dir)
             if not path.is_file():
                 raise FileNotFoundError(f"heights {path} does not exist")
             try:
@@ -500,11 +492,8 @@ class FootstepTask:
             )
         doc = {k: plain(query[k]) for k in ("stance", "heading", "foot")}
         step = check_step({**doc, "chosen": [0.0, 0.0]}, "query", map_extent(heights.shape, float(cs)))
-        n = query.get("steps")
-        n = 0 if n is None else n
-        if isinstance(n, bool) or not isinstance(n, int) or n < 0:
-            raise ValueError(f"query steps must be a non-negative integer, got {n!r}")
-        return FootstepRecord("query", heights, float(cs), [], None), step, int(n)
+        n = query_int(query.get("steps"), "query steps", 0, 0)
+        return FootstepRecord("query", heights, float(cs), [], None), step, n
 
     def predict(self, model: Any, query: Mapping[str, Any], base_dir: Path | None = None):
         """The learned foothold for one query; with ``steps`` K > 0 also a K-step closed-loop rollout.

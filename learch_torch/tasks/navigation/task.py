@@ -13,10 +13,9 @@ import torch
 
 from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.example import Example, ExampleSet, ExampleShard, assign_blocks, block_work
-from learch_torch.core.splits import SPLITS
 from learch_torch.core.task import Prediction
 from learch_torch.planning import ElementPlan, GridPathPlanner, astar, visitation_from_path
-from learch_torch.tasks.base import CachedRecords, GeneratedSplits
+from learch_torch.tasks.base import CachedRecords, GeneratedSplits, check_query, query_int_pair, query_path
 from learch_torch.tasks.data_config import check_counts, parse_data_config
 from learch_torch.tasks.navigation.experts import EXPERTS, demonstrate, expert_costs, sample_endpoints
 from learch_torch.tasks.navigation.features import (
@@ -77,7 +76,7 @@ class GeneratedData(GeneratedSplits):
 
 def generate_split(cfg: GeneratedData, split: str) -> list[NavigationRecord]:
     """The worlds and demonstrations of one split (deterministic in ``cfg.seed`` and the split)."""
-    rng = np.random.default_rng([cfg.seed, SPLITS.index(split)])
+    rng = cfg.rng(split)
     records = []
     for k in range(cfg.count(split)):
         world = generate_world(cfg.size, rng)
@@ -98,20 +97,6 @@ class NavigationFolder:
 
     def write_split(self, root: str | Path, split: str, records: Sequence[NavigationRecord]) -> Path:
         return write_split(root, split, list(records))
-
-
-def _cell(value: Any, name: str) -> tuple[int, int]:
-    """A [row, col] pair of integers from a query value, or a ValueError naming ``name``."""
-    if value is None:
-        raise ValueError(f"{name} is required: give {name}=[row,col]")
-    v = value.tolist() if isinstance(value, np.ndarray) else value
-    if (
-        not isinstance(v, (list, tuple))
-        or len(v) != 2
-        or not all(isinstance(x, (int, np.integer)) and not isinstance(x, bool) for x in v)
-    ):
-        raise ValueError(f"{name} must be [row,col] with two integers, got {v!r}")
-    return int(v[0]), int(v[1])
 
 
 class NavigationTask(CachedRecords[NavigationRecord]):
@@ -178,9 +163,6 @@ class NavigationTask(CachedRecords[NavigationRecord]):
     @property
     def feature_names(self) -> list[str]:
         return feature_names(self.sigmas)
-
-    def read_records(self, split: str) -> list[NavigationRecord]:
-        return read_split(self.root, split)
 
     def generate_split(self, split: str) -> list[NavigationRecord]:
         return generate_split(self.generated, split)
@@ -342,21 +324,14 @@ class NavigationTask(CachedRecords[NavigationRecord]):
 
         A relative ``image`` is looked up beside ``base_dir`` first, then as given.
         """
-        missing = [k for k in self.query_keys if query.get(k) is None]
-        if missing:
-            raise ValueError(
-                f"the query lacks {missing}: give image=IMG.png start=[r,c] goal=[r,c], or queries=Q.json"
-            )
-        unknown = sorted(set(query) - set(self.query_keys))
-        if unknown:
-            raise ValueError(f"unknown query keys {unknown}; a navigation query has {list(self.query_keys)}")
+        check_query(
+            query, self.query_keys, "image=IMG.png start=[r,c] goal=[r,c]", self.query_keys, self.name
+        )
         name = query["image"]
         if not isinstance(name, (str, Path)) or not str(name):
             raise ValueError(f"image must be the file name of an image, got {name!r}")
-        start, goal = _cell(query["start"], "start"), _cell(query["goal"], "goal")
-        path = Path(name)
-        if base_dir is not None and not path.is_absolute() and (Path(base_dir) / path).exists():
-            path = Path(base_dir) / path
+        start, goal = query_int_pair(query["start"], "start"), query_int_pair(query["goal"], "goal")
+        path = query_path(name, base_dir)
         image = read_image(path)
         res = self.plan_image(model, image, start, goal)
         title = (

@@ -110,7 +110,7 @@ def test_train_metrics_render_and_predict_from_the_pca_state(task, folder):
     json.dumps(a)
     with pytest.raises(ValueError, match="approach is the zero vector"):
         fresh.predict(res.model, {"object": str(mesh), "approach": [0, 0, 0]})
-    with pytest.raises(ValueError, match="query approach is required"):
+    with pytest.raises(ValueError, match=r"the query lacks \['approach'\]"):
         fresh.predict(res.model, {"object": str(mesh)})
 
 

@@ -47,9 +47,10 @@ from learch_torch.tasks.arm.features import FEATURE_NAMES, preference_costs, vox
 from learch_torch.tasks.arm.field import CostGrid, VoxelCostField, occupancy
 from learch_torch.tasks.arm.folder import ArmFolder, ArmRecord
 from learch_torch.tasks.arm.scenes import HOUSEHOLD_CONFIGURATIONS, generated_scene
-from learch_torch.tasks.base import CachedRecords, GeneratedSplits
+from learch_torch.tasks.base import CachedRecords, GeneratedSplits, query_path
 from learch_torch.tasks.data_config import (
     check_counts,
+    check_keys,
     check_learner_defaults,
     check_trainer_defaults,
     parse_data_config,
@@ -367,12 +368,7 @@ class ArmTask(CachedRecords[ArmRecord]):
         if preference is not None:
             preference_costs(str(preference), np.ones((1, len(FEATURE_NAMES))))  # validates the name
         self.preference = None if preference is None else str(preference)
-        gk = {f.name for f in fields(CostGrid)}
-        if set(grid or {}) - gk:
-            raise ValueError(
-                f"task.grid has unknown keys {sorted(set(grid or {}) - gk)}; known: {sorted(gk)}"
-            )
-        g = dict(grid or {})
+        g = check_keys(grid, (f.name for f in fields(CostGrid)), "task.grid")
         self.grid = CostGrid(
             lower=tuple(g.get("lower", CostGrid.lower)),  # type: ignore[arg-type]
             upper=tuple(g.get("upper", CostGrid.upper)),  # type: ignore[arg-type]
@@ -386,16 +382,8 @@ class ArmTask(CachedRecords[ArmRecord]):
             float(loss_scale),
             float(loss_width),
         )
-        unknown = set(chomp or {}) - set(CHOMP_KEYS)
-        if unknown:
-            raise ValueError(f"task.chomp has unknown keys {sorted(unknown)}; known: {sorted(CHOMP_KEYS)}")
-        self.chomp = {**CHOMP_KEYS, **dict(chomp or {})}
-        unknown = set(expert_chomp or {}) - set(EXPERT_KEYS)
-        if unknown:
-            raise ValueError(
-                f"task.expert_chomp has unknown keys {sorted(unknown)}; known: {sorted(EXPERT_KEYS)}"
-            )
-        self.expert_chomp = dict(expert_chomp or {})
+        self.chomp = {**CHOMP_KEYS, **check_keys(chomp, CHOMP_KEYS, "task.chomp")}
+        self.expert_chomp = check_keys(expert_chomp, EXPERT_KEYS, "task.expert_chomp")
         for key, v in (("chomp", self.chomp.get("init")), ("expert_chomp", self.expert_chomp.get("init"))):
             if v is not None and v not in INITS:
                 raise ValueError(f"task.{key}.init must be one of {list(INITS)}, got {v!r}")
@@ -500,7 +488,7 @@ class ArmTask(CachedRecords[ArmRecord]):
                 "task.preference is null: generated data needs a hidden preference (above|clear|high)"
             )
         cfg = self.generated
-        rng = np.random.default_rng([cfg.seed, SPLITS.index(split)])
+        rng = cfg.rng(split)
         pool = self._pairs(split)
         out = []
         for s in range(cfg.count(split)):
@@ -737,10 +725,7 @@ class ArmTask(CachedRecords[ArmRecord]):
         if spec is None:
             scene, sname = household_scene(), "household"
         else:
-            path = Path(str(spec))
-            if not path.is_absolute() and base_dir is not None and (Path(base_dir) / path).exists():
-                path = Path(base_dir) / path
-            scene, sname = load_scene(str(path)), str(spec)
+            scene, sname = load_scene(str(query_path(str(spec), base_dir))), str(spec)
         start = self.configuration(query.get("start"), "start")
         goal = self.configuration(query.get("goal"), "goal")
         ctx = self.context(sname, scene, "predict")

@@ -26,14 +26,14 @@ import numpy as np
 import torch
 
 from learch_torch.core.example import Example, ExampleSet
-from learch_torch.core.splits import SPLITS
 from learch_torch.planning.elements import ArgminPlanner, ElementPlan, Visitation
-from learch_torch.tasks.base import CachedRecords, GeneratedSplits
+from learch_torch.tasks.base import CachedRecords, GeneratedSplits, check_query, query_path
 from learch_torch.tasks.data_config import (
     check_counts,
     check_learner_defaults,
     check_trainer_defaults,
     parse_data_config,
+    parse_fields,
     plain,
 )
 from learch_torch.tasks.grasp.controller import GraspSet, PreshapeGrid, simulate_grasps
@@ -162,12 +162,7 @@ class GraspTask(CachedRecords[GraspRecord]):
         self.learner_defaults = check_learner_defaults(learner_defaults)
         self.trainer_defaults = check_trainer_defaults(trainer_defaults)
         self.root, self.generated = parse_data_config(data, GeneratedData)
-        pk = {f.name for f in fields(PreshapeGrid)}
-        if set(preshapes or {}) - pk:
-            raise ValueError(
-                f"task.preshapes has unknown keys {sorted(set(preshapes) - pk)}; known: {sorted(pk)}"
-            )
-        self.grid = PreshapeGrid(**dict(preshapes or {}))
+        self.grid = parse_fields(PreshapeGrid, preshapes, "task.preshapes")
         for key, v in (
             ("loss_scale", loss_scale),
             ("ray_scale", ray_scale),
@@ -345,7 +340,7 @@ class GraspTask(CachedRecords[GraspRecord]):
     def generate_split(self, split: str) -> list[GraspRecord]:
         """Generated objects with the hidden expert's grasps (deterministic in the seed and the split)."""
         cfg = self.generated
-        rng = np.random.default_rng([cfg.seed, SPLITS.index(split)])
+        rng = cfg.rng(split)
         offset = int(rng.integers(len(KINDS)))
         out = []
         for k in range(cfg.count(split)):
@@ -508,15 +503,11 @@ class GraspTask(CachedRecords[GraspRecord]):
         self, query: Mapping[str, Any], base_dir: Path | None = None
     ) -> tuple[GraspObject, np.ndarray]:
         """The object (a mesh file) and unit approach of a query ``{"object": MESH, "approach": [x, y, z]}``."""
-        if "object" not in query or query["object"] is None:
-            raise ValueError("query object is required: give object=MESH.obj|stl|ply")
-        path = Path(str(query["object"]))
-        if not path.is_absolute() and base_dir is not None and (Path(base_dir) / path).exists():
-            path = Path(base_dir) / path
-        a = query.get("approach")
-        if a is None:
-            raise ValueError("query approach is required: give approach=[x,y,z] (towards the object centre)")
-        a = _plain(a)
+        check_query(
+            query, ("object", "approach"), "object=MESH.obj|stl|ply approach=[x,y,z] (towards the centre)"
+        )
+        path = query_path(str(query["object"]), base_dir)
+        a = _plain(query["approach"])
         g = check_grasp({"approach": a, "roll": 0.0, "spread": 0.0, "standoff": 0.0}, "query")
         return load_mesh(path), g.approach
 

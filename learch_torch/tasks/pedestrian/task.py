@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import zlib
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +24,6 @@ import torch
 
 from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.example import Example, ExampleSet
-from learch_torch.core.splits import SPLITS, check_split
 from learch_torch.core.task import FitReport, FitRun, FittedModel, Prediction
 from learch_torch.iohc.data import GridDemos
 from learch_torch.iohc.grid import DEFAULT_LAGS, NEIGHBOURS, optimal_path_features
@@ -34,15 +33,26 @@ from learch_torch.iohc.rollout import GridPolicy, occupancy, sample_futures, sum
 from learch_torch.planning import ElementPlan, visitation_from_path
 from learch_torch.planning.soft import soft_cost_to_go
 from learch_torch.planning.soft_elements import SoftGridPlanner, SoftPlanDivergedError
-from learch_torch.tasks.base import GeneratedSplits
-from learch_torch.tasks.data_config import check_learner_defaults
+from learch_torch.tasks.base import (
+    CachedRecords,
+    GeneratedSplits,
+    check_query,
+    query_int,
+    query_int_pair,
+    query_path,
+)
+from learch_torch.tasks.data_config import (
+    check_choice,
+    check_learner_defaults,
+    parse_data_config,
+    parse_fields,
+)
 from learch_torch.tasks.pedestrian.features import DEFAULT_SIGMAS, feature_names, state_features
 from learch_torch.tasks.pedestrian.floorplan import generate_floorplan
 from learch_torch.tasks.pedestrian.folder import (
     PedestrianFolder,
     PedestrianRecord,
     read_occupancy,
-    read_split,
 )
 from learch_torch.tasks.pedestrian.render import costmap_picture, occupancy_picture
 from learch_torch.tasks.pedestrian.simulate import CrowdConfig, simulate_tracks
@@ -127,6 +137,9 @@ class GeneratedData(GeneratedSplits):
     cell_size: float = 0.15
     waypoints: tuple[int, int] = (0, 1)
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "waypoints", tuple(self.waypoints))  # a config gives a list
+
 
 def generate_records(cfg: GeneratedData) -> dict[str, list[PedestrianRecord]]:
     """Simulate one office with jupedsim and split its tracks into train / val / test (needs the extra)."""
@@ -139,26 +152,17 @@ def generate_records(cfg: GeneratedData) -> dict[str, list[PedestrianRecord]]:
         tracks += simulate_tracks(
             plan, CrowdConfig(people=need - len(tracks) + 5, waypoints=crowd.waypoints), rng
         )
-    out, k = {}, 0
-    for split in SPLITS:
-        n = cfg.count(split)
-        out[split] = [PedestrianRecord(f"office_{cfg.seed:03d}", plan.free, cfg.cell_size, tracks[k : k + n])]
-        k += n
-    return out
+    return {
+        split: [PedestrianRecord(f"office_{cfg.seed:03d}", plan.free, cfg.cell_size, part)]
+        for split, part in cfg.in_order(tracks).items()
+    }
 
 
 def _cell(value: Any, name: str) -> np.ndarray:
-    v = value.tolist() if isinstance(value, np.ndarray) else value
-    if (
-        not isinstance(v, (list, tuple))
-        or len(v) != 2
-        or not all(isinstance(x, int) and not isinstance(x, bool) for x in v)
-    ):
-        raise ValueError(f"{name} must be [row, col] with two integers, got {v!r}")
-    return np.array(v, dtype=np.int64)
+    return np.array(query_int_pair(value, name), dtype=np.int64)
 
 
-class PedestrianTask:
+class PedestrianTask(CachedRecords[PedestrianRecord]):
     """Pedestrian prediction on office floor plans.
 
     Queries: ``{"map": PNG, "observed": [[r, c], ...], "goal": [r, c], "horizon": H}``; answers the next-step
@@ -229,30 +233,11 @@ class PedestrianTask:
         learner_defaults: dict[str, Any] | None = None,
     ) -> None:
         check_learner_defaults(learner_defaults)
-        if metric_rng not in METRIC_RNGS:
-            raise ValueError(f"task.metric_rng must be one of {METRIC_RNGS}, got {metric_rng!r}")
-        self.metric_rng = metric_rng
-        if model not in MODELS:
-            raise ValueError(f"task.model must be one of {MODELS}, got {model!r}")
-        data = dict(data or {})
-        unknown = set(data) - {"root", "source", "generated"}
-        if unknown:
-            raise ValueError(
-                f"task.data has unknown keys {sorted(unknown)}; expected root, source and generated"
-            )
-        self.root = data.get("root")
-        self.source = data.get("source") or "example"
-        if self.source not in SOURCES:
-            raise ValueError(f"task.data.source must be one of {SOURCES}, got {self.source!r}")
-        gen = dict(data.get("generated") or {})
-        known = {f.name for f in fields(GeneratedData)}
-        if set(gen) - known:
-            raise ValueError(
-                f"task.data.generated has unknown keys {sorted(set(gen) - known)}; known: {sorted(known)}"
-            )
-        if "waypoints" in gen:
-            gen["waypoints"] = tuple(gen["waypoints"])
-        self.generated = GeneratedData(**gen)
+        self.metric_rng = check_choice(metric_rng, METRIC_RNGS, "task.metric_rng")
+        check_choice(model, MODELS, "task.model")
+        self.root, self.generated = parse_data_config(data, GeneratedData, extra=("source",))
+        source = dict(data or {}).get("source") or "example"
+        self.source = check_choice(source, SOURCES, "task.data.source")
         if not (np.isfinite(temperature) and temperature > 0):
             raise ValueError(f"task.temperature must be > 0, got {temperature!r}")
         if not (isinstance(floor, (int, float)) and np.isfinite(floor) and floor >= 0):
@@ -265,40 +250,31 @@ class PedestrianTask:
         self.horizon, self.cut_every, self.samples = int(horizon), int(cut_every), int(samples)
         self.coverage_mass, self.futures, self.seed = float(coverage_mass), int(futures), int(seed)
         self.device = device
-        fit_cfg = dict(fit or {})
-        known_fit = {f.name for f in fields(FitSettings)}
-        if set(fit_cfg) - known_fit:
-            raise ValueError(
-                f"task.fit has unknown keys {sorted(set(fit_cfg) - known_fit)}; known: {sorted(known_fit)}"
-            )
-        self.fit_settings = FitSettings(**fit_cfg)
+        self.fit_settings = parse_fields(FitSettings, fit, "task.fit")
         if self.fit_settings.strategy == "three_step" and model != "iohc":
             raise ValueError(
                 f"task.fit.strategy=three_step fits the IOHC model; give task.model=iohc, not {model}"
             )
-        self._records: dict[str, list[PedestrianRecord]] = {}
 
     # ------------------------------------------------------------------ data
     @property
     def feature_names(self) -> list[str]:
         return feature_names(self.sigmas)
 
-    def records(self, split: str) -> list[PedestrianRecord]:
-        """Records of a split: from ``data.root``, the shipped example, or simulated (cached)."""
-        check_split(split)
-        if split not in self._records:
-            if self.root:
-                self._records[split] = read_split(self.root, split)
-            elif self.source == "example":
-                if not EXAMPLE_ROOT.is_dir():
-                    raise FileNotFoundError(
-                        f"the shipped pedestrian example {EXAMPLE_ROOT} is not in this installation; "
-                        "give task.data.root=DIR or task.data.source=generated"
-                    )
-                self._records[split] = read_split(EXAMPLE_ROOT, split)
-            else:
-                self._records.update(generate_records(self.generated))
-        return self._records[split]
+    def record_root(self) -> str | Path | None:
+        """``data.root``, else the shipped example (``data.source=example``); None: simulate."""
+        if self.root or self.source != "example":
+            return self.root
+        if not EXAMPLE_ROOT.is_dir():
+            raise FileNotFoundError(
+                f"the shipped pedestrian example {EXAMPLE_ROOT} is not in this installation; "
+                "give task.data.root=DIR or task.data.source=generated"
+            )
+        return EXAMPLE_ROOT
+
+    def generate_all(self) -> dict[str, list[PedestrianRecord]]:
+        """One simulated office, its tracks split in order of entry (needs the jupedsim extra)."""
+        return generate_records(self.generated)
 
     def describe(self, split: str) -> str:
         recs = self.records(split)
@@ -466,22 +442,17 @@ class PedestrianTask:
         self, query: Mapping[str, Any], base_dir: Path | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, str]:
         """(H, W) free map, (K, 2) observed cells, (2,) goal, horizon and map name of a checked query."""
-        missing = [k for k in ("map", "observed", "goal") if query.get(k) is None]
-        if missing:
-            raise ValueError(
-                f"the query lacks {missing}: give map=MAP.png observed=[[r,c],...] goal=[r,c] [horizon=H], "
-                "or queries=Q.json"
-            )
-        unknown = sorted(set(query) - set(self.query_keys))
-        if unknown:
-            raise ValueError(f"unknown query keys {unknown}; a pedestrian query has {list(self.query_keys)}")
+        check_query(
+            query,
+            ("map", "observed", "goal"),
+            "map=MAP.png observed=[[r,c],...] goal=[r,c] [horizon=H]",
+            self.query_keys,
+            self.name,
+        )
         name = query["map"]
         if not isinstance(name, (str, Path)):
             raise ValueError(f"map must be the file name of an occupancy PNG, got {name!r}")
-        path = Path(name)
-        if base_dir is not None and not path.is_absolute() and (Path(base_dir) / path).exists():
-            path = Path(base_dir) / path
-        free = read_occupancy(path)
+        free = read_occupancy(query_path(name, base_dir))
         goal = _cell(query["goal"], "goal")
         obs = query["observed"]
         if not isinstance(obs, (list, tuple)) or not obs:
@@ -495,12 +466,8 @@ class PedestrianTask:
                 raise ValueError(
                     f"{what} {cell.tolist()} is outside the {free.shape[0]}x{free.shape[1]} map or in an obstacle"
                 )
-        horizon = query.get("horizon", self.horizon)
-        if horizon is None:
-            horizon = self.horizon
-        if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
-            raise ValueError(f"horizon must be a positive integer, got {horizon!r}")
-        return free, observed, goal, int(horizon), str(name)
+        horizon = query_int(query.get("horizon"), "horizon", 1, self.horizon)
+        return free, observed, goal, horizon, str(name)
 
     def answer(
         self, policy: GridPolicy, free: np.ndarray, observed: np.ndarray, horizon: int, name: str = ""

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from learch_torch.core.splits import SPLITS
 from learch_torch.iohc.graph_models import check_trip
+from learch_torch.tasks.base import GeneratedSplits
 from learch_torch.tasks.taxi.drivers import DriverConfig, World, make_world, simulate_trips
 from learch_torch.tasks.taxi.network import RoadNetwork, generate_network
 
@@ -31,7 +31,7 @@ class TaxiData:
 
 
 @dataclass(frozen=True)
-class GeneratedTaxi:
+class GeneratedTaxi(GeneratedSplits):
     """Settings of a generated data set (one network and driver population per seed).
 
     Args:
@@ -55,13 +55,8 @@ def generate(cfg: GeneratedTaxi) -> TaxiData:
     net = generate_network(rng, cfg.rows, cfg.cols)
     dcfg = DriverConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg.drivers.items()})
     world = make_world(net, dcfg, rng)
-    counts = {"train": cfg.num_train, "val": cfg.num_val, "test": cfg.num_test}
-    trips = simulate_trips(net, world, dcfg, sum(counts.values()), rng)
-    out, k = {}, 0
-    for s in SPLITS:
-        out[s] = trips[k : k + counts[s]]
-        k += counts[s]
-    return TaxiData(net, out, world)
+    trips = simulate_trips(net, world, dcfg, cfg.num_train + cfg.num_val + cfg.num_test, rng)
+    return TaxiData(net, cfg.in_order(trips), world)
 
 
 def write(data: TaxiData, root: str | Path) -> Path:

@@ -15,7 +15,7 @@ to its destination, so the objective is T x the trip's NLL under the MaxEnt path
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -41,7 +41,13 @@ from learch_torch.iohc.optimize import GibbsModel
 from learch_torch.planning.elements import ElementPlan, Visitation
 from learch_torch.planning.soft import graph_gibbs_policy, graph_soft_cost_to_go
 from learch_torch.planning.soft_elements import SoftGraphPlanner, SoftPlanDivergedError
-from learch_torch.tasks.data_config import check_learner_defaults
+from learch_torch.tasks.base import check_query
+from learch_torch.tasks.data_config import (
+    check_choice,
+    check_learner_defaults,
+    parse_data_config,
+    parse_fields,
+)
 from learch_torch.tasks.taxi.data import (
     GeneratedTaxi,
     TaxiData,
@@ -121,37 +127,13 @@ class TaxiTask:
         learner_defaults: dict[str, Any] | None = None,
     ) -> None:
         check_learner_defaults(learner_defaults)
-        if model not in MODELS:
-            raise ValueError(f"task.model must be one of {MODELS}, got {model!r}")
-        data = dict(data or {})
-        unknown = set(data) - {"root", "generated"}
-        if unknown:
-            raise ValueError(f"task.data has unknown keys {sorted(unknown)}; expected root and generated")
-        gen = dict(data.get("generated") or {})
-        known = {f.name for f in fields(GeneratedTaxi)}
-        if set(gen) - known:
-            raise ValueError(
-                f"task.data.generated has unknown keys {sorted(set(gen) - known)}; known: {sorted(known)}"
-            )
+        self.model = check_choice(model, MODELS, "task.model")
+        self.root, self.generated = parse_data_config(data, GeneratedTaxi)
         if not (np.isfinite(temperature) and temperature > 0):
             raise ValueError(f"task.temperature must be > 0, got {temperature!r}")
-        self.model, self.root, self.temperature, self.device = (
-            model,
-            data.get("root"),
-            float(temperature),
-            device,
-        )
-        self.generated = GeneratedTaxi(**gen)
-        if features not in FEATURES:
-            raise ValueError(f"task.features must be one of {FEATURES}, got {features!r}")
-        self.features = features
-        fit_cfg = dict(fit or {})
-        known_fit = {f.name for f in fields(FitSettings)}
-        if set(fit_cfg) - known_fit:
-            raise ValueError(
-                f"task.fit has unknown keys {sorted(set(fit_cfg) - known_fit)}; known: {sorted(known_fit)}"
-            )
-        self.fit_settings = FitSettings(**fit_cfg)
+        self.temperature, self.device = float(temperature), device
+        self.features = check_choice(features, FEATURES, "task.features")
+        self.fit_settings = parse_fields(FitSettings, fit, "task.fit")
         self._data: TaxiData | None = None
 
     # ------------------------------------------------------------------ data
@@ -336,11 +318,7 @@ class TaxiTask:
     def parse_query(self, query: Mapping[str, Any]) -> tuple[np.ndarray, int]:
         """The checked (K,) trip so far and the destination of a query."""
         net = self.network
-        unknown = sorted(set(query) - set(self.query_keys))
-        if unknown:
-            raise ValueError(f"unknown query keys {unknown}; a taxi query has {list(self.query_keys)}")
-        if query.get("trip") is None or query.get("destination") is None:
-            raise ValueError("the query needs trip=[v0,...,vt] (at least one intersection) and destination=V")
+        check_query(query, self.query_keys, "trip=[v0,...,vt] destination=V", self.query_keys, self.name)
         trip = np.asarray(query["trip"])
         if trip.ndim != 1 or trip.size < 1 or trip.dtype.kind not in "iu":
             raise ValueError(f"trip must be a non-empty list of intersection ids, got {query['trip']!r}")

@@ -12,7 +12,7 @@ keys, naming the missing ones and an example query), :func:`query_path` (a file 
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Generic, TypeVar
 
@@ -96,6 +96,26 @@ class CachedRecords(Generic[R]):
         raise NotImplementedError
 
 
+class SplitFolder(Generic[R]):
+    """A task's ``data_format`` made of its folder module's ``read_split(root, split)`` and
+    ``write_split(root, split, records)`` functions."""
+
+    def __init__(
+        self,
+        read: Callable[[str | Path, str], list[R]],
+        write: Callable[[str | Path, str, list[R]], Path],
+    ) -> None:
+        self._read, self._write = read, write
+
+    def read_split(self, root: str | Path, split: str) -> list[R]:
+        """The records of ``root/split``."""
+        return self._read(root, split)
+
+    def write_split(self, root: str | Path, split: str, records: Sequence[R]) -> Path:
+        """Write ``records`` as ``root/split``; returns the folder."""
+        return self._write(root, split, list(records))
+
+
 def check_query(
     query: Mapping[str, Any],
     required: Iterable[str],
@@ -157,6 +177,7 @@ __all__ = [
     "SPLITS",
     "CachedRecords",
     "GeneratedSplits",
+    "SplitFolder",
     "check_query",
     "query_int",
     "query_int_pair",

@@ -22,6 +22,7 @@ import numpy as np
 from learch_torch.chomp.scene import Scene
 from learch_torch.chomp.scene_files import load_scene
 from learch_torch.core.splits import SPLITS
+from learch_torch.tasks.common.files import read_json
 
 __all__ = ["SPLITS", "ArmRecord", "ArmFolder", "check_waypoints"]
 
@@ -113,12 +114,7 @@ class ArmFolder:
                 raise ValueError(f"{p}: two scene files named {p.stem!r}")
             scenes[p.stem] = load_scene(str(p))
         tfile = folder / "trajectories.json"
-        if not tfile.is_file():
-            raise FileNotFoundError(f"{tfile} is missing: it lists the demonstrated trajectories")
-        try:
-            doc = json.loads(tfile.read_text())
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{tfile}: invalid JSON ({exc})") from None
+        doc = read_json(tfile, f"{tfile} is missing: it lists the demonstrated trajectories")
         if (
             not isinstance(doc, dict)
             or not isinstance(doc.get("trajectories"), list)

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from learch_torch.tasks.common.files import read_json
 from learch_torch.tasks.footstep.expert import ExpertParams
 
 
@@ -129,16 +130,11 @@ def read_record(npy: Path, cell_size: float | None = None) -> FootstepRecord:
         cell_size: the cell size the task expects; a file with another one is an error (None: accept any).
     """
     meta = npy.with_suffix(".json")
-    if not meta.is_file():
-        raise FileNotFoundError(f"{npy} has no demonstrations file {meta.name}")
+    doc = read_json(meta, f"{npy} has no demonstrations file {meta.name}")
     try:
         heights = check_heights(np.load(npy, allow_pickle=False), str(npy))
     except (OSError, EOFError) as exc:  # truncated or not a .npy file
         raise ValueError(f"{npy}: not a readable .npy height map ({exc})") from None
-    try:
-        doc = json.loads(meta.read_text())
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{meta}: invalid JSON ({exc})") from None
     if not isinstance(doc, dict) or "cell_size" not in doc or not isinstance(doc.get("sequences"), list):
         raise ValueError(f'{meta}: expected {{"cell_size": metres, "sequences": [[step, ...], ...]}}')
     cs = _number(doc["cell_size"], f"{meta} cell_size")
@@ -156,10 +152,7 @@ def read_record(npy: Path, cell_size: float | None = None) -> FootstepRecord:
     expert = None
     hidden = npy.with_suffix(".expert.json")
     if hidden.is_file():
-        try:
-            expert = ExpertParams.from_dict(json.loads(hidden.read_text()), str(hidden))
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{hidden}: invalid JSON ({exc})") from None
+        expert = ExpertParams.from_dict(read_json(hidden, f"{hidden} does not exist"), str(hidden))
     return FootstepRecord(npy.stem, heights, cs, sequences, expert)
 
 

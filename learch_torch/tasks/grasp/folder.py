@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from learch_torch.core.splits import SPLITS
+from learch_torch.tasks.common.files import read_json
 from learch_torch.tasks.grasp.objects import MESH_SUFFIXES, GraspObject, load_mesh
 
 __all__ = ["SPLITS", "Demonstration", "GraspRecord", "GraspFolder", "check_grasp"]
@@ -93,12 +94,7 @@ class GraspFolder:
         records = []
         for mesh in meshes:
             meta = mesh.with_suffix(".json")
-            if not meta.is_file():
-                raise FileNotFoundError(f"{mesh} has no grasps file {meta.name}")
-            try:
-                doc = json.loads(meta.read_text())
-            except json.JSONDecodeError as exc:
-                raise ValueError(f"{meta}: invalid JSON ({exc})") from None
+            doc = read_json(meta, f"{mesh} has no grasps file {meta.name}")
             if not isinstance(doc, dict) or not isinstance(doc.get("grasps"), list) or not doc["grasps"]:
                 raise ValueError(
                     f'{meta}: expected {{"grasps": [{{"approach": [x, y, z], "roll": r, "spread": s, '
@@ -106,7 +102,9 @@ class GraspFolder:
                 )
             grasps = [check_grasp(g, f"{meta} grasps[{i}]") for i, g in enumerate(doc["grasps"])]
             expert_file = mesh.with_suffix(".expert.json")
-            expert = json.loads(expert_file.read_text()) if expert_file.is_file() else None
+            expert = (
+                read_json(expert_file, f"{expert_file} does not exist") if expert_file.is_file() else None
+            )
             records.append(GraspRecord(mesh.stem, load_mesh(mesh), grasps, expert))
         if not records:
             raise ValueError(f"{folder} holds no NAME.obj|stl|ply + NAME.json pairs")

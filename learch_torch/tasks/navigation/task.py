@@ -15,7 +15,14 @@ from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.example import Example, ExampleSet, ExampleShard, assign_blocks, block_work
 from learch_torch.core.task import Prediction
 from learch_torch.planning import ElementPlan, GridPathPlanner, astar, visitation_from_path
-from learch_torch.tasks.base import CachedRecords, GeneratedSplits, check_query, query_int_pair, query_path
+from learch_torch.tasks.base import (
+    CachedRecords,
+    GeneratedSplits,
+    SplitFolder,
+    check_query,
+    query_int_pair,
+    query_path,
+)
 from learch_torch.tasks.data_config import check_counts, parse_data_config
 from learch_torch.tasks.navigation.experts import EXPERTS, demonstrate, expert_costs, sample_endpoints
 from learch_torch.tasks.navigation.features import (
@@ -89,16 +96,6 @@ def generate_split(cfg: GeneratedData, split: str) -> list[NavigationRecord]:
     return records
 
 
-class NavigationFolder:
-    """The navigation user data format (:mod:`learch_torch.tasks.navigation.folder`) as a task's ``data_format``."""
-
-    def read_split(self, root: str | Path, split: str) -> list[NavigationRecord]:
-        return read_split(root, split)
-
-    def write_split(self, root: str | Path, split: str, records: Sequence[NavigationRecord]) -> Path:
-        return write_split(root, split, list(records))
-
-
 class NavigationTask(CachedRecords[NavigationRecord]):
     """Overhead navigation (thesis 5.6, 6.6.1).
 
@@ -129,7 +126,7 @@ class NavigationTask(CachedRecords[NavigationRecord]):
         "start": "[row, col] start cell",
         "goal": "[row, col] goal cell",
     }
-    data_format = NavigationFolder()
+    data_format = SplitFolder(read_split, write_split)  # learch_torch.tasks.navigation.folder
 
     def __init__(
         self,

@@ -15,6 +15,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from learch_torch.tasks.common.files import read_json
 from learch_torch.tasks.pedestrian.tracks import Track, check_track
 
 
@@ -63,12 +64,7 @@ def read_record(png: Path) -> PedestrianRecord:
     """One map and its tracks; bad files raise ValueError/FileNotFoundError naming the file and track."""
     free = read_occupancy(png)
     meta = png.with_suffix(".json")
-    if not meta.is_file():
-        raise FileNotFoundError(f"{meta} is missing: each NAME.png needs NAME.json with cell_size and tracks")
-    try:
-        doc = json.loads(meta.read_text())
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{meta}: invalid JSON ({exc})") from None
+    doc = read_json(meta, f"{meta} is missing: each NAME.png needs NAME.json with cell_size and tracks")
     if not isinstance(doc, dict) or "tracks" not in doc or "cell_size" not in doc:
         raise ValueError(
             f'{meta}: expected {{"cell_size": 0.15, "tracks": [{{"goal": [r, c], "cells": ...}}]}}'
@@ -112,13 +108,3 @@ def write_split(root: str | Path, split: str, records: Sequence[PedestrianRecord
         }
         (folder / f"{rec.name}.json").write_text(json.dumps(doc, separators=(",", ":")))
     return folder
-
-
-class PedestrianFolder:
-    """The pedestrian user data format as a task's ``data_format``."""
-
-    def read_split(self, root: str | Path, split: str) -> list[PedestrianRecord]:
-        return read_split(root, split)
-
-    def write_split(self, root: str | Path, split: str, records: Sequence[PedestrianRecord]) -> Path:
-        return write_split(root, split, list(records))

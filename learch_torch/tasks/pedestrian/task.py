@@ -36,6 +36,7 @@ from learch_torch.planning.soft_elements import SoftGridPlanner, SoftPlanDiverge
 from learch_torch.tasks.base import (
     CachedRecords,
     GeneratedSplits,
+    SplitFolder,
     check_query,
     query_int,
     query_int_pair,
@@ -50,9 +51,10 @@ from learch_torch.tasks.data_config import (
 from learch_torch.tasks.pedestrian.features import DEFAULT_SIGMAS, feature_names, state_features
 from learch_torch.tasks.pedestrian.floorplan import generate_floorplan
 from learch_torch.tasks.pedestrian.folder import (
-    PedestrianFolder,
     PedestrianRecord,
     read_occupancy,
+    read_split,
+    write_split,
 )
 from learch_torch.tasks.pedestrian.render import costmap_picture, occupancy_picture
 from learch_torch.tasks.pedestrian.simulate import CrowdConfig, simulate_tracks
@@ -211,7 +213,7 @@ class PedestrianTask(CachedRecords[PedestrianRecord]):
         "goal": "[row, col] cell the person walks to",
         "horizon": "steps of the predicted occupancy and sampled futures",
     }
-    data_format = PedestrianFolder()
+    data_format = SplitFolder(read_split, write_split)  # learch_torch.tasks.pedestrian.folder
 
     def __init__(
         self,

@@ -17,6 +17,7 @@ import numpy as np
 
 from learch_torch.iohc.graph_models import check_trip
 from learch_torch.tasks.base import GeneratedSplits
+from learch_torch.tasks.common.files import read_json
 from learch_torch.tasks.taxi.drivers import DriverConfig, World, make_world, simulate_trips
 from learch_torch.tasks.taxi.network import RoadNetwork, generate_network
 
@@ -71,19 +72,16 @@ def write(data: TaxiData, root: str | Path) -> Path:
 
 def read_network(root: str | Path) -> RoadNetwork:
     path = Path(root) / "network.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path} does not exist (a taxi data folder has network.json and SPLIT.json)")
+    doc = read_json(path, f"{path} does not exist (a taxi data folder has network.json and SPLIT.json)")
     try:
-        return RoadNetwork.from_dict(json.loads(path.read_text()))
+        return RoadNetwork.from_dict(doc)
     except (KeyError, TypeError, ValueError) as err:
         raise ValueError(f"{path}: not a road network ({err})") from err
 
 
 def read_split(root: str | Path, split: str, network: RoadNetwork) -> list[tuple[int, np.ndarray]]:
     path = Path(root) / f"{split}.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path} does not exist")
-    doc = json.loads(path.read_text())
+    doc = read_json(path, f"{path} does not exist")
     if not isinstance(doc, dict) or not isinstance(doc.get("trips"), list):
         raise ValueError(f'{path}: expected {{"trips": [{{"driver": d, "nodes": [...]}}, ...]}}')
     out = []

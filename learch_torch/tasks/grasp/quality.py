@@ -97,14 +97,27 @@ def grasp_contacts(contact: np.ndarray, points: np.ndarray, normals: np.ndarray,
     return points[cell][m], normals[cell][m]
 
 
-def cell_epsilon(grasps, cell: int, center: np.ndarray, rho: float, mu: float = 0.5) -> float:
-    """Epsilon quality of one cell of a :class:`~learch_torch.tasks.grasp.controller.GraspSet`."""
-    p, n = grasp_contacts(
+def contact_arrays(grasps) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(C, 4) bool contacts, (C, 4, 3) float64 contact points and normals of a
+    :class:`~learch_torch.tasks.grasp.controller.GraspSet`, as NumPy arrays."""
+    return (
         grasps.contact.cpu().numpy(),
         grasps.contact_points.double().cpu().numpy(),
         grasps.contact_normals.double().cpu().numpy(),
-        cell,
     )
+
+
+def centroid_offset(contact: np.ndarray, points: np.ndarray, center: np.ndarray, rho: float) -> np.ndarray:
+    """(C,) distance from the object centre to the centroid of each cell's touching contacts, over ``rho``
+    (the distance to the centre itself for a cell without contacts)."""
+    count = contact.sum(1)
+    centroid = np.where(contact[..., None], points, 0.0).sum(1) / np.maximum(count, 1)[:, None]
+    return np.linalg.norm(centroid - center, axis=1) / rho
+
+
+def cell_epsilon(grasps, cell: int, center: np.ndarray, rho: float, mu: float = 0.5) -> float:
+    """Epsilon quality of one cell of a :class:`~learch_torch.tasks.grasp.controller.GraspSet`."""
+    p, n = grasp_contacts(*contact_arrays(grasps), cell)
     return ferrari_canny(p, n, center, rho, mu) if len(p) else 0.0
 
 
@@ -118,14 +131,10 @@ def expert_choice(
     candidates: int = 400,
 ) -> ExpertChoice:
     """The hidden expert's cell for one object and approach (see the module docstring)."""
-    contact = grasps.contact.cpu().numpy()
-    pts = grasps.contact_points.double().cpu().numpy()
-    nrm = grasps.contact_normals.double().cpu().numpy()
+    contact, pts, nrm = contact_arrays(grasps)
     C = contact.shape[0]
     count = contact.sum(1)
-    masked = np.where(contact[..., None], pts, 0.0)
-    centroid = masked.sum(1) / np.maximum(count, 1)[:, None]
-    centring = 1.0 - np.linalg.norm(centroid - center, axis=1) / rho
+    centring = 1.0 - centroid_offset(contact, pts, center, rho)
     eligible = np.flatnonzero(count >= 3)
     order = eligible[np.lexsort((-centring[eligible], -count[eligible]))][:candidates]
     eps = np.full(C, np.nan)
@@ -166,15 +175,12 @@ def teleoperator_choice(
     ``mu`` is unused (kept for the expert interface).
     """
     del mu
-    contact = grasps.contact.cpu().numpy().astype(float)  # (C, 4)
-    pts = grasps.contact_points.double().cpu().numpy()
-    nrm = grasps.contact_normals.double().cpu().numpy()
+    touching, pts, nrm = contact_arrays(grasps)
+    contact = touching.astype(float)  # (C, 4)
     closing = grasps.actuated.double().cpu().numpy()[:, 1:] / closing_limit  # (C, 3)
     count = contact.sum(1)
-    k = np.maximum(count, 1)
-    balance = np.linalg.norm((nrm * contact[..., None]).sum(1), axis=1) / k
-    centroid = (pts * contact[..., None]).sum(1) / k[:, None]
-    offset = np.linalg.norm(centroid - center, axis=1) / rho
+    balance = np.linalg.norm((nrm * contact[..., None]).sum(1), axis=1) / np.maximum(count, 1)
+    offset = centroid_offset(touching, pts, center, rho)
     score = (
         palm_weight * contact[:, 0]
         + finger_weight * contact[:, 1:].sum(1)

@@ -25,7 +25,7 @@ import torch
 
 from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.example import Example, ExampleSet
-from learch_torch.core.splits import SPLITS, check_split
+from learch_torch.core.splits import SPLITS
 from learch_torch.core.task import FitReport, FitRun, FittedModel, Prediction
 from learch_torch.iohc.graph_models import (
     GraphDemos,
@@ -41,7 +41,7 @@ from learch_torch.iohc.optimize import GibbsModel
 from learch_torch.planning.elements import ElementPlan, Visitation
 from learch_torch.planning.soft import graph_gibbs_policy, graph_soft_cost_to_go
 from learch_torch.planning.soft_elements import SoftGraphPlanner, SoftPlanDivergedError
-from learch_torch.tasks.base import check_query
+from learch_torch.tasks.base import CachedRecords, check_query
 from learch_torch.tasks.data_config import (
     check_choice,
     check_learner_defaults,
@@ -85,7 +85,7 @@ class FitSettings:
             raise ValueError(f"task.fit.l2 must be >= 0, got {self.l2!r}")
 
 
-class TaxiTask:
+class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
     """Taxi turn prediction on a road network.
 
     Queries: ``{"trip": [v0, ..., v_t], "destination": v}`` (intersection ids of the trip so far); answers the
@@ -162,11 +162,19 @@ class TaxiTask:
         """(E, 6) basic or (E, 6 + E) full segment cost features (``task.features``)."""
         return self.network.features(self.features == "full")
 
-    def trips(self, split: str) -> list[np.ndarray]:
-        check_split(split)
+    def read_records(self, split: str) -> list[tuple[int, np.ndarray]]:
+        """The ``(driver, nodes)`` trips of ``ROOT/split.json`` (read with the network)."""
         if split not in self.data.trips:
             raise FileNotFoundError(f"{self.root}/{split}.json does not exist")
-        return [n for _, n in self.data.trips[split]]
+        return self.data.trips[split]
+
+    def generate_all(self) -> dict[str, list[tuple[int, np.ndarray]]]:
+        """The generated network's trips, split in order."""
+        return self.data.trips
+
+    def trips(self, split: str) -> list[np.ndarray]:
+        """The node sequences of the trips of ``split``."""
+        return [n for _, n in self.records(split)]
 
     def describe(self, split: str) -> str:
         t = self.trips(split)

@@ -8,21 +8,13 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from learch_torch.tasks.base import (
-    CachedRecords,
-    GeneratedSplits,
-    SplitFolder,
-    check_query,
-    query_int,
-    query_int_pair,
-    query_path,
-)
+from learch_torch.tasks import base
 from learch_torch.tasks.common.files import read_json
 from learch_torch.tasks.data_config import check_choice, check_keys, parse_data_config, parse_fields
 
 
 @dataclass
-class Gen(GeneratedSplits):
+class Gen(base.GeneratedSplits):
     num_train: int = 3
     num_val: int = 1
     num_test: int = 2
@@ -38,7 +30,7 @@ class Format:
         return [f"{root}/{split}/a"]
 
 
-class Toy(CachedRecords[str]):
+class Toy(base.CachedRecords[str]):
     def __init__(self, root=None) -> None:
         self.root, self.data_format, self.generated, self.made = root, Format(), Gen(), []
 
@@ -92,34 +84,41 @@ def test_in_order_and_generate_all_fill_every_split_at_once():
 
 def test_check_query_names_missing_and_unknown_keys():
     keys = ("image", "start", "goal")
-    check_query({"image": "a.png", "start": [0, 0], "goal": [1, 1]}, keys, "image=IMG.png", keys, "toy")
+    base.check_query({"image": "a.png", "start": [0, 0], "goal": [1, 1]}, keys, "image=IMG.png", keys, "toy")
     with pytest.raises(
         ValueError, match=r"^the query lacks \['start'\]: give image=IMG\.png, or queries=Q\.json$"
     ):
-        check_query({"image": "a.png", "start": None, "goal": [1, 1]}, keys, "image=IMG.png")
+        base.check_query({"image": "a.png", "start": None, "goal": [1, 1]}, keys, "image=IMG.png")
     with pytest.raises(
         ValueError, match=r"unknown query keys \['seed'\]; a toy query has \['image', 'start', 'goal'\]"
     ):
-        check_query({"image": "a", "start": 1, "goal": 2, "seed": 0}, keys, "image=IMG.png", keys, "toy")
-    check_query({"image": "a", "start": 1, "goal": 2, "seed": 0}, keys, "image=IMG.png")  # extras unchecked
+        base.check_query({"image": "a", "start": 1, "goal": 2, "seed": 0}, keys, "image=IMG.png", keys, "toy")
+    base.check_query(
+        {"image": "a", "start": 1, "goal": 2, "seed": 0}, keys, "image=IMG.png"
+    )  # extras unchecked
 
 
 def test_query_values_pairs_integers_and_paths(tmp_path):
-    assert query_int_pair([3, np.int64(4)], "goal") == (3, 4) and query_int_pair(np.array([1, 2]), "s") == (
+    assert base.query_int_pair([3, np.int64(4)], "goal") == (3, 4) and base.query_int_pair(
+        np.array([1, 2]), "s"
+    ) == (
         1,
         2,
     )
     for bad in ([1], [1.0, 2], [True, 1], "1,2"):
         with pytest.raises(ValueError, match=r"goal must be \[row,col\] with two integers, got"):
-            query_int_pair(bad, "goal")
-    assert query_int(None, "horizon", 1, 20) == 20 and query_int(0, "steps", 0, 5) == 0
+            base.query_int_pair(bad, "goal")
+    assert base.query_int(None, "horizon", 1, 20) == 20 and base.query_int(0, "steps", 0, 5) == 0
     with pytest.raises(ValueError, match=r"^horizon must be a positive integer, got 0$"):
-        query_int(0, "horizon", 1, 20)
+        base.query_int(0, "horizon", 1, 20)
     with pytest.raises(ValueError, match=r"^steps must be a non-negative integer, got 1\.5$"):
-        query_int(1.5, "steps", 0, 0)
+        base.query_int(1.5, "steps", 0, 0)
     (tmp_path / "m.png").write_bytes(b"")
-    assert query_path("m.png", tmp_path) == tmp_path / "m.png"
-    assert str(query_path("other.png", tmp_path)) == "other.png" and str(query_path("m.png", None)) == "m.png"
+    assert base.query_path("m.png", tmp_path) == tmp_path / "m.png"
+    assert (
+        str(base.query_path("other.png", tmp_path)) == "other.png"
+        and str(base.query_path("m.png", None)) == "m.png"
+    )
 
 
 def test_split_folder_and_read_json(tmp_path):
@@ -129,7 +128,7 @@ def test_split_folder_and_read_json(tmp_path):
         written[split] = records
         return tmp_path
 
-    folder = SplitFolder(lambda root, split: [f"{root}:{split}"], write)
+    folder = base.SplitFolder(lambda root, split: [f"{root}:{split}"], write)
     assert folder.read_split("r", "val") == ["r:val"]
     assert folder.write_split("r", "test", ("x", "y")) == tmp_path and written == {"test": ["x", "y"]}
     (tmp_path / "ok.json").write_text(json.dumps({"a": 1}))

@@ -12,20 +12,11 @@ the speed-up of ``astar_batch`` on 32 maps of 256^2 from 1 to 2 threads.
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 
+from learch_torch.experiments.common import median_time
 from learch_torch.planning import astar, astar_batch
-
-
-def median_time(fn, reps: int) -> tuple[float, object]:
-    out, times = None, []
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times)), out
 
 
 def grid_graph(costs: np.ndarray):

@@ -28,19 +28,11 @@ import time
 
 import numpy as np
 
+from learch_torch.experiments.common import median_time
 from learch_torch.planning.soft import NEIGHBOURS, soft_plan
 
 T = 1.0
 TOL = 1e-8
-
-
-def median_time(fn, reps: int) -> tuple[float, object]:
-    out, times = None, []
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times)), out
 
 
 def world(n: int, seed: int = 0) -> np.ndarray:

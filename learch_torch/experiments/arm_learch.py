@@ -284,11 +284,6 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Parse ``argv`` (default: the command line) and run the study."""
-    return run(parser().parse_args(argv))
-
-
 def run(args: argparse.Namespace) -> int:
     """Print the table of earlier runs (``--collect``), or run every seed, print one JSON line each and write ``--out``; 0 on success."""
     if args.collect:
@@ -312,3 +307,8 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         Path(args.out).write_text(json.dumps(runs))
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse ``argv`` (default: the command line) and run the study."""
+    return run(parser().parse_args(argv))

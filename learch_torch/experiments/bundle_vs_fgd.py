@@ -28,7 +28,7 @@ import torch
 
 from learch_torch.core.learners.bundle import combination_coefficients
 from learch_torch.core.qp import solve_simplex_qp
-from learch_torch.experiments.common import markdown_table, out_dir, pyplot, quick_parser, save, set_threads
+from learch_torch.experiments.common import markdown_table, pyplot, quick_parser, save, start
 from learch_torch.experiments.kernel_vs_euclidean import digits_pair
 
 PAIRS = ((3, 8), (4, 5), (2, 5), (3, 7), (4, 8), (5, 9), (0, 1), (1, 7), (2, 7), (3, 6))
@@ -124,20 +124,12 @@ def bundle(
 
 def parser() -> argparse.ArgumentParser:
     """The command line of ``scripts/repro_bundle_vs_fgd.py``."""
-    p = quick_parser(__doc__, "outputs/repro/bundle_vs_fgd")
-    p.add_argument("--threads", type=int, default=1, help="torch threads")
-    return p
-
-
-def main(argv: list[str] | None = None) -> None:
-    """Parse ``argv`` (default: the command line) and run the study."""
-    run(parser().parse_args(argv))
+    return quick_parser(__doc__, "outputs/repro/bundle_vs_fgd", threads="torch threads")
 
 
 def run(a: argparse.Namespace) -> None:
     """Run both methods on the digit pairs; write ``results.json``, ``table.md`` and ``plot.png``."""
-    set_threads(a.threads)
-    out = out_dir(a.out)
+    out = start(a)
     pairs, iterations = (PAIRS[:1], 16) if a.quick else (PAIRS, 25)
     methods = ["bundle", "bundle, function values (11.2)"] + [f"step {s}" for s in STEPS]
     acc = {m: [] for m in methods}
@@ -171,12 +163,7 @@ def run(a: argparse.Namespace) -> None:
         "max_gap": max_gap,
         "traces": {f"{k[0]} vs {k[1]}: {k[2]}": v for k, v in traces.items()},
     }
-    save(
-        out,
-        "Functional bundle vs fixed-step functional gradient (4.3.4, Table 4.1)",
-        results,
-        table,
-    )
+    save(out, "Functional bundle vs fixed-step functional gradient (4.3.4, Table 4.1)", results, table)
 
     show = pairs[:4]
     plt = pyplot()
@@ -191,3 +178,8 @@ def run(a: argparse.Namespace) -> None:
     ax[0, 0].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out / "plot.png", dpi=110)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse ``argv`` (default: the command line) and run the study."""
+    run(parser().parse_args(argv))

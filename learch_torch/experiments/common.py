@@ -9,7 +9,7 @@ import json
 import subprocess
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -152,12 +152,15 @@ def navigation(
     )
 
 
-def quick_parser(doc: str, out: str) -> argparse.ArgumentParser:
+def quick_parser(doc: str, out: str, threads: str | None = None) -> argparse.ArgumentParser:
     """A reproduction's command line so far: described by the first line of its ``doc``, ``--quick`` (the
-    tiny version the tests run) and ``--out`` (default ``out``)."""
+    tiny version the tests run), ``--out`` (default ``out``) and, where ``threads`` gives its help,
+    ``--threads`` (default 1, see :func:`set_threads`)."""
     p = argparse.ArgumentParser(description=doc.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="a tiny version (seconds), for tests")
     p.add_argument("--out", default=out)
+    if threads is not None:
+        p.add_argument("--threads", type=int, default=1, help=threads)
     return p
 
 
@@ -165,6 +168,13 @@ def out_dir(path: str) -> Path:
     p = Path(path)
     p.mkdir(parents=True, exist_ok=True)
     return p
+
+
+def start(a: argparse.Namespace) -> Path:
+    """A reproduction's set-up from its command line ``a``: :func:`set_threads` to ``a.threads``, then
+    :func:`out_dir` of ``a.out``, returned."""
+    set_threads(a.threads)
+    return out_dir(a.out)
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
@@ -206,6 +216,16 @@ def warm_up(train: Sequence[Example], val: Sequence[Example], task: Any) -> None
 
     learner = ExponentiatedLearch(regressor=MLPEnsembleRegressor(members=1, hidden=2, steps=2), novelty=0.0)
     Trainer(iterations=1, checkpoint_dir="", progress=False).fit(learner, train[:1], val[:1], hooks=task)
+
+
+def median_time(fn: Callable[[], Any], reps: int) -> tuple[float, Any]:
+    """Call ``fn`` ``reps`` times; the median wall seconds of a call and the last call's result."""
+    out, times = None, []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times)), out
 
 
 class Timer:

@@ -156,11 +156,6 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Parse ``argv`` (default: the command line) and run the study."""
-    run(parser().parse_args(argv))
-
-
 def run(a: argparse.Namespace) -> None:
     """Train and score every configured learner on every seed; print one JSON line each and the markdown table."""
     torch.set_num_threads(1)
@@ -211,3 +206,8 @@ def run(a: argparse.Namespace) -> None:
             worst = v.min() if k in ("within_2cm", "rollout_within_limits") else v.max()
             cells.append(f"{np.nanmean(v):.3f} ({worst:.3f})")
         print(f"| {kind} | {loss} | {scale:g} | {step:g} | " + " | ".join(cells) + " |")
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse ``argv`` (default: the command line) and run the study."""
+    run(parser().parse_args(argv))

@@ -540,12 +540,13 @@ def examine_boards(args, robot, learned, engineered, rdir: Path, boards: list[in
         out.append(row)
         fig, ax = plt.subplots(figsize=(9, 5))
         ext = (0, cfg.length, cfg.width, 0)
+        cells = (-gc / 2, (opened.shape[1] - 0.5) * gc, (opened.shape[0] - 0.5) * gc, -gc / 2)
         ax.imshow(board.heights, cmap="gray", extent=ext)
         ax.imshow(
             np.ma.masked_where(opened, np.ones_like(opened, dtype=float)),
             cmap="autumn",
             alpha=0.45,
-            extent=(-gc / 2, (opened.shape[1] - 0.5) * gc, (opened.shape[0] - 0.5) * gc, -gc / 2),
+            extent=cells,
         )
         fc = body_cells(lat, np.flatnonzero(flood), learned.grid_cell)
         dens = np.zeros(opened.shape)
@@ -555,33 +556,19 @@ def examine_boards(args, robot, learned, engineered, rdir: Path, boards: list[in
             cmap="Blues",
             alpha=0.8,
             vmin=0,
-            extent=(-gc / 2, (opened.shape[1] - 0.5) * gc, (opened.shape[0] - 0.5) * gc, -gc / 2),
+            extent=cells,
         )
         ax.plot(paths["learned"][:, 0], paths["learned"][:, 1], "c-", lw=2, label="learned 2-D path")
-        ax.plot(
-            paths["engineered"][:, 0],
-            paths["engineered"][:, 1],
-            "-",
-            color="tab:orange",
-            lw=1.5,
-            label="engineered 2-D path",
+        bf_label = (
+            f"best-first learned ({bf.num_steps} steps, {row['learned']['best_first_expanded']} expanded)"
         )
-        ax.plot(
-            opt.body[:, 0],
-            opt.body[:, 1],
-            "-",
-            color="lime",
-            lw=1.5,
-            label=f"optimal plan ({opt.num_steps} steps)",
+        drawn = (
+            (paths["engineered"], "-", "tab:orange", 1.5, "engineered 2-D path"),
+            (opt.body, "-", "lime", 1.5, f"optimal plan ({opt.num_steps} steps)"),
+            (bf.body, "--", "magenta", 1, bf_label),
         )
-        ax.plot(
-            bf.body[:, 0],
-            bf.body[:, 1],
-            "--",
-            color="magenta",
-            lw=1,
-            label=f"best-first learned ({bf.num_steps} steps, {row['learned']['best_first_expanded']} expanded)",
-        )
+        for xy, style, color, lw, label in drawn:
+            ax.plot(xy[:, 0], xy[:, 1], style, color=color, lw=lw, label=label)
         ax.add_patch(plt.Circle(q.goal, q.radius, fill=False, color="lime"))
         ax.set_title(
             f"{robot.name}, held-out board {i}: red = no feasible stance, blue = states best-first "
@@ -1159,14 +1146,6 @@ def check_args(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None:
         ap.error(f"--jobs must be >= 1, got {args.jobs}")
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Parse ``argv`` (default: ``sys.argv``), check it and :func:`run` the bench."""
-    ap = parser()
-    args = ap.parse_args(argv)
-    check_args(ap, args)
-    return run(args)
-
-
 def run(args: argparse.Namespace) -> int:
     """Every stage for each of ``args.robots`` (train, scale selection, held-out boards), then the table.
 
@@ -1241,3 +1220,11 @@ def run(args: argparse.Namespace) -> int:
             f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)"
         )
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse ``argv`` (default: ``sys.argv``), check it and :func:`run` the bench."""
+    ap = parser()
+    args = ap.parse_args(argv)
+    check_args(ap, args)
+    return run(args)

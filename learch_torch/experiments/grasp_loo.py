@@ -324,11 +324,6 @@ def parser() -> argparse.ArgumentParser:
     return ap
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Parse ``argv`` (default: the command line) and run the study."""
-    run(parser().parse_args(argv))
-
-
 def run(args: argparse.Namespace) -> None:
     """Run the folds of every seed (resuming finished ones); write ``OUT/summary.json`` and print its table."""
     torch.set_num_threads(args.threads)
@@ -348,3 +343,8 @@ def run(args: argparse.Namespace) -> None:
     }
     (out / "summary.json").write_text(json.dumps(result, indent=1))
     print(json.dumps({"table": result["table"], "paired": result["paired"]}, indent=1))
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse ``argv`` (default: the command line) and run the study."""
+    run(parser().parse_args(argv))

@@ -15,11 +15,11 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
 import numpy as np
 import torch
 
+from learch_torch.experiments.common import out_dir
 from learch_torch.iohc import GridDemos, algorithm15, expert_augmentation, nll, perceptron, soft_backup
 from learch_torch.planning import sample_paths, soft_cost_to_go
 
@@ -65,15 +65,9 @@ def parser() -> argparse.ArgumentParser:
     return ap
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Parse ``argv`` (default: the command line) and run the study."""
-    return run(parser().parse_args(argv))
-
-
 def run(args: argparse.Namespace) -> int:
     """Fit every objective on every seed, check the bounds, write ``results.json`` and ``fig9_1.png``; 0 on success."""
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = out_dir(args.out)
     results: dict = {}
     pictures = {}
     for seed in args.seeds:
@@ -159,5 +153,6 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    raise SystemExit(main())
+def main(argv: list[str] | None = None) -> int:
+    """Parse ``argv`` (default: the command line) and run the study."""
+    return run(parser().parse_args(argv))

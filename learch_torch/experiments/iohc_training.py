@@ -17,11 +17,11 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from pathlib import Path
 
 import cv2
 import numpy as np
 
+from learch_torch.experiments.common import out_dir
 from learch_torch.iohc import GibbsModel, algorithm15, three_step
 from learch_torch.tasks.pedestrian import PedestrianTask
 
@@ -44,15 +44,9 @@ def parser() -> argparse.ArgumentParser:
     return ap
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Parse ``argv`` (default: the command line) and run the study."""
-    return run(parser().parse_args(argv))
-
-
 def run(args: argparse.Namespace) -> int:
     """Train the chosen models, evaluate them on ``--eval-split`` and write the results and the figure into ``--out``; 0 on success."""
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = out_dir(args.out)
     task = PedestrianTask(model="iohc", data={"root": args.root})
     train, val = task.grid_demos("train"), task.grid_demos("val")
     L, d = train.dims
@@ -108,5 +102,6 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    raise SystemExit(main())
+def main(argv: list[str] | None = None) -> int:
+    """Parse ``argv`` (default: the command line) and run the study."""
+    return run(parser().parse_args(argv))

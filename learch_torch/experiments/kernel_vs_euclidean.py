@@ -25,7 +25,7 @@ from scipy.special import expit
 from sklearn.datasets import load_digits
 from sklearn.model_selection import train_test_split
 
-from learch_torch.experiments.common import markdown_table, out_dir, pyplot, quick_parser, save, set_threads
+from learch_torch.experiments.common import markdown_table, pyplot, quick_parser, save, start
 
 PAIRS = ((2, 5), (3, 8), (5, 9))
 LAM, GAMMA = 1e-3, 5.0
@@ -85,20 +85,12 @@ def accuracy(alpha: np.ndarray, xtr: np.ndarray, xte: np.ndarray, yte: np.ndarra
 
 def parser() -> argparse.ArgumentParser:
     """The command line of ``scripts/repro_kernel_vs_euclidean.py``."""
-    p = quick_parser(__doc__, "outputs/repro/kernel_vs_euclidean")
-    p.add_argument("--threads", type=int, default=1, help="BLAS threads")
-    return p
-
-
-def main(argv: list[str] | None = None) -> None:
-    """Parse ``argv`` (default: the command line) and run the study."""
-    run(parser().parse_args(argv))
+    return quick_parser(__doc__, "outputs/repro/kernel_vs_euclidean", threads="BLAS threads")
 
 
 def run(a: argparse.Namespace) -> None:
     """Run both methods on the pairs and kernel widths; write ``results.json``, ``table.md`` and ``plot.png``."""
-    set_threads(a.threads)
-    out = out_dir(a.out)
+    out = start(a)
     pairs, sigmas, iterations = (PAIRS[:1], (7.5,), 10) if a.quick else (PAIRS, (3.75, 7.5, 15.0), 300)
     results, rows, traces = {}, [], {}
     for pa, pb in pairs:
@@ -159,12 +151,7 @@ def run(a: argparse.Namespace) -> None:
         f"\nlambda = {LAM}, gamma = {GAMMA}; exact line search (Brent) on both; the Euclidean method's time includes "
         "inverting K + gamma I.\n"
     )
-    save(
-        out,
-        "Projected Euclidean vs RKHS functional gradient (4.1.4)",
-        results,
-        table,
-    )
+    save(out, "Projected Euclidean vs RKHS functional gradient (4.1.4)", results, table)
 
     plt = pyplot()
     main_sigma = 7.5
@@ -178,3 +165,8 @@ def run(a: argparse.Namespace) -> None:
         ax[0, j].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "plot.png", dpi=110)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse ``argv`` (default: the command line) and run the study."""
+    run(parser().parse_args(argv))

@@ -26,11 +26,10 @@ from learch_torch.experiments.common import (
     configured_learner,
     markdown_table,
     navigation,
-    out_dir,
     pyplot,
     quick_parser,
     save,
-    set_threads,
+    start,
     warm_up,
 )
 
@@ -102,22 +101,15 @@ def learner_table(
 
 def parser() -> argparse.ArgumentParser:
     """The command line of ``scripts/repro_learners_navigation.py``."""
-    p = quick_parser(__doc__, "outputs/repro/learners_navigation")
-    p.add_argument("--threads", type=int, default=1, help="torch threads")
+    p = quick_parser(__doc__, "outputs/repro/learners_navigation", threads="torch threads")
     p.add_argument("--seeds", type=int, default=None, help="data seeds (worlds) to repeat on (3; quick: 1)")
     return p
-
-
-def main(argv: list[str] | None = None) -> None:
-    """Parse ``argv`` (default: the command line) and run the study."""
-    run(parser().parse_args(argv))
 
 
 def run(a: argparse.Namespace) -> None:
     """Run the study; write ``results.json``, ``table.md`` and the plots into ``--out``."""
     seeds = list(range(a.seeds or (1 if a.quick else 3)))
-    set_threads(a.threads)
-    out = out_dir(a.out)
+    out = start(a)
     if a.quick:
         size = {"train": 2, "val": 1, "test": 2, "size": 32}
         learners = learner_table(2, 6, 2, 3, MLPEnsembleRegressor(members=2, hidden=4, steps=20))
@@ -213,12 +205,7 @@ def run(a: argparse.Namespace) -> None:
         "are of seed 0's model; times are means.\n"
     )
     results = {"seeds": seeds, "per_seed": per_seed, "val_cost_ratio_seed0": curves}
-    save(
-        out,
-        "Every learner on the same held-out navigation maps",
-        results,
-        table,
-    )
+    save(out, "Every learner on the same held-out navigation maps", results, table)
 
     plt = pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(13, 4.5))
@@ -239,3 +226,8 @@ def run(a: argparse.Namespace) -> None:
     ax[1].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "plot.png", dpi=110)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse ``argv`` (default: the command line) and run the study."""
+    run(parser().parse_args(argv))

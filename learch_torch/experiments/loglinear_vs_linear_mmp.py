@@ -30,11 +30,10 @@ from learch_torch.experiments.common import (
     dynamic_range,
     markdown_table,
     navigation,
-    out_dir,
     pyplot,
     quick_parser,
     save,
-    set_threads,
+    start,
     warm_up,
 )
 from learch_torch.tasks.navigation.metrics import path_match
@@ -175,20 +174,12 @@ def experiment(
 
 def parser() -> argparse.ArgumentParser:
     """The command line of ``scripts/repro_loglinear_vs_linear_mmp.py``."""
-    p = quick_parser(__doc__, "outputs/repro/loglinear_vs_linear_mmp")
-    p.add_argument("--threads", type=int, default=1, help="torch threads")
-    return p
-
-
-def main(argv: list[str] | None = None) -> None:
-    """Parse ``argv`` (default: the command line) and run the study."""
-    run(parser().parse_args(argv))
+    return quick_parser(__doc__, "outputs/repro/loglinear_vs_linear_mmp", threads="torch threads")
 
 
 def run(a: argparse.Namespace) -> None:
     """Run the study; write ``results.json``, ``table.md`` and the plots into ``--out``."""
-    set_threads(a.threads)
-    out = out_dir(a.out)
+    out = start(a)
     if a.quick:
         size = {"train": 2, "val": 1, "test": 2, "size": 32}
         its = {"its_log": 4, "its_lin": 12, "grid_log": (1.0,), "grid": (0.3,)}
@@ -203,12 +194,7 @@ def run(a: argparse.Namespace) -> None:
         all_results[title] = results
         selected[title] = (runs, test)
         text += f"## {title}\n\n{table}\n"
-    save(
-        out,
-        "Log-linear LEARCH vs linear MMP (Fig. 6.1, 6.2)",
-        all_results,
-        text,
-    )
+    save(out, "Log-linear LEARCH vs linear MMP (Fig. 6.1, 6.2)", all_results, text)
 
     plt = pyplot()
     fig, ax = plt.subplots(2, 2, figsize=(12, 8))
@@ -235,3 +221,8 @@ def run(a: argparse.Namespace) -> None:
             )
     fig.tight_layout()
     fig.savefig(out / "costmaps.png", dpi=90)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse ``argv`` (default: the command line) and run the study."""
+    run(parser().parse_args(argv))

@@ -29,11 +29,10 @@ from learch_torch.experiments.common import (
     dynamic_range,
     markdown_table,
     navigation,
-    out_dir,
     pyplot,
     quick_parser,
     save,
-    set_threads,
+    start,
     warm_up,
 )
 
@@ -136,15 +135,9 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Parse ``argv`` (default: the command line) and run the study."""
-    run(parser().parse_args(argv))
-
-
 def run(a: argparse.Namespace) -> None:
     """Run the study; write ``results.json``, ``table.md`` and the plots into ``--out``."""
-    set_threads(a.threads)
-    out = out_dir(a.out)
+    out = start(a)
     if a.quick:
         size, stages, inner = {"train": 2, "val": 1, "test": 2, "size": 32}, 3, 3
         a.seeds = a.seeds or 1
@@ -216,3 +209,8 @@ def run(a: argparse.Namespace) -> None:
             draw_costmap(ax[row, k], models[name], ex, f"{title}: {name} (red: expert, green: learned)")
     fig.tight_layout()
     fig.savefig(out / "costmaps.png", dpi=90)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse ``argv`` (default: the command line) and run the study."""
+    run(parser().parse_args(argv))

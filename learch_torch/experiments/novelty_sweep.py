@@ -44,11 +44,6 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Parse ``argv`` (default: the command line) and run the study."""
-    run(parser().parse_args(argv))
-
-
 def run(a: argparse.Namespace) -> None:
     """Score every novelty-prior setting on the saved models of every seed; write the results to ``--out``."""
     torch.set_num_threads(1)
@@ -97,3 +92,8 @@ def run(a: argparse.Namespace) -> None:
             f"{key:22s} mean {s['mean']:.3f} worst seed {s['worst_seed']:.3f} worst path {s['worst_path']:.2f}"
         )
     Path(a.out).write_text(json.dumps({"summary": summary, "ratios": res}, indent=1))
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse ``argv`` (default: the command line) and run the study."""
+    run(parser().parse_args(argv))

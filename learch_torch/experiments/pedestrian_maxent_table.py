@@ -101,11 +101,6 @@ def parser() -> argparse.ArgumentParser:
     return ap
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Parse ``argv`` (default: the command line) and run the study."""
-    run(parser().parse_args(argv))
-
-
 def run(args: argparse.Namespace) -> None:
     """Train and evaluate on every data set (finished ones are not rerun); print the table, write ``results.json`` and ``table.md``."""
     args.out.mkdir(parents=True, exist_ok=True)
@@ -149,3 +144,8 @@ def run(args: argparse.Namespace) -> None:
         json.dumps({"args": vars(args) | {"out": str(args.out)}, **res}, indent=1)
     )
     (args.out / "table.md").write_text(table + "\n")
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse ``argv`` (default: the command line) and run the study."""
+    run(parser().parse_args(argv))

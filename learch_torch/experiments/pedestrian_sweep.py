@@ -145,11 +145,6 @@ def parser() -> argparse.ArgumentParser:
     return ap
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Parse ``argv`` (default: the command line) and run the study."""
-    run(parser().parse_args(argv))
-
-
 def run(args: argparse.Namespace) -> None:
     """Run the chosen sweep on every tuning data set; print the table and write the results to ``--out``."""
     args.out.mkdir(parents=True, exist_ok=True)
@@ -186,3 +181,8 @@ def run(args: argparse.Namespace) -> None:
         )
         print(f"chosen for {kind}: {best}")
     (args.out / f"sweep_{args.kind}.json").write_text(json.dumps(res, indent=1))
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse ``argv`` (default: the command line) and run the study."""
+    run(parser().parse_args(argv))

@@ -117,12 +117,11 @@ def plan_loss(examples: Any, costs: list[np.ndarray], threads: int | None = None
     )
 
 
-class Curve:
-    """Per iteration, the current model's held-out cost ratio and path match on the reported split and its plan loss
-    on the validation split (for comparing selection rules afterwards; never used to select)."""
+class Watcher:
+    """Keeps ``model``, the cost function the learner's ``update`` was last given (the current iterate), by
+    wrapping that ``update``; the base of the per-iteration hooks below."""
 
-    def __init__(self, learner: Any, task: NavigationTask, val: Any, test: Any) -> None:
-        self.task, self.val, self.test, self.rows = task, val, test, []
+    def __init__(self, learner: Any) -> None:
         self.model: CostFunction | None = None
         update = learner.update
 
@@ -131,6 +130,15 @@ class Curve:
             return update(model, data)
 
         learner.update = capture
+
+
+class Curve(Watcher):
+    """Per iteration, the current model's held-out cost ratio and path match on the reported split and its plan loss
+    on the validation split (for comparing selection rules afterwards; never used to select)."""
+
+    def __init__(self, learner: Any, task: NavigationTask, val: Any, test: Any) -> None:
+        self.task, self.val, self.test, self.rows = task, val, test, []
+        super().__init__(learner)
 
     def __call__(self, t: int, row: dict[str, float]) -> None:
         m = self.model
@@ -195,11 +203,6 @@ def parser() -> argparse.ArgumentParser:
         help="print the selection-rule table of --curve runs in these result files (with --out's) and exit",
     )
     return p
-
-
-def main(argv: list[str] | None = None) -> None:
-    """Parse ``argv`` (default: ``sys.argv``) and :func:`run` the sweep."""
-    run(parser().parse_args(argv))
 
 
 def run(a: argparse.Namespace) -> None:
@@ -302,7 +305,7 @@ def run(a: argparse.Namespace) -> None:
     summary(results)
 
 
-class Plain:
+class Plain(Watcher):
     """Follows a run whose learner trains without its prior (``novelty_in_training=false``) and selects the
     model it would have given without the prior: the lowest validation objective of the prior-free scores."""
 
@@ -311,14 +314,7 @@ class Plain:
             raise SystemExit("--paired needs learner.novelty > 0 and learner.novelty_in_training=false")
         self.val, self.objective = val, learner.objective
         self.best_obj, self.best_t, self.best_state = float("inf"), 0, None
-        self.model: CostFunction | None = None
-        update = learner.update
-
-        def capture(model: CostFunction, data: Any) -> Any:
-            self.model = model
-            return update(model, data)
-
-        learner.update = capture
+        super().__init__(learner)
 
     def strip(self, model: CostFunction) -> CostFunction:
         out = CostFunction.from_state_dict(model.state_dict())
@@ -404,3 +400,8 @@ def summary(results: dict[str, Any]) -> None:
             f"{name:12s} seeds {len(r)}: ratio mean {np.mean(r):.3f} worst {max(r):.3f} "
             f"({', '.join(f'{x:.3f}' for x in r)}), match {np.mean(m):.3f}; last iterate mean {np.mean(last):.3f}"
         )
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse ``argv`` (default: ``sys.argv``) and :func:`run` the sweep."""
+    run(parser().parse_args(argv))

@@ -25,7 +25,10 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from collections.abc import Callable, Sequence
+from functools import partial
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -62,6 +65,59 @@ THESIS = {
 }
 
 
+def segment_start(d: int, k: int, init_segment: float) -> tuple[np.ndarray, np.ndarray]:
+    """The starting cost weights of ``d`` features (1 on the ``k`` base features, ``init_segment`` on the
+    per-segment ones after them) and the L2 mask (the per-segment weights)."""
+    init = np.ones(d)
+    init[k:] = init_segment
+    mask = np.zeros(d, bool)
+    mask[k:] = True
+    return init, mask
+
+
+def best_fit(
+    fit: Callable[..., Any], lrs: Sequence[float], l2s: Sequence[float]
+) -> tuple[float, float, float, Any]:
+    """``fit(lr=lr, l2=l2)`` at every step size and L2; the one of the lowest validation NLL per step (the first
+    on a tie) as (that NLL, lr, l2, fit)."""
+    fits = []
+    for lr in lrs:
+        for l2 in l2s:
+            f = fit(lr=lr, l2=l2)
+            fits.append((min(r["val_nll_per_step"] for r in f.history), lr, l2, f))
+    return min(fits, key=lambda x: x[0])
+
+
+def record(
+    out: dict[str, dict],
+    label: str,
+    seed: int,
+    t0: float,
+    metrics: dict[str, float],
+    chosen: tuple[float, float, float, Any],
+    k: int,
+    extra: dict[str, Any],
+) -> None:
+    """Write row ``label`` of ``out``: the test ``metrics``, the ``chosen`` setting of :func:`best_fit`,
+    ``extra``, the base-feature weights (the first ``k``) and the seconds since ``t0``; print it."""
+    v, lr, l2, f = chosen
+    out[label] = {
+        **metrics,
+        "lr": lr,
+        "l2": l2,
+        "best_iteration": f.best_iteration,
+        "val_nll": v,
+        **extra,
+        "w_c_basic": f.model.w_c[:k].tolist(),
+        "seconds": time.perf_counter() - t0,
+    }
+    print(
+        f"  seed {seed} {label}: {metrics} (lr {lr}, l2 {l2}, it {f.best_iteration}, "
+        f"{time.perf_counter() - t0:.0f} s)",
+        flush=True,
+    )
+
+
 def run_seed(seed: int, args: argparse.Namespace) -> dict[str, dict]:
     """Every row of the table on the data of one seed (settings chosen on its validation trips)."""
     data = generate(GeneratedTaxi(seed=seed, num_train=args.train, num_val=args.val, num_test=args.test))
@@ -83,81 +139,42 @@ def run_seed(seed: int, args: argparse.Namespace) -> dict[str, dict]:
     }
     full = {s: GraphDemos(net.graph, net.features(True), t) for s, t in trips.items()}
     k = len(BASE_FEATURES)
-    d = full["train"].dims[1]
-    init = np.ones(d)
-    init[k:] = args.init_segment
-    mask = np.zeros(d, bool)
-    mask[k:] = True
+    init, mask = segment_start(full["train"].dims[1], k, args.init_segment)
     t0 = time.perf_counter()
-    fits = []
-    for lr in args.lrs:
-        for l2 in args.l2s:
-            f = fit_graph_maxent(
-                full["train"],
-                iterations=args.iterations,
-                lr=lr,
-                l2=l2,
-                l2_mask=mask,
-                init_c=init,
-                val=full["val"],
-            )
-            fits.append((min(r["val_nll_per_step"] for r in f.history), lr, l2, f))
-    v, lr, l2, f = min(fits, key=lambda x: x[0])
-    m = turn_metrics(maxent_log_probs(full["test"], f.model.w_c), full["test"].chosen)
-    out["MaxEnt IOC (Full)"] = {
-        **m,
-        "lr": lr,
-        "l2": l2,
-        "best_iteration": f.best_iteration,
-        "val_nll": v,
-        "w_c_basic": f.model.w_c[:k].tolist(),
-        "seconds": time.perf_counter() - t0,
-    }
-    print(
-        f"  seed {seed} MaxEnt IOC (Full): {m} (lr {lr}, l2 {l2}, it {f.best_iteration}, "
-        f"{time.perf_counter() - t0:.0f} s)",
-        flush=True,
+    v, lr, l2, f = best_fit(
+        partial(
+            fit_graph_maxent,
+            full["train"],
+            iterations=args.iterations,
+            l2_mask=mask,
+            init_c=init,
+            val=full["val"],
+        ),
+        args.lrs,
+        args.l2s,
     )
+    m = turn_metrics(maxent_log_probs(full["test"], f.model.w_c), full["test"].chosen)
+    record(out, "MaxEnt IOC (Full)", seed, t0, m, (v, lr, l2, f), k, {})
     for variant, demos in (("Basic", basic), ("Full", full)):
-        d = demos["train"].dims[1]
-        init = np.ones(d)
-        init[k:] = args.init_segment
-        mask = np.zeros(d, bool)
-        mask[k:] = True
+        init, mask = segment_start(demos["train"].dims[1], k, args.init_segment)
         for kind, name in (("gibbs", "Gibbs"), ("iohc", "IOHC")):
             t0 = time.perf_counter()
-            fits = []
-            for lr in args.lrs:
-                for l2 in args.l2s if variant == "Full" else (0.0,):
-                    f = fit_graph_model(
-                        demos["train"],
-                        model=kind,
-                        iterations=args.iterations,
-                        lr=lr,
-                        l2=l2,
-                        l2_mask=mask,
-                        init_c=init,
-                        val=demos["val"],
-                    )
-                    v = min(r["val_nll_per_step"] for r in f.history)
-                    fits.append((v, lr, l2, f))
-            v, lr, l2, f = min(fits, key=lambda x: x[0])
-            m = turn_metrics(log_probs(demos["test"], f.model), demos["test"].chosen)
-            out[f"{name} ({variant})"] = {
-                **m,
-                "lr": lr,
-                "l2": l2,
-                "best_iteration": f.best_iteration,
-                "val_nll": v,
-                "w_v": f.model.w_v.tolist() if kind == "iohc" else [],
-                "w_c_basic": f.model.w_c[:k].tolist(),
-                "seconds": time.perf_counter() - t0,
-            }
-            print(
-                f"  seed {seed} {name} ({variant}): {m} (lr {lr}, l2 {l2}, it {f.best_iteration}, "
-                f"{time.perf_counter() - t0:.0f} s)",
-                flush=True,
+            v, lr, l2, f = best_fit(
+                partial(
+                    fit_graph_model,
+                    demos["train"],
+                    model=kind,
+                    iterations=args.iterations,
+                    l2_mask=mask,
+                    init_c=init,
+                    val=demos["val"],
+                ),
+                args.lrs,
+                args.l2s if variant == "Full" else (0.0,),
             )
+            m = turn_metrics(log_probs(demos["test"], f.model), demos["test"].chosen)
+            w_v = f.model.w_v.tolist() if kind == "iohc" else []
+            record(out, f"{name} ({variant})", seed, t0, m, (v, lr, l2, f), k, {"w_v": w_v})
     out["_data"] = {
         "nodes": net.num_nodes,
         "segments": net.num_edges,
@@ -203,11 +220,6 @@ def parser() -> argparse.ArgumentParser:
     return ap
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Parse ``argv`` (default: the command line) and run the study."""
-    run(parser().parse_args(argv))
-
-
 def run(args: argparse.Namespace) -> None:
     """Fit every model on every seed; print and write ``table9_2.md`` and ``results.json`` into ``--out``."""
     t0 = time.perf_counter()
@@ -232,3 +244,8 @@ def run(args: argparse.Namespace) -> None:
         if not worse
         else f"IOHC not better: {worse}"
     )
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse ``argv`` (default: the command line) and run the study."""
+    run(parser().parse_args(argv))

@@ -4,6 +4,7 @@ with a message that says what is wrong, before the compiled kernels (which trust
 from __future__ import annotations
 
 import numbers
+import os
 from collections.abc import Sequence
 
 import numpy as np
@@ -60,14 +61,20 @@ def as_node(node: object, n: int, name: str) -> int:
     return int(node)
 
 
-def as_heuristic(heuristic: object, shape: tuple[int, ...], name: str = "heuristic") -> np.ndarray:
-    """Return a per-element heuristic as C-contiguous float64 of ``shape``, finite and >= 0."""
-    arr = np.asarray(heuristic)
+def as_real_array(x: object, shape: tuple[int, ...], name: str) -> np.ndarray:
+    """Return ``x`` as a C-contiguous float64 array of ``shape``; a TypeError unless it is real-valued (not
+    bool), a ValueError for another shape."""
+    arr = np.asarray(x)
     if arr.dtype == np.bool_ or arr.dtype.kind not in "iuf":
         raise TypeError(f"{name} must be a real-valued array, got dtype {arr.dtype}")
     if arr.shape != tuple(shape):
         raise ValueError(f"{name} must have shape {tuple(shape)}, got {arr.shape}")
-    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    return np.ascontiguousarray(arr, dtype=np.float64)
+
+
+def as_heuristic(heuristic: object, shape: tuple[int, ...], name: str = "heuristic") -> np.ndarray:
+    """Return a per-element heuristic as C-contiguous float64 of ``shape``, finite and >= 0."""
+    arr = as_real_array(heuristic, shape, name)
     bad = ~np.isfinite(arr) | (arr < 0)
     if bad.any():
         idx = np.unravel_index(int(np.argmax(bad)), arr.shape)
@@ -92,3 +99,20 @@ def as_connectivity(connectivity: object) -> int:
     if connectivity not in (4, 8) or isinstance(connectivity, bool):
         raise ValueError(f"connectivity must be 4 or 8, got {connectivity!r}")
     return int(connectivity)  # type: ignore[arg-type]
+
+
+def default_threads() -> int:
+    """The CPUs this process may use: the batch planners' default number of threads."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - macOS/Windows
+        return os.cpu_count() or 1
+
+
+def as_threads(threads: object) -> int:
+    """Return a batch planner's ``threads`` (None: :func:`default_threads`) as a positive integer."""
+    if threads is None:
+        return default_threads()
+    if not isinstance(threads, int) or isinstance(threads, bool) or threads < 1:
+        raise ValueError(f"threads must be a positive integer, got {threads!r}")
+    return threads

@@ -22,8 +22,9 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from learch_torch.planning._validate import default_threads
 from learch_torch.planning.graph import graph_astar
-from learch_torch.planning.grid import PlanProblem, _default_threads, astar_batch, path_weights
+from learch_torch.planning.grid import PlanProblem, astar_batch, path_weights
 
 
 @dataclass(frozen=True)
@@ -251,7 +252,7 @@ class GraphPathPlanner:
         """Plan every problem on a thread pool; the compiled search releases the GIL, so threads run in
         parallel (``threads``: None = all CPUs available)."""
         n = len(planners)
-        workers = min(n, threads or _default_threads())
+        workers = min(n, threads or default_threads())
         if workers <= 1:
             return [p._plan(c) for p, c in zip(planners, costs, strict=True)]
         with ThreadPoolExecutor(max_workers=workers) as pool:

@@ -7,7 +7,6 @@ Costs may be float32 or float64; the search always runs in double precision.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -161,13 +160,6 @@ def astar(
     return _to_result(core.grid_search(args), arr.shape, start, goal)
 
 
-def _default_threads() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - macOS/Windows
-        return os.cpu_count() or 1
-
-
 def astar_batch(
     problems: Sequence[PlanProblem | tuple],
     *,
@@ -188,10 +180,7 @@ def astar_batch(
     Returns:
         One :class:`PlanResult` (or ``None``) per problem.
     """
-    if threads is None:
-        threads = _default_threads()
-    if not isinstance(threads, int) or isinstance(threads, bool) or threads < 1:
-        raise ValueError(f"threads must be a positive integer, got {threads!r}")
+    threads = v.as_threads(threads)
     checked: dict[int, np.ndarray] = {}  # id(costs) -> validated array, so shared maps are checked once
     packed, ends = [], []
     for i, prob in enumerate(problems):

@@ -41,23 +41,17 @@ close to the existence limit); the visits are swept the same way. Everything run
 from __future__ import annotations
 
 import numbers
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from learch_torch.planning import _validate as v
+from learch_torch.planning._kernel import compiled
 from learch_torch.planning.errors import NoPathError
 from learch_torch.planning.graph import _as_csr
 
-try:
-    from learch_torch.planning import _soft as _kern
-except ImportError as exc:  # pragma: no cover - only without a build
-    raise ImportError(
-        "learch_torch's compiled soft planner (learch_torch.planning._soft) is missing: install the package "
-        "with `pip install -e .` (or `make test`), which compiles it with the system C compiler"
-    ) from exc
+_kern = compiled("_soft", "compiled soft planner")
 
 #: Action k of a grid policy moves by ``NEIGHBOURS[k]`` = (d_row, d_col): axial steps first, then diagonals;
 #: 4-connected policies use the first four.
@@ -267,12 +261,7 @@ def _index(idx: tuple) -> str:
 
 def _as_distribution(d0: object, shape: tuple[int, ...], blocked: np.ndarray | None) -> np.ndarray:
     """(shape) float64 start weights: finite, >= 0, positive total, 0 on blocked cells."""
-    arr = np.asarray(d0)
-    if arr.dtype == np.bool_ or arr.dtype.kind not in "iuf":
-        raise TypeError(f"start_distribution must be a real-valued array, got dtype {arr.dtype}")
-    if arr.shape != tuple(shape):
-        raise ValueError(f"start_distribution must have shape {tuple(shape)}, got {arr.shape}")
-    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    arr = v.as_real_array(d0, shape, "start_distribution")
     bad = ~(np.isfinite(arr) & (arr >= 0))
     if bad.any():
         idx = np.unravel_index(int(np.argmax(bad)), arr.shape)
@@ -516,13 +505,6 @@ def soft_plan(
     return _plan(job, _kern.grid_soft(job.args(tl, mi)), tl)
 
 
-def _default_threads() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - macOS/Windows
-        return os.cpu_count() or 1
-
-
 def soft_plan_batch(
     problems: Sequence[SoftPlanProblem | tuple],
     *,
@@ -547,10 +529,7 @@ def soft_plan_batch(
     Returns:
         One :class:`SoftPlan` (or ``None``) per problem.
     """
-    if threads is None:
-        threads = _default_threads()
-    if not isinstance(threads, int) or isinstance(threads, bool) or threads < 1:
-        raise ValueError(f"threads must be a positive integer, got {threads!r}")
+    threads = v.as_threads(threads)
     tl = _as_tol(tol)
     mi = _as_count(max_iterations, "max_iterations", 1)
     checked: dict[int, np.ndarray] = {}

@@ -16,7 +16,7 @@ $(PY):
 
 # Torch first, as the CPU build when none is present (a plain `torch` requirement would pull a multi-GB CUDA
 # build); then the package, which compiles the C planner from source.
-$(STAMP): pyproject.toml setup.py learch_torch/planning/_core.c learch_torch/planning/_search_grid.h learch_torch/planning/_heap.h learch_torch/planning/_soft.c | $(PY)
+$(STAMP): pyproject.toml setup.py learch_torch/planning/_core.c learch_torch/planning/_search_grid.h learch_torch/planning/_heap.h learch_torch/planning/_batch.h learch_torch/planning/_soft.c | $(PY)
 	$(PY) -c "import torch" 2>/dev/null || $(PY) -m pip install -q $(TORCH_CPU) || $(PY) -m pip install -q torch
 	$(PY) -m pip install -q -e ".[test,bench,pedestrian,ray]"
 	$(PY) -m pip install -q --no-deps "jupedsim==1.4.2" || echo "note: jupedsim not installed; simulating new pedestrian tracks is skipped"

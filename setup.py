@@ -39,14 +39,18 @@ setup(
         Extension(
             "learch_torch.planning._core",
             sources=["learch_torch/planning/_core.c"],
-            depends=["learch_torch/planning/_search_grid.h", "learch_torch/planning/_heap.h"],
+            depends=[
+                "learch_torch/planning/_search_grid.h",
+                "learch_torch/planning/_heap.h",
+                "learch_torch/planning/_batch.h",
+            ],
             extra_compile_args=extra_compile_args,
             extra_link_args=extra_link_args,
         ),
         Extension(
             "learch_torch.planning._soft",
             sources=["learch_torch/planning/_soft.c"],
-            depends=["learch_torch/planning/_heap.h"],
+            depends=["learch_torch/planning/_heap.h", "learch_torch/planning/_batch.h"],
             # exp/log without errno (the kernels never read it): about a quarter faster soft backups
             extra_compile_args=extra_compile_args + ([] if sys.platform == "win32" else ["-fno-math-errno"]),
             extra_link_args=extra_link_args,

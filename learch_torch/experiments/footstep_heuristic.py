@@ -1007,6 +1007,11 @@ def pictures(
     plt.close(fig)
 
 
+def int_list(text: str) -> list[int]:
+    """A comma-separated list of integers on the command line (``3,5,8``)."""
+    return [int(v) for v in text.split(",")]
+
+
 def parser() -> argparse.ArgumentParser:
     """The command line of ``scripts/bench_footstep_heuristic.py``."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -1020,7 +1025,7 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--stages", type=int, default=20, help="MmpBoost stages (one 10-leaf tree each)")
     ap.add_argument(
         "--select-stages",
-        type=lambda text: [int(v) for v in text.split(",")],
+        type=int_list,
         default=None,
         help="comma-separated stage counts: train each and keep the one whose heuristic expands the fewest nodes "
         "on the validation boards (geometric-mean ratio to Euclidean over the three settings); overrides --stages",
@@ -1064,7 +1069,7 @@ def parser() -> argparse.ArgumentParser:
     )
     ap.add_argument(
         "--examine",
-        type=lambda text: [int(v) for v in text.split(",")],
+        type=int_list,
         default=None,
         help="comma-separated held-out boards: draw and measure where best-first learned search floods "
         "(ROBOT/examine/, ROBOT/examine.json); no table is written",

@@ -20,6 +20,7 @@ enum { OK = 0, ERR_NOPATH = 1, ERR_NOMEM = 2 };
 enum { ST_NEW = 0, ST_OPEN = 1, ST_CLOSED = 2 };
 enum { H_NONE = 0, H_OCTILE = 1, H_EUCLIDEAN = 2, H_ARRAY = 3 };
 
+#include "_batch.h"
 #include "_heap.h"
 
 typedef struct {
@@ -324,9 +325,7 @@ typedef struct {
     Problem *problems;
     SearchOut *outs;
     int *status;
-    Py_ssize_t n;
-    Py_ssize_t next; /* guarded by lock */
-    pthread_mutex_t lock;
+    WorkQueue queue;
 } BatchQueue;
 
 static void *batch_worker(void *arg)
@@ -334,11 +333,8 @@ static void *batch_worker(void *arg)
     BatchQueue *q = (BatchQueue *)arg;
     Workspace ws;
     memset(&ws, 0, sizeof(ws));
-    for (;;) {
-        pthread_mutex_lock(&q->lock);
-        Py_ssize_t i = q->next++;
-        pthread_mutex_unlock(&q->lock);
-        if (i >= q->n) break;
+    Py_ssize_t i;
+    while ((i = queue_take(&q->queue)) >= 0) {
         Problem *p = &q->problems[i];
         if (workspace_reserve(&ws, p->args.height * p->args.width, NULL)) {
             q->status[i] = ERR_NOMEM;
@@ -357,15 +353,13 @@ PyDoc_STRVAR(grid_search_batch_doc,
 static PyObject *py_grid_search_batch(PyObject *self, PyObject *args)
 {
     (void)self;
-    PyObject *seq_obj;
     int threads;
-    if (!PyArg_ParseTuple(args, "Oi", &seq_obj, &threads)) return NULL;
-    PyObject *seq = PySequence_Fast(seq_obj, "problems must be a sequence");
+    Py_ssize_t n;
+    PyObject *seq = batch_problems(args, &threads, &n);
     if (!seq) return NULL;
-    Py_ssize_t n = PySequence_Fast_GET_SIZE(seq);
-    Problem *problems = (Problem *)calloc((size_t)(n > 0 ? n : 1), sizeof(Problem));
-    SearchOut *outs = (SearchOut *)calloc((size_t)(n > 0 ? n : 1), sizeof(SearchOut));
-    int *status = (int *)calloc((size_t)(n > 0 ? n : 1), sizeof(int));
+    Problem *problems = (Problem *)batch_calloc(n, sizeof(Problem));
+    SearchOut *outs = (SearchOut *)batch_calloc(n, sizeof(SearchOut));
+    int *status = (int *)batch_calloc(n, sizeof(int));
     PyObject *result = NULL;
     Py_ssize_t acquired = 0;
     if (!problems || !outs || !status) {
@@ -375,23 +369,11 @@ static PyObject *py_grid_search_batch(PyObject *self, PyObject *args)
     for (; acquired < n; ++acquired)
         if (problem_acquire(PySequence_Fast_GET_ITEM(seq, acquired), &problems[acquired]) < 0) goto done;
 
-    if (threads < 1) threads = 1;
-    if (threads > n) threads = (int)(n > 0 ? n : 1);
-    BatchQueue q = {problems, outs, status, n, 0, PTHREAD_MUTEX_INITIALIZER};
+    BatchQueue q = {problems, outs, status, WORK_QUEUE_INIT(n)};
     Py_BEGIN_ALLOW_THREADS;
-    pthread_t *tids = (pthread_t *)malloc((size_t)threads * sizeof(pthread_t));
-    int started = 0;
-    if (tids) {
-        for (int t = 1; t < threads; ++t) {
-            if (pthread_create(&tids[t], NULL, batch_worker, &q) != 0) break;
-            ++started;
-        }
-    }
-    batch_worker(&q); /* the calling thread works too */
-    for (int t = 1; t <= started; ++t) pthread_join(tids[t], NULL);
-    free(tids);
+    run_workers(batch_worker, &q, threads, n);
     Py_END_ALLOW_THREADS;
-    pthread_mutex_destroy(&q.lock);
+    pthread_mutex_destroy(&q.queue.lock);
 
     result = PyList_New(n);
     if (!result) goto done;

@@ -34,6 +34,7 @@
 
 enum { OK = 0, ERR_NOMEM = 2 };
 
+#include "_batch.h"
 #include "_heap.h"
 
 /* ------------------------------------------------------------------ random numbers (splitmix64) */
@@ -112,6 +113,27 @@ static int divergence_step(double *snap, double *lw, const double *V, const int6
         return any;
     }
     return 0;
+}
+
+/* ------------------------------------------------------------------ shared by the grid and graph solvers */
+
+/* x[0:n] = NaN unless x is NULL: the outputs that do not exist when the path sum diverges. */
+static void fill_nan(double *x, int64_t n)
+{
+    if (x)
+        for (int64_t i = 0; i < n; ++i) x[i] = NAN;
+}
+
+/* Zeroes the visits D[0:n] and returns the start mass: the sum of d0 (or 1 for the single `start` when d0 is
+ * NULL), 1 where that is not positive. */
+static double start_mass(const double *d0, int64_t start, int64_t n, double *D)
+{
+    double mass = 0.0;
+    for (int64_t i = 0; i < n; ++i) {
+        D[i] = 0.0;
+        mass += d0 ? d0[i] : (i == start ? 1.0 : 0.0);
+    }
+    return mass > 0 ? mass : 1.0;
 }
 
 /* ------------------------------------------------------------------ grid kernels */
@@ -308,12 +330,9 @@ static int grid_soft_run(GridSoft *p)
 
     if (!p->visits || p->diverged) {
         /* No finite visitation exists when the path sum diverges. */
-        if (p->visits)
-            for (int64_t i = 0; i < N; ++i) p->visits[i] = NAN;
-        if (p->grad)
-            for (int64_t i = 0; i < N; ++i) p->grad[i] = NAN;
-        if (p->policy)
-            for (int64_t i = 0; i < N * K; ++i) p->policy[i] = NAN;
+        fill_nan(p->visits, N);
+        fill_nan(p->grad, N);
+        fill_nan(p->policy, N * K);
         free(mask);
         free(order);
         return OK;
@@ -329,13 +348,7 @@ static int grid_soft_run(GridSoft *p)
 
     /* Expected visits: D(s) = d0(s) + sum_{u -> s, u != goal} D(u) pi(s | u), decreasing J* order first. */
     double *D = p->visits;
-    double mass = 0.0;
-    for (int64_t i = 0; i < N; ++i) {
-        const double d0 = p->d0 ? p->d0[i] : (i == p->start ? 1.0 : 0.0);
-        D[i] = 0.0;
-        mass += d0;
-    }
-    if (!(mass > 0)) mass = 1.0;
+    const double mass = start_mass(p->d0, p->start, N, D);
     it = 0;
     res = 0.0;
     while (it < p->max_iter) {
@@ -403,29 +416,45 @@ static int get_buffer(PyObject *obj, Py_buffer *view, int64_t n, int writable, i
     return 0;
 }
 
-/* Up to 7 buffers per problem; `held` flags which are acquired. */
+/* The buffers of one problem (up to 9); `held` flags which are acquired. */
 typedef struct {
-    Py_buffer b[7];
-    int held[7];
+    Py_buffer b[9];
+    int held[9];
+} Buffers;
+
+static void buffers_release(Buffers *bs)
+{
+    for (int i = 0; i < 9; ++i)
+        if (bs->held[i]) PyBuffer_Release(&bs->b[i]);
+    memset(bs->held, 0, sizeof(bs->held));
+}
+
+/* Acquires `obj` (see get_buffer) into slot `slot`; None gives *ptr = NULL. 0, or -1 with the exception set. */
+static int buffers_acquire(Buffers *bs, int slot, PyObject *obj, int64_t n, int writable, int is_int,
+                           const char *what, void **ptr)
+{
+    *ptr = NULL;
+    if (obj == Py_None) return 0;
+    if (get_buffer(obj, &bs->b[slot], n, writable, is_int, what) < 0) return -1;
+    bs->held[slot] = 1;
+    *ptr = bs->b[slot].buf;
+    return 0;
+}
+
+typedef struct {
+    Buffers bufs;
     GridSoft args;
 } GridProblem;
 
-static void grid_problem_release(GridProblem *gp)
-{
-    for (int i = 0; i < 7; ++i)
-        if (gp->held[i]) PyBuffer_Release(&gp->b[i]);
-    memset(gp->held, 0, sizeof(gp->held));
-}
+static void grid_problem_release(GridProblem *gp) { buffers_release(&gp->bufs); }
 
 static int acquire_opt(GridProblem *gp, int slot, PyObject *obj, int64_t n, int writable, const char *what,
                        double **ptr)
 {
-    *ptr = NULL;
-    if (obj == Py_None) return 0;
-    if (get_buffer(obj, &gp->b[slot], n, writable, 0, what) < 0) return -1;
-    gp->held[slot] = 1;
-    *ptr = (double *)gp->b[slot].buf;
-    return 0;
+    void *buf;
+    const int r = buffers_acquire(&gp->bufs, slot, obj, n, writable, 0, what, &buf);
+    *ptr = (double *)buf;
+    return r;
 }
 
 /* problem = (costs, H, W, goal, K, T, tol, max_iter, start, d0|None, value, hard, visits|None, grad|None,
@@ -505,21 +534,14 @@ static PyObject *py_grid_soft(PyObject *self, PyObject *arg)
 typedef struct {
     GridProblem *problems;
     int *status;
-    Py_ssize_t n;
-    Py_ssize_t next; /* guarded by lock */
-    pthread_mutex_t lock;
+    WorkQueue queue;
 } BatchQueue;
 
 static void *batch_worker(void *arg)
 {
     BatchQueue *q = (BatchQueue *)arg;
-    for (;;) {
-        pthread_mutex_lock(&q->lock);
-        Py_ssize_t i = q->next++;
-        pthread_mutex_unlock(&q->lock);
-        if (i >= q->n) break;
-        q->status[i] = grid_soft_run(&q->problems[i].args);
-    }
+    Py_ssize_t i;
+    while ((i = queue_take(&q->queue)) >= 0) q->status[i] = grid_soft_run(&q->problems[i].args);
     return NULL;
 }
 
@@ -530,14 +552,12 @@ PyDoc_STRVAR(grid_soft_batch_doc,
 static PyObject *py_grid_soft_batch(PyObject *self, PyObject *args)
 {
     (void)self;
-    PyObject *seq_obj;
     int threads;
-    if (!PyArg_ParseTuple(args, "Oi", &seq_obj, &threads)) return NULL;
-    PyObject *seq = PySequence_Fast(seq_obj, "problems must be a sequence");
+    Py_ssize_t n;
+    PyObject *seq = batch_problems(args, &threads, &n);
     if (!seq) return NULL;
-    Py_ssize_t n = PySequence_Fast_GET_SIZE(seq);
-    GridProblem *problems = (GridProblem *)calloc((size_t)(n > 0 ? n : 1), sizeof(GridProblem));
-    int *status = (int *)calloc((size_t)(n > 0 ? n : 1), sizeof(int));
+    GridProblem *problems = (GridProblem *)batch_calloc(n, sizeof(GridProblem));
+    int *status = (int *)batch_calloc(n, sizeof(int));
     PyObject *result = NULL;
     Py_ssize_t acquired = 0;
     if (!problems || !status) {
@@ -547,23 +567,11 @@ static PyObject *py_grid_soft_batch(PyObject *self, PyObject *args)
     for (; acquired < n; ++acquired)
         if (grid_problem_acquire(PySequence_Fast_GET_ITEM(seq, acquired), &problems[acquired]) < 0) goto done;
 
-    if (threads < 1) threads = 1;
-    if (threads > n) threads = (int)(n > 0 ? n : 1);
-    BatchQueue q = {problems, status, n, 0, PTHREAD_MUTEX_INITIALIZER};
+    BatchQueue q = {problems, status, WORK_QUEUE_INIT(n)};
     Py_BEGIN_ALLOW_THREADS;
-    pthread_t *tids = (pthread_t *)malloc((size_t)threads * sizeof(pthread_t));
-    int started = 0;
-    if (tids) {
-        for (int t = 1; t < threads; ++t) {
-            if (pthread_create(&tids[t], NULL, batch_worker, &q) != 0) break;
-            ++started;
-        }
-    }
-    batch_worker(&q); /* the calling thread works too */
-    for (int t = 1; t <= started; ++t) pthread_join(tids[t], NULL);
-    free(tids);
+    run_workers(batch_worker, &q, threads, n);
     Py_END_ALLOW_THREADS;
-    pthread_mutex_destroy(&q.lock);
+    pthread_mutex_destroy(&q.queue.lock);
 
     for (Py_ssize_t i = 0; i < n; ++i)
         if (status[i] == ERR_NOMEM) {
@@ -852,24 +860,16 @@ static int graph_soft_run(GraphSoft *a)
     a->residual = res;
 
     if (a->diverged) {
-        if (a->visits)
-            for (int64_t i = 0; i < n; ++i) a->visits[i] = NAN;
-        if (a->edge_visits)
-            for (int64_t e = 0; e < E; ++e) a->edge_visits[e] = NAN;
-        if (a->policy)
-            for (int64_t e = 0; e < E; ++e) a->policy[e] = NAN;
+        fill_nan(a->visits, n);
+        fill_nan(a->edge_visits, E);
+        fill_nan(a->policy, E);
     } else if (a->visits) {
         double *P = a->policy;
         if (!P) P = Pown = (double *)malloc((size_t)(E > 0 ? E : 1) * sizeof(double));
         if (!P) goto out;
         graph_policy_fill(a, V, P);
         double *D = a->visits;
-        double mass = 0.0;
-        for (int64_t i = 0; i < n; ++i) {
-            D[i] = 0.0;
-            mass += a->d0 ? a->d0[i] : (i == a->start ? 1.0 : 0.0);
-        }
-        if (!(mass > 0)) mass = 1.0;
+        const double mass = start_mass(a->d0, a->start, n, D);
         it = 0;
         res = 0.0;
         while (it < a->max_iter) {
@@ -914,26 +914,33 @@ out:
 }
 
 typedef struct {
-    Py_buffer b[9];
-    int held[9];
+    Buffers bufs;
     GraphSoft args;
 } GraphProblem;
 
-static void graph_problem_release(GraphProblem *gp)
-{
-    for (int i = 0; i < 9; ++i)
-        if (gp->held[i]) PyBuffer_Release(&gp->b[i]);
-    memset(gp->held, 0, sizeof(gp->held));
-}
+static void graph_problem_release(GraphProblem *gp) { buffers_release(&gp->bufs); }
 
 static int graph_acquire(GraphProblem *gp, int slot, PyObject *obj, int64_t n, int writable, int is_int,
                          const char *what, void **ptr)
 {
-    *ptr = NULL;
-    if (obj == Py_None) return 0;
-    if (get_buffer(obj, &gp->b[slot], n, writable, is_int, what) < 0) return -1;
-    gp->held[slot] = 1;
-    *ptr = gp->b[slot].buf;
+    return buffers_acquire(&gp->bufs, slot, obj, n, writable, is_int, what, ptr);
+}
+
+/* graph_policy's and graph_sample's inputs: the CSR graph (slots 0-2, into gp->args) and the value (slot 3,
+ * *value); 0, or -1 with the exception set when one is None or not a buffer of its size. */
+static int graph_acquire_field(GraphProblem *gp, PyObject *ip_o, PyObject *ix_o, PyObject *w_o, PyObject *value_o,
+                               int64_t n, void **value)
+{
+    GraphSoft *a = &gp->args;
+    void *ptr;
+    if (graph_acquire(gp, 0, ip_o, n + 1, 0, 1, "indptr", &ptr) < 0 || !ptr) return -1;
+    a->indptr = (const int64_t *)ptr;
+    const int64_t E = a->indptr[n];
+    if (graph_acquire(gp, 1, ix_o, E, 0, 1, "indices", &ptr) < 0 || !ptr) return -1;
+    a->indices = (const int64_t *)ptr;
+    if (graph_acquire(gp, 2, w_o, E, 0, 0, "weights", &ptr) < 0 || !ptr) return -1;
+    a->w = (const double *)ptr;
+    if (graph_acquire(gp, 3, value_o, n, 0, 0, "value", value) < 0 || !*value) return -1;
     return 0;
 }
 
@@ -1010,17 +1017,10 @@ static PyObject *py_graph_policy(PyObject *self, PyObject *args)
     GraphProblem gp;
     memset(&gp, 0, sizeof(gp));
     GraphSoft *a = &gp.args;
-    void *ptr, *vptr, *optr;
+    void *vptr, *optr;
     PyObject *res = NULL;
-    if (graph_acquire(&gp, 0, ip_o, n + 1, 0, 1, "indptr", &ptr) < 0 || !ptr) goto done;
-    a->indptr = (const int64_t *)ptr;
-    const int64_t E = a->indptr[n];
-    if (graph_acquire(&gp, 1, ix_o, E, 0, 1, "indices", &ptr) < 0 || !ptr) goto done;
-    a->indices = (const int64_t *)ptr;
-    if (graph_acquire(&gp, 2, w_o, E, 0, 0, "weights", &ptr) < 0 || !ptr) goto done;
-    a->w = (const double *)ptr;
-    if (graph_acquire(&gp, 3, value_o, n, 0, 0, "value", &vptr) < 0 || !vptr) goto done;
-    if (graph_acquire(&gp, 4, out_o, E, 1, 0, "out", &optr) < 0 || !optr) goto done;
+    if (graph_acquire_field(&gp, ip_o, ix_o, w_o, value_o, n, &vptr) < 0) goto done;
+    if (graph_acquire(&gp, 4, out_o, a->indptr[n], 1, 0, "out", &optr) < 0 || !optr) goto done;
     a->n = n;
     a->goal = goal;
     a->T = T;
@@ -1088,16 +1088,9 @@ static PyObject *py_graph_sample(PyObject *self, PyObject *args)
     GraphProblem gp;
     memset(&gp, 0, sizeof(gp));
     GraphSoft *a = &gp.args;
-    void *ptr, *vptr;
+    void *vptr;
     PyObject *res = NULL;
-    if (graph_acquire(&gp, 0, ip_o, n + 1, 0, 1, "indptr", &ptr) < 0 || !ptr) goto done;
-    a->indptr = (const int64_t *)ptr;
-    const int64_t E = a->indptr[n];
-    if (graph_acquire(&gp, 1, ix_o, E, 0, 1, "indices", &ptr) < 0 || !ptr) goto done;
-    a->indices = (const int64_t *)ptr;
-    if (graph_acquire(&gp, 2, w_o, E, 0, 0, "weights", &ptr) < 0 || !ptr) goto done;
-    a->w = (const double *)ptr;
-    if (graph_acquire(&gp, 3, value_o, n, 0, 0, "value", &vptr) < 0 || !vptr) goto done;
+    if (graph_acquire_field(&gp, ip_o, ix_o, w_o, value_o, n, &vptr) < 0) goto done;
     a->n = n;
     a->goal = goal;
     a->start = start;

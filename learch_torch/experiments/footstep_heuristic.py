@@ -540,12 +540,13 @@ def examine_boards(args, robot, learned, engineered, rdir: Path, boards: list[in
         out.append(row)
         fig, ax = plt.subplots(figsize=(9, 5))
         ext = (0, cfg.length, cfg.width, 0)
+        cells = (-gc / 2, (opened.shape[1] - 0.5) * gc, (opened.shape[0] - 0.5) * gc, -gc / 2)
         ax.imshow(board.heights, cmap="gray", extent=ext)
         ax.imshow(
             np.ma.masked_where(opened, np.ones_like(opened, dtype=float)),
             cmap="autumn",
             alpha=0.45,
-            extent=(-gc / 2, (opened.shape[1] - 0.5) * gc, (opened.shape[0] - 0.5) * gc, -gc / 2),
+            extent=cells,
         )
         fc = body_cells(lat, np.flatnonzero(flood), learned.grid_cell)
         dens = np.zeros(opened.shape)
@@ -555,33 +556,19 @@ def examine_boards(args, robot, learned, engineered, rdir: Path, boards: list[in
             cmap="Blues",
             alpha=0.8,
             vmin=0,
-            extent=(-gc / 2, (opened.shape[1] - 0.5) * gc, (opened.shape[0] - 0.5) * gc, -gc / 2),
+            extent=cells,
         )
         ax.plot(paths["learned"][:, 0], paths["learned"][:, 1], "c-", lw=2, label="learned 2-D path")
-        ax.plot(
-            paths["engineered"][:, 0],
-            paths["engineered"][:, 1],
-            "-",
-            color="tab:orange",
-            lw=1.5,
-            label="engineered 2-D path",
+        bf_label = (
+            f"best-first learned ({bf.num_steps} steps, {row['learned']['best_first_expanded']} expanded)"
         )
-        ax.plot(
-            opt.body[:, 0],
-            opt.body[:, 1],
-            "-",
-            color="lime",
-            lw=1.5,
-            label=f"optimal plan ({opt.num_steps} steps)",
+        drawn = (
+            (paths["engineered"], "-", "tab:orange", 1.5, "engineered 2-D path"),
+            (opt.body, "-", "lime", 1.5, f"optimal plan ({opt.num_steps} steps)"),
+            (bf.body, "--", "magenta", 1, bf_label),
         )
-        ax.plot(
-            bf.body[:, 0],
-            bf.body[:, 1],
-            "--",
-            color="magenta",
-            lw=1,
-            label=f"best-first learned ({bf.num_steps} steps, {row['learned']['best_first_expanded']} expanded)",
-        )
+        for xy, style, color, lw, label in drawn:
+            ax.plot(xy[:, 0], xy[:, 1], style, color=color, lw=lw, label=label)
         ax.add_patch(plt.Circle(q.goal, q.radius, fill=False, color="lime"))
         ax.set_title(
             f"{robot.name}, held-out board {i}: red = no feasible stance, blue = states best-first "
@@ -1020,6 +1007,11 @@ def pictures(
     plt.close(fig)
 
 
+def int_list(text: str) -> list[int]:
+    """A comma-separated list of integers on the command line (``3,5,8``)."""
+    return [int(v) for v in text.split(",")]
+
+
 def parser() -> argparse.ArgumentParser:
     """The command line of ``scripts/bench_footstep_heuristic.py``."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -1033,7 +1025,7 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--stages", type=int, default=20, help="MmpBoost stages (one 10-leaf tree each)")
     ap.add_argument(
         "--select-stages",
-        type=lambda text: [int(v) for v in text.split(",")],
+        type=int_list,
         default=None,
         help="comma-separated stage counts: train each and keep the one whose heuristic expands the fewest nodes "
         "on the validation boards (geometric-mean ratio to Euclidean over the three settings); overrides --stages",
@@ -1077,7 +1069,7 @@ def parser() -> argparse.ArgumentParser:
     )
     ap.add_argument(
         "--examine",
-        type=lambda text: [int(v) for v in text.split(",")],
+        type=int_list,
         default=None,
         help="comma-separated held-out boards: draw and measure where best-first learned search floods "
         "(ROBOT/examine/, ROBOT/examine.json); no table is written",
@@ -1159,14 +1151,6 @@ def check_args(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None:
         ap.error(f"--jobs must be >= 1, got {args.jobs}")
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Parse ``argv`` (default: ``sys.argv``), check it and :func:`run` the bench."""
-    ap = parser()
-    args = ap.parse_args(argv)
-    check_args(ap, args)
-    return run(args)
-
-
 def run(args: argparse.Namespace) -> int:
     """Every stage for each of ``args.robots`` (train, scale selection, held-out boards), then the table.
 
@@ -1241,3 +1225,11 @@ def run(args: argparse.Namespace) -> int:
             f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)"
         )
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse ``argv`` (default: ``sys.argv``), check it and :func:`run` the bench."""
+    ap = parser()
+    args = ap.parse_args(argv)
+    check_args(ap, args)
+    return run(args)

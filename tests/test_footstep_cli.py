@@ -59,7 +59,9 @@ def test_train_resume_evaluate_predict(tiny, tmp_path):
     proc = run_script("evaluate.py", f"checkpoint={ck}", f"task.data.root={tiny}", "split=test", threads=1)
     metrics = json.loads(proc.stdout.strip().splitlines()[-1])
     assert {"foothold_error_cm", "within_2cm", "regret", "baseline_nominal"} <= set(metrics)
-    assert {"regret", "within_2cm"} <= set(metrics["baseline_nominal"])  # the rule docs/footstep.md compares with
+    assert {"regret", "within_2cm"} <= set(
+        metrics["baseline_nominal"]
+    )  # the rule docs/footstep.md compares with
 
     board = next((tiny / "test").glob("*.npy"))
     step = json.loads(board.with_suffix(".json").read_text())["sequences"][0][0]

@@ -196,15 +196,14 @@ class Trainer:
         train, val = ExampleSet.of(train), ExampleSet.of(val)
         if not len(train):
             raise ValueError("no training examples: check the task's data (train/ split)")
-        previous = torch.get_num_threads()
-        torch.set_num_threads(self.torch_thread_count)
-        try:
-            config = config or {}
-            resumed = resume_checkpoint(self.loop_settings, config)
-            run = _Run(self, learner, train, val, hooks, logger or NullLogger(), config, resumed)
-            return self._loop(run, hooks, on_iteration, resumed)
-        finally:
-            torch.set_num_threads(previous)
+        return self.drive(
+            lambda config, resumed: _Run(
+                self, learner, train, val, hooks, logger or NullLogger(), config, resumed
+            ),
+            hooks,
+            config,
+            on_iteration,
+        )
 
     def check_local_fit(self, what: str) -> None:
         """Refuse, in one line, a backend other than ``local`` for a model its task fits (``what`` names it)."""
@@ -247,6 +246,24 @@ class Trainer:
         )
         return TrainResult(run.model, out.history, out.best, out.iterations, out.stopped_early)
 
+    def drive(
+        self,
+        make_run: Callable[[dict[str, Any], dict[str, Any] | None], Any],
+        hooks: TaskHooks | None,
+        config: dict[str, Any] | None,
+        on_iteration: Callable[[int, dict[str, float]], None] | None,
+    ) -> TrainResult:
+        """Resume or start the run ``make_run(config, resumed)`` builds (a :class:`_Run`, or the Ray backend's)
+        and drive it through the fit loop with this trainer's thread policy (torch threads restored after)."""
+        previous = torch.get_num_threads()
+        torch.set_num_threads(self.torch_thread_count)
+        try:
+            config = config or {}
+            resumed = resume_checkpoint(self.loop_settings, config)
+            return self._loop(make_run(config, resumed), hooks, on_iteration, resumed)
+        finally:
+            torch.set_num_threads(previous)
+
     def _loop(
         self,
         run: _Run,
@@ -254,8 +271,7 @@ class Trainer:
         on_iteration: Callable[[int, dict[str, float]], None] | None,
         resumed: dict[str, Any] | None,
     ) -> TrainResult:
-        """Iterations ``run.start + 1 .. iterations`` of ``run`` (a :class:`_Run`, or the Ray backend's) in the
-        fit loop, with this trainer's thread policy."""
+        """Iterations ``run.start + 1 .. iterations`` of ``run`` in the fit loop, with the thread governor."""
         governor = ThreadGovernor(self.thread_budget) if self.torch_threads == "auto" else None
         out = fit_loop(
             _Governed(run, governor),

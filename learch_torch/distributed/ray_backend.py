@@ -63,7 +63,6 @@ from learch_torch.core.learners.novelty import demo_rows
 from learch_torch.core.regressors import LinearCombination, function_from_state, function_state
 from learch_torch.core.task import AdditiveMetrics, examples_shard
 from learch_torch.core.trainer import Trainer, TrainResult, _Run
-from learch_torch.engine import resume_checkpoint
 from learch_torch.io.tensorboard import NullLogger
 from learch_torch.planning.elements import planning_seconds
 
@@ -1132,15 +1131,16 @@ def fit_ray(
         raise ValueError("fit_ray: the pool holds another task config's examples; build a new RayPool")
     if pool.n_train == 0:
         raise ValueError("no training examples: check the task's data (train/ split)")
-    previous = torch.get_num_threads()
-    torch.set_num_threads(trainer.torch_thread_count)
     try:
-        config = config or {}
-        resumed = resume_checkpoint(trainer.loop_settings, config)
-        run = _RayRun(trainer, learner, pool, hooks, logger or NullLogger(), config, fault, device, resumed)
-        return trainer._loop(run, hooks, on_iteration, resumed)
+        return trainer.drive(
+            lambda config, resumed: _RayRun(
+                trainer, learner, pool, hooks, logger or NullLogger(), config, fault, device, resumed
+            ),
+            hooks,
+            config,
+            on_iteration,
+        )
     finally:
-        torch.set_num_threads(previous)
         pool.reload = None
         if own:
             pool.close()

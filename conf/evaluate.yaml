@@ -9,6 +9,7 @@ checkpoint: ???     # a .pt file written by learch-train or learch-distill
 split: test         # train, val or test
 device: cpu         # where the cost function runs: cpu, cuda or cuda:N
 threads: null       # planner threads (null: all CPUs)
+pictures: false     # true: a PNG per example (demonstrated vs learned plan), in RUN/pictures/SPLIT
 # Overrides of the checkpoint's task config (null keeps the checkpoint's value).
 task:
   data:

@@ -8,6 +8,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from learch_torch.apps.common import TaskFittedModel, check_int, load_model, resolve_data_root, say
+from learch_torch.apps.pictures import pictures_dir, split_pictures
 from learch_torch.core.evaluation import evaluate as evaluate_examples
 from learch_torch.core.task import HasBaselines
 
@@ -23,6 +24,8 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
         check_int(cfg.threads, "threads", 1)
     trained = load_model(cfg.checkpoint, cfg.device, overrides)
     if isinstance(trained, TaskFittedModel):  # a model its task fitted itself: the task's own metrics
+        if cfg.get("pictures"):
+            say("note: pictures=true: a model the task fits itself (task.model) draws no pictures; none written")
         return {
             "split": cfg.split,
             "iteration": int(trained.checkpoint["iteration"]),
@@ -31,7 +34,9 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     examples = trained.task.examples(cfg.split)
     model = trained.model
     costs = examples.costs(lambda _b, block: model.score(block), model.costs_from_score)
-    metrics, _, _ = evaluate_examples(examples, costs, trained.objective, trained.task, cfg.threads)
+    metrics, _, plans = evaluate_examples(examples, costs, trained.objective, trained.task, cfg.threads)
+    if cfg.get("pictures"):
+        say(split_pictures(trained.task, examples, costs, plans, pictures_dir(cfg.checkpoint, cfg.split)))
     uniform = examples.costs(lambda _b, block: torch.zeros(block.shape[0], dtype=torch.float64), torch.exp)
     baseline, _, _ = evaluate_examples(examples, uniform, trained.objective, trained.task, cfg.threads)
     others = {}

@@ -148,6 +148,20 @@ class HasBaselines(Protocol):
 
 
 @runtime_checkable
+class HasPictures(Protocol):
+    """Optional: a task whose picture for ``learch-evaluate pictures=true`` differs from its ``render``.
+
+    ``learch-evaluate pictures=true`` writes one PNG per example of the split: the demonstrated against the
+    learned plan over the learned costs, with a title, a legend, a colour bar and a scale bar. It draws with
+    :meth:`draw` where a task offers it and with ``render(example, costs, None, plan)`` (no loss-augmented plan)
+    otherwise; a task whose drawing raises ``NotImplementedError`` has no pictures (the tool says so)."""
+
+    def draw(self, example: Example, costs: np.ndarray, plan: ElementPlan) -> np.ndarray:
+        """(H, W, 3) uint8 RGB picture of ``example``'s demonstration and the learned ``plan`` under ``costs``."""
+        ...
+
+
+@runtime_checkable
 class FittedModel(Protocol):
     """A model a task fits itself (not a LEARCH cost function), saved in checkpoints by its state."""
 

@@ -15,13 +15,20 @@ from collections.abc import Sequence
 import cv2
 import numpy as np
 
-from learch_torch.tasks.common.render import cost_colours, log_range
+from learch_torch.tasks.common.render import (
+    BACKGROUND,
+    ColourBar,
+    Mark,
+    Scale,
+    cost_colours,
+    frame,
+    log_range,
+    marker,
+)
 
 DEMO, AUG, PLAN = (0, 225, 255), (255, 255, 255), (255, 40, 220)  # RGB: cyan, white, magenta
-OUTLINE, BACKGROUND, TEXT = (0, 0, 0), (250, 250, 250), (20, 20, 20)
+OUTLINE = (0, 0, 0)
 LABELS = {"demo": "demonstration", "aug": "loss-augmented plan", "plan": "learned plan"}
-_FONT, _FS = cv2.FONT_HERSHEY_SIMPLEX, 0.45
-_LINE = 20  # pixels per text line
 
 
 def _scale(shape: Sequence[int], target: int, max_side: int) -> float:
@@ -60,80 +67,21 @@ def _draw_paths(img: np.ndarray, paths: dict[str, np.ndarray | None], s: float, 
         cv2.polylines(img, [pts], False, colours[key], widths[key], cv2.LINE_AA)
 
 
-def _marker(img: np.ndarray, xy: tuple[int, int], kind: str, r: int) -> None:
-    x, y = xy
-    if kind == "start":
-        cv2.circle(img, (x, y), r + 1, OUTLINE, -1, cv2.LINE_AA)
-        cv2.circle(img, (x, y), r, (255, 255, 255), -1, cv2.LINE_AA)
-        cv2.circle(img, (x, y), max(1, r // 2), (40, 200, 40), -1, cv2.LINE_AA)
-    else:
-        cv2.rectangle(img, (x - r - 1, y - r - 1), (x + r + 1, y + r + 1), OUTLINE, -1)
-        cv2.rectangle(img, (x - r, y - r), (x + r, y + r), (255, 255, 255), -1)
-        q = max(1, r // 2)
-        cv2.rectangle(img, (x - q, y - q), (x + q, y + q), (220, 30, 30), -1)
-
-
 def _draw_ends(img: np.ndarray, start, goal, s: float, lw: int) -> None:
     r = lw + 3
     for cell, kind in ((start, "start"), (goal, "goal")):
         if cell is not None:
             pt = _points(np.asarray([cell]), s)[0, 0]
-            _marker(img, (int(pt[0]), int(pt[1])), kind, r)
+            marker(img, (int(pt[0]), int(pt[1])), kind, r)
 
 
-def _text(img: np.ndarray, text: str, org: tuple[int, int], colour=TEXT, fs: float = _FS) -> None:
-    cv2.putText(img, text, org, _FONT, fs, colour, 1, cv2.LINE_AA)
-
-
-def _wrap(text: str, width: int) -> list[str]:
-    lines: list[str] = []
-    for para in text.split("\n"):
-        cur = ""
-        for word in para.split(" "):
-            trial = f"{cur} {word}".strip()
-            if cur and cv2.getTextSize(trial, _FONT, _FS, 1)[0][0] > width:
-                lines.append(cur)
-                cur = word
-            else:
-                cur = trial
-        lines.append(cur)
-    return lines
-
-
-def _colour_bar(height: int, lo: float, hi: float) -> np.ndarray:
-    """(height, 78, 3) strip: the cost colour scale (bright = dear at the top) with cost labels (log scale)."""
-    bar = np.full((height, 78, 3), BACKGROUND, np.uint8)
-    top, bottom = 24, height - 8
-    n = max(2, bottom - top)
-    ramp = np.linspace(hi, lo, n)[:, None] * np.ones((1, 14))
-    bar[top : top + n, 4:18] = cost_colours(ramp, lo, hi)
-    cv2.rectangle(bar, (3, top - 1), (18, top + n), OUTLINE, 1)
-    _text(bar, "cost", (2, 13))
-    for frac in (0.0, 0.5, 1.0):
-        y = int(top + frac * (n - 1))
-        value = float(np.exp(hi + frac * (lo - hi)))
-        cv2.line(bar, (18, y), (22, y), OUTLINE, 1)
-        _text(bar, f"{value:.3g}", (24, min(height - 3, max(12, y + 4))), fs=0.4)
-    return bar
-
-
-def _legend(width: int, paths: dict[str, np.ndarray | None], ends: bool, lw: int) -> np.ndarray:
-    row = np.full((_LINE + 8, width, 3), BACKGROUND, np.uint8)
-    x, y = 8, _LINE // 2 + 4
+def legend(paths: dict[str, np.ndarray | None], ends: bool) -> list[Mark]:
+    """The legend of a picture with these paths (and start and goal when ``ends``)."""
     colours = {"demo": DEMO, "aug": AUG, "plan": PLAN}
-    for key in ("demo", "aug", "plan"):
-        if paths.get(key) is None:
-            continue
-        cv2.line(row, (x, y), (x + 26, y), OUTLINE, lw + 2, cv2.LINE_AA)
-        cv2.line(row, (x, y), (x + 26, y), colours[key], lw, cv2.LINE_AA)
-        _text(row, LABELS[key], (x + 32, y + 5))
-        x += 40 + cv2.getTextSize(LABELS[key], _FONT, _FS, 1)[0][0]
+    marks = [Mark(LABELS[k], colours[k]) for k in ("demo", "aug", "plan") if paths.get(k) is not None]
     if ends:
-        for kind in ("start", "goal"):
-            _marker(row, (x + 6, y), kind, 6)
-            _text(row, kind, (x + 16, y + 5))
-            x += 26 + cv2.getTextSize(kind, _FONT, _FS, 1)[0][0]
-    return row
+        marks += [Mark("start", (255, 255, 255), "start"), Mark("goal", (255, 255, 255), "goal")]
+    return marks
 
 
 def _picture(
@@ -169,21 +117,12 @@ def _picture(
         _draw_paths(big, paths, s, lw)
         _draw_ends(big, start, goal, s, lw)
         panels.append(big)
-    ph = panels[0].shape[0]
-    gap = np.full((ph, 6, 3), BACKGROUND, np.uint8)
-    row: list[np.ndarray] = [gap]
-    for p in panels:
-        row += [p, gap]
-    row.append(_colour_bar(ph, lo, hi))
-    body = np.concatenate(row, axis=1)
-    width = body.shape[1]
-    lines = _wrap(title, width - 16) if title else []
-    head = np.full((len(lines) * _LINE + 8, width, 3), BACKGROUND, np.uint8)
-    for i, line in enumerate(lines):
-        _text(head, line, (8, (i + 1) * _LINE))
-    lw = line_width(max(panels[0].shape[:2]))
-    legend = _legend(width, paths, start is not None, min(lw, 5))
-    return np.ascontiguousarray(np.concatenate([head, body, legend], axis=0))
+    gap = np.full((panels[0].shape[0], 6, 3), BACKGROUND, np.uint8)
+    body = np.concatenate([x for p in panels for x in (p, gap)][:-1], axis=1)
+    bar = ColourBar(lo, hi, "learned cost per cell (log scale)")
+    pixels = panels[0].shape[1] / shape[1]
+    marks = legend(paths, start is not None)
+    return frame(body, title or f"learned costs ({shape[0]}x{shape[1]} cells)", marks, bar, Scale(pixels))
 
 
 def overlay(

@@ -41,6 +41,7 @@ OUTLINE, BACKGROUND, TEXT = (0, 0, 0), (250, 250, 250), (20, 20, 20)
 FONT, FS = cv2.FONT_HERSHEY_SIMPLEX, 0.45
 LINE = 20  # pixels per text line
 SWATCH = 26  # pixels of a legend item's sample
+MIN_WIDTH = 480  # pixels of a framed picture at least
 
 
 def log_range(logc: np.ndarray) -> tuple[float, float]:
@@ -175,6 +176,7 @@ def marker(img: np.ndarray, xy: tuple[int, int], kind: str, r: int, colour=(255,
         cv2.drawMarker(img, (x, y), OUTLINE, cv2.MARKER_STAR, 2 * r + 2, 4)
         cv2.drawMarker(img, (x, y), colour, cv2.MARKER_STAR, 2 * r + 2, 2)
     elif kind == "ring":
+        cv2.circle(img, (x, y), r, OUTLINE, 4, cv2.LINE_AA)
         cv2.circle(img, (x, y), r, colour, 2, cv2.LINE_AA)
     else:
         cv2.circle(img, (x, y), r, colour, -1, cv2.LINE_AA)
@@ -294,6 +296,9 @@ def frame(
             cols = [np.concatenate([c, np.repeat(pad, c.shape[1], 1)]) for c in cols]
         cols.append(strip)
     middle = np.concatenate(cols, axis=1)
+    if middle.shape[1] < MIN_WIDTH:  # room for the title and the legend
+        pad = np.full((middle.shape[0], MIN_WIDTH - middle.shape[1], 3), BACKGROUND, np.uint8)
+        middle = np.concatenate([middle, pad], axis=1)
     width = middle.shape[1]
     parts = [title_strip(title, width), middle, legend_strip(marks, width, scale)]
     return np.ascontiguousarray(np.concatenate(parts, axis=0))

@@ -2,7 +2,9 @@
 
 The terrain is drawn hill-shaded in grey; the learned cost over the candidate square is painted from blue
 (cheap) to red (dear) on a log scale; the current stance is a red quadrilateral with the swing foot ringed;
-the desired foothold is purple, the predicted one green and the loss-augmented one blue.
+the desired foothold is purple, the predicted one green and the loss-augmented one blue. Every picture carries
+a title, the legend of these marks, the colour bar of the costs and a scale bar in centimetres
+(:func:`learch_torch.tasks.common.render.frame`).
 """
 
 from __future__ import annotations
@@ -11,6 +13,8 @@ from collections.abc import Sequence
 
 import cv2
 import numpy as np
+
+from learch_torch.tasks.common.render import ColourBar, Mark, Scale, frame
 
 RED, PURPLE, GREEN, BLUE, WHITE = (
     (230, 30, 30),
@@ -63,12 +67,18 @@ class View:
         return self.base.copy()
 
 
+def log_cost_range(costs: np.ndarray) -> tuple[float, float]:
+    """(lo, hi) of the colour scale of one decision: the 2nd and 98th percentiles of its log costs."""
+    lo, hi = np.percentile(np.log(np.maximum(np.asarray(costs, dtype=np.float64), 1e-12)), [2, 98])
+    return float(lo), float(max(hi, lo + 1e-9))
+
+
 def paint_costs(
     img: np.ndarray, view: View, candidates: np.ndarray, costs: np.ndarray, alpha: float = 0.7
 ) -> None:
     """Paint candidates (M, 2) by their costs (M,), log-scaled, blue (cheap) to red (dear), in place."""
     logc = np.log(np.maximum(np.asarray(costs, dtype=np.float64), 1e-12))
-    lo, hi = np.percentile(logc, [2, 98])
+    lo, hi = log_cost_range(costs)
     v = np.clip((logc - lo) / max(hi - lo, 1e-9), 0, 1)
     colors = cv2.applyColorMap((255 * v).astype(np.uint8).reshape(-1, 1), cv2.COLORMAP_JET)[:, 0, ::-1]
     half = max(1, view.scale // 2 + 1)
@@ -99,6 +109,17 @@ def draw_point(img: np.ndarray, view: View, point: np.ndarray | None, color, rad
         cv2.circle(img, p, int(radius * view.scale), (0, 0, 0), 1, cv2.LINE_AA)
 
 
+def legend(desired: bool, predicted: bool, augmented: bool, ring: bool = True) -> list[Mark]:
+    """The marks of a footstep picture: stance, swing foot, and the footholds drawn."""
+    marks = [Mark("stance", RED, "dot")] + ([Mark("swing foot", WHITE, "ring")] if ring else [])
+    shown = (
+        (desired, "demonstrated foothold", PURPLE),
+        (predicted, "learned foothold", GREEN),
+        (augmented, "loss-augmented foothold", BLUE),
+    )
+    return marks + [Mark(label, colour, "dot") for on, label, colour in shown if on]
+
+
 def decision_picture(
     heights: np.ndarray,
     cell_size: float,
@@ -110,8 +131,10 @@ def decision_picture(
     predicted: np.ndarray | None = None,
     augmented: np.ndarray | None = None,
     scale: int = 6,
+    title: str = "footstep decision",
 ) -> np.ndarray:
-    """Fig. 6.3: terrain with stance and footholds | the same with the cost region painted; (h, 2h, 3) uint8."""
+    """Fig. 6.3: terrain with stance and footholds | the same with the cost region painted, framed with the
+    title, legend, colour bar (learned cost of a foothold) and scale bar; (h, w, 3) uint8 RGB."""
     centre = (np.asarray(stance).mean(0) + np.asarray(candidates).mean(0)) / 2
     view = View(heights, cell_size, centre, 0.3, scale)
     panels = []
@@ -124,7 +147,11 @@ def decision_picture(
         draw_point(img, view, desired, PURPLE)
         draw_point(img, view, predicted, GREEN)
         panels.append(img)
-    return np.concatenate(panels, axis=1)
+    body = np.concatenate([panels[0], np.full((panels[0].shape[0], 6, 3), 250, np.uint8), panels[1]], axis=1)
+    marks = legend(desired is not None, predicted is not None, augmented is not None)
+    bar = ColourBar(*log_cost_range(costs), "learned cost of a foothold (log scale)", cv2.COLORMAP_JET)
+    head = f"{title}: terrain (left), learned costs of the candidate footholds (right)"
+    return frame(body, head, marks, bar, Scale(scale / cell_size, "m"))
 
 
 def sequence_picture(
@@ -136,15 +163,17 @@ def sequence_picture(
     costs: Sequence[np.ndarray] | None = None,
     expert: np.ndarray | None = None,
     scale: int = 4,
+    title: str = "footstep sequence",
 ) -> np.ndarray:
     """Fig. 6.4: the predicted steps (green, numbered stance outlines) over the terrain | with each step's cost
-    region; the expert's footholds from the same start in purple. Returns (h, 2w, 3) uint8.
+        region; the expert's footholds from the same start in purple; framed with the title, legend, colour bar and
+    scale bar. Returns (h, w, 3) uint8 RGB.
 
-    Args:
-        stances: (K, 4, 2) stance before each step.
-        footholds: (K, 2) predicted footholds.
-        candidates: (K, M, 2) candidate squares; costs: K arrays (M,) of learned costs.
-        expert: (K, 2) the expert's footholds.
+        Args:
+            stances: (K, 4, 2) stance before each step.
+            footholds: (K, 2) predicted footholds.
+            candidates: (K, M, 2) candidate squares; costs: K arrays (M,) of learned costs.
+            expert: (K, 2) the expert's footholds.
     """
     pts = np.concatenate([stances.reshape(-1, 2), footholds.reshape(-1, 2)])
     lo, hi = pts.min(0) - 0.12, pts.max(0) + 0.12
@@ -163,4 +192,10 @@ def sequence_picture(
         for p in footholds:
             draw_point(img, view, p, GREEN, 1.0)
         panels.append(img)
-    return np.concatenate(panels, axis=1)
+    body = np.concatenate([panels[0], np.full((panels[0].shape[0], 6, 3), 250, np.uint8), panels[1]], axis=1)
+    marks = legend(expert is not None, True, False, ring=False)
+    bar = ColourBar(
+        0.0, 1.0, "learned cost of a foothold, per step", cv2.COLORMAP_JET, False, ("cheapest", "dearest")
+    )
+    head = f"{title}: {len(footholds)} learned steps (left), each step's learned costs (right)"
+    return frame(body, head, marks, bar, Scale(scale / cell_size, "m"))

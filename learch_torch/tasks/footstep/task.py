@@ -390,6 +390,7 @@ class FootstepTask:
             desired=info["chosen"],
             predicted=None if plan is None else cand[int(plan.path[0])],
             augmented=None if aug_plan is None else cand[int(aug_plan.path[0])],
+            title=example.name,
         )
 
     # ------------------------------------------------------------------ rollouts

@@ -1,5 +1,9 @@
 """Pictures of grasps (thesis Figs. 6.6-6.7): the hand's body spheres on the object's mesh, several orthographic
-views side by side, drawn with OpenCV back to front (painter's order)."""
+views side by side, drawn with OpenCV back to front (painter's order).
+
+:func:`grasp_figure` draws one row of views per hand (the demonstrated grasp red, the learned one green) at one
+common scale, a strip of the learned cost of every preshape cell with the hands' cells ringed, and frames them
+with a title, the legend, the colour bar of the costs and a scale bar in centimetres."""
 
 from __future__ import annotations
 
@@ -9,11 +13,22 @@ import cv2
 import numpy as np
 
 from learch_torch.chomp.render import View
+from learch_torch.tasks.common.render import (
+    BACKGROUND,
+    ColourBar,
+    Mark,
+    Scale,
+    frame,
+    log_range,
+    scale_colours,
+)
 
-__all__ = ["RED", "GREEN", "BLUE", "VIEWS", "grasp_views", "stack_rows"]
+__all__ = ["RED", "GREEN", "BLUE", "VIEWS", "grasp_figure", "grasp_views", "stack_rows"]
 
 RED, GREEN, BLUE = (220, 40, 40), (40, 190, 70), (50, 90, 240)
 OBJECT = (185, 175, 160)
+HANDS = {RED: "demonstrated grasp", GREEN: "learned grasp", BLUE: "other grasp"}
+CELL = 20  # pixels per preshape cell in the cost strip
 VIEWS = ((30.0, 25.0), (120.0, 25.0), (210.0, 60.0))  # (azimuth, elevation) in degrees
 
 
@@ -54,6 +69,16 @@ def _draw(
     return img
 
 
+def views_scale(
+    vertices: np.ndarray, center: np.ndarray, hands: Sequence[tuple[np.ndarray, np.ndarray, tuple]], size: int
+) -> float:
+    """Pixels per metre at which the object and all ``hands`` fit a view of ``size`` pixels."""
+    extent = max(
+        [float(np.abs(vertices - center).max())] + [float(np.abs(p - center).max()) for p, _, _ in hands]
+    )
+    return 0.45 * size / max(extent, 1e-3)
+
+
 def grasp_views(
     vertices: np.ndarray,
     faces: np.ndarray,
@@ -62,6 +87,7 @@ def grasp_views(
     views: Sequence[tuple[float, float]] = VIEWS,
     size: int = 240,
     label: str | None = None,
+    scale: float | None = None,
 ) -> np.ndarray:
     """(size, len(views) * size, 3) uint8 RGB: the object with hands drawn as spheres from each view.
 
@@ -72,11 +98,9 @@ def grasp_views(
         views: (azimuth, elevation) pairs in degrees.
         size: pixels per view.
         label: text written in the top-left corner.
+        scale: pixels per metre (default: the object and the hands fill the views, :func:`views_scale`).
     """
-    extent = max(
-        [float(np.abs(vertices - center).max())] + [float(np.abs(p - center).max()) for p, _, _ in hands]
-    )
-    scale = 0.45 * size / max(extent, 1e-3)
+    scale = views_scale(vertices, center, hands, size) if scale is None else scale
     panels = [_draw(View(az, el, center, scale, (size, size)), vertices, faces, hands) for az, el in views]
     img = np.concatenate(panels, axis=1)
     if label:
@@ -90,3 +114,51 @@ def stack_rows(rows: Sequence[np.ndarray]) -> np.ndarray:
     for r in rows:
         out += [r, np.full((2, r.shape[1], 3), 180, np.uint8)]
     return np.concatenate(out[:-1], axis=0)
+
+
+def cost_strip(costs: np.ndarray, rings: Sequence[tuple[int, tuple]], width: int) -> np.ndarray:
+    """(h, width, 3): the preshape cells in order, each a square coloured by its log learned cost (inferno),
+    the ``rings`` (cell, RGB) outlined."""
+    logc = np.log(np.maximum(np.asarray(costs, np.float64), 1e-12))
+    colours = scale_colours(logc, *log_range(logc))
+    per_row = max(1, (width - 16) // CELL)
+    rows = -(-len(logc) // per_row)
+    strip = np.full((rows * CELL + 12, width, 3), BACKGROUND, np.uint8)
+    for k, colour in enumerate(colours):
+        x, y = 8 + (k % per_row) * CELL, 6 + (k // per_row) * CELL
+        cv2.rectangle(strip, (x, y), (x + CELL - 3, y + CELL - 3), tuple(int(c) for c in colour), -1)
+    for k, (cell, colour) in enumerate(rings):
+        x, y = 8 + (cell % per_row) * CELL, 6 + (cell // per_row) * CELL
+        inset = 2 * k  # two rings on one cell stay visible
+        cv2.rectangle(
+            strip, (x - 2 + inset, y - 2 + inset), (x + CELL - 1 - inset, y + CELL - 1 - inset), colour, 2
+        )
+    return strip
+
+
+def grasp_figure(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    center: np.ndarray,
+    hands: Sequence[tuple[np.ndarray, np.ndarray, tuple]],
+    cells: Sequence[int],
+    title: str,
+    costs: np.ndarray | None = None,
+    size: int = 240,
+) -> np.ndarray:
+    """One row of three views per hand (``(points, radii, RGB)``, its preshape cell in ``cells``) at one scale,
+    the strip of learned costs per preshape cell (with ``costs``), framed with title, legend, colour bar and
+    scale bar; (h, w, 3) uint8 RGB."""
+    scale = views_scale(vertices, center, hands, size)
+    rows = [grasp_views(vertices, faces, center, [hand], size=size, scale=scale) for hand in hands]
+    body = stack_rows(rows)
+    marks = [Mark(HANDS.get(tuple(col), "grasp"), tuple(col), "dot") for _, _, col in hands]
+    marks.append(Mark("object", OBJECT, "square"))
+    bar = None
+    if costs is not None:
+        rings = [(int(c), tuple(col)) for c, (_, _, col) in zip(cells, hands, strict=True)]
+        body = np.concatenate([body, cost_strip(costs, rings, body.shape[1])], axis=0)
+        logc = np.log(np.maximum(np.asarray(costs, np.float64), 1e-12))
+        bar = ColourBar(*log_range(logc), "learned cost of a preshape cell (squares below; log scale)")
+        marks.append(Mark("hand's cell (ringed square)", BACKGROUND, "square"))
+    return frame(body, title, marks, bar, Scale(scale, "m"))

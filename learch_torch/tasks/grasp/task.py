@@ -49,7 +49,7 @@ from learch_torch.tasks.grasp.hand import BarrettHand
 from learch_torch.tasks.grasp.loss import fingertip_loss
 from learch_torch.tasks.grasp.objects import KINDS, GraspObject, ObjectField, generate_object, load_mesh
 from learch_torch.tasks.grasp.quality import EXPERTS, cell_epsilon
-from learch_torch.tasks.grasp.render import GREEN, RED, grasp_views, stack_rows
+from learch_torch.tasks.grasp.render import GREEN, RED, grasp_figure
 
 __all__ = ["GeneratedData", "GraspTask", "random_approach"]
 
@@ -482,26 +482,29 @@ class GraspTask(CachedRecords[GraspRecord]):
         return grasps.points[cell].double().cpu().numpy(), self.hand.point_radius.cpu().numpy()
 
     def picture(
-        self, obj: GraspObject, hands: Sequence[tuple[GraspSet, int, tuple]], label: str = ""
+        self,
+        obj: GraspObject,
+        hands: Sequence[tuple[GraspSet, int, tuple]],
+        label: str = "",
+        costs: np.ndarray | None = None,
     ) -> np.ndarray:
-        """Three views of the object with the given (grasps, cell, colour) hands."""
+        """A row of three views per (grasps, cell, colour) hand, with the learned ``costs`` of the cells."""
         mesh = obj.mesh
         drawn = [(*self.hand_points(g, c), col) for g, c, col in hands]
-        return grasp_views(np.asarray(mesh.vertices), np.asarray(mesh.faces), obj.center, drawn, label=label)
+        cells = [c for _, c, _ in hands]
+        return grasp_figure(
+            np.asarray(mesh.vertices), np.asarray(mesh.faces), obj.center, drawn, cells, label, costs
+        )
 
     def render(
         self, example: Example, costs: np.ndarray, aug_plan: ElementPlan | None, plan: ElementPlan | None
     ) -> np.ndarray:
         """Fig. 6.6: the demonstrated grasp (red, top row) and the learned one (green, bottom row), 3 views each."""
         info = example.info
-        rows = [
-            self.picture(
-                info["obj"], [(info["grasps"], info["demo_index"], RED)], f"{example.name} demonstrated"
-            )
-        ]
+        hands = [(info["grasps"], info["demo_index"], RED)]
         if plan is not None:
-            rows.append(self.picture(info["obj"], [(info["grasps"], int(plan.path[0]), GREEN)], "learned"))
-        return stack_rows(rows)
+            hands.append((info["grasps"], int(plan.path[0]), GREEN))
+        return self.picture(info["obj"], hands, f"{example.name}: demonstrated vs learned grasp", costs)
 
     # ------------------------------------------------------------------ inference
     def parse_query(
@@ -562,7 +565,7 @@ class GraspTask(CachedRecords[GraspRecord]):
             "force_closure": bool(eps > 0),
             "epsilon": float(eps),
         }
-        picture = self.picture(obj, [(gs, cell, GREEN)], f"{obj.name}: learned grasp")
+        picture = self.picture(obj, [(gs, cell, GREEN)], f"{obj.name}: learned grasp", costs)
         return Prediction(answer, {"grasp": picture})
 
 

@@ -351,7 +351,7 @@ class PedestrianTask:
                         np.zeros(feats.shape[0]),
                         planner,
                         f"{rec.name}/{j}",
-                        {"cells": tr.cells, "goal": tr.goal, "free": free},
+                        {"cells": tr.cells, "goal": tr.goal, "free": free, "cell_size": rec.cell_size},
                     )
                 )
         return ExampleSet.of(out)
@@ -445,6 +445,8 @@ class PedestrianTask:
             [example.info["cells"]],
             None if plan is None else plan.path,
             example.info["goal"],
+            cell_size=example.info.get("cell_size"),
+            title=f"{example.name}: learned costs",
         )
 
     # ------------------------------------------------------------------ inference

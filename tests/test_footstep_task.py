@@ -82,7 +82,9 @@ def test_metrics_of_the_demonstration_are_perfect_and_of_the_nominal_brute_force
 def test_render_and_predict_with_a_rollout(task, tmp_path):
     ex = task.examples("val")
     img = task.render(ex[0], np.linspace(1, 2, 961), None, ArgminPlanner(961).plan(np.linspace(1, 2, 961)))
-    assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3 and img.shape[1] == 2 * img.shape[0]
+    assert (
+        img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3 and img.shape[1] > img.shape[0]
+    )  # two panels, framed
     heights = tmp_path / "h.npy"
     np.save(heights, task.records("val")[0].heights)
     info = ex[0].info

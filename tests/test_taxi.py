@@ -207,7 +207,10 @@ def test_task_examples_metrics_predict():
     out = task.predict(model, {"trip": trip[:2].tolist(), "destination": int(trip[-1])})
     probs = [t["probability"] for t in out.answer["next_turn"]]
     assert sum(probs) == pytest.approx(1.0) and probs == sorted(probs, reverse=True)
-    assert out.pictures["network"].shape == (400, 400, 3)
+    pic = out.pictures["network"]
+    assert (
+        pic.shape[2] == 3 and pic.shape[0] > 400 and pic.shape[1] > 400
+    )  # 400 x 400 inside title and legend
     with pytest.raises(ValueError, match=r"unknown query keys \['goal'\]"):
         task.predict(model, {"trip": [0], "destination": 3, "goal": 1})
     with pytest.raises(ValueError, match="destination must be an intersection id"):

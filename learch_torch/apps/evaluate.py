@@ -25,7 +25,9 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     trained = load_model(cfg.checkpoint, cfg.device, overrides)
     if isinstance(trained, TaskFittedModel):  # a model its task fitted itself: the task's own metrics
         if cfg.get("pictures"):
-            say("note: pictures=true: a model the task fits itself (task.model) draws no pictures; none written")
+            say(
+                "note: pictures=true: a model the task fits itself (task.model) draws no pictures; none written"
+            )
         return {
             "split": cfg.split,
             "iteration": int(trained.checkpoint["iteration"]),

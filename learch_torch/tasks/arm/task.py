@@ -46,6 +46,7 @@ from learch_torch.planning.elements import ElementPlan, Visitation
 from learch_torch.tasks.arm.features import FEATURE_NAMES, preference_costs, voxel_features
 from learch_torch.tasks.arm.field import CostGrid, VoxelCostField, occupancy
 from learch_torch.tasks.arm.folder import ArmFolder, ArmRecord
+from learch_torch.tasks.arm.render import fade, trajectories_picture
 from learch_torch.tasks.arm.scenes import HOUSEHOLD_CONFIGURATIONS, generated_scene
 from learch_torch.tasks.base import CachedRecords, GeneratedSplits
 from learch_torch.tasks.data_config import (
@@ -685,10 +686,9 @@ class ArmTask(CachedRecords[ArmRecord]):
             x = self.body_points(traj, pl)  # (3, T, P)
             keep = np.unique(np.linspace(0, x.shape[1] - 1, 6).round().astype(int))
             pts = x[:, keep].transpose(1, 2, 0)
-            bgr = (int(rgb[2]), int(rgb[1]), int(rgb[0]))
-            img = pose_picture(scene, pts, radii, views, label, [bgr] * len(keep))
+            img = pose_picture(scene, pts, radii, views, label, fade(rgb, len(keep)))
             out.append(img[..., ::-1])
-        return np.ascontiguousarray(np.concatenate(out, axis=0))
+        return trajectories_picture(out, [(rgb, label) for _, rgb, label in rows], views[0].scale)
 
     def render(
         self, example: Example, costs: np.ndarray, aug_plan: ElementPlan | None, plan: ElementPlan | None

@@ -103,6 +103,7 @@ class ColourBar:
         cmap: the OpenCV colour map (inferno: dark = low, bright = high).
         log: the values are logarithms (labels show the costs themselves).
         ends: labels of the ends instead of numbers (``("cheapest", "dearest")``), for per-panel scales.
+        ramp: (low RGB, high RGB): a linear blend between two colours instead of ``cmap``.
     """
 
     lo: float
@@ -111,6 +112,7 @@ class ColourBar:
     cmap: int = cv2.COLORMAP_INFERNO
     log: bool = True
     ends: tuple[str, str] | None = None
+    ramp: tuple[tuple[int, int, int], tuple[int, int, int]] | None = None
 
 
 @dataclass(frozen=True)
@@ -267,7 +269,11 @@ def colour_bar(height: int, bar: ColourBar) -> np.ndarray:
         text(out, w, (2, 14 + 16 * i), fs=0.4)
     n = max(2, bottom - top)
     ramp = np.linspace(1.0, 0.0, n)[:, None] * np.ones((1, 14))
-    out[top : top + n, 4:18] = scale_colours(ramp, 0.0, 1.0, bar.cmap)
+    if bar.ramp is None:
+        out[top : top + n, 4:18] = scale_colours(ramp, 0.0, 1.0, bar.cmap)
+    else:
+        low, high = (np.asarray(c, np.float64) for c in bar.ramp)
+        out[top : top + n, 4:18] = np.round(low + ramp[..., None] * (high - low)).astype(np.uint8)
     cv2.rectangle(out, (3, top - 1), (18, top + n), OUTLINE, 1)
     for frac, label in zip((0.0, 0.5, 1.0), ticks, strict=True):
         y = int(top + frac * (n - 1))

@@ -98,17 +98,9 @@ def check_path(path: object, shape: tuple[int, int], where: str) -> np.ndarray:
         if not isinstance(cell, (list, tuple)) or len(cell) != 2 or not all(_is_int(x) for x in cell):
             raise ValueError(f"{where}: cell {k} is {_short(cell)}; {expected}")
     arr = np.asarray(path, dtype=np.int64)
-    outside = (arr[:, 0] < 0) | (arr[:, 0] >= shape[0]) | (arr[:, 1] < 0) | (arr[:, 1] >= shape[1])
-    if outside.any():
-        k = int(np.argmax(outside))
-        raise ValueError(f"{where}: cell {k} {arr[k].tolist()} lies outside the image of shape {shape}")
+    _check_inside(arr, shape, where)
+    _check_steps(arr, where)
     steps = np.abs(np.diff(arr, axis=0)).max(axis=1)
-    if np.any(steps > 1):
-        k = int(np.argmax(steps > 1))
-        raise ValueError(
-            f"{where}: cells {k} {arr[k].tolist()} and {k + 1} {arr[k + 1].tolist()} are not neighbours; "
-            "paths must be 8-connected"
-        )
     if np.any(steps == 0):
         k = int(np.argmax(steps == 0))
         raise ValueError(
@@ -116,6 +108,45 @@ def check_path(path: object, shape: tuple[int, int], where: str) -> np.ndarray:
             "remove the repeated cell"
         )
     return arr
+
+
+def _inside(arr: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    return (arr[:, 0] >= 0) & (arr[:, 0] < shape[0]) & (arr[:, 1] >= 0) & (arr[:, 1] < shape[1])
+
+
+def _check_inside(arr: np.ndarray, shape: tuple[int, int], where: str) -> None:
+    """A ValueError naming the first cell outside the image; it says "swap" when the path fits only as [x, y]."""
+    inside = _inside(arr, shape)
+    if inside.all():
+        return
+    k = int(np.argmin(inside))
+    head = f"{where}: cell {k} {arr[k].tolist()} lies outside the image of shape {tuple(shape)} (rows, cols)"
+    if _inside(arr[:, ::-1], shape).all():
+        raise ValueError(
+            f"{head}; paths are [row, col] and this one fits only as [x, y]: swap the two numbers of every cell"
+        )
+    raise ValueError(
+        f"{head}; paths are [row, col] cells with 0 <= row < {shape[0]} and 0 <= col < {shape[1]}"
+    )
+
+
+def _check_steps(arr: np.ndarray, where: str) -> None:
+    """A ValueError at the first step between cells that are not 8-neighbours (how many steps jump, too)."""
+    jumps = np.abs(np.diff(arr, axis=0)).max(axis=1) > 1
+    if not jumps.any():
+        return
+    k = int(np.argmax(jumps))
+    n, m = int(jumps.sum()), len(jumps)
+    what = (
+        f"{n} of its {m} steps jump over cells: it looks like waypoints or another scale, not cells; give every "
+        "cell the path passes through"
+        if 2 * n > m
+        else f"{n} of its {m} steps jump over cells"
+    )
+    raise ValueError(
+        f"{where}: cells {k} {arr[k].tolist()} and {k + 1} {arr[k + 1].tolist()} are not neighbours; paths must "
+        f"be 8-connected [row, col] cells ({what})"
+    )
 
 
 def _short(x: object, limit: int = 60) -> str:

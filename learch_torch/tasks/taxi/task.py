@@ -19,7 +19,6 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 import torch
 
@@ -51,6 +50,7 @@ from learch_torch.tasks.taxi.data import (
     read_split,
 )
 from learch_torch.tasks.taxi.network import BASE_FEATURES, RoadNetwork
+from learch_torch.tasks.taxi.render import network_picture
 
 MODELS = ("maxent", "gibbs", "iohc")
 FEATURES = ("basic", "full")
@@ -282,19 +282,7 @@ class TaxiTask:
         self, costs: np.ndarray, trip: np.ndarray, path: np.ndarray | None, size: int = 400
     ) -> np.ndarray:
         net = self.network
-        lo, hi = net.xy.min(0), net.xy.max(0)
-        px = ((net.xy - lo) / np.maximum(hi - lo, 1e-9) * (size - 40) + 20).astype(int)
-        img = np.full((size, size, 3), 255, np.uint8)
-        rel = costs / np.maximum(net.length, 1e-9)
-        shade = (200 * (1 - (rel - rel.min()) / max(np.ptp(rel), 1e-9))).astype(int)
-        for u, v, s in zip(net.tail, net.head, shade, strict=True):
-            cv2.line(img, tuple(px[u]), tuple(px[v]), (int(s), int(s), int(s)), 2)
-        for nodes, col, w in ((trip, (0, 200, 255), 5), (path, (0, 180, 0), 2)):
-            if nodes is not None:
-                for a, b in zip(nodes[:-1], nodes[1:], strict=True):
-                    cv2.line(img, tuple(px[a]), tuple(px[b]), col, w)
-        cv2.circle(img, tuple(px[trip[-1]]), 6, (255, 0, 0), -1)
-        return img
+        return network_picture(net.xy, net.tail, net.head, net.length, costs, trip, path, size)
 
     def predict(
         self, model: CostFunction, query: Mapping[str, Any], base_dir: Path | None = None

@@ -26,6 +26,8 @@ __all__ = [
     "cost_colours",
     "costmap_image",
     "frame",
+    "bar_rows",
+    "legend_row",
     "legend_strip",
     "log_range",
     "marker",
@@ -37,11 +39,12 @@ __all__ = [
     "wrap",
 ]
 
-OUTLINE, BACKGROUND, TEXT = (0, 0, 0), (250, 250, 250), (20, 20, 20)
+OUTLINE, BACKGROUND, TEXT, RULE = (0, 0, 0), (250, 250, 250), (20, 20, 20), (205, 205, 205)
 FONT, FS = cv2.FONT_HERSHEY_SIMPLEX, 0.45
 LINE = 20  # pixels per text line
 SWATCH = 26  # pixels of a legend item's sample
 MIN_WIDTH = 480  # pixels of a framed picture at least
+BAR_COLUMNS = slice(4, 18)  # the colour scale's columns in a colour bar strip
 
 
 def log_range(logc: np.ndarray) -> tuple[float, float]:
@@ -218,8 +221,15 @@ def _scale_item(scale: Scale) -> tuple[int, str, int]:
     return bar, label, bar + 8 + text_width(label)
 
 
+def legend_row(r: int) -> int:
+    """Pixel row of the centre of legend row ``r``, from the top of the legend strip (its rule); the first
+    item's sample is centred at column ``8 + SWATCH // 2``."""
+    return 1 + r * (LINE + 6) + LINE // 2 + 6
+
+
 def legend_strip(marks: Sequence[Mark], width: int, scale: Scale | None = None) -> np.ndarray:
-    """(h, width, 3) strip: a sample and label per mark, then the scale bar, wrapped into rows."""
+    """(h, width, 3) strip: a one-pixel rule (``RULE``), then a sample and label per mark and the scale bar,
+    wrapped into rows (row ``r`` centred at :func:`legend_row`)."""
     items: list[tuple[int, Mark | Scale]] = [(SWATCH + 6 + text_width(m.label), m) for m in marks]
     if scale is not None:
         items.append((_scale_item(scale)[2], scale))
@@ -231,9 +241,10 @@ def legend_strip(marks: Sequence[Mark], width: int, scale: Scale | None = None) 
             used = 8
         rows[-1].append((w, item))
         used += w + 14
-    strip = np.full((len(rows) * (LINE + 6) + 6, width, 3), BACKGROUND, np.uint8)
+    strip = np.full((len(rows) * (LINE + 6) + 7, width, 3), BACKGROUND, np.uint8)
+    strip[0] = RULE  # the rule between the picture and its legend
     for r, row in enumerate(rows):
-        x, y = 8, r * (LINE + 6) + LINE // 2 + 6
+        x, y = 8, legend_row(r)
         for w, item in row:
             if isinstance(item, Mark):
                 _swatch(strip, x, y, item)
@@ -255,25 +266,31 @@ def _bar_label(bar: ColourBar, frac: float) -> str:
     return f"{math.exp(value) if bar.log else value:.3g}"
 
 
+def bar_rows(height: int, bar: ColourBar) -> tuple[int, int]:
+    """(first, last) pixel rows of the colour scale in :func:`colour_bar`'s strip (columns ``BAR_COLUMNS``):
+    the first row has the colour of ``hi``, the last that of ``lo``."""
+    top = 10 + 16 * len(wrap(bar.label, 96))
+    return top, max(height, top + 40) - 9
+
+
 def colour_bar(height: int, bar: ColourBar) -> np.ndarray:
-    """(height, w, 3) strip: the colour scale (high at the top, low at the bottom), tick labels and the
-    meaning of the colour (wrapped above the scale)."""
+    """(height, w, 3) strip: the colour scale (high at the top, low at the bottom; :func:`bar_rows`), tick
+    labels and the meaning of the colour (wrapped above the scale); taller than ``height`` if that is short."""
     ticks = [_bar_label(bar, f) for f in (0.0, 0.5, 1.0)]
     words = wrap(bar.label, 96)
     width = max(26 + max(text_width(t, 0.4) for t in ticks), 8 + max(text_width(w, 0.4) for w in words))
-    top, bottom = 10 + 16 * len(words), height - 8
-    height = max(height, top + 40)
-    bottom = height - 8
+    top, last = bar_rows(height, bar)
+    height, bottom = last + 9, last + 1
     out = np.full((height, width, 3), BACKGROUND, np.uint8)
     for i, w in enumerate(words):
         text(out, w, (2, 14 + 16 * i), fs=0.4)
     n = max(2, bottom - top)
     ramp = np.linspace(1.0, 0.0, n)[:, None] * np.ones((1, 14))
     if bar.ramp is None:
-        out[top : top + n, 4:18] = scale_colours(ramp, 0.0, 1.0, bar.cmap)
+        out[top : top + n, BAR_COLUMNS] = scale_colours(ramp, 0.0, 1.0, bar.cmap)
     else:
         low, high = (np.asarray(c, np.float64) for c in bar.ramp)
-        out[top : top + n, 4:18] = np.round(low + ramp[..., None] * (high - low)).astype(np.uint8)
+        out[top : top + n, BAR_COLUMNS] = np.round(low + ramp[..., None] * (high - low)).astype(np.uint8)
     cv2.rectangle(out, (3, top - 1), (18, top + n), OUTLINE, 1)
     for frac, label in zip((0.0, 0.5, 1.0), ticks, strict=True):
         y = int(top + frac * (n - 1))

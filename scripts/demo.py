@@ -67,7 +67,7 @@ def main() -> None:
         ),
         end="",
     )
-    metrics = run("evaluate.py", f"checkpoint={ck}", "split=test").strip().splitlines()[-1]
+    metrics = run("evaluate.py", f"checkpoint={ck}", "split=test", "pictures=true").strip().splitlines()[-1]
     (out / "test_metrics.json").write_text(metrics + "\n")
     m = json.loads(metrics)
     b = m["baseline_uniform"]
@@ -76,7 +76,8 @@ def main() -> None:
         f"(straight line {b['cost_ratio']:.3f}), path match {m['path_match']:.3f} (straight line "
         f"{b['path_match']:.3f})"
     )
-    print(f"pictures:    {out / 'predictions'}/overlay_*.png, costmap_*.png")
+    print(f"pictures:    {out / 'predictions'}/overlay_*.png, costmap_*.png (the learned plans)")
+    print(f"             {run_dir / 'pictures' / 'test'}/*.png (demonstrated vs learned plans)")
     print(f"answers:     {out / 'predictions' / 'predictions.json'}")
     print(f"checkpoints: {run_dir / 'checkpoints'}")
     print(f"TensorBoard: tensorboard --logdir {run_dir / 'tb'}")

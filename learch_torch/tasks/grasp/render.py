@@ -116,22 +116,30 @@ def stack_rows(rows: Sequence[np.ndarray]) -> np.ndarray:
     return np.concatenate(out[:-1], axis=0)
 
 
+def cell_pixels(count: int, width: int, height: int = 120) -> int:
+    """Pixels a side of a preshape cell's square: at most ``CELL``, small enough that ``count`` squares fit in
+    about ``width`` x ``height`` pixels, at least 3."""
+    return int(np.clip(np.floor(np.sqrt(max(width - 16, 1) * height / max(count, 1))), 3, CELL))
+
+
 def cost_strip(costs: np.ndarray, rings: Sequence[tuple[int, tuple]], width: int) -> np.ndarray:
     """(h, width, 3): the preshape cells in order, each a square coloured by its log learned cost (inferno),
     the ``rings`` (cell, RGB) outlined."""
     logc = np.log(np.maximum(np.asarray(costs, np.float64), 1e-12))
     colours = scale_colours(logc, *log_range(logc))
-    per_row = max(1, (width - 16) // CELL)
+    side = cell_pixels(len(logc), width)
+    gap = 1 if side < 8 else 3
+    per_row = max(1, (width - 16) // side)
     rows = -(-len(logc) // per_row)
-    strip = np.full((rows * CELL + 12, width, 3), BACKGROUND, np.uint8)
-    for k, colour in enumerate(colours):
-        x, y = 8 + (k % per_row) * CELL, 6 + (k // per_row) * CELL
-        cv2.rectangle(strip, (x, y), (x + CELL - 3, y + CELL - 3), tuple(int(c) for c in colour), -1)
-    for k, (cell, colour) in enumerate(rings):
-        x, y = 8 + (cell % per_row) * CELL, 6 + (cell // per_row) * CELL
-        inset = 2 * k  # two rings on one cell stay visible
+    strip = np.full((rows * side + 16, width, 3), BACKGROUND, np.uint8)
+    k = np.arange(len(logc))
+    xs, ys = 8 + (k % per_row) * side, 8 + (k // per_row) * side
+    for x, y, colour in zip(xs, ys, colours, strict=True):
+        strip[y : y + side - gap, x : x + side - gap] = colour
+    for j, (cell, colour) in enumerate(rings):
+        x, y, grow = int(xs[cell]), int(ys[cell]), 4 - 2 * j  # two rings on one cell stay visible
         cv2.rectangle(
-            strip, (x - 2 + inset, y - 2 + inset), (x + CELL - 1 - inset, y + CELL - 1 - inset), colour, 2
+            strip, (x - grow, y - grow), (x + side - gap + grow - 1, y + side - gap + grow - 1), colour, 2
         )
     return strip
 

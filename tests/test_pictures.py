@@ -92,8 +92,10 @@ def test_frame_puts_title_bar_legend_and_scale_around_the_body():
     ).sum() > 200  # samples, text, scale bar
 
 
-def written(task, examples, costs, plans, tmp_path) -> list[np.ndarray]:
-    """The PNGs write_pictures wrote, read back (RGB), checked against the task's own render."""
+def written(task, examples, costs, tmp_path) -> list[np.ndarray]:
+    """The PNGs write_pictures wrote of the examples' optimal plans under ``costs``, read back (RGB), checked
+    against the task's own render."""
+    plans = [e.planner.plan(c) for e, c in zip(examples, costs, strict=True)]
     files = write_pictures(task, examples, costs, plans, tmp_path / "pics")
     assert len(files) == len(examples) and all(f.stat().st_size > 0 for f in files)
     pics = [cv2.imread(str(f))[..., ::-1] for f in files]
@@ -108,9 +110,7 @@ def test_navigation_pictures(tmp_path):
 
     task = NavigationTask(data={"generated": {"num_train": 1, "num_val": 1, "num_test": 1, "size": 24}})
     ex = task.examples("val")
-    costs = [np.linspace(1, 3, e.num_elements) for e in ex]
-    plans = [e.planner.plan(c) for e, c in zip(ex, costs, strict=True)]
-    for pic in written(task, ex, costs, plans, tmp_path):
+    for pic in written(task, ex, [np.linspace(1, 3, e.num_elements) for e in ex], tmp_path):
         check_framed(pic, DEMO, PLAN)
 
 
@@ -123,8 +123,7 @@ def test_footstep_pictures(tmp_path):
     task = FootstepTask(data={"generated": TINY}, loss_scale=1.0)
     ex = task.examples("val")[:2]
     costs = [np.linspace(1, 2, e.num_elements) for e in ex]
-    plans = [e.planner.plan(c) for e, c in zip(ex, costs, strict=True)]
-    for pic in written(task, ex, costs, plans, tmp_path):
+    for pic in written(task, ex, costs, tmp_path):
         check_framed(pic, RED, GREEN)  # the stance first, then the footholds
         assert has(pic[legend_top(pic) :], PURPLE)
 
@@ -137,9 +136,7 @@ def test_pedestrian_pictures(tmp_path):
 
     task = PedestrianTask(data={"root": str(tiny_root(tmp_path))}, temperature=0.3)
     ex = task.examples("val")
-    costs = [np.linspace(1, 3, e.num_elements) for e in ex]
-    plans = [e.planner.plan(c) for e, c in zip(ex, costs, strict=True)]
-    for pic in written(task, ex, costs, plans, tmp_path):
+    for pic in written(task, ex, [np.linspace(1, 3, e.num_elements) for e in ex], tmp_path):
         check_framed(pic, OBSERVED, PLAN)
 
 
@@ -151,8 +148,7 @@ def test_taxi_pictures(tmp_path):
     task = TaxiTask(data={"generated": gen})
     ex = task.examples("val")
     costs = [10 * task.network.length * np.linspace(1, 2, task.network.num_edges) for _ in ex]
-    plans = [e.planner.plan(c) for e, c in zip(ex, costs, strict=True)]
-    for pic in written(task, ex, costs, plans, tmp_path):
+    for pic in written(task, ex, costs, tmp_path):
         check_framed(pic, TRIP, PATH)
 
 
@@ -165,8 +161,7 @@ def test_grasp_pictures(tmp_path):
     task = small_task()
     ex = task.examples("val")
     costs = [np.linspace(1, 5, e.num_elements) for e in ex]
-    plans = [e.planner.plan(c) for e, c in zip(ex, costs, strict=True)]
-    for pic in written(task, ex, costs, plans, tmp_path):
+    for pic in written(task, ex, costs, tmp_path):
         check_framed(pic, RED, GREEN)
 
 
@@ -179,8 +174,7 @@ def test_arm_pictures(tmp_path, one_torch_thread):
     task = ArmTask(data={"generated": GEN}, **TINY)
     ex = task.examples("val")[:1]
     costs = [e.info["context"].hidden for e in ex]
-    plans = [e.planner.plan(c) for e, c in zip(ex, costs, strict=True)]
-    for pic in written(task, ex, costs, plans, tmp_path):
+    for pic in written(task, ex, costs, tmp_path):
         check_framed(pic, (200, 40, 40), (40, 160, 40))
 
 

@@ -5,18 +5,12 @@ import json
 
 import cv2
 import pytest
-from helpers import run_script
-
-from learch_torch.tasks.navigation import GeneratedData, generate_split
-from learch_torch.tasks.navigation.folder import write_split
+from helpers import ROOT, run_script
 
 
 @pytest.mark.slow
 def test_evaluate_writes_one_picture_per_example_of_the_split(tmp_path):
-    root = tmp_path / "nav"
-    cfg = GeneratedData(num_train=2, num_val=1, num_test=1, size=24, paths_per_map=2, seed=4)
-    for split in ("train", "val", "test"):
-        write_split(root, split, generate_split(cfg, split))
+    root = ROOT / "data" / "navigation_example"
     run_dir = tmp_path / "run"
     run_script(
         "train.py",
@@ -33,9 +27,10 @@ def test_evaluate_writes_one_picture_per_example_of_the_split(tmp_path):
     assert not (run_dir / "pictures").exists() and "pictures" not in plain.stderr
     drawn = run_script("evaluate.py", *args, "pictures=true")
     out = run_dir / "pictures" / "val"
-    notes = [line for line in drawn.stderr.splitlines() if "pictures=true" in line]
-    assert notes == [f"note: pictures=true: 2 pictures (demonstrated vs learned plan) in {out}"]
     files = sorted(out.glob("*.png"))
-    assert [f.name[:4] for f in files] == ["000_", "001_"]
+    examples = json.loads(plain.stdout.splitlines()[-1])["examples"]
+    assert [f.name[:4] for f in files] == [f"{i:03d}_" for i in range(examples)] and examples >= 2
+    notes = [line for line in drawn.stderr.splitlines() if "pictures=true" in line]
+    assert notes == [f"note: pictures=true: {examples} pictures (demonstrated vs learned plan) in {out}"]
     assert all(cv2.imread(str(f)).shape[1] >= 480 for f in files)
     assert json.loads(drawn.stdout.splitlines()[-1]) == json.loads(plain.stdout.splitlines()[-1])

@@ -24,6 +24,7 @@ def _line(img: np.ndarray, cells: np.ndarray | None, colour, scale: int, width: 
     if cells is None or len(cells) < 1:
         return
     pts = (np.asarray(cells)[:, ::-1] * scale + scale // 2).astype(np.int32).reshape(-1, 1, 2)
+    width *= max(1, scale // 6)  # enlarged small floor plans: lines as wide as the cells allow
     cv2.polylines(img, [pts], False, (0, 0, 0), width + 2, cv2.LINE_AA)
     cv2.polylines(img, [pts], False, colour, width, cv2.LINE_AA)
 

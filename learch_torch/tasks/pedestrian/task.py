@@ -329,7 +329,7 @@ class PedestrianTask(CachedRecords[PedestrianRecord]):
                         np.zeros(feats.shape[0]),
                         planner,
                         f"{rec.name}/{j}",
-                        {"cells": tr.cells, "goal": tr.goal, "free": free},
+                        {"cells": tr.cells, "goal": tr.goal, "free": free, "cell_size": rec.cell_size},
                     )
                 )
         return ExampleSet.of(out)
@@ -423,6 +423,8 @@ class PedestrianTask(CachedRecords[PedestrianRecord]):
             [example.info["cells"]],
             None if plan is None else plan.path,
             example.info["goal"],
+            cell_size=example.info.get("cell_size"),
+            title=f"{example.name}: learned costs",
         )
 
     # ------------------------------------------------------------------ inference

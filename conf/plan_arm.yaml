@@ -1,7 +1,7 @@
-# scripts/plan_arm.py: plan one arm motion with CHOMP and write its trajectory, pictures and curves.
-#   python scripts/plan_arm.py start=table_near goal=shelf_high
-#   python scripts/plan_arm.py start=[0,0,0,0,0,0,0] goal=cupboard_low arm.planner.config.method=hmc
-#   python scripts/plan_arm.py start=table_near goal=shelf_high scene=my_scene.yaml
+# learch-plan-arm: plan one arm motion with CHOMP and write its trajectory, pictures and curves.
+#   learch-plan-arm start=table_near goal=shelf_high
+#   learch-plan-arm start=[0,0,0,0,0,0,0] goal=cupboard_low arm.planner.config.method=hmc
+#   learch-plan-arm start=table_near goal=shelf_high scene=my_scene.yaml
 defaults:
   - arm: wam                    # conf/arm/wam.yaml: the planner (robot, scene, field, CHOMP, RRT, checks)
   - _self_

@@ -26,11 +26,13 @@ from omegaconf.errors import OmegaConfBaseException
 
 TOOLS = {"train": "learch-train", "predict": "learch-predict", "evaluate": "learch-evaluate"}
 TOOLS["distill"] = "learch-distill"
+TOOLS["plan_arm"] = "learch-plan-arm"  # learch_torch.tools.plan_arm: the same entry, help and one-line errors
 EXAMPLES = {
     "train": "learch-train task.data.root=DIR trainer.iterations=30 hydra.run.dir=RUN",
     "predict": "learch-predict checkpoint=RUN/checkpoints/best.pt image=IMG.png start=[10,12] goal=[120,100]",
     "evaluate": "learch-evaluate checkpoint=RUN/checkpoints/best.pt task.data.root=DIR split=test",
     "distill": "learch-distill checkpoint=RUN/checkpoints/best.pt out=RUN/distilled.pt",
+    "plan_arm": "learch-plan-arm start=table_near goal=shelf_high",
 }
 
 
@@ -339,8 +341,13 @@ def _query_help(argv: list[str]) -> list[str]:
 
 
 def _entry(name: str, main) -> None:
-    _setup()
     argv = sys.argv[1:]
+    if "--version" in argv:  # the package's version, not Hydra's
+        from learch_torch import version_line
+
+        print(version_line(TOOLS[name]))
+        return
+    _setup()
     if name == "predict":
         if any(a in ("--help", "-h") for a in argv):
             _help(name, _predict_argv([a for a in argv if a not in ("--help", "-h")]), _query_help(argv))

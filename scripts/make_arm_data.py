@@ -1,52 +1,8 @@
-"""Write the arm task's generated data set (household scenes + the hidden-preference expert's trajectories) to a
-folder in the task's user format (ROOT/{train,val,test}/scenes/NAME.yaml + trajectories.json), to inspect or edit.
+"""Thin wrapper of the installed ``learch-make-data arm`` (learch_torch/tasks/arm/make_data.py)."""
 
-    python scripts/make_arm_data.py --out data/arm --seed 0 --preference above
-    python scripts/train.py task=arm task.data.root=data/arm task.preference=above learner.novelty=0
-"""
-
-from __future__ import annotations
-
-import argparse
-import json
 import sys
-from pathlib import Path
 
-import torch
-
-from learch_torch.tasks.arm import ArmTask
-from learch_torch.tasks.arm.features import PREFERENCE_TEXT
-
-
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--out", required=True, help="the data root to write (must not hold trajectories yet)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--preference", default="above", choices=sorted(PREFERENCE_TEXT))
-    p.add_argument("--train", type=int, default=3, help="scenes per split")
-    p.add_argument("--val", type=int, default=2)
-    p.add_argument("--test", type=int, default=3)
-    p.add_argument("--problems", type=int, default=5, help="demonstrations per scene")
-    args = p.parse_args(argv)
-    root = Path(args.out)
-    if any((root / s / "trajectories.json").exists() for s in ("train", "val", "test")):
-        print(f"error: {root} already holds an arm data set; give a new --out", file=sys.stderr)
-        return 2
-    torch.set_num_threads(1)
-    gen = {"num_train": args.train, "num_val": args.val, "num_test": args.test}
-    gen.update({"problems_per_scene": args.problems, "seed": args.seed})
-    task = ArmTask(data={"generated": gen}, preference=args.preference)
-    for split in ("train", "val", "test"):
-        recs = task.records(split)
-        if recs:
-            task.data_format.write_split(root, split, recs)
-        print(task.describe(split))
-    meta = {"generated": gen, "preference": args.preference, "hidden_cost": PREFERENCE_TEXT[args.preference]}
-    root.mkdir(parents=True, exist_ok=True)
-    (root / "meta.json").write_text(json.dumps(meta, indent=1))
-    print(f"wrote {root}")
-    return 0
-
+from learch_torch.tools.make_data import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(["arm", *sys.argv[1:]]))

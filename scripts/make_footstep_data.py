@@ -1,45 +1,8 @@
-"""Write a generated footstep data set in the folder format users bring (see docs/footstep.md).
+"""Thin wrapper of the installed ``learch-make-data footstep`` (learch_torch/tasks/footstep/make_data.py)."""
 
-    python scripts/make_footstep_data.py --out data/footstep_example --length 2.0 --width 1.0 --train 6 --val 2 --test 2
+import sys
 
-Each split gets NAME.npy ((H, W) float32 heights in metres at 1 cm), NAME.json ({"cell_size", "sequences": the
-expert's walks across the board}) and NAME.expert.json (the hidden expert's parameters, which only generated
-data has; it enables the regret and limit metrics).
-"""
-
-from __future__ import annotations
-
-import argparse
-
-from learch_torch.tasks.footstep import GeneratedData, generate_split, write_split
-
-
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--out", default="data/footstep_example")
-    p.add_argument("--length", type=float, default=2.0, help="board length along x (m)")
-    p.add_argument("--width", type=float, default=1.0, help="board width along y (m)")
-    p.add_argument("--train", type=int, default=6)
-    p.add_argument("--val", type=int, default=2)
-    p.add_argument("--test", type=int, default=2)
-    p.add_argument("--sequences", type=int, default=2, help="expert walks per board")
-    p.add_argument("--seed", type=int, default=0)
-    a = p.parse_args()
-    cfg = GeneratedData(
-        num_train=a.train,
-        num_val=a.val,
-        num_test=a.test,
-        sequences_per_board=a.sequences,
-        length=a.length,
-        width=a.width,
-        seed=a.seed,
-    )
-    for split in ("train", "val", "test"):
-        if cfg.count(split):
-            recs = generate_split(cfg, split)
-            folder = write_split(a.out, split, recs)
-            print(f"wrote {len(recs)} boards ({sum(r.num_steps for r in recs)} steps) to {folder}")
-
+from learch_torch.tools.make_data import main
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main(["footstep", *sys.argv[1:]]))

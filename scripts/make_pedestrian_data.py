@@ -1,39 +1,8 @@
-"""Write a simulated pedestrian data set in the user format (needs jupedsim: the ``pedestrian`` extra).
+"""Thin wrapper of the installed ``learch-make-data pedestrian`` (learch_torch/tasks/pedestrian/make_data.py)."""
 
-    python scripts/make_pedestrian_data.py --out DIR [--train 20 --val 20 --test 20 --seed 0]
-
-DIR/{train,val,test}/office_SEED.png (occupancy, 0 obstacle / 255 free) + office_SEED.json (cell_size, tracks).
-``data/pedestrian_example`` was made with the defaults.
-"""
-
-from __future__ import annotations
-
-import argparse
 import sys
 
-from learch_torch.tasks.pedestrian import GeneratedData, generate_records
-from learch_torch.tasks.pedestrian.folder import write_split
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--train", type=int, default=20)
-    ap.add_argument("--val", type=int, default=20)
-    ap.add_argument("--test", type=int, default=20)
-    ap.add_argument("--seed", type=int, default=0)
-    args = ap.parse_args(argv)
-    try:
-        recs = generate_records(GeneratedData(args.train, args.val, args.test, args.seed))
-    except ImportError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    for split, records in recs.items():
-        folder = write_split(args.out, split, records)
-        n = sum(len(r.tracks) for r in records)
-        print(f"{folder}: {n} tracks")
-    return 0
-
+from learch_torch.tools.make_data import main
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(main(["pedestrian", *sys.argv[1:]]))

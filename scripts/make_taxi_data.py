@@ -1,36 +1,8 @@
-"""Generate a taxi turn-prediction data set (road network, simulated drivers' trips) in the task's folder format.
+"""Thin wrapper of the installed ``learch-make-data taxi`` (learch_torch/tasks/taxi/make_data.py)."""
 
-    python scripts/make_taxi_data.py --out DIR [--seed 0] [--rows 9 --cols 9] [--train 250 --val 100 --test 250]
+import sys
 
-DIR gets network.json and {train,val,test}.json (see learch_torch/tasks/taxi/data.py); use it with
-``learch-train task=taxi task.data.root=DIR``.
-"""
-
-from __future__ import annotations
-
-import argparse
-from pathlib import Path
-
-from learch_torch.tasks.taxi.data import GeneratedTaxi, generate, write
-
-
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", type=Path, required=True)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--rows", type=int, default=9)
-    ap.add_argument("--cols", type=int, default=9)
-    ap.add_argument("--train", type=int, default=250)
-    ap.add_argument("--val", type=int, default=100)
-    ap.add_argument("--test", type=int, default=250)
-    a = ap.parse_args()
-    data = generate(GeneratedTaxi(a.seed, a.rows, a.cols, a.train, a.val, a.test))
-    root = write(data, a.out)
-    print(
-        f"wrote {root}: {data.network.num_nodes} intersections, {data.network.num_edges} segments, "
-        + ", ".join(f"{s} {len(t)} trips" for s, t in data.trips.items())
-    )
-
+from learch_torch.tools.make_data import main
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main(["taxi", *sys.argv[1:]]))

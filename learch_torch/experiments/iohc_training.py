@@ -2,7 +2,7 @@
 (thesis Fig. 9.3): validation NLL per step over the iterations, then next-step accuracy and the coverage of
 the true future by the 90% mass of the predicted occupancy on the test split.
 
-    python scripts/train_iohc.py [--root DIR] [--models gibbs iohc] [--iterations 60] [--step 2.0] --out OUT
+    learch-train-iohc [--root DIR] [--models gibbs iohc] [--iterations 60] [--step 2.0] --out OUT
 
 (``learch-train task=pedestrian task.model=gibbs|iohc`` runs the same Algorithm 15 with checkpoints; this script
 trains several models on one data set and draws Fig. 9.3.)
@@ -24,11 +24,15 @@ import numpy as np
 from learch_torch.experiments.common import out_dir
 from learch_torch.iohc import GibbsModel, algorithm15, three_step
 from learch_torch.tasks.pedestrian import PedestrianTask
+from learch_torch import version_line
 
 
 def parser() -> argparse.ArgumentParser:
-    """The command line of ``scripts/train_iohc.py``."""
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    """The command line of ``learch-train-iohc`` (``scripts/train_iohc.py``)."""
+    ap = argparse.ArgumentParser(
+        prog="learch-train-iohc", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("--version", action="version", version=version_line("learch-train-iohc"))
     ap.add_argument("--root", default=None)
     ap.add_argument("--models", nargs="+", default=["gibbs", "iohc"], choices=["gibbs", "iohc", "iohc3"])
     ap.add_argument("--iterations", type=int, default=60)

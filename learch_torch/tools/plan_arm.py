@@ -1,8 +1,8 @@
-"""Plan one arm motion with CHOMP (thesis chapter 10) and write what came of it (``scripts/plan_arm.py``).
+"""``learch-plan-arm``: plan one arm motion with CHOMP (thesis chapter 10) and write what came of it.
 
-    python scripts/plan_arm.py start=table_near goal=shelf_high
-    python scripts/plan_arm.py start=[0,0,0,0,0,0,0] goal=cupboard_low arm.planner.config.method=hmc
-    python scripts/plan_arm.py start=table_near goal=shelf_high scene=my_scene.yaml init=rrt
+    learch-plan-arm start=table_near goal=shelf_high
+    learch-plan-arm start=[0,0,0,0,0,0,0] goal=cupboard_low arm.planner.config.method=hmc
+    learch-plan-arm start=table_near goal=shelf_high scene=my_scene.yaml init=rrt
 
 The planner is ``conf/arm/wam.yaml`` (config group ``arm``). Into the run directory go ``trajectory.json``
 (joint angles of every waypoint, ends included, and the dense check's verdict), ``poses.png`` (arm poses along
@@ -22,11 +22,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 import torch
+import hydra
 from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from torch.utils.tensorboard import SummaryWriter
 
+from learch_torch.cli import CONFIG_DIR, _entry, _guard
 from learch_torch.chomp import INITS, ArmPlanner, joint_traces, load_scene, pose_picture
 from learch_torch.io.output_dirs import unused_dir
 
@@ -140,3 +142,15 @@ def plan(cfg: DictConfig) -> dict:
                 writer.add_scalar(f"plan/{key}", v, k)
     print(json.dumps(summary))
     return summary
+
+
+@hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="plan_arm")
+def _plan(cfg: DictConfig) -> None:
+    _guard(plan, cfg)
+
+
+def main() -> None:
+    """The console script: ``--help`` lists the keys of ``conf/plan_arm.yaml``, ``--version`` the package's
+    version; bad input (see above) gets one line ``error: ...`` and exit status 2, before Hydra starts where
+    it is a mistyped key."""
+    _entry("plan_arm", _plan)

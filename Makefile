@@ -5,6 +5,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.learch-installed
 TORCH_CPU ?= torch==2.13.0
+TORCH_INDEX ?= https://download.pytorch.org/whl/cpu
 
 .PHONY: install demo test lint bench clean
 
@@ -14,10 +15,11 @@ $(PY):
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 
-# Torch first, as the CPU build when none is present (a plain `torch` requirement would pull a multi-GB CUDA
-# build); then the package, which compiles the C planner from source.
+# Torch first, as the CPU build from TORCH_INDEX when none is present (a plain `torch` requirement from PyPI
+# pulls the CUDA build and its nvidia-* packages, about 4 GB more); then the package, which compiles the C
+# planner from source. These are the README's pip steps ("Without make"), with every extra.
 $(STAMP): pyproject.toml setup.py learch_torch/planning/_core.c learch_torch/planning/_search_grid.h learch_torch/planning/_heap.h learch_torch/planning/_batch.h learch_torch/planning/_soft.c | $(PY)
-	$(PY) -c "import torch" 2>/dev/null || $(PY) -m pip install -q $(TORCH_CPU) || $(PY) -m pip install -q torch
+	$(PY) -c "import torch" 2>/dev/null || $(PY) -m pip install -q $(TORCH_CPU) --index-url $(TORCH_INDEX) || $(PY) -m pip install -q $(TORCH_CPU) || $(PY) -m pip install -q torch
 	$(PY) -m pip install -q -e ".[test,bench,pedestrian,ray]"
 	$(PY) -m pip install -q --no-deps "jupedsim==1.4.2" || echo "note: jupedsim not installed; simulating new pedestrian tracks is skipped"
 	touch $(STAMP)

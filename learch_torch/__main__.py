@@ -1,8 +1,8 @@
 """``python -m learch_torch``: list the installed tools, print the version, or run a tool by name.
 
-    python -m learch_torch                      # the tools and what each does
-    python -m learch_torch --version
-    python -m learch_torch make-data navigation --out DIR   # = learch-make-data navigation --out DIR
+python -m learch_torch                      # the tools and what each does
+python -m learch_torch --version
+python -m learch_torch make-data navigation --out DIR   # = learch-make-data navigation --out DIR
 """
 
 from __future__ import annotations
@@ -24,9 +24,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     tool = find(argv[0])
     if tool is None:
-        print(
-            f"error: no tool named {argv[0]!r}; `python -m learch_torch` lists the tools", file=sys.stderr
-        )
+        print(f"error: no tool named {argv[0]!r}; `python -m learch_torch` lists the tools", file=sys.stderr)
         return 2
     return tool.run(argv[1:])
 

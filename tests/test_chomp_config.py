@@ -9,7 +9,7 @@ from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 
 from learch_torch.chomp import torch_threads
-from learch_torch.experiments import plan_arm
+from learch_torch.tools import plan_arm
 from tests.helpers import run_script
 
 # one torch thread: the batches are small, and a second thread only waits on a busy machine

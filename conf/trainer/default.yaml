@@ -14,7 +14,7 @@ checkpoint_dir: ${hydra:runtime.output_dir}/checkpoints
 save_every: 1             # write checkpoints/last.pt every this many iterations (and after the last)
 train_metrics: true
 progress: true
-backend: local            # local | ray (examples sharded over Ray workers; pip install 'learch-torch[ray]', docs/scale.md)
+backend: local            # local | ray (examples sharded over Ray workers; pip install -e '.[ray]', docs/scale.md)
 ray:
   address: null           # null: a local cluster (or the running Ray); auto: the cluster of `ray start`
   workers: 2

@@ -21,10 +21,10 @@ import time
 import cv2
 import numpy as np
 
+from learch_torch import version_line
 from learch_torch.experiments.common import out_dir
 from learch_torch.iohc import GibbsModel, algorithm15, three_step
 from learch_torch.tasks.pedestrian import PedestrianTask
-from learch_torch import version_line
 
 
 def parser() -> argparse.ArgumentParser:

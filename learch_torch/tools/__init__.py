@@ -43,8 +43,16 @@ TOOLS: tuple[Tool, ...] = (
     Tool("learch-predict", "learch_torch.cli:predict_main", "answer queries with a trained checkpoint"),
     Tool("learch-evaluate", "learch_torch.cli:evaluate_main", "a checkpoint's metrics on a data split"),
     Tool("learch-distill", "learch_torch.cli:distill_main", "distill a checkpoint into one small regressor"),
-    Tool("learch-make-data", "learch_torch.tools.make_data:main", "write a generated data set of a task: TASK --out DIR"),
-    Tool("learch-plan-arm", "learch_torch.tools.plan_arm:main", "plan one arm motion with CHOMP (conf/plan_arm.yaml)"),
+    Tool(
+        "learch-make-data",
+        "learch_torch.tools.make_data:main",
+        "write a generated data set of a task: TASK --out DIR",
+    ),
+    Tool(
+        "learch-plan-arm",
+        "learch_torch.tools.plan_arm:main",
+        "plan one arm motion with CHOMP (conf/plan_arm.yaml)",
+    ),
     Tool(
         "learch-plan-footsteps",
         "learch_torch.tasks.footstep_heuristic.plan_tool:main",

@@ -61,7 +61,10 @@ def main(argv: list[str] | None = None) -> int:
     name, makers = argv[0], data_makers()
     if name not in makers:
         known = ", ".join(makers)
-        print(f"error: no data maker for task {name!r}; the tasks: {known} (see {COMMAND} --help)", file=sys.stderr)
+        print(
+            f"error: no data maker for task {name!r}; the tasks: {known} (see {COMMAND} --help)",
+            file=sys.stderr,
+        )
         return 2
     module = importlib.import_module(f"learch_torch.tasks.{name}.make_data")
     return int(module.main(argv[1:], prog=f"{COMMAND} {name}") or 0)

@@ -20,16 +20,16 @@ import math
 from pathlib import Path
 
 import cv2
+import hydra
 import numpy as np
 import torch
-import hydra
 from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from torch.utils.tensorboard import SummaryWriter
 
-from learch_torch.cli import CONFIG_DIR, _entry, _guard
 from learch_torch.chomp import INITS, ArmPlanner, joint_traces, load_scene, pose_picture
+from learch_torch.cli import CONFIG_DIR, _entry, _guard
 from learch_torch.io.output_dirs import unused_dir
 
 

@@ -152,7 +152,9 @@ def draw(heights, cell_size, plan, goal, radius, robot, path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Parse ``argv`` (default: the command line), plan and draw; the exit status (2 with one line on bad input)."""
-    ap = argparse.ArgumentParser(prog="learch-plan-footsteps", description="Plan footsteps on a height map and draw them.")
+    ap = argparse.ArgumentParser(
+        prog="learch-plan-footsteps", description="Plan footsteps on a height map and draw them."
+    )
     ap.add_argument("--version", action="version", version=version_line("learch-plan-footsteps"))
     src = ap.add_mutually_exclusive_group(required=True)
     src.add_argument("--heights", help="(H, W) .npy heights in metres")
@@ -193,4 +195,3 @@ def main(argv: list[str] | None = None) -> int:
         f"plan {out['seconds']['plan']:.2f} s -> {odir}/plan.json, plan.png"
     )
     return 0
-

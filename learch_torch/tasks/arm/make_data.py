@@ -9,7 +9,6 @@ inspect or edit; ROOT/meta.json records the generator's settings and the hidden 
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
@@ -18,18 +17,14 @@ import torch
 
 from learch_torch.tasks.arm import ArmTask
 from learch_torch.tasks.arm.features import PREFERENCE_TEXT
+from learch_torch.tasks.common.data_maker import data_maker_parser, generated_counts
 
 
 def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     """Parse ``argv`` (default: the command line; ``prog`` names the command) and write the set; the exit
     status (2 with one line when ``--out`` already holds a data set)."""
-    p = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
-    p.add_argument("--out", required=True, help="the data root to write (must not hold trajectories yet)")
-    p.add_argument("--seed", type=int, default=0)
+    p = data_maker_parser(prog, __doc__, train=3, val=2, test=3, unit="scenes")
     p.add_argument("--preference", default="above", choices=sorted(PREFERENCE_TEXT))
-    p.add_argument("--train", type=int, default=3, help="scenes per split")
-    p.add_argument("--val", type=int, default=2)
-    p.add_argument("--test", type=int, default=3)
     p.add_argument("--problems", type=int, default=5, help="demonstrations per scene")
     args = p.parse_args(argv)
     root = Path(args.out)
@@ -37,8 +32,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         print(f"error: {root} already holds an arm data set; give a new --out", file=sys.stderr)
         return 2
     torch.set_num_threads(1)
-    gen = {"num_train": args.train, "num_val": args.val, "num_test": args.test}
-    gen.update({"problems_per_scene": args.problems, "seed": args.seed})
+    gen = {**generated_counts(args), "problems_per_scene": args.problems}
     task = ArmTask(data={"generated": gen}, preference=args.preference)
     for split in ("train", "val", "test"):
         recs = task.records(split)

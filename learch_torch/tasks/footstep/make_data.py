@@ -9,31 +9,19 @@ data has; it enables the regret and limit metrics).
 
 from __future__ import annotations
 
-import argparse
-
+from learch_torch.tasks.common.data_maker import data_maker_parser, generated_counts
 from learch_torch.tasks.footstep import GeneratedData, generate_split, write_split
 
 
 def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     """Parse ``argv`` (default: the command line; ``prog`` names the command) and write the set; 0."""
-    p = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
-    p.add_argument("--out", default="data/footstep_example")
+    p = data_maker_parser(prog, __doc__, train=6, val=2, test=2, unit="boards", out="data/footstep_example")
     p.add_argument("--length", type=float, default=2.0, help="board length along x (m)")
     p.add_argument("--width", type=float, default=1.0, help="board width along y (m)")
-    p.add_argument("--train", type=int, default=6)
-    p.add_argument("--val", type=int, default=2)
-    p.add_argument("--test", type=int, default=2)
     p.add_argument("--sequences", type=int, default=2, help="expert walks per board")
-    p.add_argument("--seed", type=int, default=0)
     a = p.parse_args(argv)
     cfg = GeneratedData(
-        num_train=a.train,
-        num_val=a.val,
-        num_test=a.test,
-        sequences_per_board=a.sequences,
-        length=a.length,
-        width=a.width,
-        seed=a.seed,
+        **generated_counts(a), sequences_per_board=a.sequences, length=a.length, width=a.width
     )
     for split in ("train", "val", "test"):
         if cfg.count(split):

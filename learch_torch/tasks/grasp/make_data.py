@@ -9,29 +9,21 @@ hidden expert's choice on the default 24 x 13 x 8 preshape grid.
 
 from __future__ import annotations
 
-import argparse
-
 import torch
 
+from learch_torch.tasks.common.data_maker import data_maker_parser, generated_counts
 from learch_torch.tasks.grasp import GraspTask
 
 
 def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     """Parse ``argv`` (default: the command line; ``prog`` names the command) and write the set; 0."""
-    ap = argparse.ArgumentParser(
-        prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--train", type=int, default=12)
-    ap.add_argument("--val", type=int, default=3)
-    ap.add_argument("--test", type=int, default=6)
-    ap.add_argument("--approaches", type=int, default=2)
-    ap.add_argument("--seed", type=int, default=0)
+    ap = data_maker_parser(prog, __doc__, train=12, val=3, test=6, unit="objects")
+    ap.add_argument("--approaches", type=int, default=2, help="approach directions (grasps) per object")
     ap.add_argument("--threads", type=int, default=2)
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
-    gen = {"num_train": args.train, "num_val": args.val, "num_test": args.test}
-    task = GraspTask(data={"generated": {**gen, "approaches_per_object": args.approaches, "seed": args.seed}})
+    gen = {**generated_counts(args), "approaches_per_object": args.approaches}
+    task = GraspTask(data={"generated": gen})
     for split in ("train", "val", "test"):
         if gen[f"num_{split}"]:
             folder = task.data_format.write_split(args.out, split, task.records(split))

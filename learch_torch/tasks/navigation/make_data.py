@@ -12,7 +12,6 @@ its train/, val/ and test/ folders are replaced). Bad arguments get one line ``e
 
 from __future__ import annotations
 
-import argparse
 import shutil
 import signal
 import sys
@@ -20,14 +19,9 @@ import tempfile
 from pathlib import Path
 
 from learch_torch.core.splits import SPLITS
+from learch_torch.tasks.common.data_maker import data_maker_parser, generated_counts
 from learch_torch.tasks.navigation import GeneratedData, generate_split
 from learch_torch.tasks.navigation.folder import write_split
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, not usage + message
-        print(f"error: {message} (see --help)", file=sys.stderr)
-        sys.exit(2)
 
 
 def _fail(message: str) -> None:
@@ -42,15 +36,10 @@ def _terminate(signum, frame) -> None:
 def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     """Parse ``argv`` (default: the command line; ``prog`` names the command in messages) and write the set; the
     exit status (bad arguments exit 2 with one line)."""
-    p = _Parser(prog=prog, description=__doc__.splitlines()[0])
-    p.add_argument("--out", default="data/navigation_example", help="data root to write (train/ val/ test/)")
+    p = data_maker_parser(prog, __doc__, train=6, val=2, test=2, unit="images", out="data/navigation_example")
     p.add_argument("--size", type=int, default=64, help="image side in cells (at least 16)")
-    p.add_argument("--train", type=int, default=6, help="training images (at least 1)")
-    p.add_argument("--val", type=int, default=2, help="validation images (at least 1)")
-    p.add_argument("--test", type=int, default=2, help="test images (0: no test/ folder)")
     p.add_argument("--paths", type=int, default=2, help="demonstrations per image (at least 1)")
     p.add_argument("--expert", default="road", choices=["road", "stealthy"])
-    p.add_argument("--seed", type=int, default=0)
     p.add_argument("--overwrite", action="store_true", help="replace the splits of an existing --out")
     a = p.parse_args(argv)
     for name, value, low in (("--size", a.size, 16), ("--train", a.train, 1), ("--val", a.val, 1)):
@@ -66,15 +55,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     if out.is_dir() and any(out.iterdir()) and not a.overwrite:
         _fail(f"--out {out} already holds files; give a new folder, or --overwrite to replace its splits")
     try:
-        cfg = GeneratedData(
-            num_train=a.train,
-            num_val=a.val,
-            num_test=a.test,
-            size=a.size,
-            paths_per_map=a.paths,
-            expert=a.expert,
-            seed=a.seed,
-        )
+        cfg = GeneratedData(**generated_counts(a), size=a.size, paths_per_map=a.paths, expert=a.expert)
     except ValueError as exc:
         _fail(str(exc).replace("task.data.generated.", "--"))
     signal.signal(signal.SIGTERM, _terminate)

@@ -8,9 +8,9 @@ DIR/{train,val,test}/office_SEED.png (occupancy, 0 obstacle / 255 free) + office
 
 from __future__ import annotations
 
-import argparse
 import sys
 
+from learch_torch.tasks.common.data_maker import data_maker_parser
 from learch_torch.tasks.pedestrian import GeneratedData, generate_records
 from learch_torch.tasks.pedestrian.folder import write_split
 
@@ -18,14 +18,7 @@ from learch_torch.tasks.pedestrian.folder import write_split
 def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     """Parse ``argv`` (default: the command line; ``prog`` names the command) and write the set; the exit
     status (2 with one line when jupedsim is missing)."""
-    ap = argparse.ArgumentParser(
-        prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--train", type=int, default=20)
-    ap.add_argument("--val", type=int, default=20)
-    ap.add_argument("--test", type=int, default=20)
-    ap.add_argument("--seed", type=int, default=0)
+    ap = data_maker_parser(prog, __doc__, train=20, val=20, test=20, unit="tracks")
     args = ap.parse_args(argv)
     try:
         recs = generate_records(GeneratedData(args.train, args.val, args.test, args.seed))

@@ -8,27 +8,20 @@ DIR gets network.json and {train,val,test}.json (see learch_torch/tasks/taxi/dat
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
+from learch_torch.tasks.common.data_maker import data_maker_parser
 from learch_torch.tasks.taxi.data import GeneratedTaxi, generate, write
 
 
 def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     """Parse ``argv`` (default: the command line; ``prog`` names the command) and write the set; 0."""
-    ap = argparse.ArgumentParser(
-        prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    ap.add_argument("--out", type=Path, required=True)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--rows", type=int, default=9)
-    ap.add_argument("--cols", type=int, default=9)
-    ap.add_argument("--train", type=int, default=250)
-    ap.add_argument("--val", type=int, default=100)
-    ap.add_argument("--test", type=int, default=250)
+    ap = data_maker_parser(prog, __doc__, train=250, val=100, test=250, unit="trips")
+    ap.add_argument("--rows", type=int, default=9, help="intersections per column of the road grid")
+    ap.add_argument("--cols", type=int, default=9, help="intersections per row of the road grid")
     a = ap.parse_args(argv)
     data = generate(GeneratedTaxi(a.seed, a.rows, a.cols, a.train, a.val, a.test))
-    root = write(data, a.out)
+    root = write(data, Path(a.out))
     print(
         f"wrote {root}: {data.network.num_nodes} intersections, {data.network.num_edges} segments, "
         + ", ".join(f"{s} {len(t)} trips" for s, t in data.trips.items())

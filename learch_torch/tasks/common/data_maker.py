@@ -6,12 +6,13 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import NoReturn
 
 
 class DataMakerParser(argparse.ArgumentParser):
     """An argument parser that reports a bad argument in one line ``error: ... (see --help)``, exit status 2."""
 
-    def error(self, message: str) -> None:  # type: ignore[override]  # one line, not usage + message
+    def error(self, message: str) -> NoReturn:  # one line, not usage + message
         print(f"error: {message} (see --help)", file=sys.stderr)
         sys.exit(2)
 

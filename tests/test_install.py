@@ -163,6 +163,10 @@ def test_make_data_finds_each_tasks_data_maker_by_name(capsys, tmp_path):
     assert make_data_main(["--help"]) == 0
     listed = capsys.readouterr().out
     assert all(f"  {name}" in listed for name in tasks)
+    for name in tasks:  # each task's options answer --version too (argparse ends it with SystemExit(0))
+        with pytest.raises(SystemExit, match="^0$"):
+            make_data_main([name, "--version"])
+        assert capsys.readouterr().out.strip() == f"learch-make-data {name} (learch-torch) {__version__}"
     assert make_data_main(["mars", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert re.fullmatch(

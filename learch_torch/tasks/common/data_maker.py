@@ -8,6 +8,8 @@ import argparse
 import sys
 from typing import NoReturn
 
+from learch_torch import version_line
+
 
 class DataMakerParser(argparse.ArgumentParser):
     """An argument parser that reports a bad argument in one line ``error: ... (see --help)``, exit status 2."""
@@ -20,7 +22,7 @@ class DataMakerParser(argparse.ArgumentParser):
 def data_maker_parser(
     prog: str | None, doc: str, *, train: int, val: int, test: int, unit: str, out: str | None = None
 ) -> DataMakerParser:
-    """The parser of one task's data maker with ``--out`` (required unless ``out`` is its default), ``--train``,
+    """The parser of one task's data maker with ``--version``, ``--out`` (required unless ``out`` is its default), ``--train``,
     ``--val``, ``--test`` (``unit`` per split) and ``--seed``; the task adds its own options.
 
     Args:
@@ -31,6 +33,7 @@ def data_maker_parser(
         out: the default data root; None makes ``--out`` required.
     """
     p = DataMakerParser(prog=prog, description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=version_line(prog or p.prog))
     where = "the data root to write (train/ val/ test/)"
     if out is None:
         p.add_argument("--out", required=True, help=where)

@@ -103,7 +103,7 @@ def test_unsupported_learners_get_one_line():
 
 def test_missing_ray_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)
-    with pytest.raises(ImportError, match=r"learch-torch\[ray\]"):
+    with pytest.raises(ImportError, match=r"pip install -e '\.\[ray\]' in the checkout"):
         require_ray()
 
 

@@ -113,7 +113,7 @@ def test_simulating_without_jupedsim_names_the_extra(monkeypatch):
 
     monkeypatch.setitem(sys.modules, "jupedsim", None)
     plan = generate_floorplan(np.random.default_rng(0))
-    with pytest.raises(ImportError, match=r"needs jupedsim.*learch-torch\[pedestrian\]"):
+    with pytest.raises(ImportError, match=r"needs jupedsim.*pip install -e '\.\[pedestrian\]'"):
         simulate_tracks(plan, CrowdConfig(people=2), np.random.default_rng(0))
 
 

@@ -66,7 +66,9 @@ from learch_torch.core.trainer import Trainer, TrainResult, _Run
 from learch_torch.io.tensorboard import NullLogger
 from learch_torch.planning.elements import planning_seconds
 
-RAY_EXTRA_ERROR = "trainer.backend=ray needs Ray: pip install 'learch-torch[ray]' (or pip install 'ray>=2.9')"
+RAY_EXTRA_ERROR = (
+    "trainer.backend=ray needs Ray: pip install -e '.[ray]' in the checkout (or pip install 'ray>=2.9')"
+)
 RAY_LEARNERS = "exp_learch, additive, loglinear, linear_mmp, mmpboost, bundle"
 MAX_REPLACEMENTS = 3
 

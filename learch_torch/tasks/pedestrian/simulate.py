@@ -24,7 +24,7 @@ from learch_torch.tasks.pedestrian.tracks import Track, discretize
 
 INSTALL_HINT = (
     "simulating new pedestrian tracks needs jupedsim, which is not installed: "
-    "`pip install 'learch-torch[pedestrian]' && pip install --no-deps jupedsim` (its declared GUI dependencies "
+    "`pip install -e '.[pedestrian]' in the checkout && pip install --no-deps jupedsim` (its declared GUI dependencies "
     "are not needed); "
     "the shipped data set (task.data.source=example) needs nothing extra"
 )

@@ -8,11 +8,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import torch
+from learner_problems import band_terrain, grid_example
 
 from learch_torch.core import Example
-from learch_torch.planning import GridPathPlanner, astar, visitation_from_path
-from learch_torch.tasks.navigation.loss import hamming_loss_field
 
 
 def two_terrain_examples(n: int = 4, size: int = 16, seed: int = 0) -> tuple[list[Example], np.ndarray]:
@@ -22,30 +20,15 @@ def two_terrain_examples(n: int = 4, size: int = 16, seed: int = 0) -> tuple[lis
     truth = np.array([1.0, 5.0])
     out = []
     for i in range(n):
-        terrain = np.zeros((size, size), np.int64)
         # A band of terrain A (0) in a sea of B (1), at a random row, so straight lines are wrong.
-        terrain[:] = 1
-        r = int(rng.integers(3, size - 3))
-        terrain[r - 1 : r + 2, :] = 0
-        terrain[:, :2] = 0
-        terrain[:, -2:] = 0
+        terrain = band_terrain(rng, size)
         feats = np.zeros((size, size, 3), np.float32)
         feats[..., 0] = terrain == 0
         feats[..., 1] = terrain == 1
         feats[..., 2] = 1.0
         costs = truth[terrain]
-        start, goal = (0, 0), (size - 1, size - 1)
-        path = astar(costs, start, goal).path
-        out.append(
-            Example(
-                features=torch.from_numpy(feats.reshape(-1, 3)),
-                demo=visitation_from_path(path, size),
-                loss=hamming_loss_field((size, size), path, 1.5).ravel() * 0.3,
-                planner=GridPathPlanner((size, size), start, goal),
-                name=f"toy{i}",
-                info={"path": path, "shape": (size, size), "hidden_costs": costs, "terrain": terrain},
-            )
-        )
+        corners = (0, 0), (size - 1, size - 1)
+        out.append(grid_example(feats, costs, *corners, f"toy{i}", hidden_costs=costs, terrain=terrain))
     return out, truth
 
 

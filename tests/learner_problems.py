@@ -11,6 +11,41 @@ from learch_torch.planning.elements import Visitation
 from learch_torch.tasks.navigation.loss import hamming_loss_field
 
 
+def grid_example(
+    features: np.ndarray,
+    costs: np.ndarray,
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    name: str,
+    /,
+    **info: object,
+) -> Example:
+    """One demonstration on a square grid: ``features`` (size, size, d), the expert's A* path under ``costs``
+    from ``start`` to ``goal``, the Hamming loss field (radius 1.5) scaled by 0.3, and ``info`` holding the path,
+    the shape and the extra entries given."""
+    size = costs.shape[0]
+    path = astar(costs, start, goal).path
+    return Example(
+        features=torch.from_numpy(features.reshape(-1, features.shape[-1])),
+        demo=visitation_from_path(path, size),
+        loss=0.3 * hamming_loss_field((size, size), path, 1.5).ravel(),
+        planner=GridPathPlanner((size, size), start, goal),
+        name=name,
+        info={"path": path, "shape": (size, size), **info},
+    )
+
+
+def band_terrain(rng: np.random.Generator, size: int) -> np.ndarray:
+    """Terrain labels (size, size): 1 everywhere but a 3-row band of 0 at a random row (drawn from ``rng``) and
+    the two outermost columns on each side."""
+    terrain = np.ones((size, size), np.int64)
+    r = int(rng.integers(3, size - 3))
+    terrain[r - 1 : r + 2, :] = 0
+    terrain[:, :2] = 0
+    terrain[:, -2:] = 0
+    return terrain
+
+
 def noisy_grid_examples(n: int = 3, size: int = 10, seed: int = 0) -> list[Example]:
     """Grids whose cells carry a random texture, a smooth ramp and a constant (no ties between paths): the
     expert's cost is ``1 + 2 * texture``. Each example has its own world (its own feature tensor)."""
@@ -22,17 +57,7 @@ def noisy_grid_examples(n: int = 3, size: int = 10, seed: int = 0) -> list[Examp
         ramp = 0.5 * rows + 0.3 * cols + 0.1 * rng.random((size, size))
         feats = np.stack([texture, ramp, np.ones_like(texture)], axis=-1).astype(np.float32)
         start, goal = (0, int(rng.integers(0, size))), (size - 1, int(rng.integers(0, size)))
-        path = astar(1.0 + 2.0 * texture, start, goal).path
-        out.append(
-            Example(
-                features=torch.from_numpy(feats.reshape(-1, 3)),
-                demo=visitation_from_path(path, size),
-                loss=0.3 * hamming_loss_field((size, size), path, 1.5).ravel(),
-                planner=GridPathPlanner((size, size), start, goal),
-                name=f"grid{i}",
-                info={"path": path, "shape": (size, size)},
-            )
-        )
+        out.append(grid_example(feats, 1.0 + 2.0 * texture, start, goal, f"grid{i}"))
     return out
 
 
@@ -66,25 +91,11 @@ def nonlinear_terrain_examples(n: int = 4, size: int = 16, seed: int = 0) -> lis
     rng = np.random.default_rng(seed)
     out = []
     for i in range(n):
-        terrain = np.ones((size, size), np.int64)
-        r = int(rng.integers(3, size - 3))
-        terrain[r - 1 : r + 2, :] = 0
-        terrain[:, :2] = 0
-        terrain[:, -2:] = 0
+        terrain = band_terrain(rng, size)
         patches = rng.integers(0, 2, (size // 2 + 1, size // 2 + 1)).repeat(2, 0).repeat(2, 1)[:size, :size]
         v = np.where(terrain == 0, 0.5, patches.astype(np.float64))
         feats = np.stack([v, np.ones_like(v)], axis=-1).astype(np.float32)
         costs = np.where(terrain == 0, 1.0, 5.0)
-        start, goal = (0, 0), (size - 1, size - 1)
-        path = astar(costs, start, goal).path
-        out.append(
-            Example(
-                features=torch.from_numpy(feats.reshape(-1, 2)),
-                demo=visitation_from_path(path, size),
-                loss=0.3 * hamming_loss_field((size, size), path, 1.5).ravel(),
-                planner=GridPathPlanner((size, size), start, goal),
-                name=f"nonlinear{i}",
-                info={"path": path, "shape": (size, size), "hidden_costs": costs, "terrain": terrain},
-            )
-        )
+        corners = (0, 0), (size - 1, size - 1)
+        out.append(grid_example(feats, costs, *corners, f"nonlinear{i}", hidden_costs=costs, terrain=terrain))
     return out

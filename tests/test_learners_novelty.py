@@ -5,6 +5,7 @@ thread budget."""
 import numpy as np
 import pytest
 import torch
+from learner_problems import grid_example
 
 from learch_torch.core import CostFunction, Example, ScoreCache, Standardizer, Trainer
 from learch_torch.core.learners import ExponentiatedLearch, LogLinearLearch
@@ -16,8 +17,7 @@ from learch_torch.core.regressors import (
 )
 from learch_torch.core.step_sizes import StepSize
 from learch_torch.io.notes import DataNote
-from learch_torch.planning import GridPathPlanner, astar, plan_many, visitation_from_path
-from learch_torch.tasks.navigation.loss import hamming_loss_field
+from learch_torch.planning import plan_many
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
@@ -83,17 +83,7 @@ def _examples(n: int, novel: bool, seed: int) -> list[Example]:
     for i in range(n):
         feats, costs = _world(size, novel, seed + i)
         start, goal = (int(3 * i % 8), 0), (int(5 * i % 8), size - 1)
-        path = astar(costs, start, goal).path
-        out.append(
-            Example(
-                features=torch.from_numpy(feats.reshape(-1, 2)),
-                demo=visitation_from_path(path, size),
-                loss=0.3 * hamming_loss_field((size, size), path, 1.5).ravel(),
-                planner=GridPathPlanner((size, size), start, goal),
-                name=f"w{i}",
-                info={"costs": costs},
-            )
-        )
+        out.append(grid_example(feats, costs, start, goal, f"w{i}", costs=costs))
     return out
 
 

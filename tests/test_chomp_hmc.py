@@ -2,15 +2,13 @@
 
 import pytest
 import torch
+from chomp_problems import BLOCK, distance_field
 
 from learch_torch.chomp import (
     ArmRobot,
-    Box,
     ChompObjective,
     Scene,
-    SignedDistanceField,
     SmoothnessPrior,
-    VoxelGrid,
     counter_normal,
     leapfrog,
     straight_line,
@@ -38,10 +36,7 @@ def _problem(smooth=True):
     if smooth:
         field = SphereField((0.5, 0.0, 0.6), 0.25)
     else:
-        scene = Scene((Box("block", (0.55, 0.0, 0.55), (0.3, 0.6, 0.3)),))
-        field = SignedDistanceField.from_scene(
-            scene, VoxelGrid(lower=(-1.2, -1.2, -0.9), size=2.4, resolution=40)
-        )
+        field = distance_field(Scene((BLOCK,)), 40)
     prior = SmoothnessPrior(10, (1.0, 0.2))
     obj = ChompObjective(
         robot, field, prior, obstacle_weight=5.0, epsilon=0.3, gradient="discrete", heuristic=False

@@ -3,20 +3,11 @@
 import numpy as np
 import pytest
 import torch
+from chomp_problems import BLOCK, SLAB, distance_field
 
-from learch_torch.chomp import (
-    ArmRobot,
-    Box,
-    ChompObjective,
-    Scene,
-    SignedDistanceField,
-    SmoothnessPrior,
-    VoxelGrid,
-    first_collision_mask,
-    functional_forces,
-    smooth_potential,
-    straight_line,
-)
+from learch_torch.chomp import ArmRobot, ChompObjective, Scene, SmoothnessPrior, straight_line
+from learch_torch.chomp.obstacle import first_collision_mask, functional_forces
+from learch_torch.chomp.potential import smooth_potential
 
 # one torch thread: the batches are small, and a second thread only waits on a busy machine
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
@@ -25,12 +16,7 @@ pytestmark = pytest.mark.usefixtures("one_torch_thread")
 @pytest.fixture(scope="module")
 def world():
     robot = ArmRobot.from_urdf()
-    scene = Scene(
-        (Box("block", (0.55, 0.0, 0.55), (0.3, 0.6, 0.3)), Box("slab", (0.3, -0.5, 0.2), (0.5, 0.05, 0.8)))
-    )
-    field = SignedDistanceField.from_scene(
-        scene, VoxelGrid(lower=(-1.2, -1.2, -0.9), size=2.4, resolution=48)
-    )
+    field = distance_field(Scene((BLOCK, SLAB)), 48)
     start = torch.tensor([[0.3, 0.6, 0.2, 1.6, -0.4, 0.2, 0.0]], dtype=torch.float64)
     goal = torch.tensor([[-0.8, 1.0, -0.3, 1.2, 0.5, -0.3, 0.4]], dtype=torch.float64)
     return robot, field, start, goal

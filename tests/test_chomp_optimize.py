@@ -1,42 +1,38 @@
 """The optimisers: the covariant step uses A^-1, batches equal single problems, restarts, bad input."""
 
+import chomp_problems
 import numpy as np
 import pytest
 import torch
+from chomp_problems import BLOCK, SLAB, distance_field
 
 from learch_torch.chomp import (
     ArmRobot,
-    Box,
     Chomp,
     ChompConfig,
     ChompObjective,
     DenseCollisionChecker,
     Scene,
-    SignedDistanceField,
     SmoothnessPrior,
-    VoxelGrid,
     straight_line,
 )
 
 # one torch thread: the batches are small, and a second thread only waits on a busy machine
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
-SCENE = Scene(
-    (Box("block", (0.55, 0.0, 0.55), (0.3, 0.6, 0.3)), Box("slab", (0.3, -0.5, 0.2), (0.5, 0.05, 0.8)))
-)
+SCENE = Scene((BLOCK, SLAB))
 # collision-free ends whose straight lines pass through the boxes
-START = [[-0.46, 0.2, -0.71, 0.55, -2.22, -0.28, 0.44], [0.21, 0.58, -1.67, 0.86, -0.81, -0.87, -1.21]] * 2
-GOAL = [[1.1, 1.03, -0.43, 1.71, 0.19, -0.46, -1.42], [1.06, 0.93, 0.22, 1.84, -0.49, -0.3, 0.9]]
-GOAL += [[1.02, 0.9, 0.02, 1.84, -0.99, 0.77, 0.72], [1.02, 0.76, 0.13, 1.72, 0.57, 0.65, 0.12]]
+START = chomp_problems.START * 2
+GOAL = chomp_problems.GOAL + [
+    [1.02, 0.9, 0.02, 1.84, -0.99, 0.77, 0.72],
+    [1.02, 0.76, 0.13, 1.72, 0.57, 0.65, 0.12],
+]
 
 
 @pytest.fixture(scope="module")
 def world():
     robot = ArmRobot.from_urdf()
-    field = SignedDistanceField.from_scene(
-        SCENE, VoxelGrid(lower=(-1.2, -1.2, -0.9), size=2.4, resolution=40)
-    )
-    return robot, field
+    return robot, distance_field(SCENE, 40)
 
 
 def _objective(world, n=16, **kw):

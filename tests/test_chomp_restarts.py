@@ -3,34 +3,28 @@
 import numpy as np
 import pytest
 import torch
+from chomp_problems import BLOCK, GOAL, START, distance_field
 
 from learch_torch.chomp import (
     ArmRobot,
-    Box,
     Chomp,
     ChompConfig,
     ChompObjective,
     Scene,
-    SignedDistanceField,
     SmoothnessPrior,
-    VoxelGrid,
     straight_line,
 )
 
 # one torch thread: the batches are small, and a second thread only waits on a busy machine
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
-SCENE = Scene((Box("block", (0.55, 0.0, 0.55), (0.3, 0.6, 0.3)),))
-START = [[-0.46, 0.2, -0.71, 0.55, -2.22, -0.28, 0.44], [0.21, 0.58, -1.67, 0.86, -0.81, -0.87, -1.21]]
-GOAL = [[1.1, 1.03, -0.43, 1.71, 0.19, -0.46, -1.42], [1.06, 0.93, 0.22, 1.84, -0.49, -0.3, 0.9]]
+SCENE = Scene((BLOCK,))
 
 
 @pytest.fixture(scope="module")
 def objective():
     robot = ArmRobot.from_urdf()
-    field = SignedDistanceField.from_scene(
-        SCENE, VoxelGrid(lower=(-1.2, -1.2, -0.9), size=2.4, resolution=30)
-    )
+    field = distance_field(SCENE, 30)
     return ChompObjective(robot, field, SmoothnessPrior(8, (1.0,)), obstacle_weight=10.0)
 
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import threading
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -57,3 +59,24 @@ def run_script(
     if check and proc.returncode != 0:
         raise AssertionError(f"{script} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
     return proc
+
+
+def concurrent_events(work: Callable[[], object], threads: int = 2) -> list[tuple[str, int]]:
+    """Call ``work`` in ``threads`` Python threads at once; the ``("start", i)`` and ``("end", i)`` events of
+    thread ``i`` in the order they happened (both starts first when the calls release the GIL)."""
+    events: list[tuple[str, int]] = []
+    lock = threading.Lock()
+
+    def run(tag: int) -> None:
+        with lock:
+            events.append(("start", tag))
+        work()
+        with lock:
+            events.append(("end", tag))
+
+    ts = [threading.Thread(target=run, args=(i,)) for i in range(threads)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    return events

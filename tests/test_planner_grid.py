@@ -1,10 +1,9 @@
 """Grid A*/Dijkstra against independent oracles: scikit-image's MCP_Geometric (same edge model) and
 hand-computed answers on tiny grids."""
 
-import threading
-
 import numpy as np
 import pytest
+from helpers import concurrent_events
 from hypothesis import given
 from hypothesis import strategies as st
 from skimage.graph import MCP_Geometric
@@ -236,19 +235,5 @@ def test_batch_empty():
 def test_releases_the_gil():
     """Two Python threads calling astar run concurrently: each sees the other start before it ends."""
     costs = random_map(0, (600, 600), "uniform")
-    events = []
-    lock = threading.Lock()
-
-    def work(tag):
-        with lock:
-            events.append(("start", tag))
-        astar(costs, (0, 0), (599, 599), heuristic=None)
-        with lock:
-            events.append(("end", tag))
-
-    ts = [threading.Thread(target=work, args=(i,)) for i in range(2)]
-    for t in ts:
-        t.start()
-    for t in ts:
-        t.join()
+    events = concurrent_events(lambda: astar(costs, (0, 0), (599, 599), heuristic=None))
     assert [e[0] for e in events][:2] == ["start", "start"]

@@ -5,11 +5,11 @@ sampling frequencies."""
 import itertools
 import subprocess
 import sys
-import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import concurrent_events
 
 from learch_torch.planning import NoPathError, cost_to_go
 from learch_torch.planning.soft import (
@@ -345,21 +345,7 @@ def test_batch_no_path_handling():
 def test_releases_the_gil():
     """Two Python threads solving at once both start before either ends."""
     costs = random_costs(0, (200, 200), 2.0, 10.0)
-    events = []
-    lock = threading.Lock()
-
-    def work(tag):
-        with lock:
-            events.append(("start", tag))
-        soft_plan(costs, (0, 0), (199, 199), temperature=1.0)
-        with lock:
-            events.append(("end", tag))
-
-    ts = [threading.Thread(target=work, args=(i,)) for i in range(2)]
-    for t in ts:
-        t.start()
-    for t in ts:
-        t.join()
+    events = concurrent_events(lambda: soft_plan(costs, (0, 0), (199, 199), temperature=1.0))
     assert [e[0] for e in events][:2] == ["start", "start"]
 
 

@@ -171,26 +171,22 @@ def _make_inputs(tmp: Path) -> tuple[list[dict], dict]:
                 f"hydra.run.dir={tmp / 'r1'}",
             ],
         ),
-        dict(
-            name="sigmas",
-            tool="train",
-            args=[f"task.data.root={data}", "task.sigmas=[-1]", f"hydra.run.dir={tmp / 'r2'}"],
-        ),
-        dict(
-            name="seed",
-            tool="train",
-            args=[f"task.data.root={data}", "seed=abc", f"hydra.run.dir={tmp / 'r3'}"],
-        ),
-        dict(
-            name="device_bogus",
-            tool="train",
-            args=[f"task.data.root={data}", "device=bogus", f"hydra.run.dir={tmp / 'r4'}"],
-        ),
-        dict(
-            name="device_cuda",
-            tool="train",
-            args=[f"task.data.root={data}", "device=cuda", f"hydra.run.dir={tmp / 'r5'}"],
-        ),
+        *[
+            dict(
+                name=name,
+                tool="train",
+                args=[f"task.data.root={data}", bad, f"hydra.run.dir={tmp / f'r{i}'}"],
+            )
+            for i, (name, bad) in enumerate(
+                [
+                    ("sigmas", "task.sigmas=[-1]"),
+                    ("seed", "seed=abc"),
+                    ("device_bogus", "device=bogus"),
+                    ("device_cuda", "device=cuda"),
+                ],
+                start=2,
+            )
+        ],
         dict(name="mistyped_key", tool="train", args=["trainer.iteratons=3", f"hydra.run.dir={tmp / 'r6'}"]),
         dict(
             name="run_dir_file",

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
 import threading
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from learner_problems import band_terrain, grid_example
@@ -59,6 +61,38 @@ def run_script(
     if check and proc.returncode != 0:
         raise AssertionError(f"{script} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
     return proc
+
+
+def write_splits(task: Any, root: Path) -> Path:
+    """Write ``task``'s train, val and test records into the data folder ``root`` in its own format; ``root``."""
+    for split in ("train", "val", "test"):
+        task.data_format.write_split(root, split, task.records(split))
+    return root
+
+
+def tensorboard_tags(run_dir: Path) -> dict:
+    """The tags by kind (``scalars``, ``images``, ...) of the TensorBoard event file in ``run_dir / "tb"``."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(next((run_dir / "tb").glob("events.out.tfevents.*"))))
+    acc.Reload()
+    return acc.Tags()
+
+
+def predict_pedestrian_query(checkpoint: Path, root: Path, out: Path) -> dict:
+    """learch-predict with the pedestrian single-query keys (its query_keys, read from the checkpoint): two
+    observed cells and a goal on ``root``'s test map, 6 steps ahead, into ``out``; the prediction.json written."""
+    run_script(
+        "predict.py",
+        f"checkpoint={checkpoint}",
+        f"map={root / 'test' / 'office.png'}",
+        "observed=[[2,2],[3,3]]",
+        "goal=[10,11]",
+        "horizon=6",
+        f"out_dir={out}",
+        threads=1,
+    )
+    return json.loads((out / "prediction.json").read_text())
 
 
 def concurrent_events(work: Callable[[], object], threads: int = 2) -> list[tuple[str, int]]:

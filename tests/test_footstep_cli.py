@@ -8,7 +8,7 @@ import json
 
 import numpy as np
 import pytest
-from helpers import run_script
+from helpers import run_script, tensorboard_tags
 
 from learch_torch.tasks.footstep import GeneratedData, generate_split, write_split
 
@@ -43,13 +43,10 @@ def test_train_resume_evaluate_predict(tiny, tmp_path):
     run_script("train.py", *common, "trainer.iterations=2", threads=1)
     ck = run_dir / "checkpoints" / "last.pt"
     assert ck.is_file() and (run_dir / "checkpoints" / "best.pt").is_file()
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-
-    acc = EventAccumulator(str(next((run_dir / "tb").glob("events.out.tfevents.*"))))
-    acc.Reload()
+    tags = tensorboard_tags(run_dir)
     for tag in ("val/objective", "val/foothold_error_cm", "val/within_2cm", "val/regret"):
-        assert tag in acc.Tags()["scalars"], tag
-    assert "val/costmap_0" in acc.Tags()["images"]
+        assert tag in tags["scalars"], tag
+    assert "val/costmap_0" in tags["images"]
 
     run_script("train.py", *common, "trainer.iterations=3", "trainer.resume=true", threads=1)
     from learch_torch.io.checkpoint import load_checkpoint

@@ -12,20 +12,16 @@ import shutil
 import numpy as np
 import pytest
 import torch
-from helpers import run_script
+from helpers import run_script, tensorboard_tags, write_splits
+from test_grasp_task import SMALL as TASK_SMALL
 
 from learch_torch.io.checkpoint import load_checkpoint
 from learch_torch.tasks.grasp import BarrettHand, GraspTask
 
 pytestmark = pytest.mark.slow
 
-SMALL = {
-    "preshapes": {"rolls": 4, "spreads": 3, "standoffs": 2},
-    "voxel": 0.006,
-    "rays": {"tip_rings": 1, "tip_ring_size": 4, "palm_grid": 2, "palm_cone": 4},
-    "pca_dim": 5,
-    "expert": {"candidates": 24},
-}
+# the grasp task tests' tiny settings, with the command line's (and GraspTask's) default contact features
+SMALL = {**TASK_SMALL, "contact_features": True}
 OVERRIDES = [
     "task.preshapes.rolls=4",
     "task.preshapes.spreads=3",
@@ -43,10 +39,7 @@ OVERRIDES = [
 def tiny(tmp_path_factory):
     root = tmp_path_factory.mktemp("grasp_cli") / "data"
     gen = {"num_train": 2, "num_val": 1, "num_test": 1, "approaches_per_object": 1, "seed": 11}
-    task = GraspTask(data={"generated": gen}, **SMALL)
-    for split in ("train", "val", "test"):
-        task.data_format.write_split(root, split, task.records(split))
-    return root
+    return write_splits(GraspTask(data={"generated": gen}, **SMALL), root)
 
 
 def run(script, *args, check=True):
@@ -63,13 +56,10 @@ def test_train_resume_evaluate_predict_distill(tiny, tmp_path):
     state = load_checkpoint(ck)
     pca = state["task_state"]["pca"]
     assert np.asarray(pca["components"]).shape == (5, 3 * 5 + 8)  # 5 directions of 3 x 5 tip + 8 palm rays
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-
-    acc = EventAccumulator(str(next((run_dir / "tb").glob("events.out.tfevents.*"))))
-    acc.Reload()
+    tags = tensorboard_tags(run_dir)
     for tag in ("val/objective", "val/fingertip_loss_cm", "val/force_closure"):
-        assert tag in acc.Tags()["scalars"], tag
-    assert any(t.startswith("val/") for t in acc.Tags()["images"])
+        assert tag in tags["scalars"], tag
+    assert any(t.startswith("val/") for t in tags["images"])
 
     run("train.py", *common, "trainer.iterations=3", "trainer.resume=true")
     assert load_checkpoint(ck)["iteration"] == 3

@@ -8,7 +8,7 @@ import json
 
 import pytest
 import torch
-from helpers import run_script
+from helpers import predict_pedestrian_query, run_script
 from test_pedestrian import tiny_root
 
 from learch_torch.io.checkpoint import CheckpointError
@@ -57,17 +57,7 @@ def test_pedestrian_gibbs_train_evaluate_predict(tmp_path):
     assert {"nll_per_step", "next_step_accuracy", "coverage", "baseline_initial"} <= set(metrics)
     assert metrics["nll_per_step"] > 0 and 0 <= metrics["next_step_accuracy"] <= 1
     out = tmp_path / "pred"
-    run_script(
-        "predict.py",
-        f"checkpoint={ck}",
-        f"map={root / 'test' / 'office.png'}",
-        "observed=[[2,2],[3,3]]",
-        "goal=[10,11]",
-        "horizon=6",
-        f"out_dir={out}",
-        threads=1,
-    )
-    answer = json.loads((out / "prediction.json").read_text())
+    answer = predict_pedestrian_query(ck, root, out)
     assert sum(s["probability"] for s in answer["next_step"]) == pytest.approx(1.0)
     assert len(answer["futures"]) == 10 and (out / "occupancy.png").is_file()
     # resume: 3 more iterations continue the task's own optimiser as one run of 6 would (history, TensorBoard)

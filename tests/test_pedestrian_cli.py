@@ -4,7 +4,7 @@ learch-evaluate (nll_per_step, next_step_accuracy among its keys) and learch-pre
 import json
 
 import pytest
-from helpers import run_script
+from helpers import predict_pedestrian_query, run_script
 from test_pedestrian import tiny_root
 
 pytestmark = pytest.mark.slow
@@ -32,17 +32,6 @@ def test_train_evaluate_predict_maxent(tmp_path):
     assert {"nll_per_step", "next_step_accuracy", "coverage"} <= set(metrics)
     assert metrics["nll_per_step"] > 0 and 0 <= metrics["next_step_accuracy"] <= 1
     out = tmp_path / "pred"
-    run_script(
-        "predict.py",
-        f"checkpoint={ck}",
-        # the pedestrian single-query keys (its query_keys, read from the checkpoint)
-        f"map={root / 'test' / 'office.png'}",
-        "observed=[[2,2],[3,3]]",
-        "goal=[10,11]",
-        "horizon=6",
-        f"out_dir={out}",
-        threads=1,
-    )
-    answer = json.loads((out / "prediction.json").read_text())
+    answer = predict_pedestrian_query(ck, root, out)
     assert {"next_step", "occupancy", "futures"} <= set(answer)
     assert (out / "occupancy.png").is_file() and (out / "costmap.png").is_file()

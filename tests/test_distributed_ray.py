@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from navigation_example import EXAMPLE, TASK, WholeTask, assert_same_history, make_task
 
 from learch_torch.apps.common import load_trained
 from learch_torch.core.cost_function import Standardizer
@@ -29,22 +30,11 @@ from learch_torch.core.step_sizes import StepSize
 from learch_torch.core.task import examples_shard
 from learch_torch.core.trainer import Trainer
 from learch_torch.distributed import assign_blocks, combine_metrics, fit_ray, require_ray
-from learch_torch.tasks.navigation import NavigationTask
 
 pytestmark = pytest.mark.xdist_group("ray")  # one Ray cluster at a time under pytest -n
 
-ROOT = Path(__file__).resolve().parents[1] / "data" / "navigation_example"
-TASK = {
-    "_target_": "learch_torch.tasks.navigation.NavigationTask",
-    "data": {"root": str(ROOT)},
-    "loss_scale": 0.1,
-}
 CONFIG = {"task": TASK, "learner": "exp_learch", "regressor": "mlp_small", "seed": 0}
 ITERATIONS = 4
-
-
-def make_task() -> NavigationTask:
-    return NavigationTask(data={"root": str(ROOT)}, loss_scale=0.1)
 
 
 def make_learner():
@@ -53,22 +43,6 @@ def make_learner():
 
 def trainer(ckdir: Path | str, iterations: int = ITERATIONS, resume: bool = False) -> Trainer:
     return Trainer(iterations=iterations, checkpoint_dir=str(ckdir), progress=False, resume=resume, seed=0)
-
-
-def assert_same_history(local: list[dict], remote: list[dict]) -> None:
-    assert len(local) == len(remote)
-    for a, b in zip(local, remote, strict=True):
-        for k, v in a.items():
-            if not k.startswith("time/"):
-                assert b[k] == pytest.approx(v, rel=1e-9, abs=1e-12), (a["iteration"], k)
-
-
-@pytest.fixture(scope="module")
-def ray_cluster():
-    ray = pytest.importorskip("ray", reason="trainer.backend=ray needs the ray extra (pip install ray)")
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    yield ray
-    ray.shutdown()
 
 
 @pytest.fixture(scope="module")
@@ -118,16 +92,6 @@ def test_blocks_are_assigned_in_contiguous_balanced_runs():
     assert ids.tolist() == list(range(len(train)))  # every example in exactly one shard, in order
 
 
-class _NoShardHook:
-    """A task without ``examples_shard``: the fallback slices ``examples(split)``."""
-
-    def __init__(self, task):
-        self.task = task
-
-    def examples(self, split):
-        return self.task.examples(split)
-
-
 @pytest.mark.parametrize("num_shards", [1, 2, 3, 7])
 def test_navigation_builds_only_its_shard_and_equals_the_sliced_split(num_shards, monkeypatch):
     task = make_task()
@@ -139,7 +103,7 @@ def test_navigation_builds_only_its_shard_and_equals_the_sliced_split(num_shards
     for s in range(num_shards):
         built.clear()
         got = examples_shard(task, "train", s, num_shards)
-        ref = examples_shard(_NoShardHook(make_task()), "train", s, num_shards)  # the fallback
+        ref = examples_shard(WholeTask(make_task()), "train", s, num_shards)  # the fallback
         assert len(built) == len(ref.blocks)  # only the shard's images were featurised
         assert got.ids.tolist() == ref.ids.tolist() and got.blocks.tolist() == ref.blocks.tolist()
         assert (got.total_examples, got.total_blocks) == (len(whole), len(whole.blocks))
@@ -177,7 +141,7 @@ def test_ray_run_equals_local_run_and_its_checkpoint_predicts_locally(pool, loca
     feats = make_task().examples("val").blocks[0]
     np.testing.assert_allclose(result.model.score(feats).numpy(), local.model.score(feats).numpy(), rtol=1e-9)
 
-    image = sorted((ROOT / "val").glob("*.png"))[0]
+    image = sorted((EXAMPLE / "val").glob("*.png"))[0]
     path = json.loads(image.with_suffix(".json").read_text())["paths"][0]
     query = {"image": str(image), "start": path[0], "goal": path[-1]}
     answers = []
@@ -292,10 +256,9 @@ def test_additive_learch_runs_on_ray_as_locally(pool, tmp_path):
 @pytest.mark.slow
 def test_learch_train_with_the_ray_backend(tmp_path):
     pytest.importorskip("ray", reason="trainer.backend=ray needs the ray extra (pip install ray)")
-    from helpers import ROOT, run_script
+    from helpers import run_script
 
-    data = ROOT / "data" / "navigation_example"
-    common = [f"task.data.root={data}", "trainer.backend=ray", "logger=none", "regressor.members=2"]
+    common = [f"task.data.root={EXAMPLE}", "trainer.backend=ray", "logger=none", "regressor.members=2"]
     run_script(
         "train.py",
         *common,

@@ -9,12 +9,7 @@ from learner_problems import grid_example
 
 from learch_torch.core import CostFunction, Example, ScoreCache, Standardizer, Trainer
 from learch_torch.core.learners import ExponentiatedLearch, LogLinearLearch
-from learch_torch.core.regressors import (
-    LinearCombination,
-    NoveltyDistance,
-    fit_novelty,
-    function_state,
-)
+from learch_torch.core.regressors import LinearCombination, NoveltyDistance, fit_novelty, function_state
 from learch_torch.core.step_sizes import StepSize
 from learch_torch.io.notes import DataNote
 from learch_torch.planning import plan_many

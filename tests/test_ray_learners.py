@@ -12,10 +12,10 @@ differently from the whole (and navigation's loss field used to come from OpenCV
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import pytest
 import torch
+from navigation_example import TASK, assert_same_history, make_task
 
 from learch_torch.core.cost_function import CostFunction, Term
 from learch_torch.core.impulses import build_impulses
@@ -29,16 +29,8 @@ from learch_torch.core.regressors import LinearRegressor, MLPEnsembleRegressor, 
 from learch_torch.core.step_sizes import StepSize, SubgradientStep
 from learch_torch.core.trainer import Trainer
 from learch_torch.distributed import fit_ray
-from learch_torch.tasks.navigation import NavigationTask
 
 pytestmark = pytest.mark.xdist_group("ray")  # one Ray cluster at a time under pytest -n
-
-ROOT = Path(__file__).resolve().parents[1] / "data" / "navigation_example"
-TASK = {
-    "_target_": "learch_torch.tasks.navigation.NavigationTask",
-    "data": {"root": str(ROOT)},
-    "loss_scale": 0.1,
-}
 
 
 def make_bundle() -> FunctionalBundle:
@@ -71,24 +63,17 @@ LEARNERS = {
 }
 
 
-def make_task() -> NavigationTask:
-    return NavigationTask(data={"root": str(ROOT)}, loss_scale=0.1)
-
-
 def trainer() -> Trainer:
     return Trainer(iterations=2, checkpoint_dir="", progress=False, seed=0)
 
 
 @pytest.fixture(scope="module")
-def pool():
-    ray = pytest.importorskip("ray", reason="trainer.backend=ray needs the ray extra (pip install ray)")
+def pool(ray_cluster):
     from learch_torch.distributed import RayPool
 
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     p = RayPool(TASK, workers=2)
     yield p
     p.close()
-    ray.shutdown()
 
 
 @pytest.mark.parametrize("name", sorted(LEARNERS))
@@ -98,10 +83,7 @@ def test_ray_run_equals_local_run(name, pool):
     local = trainer().fit(LEARNERS[name](), task.examples("train"), task.examples("val"), hooks=task)
     remote = fit_ray(trainer(), LEARNERS[name](), TASK, hooks=make_task(), pool=pool)
     assert len(local.history) == len(remote.history) == 3
-    for a, b in zip(local.history, remote.history, strict=True):
-        for k, v in a.items():
-            if not k.startswith("time/"):
-                assert b[k] == pytest.approx(v, rel=1e-8, abs=1e-10), (name, a["iteration"], k)
+    assert_same_history(local.history, remote.history, rel=1e-8, abs=1e-10, label=(name,))
     assert remote.history[-1]["ray/bytes_in"] > 0
     feats = task.examples("val").blocks[0]
     torch.testing.assert_close(remote.model.score(feats), local.model.score(feats), rtol=1e-8, atol=1e-10)
@@ -144,10 +126,7 @@ def test_a_learner_defined_in_a_test_trains_on_ray_as_locally(pool):
     local = trainer().fit(ToyLearner(), task.examples("train"), task.examples("val"), hooks=task)
     remote = fit_ray(trainer(), ToyLearner(), TASK, hooks=make_task(), pool=pool)
     assert local.history[-1]["toy/impulses"] > 0
-    for a, b in zip(local.history, remote.history, strict=True):
-        for k, v in a.items():
-            if not k.startswith("time/"):
-                assert b[k] == pytest.approx(v, rel=1e-8, abs=1e-10), (a["iteration"], k)
+    assert_same_history(local.history, remote.history, rel=1e-8, abs=1e-10)
 
 
 def test_linear_mmp_survives_a_worker_killed_during_a_design_question(pool, tmp_path):
@@ -182,10 +161,7 @@ def test_linear_mmp_survives_a_worker_killed_during_a_design_question(pool, tmp_
         again, LinearMMP(step_size=SubgradientStep(alpha0=0.1)), TASK, hooks=make_task(), pool=pool
     )
     for run in (remote, resumed):
-        for a, b in zip(local.history, run.history, strict=True):
-            for k, v in a.items():
-                if not k.startswith("time/"):
-                    assert b[k] == pytest.approx(v, rel=1e-8, abs=1e-10), (a["iteration"], k)
+        assert_same_history(local.history, run.history, rel=1e-8, abs=1e-10)
 
 
 def test_bundle_survives_a_killed_worker_and_resumes_from_a_local_checkpoint(pool, tmp_path):
@@ -211,10 +187,7 @@ def test_bundle_survives_a_killed_worker_and_resumes_from_a_local_checkpoint(poo
     resumed = fit_ray(again, make_bundle(), TASK, hooks=make_task(), pool=pool)
     for run in (remote, resumed):
         assert len(run.history) == len(local.history) == 4
-        for a, b in zip(local.history, run.history, strict=True):
-            for k, v in a.items():
-                if not k.startswith("time/"):
-                    assert b[k] == pytest.approx(v, rel=1e-8, abs=1e-10), (a["iteration"], k)
+        assert_same_history(local.history, run.history, rel=1e-8, abs=1e-10)
 
 
 def test_ray_counts_the_shards_replans_as_planning(pool, monkeypatch):

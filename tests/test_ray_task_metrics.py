@@ -34,14 +34,6 @@ TASKS = {
 }
 
 
-@pytest.fixture(scope="module")
-def ray_cluster():
-    ray = pytest.importorskip("ray", reason="trainer.backend=ray needs the ray extra (pip install ray)")
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    yield ray
-    ray.shutdown()
-
-
 def learner() -> ExponentiatedLearch:
     return ExponentiatedLearch(
         objective_kind="nll", regressor=MLPEnsembleRegressor(members=2, hidden=4, steps=20), novelty=0.0

@@ -6,11 +6,11 @@ Ray backend every worker caches its own shard in its own folder (:func:`~learch_
 from __future__ import annotations
 
 import importlib.util
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
+from navigation_example import EXAMPLE, TASK, WholeTask, assert_same_history, make_task
 
 from learch_torch.core.example import take_shard
 from learch_torch.core.feature_cache import cache_bytes, cached_examples, cached_shard
@@ -18,31 +18,28 @@ from learch_torch.core.learners.functional_gradient import ExponentiatedLearch
 from learch_torch.core.regressors import MLPEnsembleRegressor
 from learch_torch.core.task import examples_shard
 from learch_torch.core.trainer import Trainer
-from learch_torch.tasks.navigation import NavigationTask
 
 pytestmark = pytest.mark.xdist_group("ray")  # one Ray cluster at a time under pytest -n
 
-ROOT = Path(__file__).resolve().parents[1] / "data" / "navigation_example"
+
+def learner(novelty: float) -> ExponentiatedLearch:
+    return ExponentiatedLearch(regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30), novelty=novelty)
 
 
-def make_task() -> NavigationTask:
-    return NavigationTask(data={"root": str(ROOT)}, loss_scale=0.1)
+def trainer() -> Trainer:
+    return Trainer(iterations=2, checkpoint_dir="", progress=False, seed=0)
 
 
-class _Whole:
-    """A task without the examples_shard hook (built whole, then spilled)."""
-
-    def __init__(self) -> None:
-        self.task = make_task()
-
-    def examples(self, split):
-        return self.task.examples(split)
+def local_run(novelty: float):
+    """Two iterations of exp LEARCH on the example's splits in memory."""
+    task = make_task()
+    return trainer().fit(learner(novelty), task.examples("train"), task.examples("val"), hooks=task)
 
 
 @pytest.mark.parametrize("hook", [True, False])
 def test_cached_split_equals_the_in_memory_split(tmp_path, hook):
     ref = make_task().examples("train")
-    got = cached_examples(make_task() if hook else _Whole(), "train", tmp_path / "train")
+    got = cached_examples(make_task() if hook else WholeTask(make_task()), "train", tmp_path / "train")
     assert len(got) == len(ref) and len(got.blocks) == len(ref.blocks)
     assert got.block_of.tolist() == ref.block_of.tolist() and got.offsets.tolist() == ref.offsets.tolist()
     for a, b in zip(got.blocks, ref.blocks, strict=True):
@@ -57,28 +54,18 @@ def test_cached_split_equals_the_in_memory_split(tmp_path, hook):
 
 
 def test_training_on_the_cache_equals_training_in_memory(tmp_path):
-    def learner():
-        return ExponentiatedLearch(regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30), novelty=1.0)
-
-    def trainer():
-        return Trainer(iterations=2, checkpoint_dir="", progress=False, seed=0)
-
-    task = make_task()
-    local = trainer().fit(learner(), task.examples("train"), task.examples("val"), hooks=task)
+    local = local_run(novelty=1.0)
     cached = make_task()
     train = cached_examples(cached, "train", tmp_path / "train")
     val = cached_examples(cached, "val", tmp_path / "val")
-    result = trainer().fit(learner(), train, val, hooks=cached)
-    for a, b in zip(local.history, result.history, strict=True):
-        for k, v in a.items():
-            if not k.startswith("time/"):
-                assert b[k] == pytest.approx(v, rel=1e-9, abs=1e-12), (a["iteration"], k)
+    result = trainer().fit(learner(1.0), train, val, hooks=cached)
+    assert_same_history(local.history, result.history, rel=1e-9, abs=1e-12)
 
 
 def test_learch_train_with_the_feature_cache(tmp_path):
     from helpers import run_script
 
-    common = [f"task.data.root={ROOT}", "logger=none", "regressor.members=2", "regressor.steps=10"]
+    common = [f"task.data.root={EXAMPLE}", "logger=none", "regressor.members=2", "regressor.steps=10"]
     proc = run_script(
         "train.py",
         *common,
@@ -111,7 +98,7 @@ def test_cached_shards_partition_the_split_as_the_task_shards_it(tmp_path, hook,
     ref = make_task().examples("train")
     seen: list[int] = []
     for s in range(num_shards):
-        task = make_task() if hook else _Whole()
+        task = make_task() if hook else WholeTask(make_task())
         got = cached_shard(task, "train", s, num_shards, tmp_path / f"shard_{s}" / "train")
         want = examples_shard(make_task(), "train", s, num_shards) if hook else take_shard(ref, s, num_shards)
         assert got.ids.tolist() == want.ids.tolist() and got.blocks.tolist() == want.blocks.tolist()
@@ -128,37 +115,20 @@ def test_cached_shards_partition_the_split_as_the_task_shards_it(tmp_path, hook,
         cached_shard(make_task(), "train", 2, 2, tmp_path / "bad")
 
 
-def test_ray_workers_train_on_their_own_caches_as_locally(tmp_path):
+def test_ray_workers_train_on_their_own_caches_as_locally(ray_cluster, tmp_path):
     """trainer.feature_cache with the Ray backend: each worker memory-maps its shard under PATH/shard_S_of_N/;
     the run equals the local in-memory run."""
-    ray = pytest.importorskip("ray", reason="trainer.backend=ray needs the ray extra (pip install ray)")
     from learch_torch.distributed import RayPool, fit_ray
 
-    def learner():
-        return ExponentiatedLearch(regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30), novelty=0.0)
-
-    def trainer():
-        return Trainer(iterations=2, checkpoint_dir="", progress=False, seed=0)
-
-    task = make_task()
-    local = trainer().fit(learner(), task.examples("train"), task.examples("val"), hooks=task)
-    config = {"_target_": "learch_torch.tasks.navigation.NavigationTask", "data": {"root": str(ROOT)}}
-    config["loss_scale"] = 0.1
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    local = local_run(novelty=0.0)
+    with pytest.raises(ValueError, match=r"trainer.feature_cache=auto needs the run directory"):
+        RayPool(TASK, workers=2, feature_cache="auto")
+    pool = RayPool(TASK, workers=2, feature_cache=tmp_path / "cache")
     try:
-        with pytest.raises(ValueError, match=r"trainer.feature_cache=auto needs the run directory"):
-            RayPool(config, workers=2, feature_cache="auto")
-        pool = RayPool(config, workers=2, feature_cache=tmp_path / "cache")
-        try:
-            remote = fit_ray(trainer(), learner(), config, hooks=make_task(), pool=pool)
-        finally:
-            pool.close()
+        remote = fit_ray(trainer(), learner(0.0), TASK, hooks=make_task(), pool=pool)
     finally:
-        ray.shutdown()
+        pool.close()
     for s in range(2):
         for split in ("train", "val"):
             assert list((tmp_path / "cache" / f"shard_{s}_of_2" / split).glob("block_*.npy")), (s, split)
-    for a, b in zip(local.history, remote.history, strict=True):
-        for k, v in a.items():
-            if not k.startswith("time/"):
-                assert b[k] == pytest.approx(v, rel=1e-8, abs=1e-10), (a["iteration"], k)
+    assert_same_history(local.history, remote.history, rel=1e-8, abs=1e-10)

@@ -21,17 +21,7 @@ from learch_torch.core import MLPEnsembleRegressor, Trainer
 from learch_torch.core.distill import distill, parameter_count
 from learch_torch.core.evaluation import evaluate, example_costs
 from learch_torch.core.regressors import LinearCombination
-from learch_torch.experiments.common import (
-    Timer,
-    configured_learner,
-    markdown_table,
-    navigation,
-    pyplot,
-    quick_parser,
-    save,
-    start,
-    warm_up,
-)
+from learch_torch.experiments import common
 
 
 def size_of(model: Any) -> tuple[int, int]:
@@ -60,39 +50,39 @@ def learner_table(
     (``conf/learner/NAME.yaml``) gives it, with ``reg`` as the regressor of the MLP-based ones."""
     return {
         "exp_learch (MLP ensemble)": (
-            lambda: configured_learner("exp_learch", reg),
+            lambda: common.configured_learner("exp_learch", reg),
             its,
             f"{its} its, shipped defaults (alpha0/sqrt(t), alpha0 = 1, novelty prior 1.0)",
         ),
         "additive (MLP ensemble, truncated)": (
-            lambda: configured_learner("additive", reg),
+            lambda: common.configured_learner("additive", reg),
             its,
             f"{its} its, shipped defaults (alpha0/sqrt(t), alpha0 = 0.5, min cost 0.01)",
         ),
         "loglinear": (
-            lambda: configured_learner("loglinear", reg),
+            lambda: common.configured_learner("loglinear", reg),
             its,
             f"{its} its, shipped defaults (eta = 0.5/sqrt(t))",
         ),
         "linear_mmp": (
-            lambda: configured_learner("linear_mmp", reg),
+            lambda: common.configured_learner("linear_mmp", reg),
             lin_its,
             f"{lin_its} its, shipped defaults (r/sqrt(t), r = 0.3, averaged)",
         ),
         "mmpboost (trees, 10 leaves)": (
-            lambda: configured_learner(
+            lambda: common.configured_learner(
                 "mmpboost", sets=[f"learner.inner_iterations={inner}"], regressor_name="tree"
             ),
             stages,
             f"{stages} stages x {inner} steps",
         ),
         "bundle (MLP ensemble)": (
-            lambda: configured_learner("bundle", reg),
+            lambda: common.configured_learner("bundle", reg),
             its,
             f"{its} its, shipped defaults (lambda = 0.5)",
         ),
         "bundle, function values (11.2)": (
-            lambda: configured_learner("bundle", reg, ["learner.variant=values", "learner.l2=50"]),
+            lambda: common.configured_learner("bundle", reg, ["learner.variant=values", "learner.l2=50"]),
             its,
             f"{its} its, lambda = 50",
         ),
@@ -101,7 +91,7 @@ def learner_table(
 
 def parser() -> argparse.ArgumentParser:
     """The command line of ``scripts/repro_learners_navigation.py``."""
-    p = quick_parser(__doc__, "outputs/repro/learners_navigation", threads="torch threads")
+    p = common.quick_parser(__doc__, "outputs/repro/learners_navigation", threads="torch threads")
     p.add_argument("--seeds", type=int, default=None, help="data seeds (worlds) to repeat on (3; quick: 1)")
     return p
 
@@ -109,7 +99,7 @@ def parser() -> argparse.ArgumentParser:
 def run(a: argparse.Namespace) -> None:
     """Run the study; write ``results.json``, ``table.md`` and the plots into ``--out``."""
     seeds = list(range(a.seeds or (1 if a.quick else 3)))
-    out = start(a)
+    out = common.start(a)
     if a.quick:
         size = {"train": 2, "val": 1, "test": 2, "size": 32}
         learners = learner_table(2, 6, 2, 3, MLPEnsembleRegressor(members=2, hidden=4, steps=20))
@@ -121,10 +111,10 @@ def run(a: argparse.Namespace) -> None:
     per_seed: dict[str, list[dict]] = {}
     curves, first = {}, {}
     for seed in seeds:
-        task = navigation(**size, seed=seed)
+        task = common.navigation(**size, seed=seed)
         train, val, test = task.examples("train"), task.examples("val"), task.examples("test")
         blocks = list({id(ex.features): ex.features for ex in test}.values())
-        warm_up(train, val, task)
+        common.warm_up(train, val, task)
 
         def measure(name, model, seconds, task=task, test=test, blocks=blocks):
             costs = example_costs(test, model.score, model.costs_from_score)
@@ -135,7 +125,7 @@ def run(a: argparse.Namespace) -> None:
             per_seed.setdefault(name, []).append(row)
 
         for name, (make, iterations, _) in learners.items():
-            with Timer() as t:
+            with common.Timer() as t:
                 res = Trainer(
                     iterations=iterations, checkpoint_dir="", progress=False, train_metrics=False
                 ).fit(make(), train, val, hooks=task)
@@ -144,7 +134,7 @@ def run(a: argparse.Namespace) -> None:
                 curves[name] = [r["val/cost_ratio"] for r in res.history]
                 first[name] = res.model
             if name == "exp_learch (MLP ensemble)":
-                with Timer() as t:
+                with common.Timer() as t:
                     student, drep = distill(
                         res.model,
                         [ex.features for ex in train],
@@ -185,7 +175,7 @@ def run(a: argparse.Namespace) -> None:
                 settings.get(name, ""),
             ]
         )
-    table = markdown_table(
+    table = common.markdown_table(
         [
             "learner",
             "test cost ratio (mean)",
@@ -205,9 +195,9 @@ def run(a: argparse.Namespace) -> None:
         "are of seed 0's model; times are means.\n"
     )
     results = {"seeds": seeds, "per_seed": per_seed, "val_cost_ratio_seed0": curves}
-    save(out, "Every learner on the same held-out navigation maps", results, table)
+    common.save(out, "Every learner on the same held-out navigation maps", results, table)
 
-    plt = pyplot()
+    plt = common.pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(13, 4.5))
     for name in ("exp_learch (MLP ensemble)", "additive (MLP ensemble, truncated)"):
         ax[0].plot(curves[name], label=name)

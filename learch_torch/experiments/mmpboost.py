@@ -23,18 +23,7 @@ from learch_torch.core.evaluation import evaluate, example_costs
 from learch_torch.core.learners.linear_mmp import LinearMMP, SubgradientStep
 from learch_torch.core.learners.mmpboost import MmpBoost
 from learch_torch.core.regressors import TreeRegressor
-from learch_torch.experiments.common import (
-    Timer,
-    draw_costmap,
-    dynamic_range,
-    markdown_table,
-    navigation,
-    pyplot,
-    quick_parser,
-    save,
-    start,
-    warm_up,
-)
+from learch_torch.experiments import common
 
 HEADER = [
     "learner",
@@ -57,7 +46,7 @@ def experiment(
     """MmpBoost (trees; with ``with_mlp`` also the MLP ensemble) and linear MMP on one task: returns (results,
     table, trained models, test examples)."""
     train, val, test = task.examples("train"), task.examples("val"), task.examples("test")
-    warm_up(train, val, task)
+    common.warm_up(train, val, task)
     step = SubgradientStep("sqrt", 0.3)
     learners = {
         "linear MMP": (LinearMMP(step_size=step, l2=1e-3), stages * inner, 1),
@@ -75,7 +64,7 @@ def experiment(
         )
     results, rows, models = {}, [], {}
     for name, (learner, iterations, steps_per_iteration) in learners.items():
-        with Timer() as t:
+        with common.Timer() as t:
             res = Trainer(iterations=iterations, checkpoint_dir="", progress=False, train_metrics=False).fit(
                 learner, train, val, hooks=task
             )
@@ -102,7 +91,7 @@ def experiment(
                 metrics["cost_ratio"],
                 metrics["path_match"],
                 metrics["plan_loss"],
-                dynamic_range(costs),
+                common.dynamic_range(costs),
                 len(getattr(res.model.terms[-1].fn, "components", [])),
                 t.seconds,
             ]
@@ -123,12 +112,12 @@ def experiment(
             0.0,
         ]
     )
-    return results, markdown_table(HEADER, rows), models, test
+    return results, common.markdown_table(HEADER, rows), models, test
 
 
 def parser() -> argparse.ArgumentParser:
     """The command line of ``scripts/repro_mmpboost.py``."""
-    p = quick_parser(__doc__, "outputs/repro/mmpboost")
+    p = common.quick_parser(__doc__, "outputs/repro/mmpboost")
     p.add_argument("--expert", default="road", choices=("road", "stealthy"))
     p.add_argument("--threads", type=int, default=1, help="torch threads")
     p.add_argument("--seeds", type=int, default=None, help="data seeds (worlds) to repeat on (3; quick: 1)")
@@ -137,7 +126,7 @@ def parser() -> argparse.ArgumentParser:
 
 def run(a: argparse.Namespace) -> None:
     """Run the study; write ``results.json``, ``table.md`` and the plots into ``--out``."""
-    out = start(a)
+    out = common.start(a)
     if a.quick:
         size, stages, inner = {"train": 2, "val": 1, "test": 2, "size": 32}, 3, 3
         a.seeds = a.seeds or 1
@@ -149,7 +138,7 @@ def run(a: argparse.Namespace) -> None:
     for title, gray in settings.items():
         per_seed = {}
         for seed in seeds:
-            task = navigation(**size, grayscale=gray, expert=a.expert, seed=seed)
+            task = common.navigation(**size, grayscale=gray, expert=a.expert, seed=seed)
             results, table, models, test = experiment(task, stages, inner, with_mlp=gray)
             per_seed[seed] = results
             if seed == seeds[0]:
@@ -163,7 +152,7 @@ def run(a: argparse.Namespace) -> None:
                 te = [per_seed[s][name]["test"]["cost_ratio"] for s in seeds]
                 rows.append([name, float(np.mean(tr)), float(np.mean(va)), float(np.mean(te)), *te])
             text += f"Over data seeds {seeds} (means, then the test cost ratio per seed):\n\n"
-            text += markdown_table(
+            text += common.markdown_table(
                 [
                     "learner",
                     "train objective",
@@ -182,9 +171,9 @@ def run(a: argparse.Namespace) -> None:
         f"Expert: {a.expert}. Linear MMP ran {stages * inner} subgradient steps; each MmpBoost stage ran {inner} "
         "(r/sqrt(t), r = 0.3, restarted per stage; lambda = 1e-3; Algorithm 10's projection).\n"
     )
-    save(out, "MmpBoost vs linear MMP (Fig. 6.8)", all_results, text)
+    common.save(out, "MmpBoost vs linear MMP (Fig. 6.8)", all_results, text)
 
-    plt = pyplot()
+    plt = common.pyplot()
     fig, ax = plt.subplots(len(settings), 3, figsize=(16, 4.5 * len(settings)), squeeze=False)
     for row, title in enumerate(settings):
         for name, r in all_results[title].items():
@@ -206,7 +195,9 @@ def run(a: argparse.Namespace) -> None:
     for row, (title, (models, test)) in enumerate(selected.items()):
         ex = test[0]
         for k, name in enumerate(("linear MMP", "MmpBoost (trees, 10 leaves)")):
-            draw_costmap(ax[row, k], models[name], ex, f"{title}: {name} (red: expert, green: learned)")
+            common.draw_costmap(
+                ax[row, k], models[name], ex, f"{title}: {name} (red: expert, green: learned)"
+            )
     fig.tight_layout()
     fig.savefig(out / "costmaps.png", dpi=90)
 

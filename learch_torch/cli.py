@@ -133,19 +133,31 @@ def _compose(name: str, overrides: list[str]) -> DictConfig:
 def _precheck(name: str, argv: list[str]) -> None:
     """Compose the config once with the command line's overrides: a mistyped key, group or value syntax gets
     one line (exit 2) instead of Hydra's multi-line report."""
+    from learch_torch.cli_advice import unknown_flag
+
+    flag = unknown_flag(argv)
+    if flag:
+        _fail(f"{flag} (see {TOOLS[name]} --help)")
     overrides = _overrides(argv)
     if overrides is None:
         return
     from hydra.core.global_hydra import GlobalHydra
 
+    from learch_torch.cli_advice import composition_advice, extra_key_advice
+
     try:
         cfg = _compose(name, overrides)
         run_dir = Path(str(cfg.hydra.run.dir))
     except Exception as exc:  # Hydra raises several types for bad overrides
-        text = _one_line(exc).replace("Could not override", "could not set")
+        GlobalHydra.instance().clear()
+        advice = composition_advice(exc, overrides, lambda o: _compose(name, o), Path(CONFIG_DIR))
+        text = advice or _one_line(exc).replace("Could not override", "could not set")
         _fail(f"{text} (see {TOOLS[name]} --help)")
     finally:
         GlobalHydra.instance().clear()
+    extra = extra_key_advice(cfg, overrides)
+    if extra:
+        _fail(f"{extra} (see {TOOLS[name]} --help)")
     if run_dir.exists() and not run_dir.is_dir():
         _fail(f"hydra.run.dir={run_dir} is an existing file; give a folder")
 
@@ -341,6 +353,11 @@ def _query_help(argv: list[str]) -> list[str]:
 def _entry(name: str, main) -> None:
     _setup()
     argv = sys.argv[1:]
+    from learch_torch.cli_advice import grammar_advice
+
+    bad = grammar_advice(argv)
+    if bad:
+        _fail(bad)
     if name == "predict":
         if any(a in ("--help", "-h") for a in argv):
             _help(name, _predict_argv([a for a in argv if a not in ("--help", "-h")]), _query_help(argv))
@@ -354,14 +371,23 @@ def _entry(name: str, main) -> None:
 
 
 # ---------------------------------------------------------------------- the tools
+def _defaults_config() -> DictConfig:
+    """``conf/train.yaml`` composed without the command line's overrides (inside the running tool)."""
+    from hydra import compose
+
+    return compose(config_name="train")
+
+
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="train")
 def _train(cfg: DictConfig) -> None:
+    from learch_torch.apps.resume import resume_config
     from learch_torch.apps.train import train
 
     run_dir = HydraConfig.get().runtime.output_dir
 
     def run(c: DictConfig) -> dict:
         try:
+            c = resume_config(c, run_dir, list(HydraConfig.get().overrides.task), _defaults_config)
             return train(c, run_dir)
         except KeyboardInterrupt:
             last = Path(run_dir) / "checkpoints" / "last.pt"

@@ -12,6 +12,7 @@ in ``out_dir`` are not overwritten unless ``overwrite=true``.
 
 from __future__ import annotations
 
+import difflib
 import json
 import re
 from collections.abc import Mapping, Sequence
@@ -50,7 +51,9 @@ class QueryKeys:
         its = (
             f"its keys: {', '.join(self.keys)}" if self.keys else "its queries come only from queries=Q.json"
         )
-        return f"unknown query key {key!r} for task={self.task}; {its}"
+        close = difflib.get_close_matches(key, [*self.keys, *APP_KEYS], n=1, cutoff=0.6)
+        mean = f"did you mean {close[0]}? " if close else ""
+        return f"unknown query key {key!r} for task={self.task}; {mean}{its}"
 
 
 def task_query_keys(task_cfg: Mapping[str, Any]) -> QueryKeys:
@@ -141,6 +144,9 @@ def query_overrides(overrides: Sequence[str], keys: QueryKeys | None = None) -> 
         if keys is None:
             ck = checkpoint_arg(overrides)
             if ck is None:
+                close = difflib.get_close_matches(m.group(1), APP_KEYS, n=1, cutoff=0.6)
+                if close:
+                    raise ValueError(f"unknown key {m.group(1)}; did you mean {close[0]}={value}?")
                 raise ValueError(
                     f"give checkpoint=CK: which single-query keys exist (here {m.group(1)}=) depends on the "
                     "checkpoint's task"

@@ -14,7 +14,8 @@ from learch_torch.core.trainer import Trainer, TrainResult
 from learch_torch.io.checkpoint import load_checkpoint
 
 
-def _checkpoint_dir(cfg: DictConfig, run_dir: Path) -> Path | None:
+def checkpoint_dir(cfg: DictConfig, run_dir: Path) -> Path | None:
+    """Where the run's ``last.pt`` and ``best.pt`` go (``trainer.checkpoint_dir``; None: no checkpoints)."""
     ck = cfg.trainer.get("checkpoint_dir", "checkpoints") if cfg.get("trainer") is not None else None
     if ck is None or str(ck) == "":
         return None
@@ -88,7 +89,7 @@ def train(cfg: DictConfig, run_dir: str | Path = ".") -> dict[str, Any]:
         check_device(cfg.task.device, "task.device")
     with open_dict(cfg):
         resolve_data_root(cfg.task)
-    ckdir = _checkpoint_dir(cfg, run_dir)
+    ckdir = checkpoint_dir(cfg, run_dir)
     _check_run_dir(run_dir, ckdir, bool(cfg.trainer.get("resume", False)))
     resolved = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
     task = build_task(cfg.task, f"task={cfg.task.get('name', '?')}")

@@ -130,9 +130,9 @@ def _compose(name: str, overrides: list[str]) -> DictConfig:
         return compose(config_name=name, overrides=overrides, return_hydra_config=True)
 
 
-def _precheck(name: str, argv: list[str]) -> None:
+def _precheck(name: str, argv: list[str]) -> Path | None:
     """Compose the config once with the command line's overrides: a mistyped key, group or value syntax gets
-    one line (exit 2) instead of Hydra's multi-line report."""
+    one line (exit 2) instead of Hydra's multi-line report. Returns the run folder (None: Hydra flags)."""
     from learch_torch.cli_advice import unknown_flag
 
     flag = unknown_flag(argv)
@@ -140,7 +140,7 @@ def _precheck(name: str, argv: list[str]) -> None:
         _fail(f"{flag} (see {TOOLS[name]} --help)")
     overrides = _overrides(argv)
     if overrides is None:
-        return
+        return None
     from hydra.core.global_hydra import GlobalHydra
 
     from learch_torch.cli_advice import composition_advice, extra_key_advice
@@ -160,6 +160,7 @@ def _precheck(name: str, argv: list[str]) -> None:
         _fail(f"{extra} (see {TOOLS[name]} --help)")
     if run_dir.exists() and not run_dir.is_dir():
         _fail(f"hydra.run.dir={run_dir} is an existing file; give a folder")
+    return run_dir
 
 
 _KEY = re.compile(r"^(\s*)(-\s+)?([A-Za-z_][\w]*)\s*:(.*)$")
@@ -366,11 +367,27 @@ def _entry(name: str, main) -> None:
     if any(a in ("--help", "-h") for a in argv):
         _help(name, argv)
         return
-    _precheck(name, argv)
-    main()
+    run_dir = _precheck(name, argv)
+    if run_dir is None:
+        main()
+        return
+    from learch_torch.io.output_dirs import before_run, undo_failed_start
+
+    before = before_run(run_dir)
+    try:
+        main()
+    except (SystemExit, KeyboardInterrupt) as exc:
+        if not isinstance(exc, SystemExit) or exc.code not in (0, None):
+            undo_failed_start(before, _USED_RUN_DIR.get(name))
+        raise
 
 
 # ---------------------------------------------------------------------- the tools
+_USED_RUN_DIR: dict[
+    str, Path
+] = {}  # tool -> the run folder Hydra made (a time-stamped name is resolved twice)
+
+
 def _defaults_config() -> DictConfig:
     """``conf/train.yaml`` composed without the command line's overrides (inside the running tool)."""
     from hydra import compose
@@ -384,6 +401,7 @@ def _train(cfg: DictConfig) -> None:
     from learch_torch.apps.train import train
 
     run_dir = HydraConfig.get().runtime.output_dir
+    _USED_RUN_DIR["train"] = Path(run_dir)
 
     def run(c: DictConfig) -> dict:
         try:
@@ -417,7 +435,15 @@ def _predict(cfg: DictConfig) -> None:
 def _evaluate(cfg: DictConfig) -> None:
     from learch_torch.apps.evaluate import evaluate
 
-    print(json.dumps(_guard(evaluate, cfg)))
+    print(json.dumps(_guard(lambda c: evaluate(c, _task_configs()), cfg)))
+
+
+def _task_configs() -> dict[str, dict]:
+    """``conf/task/NAME.yaml`` -> its config, for naming the task whose data a checkpoint was given."""
+    return {
+        p.stem: OmegaConf.to_container(OmegaConf.load(p))
+        for p in sorted(Path(CONFIG_DIR, "task").glob("*.yaml"))
+    }  # type: ignore[misc]
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="distill")

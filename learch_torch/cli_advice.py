@@ -24,7 +24,8 @@ _SKIP = ("_target_", "_partial_", "_recursive_", "_convert_", "_args_")
 def _closest(word: str, choices: Iterable[str]) -> list[str]:
     """The choices nearest ``word`` (difflib ratio at least 0.6): the best one and any about as near."""
     scored = sorted(
-        ((difflib.SequenceMatcher(None, word, c).ratio(), c) for c in set(choices)), key=lambda t: (-t[0], t[1])
+        ((difflib.SequenceMatcher(None, word, c).ratio(), c) for c in set(choices)),
+        key=lambda t: (-t[0], t[1]),
     )
     if not scored or scored[0][0] < 0.6:
         return []
@@ -182,6 +183,6 @@ def extra_key_advice(cfg: DictConfig, overrides: Sequence[str]) -> str | None:
         params = _parameters(target) if isinstance(target, str) else None
         if params is None or params[1] or last in params[0]:
             continue
-        mean = _did_you_mean(key, [f"{parent}.{p}" for p in params[0]], lambda k: f"{k}={value}")
+        mean = _did_you_mean(key, [f"{parent}.{p}" for p in params[0]], lambda k, v=value: f"{k}={v}")
         return f"{arg}: {target.rsplit('.', 1)[-1]} takes no argument {last}{mean}"
     return None

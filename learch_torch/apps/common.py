@@ -4,6 +4,7 @@ checking the keys every application has (device, seed, output paths) before any 
 from __future__ import annotations
 
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, cast
@@ -180,3 +181,75 @@ def describe(task: Task, split: str, examples: Any) -> str:
     if callable(fn):
         return fn(split)
     return f"{split}: {len(examples)} examples"
+
+
+def _data_format(task_cfg: Mapping[str, Any]) -> Any:
+    """A task config's ``data_format``: its class's where it is a class attribute, else the built task's."""
+    from hydra.utils import get_object
+
+    target = task_cfg.get("_target_")
+    fmt = getattr(get_object(str(target)), "data_format", None)
+    if fmt is None or isinstance(fmt, property):
+        cfg = OmegaConf.create(dict(task_cfg))
+        if "device" in cfg:
+            cfg.device = "cpu"
+        fmt = getattr(build_task(cfg, f"the task {target}"), "data_format", None)
+    return fmt
+
+
+def _reads(task_cfg: Mapping[str, Any], root: Path, splits: list[str]) -> str | None:
+    """``N records in SPLIT/`` when the task's data format reads a split of ``root``, else None."""
+    try:
+        fmt = _data_format(task_cfg)
+        for split in splits:
+            records = fmt.read_split(root, split)
+            if len(records):
+                return f"{len(records)} record{'' if len(records) == 1 else 's'} in {split}/"
+    except Exception:  # not this task's data (or its extra is not installed)
+        return None
+    return None
+
+
+def data_mismatch(
+    exc: Exception,
+    path: str,
+    task_cfg: Mapping[str, Any],
+    root: object,
+    split: str,
+    tasks: Mapping[str, Mapping[str, Any]],
+) -> Exception:
+    """What a checkpoint's task failing to read ``root`` means, as one line: the split is missing (and which
+    exist), the data is another task's (``tasks``: name -> task config, e.g. ``conf/task/*.yaml``), or else the
+    task's own error with the task the checkpoint was trained for.
+
+    Args:
+        exc: the task's error on reading the split.
+        path: the checkpoint.
+        task_cfg: the checkpoint's task config (``config["task"]``).
+        root: the data root read (None: generated data, nothing to add).
+        split: the split asked for.
+        tasks: the task configs to try the data with.
+    """
+    if root is None or str(root) == "" or not Path(str(root)).is_dir():
+        return exc
+    root = Path(str(root))
+    from learch_torch.core.splits import SPLITS
+
+    splits = [s for s in SPLITS if (root / s).is_dir()]
+    mine = next((n for n, c in tasks.items() if c.get("_target_") == task_cfg.get("_target_")), None)
+    mine = mine or str(task_cfg.get("_target_", "?")).rsplit(".", 1)[-1]
+    for name, cfg in tasks.items():
+        if name == mine or cfg.get("_target_") == task_cfg.get("_target_"):
+            continue
+        found = _reads(cfg, root, splits or [split])
+        if found:
+            return ValueError(
+                f"checkpoint {path} is a {mine} model; the data under {root} is {name} data ({found}): give "
+                f"task.data.root a {mine} data folder, or a {name} checkpoint"
+            )
+    if split not in splits and splits:
+        return ValueError(
+            f"{root} has no {split}/ folder (split={split}); its splits: {', '.join(splits)}: give "
+            f"split={splits[-1]}"
+        )
+    return ValueError(f"{exc} (checkpoint {path} was trained for task={mine}: is {root} {mine} data?)")

@@ -2,19 +2,30 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from learch_torch.apps.common import TaskFittedModel, check_int, load_model, resolve_data_root, say
+from learch_torch.apps.common import (
+    TaskFittedModel,
+    check_int,
+    data_mismatch,
+    load_model,
+    resolve_data_root,
+    say,
+)
 from learch_torch.core.evaluation import evaluate as evaluate_examples
 from learch_torch.core.task import HasBaselines
 
 
-def evaluate(cfg: DictConfig) -> dict[str, Any]:
+def evaluate(cfg: DictConfig, tasks: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Any]:
     """Metrics of the learned costs on ``cfg.split``, of uniform costs (the straight-line baseline) and of the
-    task's own baselines (:class:`~learch_torch.core.task.HasBaselines`)."""
+    task's own baselines (:class:`~learch_torch.core.task.HasBaselines`).
+
+    Data the checkpoint's task cannot read is named as another task's where one of ``tasks`` (name -> task
+    config, ``conf/task/*.yaml``) reads it (:func:`~learch_torch.apps.common.data_mismatch`)."""
     if cfg.get("task") is not None:
         resolve_data_root(cfg.task)
     overrides = OmegaConf.to_container(cfg.task, resolve=True) if cfg.get("task") is not None else {}
@@ -28,7 +39,15 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
             "iteration": int(trained.checkpoint["iteration"]),
             **trained.task.evaluate_fitted(trained.model, cfg.split),
         }
-    examples = trained.task.examples(cfg.split)
+    try:
+        examples = trained.task.examples(cfg.split)
+    except (ValueError, FileNotFoundError) as exc:
+        root = (overrides.get("data") or {}).get("root") or (trained.config["task"].get("data") or {}).get(
+            "root"
+        )
+        raise data_mismatch(
+            exc, cfg.checkpoint, trained.config["task"], root, cfg.split, tasks or {}
+        ) from None
     model = trained.model
     costs = examples.costs(lambda _b, block: model.score(block), model.costs_from_score)
     metrics, _, _ = evaluate_examples(examples, costs, trained.objective, trained.task, cfg.threads)

@@ -1,8 +1,10 @@
-"""Output folders that keep what an earlier run wrote there (no heavy imports: command-line tools that do not
-otherwise load torch use it too)."""
+"""Output folders that keep what an earlier run wrote there, and the undoing of what a failed start left in one
+(no heavy imports: command-line tools that do not otherwise load torch use it too)."""
 
 from __future__ import annotations
 
+import shutil
+from dataclasses import dataclass
 from pathlib import Path
 
 
@@ -27,3 +29,70 @@ def unused_dir(path: Path, holds: tuple[str, ...] = ()) -> Path:
     while taken(Path(f"{path}-{k}")):
         k += 1
     return Path(f"{path}-{k}")
+
+
+HYDRA_FILES = frozenset({"config.yaml", "hydra.yaml", "overrides.yaml"})
+"""What Hydra writes into ``RUN/.hydra`` before a tool starts."""
+
+
+@dataclass
+class RunDirBefore:
+    """A run folder as it was before a tool started (:func:`before_run`), to undo what a failed start left."""
+
+    path: Path
+    created: Path | None  # the outermost folder the run will create (None: ``path`` exists)
+    hydra_files: dict[str, bytes]  # RUN/.hydra/NAME -> bytes, for a folder that existed
+
+
+def before_run(path: Path) -> RunDirBefore:
+    """Note whether ``path`` and its parents exist, and what its ``.hydra`` holds."""
+    path = Path(path).absolute()
+    created = None
+    for p in (path, *path.parents):
+        if p.exists():
+            break
+        created = p
+    hydra = path / ".hydra"
+    files = {f.name: f.read_bytes() for f in hydra.iterdir() if f.is_file()} if hydra.is_dir() else {}
+    return RunDirBefore(path, created, files)
+
+
+def _only_hydra(folder: Path) -> bool:
+    """Whether ``folder`` holds nothing but a ``.hydra`` of Hydra's own files."""
+    entries = list(folder.iterdir())
+    hydra = folder / ".hydra"
+    return all(e == hydra for e in entries) and (
+        not hydra.exists() or (hydra.is_dir() and {f.name for f in hydra.iterdir()} <= HYDRA_FILES)
+    )
+
+
+def undo_failed_start(before: RunDirBefore, used: Path | None = None) -> None:
+    """After a tool failed: remove the run folder it created when it holds only Hydra's ``.hydra`` (and the empty
+    parents it created); in a folder that existed, put back the ``.hydra`` files it had. Nothing else is touched.
+
+    Args:
+        before: the folder before the run (:func:`before_run`).
+        used: the folder the run used, when it differs from ``before.path`` (a time-stamped name resolved twice).
+    """
+    path = Path(used).absolute() if used is not None else before.path
+    if not path.is_dir():
+        return
+    if path != before.path or before.created is not None:
+        if _only_hydra(path):
+            shutil.rmtree(path)
+            created = before.created
+            top = created if created is not None and (created == path or created in path.parents) else path
+            for p in path.parents:
+                if p == top.parent or not p.is_dir() or any(p.iterdir()):
+                    break
+                p.rmdir()
+        return
+    hydra = path / ".hydra"
+    if hydra.is_dir():
+        for name, data in before.hydra_files.items():
+            (hydra / name).write_bytes(data)
+        for f in hydra.iterdir():
+            if f.name in HYDRA_FILES and f.name not in before.hydra_files:
+                f.unlink()
+        if not any(hydra.iterdir()):
+            hydra.rmdir()

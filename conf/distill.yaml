@@ -7,16 +7,16 @@ defaults:
 
 checkpoint: ???     # the checkpoint to compress (RUN/checkpoints/best.pt)
 out: ???            # where the distilled checkpoint goes (a .pt file; not overwritten unless overwrite=true)
-overwrite: false
+overwrite: false          # replace an existing out= file
 split: val          # held-out split the accuracy cost is measured on
-device: cpu
+device: cpu               # where the student is fitted: cpu, cuda or cuda:N
 threads: null       # torch threads (null: torch's default)
-seed: 0
+seed: 0                   # seeds the student's initialisation and the sampled elements
 hidden: 64          # hidden units of the student
 members: 1          # student ensemble members (their mean)
-activation: tanh
+activation: tanh          # the student's hidden activation: tanh | sigmoid | relu
 steps: 1500         # full-batch Adam steps
-lr: 0.01
+lr: 0.01                  # Adam learning rate
 samples: 20000      # training elements the student is fitted on
 
 hydra:

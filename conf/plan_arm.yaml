@@ -7,13 +7,13 @@ defaults:
   - _self_
 
 start: table_near               # a name from arm.planner.configurations, or a list of joint angles
-goal: shelf_high
+goal: shelf_high          # a name from arm.planner.configurations, or a list of joint angles
 init: null                      # line, rrt or auto (null: arm.planner.init)
 scene: null                     # a YAML/JSON scene file (boxes, meshes) instead of arm.planner.scene
 seed: 0                         # seed of the HMC noise, restart perturbations and RRT
 frames: 9                       # arm poses drawn along the trajectory
 threads: null                   # torch CPU threads while planning (null: arm.planner.threads)
-out_dir: ${hydra:runtime.output_dir}
+out_dir: ${hydra:runtime.output_dir}  # folder for the trajectory, pictures and curves (default: the run folder)
 
 hydra:
   run:

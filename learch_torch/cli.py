@@ -257,26 +257,55 @@ def _flatten(node: Any, prefix: str = "") -> list[tuple[str, Any]]:
     return [(prefix[:-1], node)]
 
 
-def _help(name: str, argv: list[str], extra: list[str] | None = None) -> None:
-    """Print what the tool does, its config groups and every key of the chosen config with its meaning (then
-    ``extra`` lines: learch-predict's single-query keys)."""
+def help_rows(
+    name: str, overrides: list[str]
+) -> tuple[DictConfig, dict[str, str], list[tuple[str, str, str]]]:
+    """The config ``conf/NAME.yaml`` composed with ``overrides``, its group choices and one row per key:
+    ``(dotted key, value as shown, help text)`` (the comment in ``conf/``, else the ``_target_``'s docstring;
+    empty when neither has one).
+
+    Raises:
+        Exception: Hydra's, when the config cannot be composed.
+    """
     from hydra.core.global_hydra import GlobalHydra
 
-    overrides = [a for a in argv if not a.startswith("-")]
     try:
         cfg = _compose(name, overrides)
-    except Exception as exc:
-        _fail(_one_line(exc))
     finally:
         GlobalHydra.instance().clear()
     conf = Path(CONFIG_DIR)
-    head = (conf / f"{name}.yaml").read_text().splitlines()[0].lstrip("#").strip()
     choices = {
         k: v
         for k, v in OmegaConf.to_container(cfg.hydra.runtime.choices).items()
         if not k.startswith("hydra")
     }
     comments = _comments(conf / f"{name}.yaml", "")
+    for group, chosen in choices.items():
+        if chosen and (conf / group / f"{chosen}.yaml").is_file():
+            comments.update(_comments(conf / group / f"{chosen}.yaml", f"{group}."))
+    container = OmegaConf.to_container(cfg, resolve=False)
+    container.pop("hydra", None)
+    comments = {**_target_docs(container), **comments}
+    flat = [(k, v) for k, v in _flatten(container) if not k.endswith("_target_")]
+    parent = {k: k.rpartition(".")[0] for k, _ in flat}
+    documented = {parent[k] for k, _ in flat if comments.get(k)}
+    for k, _ in flat:  # an entry of a table documented as a whole (no entry has its own comment)
+        if not comments.get(k) and parent[k] not in documented and comments.get(parent[k]):
+            comments[k] = f"an entry of {parent[k]}: {comments[parent[k]]}"
+    rows = [(k, json.dumps(v) if not isinstance(v, str) else v, comments.get(k, "")) for k, v in flat]
+    return cfg, choices, rows
+
+
+def _help(name: str, argv: list[str], extra: list[str] | None = None) -> None:
+    """Print what the tool does, its config groups and every key of the chosen config with its meaning (then
+    ``extra`` lines: learch-predict's single-query keys)."""
+    overrides = [a for a in argv if not a.startswith("-")]
+    try:
+        _, choices, rows = help_rows(name, overrides)
+    except Exception as exc:
+        _fail(_one_line(exc))
+    conf = Path(CONFIG_DIR)
+    head = (conf / f"{name}.yaml").read_text().splitlines()[0].lstrip("#").strip()
     lines = [head, "", f"usage: {TOOLS[name]} [KEY=VALUE ...]", f"  e.g. {EXAMPLES[name]}", ""]
     if choices:
         lines.append("config groups (GROUP=OPTION picks a file conf/GROUP/OPTION.yaml; chosen in brackets):")
@@ -284,20 +313,11 @@ def _help(name: str, argv: list[str], extra: list[str] | None = None) -> None:
             options = sorted(p.stem for p in (conf / group).glob("*.yaml"))
             shown = ", ".join(f"[{o}]" if o == chosen else o for o in options)
             lines.append(f"  {group}: {shown}")
-            if chosen and (conf / group / f"{chosen}.yaml").is_file():
-                comments.update(_comments(conf / group / f"{chosen}.yaml", f"{group}."))
         lines.append("")
     lines.append("keys of this config (KEY=VALUE sets one; ??? must be given):")
-    container = OmegaConf.to_container(cfg, resolve=False)
-    container.pop("hydra", None)
-    comments = {**_target_docs(container), **comments}
-    rows = [(k, json.dumps(v) if not isinstance(v, str) else v) for k, v in _flatten(container)]
-    width = min(40, max(len(f"{k}: {v}") for k, v in rows) + 4)
-    for key, value in rows:
-        if key.endswith("_target_"):
-            continue
+    width = min(40, max(len(f"{k}: {v}") for k, v, _ in rows) + 4)
+    for key, value, comment in rows:
         text = f"  {key}: {value}"
-        comment = comments.get(key, "")
         lines.append(f"{text:<{width}} # {comment}" if comment else text)
     lines += [*(extra or []), "", "Hydra's own options: --hydra-help; the composed config: --cfg job"]
     print("\n".join(lines))

@@ -29,11 +29,11 @@ planner:
     waypoints: 40
     weights: [1.0, 0.0]
   objective:                    # learch_torch.chomp.ChompObjective keyword arguments
-    obstacle_weight: 30.0
+    obstacle_weight: 30.0  # w_obs: weight of the obstacle term (U = prior + w_obs * obstacle)
     epsilon: 0.2                # potential width of Fig. 10.3 (m)
     gradient: functional        # functional (Eq. 10.9) or discrete (exact gradient of 10.2.6)
     heuristic: true             # collision heuristic of 10.3.1
-    speed_floor: 0.05
+    speed_floor: 0.05     # workspace speed below which ||x'|| is floored in the functional gradient
   config:
     _target_: learch_torch.chomp.ChompConfig
     method: covariant           # covariant, hmc or euclidean

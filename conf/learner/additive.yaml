@@ -2,10 +2,10 @@
 _target_: learch_torch.core.learners.AdditiveLearch
 step_size:
   _target_: learch_torch.core.step_sizes.StepSize
-  schedule: sqrt
-  alpha0: 0.5
-loss_floor: 0.05
+  schedule: sqrt          # constant | sqrt (alpha0/sqrt(t)) | linear (alpha0/t)
+  alpha0: 0.5             # the initial step
+loss_floor: 0.05          # positive minimum of the loss-augmented costs
 objective_kind: mmp     # mmp (Eq. 6.1, loss-augmented) | nll (Eq. 9.3, for soft planners: task=pedestrian, taxi)
-normalize: path_length
-l2: 0.0
-min_cost: 0.01
+normalize: path_length    # none | path_length | example
+l2: 0.0                   # lambda of the functional regulariser
+min_cost: 0.01            # costs are truncated below at this value

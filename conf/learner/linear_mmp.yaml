@@ -4,7 +4,7 @@ _target_: learch_torch.core.learners.linear_mmp.LinearMMP
 step_size:
   _target_: learch_torch.core.learners.linear_mmp.SubgradientStep
   schedule: sqrt        # constant | sqrt (r/sqrt(t), r = alpha0) | linear (alpha0/t) | inverse_lambda (1/(l2 t))
-  alpha0: 0.3
+  alpha0: 0.3             # r, the initial step
 l2: 0.001               # lambda of Eq. 5.7
 mode: batch             # batch (one step on the full subgradient) | incremental (one step per example)
 average: true           # validate, checkpoint and predict with the averaged iterate

@@ -5,8 +5,8 @@ _target_: learch_torch.core.learners.mmpboost.MmpBoost
 inner_iterations: 10    # linear-MMP subgradient steps per stage
 step_size:
   _target_: learch_torch.core.learners.linear_mmp.SubgradientStep
-  schedule: sqrt
-  alpha0: 0.3
+  schedule: sqrt          # constant | sqrt (alpha0/sqrt(t)) | linear (alpha0/t) | inverse_lambda (1/(l2 t))
+  alpha0: 0.3             # the initial step
 l2: 0.001
 inner_average: true
 positivity: augmented

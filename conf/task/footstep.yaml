@@ -3,16 +3,16 @@
 # "heading", "foot", "chosen"}, ...], ...]}; null generates the default benchmark (docs/footstep.md).
 _target_: learch_torch.tasks.footstep.FootstepTask
 data:
-  root: null
+  root: null              # a folder of train/ val/ [test/] (the format above); null: generate the benchmark (data.generated)
   generated:
-    num_train: 8
-    num_val: 2
-    num_test: 4
-    sequences_per_board: 2
-    length: 3.0
-    width: 1.5
-    max_heading: 0.12
-    seed: 0
+    num_train: 8          # generated training boards
+    num_val: 2            # generated validation boards
+    num_test: 4           # generated test boards
+    sequences_per_board: 2  # expert walks per board (random lateral start and heading)
+    length: 3.0           # board length (m)
+    width: 1.5            # board width (m)
+    max_heading: 0.12     # headings drawn uniformly in [-max_heading, max_heading] (rad)
+    seed: 0               # seed of the generated boards and walks
     max_steps: 0          # 0: walk each board to its far end
 robot:
   stride: 0.12            # m per crawl cycle per foot

@@ -2,16 +2,16 @@
 # NAME.png + NAME.json ({"paths": [[[row, col], ...], ...]}); null generates the default benchmark.
 _target_: learch_torch.tasks.navigation.NavigationTask
 data:
-  root: null
+  root: null              # a folder of train/ val/ [test/] (the format above); null: generate the benchmark (data.generated)
   generated:
-    num_train: 32
-    num_val: 4
-    num_test: 16
-    size: 128
-    paths_per_map: 3
+    num_train: 32         # generated training maps
+    num_val: 4            # generated validation maps
+    num_test: 16          # generated test maps
+    size: 128             # side of each generated map (cells = pixels)
+    paths_per_map: 3      # demonstrated paths per generated map
     expert: road        # road | stealthy
-    seed: 0
-    min_distance: 0.5
+    seed: 0               # seed of the generated worlds and expert paths
+    min_distance: 0.5     # start-goal separation as a fraction of size
 sigmas: [1.0, 3.0, 5.0, 7.0, 9.0]
 loss_radius: 3.0
 loss_scale: 0.1       # margin in cost units (costs start at 1); chosen by a sweep over data seeds 1-3

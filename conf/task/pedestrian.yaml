@@ -7,17 +7,17 @@
 _target_: learch_torch.tasks.pedestrian.PedestrianTask
 model: maxent           # maxent (a LEARCH cost function: the learner) | gibbs | iohc (fitted by the task: task.fit)
 data:
-  root: null
+  root: null              # a folder of train/ val/ [test/] (the format above); null: data.source
   source: example       # example: data/pedestrian_example (shipped) | generated: simulate (needs jupedsim)
   generated:
-    num_train: 20
-    num_val: 20
-    num_test: 20
-    seed: 0
-    width: 12.0
-    height: 9.0
-    cell_size: 0.15
-    waypoints: [0, 1]
+    num_train: 20         # simulated training tracks (data.source=generated)
+    num_val: 20           # simulated validation tracks
+    num_test: 20          # simulated test tracks
+    seed: 0               # seed of the simulated office and people
+    width: 12.0           # office width (m)
+    height: 9.0           # office height (m)
+    cell_size: 0.15       # m per cell (thesis: 0.15)
+    waypoints: [0, 1]     # (min, max) intermediate waypoints per person
 temperature: 2.0        # MaxEnt T (energy = cost / T); with floor, chosen on the validation tracks of seeds 4-5
 floor: 2.0              # MaxEnt cost floor in units of T: plans with c + floor*T; > 1.78 keeps soft values finite for any c >= 0
 sigmas: [1.0, 2.0, 4.0, 8.0]

@@ -7,14 +7,14 @@ _target_: learch_torch.tasks.taxi.TaxiTask
 model: maxent           # maxent (a LEARCH cost function: the learner) | gibbs | iohc (fitted by the task: task.fit)
 features: basic         # basic: 6 per segment | full: plus a unique cost per segment (the thesis' Full models)
 data:
-  root: null
+  root: null              # a folder with network.json and {train,val,test}.json; null: generate (data.generated)
   generated:
-    seed: ${seed}
-    rows: 9
-    cols: 9
-    num_train: 250
-    num_val: 100
-    num_test: 250
+    seed: ${seed}         # seed of the generated road network and trips
+    rows: 9               # intersections per column of the generated grid network
+    cols: 9               # intersections per row of the generated grid network
+    num_train: 250        # generated training trips
+    num_val: 100          # generated validation trips
+    num_test: 250         # generated test trips
 temperature: 0.5
 device: ${device}
 learner_defaults:       # learner options this task sets (conf/learner/*.yaml read them; learner.X=... wins)

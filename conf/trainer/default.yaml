@@ -17,7 +17,7 @@ progress: true
 backend: local            # local | ray (examples sharded over Ray workers; pip install 'learch-torch[ray]', docs/scale.md)
 ray:
   address: null           # null: a local cluster (or the running Ray); auto: the cluster of `ray start`
-  workers: 2
-  threads_per_worker: 1
+  workers: 2              # Ray workers the examples are sharded over
+  threads_per_worker: 1   # CPU threads (planner and torch) of each worker
   gpus_per_worker: 0       # GPUs each worker reserves (0.5: two workers share one) when task.device is cuda
 feature_cache: null       # out-of-core: a folder (or auto: RUN_DIR/feature_cache) for memory-mapped features (docs/scale.md)

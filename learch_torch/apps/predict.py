@@ -26,6 +26,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from learch_torch.apps.common import TaskFittedModel, TrainedModel, check_device, load_model
 from learch_torch.core.task import Prediction
+from learch_torch.io.notes import note
 
 APP_KEYS = ("checkpoint", "queries", "out_dir", "device", "overwrite")
 QUERY = "query"  # the config node the command line's single-query keys are mapped onto
@@ -193,6 +194,55 @@ def _read_queries(path: Path) -> list[dict[str, Any]]:
     return queries
 
 
+_IMAGES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+_SCALE = 2.0  # a query image whose side is this many times the training images' (or less than 1/this) is noted
+
+
+def _image_side(path: Path) -> tuple[int, int] | None:
+    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED) if path.suffix.lower() in _IMAGES else None
+    return None if img is None else (int(img.shape[0]), int(img.shape[1]))
+
+
+def training_image_sizes(config: Mapping[str, Any], limit: int = 16) -> list[tuple[int, int]]:
+    """The (rows, cols) of the images a checkpoint was trained on, where its config tells: the images in its
+    data root's ``train/`` (at most ``limit`` read) or, for generated data, ``data.generated.size`` square maps.
+    Empty when unknown (data moved, no image data)."""
+    data = (config.get("task") or {}).get("data") or {}
+    root = data.get("root") if isinstance(data, Mapping) else None
+    if root:
+        files = sorted(p for p in (Path(str(root)) / "train").glob("*") if p.suffix.lower() in _IMAGES)
+        return [s for s in (_image_side(p) for p in files[:limit]) if s is not None]
+    size = (data.get("generated") or {}).get("size") if isinstance(data, Mapping) else None
+    return [(size, size)] if isinstance(size, int) and not isinstance(size, bool) else []
+
+
+def scale_note(config: Mapping[str, Any], query: Mapping[str, Any], base_dir: Path | None = None) -> str | None:
+    """One line when a query's image is much larger or smaller than the training images: features measured in
+    pixels are only comparable at the training images' ground resolution (metres per pixel)."""
+    paths = [
+        Path(base_dir) / str(v) if base_dir is not None and (Path(base_dir) / str(v)).is_file() else Path(str(v))
+        for v in query.values()
+        if isinstance(v, (str, Path)) and Path(str(v)).suffix.lower() in _IMAGES
+    ]
+    sides = [(p, _image_side(p)) for p in paths if p.is_file()]
+    sides = [(p, s) for p, s in sides if s is not None]
+    train = training_image_sizes(config) if sides else []
+    if not train:
+        return None
+    typical = float(np.median([max(t) for t in train]))
+    for path, side in sides:
+        ratio = max(side) / typical
+        if ratio > _SCALE or ratio < 1 / _SCALE:
+            shown = sorted(set(train))
+            sizes = f"{shown[0][0]}x{shown[0][1]}" if len(shown) == 1 else f"about {typical:.0f} pixels a side"
+            return (
+                f"{path.name} is {side[0]}x{side[1]} pixels, {ratio:.2g} times the side of the training images "
+                f"({sizes}); the features are measured in pixels, so if its metres per pixel differ from the "
+                "training images', resample it to theirs"
+            )
+    return None
+
+
 def _answer(
     trained: TrainedModel | TaskFittedModel, query: dict[str, Any], base_dir: Path | None
 ) -> Prediction:
@@ -214,6 +264,12 @@ def _single_query(cfg: DictConfig) -> dict[str, Any]:
         for k, v in items
         if v is not None
     }
+
+
+def _note_scale(trained: TrainedModel | TaskFittedModel, query: Mapping[str, Any], base_dir: Path | None) -> None:
+    text = scale_note(trained.config, query, base_dir)
+    if text:
+        note(text)
 
 
 def predict(cfg: DictConfig) -> Path:
@@ -241,6 +297,7 @@ def predict(cfg: DictConfig) -> Path:
                 pred = _answer(trained, q, qpath.parent)
             except (ValueError, FileNotFoundError) as exc:
                 raise type(exc)(f"{qpath}: query {i}: {exc}") from None
+            _note_scale(trained, q, qpath.parent)
             _write(out, f"_{i}", pred, overwrite)
             answers.append(pred.answer)
         target.write_text(json.dumps(answers))
@@ -255,6 +312,7 @@ def predict(cfg: DictConfig) -> Path:
         if key not in task_keys:
             raise ValueError(QueryKeys(str(getattr(trained.task, "name", "?")), task_keys).unknown(key))
     pred = _answer(trained, single, None)  # a bad query is reported first
+    _note_scale(trained, single, None)
     for path in (target, *(out / f"{name}.png" for name in pred.pictures)):
         _refuse_existing(path, overwrite)
     out.mkdir(parents=True, exist_ok=True)

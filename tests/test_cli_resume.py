@@ -4,8 +4,6 @@ folder behind (docs/cli.md, "Resuming a run" and "Failed starts")."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 from cli_runner import SMALL, one_error, run_tools
 from omegaconf import OmegaConf

@@ -210,13 +210,12 @@ def _reads(task_cfg: Mapping[str, Any], root: Path, splits: list[str]) -> str | 
     return None
 
 
+TaskConfigs = Mapping[str, Mapping[str, Any]]
+"""Task name -> task config (``conf/task/NAME.yaml``)."""
+
+
 def data_mismatch(
-    exc: Exception,
-    path: str,
-    task_cfg: Mapping[str, Any],
-    root: object,
-    split: str,
-    tasks: Mapping[str, Mapping[str, Any]],
+    exc: Exception, path: str, task_cfg: Mapping[str, Any], root: object, split: str, tasks: TaskConfigs
 ) -> Exception:
     """What a checkpoint's task failing to read ``root`` means, as one line: the split is missing (and which
     exist), the data is another task's (``tasks``: name -> task config, e.g. ``conf/task/*.yaml``), or else the

@@ -195,7 +195,8 @@ def _read_queries(path: Path) -> list[dict[str, Any]]:
 
 
 _IMAGES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
-_SCALE = 2.0  # a query image whose side is this many times the training images' (or less than 1/this) is noted
+# a query image whose side is this many times the training images' (or less than 1/this) is noted
+_SCALE = 2.0
 
 
 def _image_side(path: Path) -> tuple[int, int] | None:
@@ -216,16 +217,20 @@ def training_image_sizes(config: Mapping[str, Any], limit: int = 16) -> list[tup
     return [(size, size)] if isinstance(size, int) and not isinstance(size, bool) else []
 
 
-def scale_note(config: Mapping[str, Any], query: Mapping[str, Any], base_dir: Path | None = None) -> str | None:
+def scale_note(
+    config: Mapping[str, Any], query: Mapping[str, Any], base_dir: Path | None = None
+) -> str | None:
     """One line when a query's image is much larger or smaller than the training images: features measured in
     pixels are only comparable at the training images' ground resolution (metres per pixel)."""
     paths = [
-        Path(base_dir) / str(v) if base_dir is not None and (Path(base_dir) / str(v)).is_file() else Path(str(v))
+        Path(base_dir) / str(v)
+        if base_dir is not None and (Path(base_dir) / str(v)).is_file()
+        else Path(str(v))
         for v in query.values()
         if isinstance(v, (str, Path)) and Path(str(v)).suffix.lower() in _IMAGES
     ]
-    sides = [(p, _image_side(p)) for p in paths if p.is_file()]
-    sides = [(p, s) for p, s in sides if s is not None]
+    read = [(p, _image_side(p)) for p in paths if p.is_file()]
+    sides = [(p, s) for p, s in read if s is not None]
     train = training_image_sizes(config) if sides else []
     if not train:
         return None
@@ -234,7 +239,9 @@ def scale_note(config: Mapping[str, Any], query: Mapping[str, Any], base_dir: Pa
         ratio = max(side) / typical
         if ratio > _SCALE or ratio < 1 / _SCALE:
             shown = sorted(set(train))
-            sizes = f"{shown[0][0]}x{shown[0][1]}" if len(shown) == 1 else f"about {typical:.0f} pixels a side"
+            sizes = (
+                f"{shown[0][0]}x{shown[0][1]}" if len(shown) == 1 else f"about {typical:.0f} pixels a side"
+            )
             return (
                 f"{path.name} is {side[0]}x{side[1]} pixels, {ratio:.2g} times the side of the training images "
                 f"({sizes}); the features are measured in pixels, so if its metres per pixel differ from the "
@@ -266,7 +273,9 @@ def _single_query(cfg: DictConfig) -> dict[str, Any]:
     }
 
 
-def _note_scale(trained: TrainedModel | TaskFittedModel, query: Mapping[str, Any], base_dir: Path | None) -> None:
+def _note_scale(
+    trained: TrainedModel | TaskFittedModel, query: Mapping[str, Any], base_dir: Path | None
+) -> None:
     text = scale_note(trained.config, query, base_dir)
     if text:
         note(text)

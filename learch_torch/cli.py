@@ -376,7 +376,7 @@ def _entry(name: str, main) -> None:
     argv = sys.argv[1:]
     from learch_torch.cli_advice import grammar_advice
 
-    bad = grammar_advice(argv)
+    bad = grammar_advice(argv) if _overrides(argv) is not None else None  # flags: Hydra parses the line
     if bad:
         _fail(bad)
     if name == "predict":

@@ -4,6 +4,8 @@ folder behind (docs/cli.md, "Resuming a run" and "Failed starts")."""
 
 from __future__ import annotations
 
+import os
+
 import pytest
 from cli_runner import SMALL, one_error, run_tools
 from omegaconf import OmegaConf
@@ -101,6 +103,13 @@ def test_undo_keeps_what_a_run_wrote_and_other_files(tmp_path):
     undo_failed_start(before)
     hydra = tmp_path / "keep" / ".hydra"
     assert (hydra / "overrides.yaml").read_text() == "old" and not (hydra / "hydra.yaml").exists()
+    before = before_run(tmp_path / "keep")
+    (hydra / "overrides.yaml").write_text("resumed")
+    last = tmp_path / "keep" / "last.pt"
+    last.write_text("a resumed run's iterations")
+    os.utime(last, ns=(before.newest + 10**9, before.newest + 10**9))
+    undo_failed_start(before)  # the run wrote a checkpoint before it failed: its .hydra stays
+    assert (hydra / "overrides.yaml").read_text() == "resumed"
 
 
 def _cfg(**changes):

@@ -42,6 +42,14 @@ class RunDirBefore:
     path: Path
     created: Path | None  # the outermost folder the run will create (None: ``path`` exists)
     hydra_files: dict[str, bytes]  # RUN/.hydra/NAME -> bytes, for a folder that existed
+    newest: int = 0  # the newest modification time (ns) of a file outside .hydra, for a folder that existed
+
+
+def _newest(folder: Path) -> int:
+    """The newest modification time (ns) of the files under ``folder`` outside its ``.hydra`` (0: none)."""
+    hydra = folder / ".hydra"
+    times = [f.stat().st_mtime_ns for f in folder.rglob("*") if f.is_file() and hydra not in f.parents]
+    return max(times, default=0)
 
 
 def before_run(path: Path) -> RunDirBefore:
@@ -54,7 +62,7 @@ def before_run(path: Path) -> RunDirBefore:
         created = p
     hydra = path / ".hydra"
     files = {f.name: f.read_bytes() for f in hydra.iterdir() if f.is_file()} if hydra.is_dir() else {}
-    return RunDirBefore(path, created, files)
+    return RunDirBefore(path, created, files, _newest(path) if path.is_dir() else 0)
 
 
 def _only_hydra(folder: Path) -> bool:
@@ -68,7 +76,8 @@ def _only_hydra(folder: Path) -> bool:
 
 def undo_failed_start(before: RunDirBefore, used: Path | None = None) -> None:
     """After a tool failed: remove the run folder it created when it holds only Hydra's ``.hydra`` (and the empty
-    parents it created); in a folder that existed, put back the ``.hydra`` files it had. Nothing else is touched.
+    parents it created); in a folder that existed, put back the ``.hydra`` files it had unless the run wrote
+    something else there. Nothing else is touched.
 
     Args:
         before: the folder before the run (:func:`before_run`).
@@ -88,7 +97,7 @@ def undo_failed_start(before: RunDirBefore, used: Path | None = None) -> None:
                 p.rmdir()
         return
     hydra = path / ".hydra"
-    if hydra.is_dir():
+    if hydra.is_dir() and _newest(path) <= before.newest:  # the run wrote nothing outside .hydra
         for name, data in before.hydra_files.items():
             (hydra / name).write_bytes(data)
         for f in hydra.iterdir():

@@ -1,6 +1,6 @@
 """``learch-train trainer.resume=true hydra.run.dir=RUN`` continues with the configuration the checkpoint holds
 (command-line changes on top), names each conflicting key with both values, and a failed start leaves no run
-folder behind (docs/cli.md, "Resuming a run" and "Failed starts")."""
+folder behind (docs/cli.md, "Resuming a run" and "Mistakes")."""
 
 from __future__ import annotations
 

@@ -94,7 +94,10 @@ def test_a_task_outside_the_package_predicts_from_single_query_keys(
             "error: give checkpoint=CK: which single-query keys exist (here features=) "
             "depends on the checkpoint's task",
         ),
-        (["feature=[[1,2]]"], "error: unknown query key 'feature' for task=argmin; its keys: features"),
+        (
+            ["feature=[[1,2]]"],
+            "error: unknown query key 'feature' for task=argmin; did you mean features? its keys: features",
+        ),
         (["query.strat=1"], "error: unknown query key 'strat' for task=argmin; its keys: features"),
         (["image=x.png"], "error: unknown query key 'image' for task=argmin; its keys: features"),
     ],

@@ -3,7 +3,10 @@ wrappers around ``learch_torch.apps``.
 
 One rule for every tool: a bad input gets one line ``error: ...`` on stderr naming the file, key or value and
 what to do, with exit status 2, never a traceback; mistyped keys and config groups are caught before Hydra
-starts (same rule). What was converted or left out of the user's data is printed as ``note: ...`` lines.
+starts (same rule), with the closest valid names (:mod:`learch_torch.cli_advice`). What was converted or left
+out of the user's data is printed as ``note: ...`` lines. ``learch-train trainer.resume=true`` continues with the
+configuration the checkpoint holds (:mod:`learch_torch.apps.resume`); a run that fails before writing anything
+removes the run folder it created.
 ``--help`` lists the keys of the chosen config with their meaning, taken from the comments in ``conf/``.
 An interrupt (Ctrl-C or SIGTERM) ends with exit status 130 after the running step cleaned up its temporary
 files; a training run keeps its last finished iteration in ``checkpoints/last.pt``.

@@ -99,7 +99,8 @@ def test_pedestrian_gibbs_train_evaluate_predict(tmp_path):
     )
     assert other.returncode == 2
     assert (
-        "error: trainer.resume=true but the config differs from the checkpoint's in ['task']" in other.stderr
+        "error: trainer.resume: task.fit.step is 2.0 in the checkpoint, 1.0 on the command line"
+        in other.stderr
     )
     from learch_torch.apps.common import load_trained  # what learch-distill loads
 

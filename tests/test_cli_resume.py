@@ -143,6 +143,10 @@ def test_resumed_config_takes_only_what_the_command_line_changes():
     assert out.regressor.hidden == 8 and out.trainer.iterations == 4 and out.trainer.resume is True
     assert out.logger == {"_target_": "Null"}  # a group choice replaces the whole group
     assert named == ["trainer.iterations", "logger"]
+    # a task without the default task's keys (task=other): nothing of the default's is added to it
+    other = {"_target_": "Other", "size": 3}
+    out, _ = resumed_config({**saved, "task": other}, _cfg(task=other), _cfg(), ["task=other"])
+    assert OmegaConf.to_container(out.task) == other
     with pytest.raises(
         ValueError, match=r"^trainer\.resume: seed is 0 in the checkpoint, 1 on the command line"
     ):

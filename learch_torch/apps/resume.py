@@ -46,6 +46,8 @@ def _set(node: dict[str, Any], key: str, value: Any) -> None:
     *parents, last = key.split(".")
     for part in parents:
         if not isinstance(node.get(part), dict):
+            if value is _MISSING:  # nothing to remove
+                return
             node[part] = {}
         node = node[part]
     if value is _MISSING:

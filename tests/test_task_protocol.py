@@ -74,7 +74,9 @@ def test_a_new_task_works_through_the_four_command_line_tools(tmp_path):
     assert 0 <= json.loads((out / "prediction.json").read_text())["choice"] < 12
     bad = run("predict.py", f"checkpoint={ck}", f"feature={one}", f"out_dir={out}", check=False)
     assert bad.returncode == 2
-    assert bad.stderr.strip() == "error: unknown query key 'feature' for task=argmin; its keys: features"
+    assert bad.stderr.strip() == (
+        "error: unknown query key 'feature' for task=argmin; did you mean features? its keys: features"
+    )
 
     student = tmp_path / "student.pt"
     proc = run("distill.py", f"checkpoint={ck}", f"out={student}", "steps=100", "samples=400")

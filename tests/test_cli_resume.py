@@ -147,6 +147,12 @@ def test_resumed_config_takes_only_what_the_command_line_changes():
     other = {"_target_": "Other", "size": 3}
     out, _ = resumed_config({**saved, "task": other}, _cfg(task=other), _cfg(), ["task=other"])
     assert OmegaConf.to_container(out.task) == other
+    # the checkpoint's group chosen again keeps its values; a key named on its own still comes through
+    retyped = _cfg(task=other, task__size=5)
+    out, named = resumed_config({**saved, "task": other}, _cfg(task=other), _cfg(), ["task=other"])
+    assert named == [] and out.task.size == 3
+    with pytest.raises(ValueError, match=r"task\.size is 3 in the checkpoint, 5 on the command line"):
+        resumed_config({**saved, "task": other}, retyped, _cfg(), ["task=other", "task.size=5"])
     with pytest.raises(
         ValueError, match=r"^trainer\.resume: seed is 0 in the checkpoint, 1 on the command line"
     ):

@@ -1,8 +1,8 @@
 """``learch-train trainer.resume=true``: continue a run with the configuration its checkpoint holds.
 
 A resumed run starts from ``last.pt``'s own (resolved) config; only what the command line changes is taken from
-the freshly composed config: the keys it names (a group choice such as ``logger=none`` names the whole group),
-and the keys whose composed value they change (``device=cuda`` changes ``task.device``). Keys that name the run's
+the freshly composed config: the keys it names (a group choice such as ``logger=none`` names the whole group,
+unless it is the checkpoint's own choice again), and the keys whose composed value they change (``device=cuda`` changes ``task.device``). Keys that name the run's
 folder (``${hydra:...}`` interpolations such as ``trainer.checkpoint_dir``) always come from this run. A change
 under :data:`~learch_torch.engine.RESUME_MUST_MATCH` (task, learner, regressor, seed) is refused key by key with
 both values; the rest (iterations, patience, logger, ...) may change.
@@ -113,7 +113,7 @@ def resumed_config(
     Args:
         saved: the checkpoint's resolved config (``last.pt``'s ``config``).
         current: the config composed from the defaults and the command line.
-        default: the config composed from the defaults alone (the command line's ``hydra.*`` overrides only).
+        default: the config composed from the defaults alone (no override).
         overrides: the command line's overrides.
 
     Raises:
@@ -122,8 +122,19 @@ def resumed_config(
     """
     cur, base = _resolved(current), _resolved(default)
     named = given_keys(overrides)
+    # a group chosen again as the checkpoint has it (task=footstep for a footstep run) keeps the checkpoint's
+    # values: only its keys named on their own come from the command line
+    again = {
+        k
+        for k in named
+        if "." not in k
+        and isinstance(_get(cur, k), Mapping)
+        and _get(cur, f"{k}._target_") == _get(saved, f"{k}._target_") is not _MISSING
+    }
+    named = [k for k in named if k not in again]
     changed = {k for k, v in _leaves(cur).items() if _get(base, k) != v}
     changed |= {k for k in _leaves(base) if _get(cur, k) is _MISSING}
+    changed = {k for k in changed if not _under(k, again) or _under(k, named)}
     run_keys = {
         k for k, v in _leaves(OmegaConf.to_container(current, resolve=False)).items() if "${hydra:" in str(v)
     }

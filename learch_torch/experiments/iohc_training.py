@@ -2,7 +2,7 @@
 (thesis Fig. 9.3): validation NLL per step over the iterations, then next-step accuracy and the coverage of
 the true future by the 90% mass of the predicted occupancy on the test split.
 
-    python scripts/train_iohc.py [--root DIR] [--models gibbs iohc] [--iterations 60] [--step 2.0] --out OUT
+    learch-train-iohc [--root DIR] [--models gibbs iohc] [--iterations 60] [--step 2.0] --out OUT
 
 (``learch-train task=pedestrian task.model=gibbs|iohc`` runs the same Algorithm 15 with checkpoints; this script
 trains several models on one data set and draws Fig. 9.3.)
@@ -17,18 +17,22 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from pathlib import Path
 
 import cv2
 import numpy as np
 
+from learch_torch import version_line
+from learch_torch.experiments.common import out_dir
 from learch_torch.iohc import GibbsModel, algorithm15, three_step
 from learch_torch.tasks.pedestrian import PedestrianTask
 
 
 def parser() -> argparse.ArgumentParser:
-    """The command line of ``scripts/train_iohc.py``."""
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    """The command line of ``learch-train-iohc`` (``scripts/train_iohc.py``)."""
+    ap = argparse.ArgumentParser(
+        prog="learch-train-iohc", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("--version", action="version", version=version_line("learch-train-iohc"))
     ap.add_argument("--root", default=None)
     ap.add_argument("--models", nargs="+", default=["gibbs", "iohc"], choices=["gibbs", "iohc", "iohc3"])
     ap.add_argument("--iterations", type=int, default=60)
@@ -44,15 +48,9 @@ def parser() -> argparse.ArgumentParser:
     return ap
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Parse ``argv`` (default: the command line) and run the study."""
-    return run(parser().parse_args(argv))
-
-
 def run(args: argparse.Namespace) -> int:
     """Train the chosen models, evaluate them on ``--eval-split`` and write the results and the figure into ``--out``; 0 on success."""
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = out_dir(args.out)
     task = PedestrianTask(model="iohc", data={"root": args.root})
     train, val = task.grid_demos("train"), task.grid_demos("val")
     L, d = train.dims
@@ -108,5 +106,6 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    raise SystemExit(main())
+def main(argv: list[str] | None = None) -> int:
+    """Parse ``argv`` (default: the command line) and run the study."""
+    return run(parser().parse_args(argv))

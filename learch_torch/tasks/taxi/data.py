@@ -15,8 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from learch_torch.core.splits import SPLITS
 from learch_torch.iohc.graph_models import check_trip
+from learch_torch.tasks.base import GeneratedSplits
+from learch_torch.tasks.common.files import read_json
 from learch_torch.tasks.taxi.drivers import DriverConfig, World, make_world, simulate_trips
 from learch_torch.tasks.taxi.network import RoadNetwork, generate_network
 
@@ -31,7 +32,7 @@ class TaxiData:
 
 
 @dataclass(frozen=True)
-class GeneratedTaxi:
+class GeneratedTaxi(GeneratedSplits):
     """Settings of a generated data set (one network and driver population per seed).
 
     Args:
@@ -55,13 +56,8 @@ def generate(cfg: GeneratedTaxi) -> TaxiData:
     net = generate_network(rng, cfg.rows, cfg.cols)
     dcfg = DriverConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg.drivers.items()})
     world = make_world(net, dcfg, rng)
-    counts = {"train": cfg.num_train, "val": cfg.num_val, "test": cfg.num_test}
-    trips = simulate_trips(net, world, dcfg, sum(counts.values()), rng)
-    out, k = {}, 0
-    for s in SPLITS:
-        out[s] = trips[k : k + counts[s]]
-        k += counts[s]
-    return TaxiData(net, out, world)
+    trips = simulate_trips(net, world, dcfg, cfg.num_train + cfg.num_val + cfg.num_test, rng)
+    return TaxiData(net, cfg.in_order(trips), world)
 
 
 def write(data: TaxiData, root: str | Path) -> Path:
@@ -76,19 +72,16 @@ def write(data: TaxiData, root: str | Path) -> Path:
 
 def read_network(root: str | Path) -> RoadNetwork:
     path = Path(root) / "network.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path} does not exist (a taxi data folder has network.json and SPLIT.json)")
+    doc = read_json(path, f"{path} does not exist (a taxi data folder has network.json and SPLIT.json)")
     try:
-        return RoadNetwork.from_dict(json.loads(path.read_text()))
+        return RoadNetwork.from_dict(doc)
     except (KeyError, TypeError, ValueError) as err:
         raise ValueError(f"{path}: not a road network ({err})") from err
 
 
 def read_split(root: str | Path, split: str, network: RoadNetwork) -> list[tuple[int, np.ndarray]]:
     path = Path(root) / f"{split}.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path} does not exist")
-    doc = json.loads(path.read_text())
+    doc = read_json(path, f"{path} does not exist")
     if not isinstance(doc, dict) or not isinstance(doc.get("trips"), list):
         raise ValueError(f'{path}: expected {{"trips": [{{"driver": d, "nodes": [...]}}, ...]}}')
     out = []

@@ -3,7 +3,10 @@ wrappers around ``learch_torch.apps``.
 
 One rule for every tool: a bad input gets one line ``error: ...`` on stderr naming the file, key or value and
 what to do, with exit status 2, never a traceback; mistyped keys and config groups are caught before Hydra
-starts (same rule). What was converted or left out of the user's data is printed as ``note: ...`` lines.
+starts (same rule), with the closest valid names (:mod:`learch_torch.cli_advice`). What was converted or left
+out of the user's data is printed as ``note: ...`` lines. ``learch-train trainer.resume=true`` continues with the
+configuration the checkpoint holds (:mod:`learch_torch.apps.resume`); a run that fails before writing anything
+removes the run folder it created.
 ``--help`` lists the keys of the chosen config with their meaning, taken from the comments in ``conf/``.
 An interrupt (Ctrl-C or SIGTERM) ends with exit status 130 after the running step cleaned up its temporary
 files; a training run keeps its last finished iteration in ``checkpoints/last.pt``.
@@ -132,24 +135,37 @@ def _compose(name: str, overrides: list[str]) -> DictConfig:
         return compose(config_name=name, overrides=overrides, return_hydra_config=True)
 
 
-def _precheck(name: str, argv: list[str]) -> None:
+def _precheck(name: str, argv: list[str]) -> Path | None:
     """Compose the config once with the command line's overrides: a mistyped key, group or value syntax gets
-    one line (exit 2) instead of Hydra's multi-line report."""
+    one line (exit 2) instead of Hydra's multi-line report. Returns the run folder (None: Hydra flags)."""
+    from learch_torch.cli_advice import unknown_flag
+
+    flag = unknown_flag(argv)
+    if flag:
+        _fail(f"{flag} (see {TOOLS[name]} --help)")
     overrides = _overrides(argv)
     if overrides is None:
-        return
+        return None
     from hydra.core.global_hydra import GlobalHydra
+
+    from learch_torch.cli_advice import composition_advice, extra_key_advice
 
     try:
         cfg = _compose(name, overrides)
         run_dir = Path(str(cfg.hydra.run.dir))
     except Exception as exc:  # Hydra raises several types for bad overrides
-        text = _one_line(exc).replace("Could not override", "could not set")
+        GlobalHydra.instance().clear()
+        advice = composition_advice(exc, overrides, lambda o: _compose(name, o), Path(CONFIG_DIR))
+        text = advice or _one_line(exc).replace("Could not override", "could not set")
         _fail(f"{text} (see {TOOLS[name]} --help)")
     finally:
         GlobalHydra.instance().clear()
+    extra = extra_key_advice(cfg, overrides)
+    if extra:
+        _fail(f"{extra} (see {TOOLS[name]} --help)")
     if run_dir.exists() and not run_dir.is_dir():
         _fail(f"hydra.run.dir={run_dir} is an existing file; give a folder")
+    return run_dir
 
 
 _KEY = re.compile(r"^(\s*)(-\s+)?([A-Za-z_][\w]*)\s*:(.*)$")
@@ -246,26 +262,55 @@ def _flatten(node: Any, prefix: str = "") -> list[tuple[str, Any]]:
     return [(prefix[:-1], node)]
 
 
-def _help(name: str, argv: list[str], extra: list[str] | None = None) -> None:
-    """Print what the tool does, its config groups and every key of the chosen config with its meaning (then
-    ``extra`` lines: learch-predict's single-query keys)."""
+def help_rows(
+    name: str, overrides: list[str]
+) -> tuple[DictConfig, dict[str, str], list[tuple[str, str, str]]]:
+    """The config ``conf/NAME.yaml`` composed with ``overrides``, its group choices and one row per key:
+    ``(dotted key, value as shown, help text)`` (the comment in ``conf/``, else the ``_target_``'s docstring;
+    empty when neither has one).
+
+    Raises:
+        Exception: Hydra's, when the config cannot be composed.
+    """
     from hydra.core.global_hydra import GlobalHydra
 
-    overrides = [a for a in argv if not a.startswith("-")]
     try:
         cfg = _compose(name, overrides)
-    except Exception as exc:
-        _fail(_one_line(exc))
     finally:
         GlobalHydra.instance().clear()
     conf = Path(CONFIG_DIR)
-    head = (conf / f"{name}.yaml").read_text().splitlines()[0].lstrip("#").strip()
     choices = {
         k: v
         for k, v in OmegaConf.to_container(cfg.hydra.runtime.choices).items()
         if not k.startswith("hydra")
     }
     comments = _comments(conf / f"{name}.yaml", "")
+    for group, chosen in choices.items():
+        if chosen and (conf / group / f"{chosen}.yaml").is_file():
+            comments.update(_comments(conf / group / f"{chosen}.yaml", f"{group}."))
+    container = OmegaConf.to_container(cfg, resolve=False)
+    container.pop("hydra", None)
+    comments = {**_target_docs(container), **comments}
+    flat = [(k, v) for k, v in _flatten(container) if not k.endswith("_target_")]
+    parent = {k: k.rpartition(".")[0] for k, _ in flat}
+    documented = {parent[k] for k, _ in flat if comments.get(k)}
+    for k, _ in flat:  # an entry of a table documented as a whole (no entry has its own comment)
+        if not comments.get(k) and parent[k] not in documented and comments.get(parent[k]):
+            comments[k] = f"an entry of {parent[k]}: {comments[parent[k]]}"
+    rows = [(k, json.dumps(v) if not isinstance(v, str) else v, comments.get(k, "")) for k, v in flat]
+    return cfg, choices, rows
+
+
+def _help(name: str, argv: list[str], extra: list[str] | None = None) -> None:
+    """Print what the tool does, its config groups and every key of the chosen config with its meaning (then
+    ``extra`` lines: learch-predict's single-query keys)."""
+    overrides = [a for a in argv if not a.startswith("-")]
+    try:
+        _, choices, rows = help_rows(name, overrides)
+    except Exception as exc:
+        _fail(_one_line(exc))
+    conf = Path(CONFIG_DIR)
+    head = (conf / f"{name}.yaml").read_text().splitlines()[0].lstrip("#").strip()
     lines = [head, "", f"usage: {TOOLS[name]} [KEY=VALUE ...]", f"  e.g. {EXAMPLES[name]}", ""]
     if choices:
         lines.append("config groups (GROUP=OPTION picks a file conf/GROUP/OPTION.yaml; chosen in brackets):")
@@ -273,20 +318,11 @@ def _help(name: str, argv: list[str], extra: list[str] | None = None) -> None:
             options = sorted(p.stem for p in (conf / group).glob("*.yaml"))
             shown = ", ".join(f"[{o}]" if o == chosen else o for o in options)
             lines.append(f"  {group}: {shown}")
-            if chosen and (conf / group / f"{chosen}.yaml").is_file():
-                comments.update(_comments(conf / group / f"{chosen}.yaml", f"{group}."))
         lines.append("")
     lines.append("keys of this config (KEY=VALUE sets one; ??? must be given):")
-    container = OmegaConf.to_container(cfg, resolve=False)
-    container.pop("hydra", None)
-    comments = {**_target_docs(container), **comments}
-    rows = [(k, json.dumps(v) if not isinstance(v, str) else v) for k, v in _flatten(container)]
-    width = min(40, max(len(f"{k}: {v}") for k, v in rows) + 4)
-    for key, value in rows:
-        if key.endswith("_target_"):
-            continue
+    width = min(40, max(len(f"{k}: {v}") for k, v, _ in rows) + 4)
+    for key, value, comment in rows:
         text = f"  {key}: {value}"
-        comment = comments.get(key, "")
         lines.append(f"{text:<{width}} # {comment}" if comment else text)
     lines += [*(extra or []), "", "Hydra's own options: --hydra-help; the composed config: --cfg job"]
     print("\n".join(lines))
@@ -348,6 +384,11 @@ def _entry(name: str, main) -> None:
         print(version_line(TOOLS[name]))
         return
     _setup()
+    from learch_torch.cli_advice import grammar_advice
+
+    bad = grammar_advice(argv) if _overrides(argv) is not None else None  # flags: Hydra parses the line
+    if bad:
+        _fail(bad)
     if name == "predict":
         if any(a in ("--help", "-h") for a in argv):
             _help(name, _predict_argv([a for a in argv if a not in ("--help", "-h")]), _query_help(argv))
@@ -356,19 +397,45 @@ def _entry(name: str, main) -> None:
     if any(a in ("--help", "-h") for a in argv):
         _help(name, argv)
         return
-    _precheck(name, argv)
-    main()
+    run_dir = _precheck(name, argv)
+    if run_dir is None:
+        main()
+        return
+    from learch_torch.io.output_dirs import before_run, undo_failed_start
+
+    before = before_run(run_dir)
+    try:
+        main()
+    except (SystemExit, KeyboardInterrupt) as exc:
+        if not isinstance(exc, SystemExit) or exc.code not in (0, None):
+            undo_failed_start(before, _USED_RUN_DIR.get(name))
+        raise
 
 
 # ---------------------------------------------------------------------- the tools
+_USED_RUN_DIR: dict[
+    str, Path
+] = {}  # tool -> the run folder Hydra made (a time-stamped name is resolved twice)
+
+
+def _defaults_config() -> DictConfig:
+    """``conf/train.yaml`` composed without the command line's overrides (inside the running tool)."""
+    from hydra import compose
+
+    return compose(config_name="train")
+
+
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="train")
 def _train(cfg: DictConfig) -> None:
+    from learch_torch.apps.resume import resume_config
     from learch_torch.apps.train import train
 
     run_dir = HydraConfig.get().runtime.output_dir
+    _USED_RUN_DIR["train"] = Path(run_dir)
 
     def run(c: DictConfig) -> dict:
         try:
+            c = resume_config(c, run_dir, list(HydraConfig.get().overrides.task), _defaults_config)
             return train(c, run_dir)
         except KeyboardInterrupt:
             last = Path(run_dir) / "checkpoints" / "last.pt"
@@ -398,7 +465,15 @@ def _predict(cfg: DictConfig) -> None:
 def _evaluate(cfg: DictConfig) -> None:
     from learch_torch.apps.evaluate import evaluate
 
-    print(json.dumps(_guard(evaluate, cfg)))
+    print(json.dumps(_guard(lambda c: evaluate(c, _task_configs()), cfg)))
+
+
+def _task_configs() -> dict[str, dict]:
+    """``conf/task/NAME.yaml`` -> its config, for naming the task whose data a checkpoint was given."""
+    return {
+        p.stem: OmegaConf.to_container(OmegaConf.load(p))
+        for p in sorted(Path(CONFIG_DIR, "task").glob("*.yaml"))
+    }  # type: ignore[misc]
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="distill")

@@ -190,7 +190,7 @@ def test_resume_with_other_config_is_refused(tmp_path):
     Trainer(iterations=1, checkpoint_dir=str(tmp_path), progress=False).fit(
         learner, examples, config={"seed": 1}
     )
-    with pytest.raises(ValueError, match="differs from the checkpoint"):
+    with pytest.raises(ValueError, match="other settings: seed is 1 in the checkpoint, 2 in this run"):
         Trainer(iterations=2, checkpoint_dir=str(tmp_path), progress=False, resume=True).fit(
             learner, examples, config={"seed": 2}
         )

@@ -82,7 +82,9 @@ def test_a_resumed_loop_continues_history_best_and_bad_as_one_uninterrupted_run(
     assert ck is not None and ck["bad"] == 2
     out = fit_loop(Countdown(values, ck), again, config={"seed": 1}, logger=NullLogger(), resumed=ck)
     assert out.history == whole.history and out.best == whole.best
-    with pytest.raises(ValueError, match=r"differs from the checkpoint's in \['seed'\]"):
+    with pytest.raises(
+        ValueError, match=r"was trained with other settings: seed is 1 in the checkpoint, 2 in this run"
+    ):
         resume_checkpoint(again, {"seed": 2})
 
 

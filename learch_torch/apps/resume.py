@@ -18,20 +18,11 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from learch_torch.apps.common import resolve_data_root, say
-from learch_torch.engine import RESUME_MUST_MATCH
+from learch_torch.engine import RESUME_MUST_MATCH, resume_conflicts
+from learch_torch.engine import config_leaves as _leaves
 from learch_torch.io.checkpoint import load_checkpoint
 
 _MISSING = object()
-
-
-def _leaves(node: Any, prefix: str = "") -> dict[str, Any]:
-    """Dotted key -> value of every leaf of a nested dict (an empty dict is a leaf)."""
-    if isinstance(node, Mapping) and node:
-        out: dict[str, Any] = {}
-        for k, v in node.items():
-            out.update(_leaves(v, f"{prefix}{k}."))
-        return out
-    return {prefix[:-1]: node}
 
 
 def _get(node: Any, key: str) -> Any:
@@ -86,23 +77,10 @@ def _resolved(cfg: DictConfig) -> dict[str, Any]:
     return OmegaConf.to_container(out, resolve=True)  # type: ignore[return-value]
 
 
-def _show(value: Any) -> str:
-    return "absent" if value is _MISSING else repr(value)
-
-
 def conflicts(saved: Mapping[str, Any], config: Mapping[str, Any]) -> list[str]:
-    """``KEY is A in the checkpoint, B on the command line`` for each leaf under
-    :data:`~learch_torch.engine.RESUME_MUST_MATCH` where ``config`` differs from the checkpoint's ``saved``."""
-    out = []
-    for group in RESUME_MUST_MATCH:
-        if group not in saved or group not in config:
-            continue
-        old, new = _leaves(saved[group], f"{group}."), _leaves(config[group], f"{group}.")
-        for key in sorted(set(old) | set(new)):
-            a, b = old.get(key, _MISSING), new.get(key, _MISSING)
-            if a != b:
-                out.append(f"{key} is {_show(a)} in the checkpoint, {_show(b)} on the command line")
-    return out
+    """``KEY is A in the checkpoint, B on the command line`` for each differing leaf under
+    :data:`~learch_torch.engine.RESUME_MUST_MATCH` (:func:`~learch_torch.engine.resume_conflicts`)."""
+    return resume_conflicts(saved, config, "on the command line")
 
 
 def resumed_config(

@@ -10,8 +10,10 @@ from learch_torch.engine.loop import (
     Fittable,
     LoopResult,
     LoopSettings,
+    config_leaves,
     fit_loop,
     resume_checkpoint,
+    resume_conflicts,
 )
 from learch_torch.engine.selection import MODES, Selection, check_mode, improves, select
 
@@ -23,8 +25,10 @@ __all__ = [
     "LoopSettings",
     "Selection",
     "check_mode",
+    "config_leaves",
     "fit_loop",
     "improves",
     "resume_checkpoint",
+    "resume_conflicts",
     "select",
 ]

@@ -97,11 +97,46 @@ class LoopResult:
     selection: Selection = field(default_factory=Selection)
 
 
+def config_leaves(node: Any, prefix: str = "") -> dict[str, Any]:
+    """Dotted key -> value of every leaf of a nested dict (an empty dict is a leaf)."""
+    if isinstance(node, Mapping) and node:
+        out: dict[str, Any] = {}
+        for k, v in node.items():
+            out.update(config_leaves(v, f"{prefix}{k}."))
+        return out
+    return {prefix[:-1]: node}
+
+
+def resume_conflicts(
+    saved: Mapping[str, Any], config: Mapping[str, Any], here: str = "in this run"
+) -> list[str]:
+    """``KEY is A in the checkpoint, B HERE`` for each leaf under :data:`RESUME_MUST_MATCH` where ``config``
+    differs from the checkpoint's ``saved`` config (``absent`` where one side lacks the key)."""
+    out = []
+    for group in RESUME_MUST_MATCH:
+        if group not in saved or group not in config:
+            continue
+        old, new = config_leaves(saved[group], f"{group}."), config_leaves(config[group], f"{group}.")
+        for key in sorted(set(old) | set(new)):
+            a, b = old.get(key, _ABSENT), new.get(key, _ABSENT)
+            if a != b:
+                out.append(f"{key} is {_show(a)} in the checkpoint, {_show(b)} {here}")
+    return out
+
+
+_ABSENT = object()
+
+
+def _show(value: Any) -> str:
+    return "absent" if value is _ABSENT else repr(value)
+
+
 def resume_checkpoint(settings: LoopSettings, config: Mapping[str, Any]) -> dict[str, Any] | None:
     """``last.pt`` to continue from (upgraded to the current schema), or None for a new run.
 
     Raises:
-        ValueError: the checkpoint's config differs in :data:`RESUME_MUST_MATCH`; one line naming the keys.
+        ValueError: the checkpoint's config differs under :data:`RESUME_MUST_MATCH`; one line naming each key
+            with both values.
     """
     if not settings.resume or settings.checkpoint_dir is None:
         return None
@@ -109,12 +144,11 @@ def resume_checkpoint(settings: LoopSettings, config: Mapping[str, Any]) -> dict
     if not path.is_file():
         return None
     ck = load_checkpoint(path)
-    saved = ck["config"]
-    diff = [k for k in RESUME_MUST_MATCH if k in saved and k in config and saved[k] != config[k]]
+    diff = resume_conflicts(ck["config"], config)
     if diff:
         raise ValueError(
-            f"trainer.resume=true but the config differs from the checkpoint's in {diff}; resume with the same "
-            "task, learner, regressor and seed, or start a new run directory"
+            f"trainer.resume=true but {path} was trained with other settings: {'; '.join(diff)}; resume with the "
+            "same task, learner, regressor and seed, or start a new run directory"
         )
     return ck
 

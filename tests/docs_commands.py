@@ -1,0 +1,474 @@
+"""The shell commands of README.md and docs/*.md, extracted so that tests and a script can check and run them.
+
+A command is a line of a shell code block whose first word is ``python``, ``learch-...``, ``make``, ``nice`` or
+``pip`` (``\\`` continuation lines joined; a trailing ``# comment`` is not part of it). Its comment may carry the
+marker ``# long`` (:data:`LONG_MARKER`): the command runs longer than a test may, so only
+``scripts/run_docs_commands.py`` runs it. Comment lines after a command that hold ``->`` name the files it writes
+(``# -> OUT/prediction.json, OUT/overlay.png``).
+
+To run a command, :func:`prepare_page` substitutes its placeholders by the rules of :data:`FOLDERS` and
+:data:`FILES` (written once, here) and appends the small settings of its tool (:func:`small_settings`); a
+``learch-NAME`` console script and ``python scripts/NAME.py`` are the same tool ``NAME``, so renaming one into
+the other keeps every rule. :func:`zsh_glob_errors` is zsh's rule for unquoted patterns, in Python.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import os
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+LONG_MARKER = "# long"
+COMMAND_WORDS = ("python", "python3", "make", "nice", "pip")
+SHELL_LANGUAGES = ("bash", "sh", "shell", "zsh", "console", "")
+FENCE = re.compile(r"^(\s*)(```+|~~~+)\s*([\w+-]*)")
+
+
+@dataclass(frozen=True)
+class DocCommand:
+    """One documented command: where it is, its shell text, its comment and what it says it writes."""
+
+    doc: str
+    line: int
+    text: str
+    comment: str = ""
+    writes: tuple[str, ...] = ()
+
+    @property
+    def where(self) -> str:
+        """``doc:line`` of the command's first line."""
+        return f"{self.doc}:{self.line}"
+
+    @property
+    def long(self) -> bool:
+        """Whether the command's comment starts with the marker ``# long``."""
+        return re.match(r"#\s*long(?![\w-])", self.comment) is not None
+
+    @property
+    def words(self) -> list[str]:
+        """The command's words as a POSIX shell splits them (no expansion)."""
+        try:
+            return shlex.split(self.text)
+        except ValueError:
+            return self.text.split()
+
+    @property
+    def args(self) -> list[str]:
+        """The words after the tool (``learch-train``, ``python scripts/train.py``, ``nice -n 10 ...``)."""
+        words = self.words
+        if words and words[0] == "nice":
+            words = words[3:] if words[1:2] == ["-n"] else words[1:]
+        if words and words[0] in ("python", "python3"):
+            return words[3:] if words[1:2] == ["-m"] else words[2:]
+        return words[1:]
+
+    @property
+    def tool(self) -> str:
+        """``train`` for ``learch-train`` and ``python scripts/train.py`` alike; ``make demo``; ``pip``."""
+        words = self.words
+        if words and words[0] == "nice":
+            words = words[3:] if words[1:2] == ["-n"] else words[1:]
+        if not words:
+            return ""
+        if words[0].startswith("learch-"):
+            return words[0][len("learch-") :].replace("-", "_")
+        if words[0] in ("python", "python3") and len(words) > 1:
+            if words[1] == "-m" and len(words) > 2:
+                return words[2].rsplit(".", 1)[-1]
+            return Path(words[1]).stem if words[1].endswith(".py") else words[1]
+        return " ".join(words[:2]) if words[0] == "make" else words[0]
+
+
+def _split_comment(line: str) -> tuple[str, str]:
+    """``(code, comment)`` of one line: a comment starts at an unquoted ``#`` that begins a word."""
+    quote = ""
+    i = 0
+    while i < len(line):
+        ch = line[i]
+        if quote:
+            if ch == quote:
+                quote = ""
+            elif ch == "\\" and quote == '"':
+                i += 1
+        elif ch in "'\"":
+            quote = ch
+        elif ch == "\\":
+            i += 1
+        elif ch == "#" and (i == 0 or line[i - 1].isspace()):
+            return line[:i].rstrip(), line[i:].strip()
+        i += 1
+    return line.rstrip(), ""
+
+
+def _is_command(code: str) -> bool:
+    first = code.split(maxsplit=1)[0] if code.strip() else ""
+    return first in COMMAND_WORDS or first.startswith("learch-")
+
+
+def _shell_blocks(lines: list[str]) -> list[tuple[int, list[str]]]:
+    """``(first line number, lines)`` of every fenced block that is shell (not Python, YAML or a layout)."""
+    blocks: list[tuple[int, list[str]]] = []
+    i = 0
+    while i < len(lines):
+        m = FENCE.match(lines[i])
+        if not m:
+            i += 1
+            continue
+        indent, fence, lang = m.group(1), m.group(2), m.group(3).lower()
+        body: list[str] = []
+        j = i + 1
+        while j < len(lines) and not lines[j].strip().startswith(fence):
+            body.append(lines[j][len(indent) :] if lines[j].startswith(indent) else lines[j].lstrip())
+            j += 1
+        first = next((b for b in body if b.strip() and not b.lstrip().startswith("#")), "")
+        if lang in SHELL_LANGUAGES and (lang or _is_command(first)):
+            blocks.append((i + 2, body))
+        i = j + 1
+    return blocks
+
+
+WRITE_PATH = re.compile(r"(?<![\w/.])([A-Z][A-Z0-9_]*/[\w./{},-]*[\w}])")
+
+
+def _written_paths(comments: list[str]) -> tuple[str, ...]:
+    """The placeholder-rooted paths after the first ``->`` of these comment lines (``{a,b}`` expanded)."""
+    text = " ".join(c.lstrip("#") for c in comments)
+    if "->" not in text:
+        return ()
+    out: list[str] = []
+    for path in WRITE_PATH.findall(text.split("->", 1)[1]):
+        m = re.search(r"\{([^{}]*)\}", path)
+        names = [path[: m.start()] + alt + path[m.end() :] for alt in m.group(1).split(",")] if m else [path]
+        out += [n for n in names if n.split("/")[0] in FOLDERS]
+    return tuple(out)
+
+
+def extract(doc: Path) -> list[DocCommand]:
+    """The commands of one Markdown file, in order."""
+    path = doc.resolve()
+    rel = path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else str(doc)
+    commands: list[DocCommand] = []
+    for start, body in _shell_blocks(doc.read_text().splitlines()):
+        i = 0
+        while i < len(body):
+            code, comment = _split_comment(body[i])
+            first = i
+            while code.endswith("\\") and i + 1 < len(body):
+                i += 1
+                more, comment = _split_comment(body[i])
+                code = code[:-1].rstrip() + " " + more.strip()
+            i += 1
+            if not _is_command(code):
+                continue
+            notes = [comment] if comment else []
+            while i < len(body) and body[i].lstrip().startswith("#"):
+                notes.append(body[i].strip())
+                i += 1
+            commands.append(DocCommand(rel, start + first, code.strip(), comment, _written_paths(notes)))
+    return commands
+
+
+def doc_files() -> list[Path]:
+    """README.md and docs/*.md."""
+    return [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+
+
+def all_commands() -> list[DocCommand]:
+    """Every documented command, page by page in doc order."""
+    return [c for doc in doc_files() for c in extract(doc)]
+
+
+# --- zsh's globbing rule --------------------------------------------------------------------------------------
+
+
+def _unquoted_words(text: str) -> list[tuple[str, str]]:
+    """``(word, its unquoted characters)`` of a shell line; the second keeps only what no quote protects."""
+    words: list[tuple[str, str]] = []
+    word, bare, quote = "", "", ""
+    i = 0
+    while i < len(text):
+        ch = text[i]
+        if quote:
+            word += ch
+            if ch == quote:
+                quote = ""
+            elif ch == "\\" and quote == '"' and i + 1 < len(text):
+                i += 1
+                word += text[i]
+        elif ch in "'\"":
+            quote = ch
+            word += ch
+        elif ch == "\\" and i + 1 < len(text):
+            word += ch + text[i + 1]
+            i += 1
+        elif ch.isspace() or ch in ";&|()<>":
+            if word:
+                words.append((word, bare))
+            word, bare = "", ""
+        else:
+            word += ch
+            bare += ch
+        i += 1
+    if word:
+        words.append((word, bare))
+    return words
+
+
+def _is_pattern(bare: str) -> bool:
+    return any(ch in bare for ch in "*?[")
+
+
+def zsh_glob_errors(command: DocCommand, cwd: Path = ROOT) -> list[str]:
+    """Words zsh (default options) refuses: an unquoted ``*``, ``?`` or ``[...]`` that matches no file.
+
+    Returns one ``doc:line: quote WORD (zsh: no matches found)`` line per such word.
+    """
+    errors = []
+    for word, bare in _unquoted_words(command.text):
+        if not _is_pattern(bare) or "$" in word:
+            continue
+        try:
+            matches = list(cwd.glob(word)) if "'" not in word and '"' not in word else []
+        except (ValueError, NotImplementedError):
+            matches = []
+        if not matches:
+            errors.append(f"{command.where}: quote {word!r} (zsh: no matches found: {word})")
+    return errors
+
+
+ARGV_PRELUDE = (
+    "command_not_found_handler() { printf '%s\\0' \"$@\"; printf '\\n'; return 0; }\n"
+    "command_not_found_handle() { printf '%s\\0' \"$@\"; printf '\\n'; return 0; }\n"
+    "PATH=/nonexistent-docs-commands\n"
+)
+
+
+def shell_argv(shell: str, text: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    """The words ``shell -c TEXT`` would run, without running anything: every command word is looked up on an
+    empty PATH, and the not-found handler prints its argv (NUL separated, one command a line)."""
+    return subprocess.run(
+        [shell, "-c", ARGV_PRELUDE + text], capture_output=True, text=True, cwd=cwd, timeout=30, check=False
+    )
+
+
+def zsh() -> str | None:
+    """The zsh on PATH, or None."""
+    return shutil.which("zsh")
+
+
+# --- placeholders and small settings --------------------------------------------------------------------------
+
+FOLDERS = ("RUN", "RUN2", "RUN_HMC", "OUT", "OUT2", "PRED", "DIR")
+"""Folder placeholders: DIR is the page's task's shipped data/TASK_example; the others are folders of the run."""
+FILES = {
+    "IMG.png": "data/navigation_example/test/test_000.png",
+    "B.npy": "data/footstep_example/test/test_000.npy",
+    "MUG.obj": "data/grasp_example/test/test_004_mug.obj",
+    "M.png": "data/pedestrian_example/test/office_000.png",
+    "Q.json": "",  # written for the page's task by _queries
+}
+"""File placeholders: a shipped example file (Q.json: a queries file written for the task)."""
+PLACEHOLDER = re.compile(r"(?<![\w.-])([A-Z][A-Z0-9_]*(?:\.[a-z]+)?)(?=$|[/\s'\",\]])")
+VALUE_PLACEHOLDER = re.compile(r"\[\[?[a-z](?:,[a-z])+\]|\.\.\.|<[a-z]+>")
+SMALL_DATA = {
+    "navigation": "task.data.generated.num_train=2 task.data.generated.num_val=1 task.data.generated.num_test=1"
+    " task.data.generated.size=32 task.data.generated.paths_per_map=2",
+    "footstep": "task.data.generated.num_train=1 task.data.generated.num_val=1 task.data.generated.num_test=1"
+    " task.data.generated.sequences_per_board=1 task.data.generated.max_steps=3",
+    "grasp": "task.data.generated.num_train=2 task.data.generated.num_val=1 task.data.generated.num_test=1",
+    "taxi": "task.data.generated.rows=4 task.data.generated.cols=4 task.data.generated.num_train=10"
+    " task.data.generated.num_val=5 task.data.generated.num_test=5",
+    "arm": "task.data.generated.num_train=1 task.data.generated.num_val=1 task.data.generated.num_test=1"
+    " task.data.generated.problems_per_scene=2",
+}
+"""Generated data of a few seconds per task (applied when the command reads no data.root)."""
+SMALL_TASK = {
+    "grasp": "task.preshapes.rolls=4 task.preshapes.spreads=3 task.preshapes.standoffs=2 task.voxel=0.006"
+    " task.rays.tip_rings=1 task.rays.tip_ring_size=4 task.rays.palm_grid=2 task.rays.palm_cone=4 task.pca_dim=5",
+    "pedestrian": "task.samples=10",
+    "arm": "task.grid.voxel=0.2 task.grid.lower=[-0.6,-1.0,-0.4] task.grid.upper=[1.2,1.0,1.4]"
+    " task.chomp.waypoints=6 task.chomp.iterations=20 task.chomp.max_iterations=40 task.chomp.restart_every=20"
+    " task.chomp.voxel=0.08",
+}
+"""Task settings of a few seconds (those of tests/test_grasp_cli.py, test_pedestrian_cli.py, test_arm_task_cli.py)."""
+SMALL_MLP = "regressor.members=2 regressor.steps=10"
+SMALL_TOOL = {
+    "predict": "",
+    "evaluate": "",
+    "distill": "steps=20 samples=500",
+    "train_iohc": "--iterations 1",
+    "repro_iohc_illustrative": "--iterations 1 --seeds 0",
+    "plan_arm": "arm.planner.config.iterations=20 arm.planner.config.max_iterations=40"
+    " arm.planner.config.restart_every=20 arm.planner.rrt.max_iterations=500 hydra.run.dir={tmp}/plan_arm-L{line}",
+    "plan_footsteps": "--out {tmp}/plan_footsteps-L{line}",
+}
+"""Small settings of the tools other than train ({tmp}, {line}: the page's folder, the command's line)."""
+
+
+def _value(words: list[str], key: str) -> str | None:
+    vals = [w.split("=", 1)[1] for w in words if w.startswith(key + "=")]
+    return vals[-1] if vals else None
+
+
+def command_task(words: list[str]) -> str:
+    """The task of a train command: ``task=X``, else its ``experiment=``'s ``override /task``, else navigation."""
+    task = _value(words, "task")
+    exp = _value(words, "experiment")
+    if task is None and exp and (ROOT / "conf" / "experiment" / f"{exp}.yaml").is_file():
+        m = re.search(r"override /task:\s*(\w+)", (ROOT / "conf" / "experiment" / f"{exp}.yaml").read_text())
+        task = m.group(1) if m else None
+    return task or "navigation"
+
+
+def small_settings(tool: str, words: list[str]) -> str | None:
+    """What to append to a command of ``tool`` so that it runs in a few seconds; None: no rule for the tool.
+
+    Hydra and argparse both let a later ``key=value`` / ``--opt v`` win, so the doc's own values are overridden.
+    """
+    if tool != "train":
+        return SMALL_TOOL.get(tool)
+    task = command_task(words)
+    resume = _value(words, "trainer.resume") == "true"
+    parts = [f"trainer.iterations={2 if resume else 1}", "trainer.progress=false", SMALL_TASK.get(task, "")]
+    if _value(words, "task.data.root") is None and not _reads_data_root(words):
+        parts.append(SMALL_DATA.get(task, ""))
+    if _value(words, "regressor") in (None, "mlp_ensemble") and _value(words, "task.model") in (
+        None,
+        "maxent",
+    ):
+        parts.append(SMALL_MLP)
+    return " ".join(p for p in parts if p)
+
+
+def _reads_data_root(words: list[str]) -> bool:
+    exp = _value(words, "experiment")
+    path = ROOT / "conf" / "experiment" / f"{exp}.yaml"
+    return bool(exp) and path.is_file() and "root:" in path.read_text()
+
+
+@dataclass
+class Prepared:
+    """A command ready to run: its shell text after substitution, the files it must write, what is missing."""
+
+    command: DocCommand
+    text: str
+    writes: list[Path] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+    same_as: str | None = None
+    """``doc:line`` of an earlier identical command of the page: this one need not run again."""
+
+
+def _queries(task: str, folder: Path) -> str:
+    """A queries file for the page's task (the Q.json placeholder)."""
+    query = {
+        "navigation": {"image": str(ROOT / FILES["IMG.png"]), "start": [2, 3], "goal": [60, 58]},
+        "grasp": {"object": str(ROOT / FILES["MUG.obj"]), "approach": [0, 0, -1]},
+    }.get(task, {})
+    path = folder / "Q.json"
+    path.write_text(json.dumps([query, query]))
+    return str(path)
+
+
+class Page:
+    """The state of one page's run, in doc order: a train's ``hydra.run.dir=RUN`` gets a fresh folder (a resume
+    keeps the last), later commands of the page name the last train's folder, and a command that repeats an
+    earlier one of the page (the same tool and arguments, ``learch-X`` or ``python scripts/X.py``) runs once."""
+
+    def __init__(self, tmp: Path, small: bool = True) -> None:
+        tmp.mkdir(parents=True, exist_ok=True)
+        self.tmp, self.small = tmp, small
+        self.current: dict[str, str] = {}
+        self.task = "navigation"
+        self.seen: dict[tuple[str, ...], tuple[str, str | None]] = {}
+
+    def _placeholder(self, m: re.Match, where: str, problems: list[str]) -> str:
+        name = m.group(1)
+        if name == "DIR":
+            return f"data/{self.task}_example"
+        if name in FOLDERS:
+            return self.current.setdefault(name, str(self.tmp / name))
+        if name == "Q.json":
+            return _queries(self.task, self.tmp)
+        if name in FILES:
+            return FILES[name]
+        problems.append(f"{where}: placeholder {name!r} has no rule in tests/docs_commands.py")
+        return name
+
+    def _train_folder(self, cmd: DocCommand) -> str | None:
+        """Point the run's placeholder at its folder (an earlier identical train's); that train's ``doc:line``."""
+        words = cmd.words
+        self.task = command_task(words)
+        run_dir = _value(words, "hydra.run.dir")
+        key = (cmd.tool, *cmd.args)
+        same, folder = self.seen.get(key, (None, None))
+        if run_dir in FOLDERS and _value(words, "trainer.resume") != "true":
+            self.current[run_dir] = folder or str(self.tmp / f"{run_dir}-L{cmd.line}")
+        self.seen.setdefault(key, (cmd.where, self.current.get(run_dir or "")))
+        return same
+
+    def prepare(self, cmd: DocCommand) -> Prepared:
+        """The command with its placeholders substituted and its tool's small settings appended."""
+        same = self._train_folder(cmd) if cmd.tool == "train" else None
+        problems = [
+            f"{cmd.where}: placeholder value {m.group(0)!r} has no rule: write a value that runs"
+            for m in VALUE_PLACEHOLDER.finditer(cmd.text)
+        ]
+        sub = functools.partial(self._placeholder, where=cmd.where, problems=problems)
+        text = PLACEHOLDER.sub(sub, cmd.text)
+        if cmd.tool != "train":
+            key = (cmd.tool, *DocCommand(cmd.doc, cmd.line, text).args)
+            same = self.seen.setdefault(key, (cmd.where, None))[0]
+            same = None if same == cmd.where else same
+        small = small_settings(cmd.tool, cmd.words) if self.small else ""
+        if small is None:
+            problems.append(
+                f"{cmd.where}: no small settings for {cmd.tool!r}: mark it {LONG_MARKER!r} or add a rule"
+            )
+        elif small:
+            text += " " + small.format(tmp=self.tmp, line=cmd.line)
+        writes = [Path(PLACEHOLDER.sub(sub, w)) for w in cmd.writes]
+        return Prepared(cmd, text, writes, problems, same)
+
+
+def prepare_page(commands: list[DocCommand], tmp: Path, small: bool = True) -> list[Prepared]:
+    """The commands of one page, prepared in doc order (:class:`Page`); ``small=False``: at their full size."""
+    page = Page(tmp, small)
+    return [page.prepare(c) for c in commands]
+
+
+def run_env() -> dict[str, str]:
+    """The environment of a documented command: the venv's bin first on PATH (``python``, ``learch-*``)."""
+    env = {**os.environ, "PATH": os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", "")}
+    env.setdefault("OMP_NUM_THREADS", "1")
+    return env
+
+
+def run(prepared: Prepared, shell: str = "bash", timeout: float = 600) -> list[str]:
+    """Run one prepared command in ``shell`` from the repository root; the failures, one line each. A repeat of
+    an earlier command of the page (``same_as``) is not run again; the files it names are still checked."""
+    where = prepared.command.where
+    if prepared.same_as:
+        return [f"{where}: did not write {p}" for p in prepared.writes if not p.exists()]
+    proc = subprocess.run(
+        [shell, "-c", prepared.text],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env=run_env(),
+        timeout=timeout,
+        check=False,
+    )
+    if proc.returncode != 0:
+        lines = [ln for ln in (proc.stderr or proc.stdout).strip().splitlines() if ln.strip()]
+        return [
+            f"{where}: exit {proc.returncode}: {lines[-1] if lines else '(no output)'}  [{prepared.text}]"
+        ]
+    return [f"{where}: did not write {p}" for p in prepared.writes if not p.exists()]

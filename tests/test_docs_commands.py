@@ -1,0 +1,132 @@
+"""Every command of README.md and docs/*.md runs as written, in bash and in zsh (macOS's default shell).
+
+Three checks, over the commands tests/docs_commands.py extracts:
+
+- shell safety, no run: zsh's rule (an unquoted ``[...]``, ``*`` or ``?`` that matches no file is an error) in
+  Python, always; and, where zsh is installed, the words each command gives in zsh are those it gives in bash
+  (both shells print the argv they would run instead of running it);
+- every command not marked ``# long`` runs once, under bash, page by page in doc order, with small settings
+  appended, exits 0 and writes the files its ``# -> PATH`` comment names. Each command runs under bash only:
+  with the argv check above it runs the same in zsh, and running it twice would double the test's time;
+- the extraction itself, on a small Markdown page with an oracle.
+
+The ``# long`` ones run at full size in ``scripts/run_docs_commands.py`` (nightly).
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+import textwrap
+
+import docs_commands as dc
+import pytest
+
+pytestmark = pytest.mark.xdist_group("docs_commands")  # the page runs share the shipped data; one worker
+
+COMMANDS = dc.all_commands()
+PAGES = list(dict.fromkeys(c.doc for c in COMMANDS))
+
+
+def test_extraction_on_a_small_page(tmp_path):
+    page = tmp_path / "page.md"
+    page.write_text(
+        textwrap.dedent(
+            """\
+            ```bash
+            # a note
+            learch-train task=grasp \\
+                hydra.run.dir=RUN   # the run
+            #   -> RUN/checkpoints/{last,best}.pt, ROBOT/x.png
+            nice -n 10 python scripts/bench_x.py --big  # long: two hours
+            ls outputs
+            ```
+
+            ```python
+            python = 3
+            ```
+
+            ```
+            DIR/train/NAME.png   the layout
+            ```
+
+              ```
+              make demo
+              ```
+            """
+        )
+    )
+    got = dc.extract(page)
+    assert [(c.line, c.text, c.long, c.tool) for c in got] == [
+        (3, "learch-train task=grasp hydra.run.dir=RUN", False, "train"),
+        (6, "nice -n 10 python scripts/bench_x.py --big", True, "bench_x"),
+        (19, "make demo", False, "make demo"),
+    ]
+    assert got[0].comment == "# the run" and got[1].comment == "# long: two hours"
+    assert got[0].writes == ("RUN/checkpoints/last.pt", "RUN/checkpoints/best.pt")
+    assert got[0].doc == str(page)
+
+
+def test_same_tool_under_either_name():
+    spell = [dc.DocCommand("x.md", 1, t) for t in ("learch-plan-arm a=1", "python scripts/plan_arm.py a=1")]
+    assert {c.tool for c in spell} == {"plan_arm"}
+
+
+def test_zsh_rule_in_python():
+    bad = dc.DocCommand("x.md", 7, "learch-predict image=IMG.png start=[5,5] 'goal=[6,6]' \"a*b\" c\\?")
+    assert dc.zsh_glob_errors(bad) == ["x.md:7: quote 'start=[5,5]' (zsh: no matches found: start=[5,5])"]
+    assert dc.zsh_glob_errors(dc.DocCommand("x.md", 1, "ls conf/*.yaml")) == []  # it matches: zsh expands it
+
+
+@pytest.mark.skipif(
+    dc.zsh() is None, reason="zsh is not installed (apt-get install zsh); the Python rule ran"
+)
+def test_zsh_rule_matches_zsh():
+    for text in ("x start=[5,5]", "x 'start=[5,5]'", "x a?b", "x conf/*.yaml", 'x "*"'):
+        cmd = dc.DocCommand("x.md", 1, text)
+        assert (dc.shell_argv(dc.zsh(), text).returncode != 0) == bool(dc.zsh_glob_errors(cmd)), text
+
+
+def test_commands_are_shell_safe():
+    errors = [e for c in COMMANDS for e in dc.zsh_glob_errors(c)]
+    assert not errors, "zsh refuses these words (quote them):\n" + "\n".join(errors)
+
+
+@pytest.mark.skipif(
+    dc.zsh() is None, reason="zsh is not installed (apt-get install zsh); the Python rule ran"
+)
+def test_commands_give_the_same_words_in_zsh_and_bash():
+    errors = []
+    for c in COMMANDS:
+        in_bash, in_zsh = dc.shell_argv("bash", c.text), dc.shell_argv(dc.zsh(), c.text)
+        if (in_zsh.returncode, in_zsh.stdout) != (in_bash.returncode, in_bash.stdout):
+            why = [re.sub(r"^zsh:\d+: ", "zsh: ", e) for e in in_zsh.stderr.strip().splitlines()[-1:]]
+            why = why or [f"words differ: {in_zsh.stdout!r}"]
+            errors.append(f"{c.where}: {why[0]}  [{c.text}]")
+    assert not errors, "these commands do not run as written in zsh:\n" + "\n".join(errors)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("doc", PAGES)
+def test_documented_commands_run(doc, tmp_path):
+    prepared = dc.prepare_page([c for c in COMMANDS if c.doc == doc and not c.long], tmp_path)
+    failures = [q for p in prepared for q in p.problems]
+    for p in prepared:
+        if not p.problems:
+            failures += dc.run(p, "bash", timeout=300)
+    assert not failures, f"{doc}: these commands fail as written:\n" + "\n".join(failures)
+
+
+def test_run_docs_commands_lists_every_command():
+    proc = subprocess.run(
+        [sys.executable, str(dc.ROOT / "scripts" / "run_docs_commands.py"), "--list"],
+        capture_output=True,
+        text=True,
+        cwd=dc.ROOT,
+        timeout=60,
+        check=True,
+    )
+    rows = [r.split("\t") for r in proc.stdout.splitlines()]
+    assert [r[0] for r in rows] == [c.where for c in COMMANDS]
+    assert {r[1] for r in rows} <= {"long", "-"}

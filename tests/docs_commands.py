@@ -41,6 +41,8 @@ class DocCommand:
     text: str
     comment: str = ""
     writes: tuple[str, ...] = ()
+    block: int = 0
+    """Line of the code block's first line: a block is what a reader runs together."""
 
     @property
     def where(self) -> str:
@@ -172,7 +174,9 @@ def extract(doc: Path) -> list[DocCommand]:
             while i < len(body) and body[i].lstrip().startswith("#"):
                 notes.append(body[i].strip())
                 i += 1
-            commands.append(DocCommand(rel, start + first, code.strip(), comment, _written_paths(notes)))
+            commands.append(
+                DocCommand(rel, start + first, code.strip(), comment, _written_paths(notes), start)
+            )
     return commands
 
 
@@ -268,6 +272,7 @@ def zsh() -> str | None:
 
 FOLDERS = ("RUN", "RUN2", "RUN_HMC", "OUT", "OUT2", "PRED", "DIR")
 """Folder placeholders: DIR is the page's task's shipped data/TASK_example; the others are folders of the run."""
+OUTPUT_FOLDERS = ("OUT", "OUT2", "PRED")
 FILES = {
     "IMG.png": "data/navigation_example/test/test_000.png",
     "B.npy": "data/footstep_example/test/test_000.npy",
@@ -277,7 +282,7 @@ FILES = {
 }
 """File placeholders: a shipped example file (Q.json: a queries file written for the task)."""
 PLACEHOLDER = re.compile(r"(?<![\w.-])([A-Z][A-Z0-9_]*(?:\.[a-z]+)?)(?=$|[/\s'\",\]])")
-VALUE_PLACEHOLDER = re.compile(r"\[\[?[a-z](?:,[a-z])+\]|\.\.\.|<[a-z]+>")
+VALUE_PLACEHOLDER = re.compile(r"\[[a-z](?:,[a-z])+\]|\.\.\.|<[a-z]+>")
 SMALL_DATA = {
     "navigation": "task.data.generated.num_train=2 task.data.generated.num_val=1 task.data.generated.num_test=1"
     " task.data.generated.size=32 task.data.generated.paths_per_map=2",
@@ -333,11 +338,15 @@ def small_settings(tool: str, words: list[str]) -> str | None:
 
     Hydra and argparse both let a later ``key=value`` / ``--opt v`` win, so the doc's own values are overridden.
     """
+    if tool == "predict" and _value(words, "out_dir") is None:
+        return "out_dir={tmp}/predictions-L{line}"  # not the default ./predictions in the repository
     if tool != "train":
         return SMALL_TOOL.get(tool)
     task = command_task(words)
     resume = _value(words, "trainer.resume") == "true"
     parts = [f"trainer.iterations={2 if resume else 1}", "trainer.progress=false", SMALL_TASK.get(task, "")]
+    if _value(words, "hydra.run.dir") is None:
+        parts.append("hydra.run.dir={tmp}/train-L{line}")  # not the default outputs/train/TIME
     if _value(words, "task.data.root") is None and not _reads_data_root(words):
         parts.append(SMALL_DATA.get(task, ""))
     if _value(words, "regressor") in (None, "mlp_ensemble") and _value(words, "task.model") in (
@@ -377,10 +386,30 @@ def _queries(task: str, folder: Path) -> str:
     return str(path)
 
 
+def train_config(overrides: list[str]) -> str | None:
+    """The train config these overrides compose to, resolved as in a run in ``RUN`` (``hydra`` keys left out),
+    as JSON; None where it does not compose (the run then shows Hydra's error)."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import OmegaConf, open_dict
+
+    try:
+        with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3", job_name="train"):
+            cfg = compose(config_name="train", overrides=overrides, return_hydra_config=True)
+        cfg.hydra.runtime.output_dir = "RUN"
+        HydraConfig.instance().set_config(cfg)
+        with open_dict(cfg):
+            del cfg["hydra"]
+        return json.dumps(OmegaConf.to_container(cfg, resolve=True), sort_keys=True)
+    except Exception:  # noqa: BLE001 - any composition error: no key, the command runs and reports it
+        return None
+
+
 class Page:
     """The state of one page's run, in doc order: a train's ``hydra.run.dir=RUN`` gets a fresh folder (a resume
     keeps the last), later commands of the page name the last train's folder, and a command that repeats an
-    earlier one of the page (the same tool and arguments, ``learch-X`` or ``python scripts/X.py``) runs once."""
+    earlier one of the page runs once: a train of the same resolved config (``experiment=NAME``, "the same run,
+    named"), another tool with the same arguments (``learch-X`` and ``python scripts/X.py`` alike)."""
 
     def __init__(self, tmp: Path, small: bool = True) -> None:
         tmp.mkdir(parents=True, exist_ok=True)
@@ -388,13 +417,14 @@ class Page:
         self.current: dict[str, str] = {}
         self.task = "navigation"
         self.seen: dict[tuple[str, ...], tuple[str, str | None]] = {}
+        self.block = -1
 
     def _placeholder(self, m: re.Match, where: str, problems: list[str]) -> str:
         name = m.group(1)
         if name == "DIR":
             return f"data/{self.task}_example"
         if name in FOLDERS:
-            return self.current.setdefault(name, str(self.tmp / name))
+            return self.current.setdefault(name, str(self.tmp / f"{name}-L{self.block}"))
         if name == "Q.json":
             return _queries(self.task, self.tmp)
         if name in FILES:
@@ -407,7 +437,8 @@ class Page:
         words = cmd.words
         self.task = command_task(words)
         run_dir = _value(words, "hydra.run.dir")
-        key = (cmd.tool, *cmd.args)
+        config = train_config([a for a in cmd.args if not a.startswith("hydra.")])
+        key = (cmd.tool, config) if config else (cmd.tool, *cmd.args)
         same, folder = self.seen.get(key, (None, None))
         if run_dir in FOLDERS and _value(words, "trainer.resume") != "true":
             self.current[run_dir] = folder or str(self.tmp / f"{run_dir}-L{cmd.line}")
@@ -416,11 +447,22 @@ class Page:
 
     def prepare(self, cmd: DocCommand) -> Prepared:
         """The command with its placeholders substituted and its tool's small settings appended."""
+        if cmd.block != self.block:  # a new code block: fresh output folders (a run folder stays the page's)
+            self.block = cmd.block
+            for name in OUTPUT_FOLDERS:
+                self.current.pop(name, None)
         same = self._train_folder(cmd) if cmd.tool == "train" else None
-        problems = [
-            f"{cmd.where}: placeholder value {m.group(0)!r} has no rule: write a value that runs"
-            for m in VALUE_PLACEHOLDER.finditer(cmd.text)
-        ]
+        values = list(dict.fromkeys(VALUE_PLACEHOLDER.findall(cmd.text)))
+        values += [
+            w for w in cmd.args if re.match(r"^(?:[\w.-]+=)?/(?!tmp/)", w)
+        ]  # /data/nav: this machine's
+        problems = (
+            [
+                f"{cmd.where}: placeholder values {values} have no rule: write values that run (or a placeholder)"
+            ]
+            if values
+            else []
+        )
         sub = functools.partial(self._placeholder, where=cmd.where, problems=problems)
         text = PLACEHOLDER.sub(sub, cmd.text)
         if cmd.tool != "train":

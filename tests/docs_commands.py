@@ -312,7 +312,7 @@ SMALL_TOOL = {
     "train_iohc": "--iterations 1",
     "repro_iohc_illustrative": "--iterations 1 --seeds 0",
     "plan_arm": "arm.planner.config.iterations=20 arm.planner.config.max_iterations=40"
-    " arm.planner.config.restart_every=20 arm.planner.rrt.max_iterations=500 hydra.run.dir={tmp}/plan_arm-L{line}",
+    " arm.planner.config.restart_every=20 arm.planner.rrt.max_iterations=500 arm.planner.rrt.shortcut_rounds=5 hydra.run.dir={tmp}/plan_arm-L{line}",
     "plan_footsteps": "--out {tmp}/plan_footsteps-L{line}",
 }
 """Small settings of the tools other than train ({tmp}, {line}: the page's folder, the command's line)."""
@@ -475,7 +475,7 @@ class Page:
                 f"{cmd.where}: no small settings for {cmd.tool!r}: mark it {LONG_MARKER!r} or add a rule"
             )
         elif small:
-            text += " " + small.format(tmp=self.tmp, line=cmd.line)
+            text += " " + " ".join(shlex.quote(w) for w in small.format(tmp=self.tmp, line=cmd.line).split())
         writes = [Path(PLACEHOLDER.sub(sub, w)) for w in cmd.writes]
         return Prepared(cmd, text, writes, problems, same)
 

@@ -7,7 +7,9 @@ Three checks, over the commands tests/docs_commands.py extracts:
   (both shells print the argv they would run instead of running it);
 - every command not marked ``# long`` runs once, under bash, page by page in doc order, with small settings
   appended, exits 0 and writes the files its ``# -> PATH`` comment names. Each command runs under bash only:
-  with the argv check above it runs the same in zsh, and running it twice would double the test's time;
+  with the argv check above it runs the same in zsh, and running it twice would double the test's time. A
+  command that repeats an earlier one of its page runs once (a train of the same resolved config, such as
+  ``experiment=NAME`` "the same run, named", whose equality tests/test_experiments.py checks);
 - the extraction itself, on a small Markdown page with an oracle.
 
 The ``# long`` ones run at full size in ``scripts/run_docs_commands.py`` (nightly).

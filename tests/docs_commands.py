@@ -405,6 +405,27 @@ def train_config(overrides: list[str]) -> str | None:
         return None
 
 
+OUTPUT_OPTIONS = ("hydra.run.dir=", "out_dir=", "out=", "--out=")
+
+
+def _unrunnable(cmd: DocCommand) -> list[str]:
+    """What keeps a command from running as written: value placeholders (``[r,c]``, ``...``) and this machine's
+    absolute paths (``/data/nav``)."""
+    values = list(dict.fromkeys(VALUE_PLACEHOLDER.findall(cmd.text)))
+    values += [a for a in cmd.args if re.match(r"^(?:[\w.-]+=)?/(?!tmp/)", a)]
+    return [f"{cmd.where}: placeholder values {values} have no rule: write values that run"] if values else []
+
+
+def _writes_into_repository(cmd: DocCommand) -> list[str]:
+    """Output folders that are no placeholder: ``hydra.run.dir=runs/x`` lands in the repository, and a second
+    run of the page finds the first one's files (the tests do not run these; the nightly script does)."""
+    args = cmd.args
+    outs = [a.split("=", 1)[1] for a in args if a.startswith(OUTPUT_OPTIONS)]
+    outs += [b for a, b in zip(args, args[1:], strict=False) if a == "--out"]
+    inside = [o for o in outs if re.split(r"[/.]", o)[0] not in FOLDERS and not o.startswith("/")]
+    return [f"{cmd.where}: writes into the repository ({o}): name RUN, OUT, ... instead" for o in inside]
+
+
 class Page:
     """The state of one page's run, in doc order: a train's ``hydra.run.dir=RUN`` gets a fresh folder (a resume
     keeps the last), later commands of the page name the last train's folder, and a command that repeats an
@@ -452,17 +473,7 @@ class Page:
             for name in OUTPUT_FOLDERS:
                 self.current.pop(name, None)
         same = self._train_folder(cmd) if cmd.tool == "train" else None
-        values = list(dict.fromkeys(VALUE_PLACEHOLDER.findall(cmd.text)))
-        values += [
-            w for w in cmd.args if re.match(r"^(?:[\w.-]+=)?/(?!tmp/)", w)
-        ]  # /data/nav: this machine's
-        problems = (
-            [
-                f"{cmd.where}: placeholder values {values} have no rule: write values that run (or a placeholder)"
-            ]
-            if values
-            else []
-        )
+        problems = _unrunnable(cmd) + (_writes_into_repository(cmd) if self.small else [])
         sub = functools.partial(self._placeholder, where=cmd.where, problems=problems)
         text = PLACEHOLDER.sub(sub, cmd.text)
         if cmd.tool != "train":

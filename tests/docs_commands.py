@@ -289,8 +289,7 @@ SMALL_DATA = {
     "footstep": "task.data.generated.num_train=1 task.data.generated.num_val=1 task.data.generated.num_test=1"
     " task.data.generated.sequences_per_board=1 task.data.generated.max_steps=3",
     "grasp": "task.data.generated.num_train=2 task.data.generated.num_val=1 task.data.generated.num_test=1",
-    "taxi": "task.data.generated.rows=4 task.data.generated.cols=4 task.data.generated.num_train=10"
-    " task.data.generated.num_val=5 task.data.generated.num_test=5",
+    "taxi": "task.data.generated.num_train=10 task.data.generated.num_val=5 task.data.generated.num_test=5",
     "arm": "task.data.generated.num_train=1 task.data.generated.num_val=1 task.data.generated.num_test=1"
     " task.data.generated.problems_per_scene=2",
 }

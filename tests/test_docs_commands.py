@@ -132,3 +132,9 @@ def test_run_docs_commands_lists_every_command():
     rows = [r.split("\t") for r in proc.stdout.splitlines()]
     assert [r[0] for r in rows] == [c.where for c in COMMANDS]
     assert {r[1] for r in rows} <= {"long", "-"}
+
+
+def test_a_later_key_wins_in_hydra():
+    """Small settings are appended after the doc's own values: Hydra takes the later of two equal keys."""
+    once = dc.train_config(["trainer.iterations=1"])
+    assert once is not None and dc.train_config(["trainer.iterations=30", "trainer.iterations=1"]) == once

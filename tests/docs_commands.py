@@ -65,28 +65,32 @@ class DocCommand:
     @property
     def args(self) -> list[str]:
         """The words after the tool (``learch-train``, ``python scripts/train.py``, ``nice -n 10 ...``)."""
-        words = self.words
-        if words and words[0] == "nice":
-            words = words[3:] if words[1:2] == ["-n"] else words[1:]
-        if words and words[0] in ("python", "python3"):
-            return words[3:] if words[1:2] == ["-m"] else words[2:]
-        return words[1:]
+        return self._tool_and_args()[1]
 
     @property
     def tool(self) -> str:
-        """``train`` for ``learch-train`` and ``python scripts/train.py`` alike; ``make demo``; ``pip``."""
+        """``train`` for ``learch-train``, ``python scripts/train.py`` and ``python -m learch_torch train`` alike;
+        ``make demo``; ``pip``."""
+        return self._tool_and_args()[0]
+
+    def _tool_and_args(self) -> tuple[str, list[str]]:
         words = self.words
-        if words and words[0] == "nice":
+        if words[:1] == ["nice"]:
             words = words[3:] if words[1:2] == ["-n"] else words[1:]
         if not words:
-            return ""
-        if words[0].startswith("learch-"):
-            return words[0][len("learch-") :].replace("-", "_")
-        if words[0] in ("python", "python3") and len(words) > 1:
-            if words[1] == "-m" and len(words) > 2:
-                return words[2].rsplit(".", 1)[-1]
-            return Path(words[1]).stem if words[1].endswith(".py") else words[1]
-        return " ".join(words[:2]) if words[0] == "make" else words[0]
+            return "", []
+        first, rest = words[0], words[1:]
+        if first.startswith("learch-"):
+            return first[len("learch-") :].replace("-", "_"), rest
+        if first in ("python", "python3") and rest[:2] == ["-m", "learch_torch"] and len(rest) > 2:
+            return rest[2].replace("-", "_"), rest[3:]
+        if first in ("python", "python3") and rest[:1] == ["-m"] and len(rest) > 1:
+            return rest[1].rsplit(".", 1)[-1], rest[2:]
+        if first in ("python", "python3") and rest and rest[0].endswith(".py"):
+            return Path(rest[0]).stem, rest[1:]
+        if first == "make" and rest:
+            return f"make {rest[0]}", rest[1:]
+        return first, rest
 
 
 def _split_comment(line: str) -> tuple[str, str]:
@@ -313,6 +317,7 @@ SMALL_TOOL = {
     "plan_arm": "arm.planner.config.iterations=20 arm.planner.config.max_iterations=40"
     " arm.planner.config.restart_every=20 arm.planner.rrt.max_iterations=500 arm.planner.rrt.shortcut_rounds=5 hydra.run.dir={tmp}/plan_arm-L{line}",
     "plan_footsteps": "--out {tmp}/plan_footsteps-L{line}",
+    "learch_torch": "",  # python -m learch_torch: lists the tools
 }
 """Small settings of the tools other than train ({tmp}, {line}: the page's folder, the command's line)."""
 
@@ -337,6 +342,8 @@ def small_settings(tool: str, words: list[str]) -> str | None:
 
     Hydra and argparse both let a later ``key=value`` / ``--opt v`` win, so the doc's own values are overridden.
     """
+    if any(w in ("--help", "-h", "--version") for w in words):
+        return ""
     if tool == "predict" and _value(words, "out_dir") is None:
         return "out_dir={tmp}/predictions-L{line}"  # not the default ./predictions in the repository
     if tool != "train":

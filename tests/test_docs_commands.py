@@ -71,8 +71,10 @@ def test_extraction_on_a_small_page(tmp_path):
 
 
 def test_same_tool_under_either_name():
-    spell = [dc.DocCommand("x.md", 1, t) for t in ("learch-plan-arm a=1", "python scripts/plan_arm.py a=1")]
-    assert {c.tool for c in spell} == {"plan_arm"}
+    texts = ("learch-plan-arm a=1", "python scripts/plan_arm.py a=1", "python -m learch_torch plan-arm a=1")
+    spell = [dc.DocCommand("x.md", 1, t) for t in texts]
+    assert {c.tool for c in spell} == {"plan_arm"} and all(c.args == ["a=1"] for c in spell)
+    assert dc.DocCommand("x.md", 1, "nice -n 10 make test").tool == "make test"
 
 
 def test_zsh_rule_in_python():

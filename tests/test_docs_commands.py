@@ -25,8 +25,6 @@ import textwrap
 import docs_commands as dc
 import pytest
 
-pytestmark = pytest.mark.xdist_group("docs_commands")  # the page runs share the shipped data; one worker
-
 COMMANDS = dc.all_commands()
 PAGES = list(dict.fromkeys(c.doc for c in COMMANDS))
 
@@ -111,8 +109,15 @@ def test_commands_give_the_same_words_in_zsh_and_bash():
     assert not errors, "these commands do not run as written in zsh:\n" + "\n".join(errors)
 
 
+def _page(doc: str):
+    """The page runs share one worker (not twice in parallel); a page whose commands start a Ray cluster runs
+    in the Ray tests' group, so that one cluster runs at a time."""
+    ray = any("backend=ray" in c.text for c in COMMANDS if c.doc == doc and not c.long)
+    return pytest.param(doc, marks=pytest.mark.xdist_group("ray" if ray else "docs_commands"))
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("doc", PAGES)
+@pytest.mark.parametrize("doc", [_page(d) for d in PAGES])
 def test_documented_commands_run(doc, tmp_path):
     prepared = dc.prepare_page([c for c in COMMANDS if c.doc == doc and not c.long], tmp_path)
     failures = [q for p in prepared for q in p.problems]

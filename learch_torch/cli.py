@@ -15,6 +15,7 @@ files; a training run keeps its last finished iteration in ``checkpoints/last.pt
 from __future__ import annotations
 
 import json
+import os
 import re
 import signal
 import sys
@@ -165,7 +166,9 @@ def _precheck(name: str, argv: list[str]) -> Path | None:
         _fail(f"{extra} (see {TOOLS[name]} --help)")
     if run_dir.exists() and not run_dir.is_dir():
         _fail(f"hydra.run.dir={run_dir} is an existing file; give a folder")
-    return run_dir
+    if cfg.hydra.get("output_subdir") is None:  # Hydra writes nothing there: nothing to undo on a failure
+        return None
+    return Path(os.path.abspath(run_dir))
 
 
 _KEY = re.compile(r"^(\s*)(-\s+)?([A-Za-z_][\w]*)\s*:(.*)$")
@@ -404,18 +407,26 @@ def _entry(name: str, main) -> None:
     from learch_torch.io.output_dirs import before_run, undo_failed_start
 
     before = before_run(run_dir)
+    sys.argv.append(f"hydra.run.dir={_quoted(str(run_dir))}")  # the folder looked at, not a second ${now:}
     try:
         main()
     except (SystemExit, KeyboardInterrupt) as exc:
         if not isinstance(exc, SystemExit) or exc.code not in (0, None):
-            undo_failed_start(before, _USED_RUN_DIR.get(name))
+            try:
+                undo_failed_start(before)
+            except OSError as err:
+                print(f"note: could not tidy the run folder {run_dir}: {err}", file=sys.stderr)
         raise
 
 
+def _quoted(value: str) -> str:
+    """``value`` as a Hydra override value: bare when plain, else single-quoted with escapes."""
+    if re.fullmatch(r"[\w./:+-]+", value):
+        return value
+    return "'" + value.replace("\\", "\\\\").replace("'", "\\'") + "'"
+
+
 # ---------------------------------------------------------------------- the tools
-_USED_RUN_DIR: dict[
-    str, Path
-] = {}  # tool -> the run folder Hydra made (a time-stamped name is resolved twice)
 
 
 def _defaults_config() -> DictConfig:
@@ -431,7 +442,6 @@ def _train(cfg: DictConfig) -> None:
     from learch_torch.apps.train import train
 
     run_dir = HydraConfig.get().runtime.output_dir
-    _USED_RUN_DIR["train"] = Path(run_dir)
 
     def run(c: DictConfig) -> dict:
         try:

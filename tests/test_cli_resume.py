@@ -27,6 +27,8 @@ def runs(tmp_path_factory):
     run, fresh, mine = tmp / "run", tmp / "fresh" / "run", tmp / "mine"
     mine.mkdir()
     (mine / "notes.txt").write_text("the user's")
+    empty = tmp / "empty"
+    empty.mkdir()  # the user's (empty) folder, named through ".." below: never removed
     resume = ["trainer.resume=true", f"hydra.run.dir={run}"]
     jobs = [
         ("train", ["task.data.root=data", "trainer.iterations=2", *SMALL, f"hydra.run.dir={run}"], tmp),
@@ -35,10 +37,11 @@ def runs(tmp_path_factory):
         ("train", [*resume, "trainer.iterations=6", "device=cuda"], tmp),
         ("train", ["task.sigmas=[-1]", f"hydra.run.dir={fresh}"], tmp),
         ("train", ["task.sigmas=[-1]", f"hydra.run.dir={mine}"], tmp),
+        ("train", ["task.sigmas=[-1]", "hydra.run.dir=jobs/../empty"], tmp),
     ]
-    keys = ("first", "resumed", "conflict", "device", "fresh", "mine")
+    keys = ("first", "resumed", "conflict", "device", "fresh", "mine", "empty")
     results = dict(zip(keys, run_tools(jobs, tmp / "jobs.json"), strict=True))
-    return results, {"tmp": tmp, "run": run, "data": data, "fresh": fresh, "mine": mine}
+    return results, {"tmp": tmp, "run": run, "data": data, "fresh": fresh, "mine": mine, "empty": empty}
 
 
 def test_resume_continues_with_the_checkpoints_config(runs):
@@ -81,6 +84,10 @@ def test_a_failed_start_removes_only_the_folder_it_created(runs):
     assert not ctx["fresh"].exists() and not ctx["fresh"].parent.exists()
     one_error(results["mine"])
     assert sorted(p.name for p in ctx["mine"].iterdir()) == ["notes.txt"]
+    one_error(results["empty"])
+    assert ctx["empty"].is_dir() and not any(
+        ctx["empty"].iterdir()
+    )  # existed before: kept, and left as it was
 
 
 def test_undo_keeps_what_a_run_wrote_and_other_files(tmp_path):

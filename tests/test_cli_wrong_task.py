@@ -10,9 +10,11 @@ import pytest
 from cli_runner import SMALL, one_error, run_tools
 
 from learch_torch.apps.common import data_mismatch
-from learch_torch.apps.predict import scale_note
+from learch_torch.core.task import HasScaleNote
 from learch_torch.tasks import footstep, navigation
+from learch_torch.tasks.navigation import NavigationTask
 from learch_torch.tasks.navigation.folder import write_split as write_navigation
+from learch_torch.tasks.navigation.scale import scale_note, training_image_sizes
 
 NAV = {"_target_": "learch_torch.tasks.navigation.NavigationTask", "data": {"root": None}}
 TASKS = {
@@ -105,11 +107,12 @@ def test_where_the_data_cannot_tell_the_checkpoints_task_is_named(tmp_path):
 def test_scale_note_needs_a_known_training_size(tmp_path):
     img = tmp_path / "a.png"
     cv2.imwrite(str(img), np.zeros((40, 40, 3), np.uint8))
-    generated = {"task": {"data": {"root": None, "generated": {"size": 128}}}}
-    assert "a.png is 40x40 pixels, 0.31 times the side of the training images (128x128)" in scale_note(
-        generated, {"image": str(img)}
-    )
-    assert scale_note({"task": {"data": {"root": str(tmp_path / "gone")}}}, {"image": str(img)}) is None
+    note = scale_note(training_image_sizes(None, 128), {"image": str(img)})
     assert (
-        scale_note({"task": {"data": {"root": None, "generated": {"size": 64}}}}, {"image": str(img)}) is None
+        note is not None
+        and "a.png is 40x40 pixels, 0.31 times the side of the training images (128x128)" in note
     )
+    assert training_image_sizes(tmp_path / "gone", 128) == [] and scale_note([], {"image": str(img)}) is None
+    assert scale_note(training_image_sizes(None, 64), {"image": str(img)}) is None  # 0.63: within a factor 2
+    task = NavigationTask(data={"generated": {"size": 128}})  # the hook learch-predict calls
+    assert isinstance(task, HasScaleNote) and task.scale_note({"image": "a.png"}, tmp_path) == note

@@ -195,6 +195,22 @@ def test_make_data_finds_each_tasks_data_maker_by_name(capsys, tmp_path):
     assert (tmp_path / "t" / "network.json").is_file() and "wrote" in capsys.readouterr().out
 
 
+@pytest.mark.parametrize(
+    ("args", "key"),
+    [
+        (["footstep", "--train", "-1"], "num_train must be a non-negative integer, got -1"),
+        (["grasp", "--approaches", "0"], "approaches_per_object must be at least 1"),
+        (["arm", "--problems", "0"], "problems_per_scene must be at least 1"),
+    ],
+)
+def test_make_data_refuses_a_bad_value_in_one_line(args, key, capsys, tmp_path):
+    """A value the task's generator refuses is one ``error:`` line naming it, with exit status 2 (no traceback)."""
+    assert make_data_main([*args, "--out", str(tmp_path / "d")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("error: ") and key in err, err
+    assert f"(see learch-make-data {args[0]} --help)" in err and not (tmp_path / "d").exists()
+
+
 EXTRA = re.compile(r"(?:\.|learch-torch)\[([a-z,]+)\]")
 
 

@@ -25,7 +25,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from learch_torch.apps.common import TaskFittedModel, TrainedModel, check_device, load_model
-from learch_torch.core.task import Prediction
+from learch_torch.core.task import HasScaleNote, Prediction
 from learch_torch.io.notes import note
 
 APP_KEYS = ("checkpoint", "queries", "out_dir", "device", "overwrite")
@@ -194,62 +194,6 @@ def _read_queries(path: Path) -> list[dict[str, Any]]:
     return queries
 
 
-_IMAGES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
-# a query image whose side is this many times the training images' (or less than 1/this) is noted
-_SCALE = 2.0
-
-
-def _image_side(path: Path) -> tuple[int, int] | None:
-    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED) if path.suffix.lower() in _IMAGES else None
-    return None if img is None else (int(img.shape[0]), int(img.shape[1]))
-
-
-def training_image_sizes(config: Mapping[str, Any], limit: int = 16) -> list[tuple[int, int]]:
-    """The (rows, cols) of the images a checkpoint was trained on, where its config tells: the images in its
-    data root's ``train/`` (at most ``limit`` read) or, for generated data, ``data.generated.size`` square maps.
-    Empty when unknown (data moved, no image data)."""
-    data = (config.get("task") or {}).get("data") or {}
-    root = data.get("root") if isinstance(data, Mapping) else None
-    if root:
-        files = sorted(p for p in (Path(str(root)) / "train").glob("*") if p.suffix.lower() in _IMAGES)
-        return [s for s in (_image_side(p) for p in files[:limit]) if s is not None]
-    size = (data.get("generated") or {}).get("size") if isinstance(data, Mapping) else None
-    return [(size, size)] if isinstance(size, int) and not isinstance(size, bool) else []
-
-
-def scale_note(
-    config: Mapping[str, Any], query: Mapping[str, Any], base_dir: Path | None = None
-) -> str | None:
-    """One line when a query's image is much larger or smaller than the training images: features measured in
-    pixels are only comparable at the training images' ground resolution (metres per pixel)."""
-    paths = [
-        Path(base_dir) / str(v)
-        if base_dir is not None and (Path(base_dir) / str(v)).is_file()
-        else Path(str(v))
-        for v in query.values()
-        if isinstance(v, (str, Path)) and Path(str(v)).suffix.lower() in _IMAGES
-    ]
-    read = [(p, _image_side(p)) for p in paths if p.is_file()]
-    sides = [(p, s) for p, s in read if s is not None]
-    train = training_image_sizes(config) if sides else []
-    if not train:
-        return None
-    typical = float(np.median([max(t) for t in train]))
-    for path, side in sides:
-        ratio = max(side) / typical
-        if ratio > _SCALE or ratio < 1 / _SCALE:
-            shown = sorted(set(train))
-            sizes = (
-                f"{shown[0][0]}x{shown[0][1]}" if len(shown) == 1 else f"about {typical:.0f} pixels a side"
-            )
-            return (
-                f"{path.name} is {side[0]}x{side[1]} pixels, {ratio:.2g} times the side of the training images "
-                f"({sizes}); the features are measured in pixels, so if its metres per pixel differ from the "
-                "training images', resample it to theirs"
-            )
-    return None
-
-
 def _answer(
     trained: TrainedModel | TaskFittedModel, query: dict[str, Any], base_dir: Path | None
 ) -> Prediction:
@@ -276,9 +220,11 @@ def _single_query(cfg: DictConfig) -> dict[str, Any]:
 def _note_scale(
     trained: TrainedModel | TaskFittedModel, query: Mapping[str, Any], base_dir: Path | None
 ) -> None:
-    text = scale_note(trained.config, query, base_dir)
-    if text:
-        note(text)
+    """The task's note when the query's scale differs from the training data's (:class:`HasScaleNote`)."""
+    if isinstance(trained.task, HasScaleNote):
+        text = trained.task.scale_note(query, base_dir)
+        if text:
+            note(text)
 
 
 def predict(cfg: DictConfig) -> Path:

@@ -148,6 +148,16 @@ class HasBaselines(Protocol):
 
 
 @runtime_checkable
+class HasScaleNote(Protocol):
+    """Optional: a task that can tell when a query is at another scale than its training data (features in
+    pixels on a map of another ground resolution); ``learch-predict`` prints the line as a ``note:``."""
+
+    def scale_note(self, query: Mapping[str, Any], base_dir: Path | None = None) -> str | None:
+        """One line when ``query``'s data is much larger or smaller than the training data, else None."""
+        ...
+
+
+@runtime_checkable
 class HasPictures(Protocol):
     """Optional: a task whose picture for ``learch-evaluate pictures=true`` differs from its ``render``.
 

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,13 +49,19 @@ class RunDirBefore:
 def _newest(folder: Path) -> int:
     """The newest modification time (ns) of the files under ``folder`` outside its ``.hydra`` (0: none)."""
     hydra = folder / ".hydra"
-    times = [f.stat().st_mtime_ns for f in folder.rglob("*") if f.is_file() and hydra not in f.parents]
-    return max(times, default=0)
+    newest = 0
+    for f in folder.rglob("*"):
+        try:
+            if f.is_file() and hydra not in f.parents:
+                newest = max(newest, f.stat().st_mtime_ns)
+        except OSError:  # removed or unreadable meanwhile: not this run's output
+            continue
+    return newest
 
 
 def before_run(path: Path) -> RunDirBefore:
     """Note whether ``path`` and its parents exist, and what its ``.hydra`` holds."""
-    path = Path(path).absolute()
+    path = Path(os.path.abspath(path))  # no ".." left: the folder Hydra will name
     created = None
     for p in (path, *path.parents):
         if p.exists():
@@ -74,19 +81,19 @@ def _only_hydra(folder: Path) -> bool:
     )
 
 
-def undo_failed_start(before: RunDirBefore, used: Path | None = None) -> None:
+def undo_failed_start(before: RunDirBefore) -> None:
     """After a tool failed: remove the run folder it created when it holds only Hydra's ``.hydra`` (and the empty
     parents it created); in a folder that existed, put back the ``.hydra`` files it had unless the run wrote
-    something else there. Nothing else is touched.
+    something else there. Nothing else is touched. The tool must have run in ``before.path`` itself (the
+    command line pins ``hydra.run.dir`` to it).
 
     Args:
         before: the folder before the run (:func:`before_run`).
-        used: the folder the run used, when it differs from ``before.path`` (a time-stamped name resolved twice).
     """
-    path = Path(used).absolute() if used is not None else before.path
+    path = before.path
     if not path.is_dir():
         return
-    if path != before.path or before.created is not None:
+    if before.created is not None:
         if _only_hydra(path):
             shutil.rmtree(path)
             created = before.created

@@ -67,4 +67,12 @@ def main(argv: list[str] | None = None) -> int:
         )
         return 2
     module = importlib.import_module(f"learch_torch.tasks.{name}.make_data")
-    return int(module.main(argv[1:], prog=f"{COMMAND} {name}") or 0)
+    try:
+        return int(module.main(argv[1:], prog=f"{COMMAND} {name}") or 0)
+    except (ValueError, OSError) as exc:  # a value the generator refuses, a folder it cannot write
+        text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        print(f"error: {text} (see {COMMAND} {name} --help)", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{COMMAND} {name}: interrupted", file=sys.stderr)
+        return 130

@@ -36,6 +36,7 @@ from learch_torch.tasks.navigation.folder import NavigationRecord, read_image, r
 from learch_torch.tasks.navigation.loss import hamming_loss_field
 from learch_torch.tasks.navigation.metrics import cost_ratio, path_cost, path_match
 from learch_torch.tasks.navigation.render import costmap_picture, overlay
+from learch_torch.tasks.navigation.scale import scale_note, training_image_sizes
 from learch_torch.tasks.navigation.world import generate_world
 
 
@@ -313,6 +314,13 @@ class NavigationTask(CachedRecords[NavigationRecord]):
         costs = self.cost_map(model, image)
         res = astar(costs, tuple(start), tuple(goal), connectivity=self.connectivity)
         return {"path": res.path, "cost": res.cost, "costs": costs}
+
+    def scale_note(self, query: Mapping[str, Any], base_dir: Path | None = None) -> str | None:
+        """One line when the query's image is much larger or smaller than the training images
+        (:class:`~learch_torch.core.task.HasScaleNote`; the training sizes are read once)."""
+        if "_train_sizes" not in self.__dict__:
+            self._train_sizes = training_image_sizes(self.root, self.generated.size)
+        return scale_note(self._train_sizes, query, base_dir)
 
     def predict(
         self, model: CostFunction, query: Mapping[str, Any], base_dir: Path | None = None

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from learch_torch.core.splits import SPLITS as SPLITS  # re-export: the name's old home
 from learch_torch.iohc.graph_models import check_trip
 from learch_torch.tasks.base import GeneratedSplits
 from learch_torch.tasks.common.files import read_json

@@ -256,15 +256,6 @@ def _target_docs(node: Any, prefix: str = "") -> dict[str, str]:
     return out
 
 
-def _flatten(node: Any, prefix: str = "") -> list[tuple[str, Any]]:
-    if isinstance(node, dict) and node:
-        items: list[tuple[str, Any]] = []
-        for k, v in node.items():
-            items += _flatten(v, f"{prefix}{k}.")
-        return items
-    return [(prefix[:-1], node)]
-
-
 def help_rows(
     name: str, overrides: list[str]
 ) -> tuple[DictConfig, dict[str, str], list[tuple[str, str, str]]]:
@@ -276,6 +267,8 @@ def help_rows(
         Exception: Hydra's, when the config cannot be composed.
     """
     from hydra.core.global_hydra import GlobalHydra
+
+    from learch_torch.engine import config_leaves  # torch comes with it: not at import time
 
     try:
         cfg = _compose(name, overrides)
@@ -294,7 +287,7 @@ def help_rows(
     container = OmegaConf.to_container(cfg, resolve=False)
     container.pop("hydra", None)
     comments = {**_target_docs(container), **comments}
-    flat = [(k, v) for k, v in _flatten(container) if not k.endswith("_target_")]
+    flat = [(k, v) for k, v in config_leaves(container).items() if not k.endswith("_target_")]
     parent = {k: k.rpartition(".")[0] for k, _ in flat}
     documented = {parent[k] for k, _ in flat if comments.get(k)}
     for k, _ in flat:  # an entry of a table documented as a whole (no entry has its own comment)
@@ -475,7 +468,7 @@ def _predict(cfg: DictConfig) -> None:
 def _evaluate(cfg: DictConfig) -> None:
     from learch_torch.apps.evaluate import evaluate
 
-    print(json.dumps(_guard(lambda c: evaluate(c, _task_configs()), cfg)))
+    print(json.dumps(_guard(lambda c: evaluate(c, _task_configs), cfg)))
 
 
 def _task_configs() -> dict[str, dict]:

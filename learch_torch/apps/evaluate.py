@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import torch
@@ -21,12 +21,14 @@ from learch_torch.core.evaluation import evaluate as evaluate_examples
 from learch_torch.core.task import HasBaselines
 
 
-def evaluate(cfg: DictConfig, tasks: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Any]:
+def evaluate(
+    cfg: DictConfig, tasks: Callable[[], Mapping[str, Mapping[str, Any]]] | None = None
+) -> dict[str, Any]:
     """Metrics of the learned costs on ``cfg.split``, of uniform costs (the straight-line baseline) and of the
     task's own baselines (:class:`~learch_torch.core.task.HasBaselines`).
 
-    Data the checkpoint's task cannot read is named as another task's where one of ``tasks`` (name -> task
-    config, ``conf/task/*.yaml``) reads it (:func:`~learch_torch.apps.common.data_mismatch`)."""
+    Data the checkpoint's task cannot read is named as another task's where one of ``tasks()`` (name -> task
+    config, ``conf/task/*.yaml``; loaded only then) reads it (:func:`~learch_torch.apps.common.data_mismatch`)."""
     if cfg.get("task") is not None:
         resolve_data_root(cfg.task)
     overrides = OmegaConf.to_container(cfg.task, resolve=True) if cfg.get("task") is not None else {}
@@ -51,7 +53,7 @@ def evaluate(cfg: DictConfig, tasks: Mapping[str, Mapping[str, Any]] | None = No
             "root"
         )
         raise data_mismatch(
-            exc, cfg.checkpoint, trained.config["task"], root, cfg.split, tasks or {}
+            exc, cfg.checkpoint, trained.config["task"], root, cfg.split, tasks() if tasks else {}
         ) from None
     model = trained.model
     costs = examples.costs(lambda _b, block: model.score(block), model.costs_from_score)

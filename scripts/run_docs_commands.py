@@ -1,8 +1,13 @@
-"""Run every command of README.md and docs/*.md, the ``# long`` ones too, at their documented (full) settings.
+"""Run every command of README.md and docs/*.md, the long ones too, at their documented (full) settings.
 
-    python scripts/run_docs_commands.py --list            # every command: doc:line, long or not, its tool
-    python scripts/run_docs_commands.py                   # run them all in doc order, bash (nightly-sized)
+    python scripts/run_docs_commands.py --list
+    python scripts/run_docs_commands.py
     python scripts/run_docs_commands.py --only docs/arm.md --small --shell zsh
+
+The first lists every command (doc:line, ``long``, ``install`` or ``-``, its tool, its text); the second runs
+them all in doc order under bash (nightly-sized); the third runs one page with the tests' small settings under
+zsh. The installation commands (``python -m venv``, ``pip``) are never run: they would install into the
+environment that runs this script (tests/test_install.py runs them in a fresh one).
 
 Placeholders (RUN, OUT, DIR, IMG.png, ...) are substituted by the rules of tests/docs_commands.py, under
 ``--tmp`` (default: a fresh temporary folder). Without ``--small`` no small settings are appended: each command
@@ -48,12 +53,13 @@ def main(argv: list[str] | None = None) -> int:
         commands = [c for c in commands if c.doc in args.only]
     if args.list:
         for c in commands:
-            print(f"{c.where}\t{'long' if c.long else '-'}\t{c.tool}\t{c.text}")
+            kind = "long" if c.long else "install" if c.install else "-"
+            print(f"{c.where}\t{kind}\t{c.tool}\t{c.text}")
         return 0
     tmp = args.tmp or Path(tempfile.mkdtemp(prefix="docs-commands-"))
     failures: list[str] = []
     for doc in dict.fromkeys(c.doc for c in commands):
-        page = [c for c in commands if c.doc == doc and not (args.small and c.long)]
+        page = [c for c in commands if c.doc == doc and not (c.install or (args.small and c.long))]
         prepared = dc.prepare_page(page, tmp / Path(doc).stem, small=args.small)
         for p in prepared:
             same = f"  (as {p.same_as}: not run again)" if p.same_as else ""
@@ -65,7 +71,8 @@ def main(argv: list[str] | None = None) -> int:
             failures += found
             took = f"({time.perf_counter() - wall:.1f} s wall, {_child_cpu() - cpu:.1f} s CPU)"
             print("\n".join(found) or "ok", took, flush=True)
-    print(f"{len(failures)} failing of {sum(1 for _ in commands)} commands; folders under {tmp}")
+    ran = sum(1 for c in commands if not (c.install or (args.small and c.long)))
+    print(f"{len(failures)} failing of {ran} commands; folders under {tmp}")
     return 1 if failures else 0
 
 

@@ -1,10 +1,15 @@
 """The shell commands of README.md and docs/*.md, extracted so that tests and a script can check and run them.
 
 A command is a line of a shell code block whose first word is ``python``, ``learch-...``, ``make``, ``nice`` or
-``pip`` (``\\`` continuation lines joined; a trailing ``# comment`` is not part of it). Its comment may carry the
-marker ``# long`` (:data:`LONG_MARKER`): the command runs longer than a test may, so only
-``scripts/run_docs_commands.py`` runs it. Comment lines after a command that hold ``->`` name the files it writes
-(``# -> OUT/prediction.json, OUT/overlay.png``).
+``pip`` (``\\`` continuation lines joined). A command line carries no comment: zsh, macOS's default shell, takes
+a pasted ``learch-train a=b  # note`` as the arguments ``#`` and ``note`` unless ``setopt interactivecomments``
+(:func:`trailing_comment_errors` names each such line). What a reader should know goes on comment lines of its
+own: the comment lines directly above a command are its :attr:`DocCommand.comment`, and one of them may be the
+marker ``# long: why`` (:data:`LONG_MARKER`): the command runs longer than a test may, so only
+``scripts/run_docs_commands.py`` runs it. Comment lines directly after a command that hold ``->`` name the files
+it writes (``# -> OUT/prediction.json, OUT/overlay.png``). The installation commands (``python -m venv``,
+``pip``: :data:`INSTALL_TOOLS`) are checked as shell words but never run here: ``tests/test_install.py`` runs
+them in a fresh virtual environment, and run here they would install into this one.
 
 To run a command, :func:`prepare_page` substitutes its placeholders by the rules of :data:`FOLDERS` and
 :data:`FILES` (written once, here) and appends the small settings of its tool (:func:`small_settings`); a
@@ -27,6 +32,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 LONG_MARKER = "# long"
+LONG = re.compile(r"#\s*long(?![\w-])")
+INSTALL_TOOLS = ("venv", "pip")
 COMMAND_WORDS = ("python", "python3", "make", "nice", "pip")
 SHELL_LANGUAGES = ("bash", "sh", "shell", "zsh", "console", "")
 FENCE = re.compile(r"^(\s*)(```+|~~~+)\s*([\w+-]*)")
@@ -34,12 +41,13 @@ FENCE = re.compile(r"^(\s*)(```+|~~~+)\s*([\w+-]*)")
 
 @dataclass(frozen=True)
 class DocCommand:
-    """One documented command: where it is, its shell text, its comment and what it says it writes."""
+    """One documented command: where it is, its shell text, the comment above it and what it says it writes."""
 
     doc: str
     line: int
     text: str
     comment: str = ""
+    """The comment lines directly above the command, one per line (``# long: why`` among them marks it long)."""
     writes: tuple[str, ...] = ()
     block: int = 0
     """Line of the code block's first line: a block is what a reader runs together."""
@@ -51,8 +59,13 @@ class DocCommand:
 
     @property
     def long(self) -> bool:
-        """Whether the command's comment starts with the marker ``# long``."""
-        return re.match(r"#\s*long(?![\w-])", self.comment) is not None
+        """Whether a comment line directly above the command starts with the marker ``# long``."""
+        return any(LONG.match(c) for c in self.comment.splitlines())
+
+    @property
+    def install(self) -> bool:
+        """Whether the command installs (``python -m venv``, ``pip``): tests/test_install.py runs those."""
+        return self.tool in INSTALL_TOOLS
 
     @property
     def words(self) -> list[str]:
@@ -157,31 +170,65 @@ def _written_paths(comments: list[str]) -> tuple[str, ...]:
     return tuple(out)
 
 
+def _code_lines(body: list[str]) -> list[tuple[int, str, list[str]]]:
+    """``(index of its first line, code, its trailing comments)`` of each shell line of a block body (``\\``
+    continuations joined); a comment-only line is ``(i, "", [comment])``, a blank line ``(i, "", [])``."""
+    out: list[tuple[int, str, list[str]]] = []
+    i = 0
+    while i < len(body):
+        first = i
+        code, comment = _split_comment(body[i])
+        trailing = [comment] if comment else []
+        while code.endswith("\\") and i + 1 < len(body):
+            i += 1
+            more, comment = _split_comment(body[i])
+            code = code[:-1].rstrip() + " " + more.strip()
+            trailing += [comment] if comment else []
+        out.append((first, code.strip(), trailing))
+        i += 1
+    return out
+
+
 def extract(doc: Path) -> list[DocCommand]:
     """The commands of one Markdown file, in order."""
     path = doc.resolve()
     rel = path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else str(doc)
     commands: list[DocCommand] = []
     for start, body in _shell_blocks(doc.read_text().splitlines()):
-        i = 0
-        while i < len(body):
-            code, comment = _split_comment(body[i])
-            first = i
-            while code.endswith("\\") and i + 1 < len(body):
-                i += 1
-                more, comment = _split_comment(body[i])
-                code = code[:-1].rstrip() + " " + more.strip()
-            i += 1
+        lines = _code_lines(body)
+        for k, (first, code, trailing) in enumerate(lines):
             if not _is_command(code):
                 continue
-            notes = [comment] if comment else []
-            while i < len(body) and body[i].lstrip().startswith("#"):
-                notes.append(body[i].strip())
-                i += 1
+            above = []  # the comment lines directly above, nearest last
+            for _, other, notes in reversed(lines[:k]):
+                if other or not notes:
+                    break
+                above.insert(0, notes[0])
+            after = list(trailing)  # the comment lines directly after, up to a marker of the next command
+            for _, other, notes in lines[k + 1 :]:
+                if other or not notes or LONG.match(notes[0]):
+                    break
+                after.append(notes[0])
             commands.append(
-                DocCommand(rel, start + first, code.strip(), comment, _written_paths(notes), start)
+                DocCommand(rel, start + first, code, "\n".join(above), _written_paths(after), start)
             )
     return commands
+
+
+def trailing_comment_errors(doc: Path) -> list[str]:
+    """One ``doc:line: ...`` per shell line of the page that ends in a comment (zsh's interactive default, no
+    ``interactivecomments``, passes the comment's words as arguments)."""
+    path = doc.resolve()
+    rel = path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else str(doc)
+    errors = []
+    for start, body in _shell_blocks(doc.read_text().splitlines()):
+        for first, code, trailing in _code_lines(body):
+            if code and trailing:
+                errors.append(
+                    f"{rel}:{start + first}: move {trailing[0]!r} to a comment line of its own above the command"
+                    " (pasted into zsh, its words are arguments)"
+                )
+    return errors
 
 
 def doc_files() -> list[Path]:
@@ -489,7 +536,8 @@ class Page:
         small = small_settings(cmd.tool, cmd.words) if self.small else ""
         if small is None:
             problems.append(
-                f"{cmd.where}: no small settings for {cmd.tool!r}: mark it {LONG_MARKER!r} or add a rule"
+                f"{cmd.where}: no small settings for {cmd.tool!r}: put a '{LONG_MARKER}: why' line above it"
+                " or add a rule"
             )
         elif small:
             text += " " + " ".join(shlex.quote(w) for w in small.format(tmp=self.tmp, line=cmd.line).split())

@@ -6,8 +6,8 @@ a pasted ``learch-train a=b  # note`` as the arguments ``#`` and ``note`` unless
 (:func:`trailing_comment_errors` names each such line). What a reader should know goes on comment lines of its
 own: the comment lines directly above a command are its :attr:`DocCommand.comment`, and one of them may be the
 marker ``# long: why`` (:data:`LONG_MARKER`): the command runs longer than a test may, so only
-``scripts/run_docs_commands.py`` runs it. Comment lines directly after a command that hold ``->`` name the files
-it writes (``# -> OUT/prediction.json, OUT/overlay.png``). The installation commands (``python -m venv``,
+``scripts/run_docs_commands.py`` runs it. The comment line directly after a command, with the lines after it that
+are indented (``#   ...``), names the files it writes after a ``->`` (``# -> OUT/prediction.json, OUT/x.png``). The installation commands (``python -m venv``,
 ``pip``: :data:`INSTALL_TOOLS`) are checked as shell words but never run here: ``tests/test_install.py`` runs
 them in a fresh virtual environment, and run here they would install into this one.
 
@@ -166,7 +166,7 @@ def _written_paths(comments: list[str]) -> tuple[str, ...]:
     for path in WRITE_PATH.findall(text.split("->", 1)[1]):
         m = re.search(r"\{([^{}]*)\}", path)
         names = [path[: m.start()] + alt + path[m.end() :] for alt in m.group(1).split(",")] if m else [path]
-        out += [n for n in names if n.split("/")[0] in FOLDERS]
+        out += [n for n in names if is_folder(n.split("/")[0])]
     return tuple(out)
 
 
@@ -204,9 +204,9 @@ def extract(doc: Path) -> list[DocCommand]:
                 if other or not notes:
                     break
                 above.insert(0, notes[0])
-            after = list(trailing)  # the comment lines directly after, up to a marker of the next command
+            after = list(trailing)  # the comment line directly after, and its indented continuations
             for _, other, notes in lines[k + 1 :]:
-                if other or not notes or LONG.match(notes[0]):
+                if other or not notes or LONG.match(notes[0]) or (after and not re.match(r"#\s\s", notes[0])):
                     break
                 after.append(notes[0])
             commands.append(
@@ -322,7 +322,15 @@ def zsh() -> str | None:
 # --- placeholders and small settings --------------------------------------------------------------------------
 
 FOLDERS = ("RUN", "RUN2", "RUN_HMC", "OUT", "OUT2", "PRED", "DIR")
-"""Folder placeholders: DIR is the page's task's shipped data/TASK_example; the others are folders of the run."""
+"""Folder placeholders: DIR is the page's task's shipped data/TASK_example; the others are folders of the run,
+and so is every ``RUN_NAME`` (one run of several on a page: ``RUN_BOOST``, ``RUN_BUNDLE``)."""
+RUN_NAME = re.compile(r"RUN_[A-Z][A-Z0-9]*")
+
+
+def is_folder(name: str) -> bool:
+    """Whether ``name`` is a folder placeholder (:data:`FOLDERS`, ``RUN_NAME``)."""
+    return name in FOLDERS or RUN_NAME.fullmatch(name) is not None
+
 OUTPUT_FOLDERS = ("OUT", "OUT2", "PRED")
 FILES = {
     "IMG.png": "data/navigation_example/test/test_000.png",
@@ -475,7 +483,7 @@ def _writes_into_repository(cmd: DocCommand) -> list[str]:
     args = cmd.args
     outs = [a.split("=", 1)[1] for a in args if a.startswith(OUTPUT_OPTIONS)]
     outs += [b for a, b in zip(args, args[1:], strict=False) if a == "--out"]
-    inside = [o for o in outs if re.split(r"[/.]", o)[0] not in FOLDERS and not o.startswith("/")]
+    inside = [o for o in outs if not is_folder(re.split(r"[/.]", o)[0]) and not o.startswith("/")]
     return [f"{cmd.where}: writes into the repository ({o}): name RUN, OUT, ... instead" for o in inside]
 
 
@@ -497,7 +505,7 @@ class Page:
         name = m.group(1)
         if name == "DIR":
             return f"data/{self.task}_example"
-        if name in FOLDERS:
+        if is_folder(name):
             return self.current.setdefault(name, str(self.tmp / f"{name}-L{self.block}"))
         if name == "Q.json":
             return _queries(self.task, self.tmp)
@@ -514,7 +522,7 @@ class Page:
         config = train_config([a for a in cmd.args if not a.startswith("hydra.")])
         key = (cmd.tool, config) if config else (cmd.tool, *cmd.args)
         same, folder = self.seen.get(key, (None, None))
-        if run_dir in FOLDERS and _value(words, "trainer.resume") != "true":
+        if run_dir is not None and is_folder(run_dir) and _value(words, "trainer.resume") != "true":
             self.current[run_dir] = folder or str(self.tmp / f"{run_dir}-L{cmd.line}")
         self.seen.setdefault(key, (cmd.where, self.current.get(run_dir or "")))
         return same

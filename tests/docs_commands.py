@@ -2,14 +2,15 @@
 
 A command is a line of a shell code block whose first word is ``python``, ``learch-...``, ``make``, ``nice`` or
 ``pip`` (``\\`` continuation lines joined). A command line carries no comment: zsh, macOS's default shell, takes
-a pasted ``learch-train a=b  # note`` as the arguments ``#`` and ``note`` unless ``setopt interactivecomments``
+a pasted ``learch-train a=b # note`` as the arguments ``#`` and ``note`` unless ``setopt interactivecomments``
 (:func:`trailing_comment_errors` names each such line). What a reader should know goes on comment lines of its
 own: the comment lines directly above a command are its :attr:`DocCommand.comment`, and one of them may be the
 marker ``# long: why`` (:data:`LONG_MARKER`): the command runs longer than a test may, so only
 ``scripts/run_docs_commands.py`` runs it. The comment line directly after a command, with the lines after it that
-are indented (``#   ...``), names the files it writes after a ``->`` (``# -> OUT/prediction.json, OUT/x.png``). The installation commands (``python -m venv``,
-``pip``: :data:`INSTALL_TOOLS`) are checked as shell words but never run here: ``tests/test_install.py`` runs
-them in a fresh virtual environment, and run here they would install into this one.
+are indented (``#   ...``), names the files it writes after a ``->`` (``# -> OUT/prediction.json, OUT/x.png``). The
+installation commands (``python -m venv``, ``pip``: :data:`INSTALL_TOOLS`) are checked as shell words but never
+run here: ``tests/test_install.py`` runs them in a fresh virtual environment, and run here they would install
+into this one.
 
 To run a command, :func:`prepare_page` substitutes its placeholders by the rules of :data:`FOLDERS` and
 :data:`FILES` (written once, here) and appends the small settings of its tool (:func:`small_settings`); a
@@ -331,6 +332,7 @@ def is_folder(name: str) -> bool:
     """Whether ``name`` is a folder placeholder (:data:`FOLDERS`, ``RUN_NAME``)."""
     return name in FOLDERS or RUN_NAME.fullmatch(name) is not None
 
+
 OUTPUT_FOLDERS = ("OUT", "OUT2", "PRED")
 FILES = {
     "IMG.png": "data/navigation_example/test/test_000.png",
@@ -410,11 +412,8 @@ def small_settings(tool: str, words: list[str]) -> str | None:
         parts.append("hydra.run.dir={tmp}/train-L{line}")  # not the default outputs/train/TIME
     if _value(words, "task.data.root") is None and not _reads_data_root(words):
         parts.append(SMALL_DATA.get(task, ""))
-    if _value(words, "regressor") in (None, "mlp_ensemble") and _value(words, "task.model") in (
-        None,
-        "maxent",
-    ):
-        parts.append(SMALL_MLP)
+    if _value(words, "regressor") in (None, "mlp_ensemble"):
+        parts.append(SMALL_MLP)  # also where task.model fits no regressor: trains written either way compare
     return " ".join(p for p in parts if p)
 
 
@@ -515,11 +514,17 @@ class Page:
         return name
 
     def _train_folder(self, cmd: DocCommand) -> str | None:
-        """Point the run's placeholder at its folder (an earlier identical train's); that train's ``doc:line``."""
+        """Point the run's placeholder at its folder (an earlier identical train's); that train's ``doc:line``.
+
+        Identical: the same resolved config as run, small settings included (two trains that differ only in
+        ``trainer.iterations`` are one run at the tests' size)."""
         words = cmd.words
         self.task = command_task(words)
         run_dir = _value(words, "hydra.run.dir")
-        config = train_config([a for a in cmd.args if not a.startswith("hydra.")])
+        small = (small_settings(cmd.tool, words) or "") if self.small else ""
+        args = [*cmd.args, *small.split()]
+        args = [re.sub(r"=DIR$", f"=data/{self.task}_example", a) for a in args if not a.startswith("hydra.")]
+        config = train_config(args)
         key = (cmd.tool, config) if config else (cmd.tool, *cmd.args)
         same, folder = self.seen.get(key, (None, None))
         if run_dir is not None and is_folder(run_dir) and _value(words, "trainer.resume") != "true":

@@ -70,7 +70,8 @@ def test_extraction_on_a_small_page(tmp_path):
         (10, "pip install -e .", False, True, "pip"),
         (22, "make demo", False, False, "make demo"),
     ]
-    assert got[0].comment == "# a note" and got[1].comment == "#   -> RUN/checkpoints/{last,best}.pt, ROBOT/x.png\n# long: two hours"
+    assert got[0].comment == "# a note"
+    assert got[1].comment == "#   -> RUN/checkpoints/{last,best}.pt, ROBOT/x.png\n# long: two hours"
     assert got[0].writes == ("RUN/checkpoints/last.pt", "RUN/checkpoints/best.pt")
     assert got[1].writes == ("OUT/bench.png",)
     assert got[0].doc == str(page)
@@ -109,7 +110,7 @@ def test_trailing_comment_rule_matches_pasting_into_zsh(tmp_path):
 
 def test_no_shell_line_ends_in_a_comment():
     errors = [e for doc in dc.doc_files() for e in dc.trailing_comment_errors(doc)]
-    assert not errors, "these lines end in a comment (move it to a line of its own above):\n" + "\n".join(errors)
+    assert not errors, "these lines end in a comment (move it to a line above):\n" + "\n".join(errors)
 
 
 def test_same_tool_under_either_name():

@@ -3,6 +3,11 @@
 _target_: learch_torch.tasks.navigation.NavigationTask
 data:
   root: null              # a folder of train/ val/ [test/] (the format above); null: generate the benchmark (data.generated)
+  format: folder          # folder (the format above) | geo: NAME.tif GeoTIFF + NAME.gpx/NAME.geojson tracks (docs/navigation_geo.md; pip install -e '.[geo]')
+  geo:                    # format=geo only
+    bands: null           # 3 (or 1) 1-based bands of the stack (raster bands, then elevation, slope) as the features' RGB; null: bands 1-3
+    slope: false          # add a slope band (degrees) derived from NAME.dem.tif (resampled onto NAME.tif's grid)
+    track_crs: null       # CRS of GeoJSON tracks without a crs member (e.g. EPSG:32632); null: WGS84 lon/lat. GPX is WGS84
   generated:
     num_train: 32         # generated training maps
     num_val: 4            # generated validation maps

@@ -33,6 +33,8 @@ from learch_torch.tasks.navigation.features import (
     feature_tiles,
 )
 from learch_torch.tasks.navigation.folder import NavigationRecord, read_image, read_split, write_split
+from learch_torch.tasks.navigation.geo import GEO_QUERY_KEYS, data_source, read_geo_image, read_geo_split
+from learch_torch.tasks.navigation.geo_query import query_cell, write_geo_outputs
 from learch_torch.tasks.navigation.loss import hamming_loss_field
 from learch_torch.tasks.navigation.metrics import cost_ratio, path_cost, path_match
 from learch_torch.tasks.navigation.render import costmap_picture, overlay
@@ -121,11 +123,15 @@ class NavigationTask(CachedRecords[NavigationRecord]):
     Generated = GeneratedData  # the fields of task.data.generated
     name = "navigation"
     headline_metrics = ("cost_ratio", "path_match")
-    query_keys = ("image", "start", "goal")
+    query_keys = ("image", "start", "goal", *GEO_QUERY_KEYS)
     query_help = {  # for learch-predict --help
         "image": "overhead image file (PNG/JPEG; grayscale, RGBA and 16-bit are converted, with a note)",
         "start": "[row, col] start cell",
         "goal": "[row, col] goal cell",
+        "start_xy": "task.data.format=geo: [x, y] start in the raster's CRS (or in crs=), instead of start",
+        "goal_xy": "task.data.format=geo: [x, y] goal in the raster's CRS (or in crs=), instead of goal",
+        "crs": "task.data.format=geo: CRS of start_xy/goal_xy, e.g. EPSG:4326 for [lon, lat] (default: the raster's)",
+        "geo_out": "task.data.format=geo: folder for STEM_costmap.tif (GeoTIFF) and STEM_path.geojson",
     }
     data_format = SplitFolder(read_split, write_split)  # learch_torch.tasks.navigation.folder
 
@@ -140,7 +146,8 @@ class NavigationTask(CachedRecords[NavigationRecord]):
         device: str = "cpu",
         tile: int = 256,
     ) -> None:
-        self.root, self.generated = parse_data_config(data, GeneratedData)
+        self.root, self.generated = parse_data_config(data, GeneratedData, extra=("format", "geo"))
+        self.format, self.geo = data_source(**{k: v for k, v in (data or {}).items() if k in ("format", "geo")})
         self.sigmas = check_sigmas(sigmas)
         for key, value in (("loss_scale", loss_scale), ("loss_radius", loss_radius)):
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
@@ -164,6 +171,13 @@ class NavigationTask(CachedRecords[NavigationRecord]):
 
     def generate_split(self, split: str) -> list[NavigationRecord]:
         return generate_split(self.generated, split)
+
+    def read_records(self, split: str) -> list[NavigationRecord]:
+        """The records of ``split`` under ``root``: the folder format, or GeoTIFFs + GPS tracks (``format=geo``)."""
+        if self.format == "geo":
+            assert self.root is not None
+            return read_geo_split(self.root, split, self.geo)
+        return super().read_records(split)
 
     def describe(self, split: str) -> str:
         """One line saying what a split holds, e.g. ``train: 32 images, 96 paths (generated: ...)``."""
@@ -329,22 +343,32 @@ class NavigationTask(CachedRecords[NavigationRecord]):
 
         A relative ``image`` is looked up beside ``base_dir`` first, then as given.
         """
-        check_query(
-            query, self.query_keys, "image=IMG.png start=[r,c] goal=[r,c]", self.query_keys, self.name
-        )
+        folder = self.format == "folder"
+        needed = ("image", "start", "goal") if folder else ("image",)
+        check_query(query, needed, "image=IMG.png start=[r,c] goal=[r,c]", self.query_keys, self.name)
+        given = [k for k in GEO_QUERY_KEYS if query.get(k) is not None]
+        if folder and given:
+            raise ValueError(f"{given} need a model trained with task.data.format=geo (GeoTIFF data)")
         name = query["image"]
         if not isinstance(name, (str, Path)) or not str(name):
             raise ValueError(f"image must be the file name of an image, got {name!r}")
-        start, goal = query_int_pair(query["start"], "start"), query_int_pair(query["goal"], "goal")
         path = query_path(name, base_dir)
-        image = read_image(path)
+        geo = None if folder else read_geo_image(path, self.geo)
+        image = read_image(path) if geo is None else geo.image
+        if geo is None:
+            start, goal = query_int_pair(query["start"], "start"), query_int_pair(query["goal"], "goal")
+        else:
+            start, goal = query_cell(query, "start", geo), query_cell(query, "goal", geo)
         res = self.plan_image(model, image, start, goal)
         title = (
             f"{Path(str(name)).name} ({image.shape[0]}x{image.shape[1]}): learned path {start} -> {goal}, "
             f"{len(res['path'])} cells, cost {res['cost']:.4g} (learned costs)"
         )
+        answer = {"image": str(name), "path": res["path"].tolist(), "cost": float(res["cost"])}
+        if geo is not None:
+            answer.update(write_geo_outputs(query, str(name), geo, res))
         return Prediction(
-            answer={"image": str(name), "path": res["path"].tolist(), "cost": float(res["cost"])},
+            answer=answer,
             pictures={
                 "costmap": costmap_picture(res["costs"], res["path"], title=title),
                 "overlay": overlay(image, res["costs"], plan=res["path"], title=title),

@@ -1,0 +1,270 @@
+"""Geo-referenced navigation data (``task.data.format=geo``, the optional ``geo`` extra: rasterio, pyproj).
+
+A split folder holds, per world, ``NAME.tif`` (a GeoTIFF orthophoto or band stack: any band count and dtype,
+with a CRS) and its demonstrations ``NAME.gpx`` and/or ``NAME.geojson`` (GPS tracks in any CRS, see
+:mod:`~learch_torch.tasks.navigation.geo_paths`); optionally ``NAME.dem.tif``, a second raster of the same area
+on any grid (an elevation model), resampled bilinearly onto the first one's grid and appended as a band, with a
+slope band (degrees) after it when ``slope`` is set.
+
+The features are computed from an (H, W, 3) uint8 RGB-like image, so three bands of the stack (raster bands,
+then elevation, then slope; 1-based) are chosen by ``bands`` (default: the first three raster bands, or the
+first one three times when there are fewer) and scaled to 0-255: an 8-bit band as it is, any other linearly
+between its 2nd and 98th percentiles; nodata cells (the raster's mask) become 0. What was done is said in one
+``note:`` per raster. Records are :class:`~learch_torch.tasks.navigation.folder.NavigationRecord`, as the
+folder format gives.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from learch_torch.io.notes import note
+from learch_torch.tasks.data_config import parse_fields, plain
+from learch_torch.tasks.navigation.folder import NavigationRecord, check_path
+from learch_torch.tasks.navigation.geo_paths import TRACK_SUFFIXES, parse_crs, track_paths
+
+INSTALL_HINT = "geo-referenced navigation data needs rasterio and pyproj: pip install -e '.[geo]'"
+RASTER_SUFFIXES = (".tif", ".tiff")
+DEM_SUFFIX = ".dem"
+FORMATS = ("folder", "geo")
+GEO_QUERY_KEYS = ("start_xy", "goal_xy", "crs", "geo_out")
+
+
+def require_geo() -> None:
+    """A one-line ValueError naming the ``geo`` extra when rasterio or pyproj is missing."""
+    try:
+        import pyproj  # noqa: F401
+        import rasterio  # noqa: F401
+    except ImportError:
+        raise ValueError(INSTALL_HINT) from None
+
+
+@dataclass(frozen=True)
+class GeoOptions:
+    """``task.data.geo``: how a GeoTIFF becomes the features' image and a track becomes cells.
+
+    Args:
+        bands: three (or one, replicated) 1-based band indices of the stack (raster bands, then elevation and
+            slope when present); None: the first three raster bands (the first one thrice when fewer).
+        slope: derive a slope band (degrees) from ``NAME.dem.tif``.
+        track_crs: CRS of GeoJSON tracks without a ``crs`` member; None: WGS84 lon/lat (RFC 7946). GPX is
+            always WGS84.
+    """
+
+    bands: tuple[int, ...] | None = None
+    slope: bool = False
+    track_crs: str | None = None
+
+    def __post_init__(self) -> None:
+        b = plain(self.bands)
+        if b is not None:
+            ok = isinstance(b, (list, tuple)) and len(b) in (1, 3)
+            if not ok or not all(isinstance(i, int) and not isinstance(i, bool) and i >= 1 for i in b):
+                raise ValueError(f"task.data.geo.bands must be null or 1 or 3 band numbers >= 1, got {b!r}")
+            object.__setattr__(self, "bands", tuple(b))
+        if not isinstance(self.slope, bool):
+            raise ValueError(f"task.data.geo.slope must be true or false, got {self.slope!r}")
+        if self.track_crs is not None:
+            require_geo()
+            parse_crs(self.track_crs, "task.data.geo.track_crs")
+
+
+def data_source(format: str = "folder", geo: dict[str, Any] | None = None) -> tuple[str, GeoOptions]:
+    """``task.data.format`` (``folder`` or ``geo``) and ``task.data.geo`` (:class:`GeoOptions` fields); the
+    defaults of this signature are the only ones (conf/task/navigation.yaml says the same)."""
+    if format not in FORMATS:
+        raise ValueError(f"task.data.format must be one of {FORMATS}, got {format!r}")
+    if format == "geo":
+        require_geo()
+    return format, parse_fields(GeoOptions, geo, "task.data.geo")
+
+
+@dataclass(frozen=True)
+class GeoImage:
+    """The features' image of a GeoTIFF and its georeference (rasterio ``crs`` and affine ``transform``)."""
+
+    image: np.ndarray
+    crs: Any
+    transform: Any
+    bounds: tuple[float, float, float, float]
+
+
+def _dem_bands(path: Path, dst: Any, slope: bool) -> tuple[list[np.ndarray], list[str]]:
+    """Elevation (and slope) of ``path``'s ``NAME.dem.tif`` on the grid of the open raster ``dst``."""
+    import rasterio
+    from rasterio.warp import Resampling, reproject
+
+    dem_file = path.with_name(path.stem + DEM_SUFFIX + path.suffix)
+    if not dem_file.is_file():
+        if slope:
+            raise ValueError(f"task.data.geo.slope=true needs {dem_file} (an elevation raster) beside {path.name}")
+        return [], []
+    with rasterio.open(dem_file) as dem:
+        if dem.crs is None:
+            raise ValueError(f"{dem_file} has no CRS; assign one (gdal_edit.py -a_srs EPSG:...)")
+        elev = np.full((dst.height, dst.width), np.nan, np.float64)
+        reproject(
+            source=dem.read(1, masked=True).filled(np.nan).astype(np.float64),
+            destination=elev,
+            src_transform=dem.transform,
+            src_crs=dem.crs,
+            dst_transform=dst.transform,
+            dst_crs=dst.crs,
+            src_nodata=np.nan,
+            dst_nodata=np.nan,
+            resampling=Resampling.bilinear,
+        )
+    bands, names = [elev], ["elevation"]
+    if slope:
+        if dst.crs.is_geographic:
+            raise ValueError(f"{path}: slope needs a projected CRS (metres), not {dst.crs.to_string()}")
+        gy, gx = np.gradient(elev, abs(dst.transform.e), abs(dst.transform.a))
+        bands.append(np.degrees(np.arctan(np.hypot(gx, gy))))
+        names.append("slope")
+    return bands, names
+
+
+def _to_uint8(band: np.ndarray, valid: np.ndarray, dtype: str) -> tuple[np.ndarray, str]:
+    """A band as uint8: 8-bit values kept, others stretched 2nd-98th percentile of the valid cells to 0-255."""
+    if dtype == "uint8":
+        return np.where(valid, band, 0).astype(np.uint8), "kept"
+    vals = band[valid]
+    lo, hi = np.percentile(vals, [2, 98]) if vals.size else (0.0, 0.0)
+    scaled = np.clip((band - lo) / (hi - lo) * 255.0, 0, 255) if hi > lo else np.zeros_like(band)
+    return np.where(valid, np.floor(scaled + 0.5), 0).astype(np.uint8), f"{lo:.4g}..{hi:.4g} -> 0..255"
+
+
+def read_geo_image(path: str | Path, options: GeoOptions) -> GeoImage:
+    """The (H, W, 3) uint8 features' image of a GeoTIFF (see the module doc), with a note of what was done."""
+    require_geo()
+    import rasterio
+    from rasterio.errors import RasterioIOError
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"raster {path} does not exist")
+    try:
+        src = rasterio.open(path)
+    except RasterioIOError as exc:
+        raise ValueError(f"{path} is not a readable raster ({str(exc).splitlines()[0]})") from None
+    with src:
+        if src.crs is None:
+            raise ValueError(f"{path} has no CRS; assign one (gdal_edit.py -a_srs EPSG:...) or use format folder")
+        count, data = src.count, src.read(masked=True)
+        stack = [data[i].filled(np.nan).astype(np.float64) for i in range(src.count)]
+        dtypes = list(src.dtypes)
+        extra, names = _dem_bands(path, src, options.slope)
+        crs, transform, bounds = src.crs, src.transform, tuple(src.bounds)
+    stack += extra
+    dtypes += ["float64"] * len(extra)
+    n = len(stack)
+    chosen = options.bands or ((1, 2, 3) if count >= 3 else (1,))
+    for b in chosen:
+        if b > n:
+            raise ValueError(
+                f"task.data.geo.bands: band {b} does not exist in {path} ({count} raster bands"
+                f"{''.join(', ' + x for x in names)}: {n} in all)"
+            )
+    valid = np.logical_and.reduce([np.isfinite(stack[b - 1]) for b in chosen])
+    parts, done = [], []
+    for b in chosen:
+        u8, how = _to_uint8(stack[b - 1], valid, dtypes[b - 1])
+        parts.append(u8)
+        done.append(f"band {b} {how}")
+    image = np.stack(parts * 3 if len(parts) == 1 else parts, axis=-1)
+    nodata = int((~valid).sum())
+    note(
+        f"{path}: {n} bands ({', '.join(dtypes)}); features' RGB from {'; '.join(done)}"
+        + (f"; {nodata} nodata cells set to 0" if nodata else "")
+    )
+    return GeoImage(np.ascontiguousarray(image), crs, transform, bounds)  # type: ignore[arg-type]
+
+
+def _worlds(folder: Path) -> tuple[dict[str, Path], dict[str, list[Path]]]:
+    rasters: dict[str, Path] = {}
+    tracks: dict[str, list[Path]] = {}
+    other = []
+    for f in sorted(folder.iterdir()):
+        if f.name.startswith(".") or not f.is_file():
+            continue
+        suffix = f.suffix.lower()
+        if suffix in RASTER_SUFFIXES and not f.stem.endswith(DEM_SUFFIX):
+            if f.stem in rasters:
+                raise ValueError(f"{rasters[f.stem]} and {f.name} share the name {f.stem!r}; keep one raster")
+            rasters[f.stem] = f
+        elif suffix in TRACK_SUFFIXES:
+            tracks.setdefault(f.stem, []).append(f)
+        elif suffix not in RASTER_SUFFIXES:
+            other.append(f.name)
+    if other:
+        note(f"{folder}: ignored {len(other)} files that are not NAME.tif, NAME.dem.tif, NAME.gpx or NAME.geojson")
+    return rasters, tracks
+
+
+def read_geo_split(root: str | Path, split: str, options: GeoOptions | None = None) -> list[NavigationRecord]:
+    """All records of ``root/split`` in the geo format, sorted by name (one-line errors naming the file)."""
+    require_geo()
+    options = options or GeoOptions()
+    folder = Path(root) / split
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{folder} does not exist: a geo data root holds train/ and val/ (and test/)")
+    rasters, tracks = _worlds(folder)
+    for stem, files in tracks.items():
+        if stem not in rasters:
+            raise FileNotFoundError(f"{files[0]} has no raster {stem}.tif beside it; add it or move the file out")
+    records = []
+    for stem, raster in rasters.items():
+        if stem not in tracks:
+            raise FileNotFoundError(f"{raster} has no demonstrations {stem}.gpx or {stem}.geojson beside it")
+        geo = read_geo_image(raster, options)
+        shape = geo.image.shape[:2]
+        paths = [
+            check_path(p, shape, f"{f} path {i}")
+            for f in tracks[stem]
+            for i, p in enumerate(track_paths(f, geo.crs, geo.transform, shape, geo.bounds, options.track_crs))
+        ]
+        records.append(NavigationRecord(stem, geo.image, paths))
+    if not records:
+        raise ValueError(f"{folder} holds no NAME.tif + NAME.gpx/NAME.geojson worlds")
+    return records
+
+
+def write_costmap_tif(target: Path, costs: np.ndarray, geo: GeoImage) -> Path:
+    """The (H, W) learned costs as a float32 GeoTIFF with the raster's CRS and transform."""
+    import rasterio
+
+    h, w = costs.shape
+    with rasterio.open(
+        target, "w", driver="GTiff", height=h, width=w, count=1, dtype="float32", crs=geo.crs, transform=geo.transform
+    ) as dst:
+        dst.write(costs.astype(np.float32), 1)
+    return target
+
+
+def cells_to_xy(cells: np.ndarray, transform: Any) -> np.ndarray:
+    """(K, 2) world x, y of the centres of [row, col] cells under an affine transform."""
+    c, r = cells[:, 1] + 0.5, cells[:, 0] + 0.5
+    return np.stack([transform.a * c + transform.b * r + transform.c, transform.d * c + transform.e * r + transform.f], 1)
+
+
+def write_path_geojson(target: Path, cells: np.ndarray, geo: GeoImage, cost: float) -> Path:
+    """The planned path as a GeoJSON LineString through its cells' centres in the raster's CRS (named in a
+    ``crs`` member, as GDAL and QGIS read it)."""
+    doc = {
+        "type": "FeatureCollection",
+        "crs": {"type": "name", "properties": {"name": geo.crs.to_string()}},
+        "features": [
+            {
+                "type": "Feature",
+                "properties": {"cost": cost, "cells": len(cells)},
+                "geometry": {"type": "LineString", "coordinates": cells_to_xy(cells, geo.transform).tolist()},
+            }
+        ],
+    }
+    target.write_text(json.dumps(doc))
+    return target

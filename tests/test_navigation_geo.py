@@ -12,7 +12,7 @@ import pytest
 rasterio = pytest.importorskip("rasterio", reason="the geo extra (pip install -e '.[geo]') is not installed")
 pyproj = pytest.importorskip("pyproj", reason="the geo extra (pip install -e '.[geo]') is not installed")
 
-from rasterio.transform import from_origin  # noqa: E402
+from rasterio.transform import Affine  # noqa: E402
 
 from learch_torch.io.notes import DataNote  # noqa: E402
 from learch_torch.tasks.navigation import NavigationTask  # noqa: E402
@@ -20,7 +20,7 @@ from learch_torch.tasks.navigation.geo import GeoOptions, data_source, read_geo_
 from learch_torch.tasks.navigation.geo_paths import line_cells  # noqa: E402
 
 UTM = "EPSG:32632"
-TRANSFORM = from_origin(500000.0, 5000000.0, 10.0, 10.0)  # 10 m cells, north up
+TRANSFORM = Affine(10.0, 0.0, 500000.0, 0.0, -10.0, 5000000.0)  # 10 m cells, north up
 SHAPE = (40, 48)
 
 
@@ -32,7 +32,14 @@ def write_raster(path: Path, seed: int = 0, crs: str | None = UTM, count: int = 
     img[:, 19:22, :] = 125
     img[:, :, 9:12] = 125
     with rasterio.open(
-        path, "w", driver="GTiff", height=SHAPE[0], width=SHAPE[1], count=count, dtype="uint8", crs=crs,
+        path,
+        "w",
+        driver="GTiff",
+        height=SHAPE[0],
+        width=SHAPE[1],
+        count=count,
+        dtype="uint8",
+        crs=crs,
         transform=TRANSFORM,
     ) as dst:
         dst.write(img)
@@ -126,7 +133,9 @@ def test_track_outside_the_raster_is_one_line_error(tmp_path):
     folder.mkdir(parents=True)
     write_raster(folder / "w.tif")
     write_gpx(folder / "w.gpx", cell_lonlat(road_cells() + 500))
-    with pytest.raises(ValueError, match=r"w.gpx: no track crosses the raster \(53 of 53 points outside") as e:
+    with pytest.raises(
+        ValueError, match=r"w.gpx: no track crosses the raster \(53 of 53 points outside"
+    ) as e:
         read_geo_split(tmp_path / "d", "train")
     assert "\n" not in str(e.value)
 
@@ -154,7 +163,9 @@ def test_raster_without_crs_and_bad_crs_are_one_line_errors(tmp_path):
 
 def test_missing_band_and_bad_options_are_one_line_errors(tmp_path):
     root = make_root(tmp_path / "d")
-    with pytest.raises(ValueError, match=r"task.data.geo.bands: band 4 does not exist in .*w0.tif \(3 raster bands"):
+    with pytest.raises(
+        ValueError, match=r"task.data.geo.bands: band 4 does not exist in .*w0.tif \(3 raster bands"
+    ):
         read_geo_split(root, "train", GeoOptions(bands=(1, 2, 4)))
     with pytest.raises(ValueError, match=r"task.data.geo.bands must be null or 1 or 3 band numbers"):
         GeoOptions(bands=(1, 2))
@@ -170,8 +181,15 @@ def test_dem_on_another_grid_is_resampled_and_gives_a_slope_band(tmp_path):
     dem = np.tile(np.arange(40, dtype=np.float32) * 2.0, (30, 1))
     for name in ("w0", "w1"):
         with rasterio.open(
-            root / "train" / f"{name}.dem.tif", "w", driver="GTiff", height=30, width=40, count=1,
-            dtype="float32", crs=UTM, transform=from_origin(499900.0, 5000100.0, 20.0, 20.0),
+            root / "train" / f"{name}.dem.tif",
+            "w",
+            driver="GTiff",
+            height=30,
+            width=40,
+            count=1,
+            dtype="float32",
+            crs=UTM,
+            transform=Affine(20.0, 0.0, 499900.0, 0.0, -20.0, 5000100.0),
         ) as dst:
             dst.write(dem, 1)
     recs = read_geo_split(root, "train", GeoOptions(bands=(1, 4, 5), slope=True))
@@ -214,8 +232,13 @@ def test_train_then_predict_keeps_the_georeference(tmp_path, monkeypatch):
     lon, lat = cell_lonlat(np.asarray([[2, 10]]))[0]
     pred = task.predict(
         model,
-        {"image": "query.tif", "start_xy": [lon, lat], "crs": "EPSG:4326", "goal": [20, 44],
-         "geo_out": str(tmp_path / "out")},
+        {
+            "image": "query.tif",
+            "start_xy": [lon, lat],
+            "crs": "EPSG:4326",
+            "goal": [20, 44],
+            "geo_out": str(tmp_path / "out"),
+        },
         base_dir=tmp_path,
     )
     assert pred.answer["path"][0] == [2, 10] and pred.answer["path"][-1] == [20, 44]
@@ -229,4 +252,6 @@ def test_train_then_predict_keeps_the_georeference(tmp_path, monkeypatch):
     assert ((xy[:, 0] > left) & (xy[:, 0] < right) & (xy[:, 1] > bottom) & (xy[:, 1] < top)).all()
     np.testing.assert_allclose(xy[0], [500105.0, 4999975.0])
     with pytest.raises(ValueError, match=r"goal_xy=\[0.0, 0.0\] .* lies outside the raster"):
-        task.predict(model, {"image": "query.tif", "start": [2, 10], "goal_xy": [0.0, 0.0]}, base_dir=tmp_path)
+        task.predict(
+            model, {"image": "query.tif", "start": [2, 10], "goal_xy": [0.0, 0.0]}, base_dir=tmp_path
+        )

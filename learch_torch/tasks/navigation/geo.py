@@ -102,7 +102,9 @@ def _dem_bands(path: Path, dst: Any, slope: bool) -> tuple[list[np.ndarray], lis
     dem_file = path.with_name(path.stem + DEM_SUFFIX + path.suffix)
     if not dem_file.is_file():
         if slope:
-            raise ValueError(f"task.data.geo.slope=true needs {dem_file} (an elevation raster) beside {path.name}")
+            raise ValueError(
+                f"task.data.geo.slope=true needs {dem_file} (an elevation raster) beside {path.name}"
+            )
         return [], []
     with rasterio.open(dem_file) as dem:
         if dem.crs is None:
@@ -154,7 +156,9 @@ def read_geo_image(path: str | Path, options: GeoOptions) -> GeoImage:
         raise ValueError(f"{path} is not a readable raster ({str(exc).splitlines()[0]})") from None
     with src:
         if src.crs is None:
-            raise ValueError(f"{path} has no CRS; assign one (gdal_edit.py -a_srs EPSG:...) or use format folder")
+            raise ValueError(
+                f"{path} has no CRS; assign one (gdal_edit.py -a_srs EPSG:...) or use format folder"
+            )
         count, data = src.count, src.read(masked=True)
         stack = [data[i].filled(np.nan).astype(np.float64) for i in range(src.count)]
         dtypes = list(src.dtypes)
@@ -202,7 +206,9 @@ def _worlds(folder: Path) -> tuple[dict[str, Path], dict[str, list[Path]]]:
         elif suffix not in RASTER_SUFFIXES:
             other.append(f.name)
     if other:
-        note(f"{folder}: ignored {len(other)} files that are not NAME.tif, NAME.dem.tif, NAME.gpx or NAME.geojson")
+        note(
+            f"{folder}: ignored {len(other)} files that are not NAME.tif, NAME.dem.tif, NAME.gpx or NAME.geojson"
+        )
     return rasters, tracks
 
 
@@ -216,7 +222,9 @@ def read_geo_split(root: str | Path, split: str, options: GeoOptions | None = No
     rasters, tracks = _worlds(folder)
     for stem, files in tracks.items():
         if stem not in rasters:
-            raise FileNotFoundError(f"{files[0]} has no raster {stem}.tif beside it; add it or move the file out")
+            raise FileNotFoundError(
+                f"{files[0]} has no raster {stem}.tif beside it; add it or move the file out"
+            )
     records = []
     for stem, raster in rasters.items():
         if stem not in tracks:
@@ -226,7 +234,9 @@ def read_geo_split(root: str | Path, split: str, options: GeoOptions | None = No
         paths = [
             check_path(p, shape, f"{f} path {i}")
             for f in tracks[stem]
-            for i, p in enumerate(track_paths(f, geo.crs, geo.transform, shape, geo.bounds, options.track_crs))
+            for i, p in enumerate(
+                track_paths(f, geo.crs, geo.transform, shape, geo.bounds, options.track_crs)
+            )
         ]
         records.append(NavigationRecord(stem, geo.image, paths))
     if not records:
@@ -240,7 +250,15 @@ def write_costmap_tif(target: Path, costs: np.ndarray, geo: GeoImage) -> Path:
 
     h, w = costs.shape
     with rasterio.open(
-        target, "w", driver="GTiff", height=h, width=w, count=1, dtype="float32", crs=geo.crs, transform=geo.transform
+        target,
+        "w",
+        driver="GTiff",
+        height=h,
+        width=w,
+        count=1,
+        dtype="float32",
+        crs=geo.crs,
+        transform=geo.transform,
     ) as dst:
         dst.write(costs.astype(np.float32), 1)
     return target
@@ -249,7 +267,9 @@ def write_costmap_tif(target: Path, costs: np.ndarray, geo: GeoImage) -> Path:
 def cells_to_xy(cells: np.ndarray, transform: Any) -> np.ndarray:
     """(K, 2) world x, y of the centres of [row, col] cells under an affine transform."""
     c, r = cells[:, 1] + 0.5, cells[:, 0] + 0.5
-    return np.stack([transform.a * c + transform.b * r + transform.c, transform.d * c + transform.e * r + transform.f], 1)
+    return np.stack(
+        [transform.a * c + transform.b * r + transform.c, transform.d * c + transform.e * r + transform.f], 1
+    )
 
 
 def write_path_geojson(target: Path, cells: np.ndarray, geo: GeoImage, cost: float) -> Path:

@@ -90,10 +90,16 @@ def _geojson_tracks(path: Path, default_crs: str | None) -> list[Track]:
         raise ValueError(f"{path}: invalid JSON ({exc})") from None
     if not isinstance(doc, dict):
         raise ValueError(f"{path}: expected a GeoJSON object (FeatureCollection, Feature or LineString)")
-    named = ((doc.get("crs") or {}).get("properties") or {}).get("name") if isinstance(doc.get("crs"), dict) else None
+    named = (
+        ((doc.get("crs") or {}).get("properties") or {}).get("name")
+        if isinstance(doc.get("crs"), dict)
+        else None
+    )
     crs = named or default_crs or WGS84
     features = doc.get("features") if doc.get("type") == "FeatureCollection" else [doc]
-    geoms = [f.get("geometry") if isinstance(f, dict) and f.get("type") == "Feature" else f for f in features or []]
+    geoms = [
+        f.get("geometry") if isinstance(f, dict) and f.get("type") == "Feature" else f for f in features or []
+    ]
     tracks = []
     for line in (c for g in geoms for c in _lines(g)):
         try:

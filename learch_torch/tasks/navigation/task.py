@@ -147,7 +147,9 @@ class NavigationTask(CachedRecords[NavigationRecord]):
         tile: int = 256,
     ) -> None:
         self.root, self.generated = parse_data_config(data, GeneratedData, extra=("format", "geo"))
-        self.format, self.geo = data_source(**{k: v for k, v in (data or {}).items() if k in ("format", "geo")})
+        self.format, self.geo = data_source(
+            **{k: v for k, v in (data or {}).items() if k in ("format", "geo")}
+        )
         self.sigmas = check_sigmas(sigmas)
         for key, value in (("loss_scale", loss_scale), ("loss_radius", loss_radius)):
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:

@@ -182,8 +182,9 @@ def read_geo_image(path: str | Path, options: GeoOptions) -> GeoImage:
         done.append(f"band {b} {how}")
     image = np.stack(parts * 3 if len(parts) == 1 else parts, axis=-1)
     nodata = int((~valid).sum())
+    how = "; ".join(done) if any(not d.endswith("kept") for d in done) else f"bands {list(chosen)} kept"
     note(
-        f"{path}: {n} bands ({', '.join(dtypes)}); features' RGB from {'; '.join(done)}"
+        f"{path}: {n} bands ({', '.join(dtypes)}); the features' RGB: {how}"
         + (f"; {nodata} nodata cells set to 0" if nodata else "")
     )
     return GeoImage(np.ascontiguousarray(image), crs, transform, bounds)  # type: ignore[arg-type]

@@ -137,10 +137,11 @@ def xy_to_cells(xy: np.ndarray, crs: Any, raster_crs: Any, transform: Any) -> np
     from pyproj import Transformer
 
     tr = Transformer.from_crs(crs, raster_crs, always_xy=True)
-    x, y = tr.transform(xy[:, 0], xy[:, 1])
+    x, y = (np.asarray(v, np.float64) for v in tr.transform(xy[:, 0], xy[:, 1]))
     inv = ~transform
-    col = inv.a * np.asarray(x) + inv.b * np.asarray(y) + inv.c
-    row = inv.d * np.asarray(x) + inv.e * np.asarray(y) + inv.f
+    with np.errstate(invalid="ignore"):  # a point pyproj cannot transform is inf: no cell, clipped
+        col = inv.a * x + inv.b * y + inv.c
+        row = inv.d * x + inv.e * y + inv.f
     return np.stack([row, col], axis=1)
 
 

@@ -43,7 +43,7 @@ def query_cell(query: Mapping[str, Any], name: str, geo: GeoImage) -> tuple[int,
     h, w = geo.image.shape[:2]
     if not (np.isfinite(rc).all() and 0 <= rc[0] < h and 0 <= rc[1] < w):
         raise ValueError(
-            f"{name}_xy={list(xy)} (in {crs.to_string() if hasattr(crs, 'to_string') else crs}) lies outside the "
+            f"{name}_xy={list(xy)} (in {crs.to_string()}, the CRS of both start_xy and goal_xy) lies outside the "
             f"raster (bounds {[round(b, 3) for b in geo.bounds]} in {geo.crs.to_string()})"
         )
     return int(rc[0]), int(rc[1])

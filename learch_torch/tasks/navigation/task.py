@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 import torch
 
@@ -334,9 +335,15 @@ class NavigationTask(CachedRecords[NavigationRecord]):
     def scale_note(self, query: Mapping[str, Any], base_dir: Path | None = None) -> str | None:
         """One line when the query's image is much larger or smaller than the training images
         (:class:`~learch_torch.core.task.HasScaleNote`; the training sizes are read once)."""
-        if "_train_sizes" not in self.__dict__:
-            self._train_sizes = training_image_sizes(self.root, self.generated.size)
-        return scale_note(self._train_sizes, query, base_dir)
+        level = cv2.utils.logging.getLogLevel()
+        if self.format == "geo":  # OpenCV reads a GeoTIFF's size but warns about every GeoTIFF tag
+            cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
+        try:
+            if "_train_sizes" not in self.__dict__:
+                self._train_sizes = training_image_sizes(self.root, self.generated.size)
+            return scale_note(self._train_sizes, query, base_dir)
+        finally:
+            cv2.utils.logging.setLogLevel(level)
 
     def predict(
         self, model: CostFunction, query: Mapping[str, Any], base_dir: Path | None = None

@@ -255,3 +255,49 @@ def test_train_then_predict_keeps_the_georeference(tmp_path, monkeypatch):
         task.predict(
             model, {"image": "query.tif", "start": [2, 10], "goal_xy": [0.0, 0.0]}, base_dir=tmp_path
         )
+
+
+def test_16_bit_band_with_nodata_is_stretched_and_masked(tmp_path):
+    folder = tmp_path / "d" / "train"
+    folder.mkdir(parents=True)
+    vals = np.tile(np.arange(SHAPE[1], dtype=np.uint16) * 100, (SHAPE[0], 1))  # 0..4700 eastwards
+    vals[0, :5] = 65535
+    with rasterio.open(
+        folder / "w.tif",
+        "w",
+        driver="GTiff",
+        height=SHAPE[0],
+        width=SHAPE[1],
+        count=1,
+        dtype="uint16",
+        crs=UTM,
+        transform=TRANSFORM,
+        nodata=65535,
+    ) as dst:
+        dst.write(vals, 1)
+    write_gpx(folder / "w.gpx", cell_lonlat(road_cells()))
+    with pytest.warns(
+        DataNote, match=r"1 bands \(uint16\); the features' RGB: band 1 .* -> 0..255; 5 nodata"
+    ):
+        (rec,) = read_geo_split(tmp_path / "d", "train")
+    img = rec.image.astype(int)
+    assert (img[..., 0] == img[..., 1]).all() and (img[..., 0] == img[..., 2]).all()
+    assert (img[0, :5, 0] == 0).all()
+    lo, hi = np.percentile(vals[vals != 65535], [2, 98])
+    expected = np.floor(np.clip((vals[5].astype(float) - lo) / (hi - lo) * 255, 0, 255) + 0.5)
+    np.testing.assert_array_equal(img[5, :, 0], expected)
+
+
+def test_queries_need_one_start_and_geo_keys_need_a_geo_model(tmp_path):
+    from learch_torch.core.cost_function import CostFunction
+
+    root = make_root(tmp_path / "d")
+    geo_task = NavigationTask(data={"root": str(root), "format": "geo"})
+    model = CostFunction.__new__(CostFunction)  # never evaluated: the query is refused first
+    q = {"image": str(root / "train" / "w0.tif"), "goal": [20, 44]}
+    with pytest.raises(ValueError, match=r"give start=\[r,c\] or start_xy=\[x,y\] \(got neither\)"):
+        geo_task.predict(model, q)
+    with pytest.raises(ValueError, match=r"give start=\[r,c\] or start_xy=\[x,y\] \(got both\)"):
+        geo_task.predict(model, {**q, "start": [2, 10], "start_xy": [500105.0, 4999975.0]})
+    with pytest.raises(ValueError, match=r"\['start_xy'\] need a model trained with task.data.format=geo"):
+        NavigationTask().predict(model, {**q, "start": [2, 10], "start_xy": [500105.0, 4999975.0]})

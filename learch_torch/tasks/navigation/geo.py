@@ -111,7 +111,7 @@ def _dem_bands(path: Path, dst: Any, slope: bool) -> tuple[list[np.ndarray], lis
             raise ValueError(f"{dem_file} has no CRS; assign one (gdal_edit.py -a_srs EPSG:...)")
         elev = np.full((dst.height, dst.width), np.nan, np.float64)
         reproject(
-            source=dem.read(1, masked=True).filled(np.nan).astype(np.float64),
+            source=dem.read(1, masked=True).astype(np.float64).filled(np.nan),
             destination=elev,
             src_transform=dem.transform,
             src_crs=dem.crs,
@@ -160,7 +160,7 @@ def read_geo_image(path: str | Path, options: GeoOptions) -> GeoImage:
                 f"{path} has no CRS; assign one (gdal_edit.py -a_srs EPSG:...) or use format folder"
             )
         count, data = src.count, src.read(masked=True)
-        stack = [data[i].filled(np.nan).astype(np.float64) for i in range(src.count)]
+        stack = [data[i].astype(np.float64).filled(np.nan) for i in range(src.count)]
         dtypes = list(src.dtypes)
         extra, names = _dem_bands(path, src, options.slope)
         crs, transform, bounds = src.crs, src.transform, tuple(src.bounds)

@@ -171,6 +171,8 @@ def test_missing_band_and_bad_options_are_one_line_errors(tmp_path):
         GeoOptions(bands=(1, 2))
     with pytest.raises(ValueError, match=r"task.data.format must be one of \('folder', 'geo'\), got 'tif'"):
         data_source(format="tif")
+    with pytest.raises(ValueError, match=r"task.data.format=geo reads task.data.root=DIR"):
+        NavigationTask(data={"format": "geo"})
     with pytest.raises(ValueError, match=r"slope=true needs .*w0.dem.tif"):
         read_geo_split(root, "train", GeoOptions(slope=True))
 
@@ -301,3 +303,12 @@ def test_queries_need_one_start_and_geo_keys_need_a_geo_model(tmp_path):
         geo_task.predict(model, {**q, "start": [2, 10], "start_xy": [500105.0, 4999975.0]})
     with pytest.raises(ValueError, match=r"\['start_xy'\] need a model trained with task.data.format=geo"):
         NavigationTask().predict(model, {**q, "start": [2, 10], "start_xy": [500105.0, 4999975.0]})
+
+
+def test_without_the_extra_one_line_names_it(monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "rasterio", None)  # import rasterio now raises ImportError
+    with pytest.raises(ValueError, match=r"needs rasterio and pyproj: pip install -e '\.\[geo\]'$"):
+        NavigationTask(data={"root": "somewhere", "format": "geo"})
+    assert NavigationTask().format == "folder"  # the default install reads folders as before

@@ -105,10 +105,14 @@ class NavigationTask(CachedRecords[NavigationRecord]):
 
     Queries: ``{"image": PNG, "start": [r, c], "goal": [r, c]}``; answers ``{"image", "path": [[r, c], ...],
     "cost"}`` with the pictures ``costmap`` (learned cost map) and ``overlay`` (image | cost map with the path).
+    With ``data.format=geo`` the image is a GeoTIFF, start and goal may be world coordinates and the answer keeps
+    the georeference (:mod:`~learch_torch.tasks.navigation.geo_query`).
 
     Args:
-        data: ``root`` (a folder in the format of ``learch_torch.tasks.navigation.folder``; null: generate) and
-            ``generated`` (:class:`GeneratedData` fields).
+        data: ``root`` (a folder in the format of ``learch_torch.tasks.navigation.folder``; null: generate),
+            ``format`` (``folder``, or ``geo``: GeoTIFFs + GPS tracks, :mod:`~learch_torch.tasks.navigation.geo`),
+            ``geo`` (:class:`~learch_torch.tasks.navigation.geo.GeoOptions` fields) and ``generated``
+            (:class:`GeneratedData` fields).
         sigmas: Gaussian smoothing scales of the features.
         loss_radius: cells over which the Hamming loss rises from 0 to 1.
         loss_scale: multiplier of the loss field (the margin, in cost units; 0.1: chosen by a sweep over data
@@ -151,6 +155,10 @@ class NavigationTask(CachedRecords[NavigationRecord]):
         self.format, self.geo = data_source(
             **{k: v for k, v in (data or {}).items() if k in ("format", "geo")}
         )
+        if self.format == "geo" and not self.root:
+            raise ValueError(
+                "task.data.format=geo reads task.data.root=DIR (GeoTIFFs + tracks); give the folder"
+            )
         self.sigmas = check_sigmas(sigmas)
         for key, value in (("loss_scale", loss_scale), ("loss_radius", loss_radius)):
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:

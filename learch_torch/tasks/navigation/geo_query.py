@@ -39,11 +39,12 @@ def query_cell(query: Mapping[str, Any], name: str, geo: GeoImage) -> tuple[int,
     if cell is not None:
         return query_int_pair(cell, name)
     crs = parse_crs(query["crs"], "crs") if query.get("crs") is not None else geo.crs
-    rc = np.floor(xy_to_cells(_xy(xy, f"{name}_xy"), crs, geo.crs, geo.transform))[0]
+    point = _xy(xy, f"{name}_xy")
+    rc = np.floor(xy_to_cells(point, crs, geo.crs, geo.transform))[0]
     h, w = geo.image.shape[:2]
     if not (np.isfinite(rc).all() and 0 <= rc[0] < h and 0 <= rc[1] < w):
         raise ValueError(
-            f"{name}_xy={list(xy)} (in {crs.to_string()}, the CRS of both start_xy and goal_xy) lies outside the "
+            f"{name}_xy={point[0].tolist()} (in {crs.to_string()}, the CRS of both start_xy and goal_xy) lies outside the "
             f"raster (bounds {[round(b, 3) for b in geo.bounds]} in {geo.crs.to_string()})"
         )
     return int(rc[0]), int(rc[1])

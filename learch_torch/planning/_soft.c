@@ -152,6 +152,7 @@ typedef struct {
     int K;                     /* connectivity: 4 or 8 */
     double T, tol;
     int64_t max_iter;
+    int linear; /* 1: solve the scaled linear system first (grid_value_linear), 0: log-space sweeps only */
     /* outputs (value and hard always; the rest may be NULL) */
     double *value, *hard, *visits, *grad, *policy;
     int64_t iterations, visit_iterations;
@@ -274,13 +275,192 @@ static void grid_policy_fill(const double *costs, const double *V, const uint8_t
     }
 }
 
+/* ------------------------------------------------------------------ scaled linear solve of the soft value
+ *
+ * Z = exp(-V / T) solves the linear system Z(u) = sum_v exp(-q(u, v) / T) Z(v), Z(goal) = 1. Scaled by a centre
+ * C (V's current iterate, first J*), y = exp(-(V - C) / T) solves y(u) = sum_v a(u, v) y(v), y(goal) = 1, with
+ * a(u, v) = exp(-(q(u, v) + C(v) - C(u)) / T), in (0, 1] for C = J* by the triangle inequality. Its Gauss-Seidel
+ * sweeps are the log-space sweeps' exact linear counterpart (same order, same iterates up to rounding) but cost
+ * K multiply-adds a cell instead of K exponentials and a logarithm. y starts at 1 (V = C, a sub-solution), so
+ * it grows monotonically; once it exceeds RECENTRE the centre moves to the current V and y restarts at 1. A
+ * sweep that overflows hands the last centre back to the log-space sweeps, which then do all the work.
+ */
+#define RECENTRE 1e30
+
+/* A[u K + k] = a(u, u + off[k]) from the centre C (0 for steps that leave the map or the reachable set). */
+static void grid_coefficients(const GridSoft *p, const double *C, const uint8_t *mask, const int64_t *off,
+                              const int64_t *order, int64_t M, double *A)
+{
+    const int K = p->K;
+    for (int64_t j = 1; j < M; ++j) {
+        const int64_t u = order[j];
+        const double cu = p->costs[u];
+        for (int k = 0; k < K; ++k) {
+            double a = 0.0;
+            if ((mask[u] >> k) & 1u) {
+                const int64_t v = u + off[k];
+                a = exp(-(LEN[k] * 0.5 * (cu + p->costs[v]) + C[v] - C[u]) / p->T);
+            }
+            A[u * K + k] = a;
+        }
+    }
+}
+
+/* The divergence certificate of divergence_step on the linear iterates y (increments y - snap directly). */
+static int divergence_step_linear(double *snap, double *lw, const double *y, const int64_t *order, int64_t M,
+                                  int64_t it)
+{
+    const int64_t ph = it % DIVERGE_PERIOD;
+    if (ph == 0 || ph == 2) {
+        for (int64_t j = 1; j < M; ++j) {
+            const int64_t s = order[j];
+            if (ph == 2) lw[s] = y[s] - snap[s];
+            snap[s] = y[s];
+        }
+    } else if (ph == 4) {
+        int any = 0;
+        for (int64_t j = 1; j < M; ++j) {
+            const int64_t s = order[j];
+            const double w = y[s] - snap[s];
+            if (!(w > 1e-7 * y[s])) return 0;
+            if (lw[s] > 0) {
+                any = 1;
+                if (!(w >= (1.0 + 1e-9) * lw[s])) return 0;
+            }
+        }
+        return any;
+    }
+    return 0;
+}
+
+/* Linear sweeps from V = C (p->value) until the largest change of a sweep, T |dy| / y (= |dV| to first order),
+ * is <= tol / 10, divergence is proven or max_iter sweeps are made; V = C - T log y at the end (V = C after an
+ * overflow). Returns the sweeps made, or -1 when out of memory; sets p->diverged and p->residual. */
+static int64_t grid_value_linear(GridSoft *p, const int64_t *order, int64_t M, const uint8_t *mask,
+                                 const int64_t *off)
+{
+    const int64_t N = p->H * p->W;
+    const int K = p->K;
+    const double T = p->T;
+    double *C = p->value;
+    double *A = (double *)malloc((size_t)(N * K) * sizeof(double)), *y = (double *)malloc((size_t)N * sizeof(double));
+    double *snap = (double *)malloc((size_t)N * sizeof(double)), *lw = (double *)malloc((size_t)N * sizeof(double));
+    int64_t it = 0;
+    double res = INFINITY;
+    if (!A || !y || !snap || !lw) {
+        it = -1;
+        goto out;
+    }
+    for (int64_t j = 0; j < M; ++j) y[order[j]] = 1.0;
+    grid_coefficients(p, C, mask, off, order, M, A);
+    divergence_step_linear(snap, lw, y, order, M, 0);
+    while (it < p->max_iter) {
+        ++it;
+        res = 0.0;
+        double ymax = 0.0;
+        const int fwd = (it & 1);
+        for (int64_t j = 1; j < M; ++j) {
+            const int64_t u = order[fwd ? j : M - j];
+            const unsigned mu = mask[u];
+            const double *a = A + u * K;
+            double s = 0.0;
+            for (int k = 0; k < K; ++k)
+                if ((mu >> k) & 1u) s += a[k] * y[u + off[k]];
+            const double d = fabs(s - y[u]) / s;
+            if (d > res) res = d;
+            if (s > ymax) ymax = s;
+            y[u] = s;
+        }
+        res *= T;
+        if (!(ymax <= RECENTRE)) { /* overflow (or NaN): the log-space sweeps take over from the last centre */
+            if (!(ymax < INFINITY)) {
+                res = INFINITY;
+                goto out;
+            }
+            /* New centre: y and the certificate's snapshots scale by 1 / y per cell (a diagonal similarity). */
+            for (int64_t j = 1; j < M; ++j) {
+                const int64_t u = order[j];
+                C[u] -= T * log(y[u]);
+                snap[u] /= y[u];
+                lw[u] /= y[u];
+                y[u] = 1.0;
+            }
+            grid_coefficients(p, C, mask, off, order, M, A);
+        }
+        if (!(res > 0.1 * p->tol)) break;
+        if (divergence_step_linear(snap, lw, y, order, M, it)) {
+            p->diverged = 1;
+            break;
+        }
+    }
+    for (int64_t j = 1; j < M; ++j) C[order[j]] -= T * log(y[order[j]]);
+out:
+    p->residual = res;
+    free(A);
+    free(y);
+    free(snap);
+    free(lw);
+    return it;
+}
+
+/* Soft value: from V = J*, the scaled linear solve when p->linear, then Gauss-Seidel sweeps in log space
+ * (alternating increasing / decreasing J* order; order[0] is the goal) until a sweep changes nothing by more
+ * than tol or divergence is proven. After a converged linear solve one log-space sweep confirms it. */
+static int grid_value_sweeps(GridSoft *p, const int64_t *order, int64_t M, const uint8_t *mask, const int64_t *off)
+{
+    const int64_t N = p->H * p->W;
+    const int K = p->K;
+    const double T = p->T;
+    double *V = p->value, q[8];
+    p->diverged = 0;
+    int64_t it = 0;
+    if (p->linear) {
+        it = grid_value_linear(p, order, M, mask, off);
+        if (it < 0) return ERR_NOMEM;
+        if (p->diverged || it >= p->max_iter) {
+            p->iterations = it;
+            return OK;
+        }
+    }
+    const int64_t it0 = it;
+    double *snap = (double *)malloc((size_t)N * sizeof(double)), *lw = (double *)malloc((size_t)N * sizeof(double));
+    if (!snap || !lw) {
+        free(snap);
+        free(lw);
+        return ERR_NOMEM;
+    }
+    double res = 0.0;
+    divergence_step(snap, lw, V, order, M, 0, T);
+    while (it < p->max_iter) {
+        ++it;
+        res = 0.0;
+        const int fwd = ((it - it0) & 1);
+        for (int64_t j = 1; j < M; ++j) {
+            const int64_t u = order[fwd ? j : M - j];
+            const double nv = grid_backup(p->costs, V, u, mask[u], off, K, T, q);
+            const double d = fabs(nv - V[u]);
+            if (d > res) res = d;
+            V[u] = nv;
+        }
+        if (!(res > p->tol)) break; /* also stops on NaN */
+        if (divergence_step(snap, lw, V, order, M, it - it0, T)) {
+            p->diverged = 1;
+            break;
+        }
+    }
+    free(snap);
+    free(lw);
+    p->iterations = it;
+    p->residual = res;
+    return OK;
+}
+
 static int grid_soft_run(GridSoft *p)
 {
     const int64_t H = p->H, W = p->W, N = H * W;
     const int K = p->K;
     const double T = p->T;
     double *V = p->value;
-    double q[8];
     int64_t *order = (int64_t *)malloc((size_t)N * sizeof(int64_t));
     if (!order) return ERR_NOMEM;
     int64_t M = 0;
@@ -292,41 +472,11 @@ static int grid_soft_run(GridSoft *p)
     int64_t off[8];
     grid_offsets(W, off);
     uint8_t *mask = grid_mask(p->hard, H, W, K);
-    double *snap = (double *)malloc((size_t)N * sizeof(double)), *lw = (double *)malloc((size_t)N * sizeof(double));
-    if (!snap || !lw || !mask) {
-        free(snap);
-        free(lw);
+    if (!mask || grid_value_sweeps(p, order, M, mask, off)) {
         free(mask);
         free(order);
         return ERR_NOMEM;
     }
-
-    /* Soft value: Gauss-Seidel sweeps, alternating increasing / decreasing J* order; order[0] is the goal. */
-    double res = 0.0;
-    int64_t it = 0;
-    p->diverged = 0;
-    divergence_step(snap, lw, V, order, M, 0, T);
-    while (it < p->max_iter) {
-        ++it;
-        res = 0.0;
-        const int fwd = (it & 1);
-        for (int64_t j = 1; j < M; ++j) {
-            const int64_t u = order[fwd ? j : M - j];
-            const double nv = grid_backup(p->costs, V, u, mask[u], off, K, T, q);
-            const double d = fabs(nv - V[u]);
-            if (d > res) res = d;
-            V[u] = nv;
-        }
-        if (!(res > p->tol)) break; /* also stops on NaN */
-        if (divergence_step(snap, lw, V, order, M, it, T)) {
-            p->diverged = 1;
-            break;
-        }
-    }
-    free(snap);
-    free(lw);
-    p->iterations = it;
-    p->residual = res;
 
     if (!p->visits || p->diverged) {
         /* No finite visitation exists when the path sum diverges. */
@@ -346,11 +496,11 @@ static int grid_soft_run(GridSoft *p)
     }
     grid_policy_fill(p->costs, V, mask, H, W, K, T, p->goal, P);
 
-    /* Expected visits: D(s) = d0(s) + sum_{u -> s, u != goal} D(u) pi(s | u), decreasing J* order first. */
+    /* Expected visits: D(s) = d0(s) + sum_{u -> s, u != goal} D(u) pi(s | u), decreasing J* (or V) order first. */
     double *D = p->visits;
     const double mass = start_mass(p->d0, p->start, N, D);
-    it = 0;
-    res = 0.0;
+    int64_t it = 0;
+    double res = 0.0;
     while (it < p->max_iter) {
         ++it;
         res = 0.0;
@@ -458,20 +608,20 @@ static int acquire_opt(GridProblem *gp, int slot, PyObject *obj, int64_t n, int 
 }
 
 /* problem = (costs, H, W, goal, K, T, tol, max_iter, start, d0|None, value, hard, visits|None, grad|None,
- *            policy|None) */
+ *            policy|None[, linear]) */
 static int grid_problem_acquire(PyObject *tuple, GridProblem *gp)
 {
     memset(gp, 0, sizeof(*gp));
     PyObject *costs_o, *d0_o, *value_o, *hard_o, *visits_o, *grad_o, *policy_o;
     long long H, W, goal, max_iter, start;
-    int K;
+    int K, linear = 0;
     double T, tol;
     if (!PyTuple_Check(tuple)) {
         PyErr_SetString(PyExc_TypeError, "problem must be a tuple");
         return -1;
     }
-    if (!PyArg_ParseTuple(tuple, "OLLLiddLLOOOOOO", &costs_o, &H, &W, &goal, &K, &T, &tol, &max_iter, &start,
-                          &d0_o, &value_o, &hard_o, &visits_o, &grad_o, &policy_o))
+    if (!PyArg_ParseTuple(tuple, "OLLLiddLLOOOOOO|p", &costs_o, &H, &W, &goal, &K, &T, &tol, &max_iter, &start,
+                          &d0_o, &value_o, &hard_o, &visits_o, &grad_o, &policy_o, &linear))
         return -1;
     if (K != 4 && K != 8) {
         PyErr_SetString(PyExc_ValueError, "connectivity must be 4 or 8");
@@ -497,6 +647,7 @@ static int grid_problem_acquire(PyObject *tuple, GridProblem *gp)
     a->T = T;
     a->tol = tol;
     a->max_iter = max_iter;
+    a->linear = linear;
     return 0;
 fail:
     if (!PyErr_Occurred()) PyErr_SetString(PyExc_TypeError, "costs, value and hard buffers are required");
@@ -513,7 +664,8 @@ static PyObject *grid_problem_result(const GridSoft *a)
 PyDoc_STRVAR(grid_soft_doc,
              "grid_soft(problem) -> (iterations, residual, visit_iterations, visit_residual, diverged)\n\n"
              "problem = (costs, H, W, goal, K, T, tol, max_iter, start, d0|None, value, hard, visits|None,\n"
-             "           grad|None, policy|None); outputs are written into the given float64 buffers.");
+             "           grad|None, policy|None[, linear]); outputs are written into the given float64 buffers;\n"
+             "linear (default False) solves the scaled linear system before the log-space sweeps.");
 
 static PyObject *py_grid_soft(PyObject *self, PyObject *arg)
 {

@@ -61,6 +61,12 @@ NEIGHBOURS.flags.writeable = False
 DEFAULT_TOL = 1e-10
 DEFAULT_MAX_ITERATIONS = 10_000
 
+#: Grid value solvers: ``"linear"`` solves the scaled linear system for ``exp(-(V - J*) / T)`` by Gauss-Seidel
+#: sweeps of multiply-adds and confirms it with one log-space sweep; ``"log"`` makes every sweep in log space
+#: (log-sum-exp backups, the original solver). Both sweep in J* order to the same fixed point and tolerance.
+SOLVERS = ("linear", "log")
+DEFAULT_SOLVER = "log"
+
 
 # ------------------------------------------------------------------ results
 
@@ -280,6 +286,12 @@ def _check_options(temperature: object, tol: object, max_iterations: object) -> 
     return _as_temperature(temperature), _as_tol(tol), _as_count(max_iterations, "max_iterations", 1)
 
 
+def _as_solver(solver: object) -> str:
+    if not isinstance(solver, str) or solver not in SOLVERS:
+        raise ValueError(f"solver must be one of {', '.join(map(repr, SOLVERS))}, got {solver!r}")
+    return str(solver)
+
+
 # ------------------------------------------------------------------ grid
 
 
@@ -299,7 +311,7 @@ class _GridJob:
     grad: np.ndarray | None
     policy: np.ndarray | None
 
-    def args(self, tol: float, max_iterations: int) -> tuple:
+    def args(self, tol: float, max_iterations: int, solver: str = DEFAULT_SOLVER) -> tuple:
         H, W = self.costs.shape
         s = -1 if self.start is None else self.start[0] * W + self.start[1]
         return (
@@ -318,6 +330,7 @@ class _GridJob:
             self.visits,
             self.grad,
             self.policy,
+            solver == "linear",
         )
 
 
@@ -408,6 +421,7 @@ def soft_cost_to_go(
     connectivity: int = 8,
     tol: float = DEFAULT_TOL,
     max_iterations: int = DEFAULT_MAX_ITERATIONS,
+    solver: str = DEFAULT_SOLVER,
 ) -> SoftValue:
     """The soft (log-sum-exp) cost-to-go from every cell to ``goal`` (Algorithm 16 to its fixed point).
 
@@ -418,6 +432,7 @@ def soft_cost_to_go(
         connectivity: 8 (axial and diagonal steps) or 4.
         tol: stop when a sweep changes no value by more than this (cost units).
         max_iterations: most Gauss-Seidel sweeps.
+        solver: ``"linear"`` or ``"log"`` (see :data:`SOLVERS`).
 
     Returns:
         The :class:`SoftValue`; check ``converged`` (a temperature too high for the costs has no finite value).
@@ -428,7 +443,7 @@ def soft_cost_to_go(
     arr = _grid_costs(costs)
     t, tl, mi = _check_options(temperature, tol, max_iterations)
     job = _grid_job(arr, None, goal, t, connectivity, None, policy=False, visits=False)
-    return _field(job, _kern.grid_soft(job.args(tl, mi)), tl)
+    return _field(job, _kern.grid_soft(job.args(tl, mi, _as_solver(solver))), tl)
 
 
 def gibbs_policy(field: SoftValue) -> np.ndarray:
@@ -476,6 +491,7 @@ def soft_plan(
     policy: bool = False,
     tol: float = DEFAULT_TOL,
     max_iterations: int = DEFAULT_MAX_ITERATIONS,
+    solver: str = DEFAULT_SOLVER,
 ) -> SoftPlan:
     """Soft value, expected visits and ``d soft_cost / d costs`` of the MaxEnt path distribution to ``goal``.
 
@@ -490,6 +506,7 @@ def soft_plan(
         policy: also return the (H, W, K) Gibbs policy.
         tol: tolerance of both passes (values in cost units, visits relative to the start mass).
         max_iterations: most sweeps of each pass.
+        solver: value solver, ``"linear"`` or ``"log"`` (see :data:`SOLVERS`).
 
     Returns:
         The :class:`SoftPlan`; ``cost_gradient`` is the MaxEnt visitation (``(cost_gradient * costs).sum()``
@@ -502,7 +519,7 @@ def soft_plan(
     arr = _grid_costs(costs)
     t, tl, mi = _check_options(temperature, tol, max_iterations)
     job = _grid_job(arr, start, goal, t, connectivity, start_distribution, policy=bool(policy), visits=True)
-    return _plan(job, _kern.grid_soft(job.args(tl, mi)), tl)
+    return _plan(job, _kern.grid_soft(job.args(tl, mi, _as_solver(solver))), tl)
 
 
 def soft_plan_batch(
@@ -512,6 +529,7 @@ def soft_plan_batch(
     tol: float = DEFAULT_TOL,
     max_iterations: int = DEFAULT_MAX_ITERATIONS,
     raise_on_no_path: bool = True,
+    solver: str = DEFAULT_SOLVER,
 ) -> list[SoftPlan | None]:
     """Solve many soft planning problems in parallel threads with the GIL released.
 
@@ -525,6 +543,7 @@ def soft_plan_batch(
         max_iterations: as in :func:`soft_plan`, for every problem.
         raise_on_no_path: raise :class:`NoPathError` for an unreachable goal (default), else ``None`` in its
             place.
+        solver: as in :func:`soft_plan`, for every problem.
 
     Returns:
         One :class:`SoftPlan` (or ``None``) per problem.
@@ -532,6 +551,7 @@ def soft_plan_batch(
     threads = v.as_threads(threads)
     tl = _as_tol(tol)
     mi = _as_count(max_iterations, "max_iterations", 1)
+    sv = _as_solver(solver)
     checked: dict[int, np.ndarray] = {}
     jobs = []
     for i, prob in enumerate(problems):
@@ -557,7 +577,7 @@ def soft_plan_batch(
             )
         except (ValueError, TypeError) as exc:
             raise type(exc)(f"problem {i}: {exc}") from None
-    raws = _kern.grid_soft_batch([j.args(tl, mi) for j in jobs], threads)
+    raws = _kern.grid_soft_batch([j.args(tl, mi, sv) for j in jobs], threads)
     out: list[SoftPlan | None] = []
     for i, (job, raw) in enumerate(zip(jobs, raws, strict=True)):
         try:

@@ -275,6 +275,63 @@ static void grid_policy_fill(const double *costs, const double *V, const uint8_t
     }
 }
 
+/* ------------------------------------------------------------------ linear sweeps in sweep order
+ *
+ * Both linear passes (the scaled value system and the visits) sweep x(j) = b(j) + sum_k A[j K + k] x(nb[j K + k])
+ * over the positions j of the reachable cells in J* order (order[j]; position 0 is the goal). Storing A, x and
+ * the neighbour positions nb in that order makes every sweep read its own arrays sequentially; a step that
+ * leaves the map or the reachable set points to position M, where x is 0 (and its coefficient is 0 too).
+ */
+
+/* nb[j K + k]: the position of the step k's target from order[j], or M. pos: (N,) scratch. */
+static int32_t *position_graph(const int64_t *order, int64_t M, int64_t N, const uint8_t *mask, const int64_t *off,
+                               int K)
+{
+    int32_t *nb = (int32_t *)malloc((size_t)(M * K) * sizeof(int32_t));
+    int32_t *pos = (int32_t *)malloc((size_t)N * sizeof(int32_t));
+    if (!nb || !pos) {
+        free(nb);
+        free(pos);
+        return NULL;
+    }
+    for (int64_t j = 0; j < M; ++j) pos[order[j]] = (int32_t)j;
+    for (int64_t j = 0; j < M; ++j) {
+        const int64_t u = order[j];
+        for (int k = 0; k < K; ++k) nb[j * K + k] = ((mask[u] >> k) & 1u) ? pos[u + off[k]] : (int32_t)M;
+    }
+    free(pos);
+    return nb;
+}
+
+/* One Gauss-Seidel sweep over positions [j0, M), increasing when fwd, else decreasing; b may be NULL (0).
+ * Returns the largest change, divided by the new value when rel; *xmax receives the largest new value. */
+static inline double pos_sweep(const double *A, const int32_t *nb, const double *b, double *x, int64_t j0, int64_t M,
+                               int K, int fwd, int rel, double *xmax)
+{
+    double res = 0.0, mx = 0.0;
+    for (int64_t i = j0; i < M; ++i) {
+        const int64_t j = fwd ? i : M - 1 - (i - j0);
+        const double *a = A + j * K;
+        const int32_t *n = nb + j * K;
+        double acc = b ? b[j] : 0.0;
+        for (int k = 0; k < K; ++k) acc += a[k] * x[n[k]];
+        const double d = rel ? fabs(acc - x[j]) / acc : fabs(acc - x[j]);
+        if (d > res) res = d;
+        if (acc > mx) mx = acc;
+        x[j] = acc;
+    }
+    *xmax = mx;
+    return res;
+}
+
+/* pos_sweep with the connectivity a compile-time constant (unrolled inner loop). */
+static double pos_sweep_k(const double *A, const int32_t *nb, const double *b, double *x, int64_t j0, int64_t M,
+                          int K, int fwd, int rel, double *xmax)
+{
+    if (K == 4) return pos_sweep(A, nb, b, x, j0, M, 4, fwd, rel, xmax);
+    return pos_sweep(A, nb, b, x, j0, M, 8, fwd, rel, xmax);
+}
+
 /* ------------------------------------------------------------------ scaled linear solve of the soft value
  *
  * Z = exp(-V / T) solves the linear system Z(u) = sum_v exp(-q(u, v) / T) Z(v), Z(goal) = 1. Scaled by a centre
@@ -287,9 +344,9 @@ static void grid_policy_fill(const double *costs, const double *V, const uint8_t
  */
 #define RECENTRE 1e30
 
-/* A[u K + k] = a(u, u + off[k]) from the centre C (0 for steps that leave the map or the reachable set). */
-static void grid_coefficients(const GridSoft *p, const double *C, const uint8_t *mask, const int64_t *off,
-                              const int64_t *order, int64_t M, double *A)
+/* A[j K + k] = a(order[j], its step k) from the centre C (0 for steps that leave the map or the reachable set). */
+static void grid_coefficients(const GridSoft *p, const double *C, const int64_t *order, int64_t M,
+                              const int32_t *nb, const int64_t *off, double *A)
 {
     const int K = p->K;
     for (int64_t j = 1; j < M; ++j) {
@@ -297,35 +354,33 @@ static void grid_coefficients(const GridSoft *p, const double *C, const uint8_t 
         const double cu = p->costs[u];
         for (int k = 0; k < K; ++k) {
             double a = 0.0;
-            if ((mask[u] >> k) & 1u) {
+            if (nb[j * K + k] < M) {
                 const int64_t v = u + off[k];
                 a = exp(-(LEN[k] * 0.5 * (cu + p->costs[v]) + C[v] - C[u]) / p->T);
             }
-            A[u * K + k] = a;
+            A[j * K + k] = a;
         }
     }
 }
 
-/* The divergence certificate of divergence_step on the linear iterates y (increments y - snap directly). */
-static int divergence_step_linear(double *snap, double *lw, const double *y, const int64_t *order, int64_t M,
-                                  int64_t it)
+/* The divergence certificate of divergence_step on the linear iterates y (positions 1..M-1, increments
+ * y - snap directly). */
+static int divergence_step_linear(double *snap, double *lw, const double *y, int64_t M, int64_t it)
 {
     const int64_t ph = it % DIVERGE_PERIOD;
     if (ph == 0 || ph == 2) {
         for (int64_t j = 1; j < M; ++j) {
-            const int64_t s = order[j];
-            if (ph == 2) lw[s] = y[s] - snap[s];
-            snap[s] = y[s];
+            if (ph == 2) lw[j] = y[j] - snap[j];
+            snap[j] = y[j];
         }
     } else if (ph == 4) {
         int any = 0;
         for (int64_t j = 1; j < M; ++j) {
-            const int64_t s = order[j];
-            const double w = y[s] - snap[s];
-            if (!(w > 1e-7 * y[s])) return 0;
-            if (lw[s] > 0) {
+            const double w = y[j] - snap[j];
+            if (!(w > 1e-7 * y[j])) return 0;
+            if (lw[j] > 0) {
                 any = 1;
-                if (!(w >= (1.0 + 1e-9) * lw[s])) return 0;
+                if (!(w >= (1.0 + 1e-9) * lw[j])) return 0;
             }
         }
         return any;
@@ -336,42 +391,28 @@ static int divergence_step_linear(double *snap, double *lw, const double *y, con
 /* Linear sweeps from V = C (p->value) until the largest change of a sweep, T |dy| / y (= |dV| to first order),
  * is <= tol / 10, divergence is proven or max_iter sweeps are made; V = C - T log y at the end (V = C after an
  * overflow). Returns the sweeps made, or -1 when out of memory; sets p->diverged and p->residual. */
-static int64_t grid_value_linear(GridSoft *p, const int64_t *order, int64_t M, const uint8_t *mask,
+static int64_t grid_value_linear(GridSoft *p, const int64_t *order, int64_t M, const int32_t *nb,
                                  const int64_t *off)
 {
-    const int64_t N = p->H * p->W;
     const int K = p->K;
     const double T = p->T;
     double *C = p->value;
-    double *A = (double *)malloc((size_t)(N * K) * sizeof(double)), *y = (double *)malloc((size_t)N * sizeof(double));
-    double *snap = (double *)malloc((size_t)N * sizeof(double)), *lw = (double *)malloc((size_t)N * sizeof(double));
+    double *A = (double *)malloc((size_t)(M * K) * sizeof(double)), *y = (double *)malloc((size_t)(M + 1) * sizeof(double));
+    double *snap = (double *)malloc((size_t)M * sizeof(double)), *lw = (double *)malloc((size_t)M * sizeof(double));
     int64_t it = 0;
     double res = INFINITY;
     if (!A || !y || !snap || !lw) {
         it = -1;
         goto out;
     }
-    for (int64_t j = 0; j < M; ++j) y[order[j]] = 1.0;
-    grid_coefficients(p, C, mask, off, order, M, A);
-    divergence_step_linear(snap, lw, y, order, M, 0);
+    for (int64_t j = 0; j < M; ++j) y[j] = 1.0;
+    y[M] = 0.0;
+    grid_coefficients(p, C, order, M, nb, off, A);
+    divergence_step_linear(snap, lw, y, M, 0);
     while (it < p->max_iter) {
         ++it;
-        res = 0.0;
-        double ymax = 0.0;
-        const int fwd = (it & 1);
-        for (int64_t j = 1; j < M; ++j) {
-            const int64_t u = order[fwd ? j : M - j];
-            const unsigned mu = mask[u];
-            const double *a = A + u * K;
-            double s = 0.0;
-            for (int k = 0; k < K; ++k)
-                if ((mu >> k) & 1u) s += a[k] * y[u + off[k]];
-            const double d = fabs(s - y[u]) / s;
-            if (d > res) res = d;
-            if (s > ymax) ymax = s;
-            y[u] = s;
-        }
-        res *= T;
+        double ymax;
+        res = T * pos_sweep_k(A, nb, NULL, y, 1, M, K, (int)(it & 1), 1, &ymax);
         if (!(ymax <= RECENTRE)) { /* overflow (or NaN): the log-space sweeps take over from the last centre */
             if (!(ymax < INFINITY)) {
                 res = INFINITY;
@@ -379,21 +420,21 @@ static int64_t grid_value_linear(GridSoft *p, const int64_t *order, int64_t M, c
             }
             /* New centre: y and the certificate's snapshots scale by 1 / y per cell (a diagonal similarity). */
             for (int64_t j = 1; j < M; ++j) {
-                const int64_t u = order[j];
-                C[u] -= T * log(y[u]);
-                snap[u] /= y[u];
-                lw[u] /= y[u];
-                y[u] = 1.0;
+                C[order[j]] -= T * log(y[j]);
+                snap[j] /= y[j];
+                lw[j] /= y[j];
+                y[j] = 1.0;
             }
-            grid_coefficients(p, C, mask, off, order, M, A);
+            grid_coefficients(p, C, order, M, nb, off, A);
+            continue;
         }
         if (!(res > 0.1 * p->tol)) break;
-        if (divergence_step_linear(snap, lw, y, order, M, it)) {
+        if (divergence_step_linear(snap, lw, y, M, it)) {
             p->diverged = 1;
             break;
         }
     }
-    for (int64_t j = 1; j < M; ++j) C[order[j]] -= T * log(y[order[j]]);
+    for (int64_t j = 1; j < M; ++j) C[order[j]] -= T * log(y[j]);
 out:
     p->residual = res;
     free(A);
@@ -406,7 +447,8 @@ out:
 /* Soft value: from V = J*, the scaled linear solve when p->linear, then Gauss-Seidel sweeps in log space
  * (alternating increasing / decreasing J* order; order[0] is the goal) until a sweep changes nothing by more
  * than tol or divergence is proven. After a converged linear solve one log-space sweep confirms it. */
-static int grid_value_sweeps(GridSoft *p, const int64_t *order, int64_t M, const uint8_t *mask, const int64_t *off)
+static int grid_value_sweeps(GridSoft *p, const int64_t *order, int64_t M, const uint8_t *mask, const int32_t *nb,
+                             const int64_t *off)
 {
     const int64_t N = p->H * p->W;
     const int K = p->K;
@@ -415,7 +457,7 @@ static int grid_value_sweeps(GridSoft *p, const int64_t *order, int64_t M, const
     p->diverged = 0;
     int64_t it = 0;
     if (p->linear) {
-        it = grid_value_linear(p, order, M, mask, off);
+        it = grid_value_linear(p, order, M, nb, off);
         if (it < 0) return ERR_NOMEM;
         if (p->diverged || it >= p->max_iter) {
             p->iterations = it;
@@ -455,76 +497,83 @@ static int grid_value_sweeps(GridSoft *p, const int64_t *order, int64_t M, const
     return OK;
 }
 
+/* Expected visits: D(s) = d0(s) + sum_{u -> s, u != goal} D(u) pi(s | u), swept in decreasing J* order first,
+ * in position order (see pos_sweep) with Pin[j K + k] = pi(order[j] | its neighbour k). */
+static int grid_visits(GridSoft *p, const int64_t *order, int64_t M, const int32_t *nb, const double *P)
+{
+    const int64_t N = p->H * p->W;
+    const int K = p->K;
+    double *Pin = (double *)malloc((size_t)(M * K) * sizeof(double)), *b = (double *)malloc((size_t)M * sizeof(double));
+    double *x = (double *)malloc((size_t)(M + 1) * sizeof(double));
+    if (!Pin || !b || !x) {
+        free(Pin);
+        free(b);
+        free(x);
+        return ERR_NOMEM;
+    }
+    for (int64_t j = 0; j < M; ++j) {
+        for (int k = 0; k < K; ++k) {
+            const int32_t i = nb[j * K + k];
+            Pin[j * K + k] = (i < M && i > 0) ? P[order[i] * K + OPP[k]] : 0.0; /* position 0: the goal */
+        }
+        const int64_t s = order[j];
+        b[j] = p->d0 ? p->d0[s] : (s == p->start ? 1.0 : 0.0);
+        x[j] = 0.0;
+    }
+    x[M] = 0.0;
+    double *D = p->visits;
+    const double mass = start_mass(p->d0, p->start, N, D);
+    int64_t it = 0;
+    double res = 0.0, xmax;
+    while (it < p->max_iter) {
+        ++it;
+        res = pos_sweep_k(Pin, nb, b, x, 0, M, K, !(it & 1), 0, &xmax);
+        if (!(res > p->tol * mass)) break;
+    }
+    for (int64_t j = 0; j < M; ++j) D[order[j]] = x[j];
+    p->visit_iterations = it;
+    p->visit_residual = res / mass;
+    free(Pin);
+    free(b);
+    free(x);
+    return OK;
+}
+
 static int grid_soft_run(GridSoft *p)
 {
     const int64_t H = p->H, W = p->W, N = H * W;
     const int K = p->K;
-    const double T = p->T;
-    double *V = p->value;
+    int status = ERR_NOMEM;
+    double *V = p->value, *P = NULL;
+    int32_t *nb = NULL;
+    uint8_t *mask = NULL;
     int64_t *order = (int64_t *)malloc((size_t)N * sizeof(int64_t));
-    if (!order) return ERR_NOMEM;
-    int64_t M = 0;
-    if (grid_dijkstra(p, order, &M)) {
-        free(order);
-        return ERR_NOMEM;
-    }
+    int64_t M = 0, off[8];
+    if (!order || grid_dijkstra(p, order, &M)) goto out;
     memcpy(V, p->hard, (size_t)N * sizeof(double));
-    int64_t off[8];
     grid_offsets(W, off);
-    uint8_t *mask = grid_mask(p->hard, H, W, K);
-    if (!mask || grid_value_sweeps(p, order, M, mask, off)) {
-        free(mask);
-        free(order);
-        return ERR_NOMEM;
-    }
-
+    mask = grid_mask(p->hard, H, W, K);
+    nb = mask ? position_graph(order, M, N, mask, off, K) : NULL;
+    if (!nb || grid_value_sweeps(p, order, M, mask, nb, off)) goto out;
+    status = OK;
     if (!p->visits || p->diverged) {
         /* No finite visitation exists when the path sum diverges. */
         fill_nan(p->visits, N);
         fill_nan(p->grad, N);
         fill_nan(p->policy, N * K);
-        free(mask);
-        free(order);
-        return OK;
+        goto out;
     }
-
-    double *P = p->policy ? p->policy : (double *)malloc((size_t)N * K * sizeof(double));
+    P = p->policy ? p->policy : (double *)malloc((size_t)N * K * sizeof(double));
     if (!P) {
-        free(mask);
-        free(order);
-        return ERR_NOMEM;
+        status = ERR_NOMEM;
+        goto out;
     }
-    grid_policy_fill(p->costs, V, mask, H, W, K, T, p->goal, P);
-
-    /* Expected visits: D(s) = d0(s) + sum_{u -> s, u != goal} D(u) pi(s | u), decreasing J* (or V) order first. */
-    double *D = p->visits;
-    const double mass = start_mass(p->d0, p->start, N, D);
-    int64_t it = 0;
-    double res = 0.0;
-    while (it < p->max_iter) {
-        ++it;
-        res = 0.0;
-        const int bwd = (it & 1);
-        for (int64_t j = 0; j < M; ++j) {
-            const int64_t s = order[bwd ? M - 1 - j : j];
-            const unsigned ms = mask[s];
-            double acc = p->d0 ? p->d0[s] : (s == p->start ? 1.0 : 0.0);
-            for (int k = 0; k < K; ++k) {
-                if (!((ms >> k) & 1u)) continue;
-                const int64_t u = s + off[k];
-                if (u == p->goal) continue;
-                const double pk = P[u * K + OPP[k]];
-                if (pk > 0) acc += D[u] * pk;
-            }
-            const double d = fabs(acc - D[s]);
-            if (d > res) res = d;
-            D[s] = acc;
-        }
-        if (!(res > p->tol * mass)) break;
+    grid_policy_fill(p->costs, V, mask, H, W, K, p->T, p->goal, P);
+    if (grid_visits(p, order, M, nb, P)) {
+        status = ERR_NOMEM;
+        goto out;
     }
-    p->visit_iterations = it;
-    p->visit_residual = res / mass;
-
+    const double *D = p->visits;
     /* dV / dcosts: each expected traversal of (u, v) gives step_length / 2 to both cells. */
     if (p->grad) {
         double *G = p->grad;
@@ -542,10 +591,12 @@ static int grid_soft_run(GridSoft *p)
             }
         }
     }
-    if (!p->policy) free(P);
+out:
+    if (P != p->policy) free(P);
+    free(nb);
     free(mask);
     free(order);
-    return OK;
+    return status;
 }
 
 /* ------------------------------------------------------------------ buffer helpers */

@@ -18,6 +18,11 @@ earns -sum of its cells but the goal, and our geometric step cost (costs[u] + co
 ``max |dD|`` column). Ours is then also timed 8-connected and at 512^2. Each peer runs at the sizes it handles
 within ``--peer-seconds``; a size it cannot reach is printed as skipped, not estimated silently.
 
+Both grid value solvers (``solver="linear"``, the scaled linear system, and ``"log"``, log-space sweeps) are
+timed side by side, with their sweep counts (value + visits), the ratio to one A* call on a 1000^2 map
+(8-connected, costs uniform in [1, 10), corner to corner: ``scripts/bench_planner.py``'s case) measured in the
+same run, and the largest relative difference between the two solvers' values, visits and gradients.
+
     python scripts/bench_soft_planner.py [--quick] [--peer-seconds 120]
 """
 
@@ -29,7 +34,8 @@ import time
 import numpy as np
 
 from learch_torch.experiments.common import median_time
-from learch_torch.planning.soft import NEIGHBOURS, soft_plan
+from learch_torch.planning import astar
+from learch_torch.planning.soft import NEIGHBOURS, SOLVERS, soft_plan
 
 T = 1.0
 TOL = 1e-8
@@ -50,9 +56,55 @@ def moves(n: int) -> np.ndarray:
     return out
 
 
-def ours(costs: np.ndarray, connectivity: int = 4):
+def ours(costs: np.ndarray, connectivity: int = 4, solver: str = "log"):
     n = costs.shape[0]
-    return soft_plan(costs, (0, 0), (n - 1, n - 1), temperature=T, connectivity=connectivity, tol=TOL)
+    return soft_plan(
+        costs, (0, 0), (n - 1, n - 1), temperature=T, connectivity=connectivity, tol=TOL, solver=solver
+    )
+
+
+def astar_seconds(n: int = 1000) -> float:
+    """Median seconds of one 8-connected A* call corner to corner on an n^2 map of costs U[1, 10)."""
+    costs = np.random.default_rng(0).uniform(1.0, 10.0, (n, n))
+    return median_time(lambda: astar(costs, (0, 0), (n - 1, n - 1)), 5)[0]
+
+
+def max_rel_diff(a, b) -> float:
+    """Largest difference of a's value (elementwise), visits and gradient (relative to their largest entry)
+    from b's."""
+    fin = np.isfinite(b.value)
+    dv = np.max(np.abs(a.value[fin] - b.value[fin]) / np.maximum(np.abs(b.value[fin]), 1e-300))
+    dd = [
+        np.max(np.abs(x - y)) / np.max(np.abs(y))
+        for x, y in ((a.visits, b.visits), (a.cost_gradient, b.cost_gradient))
+    ]
+    return float(max(dv, *dd))
+
+
+def solver_table(quick: bool) -> None:
+    """Both solvers at the larger sizes, against A* 1000^2 timed in this run."""
+    t_astar = astar_seconds(300 if quick else 1000)
+    size = "300^2" if quick else "1000^2"
+    print(f"\none A* call, 8-conn {size} U[1, 10), corner to corner: {t_astar:.4f} s (median of 5)")
+    print(
+        "solver  conn    size    seconds   sweeps(value+visits)   x A*   converged  max rel diff linear vs log"
+    )
+    cases = [(64, 4), (64, 8), (128, 8)] if quick else [(256, 4), (256, 8), (512, 4), (512, 8), (1024, 8)]
+    for n, conn in cases:
+        costs = world(n, seed=1)
+        plans = {}
+        for solver in SOLVERS:
+            reps = 1 if quick or n >= 512 else 3
+            t, plans[solver] = median_time(
+                lambda costs=costs, conn=conn, s=solver: ours(costs, conn, s), reps
+            )
+            p = plans[solver]
+            sweeps = f"{p.field.iterations}+{p.visit_iterations}"
+            diff = f"{max_rel_diff(plans['linear'], p):.2e}" if solver == "log" else ""
+            print(
+                f"{solver:6s}  {conn}-conn  {n:4d}^2  {t:9.4f}  {sweeps:>20s}  {t / t_astar:6.1f}  {p.converged!s:9s}"
+                f"  {diff}"
+            )
 
 
 # ------------------------------------------------------------------ peers
@@ -201,6 +253,7 @@ def main() -> None:
                 f"ours ({conn}-conn)    {n:4d}^2  {t:10.5f} s  sweeps {plan.field.iterations}+{plan.visit_iterations}"
                 f"  converged {plan.converged}  visits[goal] {plan.visits[-1, -1]:.9f}"
             )
+    solver_table(args.quick)
     if args.quick:
         return
 

@@ -70,7 +70,9 @@ def test_divergence_and_iteration_limit_agree():
         new = soft_plan(costs, (0, 0), (19, 19), temperature=T, solver="linear")
         assert ref.field.diverged and new.field.diverged and not new.converged
         assert np.isnan(new.cost_gradient).all() and np.isnan(new.visits).all()
-    short = soft_cost_to_go(np.full((30, 30), 2.0), (0, 0), temperature=1.0, max_iterations=3, solver="linear")
+    short = soft_cost_to_go(
+        np.full((30, 30), 2.0), (0, 0), temperature=1.0, max_iterations=3, solver="linear"
+    )
     assert short.iterations == 3 and not short.converged and not short.diverged
 
 

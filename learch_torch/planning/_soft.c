@@ -303,18 +303,34 @@ static int32_t *position_graph(const int64_t *order, int64_t M, int64_t N, const
     return nb;
 }
 
+/* b + a[0] x[n[0]] + a[1] x[n[1]] + ..., added left to right. */
+static inline double sequential_sum(double b, const double *a, const int32_t *n, const double *x, int K)
+{
+    double acc = b;
+    for (int k = 0; k < K; ++k) acc += a[k] * x[n[k]];
+    return acc;
+}
+
+/* sum_k a[k] x[n[k]] added pairwise: a shorter chain of dependent additions than sequential_sum's (the linear
+ * solver's sweeps; the log solver's visits keep sequential_sum, bit for bit their original loop). */
+static inline double pos_dot(const double *a, const int32_t *n, const double *x, int K)
+{
+    const double s0 = a[0] * x[n[0]] + a[1] * x[n[1]], s1 = a[2] * x[n[2]] + a[3] * x[n[3]];
+    if (K == 4) return s0 + s1;
+    const double s2 = a[4] * x[n[4]] + a[5] * x[n[5]], s3 = a[6] * x[n[6]] + a[7] * x[n[7]];
+    return (s0 + s1) + (s2 + s3);
+}
+
 /* One Gauss-Seidel sweep over positions [j0, M), increasing when fwd, else decreasing; b may be NULL (0).
  * Returns the largest change, divided by the new value when rel; *xmax receives the largest new value. */
 static inline double pos_sweep(const double *A, const int32_t *nb, const double *b, double *x, int64_t j0, int64_t M,
-                               int K, int fwd, int rel, double *xmax)
+                               int K, int tree, int fwd, int rel, double *xmax)
 {
     double res = 0.0, mx = 0.0;
     for (int64_t i = j0; i < M; ++i) {
         const int64_t j = fwd ? i : M - 1 - (i - j0);
-        const double *a = A + j * K;
-        const int32_t *n = nb + j * K;
-        double acc = b ? b[j] : 0.0;
-        for (int k = 0; k < K; ++k) acc += a[k] * x[n[k]];
+        const double acc = tree ? (b ? b[j] : 0.0) + pos_dot(A + j * K, nb + j * K, x, K)
+                                : sequential_sum(b ? b[j] : 0.0, A + j * K, nb + j * K, x, K);
         const double d = rel ? fabs(acc - x[j]) / acc : fabs(acc - x[j]);
         if (d > res) res = d;
         if (acc > mx) mx = acc;
@@ -324,12 +340,16 @@ static inline double pos_sweep(const double *A, const int32_t *nb, const double 
     return res;
 }
 
-/* pos_sweep with the connectivity a compile-time constant (unrolled inner loop). */
+/* pos_sweep with the connectivity and the summation compile-time constants (unrolled inner loop). */
 static double pos_sweep_k(const double *A, const int32_t *nb, const double *b, double *x, int64_t j0, int64_t M,
-                          int K, int fwd, int rel, double *xmax)
+                          int K, int tree, int fwd, int rel, double *xmax)
 {
-    if (K == 4) return pos_sweep(A, nb, b, x, j0, M, 4, fwd, rel, xmax);
-    return pos_sweep(A, nb, b, x, j0, M, 8, fwd, rel, xmax);
+    if (tree) {
+        if (K == 4) return pos_sweep(A, nb, b, x, j0, M, 4, 1, fwd, rel, xmax);
+        return pos_sweep(A, nb, b, x, j0, M, 8, 1, fwd, rel, xmax);
+    }
+    if (K == 4) return pos_sweep(A, nb, b, x, j0, M, 4, 0, fwd, rel, xmax);
+    return pos_sweep(A, nb, b, x, j0, M, 8, 0, fwd, rel, xmax);
 }
 
 /* ------------------------------------------------------------------ scaled linear solve of the soft value
@@ -412,7 +432,7 @@ static int64_t grid_value_linear(GridSoft *p, const int64_t *order, int64_t M, c
     while (it < p->max_iter) {
         ++it;
         double ymax;
-        res = T * pos_sweep_k(A, nb, NULL, y, 1, M, K, (int)(it & 1), 1, &ymax);
+        res = T * pos_sweep_k(A, nb, NULL, y, 1, M, K, 1, (int)(it & 1), 1, &ymax);
         if (!(ymax <= RECENTRE)) { /* overflow (or NaN): the log-space sweeps take over from the last centre */
             if (!(ymax < INFINITY)) {
                 res = INFINITY;
@@ -527,7 +547,7 @@ static int grid_visits(GridSoft *p, const int64_t *order, int64_t M, const int32
     double res = 0.0, xmax;
     while (it < p->max_iter) {
         ++it;
-        res = pos_sweep_k(Pin, nb, b, x, 0, M, K, !(it & 1), 0, &xmax);
+        res = pos_sweep_k(Pin, nb, b, x, 0, M, K, p->linear, !(it & 1), 0, &xmax);
         if (!(res > p->tol * mass)) break;
     }
     for (int64_t j = 0; j < M; ++j) D[order[j]] = x[j];

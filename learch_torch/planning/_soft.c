@@ -331,8 +331,8 @@ static inline double pos_sweep(const double *A, const int32_t *nb, const double 
         const int64_t j = fwd ? i : M - 1 - (i - j0);
         const double acc = tree ? (b ? b[j] : 0.0) + pos_dot(A + j * K, nb + j * K, x, K)
                                 : sequential_sum(b ? b[j] : 0.0, A + j * K, nb + j * K, x, K);
-        const double d = rel ? fabs(acc - x[j]) / acc : fabs(acc - x[j]);
-        if (d > res) res = d;
+        const double d = fabs(acc - x[j]);
+        if (rel ? d > res * acc : d > res) res = rel ? d / acc : d; /* a division only for a new maximum */
         if (acc > mx) mx = acc;
         x[j] = acc;
     }

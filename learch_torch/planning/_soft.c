@@ -18,6 +18,9 @@
  * to the fixed point when the path sum converges) and is swept in log space (log-sum-exp with the minimum
  * subtracted), alternating increasing and decreasing J* order, until the largest change of a sweep is <= tol.
  * The visit counts are swept the same way (decreasing J* first: flow runs toward the goal).
+ * With `linear` set, the value is first solved as the linear system of the scaled partition function
+ * exp(-(V - J*) / T) by the same sweeps (multiply-adds instead of log-sum-exp backups; see grid_value_linear),
+ * then confirmed by one log-space sweep. Both linear passes sweep arrays stored in J* order (pos_sweep).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>

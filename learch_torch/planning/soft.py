@@ -34,8 +34,12 @@ Solver. A Dijkstra from the goal gives J* and an ordering; V starts at J* (a sub
 decrease monotonically to the fixed point) and is refined by Gauss-Seidel sweeps in log space (log-sum-exp
 with the minimum subtracted), alternating increasing and decreasing J* order, until the largest change of a
 sweep is at most ``tol`` (the error left can exceed the last change when the path sum converges slowly, i.e.
-close to the existence limit); the visits are swept the same way. Everything runs in float64 with the GIL released;
-:func:`soft_plan_batch` solves many problems on parallel threads.
+close to the existence limit); the visits are swept the same way. With ``solver="linear"`` the value is instead
+solved as the linear system of the scaled partition function ``exp(-(V - J*) / T)`` by the same sweeps made of
+multiply-adds (no exponentials), then confirmed by one log-space sweep: several times faster, equal to the
+``"log"`` solver to about 1e-9 relative (the default stays ``"log"``, whose results are pinned bit for bit by the
+golden tests). Everything runs in float64 with the GIL released; :func:`soft_plan_batch` solves many problems on
+parallel threads.
 """
 
 from __future__ import annotations

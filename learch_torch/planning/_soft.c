@@ -18,6 +18,9 @@
  * to the fixed point when the path sum converges) and is swept in log space (log-sum-exp with the minimum
  * subtracted), alternating increasing and decreasing J* order, until the largest change of a sweep is <= tol.
  * The visit counts are swept the same way (decreasing J* first: flow runs toward the goal).
+ * With `linear` set, the value is first solved as the linear system of the scaled partition function
+ * exp(-(V - J*) / T) by the same sweeps (multiply-adds instead of log-sum-exp backups; see grid_value_linear),
+ * then confirmed by one log-space sweep. Both linear passes sweep arrays stored in J* order (pos_sweep).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -152,6 +155,7 @@ typedef struct {
     int K;                     /* connectivity: 4 or 8 */
     double T, tol;
     int64_t max_iter;
+    int linear; /* 1: solve the scaled linear system first (grid_value_linear), 0: log-space sweeps only */
     /* outputs (value and hard always; the rest may be NULL) */
     double *value, *hard, *visits, *grad, *policy;
     int64_t iterations, visit_iterations;
@@ -274,42 +278,228 @@ static void grid_policy_fill(const double *costs, const double *V, const uint8_t
     }
 }
 
-static int grid_soft_run(GridSoft *p)
+/* ------------------------------------------------------------------ linear sweeps in sweep order
+ *
+ * Both linear passes (the scaled value system and the visits) sweep x(j) = b(j) + sum_k A[j K + k] x(nb[j K + k])
+ * over the positions j of the reachable cells in J* order (order[j]; position 0 is the goal). Storing A, x and
+ * the neighbour positions nb in that order makes every sweep read its own arrays sequentially; a step that
+ * leaves the map or the reachable set points to position M, where x is 0 (and its coefficient is 0 too).
+ */
+
+/* nb[j K + k]: the position of the step k's target from order[j], or M. pos: (N,) scratch. */
+static int32_t *position_graph(const int64_t *order, int64_t M, int64_t N, const uint8_t *mask, const int64_t *off,
+                               int K)
 {
-    const int64_t H = p->H, W = p->W, N = H * W;
+    int32_t *nb = (int32_t *)malloc((size_t)(M * K) * sizeof(int32_t));
+    int32_t *pos = (int32_t *)malloc((size_t)N * sizeof(int32_t));
+    if (!nb || !pos) {
+        free(nb);
+        free(pos);
+        return NULL;
+    }
+    for (int64_t j = 0; j < M; ++j) pos[order[j]] = (int32_t)j;
+    for (int64_t j = 0; j < M; ++j) {
+        const int64_t u = order[j];
+        for (int k = 0; k < K; ++k) nb[j * K + k] = ((mask[u] >> k) & 1u) ? pos[u + off[k]] : (int32_t)M;
+    }
+    free(pos);
+    return nb;
+}
+
+/* b + a[0] x[n[0]] + a[1] x[n[1]] + ..., added left to right. */
+static inline double sequential_sum(double b, const double *a, const int32_t *n, const double *x, int K)
+{
+    double acc = b;
+    for (int k = 0; k < K; ++k) acc += a[k] * x[n[k]];
+    return acc;
+}
+
+/* sum_k a[k] x[n[k]] added pairwise: a shorter chain of dependent additions than sequential_sum's (the linear
+ * solver's sweeps; the log solver's visits keep sequential_sum, bit for bit their original loop). */
+static inline double pos_dot(const double *a, const int32_t *n, const double *x, int K)
+{
+    const double s0 = a[0] * x[n[0]] + a[1] * x[n[1]], s1 = a[2] * x[n[2]] + a[3] * x[n[3]];
+    if (K == 4) return s0 + s1;
+    const double s2 = a[4] * x[n[4]] + a[5] * x[n[5]], s3 = a[6] * x[n[6]] + a[7] * x[n[7]];
+    return (s0 + s1) + (s2 + s3);
+}
+
+/* One Gauss-Seidel sweep over positions [j0, M), increasing when fwd, else decreasing; b may be NULL (0).
+ * Returns the largest change, divided by the new value when rel; *xmax receives the largest new value. */
+static inline double pos_sweep(const double *A, const int32_t *nb, const double *b, double *x, int64_t j0, int64_t M,
+                               int K, int tree, int fwd, int rel, double *xmax)
+{
+    double res = 0.0, mx = 0.0;
+    for (int64_t i = j0; i < M; ++i) {
+        const int64_t j = fwd ? i : M - 1 - (i - j0);
+        const double acc = tree ? (b ? b[j] : 0.0) + pos_dot(A + j * K, nb + j * K, x, K)
+                                : sequential_sum(b ? b[j] : 0.0, A + j * K, nb + j * K, x, K);
+        const double d = fabs(acc - x[j]);
+        if (rel ? d > res * acc : d > res) res = rel ? d / acc : d; /* a division only for a new maximum */
+        if (acc > mx) mx = acc;
+        x[j] = acc;
+    }
+    *xmax = mx;
+    return res;
+}
+
+/* pos_sweep with the connectivity and the summation compile-time constants (unrolled inner loop). */
+static double pos_sweep_k(const double *A, const int32_t *nb, const double *b, double *x, int64_t j0, int64_t M,
+                          int K, int tree, int fwd, int rel, double *xmax)
+{
+    if (tree) {
+        if (K == 4) return pos_sweep(A, nb, b, x, j0, M, 4, 1, fwd, rel, xmax);
+        return pos_sweep(A, nb, b, x, j0, M, 8, 1, fwd, rel, xmax);
+    }
+    if (K == 4) return pos_sweep(A, nb, b, x, j0, M, 4, 0, fwd, rel, xmax);
+    return pos_sweep(A, nb, b, x, j0, M, 8, 0, fwd, rel, xmax);
+}
+
+/* ------------------------------------------------------------------ scaled linear solve of the soft value
+ *
+ * Z = exp(-V / T) solves the linear system Z(u) = sum_v exp(-q(u, v) / T) Z(v), Z(goal) = 1. Scaled by a centre
+ * C (V's current iterate, first J*), y = exp(-(V - C) / T) solves y(u) = sum_v a(u, v) y(v), y(goal) = 1, with
+ * a(u, v) = exp(-(q(u, v) + C(v) - C(u)) / T), in (0, 1] for C = J* by the triangle inequality. Its Gauss-Seidel
+ * sweeps are the log-space sweeps' exact linear counterpart (same order, same iterates up to rounding) but cost
+ * K multiply-adds a cell instead of K exponentials and a logarithm. y starts at 1 (V = C, a sub-solution), so
+ * it grows monotonically; once it exceeds RECENTRE the centre moves to the current V and y restarts at 1. A
+ * sweep that overflows hands the last centre back to the log-space sweeps, which then do all the work.
+ */
+#define RECENTRE 1e30
+
+/* A[j K + k] = a(order[j], its step k) from the centre C (0 for steps that leave the map or the reachable set). */
+static void grid_coefficients(const GridSoft *p, const double *C, const int64_t *order, int64_t M,
+                              const int32_t *nb, const int64_t *off, double *A)
+{
+    const int K = p->K;
+    for (int64_t j = 1; j < M; ++j) {
+        const int64_t u = order[j];
+        const double cu = p->costs[u];
+        for (int k = 0; k < K; ++k) {
+            double a = 0.0;
+            if (nb[j * K + k] < M) {
+                const int64_t v = u + off[k];
+                a = exp(-(LEN[k] * 0.5 * (cu + p->costs[v]) + C[v] - C[u]) / p->T);
+            }
+            A[j * K + k] = a;
+        }
+    }
+}
+
+/* The divergence certificate of divergence_step on the linear iterates y (positions 1..M-1, increments
+ * y - snap directly). */
+static int divergence_step_linear(double *snap, double *lw, const double *y, int64_t M, int64_t it)
+{
+    const int64_t ph = it % DIVERGE_PERIOD;
+    if (ph == 0 || ph == 2) {
+        for (int64_t j = 1; j < M; ++j) {
+            if (ph == 2) lw[j] = y[j] - snap[j];
+            snap[j] = y[j];
+        }
+    } else if (ph == 4) {
+        int any = 0;
+        for (int64_t j = 1; j < M; ++j) {
+            const double w = y[j] - snap[j];
+            if (!(w > 1e-7 * y[j])) return 0;
+            if (lw[j] > 0) {
+                any = 1;
+                if (!(w >= (1.0 + 1e-9) * lw[j])) return 0;
+            }
+        }
+        return any;
+    }
+    return 0;
+}
+
+/* Linear sweeps from V = C (p->value) until the largest change of a sweep, T |dy| / y (= |dV| to first order),
+ * is <= tol / 10, divergence is proven or max_iter sweeps are made; V = C - T log y at the end (V = C after an
+ * overflow). Returns the sweeps made, or -1 when out of memory; sets p->diverged and p->residual. */
+static int64_t grid_value_linear(GridSoft *p, const int64_t *order, int64_t M, const int32_t *nb,
+                                 const int64_t *off)
+{
     const int K = p->K;
     const double T = p->T;
-    double *V = p->value;
-    double q[8];
-    int64_t *order = (int64_t *)malloc((size_t)N * sizeof(int64_t));
-    if (!order) return ERR_NOMEM;
-    int64_t M = 0;
-    if (grid_dijkstra(p, order, &M)) {
-        free(order);
-        return ERR_NOMEM;
+    double *C = p->value;
+    double *A = (double *)malloc((size_t)(M * K) * sizeof(double)), *y = (double *)malloc((size_t)(M + 1) * sizeof(double));
+    double *snap = (double *)malloc((size_t)M * sizeof(double)), *lw = (double *)malloc((size_t)M * sizeof(double));
+    int64_t it = 0;
+    double res = INFINITY;
+    if (!A || !y || !snap || !lw) {
+        it = -1;
+        goto out;
     }
-    memcpy(V, p->hard, (size_t)N * sizeof(double));
-    int64_t off[8];
-    grid_offsets(W, off);
-    uint8_t *mask = grid_mask(p->hard, H, W, K);
+    for (int64_t j = 0; j < M; ++j) y[j] = 1.0;
+    y[M] = 0.0;
+    grid_coefficients(p, C, order, M, nb, off, A);
+    divergence_step_linear(snap, lw, y, M, 0);
+    while (it < p->max_iter) {
+        ++it;
+        double ymax;
+        res = T * pos_sweep_k(A, nb, NULL, y, 1, M, K, 1, (int)(it & 1), 1, &ymax);
+        if (!(ymax <= RECENTRE)) { /* overflow (or NaN): the log-space sweeps take over from the last centre */
+            if (!(ymax < INFINITY)) {
+                res = INFINITY;
+                goto out;
+            }
+            /* New centre: y and the certificate's snapshots scale by 1 / y per cell (a diagonal similarity). */
+            for (int64_t j = 1; j < M; ++j) {
+                C[order[j]] -= T * log(y[j]);
+                snap[j] /= y[j];
+                lw[j] /= y[j];
+                y[j] = 1.0;
+            }
+            grid_coefficients(p, C, order, M, nb, off, A);
+            continue;
+        }
+        if (!(res > 0.1 * p->tol)) break;
+        if (divergence_step_linear(snap, lw, y, M, it)) {
+            p->diverged = 1;
+            break;
+        }
+    }
+    for (int64_t j = 1; j < M; ++j) C[order[j]] -= T * log(y[j]);
+out:
+    p->residual = res;
+    free(A);
+    free(y);
+    free(snap);
+    free(lw);
+    return it;
+}
+
+/* Soft value: from V = J*, the scaled linear solve when p->linear, then Gauss-Seidel sweeps in log space
+ * (alternating increasing / decreasing J* order; order[0] is the goal) until a sweep changes nothing by more
+ * than tol or divergence is proven. After a converged linear solve one log-space sweep confirms it. */
+static int grid_value_sweeps(GridSoft *p, const int64_t *order, int64_t M, const uint8_t *mask, const int32_t *nb,
+                             const int64_t *off)
+{
+    const int64_t N = p->H * p->W;
+    const int K = p->K;
+    const double T = p->T;
+    double *V = p->value, q[8];
+    p->diverged = 0;
+    int64_t it = 0;
+    if (p->linear) {
+        it = grid_value_linear(p, order, M, nb, off);
+        if (it < 0) return ERR_NOMEM;
+        if (p->diverged || it >= p->max_iter) {
+            p->iterations = it;
+            return OK;
+        }
+    }
+    const int64_t it0 = it;
     double *snap = (double *)malloc((size_t)N * sizeof(double)), *lw = (double *)malloc((size_t)N * sizeof(double));
-    if (!snap || !lw || !mask) {
+    if (!snap || !lw) {
         free(snap);
         free(lw);
-        free(mask);
-        free(order);
         return ERR_NOMEM;
     }
-
-    /* Soft value: Gauss-Seidel sweeps, alternating increasing / decreasing J* order; order[0] is the goal. */
     double res = 0.0;
-    int64_t it = 0;
-    p->diverged = 0;
     divergence_step(snap, lw, V, order, M, 0, T);
     while (it < p->max_iter) {
         ++it;
         res = 0.0;
-        const int fwd = (it & 1);
+        const int fwd = ((it - it0) & 1);
         for (int64_t j = 1; j < M; ++j) {
             const int64_t u = order[fwd ? j : M - j];
             const double nv = grid_backup(p->costs, V, u, mask[u], off, K, T, q);
@@ -318,7 +508,7 @@ static int grid_soft_run(GridSoft *p)
             V[u] = nv;
         }
         if (!(res > p->tol)) break; /* also stops on NaN */
-        if (divergence_step(snap, lw, V, order, M, it, T)) {
+        if (divergence_step(snap, lw, V, order, M, it - it0, T)) {
             p->diverged = 1;
             break;
         }
@@ -327,54 +517,86 @@ static int grid_soft_run(GridSoft *p)
     free(lw);
     p->iterations = it;
     p->residual = res;
+    return OK;
+}
 
+/* Expected visits: D(s) = d0(s) + sum_{u -> s, u != goal} D(u) pi(s | u), swept in decreasing J* order first,
+ * in position order (see pos_sweep) with Pin[j K + k] = pi(order[j] | its neighbour k). */
+static int grid_visits(GridSoft *p, const int64_t *order, int64_t M, const int32_t *nb, const double *P)
+{
+    const int64_t N = p->H * p->W;
+    const int K = p->K;
+    double *Pin = (double *)malloc((size_t)(M * K) * sizeof(double)), *b = (double *)malloc((size_t)M * sizeof(double));
+    double *x = (double *)malloc((size_t)(M + 1) * sizeof(double));
+    if (!Pin || !b || !x) {
+        free(Pin);
+        free(b);
+        free(x);
+        return ERR_NOMEM;
+    }
+    for (int64_t j = 0; j < M; ++j) {
+        for (int k = 0; k < K; ++k) {
+            const int32_t i = nb[j * K + k];
+            Pin[j * K + k] = (i < M && i > 0) ? P[order[i] * K + OPP[k]] : 0.0; /* position 0: the goal */
+        }
+        const int64_t s = order[j];
+        b[j] = p->d0 ? p->d0[s] : (s == p->start ? 1.0 : 0.0);
+        x[j] = 0.0;
+    }
+    x[M] = 0.0;
+    double *D = p->visits;
+    const double mass = start_mass(p->d0, p->start, N, D);
+    int64_t it = 0;
+    double res = 0.0, xmax;
+    while (it < p->max_iter) {
+        ++it;
+        res = pos_sweep_k(Pin, nb, b, x, 0, M, K, p->linear, !(it & 1), 0, &xmax);
+        if (!(res > p->tol * mass)) break;
+    }
+    for (int64_t j = 0; j < M; ++j) D[order[j]] = x[j];
+    p->visit_iterations = it;
+    p->visit_residual = res / mass;
+    free(Pin);
+    free(b);
+    free(x);
+    return OK;
+}
+
+static int grid_soft_run(GridSoft *p)
+{
+    const int64_t H = p->H, W = p->W, N = H * W;
+    const int K = p->K;
+    int status = ERR_NOMEM;
+    double *V = p->value, *P = NULL;
+    int32_t *nb = NULL;
+    uint8_t *mask = NULL;
+    int64_t *order = (int64_t *)malloc((size_t)N * sizeof(int64_t));
+    int64_t M = 0, off[8];
+    if (!order || grid_dijkstra(p, order, &M)) goto out;
+    memcpy(V, p->hard, (size_t)N * sizeof(double));
+    grid_offsets(W, off);
+    mask = grid_mask(p->hard, H, W, K);
+    nb = mask ? position_graph(order, M, N, mask, off, K) : NULL;
+    if (!nb || grid_value_sweeps(p, order, M, mask, nb, off)) goto out;
+    status = OK;
     if (!p->visits || p->diverged) {
         /* No finite visitation exists when the path sum diverges. */
         fill_nan(p->visits, N);
         fill_nan(p->grad, N);
         fill_nan(p->policy, N * K);
-        free(mask);
-        free(order);
-        return OK;
+        goto out;
     }
-
-    double *P = p->policy ? p->policy : (double *)malloc((size_t)N * K * sizeof(double));
+    P = p->policy ? p->policy : (double *)malloc((size_t)N * K * sizeof(double));
     if (!P) {
-        free(mask);
-        free(order);
-        return ERR_NOMEM;
+        status = ERR_NOMEM;
+        goto out;
     }
-    grid_policy_fill(p->costs, V, mask, H, W, K, T, p->goal, P);
-
-    /* Expected visits: D(s) = d0(s) + sum_{u -> s, u != goal} D(u) pi(s | u), decreasing J* order first. */
-    double *D = p->visits;
-    const double mass = start_mass(p->d0, p->start, N, D);
-    it = 0;
-    res = 0.0;
-    while (it < p->max_iter) {
-        ++it;
-        res = 0.0;
-        const int bwd = (it & 1);
-        for (int64_t j = 0; j < M; ++j) {
-            const int64_t s = order[bwd ? M - 1 - j : j];
-            const unsigned ms = mask[s];
-            double acc = p->d0 ? p->d0[s] : (s == p->start ? 1.0 : 0.0);
-            for (int k = 0; k < K; ++k) {
-                if (!((ms >> k) & 1u)) continue;
-                const int64_t u = s + off[k];
-                if (u == p->goal) continue;
-                const double pk = P[u * K + OPP[k]];
-                if (pk > 0) acc += D[u] * pk;
-            }
-            const double d = fabs(acc - D[s]);
-            if (d > res) res = d;
-            D[s] = acc;
-        }
-        if (!(res > p->tol * mass)) break;
+    grid_policy_fill(p->costs, V, mask, H, W, K, p->T, p->goal, P);
+    if (grid_visits(p, order, M, nb, P)) {
+        status = ERR_NOMEM;
+        goto out;
     }
-    p->visit_iterations = it;
-    p->visit_residual = res / mass;
-
+    const double *D = p->visits;
     /* dV / dcosts: each expected traversal of (u, v) gives step_length / 2 to both cells. */
     if (p->grad) {
         double *G = p->grad;
@@ -392,10 +614,12 @@ static int grid_soft_run(GridSoft *p)
             }
         }
     }
-    if (!p->policy) free(P);
+out:
+    if (P != p->policy) free(P);
+    free(nb);
     free(mask);
     free(order);
-    return OK;
+    return status;
 }
 
 /* ------------------------------------------------------------------ buffer helpers */
@@ -458,20 +682,20 @@ static int acquire_opt(GridProblem *gp, int slot, PyObject *obj, int64_t n, int 
 }
 
 /* problem = (costs, H, W, goal, K, T, tol, max_iter, start, d0|None, value, hard, visits|None, grad|None,
- *            policy|None) */
+ *            policy|None[, linear]) */
 static int grid_problem_acquire(PyObject *tuple, GridProblem *gp)
 {
     memset(gp, 0, sizeof(*gp));
     PyObject *costs_o, *d0_o, *value_o, *hard_o, *visits_o, *grad_o, *policy_o;
     long long H, W, goal, max_iter, start;
-    int K;
+    int K, linear = 0;
     double T, tol;
     if (!PyTuple_Check(tuple)) {
         PyErr_SetString(PyExc_TypeError, "problem must be a tuple");
         return -1;
     }
-    if (!PyArg_ParseTuple(tuple, "OLLLiddLLOOOOOO", &costs_o, &H, &W, &goal, &K, &T, &tol, &max_iter, &start,
-                          &d0_o, &value_o, &hard_o, &visits_o, &grad_o, &policy_o))
+    if (!PyArg_ParseTuple(tuple, "OLLLiddLLOOOOOO|p", &costs_o, &H, &W, &goal, &K, &T, &tol, &max_iter, &start,
+                          &d0_o, &value_o, &hard_o, &visits_o, &grad_o, &policy_o, &linear))
         return -1;
     if (K != 4 && K != 8) {
         PyErr_SetString(PyExc_ValueError, "connectivity must be 4 or 8");
@@ -497,6 +721,7 @@ static int grid_problem_acquire(PyObject *tuple, GridProblem *gp)
     a->T = T;
     a->tol = tol;
     a->max_iter = max_iter;
+    a->linear = linear;
     return 0;
 fail:
     if (!PyErr_Occurred()) PyErr_SetString(PyExc_TypeError, "costs, value and hard buffers are required");
@@ -513,7 +738,8 @@ static PyObject *grid_problem_result(const GridSoft *a)
 PyDoc_STRVAR(grid_soft_doc,
              "grid_soft(problem) -> (iterations, residual, visit_iterations, visit_residual, diverged)\n\n"
              "problem = (costs, H, W, goal, K, T, tol, max_iter, start, d0|None, value, hard, visits|None,\n"
-             "           grad|None, policy|None); outputs are written into the given float64 buffers.");
+             "           grad|None, policy|None[, linear]); outputs are written into the given float64 buffers;\n"
+             "linear (default False) solves the scaled linear system before the log-space sweeps.");
 
 static PyObject *py_grid_soft(PyObject *self, PyObject *arg)
 {

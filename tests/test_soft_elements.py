@@ -192,3 +192,33 @@ def test_soft_graph_planner_costs_too_small_for_the_temperature_raise_the_one_er
     ):
         planner.plan(np.full(head.size, 0.1))
     assert issubclass(SoftPlanDivergedError, ValueError)
+
+
+def test_soft_grid_planner_solver_option_matches_the_log_solver():
+    """``SoftGridPlanner(solver="linear")`` gives the log-space solver's value and visits to 1e-9 relative, alone
+    and in a batch that mixes both solvers (answers in the planners' order); an unknown solver is refused."""
+    import numpy as np
+    import pytest
+
+    from learch_torch.planning.soft_elements import SoftGridPlanner
+
+    rng = np.random.default_rng(4)
+    costs = [rng.uniform(1.5, 4.0, 24 * 24) for _ in range(3)]  # cost / T > 1.78: finite
+    ends = [((1, 2), (20, 21)), ((22, 3), (2, 19)), ((12, 12), (0, 0))]
+    planners = {
+        s: [SoftGridPlanner((24, 24), a, b, 0.7, solver=s) for a, b in ends] for s in ("log", "linear")
+    }
+    log = SoftGridPlanner.plan_batch(planners["log"], costs)
+    lin = SoftGridPlanner.plan_batch(planners["linear"], costs)
+    mixed = SoftGridPlanner.plan_batch(
+        [planners["linear"][0], planners["log"][1], planners["linear"][2]], costs
+    )
+    for a, b in [*zip(log, lin, strict=True), *zip(log, mixed, strict=True)]:
+        assert b.value == pytest.approx(a.value, rel=1e-9)
+        dense_a = np.zeros(24 * 24)
+        dense_b = np.zeros(24 * 24)
+        dense_a[a.visitation.indices] = a.visitation.weights
+        dense_b[b.visitation.indices] = b.visitation.weights
+        np.testing.assert_allclose(dense_b, dense_a, rtol=0, atol=1e-9 * np.abs(dense_a).max())
+    with pytest.raises(ValueError, match="solver must be one of 'linear', 'log', got 'fast'"):
+        SoftGridPlanner((4, 4), (0, 0), (3, 3), 1.0, solver="fast")

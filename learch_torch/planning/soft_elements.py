@@ -29,7 +29,14 @@ from learch_torch.planning.elements import ElementPlan, Visitation
 from learch_torch.planning.errors import SoftPlanDivergedError
 from learch_torch.planning.graph import graph_astar
 from learch_torch.planning.grid import PlanProblem, astar_batch
-from learch_torch.planning.soft import SoftPlan, SoftPlanProblem, graph_soft_plan, soft_plan_batch
+from learch_torch.planning.soft import (
+    DEFAULT_SOLVER,
+    SOLVERS,
+    SoftPlan,
+    SoftPlanProblem,
+    graph_soft_plan,
+    soft_plan_batch,
+)
 
 __all__ = ["EMPTY_PATH", "SoftGraphPlanner", "SoftGridPlanner", "SoftPlanDivergedError", "floor_bound"]
 
@@ -73,6 +80,9 @@ class SoftGridPlanner:
             ``floor_weight`` = the demonstration's total path weight ``sum(mu)``, a learner's term
             ``mu . c - value = mu . (c + floor) - V_soft(c + floor)`` is exactly T times the demonstration's NLL
             under the floored model (Eq. 9.3).
+        solver: the grid value solver (:data:`~learch_torch.planning.soft.SOLVERS`): ``"log"`` (default,
+            log-sum-exp sweeps) or ``"linear"`` (the scaled linear system, several times faster, equal to
+            about 1e-9 relative).
     """
 
     shape: tuple[int, int]
@@ -84,8 +94,11 @@ class SoftGridPlanner:
     most_likely_path: bool = True
     floor: float = 0.0
     floor_weight: float = 0.0
+    solver: str = DEFAULT_SOLVER
 
     def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver must be one of {', '.join(map(repr, SOLVERS))}, got {self.solver!r}")
         shape = tuple(int(s) for s in self.shape)
         if len(shape) != 2 or min(shape) < 1:
             raise ValueError(f"shape must be (H, W) with H, W >= 1, got {self.shape!r}")
@@ -152,6 +165,7 @@ class SoftGridPlanner:
                 )
             ],
             threads=1,
+            solver=self.solver,
         )[0]
         assert res is not None
         _check_diverged(res, self, 0)
@@ -167,6 +181,16 @@ class SoftGridPlanner:
         Raises:
             SoftPlanDivergedError: a problem's path sum is infinite (temperature too high for its costs).
         """
+        solvers = sorted({p.solver for p in planners})
+        if len(solvers) > 1:  # one batch call per solver, answers in the planners' order
+            by_index: dict[int, ElementPlan] = {}
+            for solver in solvers:
+                idx = [i for i, p in enumerate(planners) if p.solver == solver]
+                part = SoftGridPlanner.plan_batch(
+                    [planners[i] for i in idx], [costs[i] for i in idx], threads
+                )
+                by_index.update(zip(idx, part, strict=True))
+            return [by_index[i] for i in range(len(planners))]
         grids: dict[tuple, np.ndarray] = {}
         problems = []
         for p, c in zip(planners, costs, strict=True):
@@ -175,7 +199,7 @@ class SoftGridPlanner:
             if key not in grids:
                 grids[key] = p.planning_costs(arr)
             problems.append(SoftPlanProblem(grids[key], p.start, p.goal, p.temperature, p.connectivity))
-        results = soft_plan_batch(problems, threads=threads)
+        results = soft_plan_batch(problems, threads=threads, solver=solvers[0] if solvers else DEFAULT_SOLVER)
         want = [i for i, p in enumerate(planners) if p.most_likely_path]
         paths: dict[int, np.ndarray] = {}
         if want:

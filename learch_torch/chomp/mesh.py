@@ -7,7 +7,8 @@ edges below ``pitch / 2``), filled inside, then dilated by one voxel. Every surf
 voxel solid contains the mesh: checks against it are conservative by at most about two voxels. Runs of voxels
 along z, then equal runs side by side along y, are merged into one box each, to keep the box count small.
 
-Needs ``trimesh`` (``pip install trimesh``).
+Any format trimesh reads (OBJ, STL, PLY, OFF, GLB / GLTF) in m, cm or mm (the ``units`` key) is read by
+:func:`learch_torch.io.mesh_files.read_mesh`.
 """
 
 from __future__ import annotations
@@ -20,8 +21,11 @@ import numpy as np
 from scipy import ndimage
 
 from learch_torch.chomp.scene import Box
+from learch_torch.io.mesh_files import check_extent, read_mesh
 
-__all__ = ["mesh_boxes", "voxel_boxes"]
+__all__ = ["PLAUSIBLE_SIZE", "mesh_boxes", "voxel_boxes"]
+
+PLAUSIBLE_SIZE = (0.005, 5.0)  # largest side of a scene obstacle, m
 
 
 def voxel_boxes(occupied: np.ndarray, origin: np.ndarray, pitch: float, name: str) -> list[Box]:
@@ -72,22 +76,20 @@ def mesh_boxes(spec: Mapping, index: int = 0, base_dir: str | None = None) -> li
     """Load a mesh with trimesh, place it, and return boxes that hold it.
 
     Args:
-        spec: ``path`` (any format trimesh reads), and optionally ``name``, ``scale`` (a number or 3),
-            ``position`` (m, where the mesh's origin goes), ``yaw`` (rad, about z) and ``pitch`` (voxel edge, m,
-            default 0.02).
+        spec: ``path`` (OBJ, STL, PLY, OFF, GLB or GLTF: see :func:`learch_torch.io.mesh_files.read_mesh`), and
+            optionally ``name``, ``units`` (the file's length unit: m, the default, cm or mm; scaled to metres
+            with a note), ``scale`` (a number or 3, after the units), ``position`` (m, where the mesh's origin
+            goes), ``yaw`` (rad, about z) and ``pitch`` (voxel edge, m, default 0.02). The placed mesh's
+            largest side must lie in :data:`PLAUSIBLE_SIZE`, else a one-line error suggests the units.
         index: position in the scene's mesh list (for default names).
         base_dir: directory for a relative ``path``.
 
     Returns:
         The boxes (see the module docstring).
     """
-    try:
-        import trimesh
-    except ImportError as err:  # pragma: no cover - trimesh is a package dependency
-        raise ValueError("meshes in a scene need trimesh (pip install trimesh)") from err
     if not isinstance(spec, Mapping) or "path" not in spec:
         raise ValueError(f"mesh {index} needs a path, got {spec!r}")
-    unknown = set(spec) - {"path", "name", "scale", "position", "yaw", "pitch"}
+    unknown = set(spec) - {"path", "name", "scale", "position", "yaw", "pitch", "units"}
     if unknown:
         raise ValueError(f"mesh {index} has unknown keys {sorted(unknown)}")
     path = Path(str(spec["path"]))
@@ -99,9 +101,7 @@ def mesh_boxes(spec: Mapping, index: int = 0, base_dir: str | None = None) -> li
     pitch = float(spec.get("pitch", 0.02))
     if not math.isfinite(pitch) or pitch <= 0:
         raise ValueError(f"mesh {name!r}: pitch must be positive, got {pitch}")
-    mesh = trimesh.load(str(path), force="mesh")
-    if mesh.faces.shape[0] == 0:
-        raise ValueError(f"mesh {name!r} ({path}) has no faces")
+    mesh = read_mesh(path, spec.get("units"))
     scale = np.broadcast_to(np.asarray(spec.get("scale", 1.0), dtype=float), (3,))
     yaw = float(spec.get("yaw", 0.0))
     T = np.diag([*scale, 1.0])
@@ -111,6 +111,7 @@ def mesh_boxes(spec: Mapping, index: int = 0, base_dir: str | None = None) -> li
     T[:3, 3] = np.asarray(spec.get("position", (0.0, 0.0, 0.0)), dtype=float)
     mesh = mesh.copy()
     mesh.apply_transform(T)
+    check_extent(path, np.ptp(mesh.vertices, axis=0), PLAUSIBLE_SIZE, "a scene obstacle (after its scale)")
     vox = mesh.voxelized(pitch)
     if mesh.is_watertight:
         vox = vox.fill()

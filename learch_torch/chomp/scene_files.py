@@ -50,8 +50,9 @@ def scene_from_config(boxes: Iterable[Mapping] | Mapping, base_dir: str | None =
     Args:
         boxes: a list of boxes, or a mapping ``{"boxes": [...], "meshes": [...]}``. A box has ``center`` and
             ``size`` (full side lengths, m) or ``lower`` and ``upper`` corners, and optionally ``name`` and
-            ``yaw`` (rad). A mesh (see :func:`learch_torch.chomp.mesh.mesh_boxes`) has ``path`` and optionally
-            ``name``, ``scale``, ``position``, ``yaw`` and ``pitch``.
+            ``yaw`` (rad). A mesh (see :func:`learch_torch.chomp.mesh.mesh_boxes`) has ``path`` (OBJ, STL, PLY,
+            OFF, GLB or GLTF) and optionally ``name``, ``units`` (m, cm or mm), ``scale``, ``position``, ``yaw``
+            and ``pitch``.
         base_dir: directory that relative mesh paths are read from.
 
     Returns:

@@ -1,10 +1,13 @@
-"""The grasp data set on disk: ``ROOT/{train,val,test}/NAME.obj`` (or ``.stl`` / ``.ply``) + ``NAME.json``.
+"""The grasp data set on disk: ``ROOT/{train,val,test}/NAME.obj`` (or ``.stl``, ``.ply``, ``.off``, ``.glb``,
+``.gltf``) + ``NAME.json``.
 
 ``NAME.json`` is ``{"grasps": [{"approach": [x, y, z], "roll": r, "spread": s, "standoff": d}, ...]}`` in the
 mesh's frame: radians and metres, the approach a non-zero vector pointing towards the object centre (the centre
 of the mesh's bounding box; it is normalised on reading). The preshape ranges are the task's preshape grid
 (spread in [0, pi], standoff in [0, 0.07] m by default, any roll); a demonstration snaps to the nearest grid cell.
-Generated sets also write ``NAME.expert.json`` with the hidden expert's epsilon of each demonstration.
+An optional ``"units": "mm"`` (or ``"cm"``, ``"m"``, the default) in ``NAME.json`` gives the mesh's length unit;
+the mesh is scaled to metres with a note, and the grasps stay in metres. Generated sets also write
+``NAME.expert.json`` with the hidden expert's epsilon of each demonstration.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from learch_torch.core.splits import SPLITS
+from learch_torch.io.mesh_files import check_units
 from learch_torch.tasks.common.files import read_json
 from learch_torch.tasks.grasp.objects import MESH_SUFFIXES, GraspObject, load_mesh
 
@@ -80,6 +84,13 @@ def check_grasp(doc: object, where: str) -> Demonstration:
     return Demonstration(a / n, vals["roll"], vals["spread"], vals["standoff"])
 
 
+def _units(doc: dict, meta: Path) -> str | None:
+    """The mesh's ``units`` key of ``NAME.json`` (m, cm or mm; absent: m), checked."""
+    units = doc.get("units")
+    check_units(units, f"{meta} units")
+    return units
+
+
 class GraspFolder:
     """Reads and writes the folder format (the task's :class:`~learch_torch.core.task.DataFormat`)."""
 
@@ -105,9 +116,9 @@ class GraspFolder:
             expert = (
                 read_json(expert_file, f"{expert_file} does not exist") if expert_file.is_file() else None
             )
-            records.append(GraspRecord(mesh.stem, load_mesh(mesh), grasps, expert))
+            records.append(GraspRecord(mesh.stem, load_mesh(mesh, _units(doc, meta)), grasps, expert))
         if not records:
-            raise ValueError(f"{folder} holds no NAME.obj|stl|ply + NAME.json pairs")
+            raise ValueError(f"{folder} holds no NAME.obj|stl|ply|off|glb|gltf + NAME.json pairs")
         return records
 
     def write_split(self, root: str | Path, split: str, records: Sequence[GraspRecord]) -> Path:

@@ -1,4 +1,4 @@
-"""Objects to grasp: meshes from files (OBJ / STL / PLY through trimesh), a generator of varied objects, and their
+"""Objects to grasp: meshes from files (OBJ / STL / PLY / OFF / GLB through trimesh), a generator of varied objects, and their
 signed distance grids (the arm's machinery, :mod:`learch_torch.chomp.sdf`) queried batched in torch.
 
 An object is one or more watertight *parts* whose union is the solid (a mug is a cylinder and a torus handle):
@@ -24,17 +24,19 @@ import trimesh
 from torch import Tensor
 
 from learch_torch.chomp.sdf import SignedDistanceField, signed_distance_grid
+from learch_torch.io.mesh_files import MESH_SUFFIXES, check_extent, read_mesh
 
 __all__ = [
     "KINDS",
     "MESH_SUFFIXES",
+    "PLAUSIBLE_SIZE",
     "GraspObject",
     "ObjectField",
     "generate_object",
     "load_mesh",
 ]
 
-MESH_SUFFIXES = (".obj", ".stl", ".ply")
+PLAUSIBLE_SIZE = (0.01, 0.5)  # largest side of a grasp object, m
 KINDS = ("box", "cylinder", "sphere", "cone", "torus", "bottle", "mug", "L", "T", "hull")
 
 
@@ -76,35 +78,27 @@ class GraspObject:
         return float(np.linalg.norm(self.mesh.vertices - self.center, axis=1).max())
 
 
-def load_mesh(path: str | Path) -> GraspObject:
-    """Read an OBJ / STL / PLY mesh (metres) as a one-part :class:`GraspObject`.
+def load_mesh(path: str | Path, units: object = None) -> GraspObject:
+    """Read a mesh file (any of :data:`MESH_SUFFIXES`, see :func:`learch_torch.io.mesh_files.read_mesh`) as a
+    one-part :class:`GraspObject` in metres.
 
-    A mesh that is not watertight is repaired with ``trimesh.repair.fill_holes`` where it can be; otherwise a
-    warning says so and the solid is what voxelising its surface and filling the enclosed voxels gives (holes
-    narrower than a voxel are closed; wider ones leave a thin shell).
+    ``units`` (``m``, ``cm``, ``mm``; None: m) is the file's length unit; the mesh is scaled to metres with a
+    note, and its largest side must then lie in :data:`PLAUSIBLE_SIZE` (a mesh in mm read as metres is refused
+    with the fix). A mesh that is not watertight is repaired with ``trimesh.repair.fill_holes`` where it can be;
+    otherwise a warning says so and the solid is what voxelising its surface and filling the enclosed voxels
+    gives (holes narrower than a voxel are closed; wider ones leave a thin shell).
 
     Raises:
         FileNotFoundError: no such file.
-        ValueError: an unknown suffix, an unreadable file, no faces, or a degenerate (flat) mesh.
+        ValueError: an unknown suffix or units, an unreadable file, no faces, a degenerate (flat) mesh, or an
+            implausible size.
     """
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"mesh {path} does not exist")
-    if path.suffix.lower() not in MESH_SUFFIXES:
-        raise ValueError(f"{path}: mesh files must be one of {MESH_SUFFIXES}, got {path.suffix!r}")
-    try:
-        loaded = trimesh.load(str(path), force="mesh", process=True)
-    except Exception as exc:  # trimesh raises many types for bad files
-        raise ValueError(f"{path}: not a readable mesh ({type(exc).__name__}: {exc})") from None
-    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
-        raise ValueError(f"{path}: the mesh has no faces")
+    loaded = read_mesh(path, units)
     extent = np.ptp(loaded.vertices, axis=0)
-    if not np.all(np.isfinite(loaded.vertices)) or extent.min() <= 1e-6:
+    if extent.min() <= 1e-6:
         raise ValueError(f"{path}: the mesh is degenerate (extent {extent.tolist()} m); a solid is needed")
-    if extent.max() > 2.0:
-        raise ValueError(
-            f"{path}: the mesh spans {extent.max():.3g} m; give it in metres (the hand spans about 0.3 m)"
-        )
+    check_extent(path, extent, PLAUSIBLE_SIZE, "a grasp object (the hand spans about 0.3 m)")
     if not loaded.is_watertight:
         trimesh.repair.fill_holes(loaded)
         if not loaded.is_watertight:

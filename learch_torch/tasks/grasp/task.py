@@ -130,10 +130,11 @@ class GraspTask(CachedRecords[GraspRecord]):
 
     Generated = GeneratedData  # the fields of task.data.generated
     name = "grasp"
-    query_keys = ("object", "approach")
+    query_keys = ("object", "approach", "units")
     query_help = {  # for learch-predict --help
-        "object": "the object's mesh file (.obj, .stl or .ply)",
+        "object": "the object's mesh file (.obj, .stl, .ply, .off, .glb or .gltf)",
         "approach": "approach direction of the hand [x, y, z], towards the object centre",
+        "units": "the mesh file's length unit: m (default), cm or mm; scaled to metres with a note",
     }
     headline_metrics = ("fingertip_loss_cm", "force_closure")
 
@@ -505,14 +506,17 @@ class GraspTask(CachedRecords[GraspRecord]):
     def parse_query(
         self, query: Mapping[str, Any], base_dir: Path | None = None
     ) -> tuple[GraspObject, np.ndarray]:
-        """The object (a mesh file) and unit approach of a query ``{"object": MESH, "approach": [x, y, z]}``."""
+        """The object (a mesh file) and unit approach of a query ``{"object": MESH, "approach": [x, y, z]}``, with
+        an optional ``units`` (m, cm or mm: the mesh file's length unit; default m)."""
         check_query(
-            query, ("object", "approach"), "object=MESH.obj|stl|ply approach=[x,y,z] (towards the centre)"
+            query,
+            ("object", "approach"),
+            "object=MESH.obj|stl|ply|off|glb approach=[x,y,z] (towards the centre), optionally units=mm",
         )
         path = query_path(str(query["object"]), base_dir)
         a = _plain(query["approach"])
         g = check_grasp({"approach": a, "roll": 0.0, "spread": 0.0, "standoff": 0.0}, "query")
-        return load_mesh(path), g.approach
+        return load_mesh(path, query.get("units")), g.approach
 
     def predict(self, model: Any, query: Mapping[str, Any], base_dir: Path | None = None):
         """The learned preshape for one object and approach.

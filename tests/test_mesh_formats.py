@@ -118,3 +118,16 @@ def test_scene_meshes_take_units_and_are_checked(tmp_path):
     (tmp_path / "grain.obj").write_text("v 0 0 0\nv 0.001 0 0\nv 0 0.001 0\nv 0 0 0.001\nf 1 2 3\nf 1 2 4\n")
     with pytest.raises(ValueError, match=r"grain\.obj: the mesh is 0\.001 m across, outside 0\.005 to 5 m"):
         mesh_boxes({"path": "grain.obj"}, base_dir=str(tmp_path))
+
+
+def test_a_grasp_query_takes_units(tmp_path):
+    from learch_torch.tasks.grasp.task import GraspTask
+
+    task = GraspTask(preshapes={"rolls": 2, "spreads": 2, "standoffs": 1})
+    _box(1000.0).export(tmp_path / "brick.off")
+    query = {"object": "brick.off", "approach": [0, 0, -1], "units": "mm"}
+    with pytest.warns(DataNote, match="scaled from mm"):
+        obj, approach = task.parse_query(query, tmp_path)
+    assert np.allclose(np.ptp(obj.mesh.vertices, axis=0), EXTENTS, atol=1e-9) and np.allclose(approach, [0, 0, -1])
+    with pytest.raises(ValueError, match=r"brick\.off: the mesh is 80 m across.*give units: mm"):
+        task.parse_query({"object": "brick.off", "approach": [0, 0, -1]}, tmp_path)

@@ -68,7 +68,9 @@ def test_millimetres_with_units_equal_metres(tmp_path):
 
 def test_millimetres_without_units_are_refused_naming_the_file(tmp_path):
     _box(1000.0).export(tmp_path / "mug.stl")
-    with pytest.raises(ValueError, match=r"mug\.stl: the mesh is 80 m across.*are its units mm\? give units: mm"):
+    with pytest.raises(
+        ValueError, match=r"mug\.stl: the mesh is 80 m across.*are its units mm\? give units: mm"
+    ):
         load_mesh(tmp_path / "mug.stl")
     with pytest.raises(ValueError, match=r"units must be one of \['m', 'cm', 'mm'\], got 'inch'"):
         load_mesh(tmp_path / "mug.stl", units="inch")
@@ -128,6 +130,8 @@ def test_a_grasp_query_takes_units(tmp_path):
     query = {"object": "brick.off", "approach": [0, 0, -1], "units": "mm"}
     with pytest.warns(DataNote, match="scaled from mm"):
         obj, approach = task.parse_query(query, tmp_path)
-    assert np.allclose(np.ptp(obj.mesh.vertices, axis=0), EXTENTS, atol=1e-9) and np.allclose(approach, [0, 0, -1])
+    assert np.allclose(np.ptp(obj.mesh.vertices, axis=0), EXTENTS, atol=1e-9) and np.allclose(
+        approach, [0, 0, -1]
+    )
     with pytest.raises(ValueError, match=r"brick\.off: the mesh is 80 m across.*give units: mm"):
         task.parse_query({"object": "brick.off", "approach": [0, 0, -1]}, tmp_path)

@@ -64,8 +64,9 @@ def check_extent(path: str | Path, extent: np.ndarray, plausible: tuple[float, f
     )
 
 
-def read_mesh(path: str | Path, units: object = None, plausible: tuple[float, float] | None = None,
-              what: str = "a mesh") -> trimesh.Trimesh:
+def read_mesh(
+    path: str | Path, units: object = None, plausible: tuple[float, float] | None = None, what: str = "a mesh"
+) -> trimesh.Trimesh:
     """Read a mesh file as one triangle mesh in metres.
 
     Args:

@@ -4,6 +4,7 @@ small conversions and checks the tasks' configs and queries share."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import fields
 from typing import Any, TypeVar
@@ -64,6 +65,22 @@ def check_choice(value: Any, choices: Sequence[Any], key: str) -> Any:
     if value not in choices:
         raise ValueError(f"{key} must be one of {tuple(choices)}, got {value!r}")
     return value
+
+
+def finite_positive(value: Any, where: str, unit: str = "") -> float:
+    """``value`` as a float if it is a finite number > 0 (a bool is not), else a one-line ``ValueError`` naming
+    ``where`` (a config key, or ``FILE: field``) and the ``unit`` it is in.
+
+    Args:
+        value: the number read.
+        where: what it is, in the message.
+        unit: e.g. ``"metres"``, in the message.
+    """
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0
+    if not ok:
+        what = f"a finite number of {unit} > 0" if unit else "a finite number > 0"
+        raise ValueError(f"{where} must be {what}, got {value!r}")
+    return float(value)
 
 
 def check_counts(generated: object, names: Iterable[str]) -> None:

@@ -16,12 +16,16 @@ def read_json(path: str | Path, missing: str) -> Any:
 
     Raises:
         FileNotFoundError: ``missing``, when ``path`` is not a file.
-        ValueError: ``PATH: invalid JSON (...)``.
+        ValueError: ``PATH: invalid JSON (line L column C: ...)``, or a file that is not UTF-8 text.
     """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(missing)
     try:
-        return json.loads(path.read_text())
+        return json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: invalid JSON ({exc})") from None
+        raise ValueError(
+            f"{path}: invalid JSON (line {exc.lineno} column {exc.colno}: {exc.msg}); fix the file there"
+        ) from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not UTF-8 text; a JSON file expected") from None

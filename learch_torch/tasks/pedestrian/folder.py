@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 
 from learch_torch.tasks.common.files import read_json
+from learch_torch.tasks.data_config import finite_positive
 from learch_torch.tasks.pedestrian.tracks import Track, check_track
 
 
@@ -69,9 +70,7 @@ def read_record(png: Path) -> PedestrianRecord:
         raise ValueError(
             f'{meta}: expected {{"cell_size": 0.15, "tracks": [{{"goal": [r, c], "cells": ...}}]}}'
         )
-    cs = doc["cell_size"]
-    if isinstance(cs, bool) or not isinstance(cs, (int, float)) or not cs > 0:
-        raise ValueError(f"{meta}: cell_size must be a positive number of metres, got {cs!r}")
+    cs = finite_positive(doc["cell_size"], f"{meta}: cell_size", "metres")
     if not isinstance(doc["tracks"], list):
         raise ValueError(f"{meta}: tracks must be a list")
     tracks = []
@@ -82,7 +81,7 @@ def read_record(png: Path) -> PedestrianRecord:
         cells, goal = _cells(t["cells"], where, "cells"), _cells(t["goal"], where, "goal")
         check_track(cells, goal, free, where)
         tracks.append(Track(cells, goal))
-    return PedestrianRecord(png.stem, free, float(cs), tracks)
+    return PedestrianRecord(png.stem, free, cs, tracks)
 
 
 def read_split(root: str | Path, split: str) -> list[PedestrianRecord]:
@@ -93,6 +92,12 @@ def read_split(root: str | Path, split: str) -> list[PedestrianRecord]:
     pngs = sorted(folder.glob("*.png"))
     if not pngs:
         raise ValueError(f"{folder} holds no NAME.png occupancy maps")
+    orphans = sorted(p for p in folder.glob("*.json") if not p.with_suffix(".png").is_file())
+    if orphans:
+        raise FileNotFoundError(
+            f"{orphans[0]} has no {orphans[0].with_suffix('.png').name} next to it: add its occupancy map "
+            "or remove the file"
+        )
     return [read_record(p) for p in pngs]
 
 

@@ -20,7 +20,7 @@ from learch_torch.iohc.graph_models import check_trip
 from learch_torch.tasks.base import GeneratedSplits
 from learch_torch.tasks.common.files import read_json
 from learch_torch.tasks.taxi.drivers import DriverConfig, World, make_world, simulate_trips
-from learch_torch.tasks.taxi.network import RoadNetwork, generate_network
+from learch_torch.tasks.taxi.network import CATEGORIES, RoadNetwork, generate_network
 
 
 @dataclass
@@ -75,9 +75,38 @@ def read_network(root: str | Path) -> RoadNetwork:
     path = Path(root) / "network.json"
     doc = read_json(path, f"{path} does not exist (a taxi data folder has network.json and SPLIT.json)")
     try:
-        return RoadNetwork.from_dict(doc)
+        net = RoadNetwork.from_dict(doc)
     except (KeyError, TypeError, ValueError) as err:
         raise ValueError(f"{path}: not a road network ({err})") from err
+    check_network(net, path)
+    return net
+
+
+def check_network(net: RoadNetwork, path: str | Path) -> None:
+    """One-line ``ValueError`` naming ``path`` and the field unless the network's arrays agree: ``indptr`` runs
+    from 0 to E non-decreasing, heads are intersections, categories index ``CATEGORIES``, lanes >= 1, speeds
+    > 0 and lengths >= 0 (the cost features must be >= 0), all finite."""
+    n, E = net.num_nodes, net.num_edges
+    if net.xy.ndim != 2 or net.xy.shape[1] != 2 or not np.isfinite(net.xy).all():
+        raise ValueError(f"{path}: xy must be finite [x, y] pairs, one per intersection")
+    ptr = net.indptr
+    if ptr.shape != (n + 1,) or ptr[0] != 0 or ptr[-1] != E or (np.diff(ptr) < 0).any():
+        raise ValueError(f"{path}: indptr must be {n + 1} non-decreasing offsets from 0 to {E} (the segments)")
+    for key in ("length", "speed", "category", "lanes", "road"):
+        if getattr(net, key).shape != (E,):
+            raise ValueError(f"{path}: {key} must have one entry per segment ({E}, as head)")
+    checks = (
+        ("head", (net.head >= 0) & (net.head < n), f"an intersection in [0, {n})"),
+        ("category", (net.category >= 0) & (net.category < len(CATEGORIES)), f"in [0, {len(CATEGORIES)})"),
+        ("lanes", net.lanes >= 1, ">= 1"),
+        ("speed", np.isfinite(net.speed) & (net.speed > 0), "a finite number > 0 (km/h)"),
+        ("length", np.isfinite(net.length) & (net.length >= 0), "a finite number >= 0 (km)"),
+        ("road", net.road >= 0, ">= 0"),
+    )
+    for key, ok, what in checks:
+        if not ok.all():
+            k = int(np.argmin(ok))
+            raise ValueError(f"{path}: {key}[{k}] = {getattr(net, key)[k]} must be {what}; fix that segment")
 
 
 def read_split(root: str | Path, split: str, network: RoadNetwork) -> list[tuple[int, np.ndarray]]:
@@ -87,8 +116,14 @@ def read_split(root: str | Path, split: str, network: RoadNetwork) -> list[tuple
         raise ValueError(f'{path}: expected {{"trips": [{{"driver": d, "nodes": [...]}}, ...]}}')
     out = []
     for i, t in enumerate(doc["trips"]):
-        nodes = check_trip(network.graph, np.asarray(t.get("nodes", [])), f"{path}: trip {i}")
-        out.append((int(t.get("driver", 0)), nodes))
+        driver = t.get("driver", 0) if isinstance(t, dict) else None
+        if not isinstance(driver, int) or isinstance(driver, bool) or "nodes" not in t:
+            raise ValueError(
+                f'{path}: trip {i} must be {{"driver": d, "nodes": [v0, ..., destination]}} (driver an integer), '
+                f"got {str(t)[:60]}"
+            )
+        nodes = check_trip(network.graph, np.asarray(t["nodes"]), f"{path}: trip {i}")
+        out.append((driver, nodes))
     return out
 
 

@@ -9,6 +9,11 @@ model: maxent           # maxent (a LEARCH cost function: the learner) | gibbs |
 data:
   root: null              # a folder of train/ val/ [test/] (the format above); null: data.source
   source: example       # example: data/pedestrian_example (shipped) | generated: simulate (needs jupedsim)
+  format: folder        # folder: data.root (or data.source) | tracks: data.tracks over data.map (docs/your_data.md)
+  tracks: null          # format=tracks: a 'frame id x y' text (metres) or jupedsim SQLite file, or {train: F, val: F, test: F}
+  map: null             # format=tracks: a ROS map_server YAML (image, resolution, origin, negate, *_thresh)
+  fps: null             # format=tracks: frame rate of a text track file (jupedsim files carry theirs)
+  goals: null           # format=tracks: optional 'id x y' file of each person's goal (m); null: where the track ends
   generated:
     num_train: 20         # simulated training tracks (data.source=generated)
     num_val: 20           # simulated validation tracks

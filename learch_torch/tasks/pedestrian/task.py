@@ -57,11 +57,15 @@ from learch_torch.tasks.pedestrian.folder import (
     write_split,
 )
 from learch_torch.tasks.pedestrian.render import costmap_picture, occupancy_picture
+from learch_torch.tasks.pedestrian.ros_map import read_ros_map
 from learch_torch.tasks.pedestrian.simulate import CrowdConfig, simulate_tracks
+from learch_torch.tasks.pedestrian.track_records import TrackSource, read_track_records
 from learch_torch.tasks.pedestrian.tracks import check_track
 
 MODELS = ("maxent", "gibbs", "iohc")
 SOURCES = ("example", "generated")
+FORMATS = ("folder", "tracks")  # task.data.format: a data folder (data.root) | track files over a ROS map
+DATA_KEYS = ("source", "format", "tracks", "map", "fps", "goals")  # task.data besides root and generated
 STRATEGIES = ("joint", "three_step")
 METRIC_RNGS = ("sequential", "per_track")
 
@@ -176,7 +180,9 @@ class PedestrianTask(CachedRecords[PedestrianRecord]):
             Algorithm 15 with ``fit``).
         data: ``root`` (a folder in the pedestrian format; null: ``source``), ``source`` (``example``: the
             shipped ``data/pedestrian_example``; ``generated``: simulate with jupedsim) and ``generated``
-            (:class:`GeneratedData` fields).
+            (:class:`GeneratedData` fields); or ``format: tracks`` with ``tracks`` (a ``frame id x y`` text or
+            jupedsim SQLite file, or one per split), ``map`` (a ROS map YAML), ``fps`` and ``goals``
+            (:class:`~learch_torch.tasks.pedestrian.track_records.TrackSource`, docs/your_data.md).
         temperature: T of the MaxEnt model (energy = cost / T); 2 with ``floor`` 2, chosen on the validation
             tracks of data seeds 4-5 (docs/pedestrian.md).
         floor: the MaxEnt model's cost floor in units of T: it plans with ``c + floor * T``. An 8-connected soft
@@ -208,7 +214,7 @@ class PedestrianTask(CachedRecords[PedestrianRecord]):
     headline_metrics = ("nll_per_step", "next_step_accuracy")
     query_keys = ("map", "observed", "goal", "horizon")
     query_help = {  # for learch-predict --help
-        "map": "occupancy map PNG (0 obstacle, 255 free)",
+        "map": "occupancy map PNG (0 obstacle, 255 free), or a ROS map YAML (task.data.format=tracks)",
         "observed": "the observed track prefix [[r, c], ...], 8-connected",
         "goal": "[row, col] cell the person walks to",
         "horizon": "steps of the predicted occupancy and sampled futures",
@@ -237,9 +243,15 @@ class PedestrianTask(CachedRecords[PedestrianRecord]):
         check_learner_defaults(learner_defaults)
         self.metric_rng = check_choice(metric_rng, METRIC_RNGS, "task.metric_rng")
         check_choice(model, MODELS, "task.model")
-        self.root, self.generated = parse_data_config(data, GeneratedData, extra=("source",))
+        self.root, self.generated = parse_data_config(data, GeneratedData, extra=DATA_KEYS)
         source = dict(data or {}).get("source") or "example"
         self.source = check_choice(source, SOURCES, "task.data.source")
+        self.format = check_choice(dict(data or {}).get("format") or "folder", FORMATS, "task.data.format")
+        self.track_source = TrackSource.from_config(dict(data or {})) if self.format == "tracks" else None
+        if self.track_source is not None and self.root:
+            raise ValueError(
+                "task.data.format=tracks reads task.data.tracks and task.data.map; leave task.data.root null"
+            )
         if not (np.isfinite(temperature) and temperature > 0):
             raise ValueError(f"task.temperature must be > 0, got {temperature!r}")
         if not (isinstance(floor, (int, float)) and np.isfinite(floor) and floor >= 0):
@@ -264,7 +276,10 @@ class PedestrianTask(CachedRecords[PedestrianRecord]):
         return feature_names(self.sigmas)
 
     def record_root(self) -> str | Path | None:
-        """``data.root``, else the shipped example (``data.source=example``); None: simulate."""
+        """``data.root``, the map of ``data.format=tracks``, else the shipped example (``data.source=example``);
+        None: simulate."""
+        if self.track_source is not None:
+            return self.track_source.map
         if self.root or self.source != "example":
             return self.root
         if not EXAMPLE_ROOT.is_dir():
@@ -273,6 +288,17 @@ class PedestrianTask(CachedRecords[PedestrianRecord]):
                 "give task.data.root=DIR or task.data.source=generated"
             )
         return EXAMPLE_ROOT
+
+    def read_records(self, split: str) -> list[PedestrianRecord]:
+        """The records of ``split``: from the data folder, or converted from ``task.data.tracks`` (read once)."""
+        if self.track_source is None:
+            return super().read_records(split)
+        every = self.__dict__.get("_track_records")
+        if every is None:
+            every = self.__dict__.setdefault("_track_records", read_track_records(self.track_source))
+        if split not in every:
+            raise FileNotFoundError(f"task.data.tracks gives no {split} tracks; add a {split} file")
+        return every[split]
 
     def generate_all(self) -> dict[str, list[PedestrianRecord]]:
         """One simulated office, its tracks split in order of entry (needs the jupedsim extra)."""
@@ -456,7 +482,8 @@ class PedestrianTask(CachedRecords[PedestrianRecord]):
         name = query["map"]
         if not isinstance(name, (str, Path)):
             raise ValueError(f"map must be the file name of an occupancy PNG, got {name!r}")
-        free = read_occupancy(query_path(name, base_dir))
+        path = query_path(name, base_dir)
+        free = read_ros_map(path).free if Path(path).suffix in (".yaml", ".yml") else read_occupancy(path)
         goal = _cell(query["goal"], "goal")
         obs = query["observed"]
         if not isinstance(obs, (list, tuple)) or not obs:

@@ -26,7 +26,7 @@ class Track:
         return int(len(self.cells) - 1)
 
 
-def _connect(cells: np.ndarray) -> np.ndarray:
+def connect_cells(cells: np.ndarray) -> np.ndarray:
     """Drop repeated cells and fill gaps with 8-connected steps (diagonal first, then straight)."""
     out = [cells[0]]
     for cell in cells[1:]:
@@ -57,7 +57,7 @@ def discretize(xy: np.ndarray, free: np.ndarray, cell_size: float) -> Track | No
     _, (ir, ic) = ndimage.distance_transform_edt(~free, return_indices=True)
     for _ in range(3):
         rc = np.stack([ir[rc[:, 0], rc[:, 1]], ic[rc[:, 0], rc[:, 1]]], axis=1)
-        rc = _connect(rc)
+        rc = connect_cells(rc)
         if free[rc[:, 0], rc[:, 1]].all():
             break
     else:

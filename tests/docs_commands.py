@@ -318,6 +318,7 @@ SMALL_TOOL = {
     " arm.planner.config.restart_every=20 arm.planner.rrt.max_iterations=500 arm.planner.rrt.shortcut_rounds=5 hydra.run.dir={tmp}/plan_arm-L{line}",
     "plan_footsteps": "--out {tmp}/plan_footsteps-L{line}",
     "learch_torch": "",  # python -m learch_torch: lists the tools
+    "track_fixture": "",  # python -m learch_torch.tasks.pedestrian.track_fixture OUT (docs/your_data.md)
 }
 """Small settings of the tools other than train ({tmp}, {line}: the page's folder, the command's line)."""
 

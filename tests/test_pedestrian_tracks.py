@@ -6,14 +6,13 @@ from __future__ import annotations
 
 import json
 import sqlite3
-import subprocess
-import sys
 from pathlib import Path
 
 import cv2
 import docs_commands as dc
 import numpy as np
 import pytest
+from helpers import run_script
 
 from learch_torch.io.notes import DataNote
 from learch_torch.tasks.pedestrian import PedestrianTask
@@ -278,49 +277,17 @@ def test_train_and_predict_through_the_cli(tmp_path: Path) -> None:
         "regressor.members=2",
         "regressor.steps=10",
     ]
-    train = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "learch_torch",
-            "train",
-            "task=pedestrian",
-            "task.data.format=tracks",
-            *data,
-            *small,
-            f"hydra.run.dir={run}",
-        ],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        check=False,
+    train = run_script(
+        "train.py", "task=pedestrian", "task.data.format=tracks", *data, *small, f"hydra.run.dir={run}"
     )
-    assert train.returncode == 0, train.stderr[-2000:]
     assert (
         "note: " in train.stderr
         and "tracks.txt: kept 13 of 13 tracks at 2.5 fps; dropped 1 duplicate frames, 1 points in obstacles"
         in train.stderr
     )
     assert "train: 8 tracks" in train.stderr and "val: 3 tracks" in train.stderr
-    pred = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "learch_torch",
-            "predict",
-            f"checkpoint={run}/checkpoints/best.pt",
-            f"map={paths['map']}",
-            "observed=[[2,1],[2,2]]",
-            "goal=[2,14]",
-            "horizon=4",
-            f"out_dir={tmp_path / 'pred'}",
-        ],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        check=False,
-    )
-    assert pred.returncode == 0, pred.stderr[-2000:]
+    query = ["observed=[[2,1],[2,2]]", "goal=[2,14]", "horizon=4", f"out_dir={tmp_path / 'pred'}"]
+    run_script("predict.py", f"checkpoint={run}/checkpoints/best.pt", f"map={paths['map']}", *query)
     answer = json.loads((tmp_path / "pred" / "prediction.json").read_text())
     assert answer["next_step"][0]["cell"] == [2, 3] and len(answer["occupancy"]) == 14
 

@@ -32,7 +32,7 @@ def pedestrian_folder(tmp_path: Path, cell_size: str = "0.15") -> Path:
     split.mkdir(parents=True)
     cv2.imwrite(str(split / "a.png"), np.full((4, 4), 255, np.uint8))
     (split / "a.json").write_text(
-        '{"cell_size": %s, "tracks": [{"goal": [0, 1], "cells": [[0, 0], [0, 1]]}]}' % cell_size
+        '{"cell_size": ' + cell_size + ', "tracks": [{"goal": [0, 1], "cells": [[0, 0], [0, 1]]}]}'
     )
     return tmp_path
 

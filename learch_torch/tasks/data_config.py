@@ -76,7 +76,9 @@ def finite_positive(value: Any, where: str, unit: str = "") -> float:
         where: what it is, in the message.
         unit: e.g. ``"metres"``, in the message.
     """
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0
+    ok = (
+        isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0
+    )
     if not ok:
         what = f"a finite number of {unit} > 0" if unit else "a finite number > 0"
         raise ValueError(f"{where} must be {what}, got {value!r}")

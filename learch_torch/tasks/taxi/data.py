@@ -91,7 +91,9 @@ def check_network(net: RoadNetwork, path: str | Path) -> None:
         raise ValueError(f"{path}: xy must be finite [x, y] pairs, one per intersection")
     ptr = net.indptr
     if ptr.shape != (n + 1,) or ptr[0] != 0 or ptr[-1] != E or (np.diff(ptr) < 0).any():
-        raise ValueError(f"{path}: indptr must be {n + 1} non-decreasing offsets from 0 to {E} (the segments)")
+        raise ValueError(
+            f"{path}: indptr must be {n + 1} non-decreasing offsets from 0 to {E} (the segments)"
+        )
     for key in ("length", "speed", "category", "lanes", "road"):
         if getattr(net, key).shape != (E,):
             raise ValueError(f"{path}: {key} must have one entry per segment ({E}, as head)")

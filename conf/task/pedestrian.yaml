@@ -4,16 +4,13 @@
 # task.model=gibbs|iohc (the task fits them by Algorithm 15 with task.fit; trainer.iterations iterations).
 # data.root: a folder with train/ val/ [test/] of NAME.png (0 obstacle, 255 free) + NAME.json {"cell_size",
 # "tracks": [{"goal": [r, c], "cells": [[r, c], ...]}]}; null: data.source.
+# Tracks in metres over a ROS map (docs/your_data.md): +task.data.format=tracks +task.data.tracks=FILE
+# +task.data.map=MAP.yaml [+task.data.fps=FPS +task.data.goals=FILE] (keys added with +: the composed config stays).
 _target_: learch_torch.tasks.pedestrian.PedestrianTask
 model: maxent           # maxent (a LEARCH cost function: the learner) | gibbs | iohc (fitted by the task: task.fit)
 data:
   root: null              # a folder of train/ val/ [test/] (the format above); null: data.source
   source: example       # example: data/pedestrian_example (shipped) | generated: simulate (needs jupedsim)
-  format: folder        # folder: data.root (or data.source) | tracks: data.tracks over data.map (docs/your_data.md)
-  tracks: null          # format=tracks: a 'frame id x y' text (metres) or jupedsim SQLite file, or {train: F, val: F, test: F}
-  map: null             # format=tracks: a ROS map_server YAML (image, resolution, origin, negate, *_thresh)
-  fps: null             # format=tracks: frame rate of a text track file (jupedsim files carry theirs)
-  goals: null           # format=tracks: optional 'id x y' file of each person's goal (m); null: where the track ends
   generated:
     num_train: 20         # simulated training tracks (data.source=generated)
     num_val: 20           # simulated validation tracks

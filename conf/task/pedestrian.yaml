@@ -4,6 +4,8 @@
 # task.model=gibbs|iohc (the task fits them by Algorithm 15 with task.fit; trainer.iterations iterations).
 # data.root: a folder with train/ val/ [test/] of NAME.png (0 obstacle, 255 free) + NAME.json {"cell_size",
 # "tracks": [{"goal": [r, c], "cells": [[r, c], ...]}]}; null: data.source.
+# Tracks in metres over a ROS map (docs/your_data.md): +task.data.format=tracks +task.data.tracks=FILE
+# +task.data.map=MAP.yaml [+task.data.fps=FPS +task.data.goals=FILE] (keys added with +: the composed config stays).
 _target_: learch_torch.tasks.pedestrian.PedestrianTask
 model: maxent           # maxent (a LEARCH cost function: the learner) | gibbs | iohc (fitted by the task: task.fit)
 data:

@@ -179,14 +179,14 @@ def test_bad_config_is_refused(tmp_path: Path) -> None:
         "map": str(tiny_map(tmp_path)),
     }
     with pytest.raises(
-        ValueError, match=r"t\.txt is a text track file: give its frame rate, \+task\.data\.fps=FPS"
+        ValueError, match=r"t\.txt is a text track file: give its frame rate, task\.data\.fps=FPS"
     ):
         PedestrianTask(data=data).records("train")
     with pytest.raises(
         ValueError, match=r"task\.data\.fps must be a finite number of frames per second > 0, got 0"
     ):
         PedestrianTask(data={**data, "fps": 0})
-    with pytest.raises(ValueError, match=r"needs \+task\.data\.tracks=FILE and \+task\.data\.map=MAP\.yaml"):
+    with pytest.raises(ValueError, match=r"needs task\.data\.tracks=FILE and task\.data\.map=MAP\.yaml"):
         PedestrianTask(data={"format": "tracks", "map": data["map"]})
     with pytest.raises(
         ValueError, match=r"task\.data\.format must be one of \('folder', 'tracks'\), got 'csv'"
@@ -268,7 +268,7 @@ def test_jupedsim_writer_output(tmp_path: Path) -> None:
 
 def test_train_and_predict_through_the_cli(tmp_path: Path) -> None:
     paths = write_fixture(tmp_path / "peds")
-    data = [f"+task.data.tracks={paths['tracks']}", f"+task.data.map={paths['map']}", "+task.data.fps=2.5"]
+    data = [f"task.data.tracks={paths['tracks']}", f"task.data.map={paths['map']}", "task.data.fps=2.5"]
     run = tmp_path / "run"
     small = [
         "trainer.iterations=1",
@@ -278,7 +278,7 @@ def test_train_and_predict_through_the_cli(tmp_path: Path) -> None:
         "regressor.steps=10",
     ]
     train = run_script(
-        "train.py", "task=pedestrian", "+task.data.format=tracks", *data, *small, f"hydra.run.dir={run}"
+        "train.py", "task=pedestrian", "task.data.format=tracks", *data, *small, f"hydra.run.dir={run}"
     )
     assert (
         "note: " in train.stderr

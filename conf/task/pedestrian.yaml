@@ -4,13 +4,18 @@
 # task.model=gibbs|iohc (the task fits them by Algorithm 15 with task.fit; trainer.iterations iterations).
 # data.root: a folder with train/ val/ [test/] of NAME.png (0 obstacle, 255 free) + NAME.json {"cell_size",
 # "tracks": [{"goal": [r, c], "cells": [[r, c], ...]}]}; null: data.source.
-# Tracks in metres over a ROS map (docs/your_data.md): +task.data.format=tracks +task.data.tracks=FILE
-# +task.data.map=MAP.yaml [+task.data.fps=FPS +task.data.goals=FILE] (keys added with +: the composed config stays).
+# Tracks in metres over a ROS map (docs/your_data.md): task.data.format=tracks task.data.tracks=FILE
+# task.data.map=MAP.yaml [task.data.fps=FPS task.data.goals=FILE].
 _target_: learch_torch.tasks.pedestrian.PedestrianTask
 model: maxent           # maxent (a LEARCH cost function: the learner) | gibbs | iohc (fitted by the task: task.fit)
 data:
   root: null              # a folder of train/ val/ [test/] (the format above); null: data.source
   source: example       # example: data/pedestrian_example (shipped) | generated: simulate (needs jupedsim)
+  format: folder        # folder: data.root or data.source | tracks: track files in metres over a ROS map
+  tracks: null          # format=tracks: a `frame id x y` text file (metres) or a jupedsim SQLite file, or {train: F, val: F}
+  map: null             # format=tracks: the ROS map_server YAML (image, resolution, origin, negate, thresholds)
+  fps: null             # format=tracks: frames per second of a text track file (a jupedsim file holds its own)
+  goals: null           # format=tracks: optional `id x y` goals file (else a track's goal is where it ends)
   generated:
     num_train: 20         # simulated training tracks (data.source=generated)
     num_val: 20           # simulated validation tracks

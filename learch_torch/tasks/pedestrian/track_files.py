@@ -128,5 +128,5 @@ def read_samples(path: str | Path, fps: float | None) -> Samples:
     if head == SQLITE_MAGIC:
         return read_jupedsim(path)
     if fps is None:
-        raise ValueError(f"{path} is a text track file: give its frame rate, +task.data.fps=FPS")
+        raise ValueError(f"{path} is a text track file: give its frame rate, task.data.fps=FPS")
     return read_text(path, fps)

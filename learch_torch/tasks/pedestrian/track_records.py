@@ -52,7 +52,7 @@ class TrackSource:
         tracks, map_ = data.get("tracks"), data.get("map")
         if not tracks or not map_:
             raise ValueError(
-                "+task.data.format=tracks needs +task.data.tracks=FILE and +task.data.map=MAP.yaml"
+                "task.data.format=tracks needs task.data.tracks=FILE and task.data.map=MAP.yaml"
             )
         if isinstance(tracks, Mapping):
             tracks = check_keys(tracks, SPLITS, "task.data.tracks")

@@ -51,9 +51,7 @@ class TrackSource:
         """The source of ``task.data`` (``tracks``, ``map``, ``fps``, ``goals``), checked."""
         tracks, map_ = data.get("tracks"), data.get("map")
         if not tracks or not map_:
-            raise ValueError(
-                "task.data.format=tracks needs task.data.tracks=FILE and task.data.map=MAP.yaml"
-            )
+            raise ValueError("task.data.format=tracks needs task.data.tracks=FILE and task.data.map=MAP.yaml")
         if isinstance(tracks, Mapping):
             tracks = check_keys(tracks, SPLITS, "task.data.tracks")
             if "train" not in tracks or "val" not in tracks:

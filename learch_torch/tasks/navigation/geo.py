@@ -26,9 +26,13 @@ import numpy as np
 from learch_torch.io.notes import note
 from learch_torch.tasks.data_config import parse_fields, plain
 from learch_torch.tasks.navigation.folder import NavigationRecord, check_path
-from learch_torch.tasks.navigation.geo_paths import TRACK_SUFFIXES, parse_crs, track_paths
+from learch_torch.tasks.navigation.geo_paths import (
+    TRACK_SUFFIXES,
+    geo_module,
+    parse_crs,
+    track_paths,
+)
 
-INSTALL_HINT = "geo-referenced navigation data needs rasterio and pyproj: pip install -e '.[geo]'"
 RASTER_SUFFIXES = (".tif", ".tiff")
 DEM_SUFFIX = ".dem"
 FORMATS = ("folder", "geo")
@@ -37,11 +41,8 @@ GEO_QUERY_KEYS = ("start_xy", "goal_xy", "crs", "geo_out")
 
 def require_geo() -> None:
     """A one-line ValueError naming the ``geo`` extra when rasterio or pyproj is missing."""
-    try:
-        import pyproj  # noqa: F401
-        import rasterio  # noqa: F401
-    except ImportError:
-        raise ValueError(INSTALL_HINT) from None
+    geo_module("pyproj")
+    geo_module("rasterio")
 
 
 @dataclass(frozen=True)
@@ -96,8 +97,8 @@ class GeoImage:
 
 def _dem_bands(path: Path, dst: Any, slope: bool) -> tuple[list[np.ndarray], list[str]]:
     """Elevation (and slope) of ``path``'s ``NAME.dem.tif`` on the grid of the open raster ``dst``."""
-    import rasterio
-    from rasterio.warp import Resampling, reproject
+    rasterio, warp = geo_module("rasterio"), geo_module("rasterio.warp")
+    Resampling, reproject = warp.Resampling, warp.reproject
 
     dem_file = path.with_name(path.stem + DEM_SUFFIX + path.suffix)
     if not dem_file.is_file():
@@ -144,8 +145,8 @@ def _to_uint8(band: np.ndarray, valid: np.ndarray, dtype: str) -> tuple[np.ndarr
 def read_geo_image(path: str | Path, options: GeoOptions) -> GeoImage:
     """The (H, W, 3) uint8 features' image of a GeoTIFF (see the module doc), with a note of what was done."""
     require_geo()
-    import rasterio
-    from rasterio.errors import RasterioIOError
+    rasterio = geo_module("rasterio")
+    RasterioIOError = geo_module("rasterio.errors").RasterioIOError
 
     path = Path(path)
     if not path.is_file():
@@ -247,7 +248,7 @@ def read_geo_split(root: str | Path, split: str, options: GeoOptions | None = No
 
 def write_costmap_tif(target: Path, costs: np.ndarray, geo: GeoImage) -> Path:
     """The (H, W) learned costs as a float32 GeoTIFF with the raster's CRS and transform."""
-    import rasterio
+    rasterio = geo_module("rasterio")
 
     h, w = costs.shape
     with rasterio.open(

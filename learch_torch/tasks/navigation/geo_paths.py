@@ -11,6 +11,7 @@ said in one ``note:`` per file.
 
 from __future__ import annotations
 
+import importlib
 import json
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -20,6 +21,18 @@ from typing import Any
 import numpy as np
 
 from learch_torch.io.notes import note
+
+INSTALL_HINT = "geo-referenced navigation data needs rasterio and pyproj: pip install -e '.[geo]'"
+
+
+def geo_module(name: str) -> Any:
+    """The optional module ``name`` (``rasterio``, ``rasterio.warp``, ``pyproj``, ...), or a one-line ValueError
+    naming the ``geo`` extra when it is not installed."""
+    try:
+        return importlib.import_module(name)
+    except ImportError:
+        raise ValueError(INSTALL_HINT) from None
+
 
 TRACK_SUFFIXES = (".geojson", ".gpx")
 WGS84 = "EPSG:4326"
@@ -35,8 +48,8 @@ class Track:
 
 def parse_crs(value: Any, where: str) -> Any:
     """A ``pyproj.CRS`` from a user's CRS (``EPSG:32632``, a WKT or PROJ string), or a one-line ValueError."""
-    from pyproj import CRS
-    from pyproj.exceptions import CRSError
+    CRS = geo_module("pyproj").CRS
+    CRSError = geo_module("pyproj.exceptions").CRSError
 
     try:
         return CRS.from_user_input(value)
@@ -134,7 +147,7 @@ def read_tracks(path: str | Path, default_crs: str | None = None) -> list[Track]
 def xy_to_cells(xy: np.ndarray, crs: Any, raster_crs: Any, transform: Any) -> np.ndarray:
     """(N, 2) float64 fractional [row, col] of points ``xy`` in ``crs`` on a raster (its CRS, affine transform);
     cell (r, c) covers [r, r + 1) x [c, c + 1)."""
-    from pyproj import Transformer
+    Transformer = geo_module("pyproj").Transformer
 
     tr = Transformer.from_crs(crs, raster_crs, always_xy=True)
     x, y = (np.asarray(v, np.float64) for v in tr.transform(xy[:, 0], xy[:, 1]))

@@ -9,14 +9,19 @@ least one and at most the run's budget.
 
 Torch's float32 reductions split their work by thread, so runs on different thread counts can differ in the
 last bits (about 1e-7 relative); a fixed ``trainer.torch_threads`` makes a run bitwise repeatable whatever
-else the machine is doing.
+else the machine is doing, and ``trainer.deterministic=true`` fixes it for ``auto`` too (one thread) and turns
+on torch's deterministic algorithms (:func:`deterministic_algorithms`).
 """
 
 from __future__ import annotations
 
 import os
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+
+import torch
 
 _PROC_STAT = Path("/proc/stat")
 # idle and iowait among the columns after "cpuN": user nice system idle iowait irq softirq steal
@@ -105,3 +110,25 @@ class ThreadGovernor:
     def _threads(self) -> int:
         free = len(self.cpus) - self.others
         return max(1, min(self.budget, int(free + self.margin)))
+
+
+@contextmanager
+def deterministic_algorithms(on: bool = True) -> Iterator[None]:
+    """``torch.use_deterministic_algorithms(True)`` inside the block where ``on``, the previous setting (and its
+    ``warn_only``) restored after; nothing changes where ``on`` is false.
+
+    CUDA's cuBLAS needs ``CUBLAS_WORKSPACE_CONFIG`` for repeatable matrix products: it is set to ``:4096:8``
+    unless already set (it takes effect where CUDA was not yet initialised in this process).
+    """
+    if not on:
+        yield
+        return
+    before, warn_only = torch.are_deterministic_algorithms_enabled(), (
+        torch.is_deterministic_algorithms_warn_only_enabled()
+    )
+    os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
+    torch.use_deterministic_algorithms(True)
+    try:
+        yield
+    finally:
+        torch.use_deterministic_algorithms(before, warn_only=warn_only)

@@ -8,6 +8,8 @@ threads: null             # CPU thread budget of the run (planner threads); null
 torch_threads: auto       # torch intra-op threads while training, within the budget. auto: before each iteration,
                           # the budget's cores other processes left free (all when idle, fewer when shared);
                           # an integer fixes it (bitwise-repeatable runs whatever the load); null = torch's default
+deterministic: false      # true: reruns equal bit for bit whatever the load (governor off, torch_threads auto -> 1,
+                          # torch.use_deterministic_algorithms); auto trades the last digits for speed (docs/learners.md)
 seed: ${seed}
 resume: false
 checkpoint_dir: ${hydra:runtime.output_dir}/checkpoints

@@ -28,7 +28,7 @@ from learch_torch.core.task_fit import TaskFitRun
 from learch_torch.engine import RESUME_MUST_MATCH, LoopSettings, check_mode, fit_loop, resume_checkpoint
 from learch_torch.io.tensorboard import NullLogger
 from learch_torch.planning.elements import planning_seconds
-from learch_torch.threads import ThreadGovernor
+from learch_torch.threads import ThreadGovernor, deterministic_algorithms
 
 __all__ = ["RESUME_MUST_MATCH", "TrainResult", "Trainer"]
 
@@ -67,6 +67,12 @@ class Trainer:
             count (capped at ``threads``) and makes runs bitwise repeatable whatever the load (torch's float32
             reductions split by thread: different counts differ in the last bits); null leaves torch's own
             setting, capped at ``threads``. GPU fits are unaffected.
+        deterministic: reruns equal bit for bit whatever the load: the governor is off and torch runs on a fixed
+            count (an integer ``torch_threads``; 1 for ``auto``; torch's own setting, capped at ``threads``, for
+            null), with ``torch.use_deterministic_algorithms(True)`` for the run (restored afterwards; on CUDA
+            ``CUBLAS_WORKSPACE_CONFIG`` defaults to ``:4096:8``). The planners keep ``threads``: each problem
+            is solved by one thread into its own slot, so batch plans do not depend on the thread count. Ray's
+            workers get the same fixed count and flag (``learch_torch.distributed.fit_ray``).
         seed: seeds the regressor fits (the only randomness of training).
         resume: continue from ``checkpoint_dir/last.pt`` if it exists.
         checkpoint_dir: where ``last.pt`` and ``best.pt`` go ('' disables checkpoints).
@@ -94,6 +100,7 @@ class Trainer:
     eval_every: int = 1
     threads: int | None = None
     torch_threads: int | str | None = "auto"
+    deterministic: bool = False
     seed: int = 0
     resume: bool = False
     checkpoint_dir: str = "checkpoints"
@@ -116,6 +123,8 @@ class Trainer:
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise ValueError(f"trainer.{name} must be a positive integer, got {value!r}")
         check_mode(self.mode)
+        if not isinstance(self.deterministic, bool):
+            raise ValueError(f"trainer.deterministic must be true or false, got {self.deterministic!r}")
         if self.patience is not None and (not isinstance(self.patience, int) or self.patience < 1):
             raise ValueError(f"trainer.patience must be a positive integer or null, got {self.patience!r}")
         for name in ("threads", "torch_threads"):
@@ -139,7 +148,7 @@ class Trainer:
     @property
     def torch_thread_count(self) -> int:
         """Torch intra-op threads during training (see ``torch_threads``); with ``auto``, 1 (the count of the
-        setup and of Ray's actors; the local loop then chooses per iteration)."""
+        setup and of Ray's actors; the local loop then chooses per iteration, unless ``deterministic``)."""
         if self.torch_threads == "auto":
             return 1
         n = self.torch_threads if isinstance(self.torch_threads, int) else torch.get_num_threads()
@@ -258,9 +267,10 @@ class Trainer:
         previous = torch.get_num_threads()
         torch.set_num_threads(self.torch_thread_count)
         try:
-            config = config or {}
-            resumed = resume_checkpoint(self.loop_settings, config)
-            return self._loop(make_run(config, resumed), hooks, on_iteration, resumed)
+            with deterministic_algorithms(self.deterministic):
+                config = config or {}
+                resumed = resume_checkpoint(self.loop_settings, config)
+                return self._loop(make_run(config, resumed), hooks, on_iteration, resumed)
         finally:
             torch.set_num_threads(previous)
 
@@ -272,7 +282,8 @@ class Trainer:
         resumed: dict[str, Any] | None,
     ) -> TrainResult:
         """Iterations ``run.start + 1 .. iterations`` of ``run`` in the fit loop, with the thread governor."""
-        governor = ThreadGovernor(self.thread_budget) if self.torch_threads == "auto" else None
+        governed = self.torch_threads == "auto" and not self.deterministic
+        governor = ThreadGovernor(self.thread_budget) if governed else None
         out = fit_loop(
             _Governed(run, governor),
             self.loop_settings,

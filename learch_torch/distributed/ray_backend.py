@@ -249,6 +249,8 @@ class ShardWorker:
         plan_threads: planner threads of this worker.
         feature_cache: a folder for this worker's memory-mapped features (``trainer.feature_cache``; its own
             subfolder ``shard_S_of_N`` on the machine it runs on, :func:`cached_shard`); None: in memory.
+        deterministic: ``torch.use_deterministic_algorithms(True)`` for the actor's life
+            (``trainer.deterministic``).
     """
 
     def __init__(
@@ -259,12 +261,16 @@ class ShardWorker:
         torch_threads: int = 1,
         plan_threads: int = 1,
         feature_cache: str | None = None,
+        deterministic: bool = False,
     ) -> None:
         from omegaconf import OmegaConf
 
         from learch_torch.core.task import build_task
 
         torch.set_num_threads(int(torch_threads))
+        if deterministic:
+            os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
+            torch.use_deterministic_algorithms(True)
         t0 = time.perf_counter()
         self.shard, self.plan_threads = int(shard), int(plan_threads)
         self.task = build_task(OmegaConf.create(dict(task_config)), "task")
@@ -579,6 +585,7 @@ class RayPool:
         gpus_per_worker: GPUs each actor reserves (fractions share one; for a task on ``device=cuda``).
         feature_cache: a folder under which every actor memory-maps its shard's features (its own subfolder;
             ``trainer.feature_cache``); None: in memory.
+        deterministic: every actor runs torch's deterministic algorithms (``trainer.deterministic``).
     """
 
     def __init__(
@@ -591,6 +598,7 @@ class RayPool:
         torch_threads: int = 1,
         gpus_per_worker: float = 0.0,
         feature_cache: str | os.PathLike[str] | None = None,
+        deterministic: bool = False,
     ) -> None:
         ray = require_ray()
         for name, value in (("workers", workers), ("threads_per_worker", threads_per_worker)):
@@ -599,6 +607,7 @@ class RayPool:
         self.ray = ray
         self.task_config = _plain(task_config)
         self.workers, self.threads_per_worker, self.torch_threads = workers, threads_per_worker, torch_threads
+        self.deterministic = bool(deterministic)
         if (
             isinstance(gpus_per_worker, bool)
             or not isinstance(gpus_per_worker, (int, float))
@@ -648,6 +657,7 @@ class RayPool:
             self.torch_threads,
             self.threads_per_worker,
             self.feature_cache,
+            self.deterministic,
         )
 
     def _replace(self, shard: int) -> None:
@@ -1069,6 +1079,7 @@ def _new_pool(
         torch_threads=trainer.torch_thread_count,
         gpus_per_worker=gpus if gpus is not None else 0.0,
         feature_cache=feature_cache if feature_cache is not None else getattr(trainer, "feature_cache", None),
+        deterministic=trainer.deterministic,
     )
 
 
@@ -1131,6 +1142,11 @@ def fit_ray(
         )
     elif pool.task_config != _plain(task_config):
         raise ValueError("fit_ray: the pool holds another task config's examples; build a new RayPool")
+    elif trainer.deterministic and not (pool.deterministic and pool.torch_threads == trainer.torch_thread_count):
+        raise ValueError(
+            "fit_ray: trainer.deterministic=true needs a RayPool built with deterministic=True and "
+            f"torch_threads={trainer.torch_thread_count}; build one, or pass none"
+        )
     if pool.n_train == 0:
         raise ValueError("no training examples: check the task's data (train/ split)")
     try:

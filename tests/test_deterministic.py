@@ -1,0 +1,104 @@
+"""``trainer.deterministic=true``: reruns of one command equal bit for bit, whatever else the machine runs."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+
+import pytest
+import torch
+from helpers import run_script
+from navigation_example import EXAMPLE, make_task
+
+from learch_torch.core.learners.functional_gradient import ExponentiatedLearch
+from learch_torch.core.regressors import MLPEnsembleRegressor
+from learch_torch.core.trainer import Trainer
+from learch_torch.threads import deterministic_algorithms
+
+
+def _busy() -> None:
+    """A CPU-bound competitor (killed by the test)."""
+    x = 0
+    while True:
+        x = (x + 1) % 1_000_003
+
+
+def _run() -> tuple[list[dict[str, float]], list[torch.Tensor]]:
+    """Three deterministic iterations of exponentiated LEARCH (MLP ensemble) on the shipped example: the
+    history and the final model's scores of every validation block."""
+    task = make_task()
+    learner = ExponentiatedLearch(regressor=MLPEnsembleRegressor(members=2, hidden=5, steps=30))
+    trainer = Trainer(
+        iterations=3, checkpoint_dir="", progress=False, torch_threads="auto", deterministic=True, threads=2
+    )
+    val = task.examples("val")
+    result = trainer.fit(learner, task.examples("train"), val, hooks=task)
+    with torch.no_grad():
+        scores = [result.model.score(block) for block in val.blocks]
+    return result.history, scores
+
+
+def _untimed(history: list[dict[str, float]]) -> list[dict[str, float]]:
+    return [{k: v for k, v in row.items() if not k.startswith("time/")} for row in history]
+
+
+def test_reruns_equal_bit_for_bit_also_under_load():
+    before = torch.are_deterministic_algorithms_enabled()
+    first, first_scores = _run()
+    competitor = multiprocessing.get_context("fork").Process(target=_busy, daemon=True)
+    competitor.start()
+    try:
+        second, second_scores = _run()
+    finally:
+        competitor.kill()
+        competitor.join()
+    assert torch.are_deterministic_algorithms_enabled() == before  # restored after each run
+    assert len(first) == len(second) == 4
+    for a, b in zip(_untimed(first), _untimed(second), strict=True):
+        assert a.keys() == b.keys()
+        assert all(a[k] == b[k] for k in a), [k for k in a if a[k] != b[k]]
+    assert all(torch.equal(x, y) for x, y in zip(first_scores, second_scores, strict=True))
+    # the governor is off: auto runs on one thread in every iteration
+    assert [row["time/torch_threads"] for row in first[1:] + second[1:]] == [1.0] * 6
+
+
+def test_deterministic_fixes_the_configured_count():
+    assert Trainer(torch_threads="auto", deterministic=True).torch_thread_count == 1
+    assert Trainer(torch_threads=2, threads=2, deterministic=True).torch_thread_count == 2
+
+
+def test_deterministic_must_be_a_bool():
+    with pytest.raises(ValueError, match="trainer.deterministic must be true or false, got 'yes'"):
+        Trainer(deterministic="yes")  # type: ignore[arg-type]
+
+
+def test_deterministic_algorithms_restores_the_setting():
+    before = torch.are_deterministic_algorithms_enabled()
+    with deterministic_algorithms(True):
+        assert torch.are_deterministic_algorithms_enabled()
+    assert torch.are_deterministic_algorithms_enabled() == before
+    with deterministic_algorithms(False):
+        assert torch.are_deterministic_algorithms_enabled() == before
+
+
+@pytest.mark.slow
+def test_cli_writes_the_flag_and_fixed_threads(tmp_path):
+    run_dir = tmp_path / "run"
+    run_script(
+        "train.py",
+        "task=navigation",
+        f"task.data.root={EXAMPLE}",
+        "trainer.iterations=2",
+        "trainer.deterministic=true",
+        "regressor.steps=20",
+        "regressor.members=2",
+        f"hydra.run.dir={run_dir}",
+    )
+    assert "deterministic: true" in (run_dir / "config.yaml").read_text()
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(next((run_dir / "tb").glob("events.out.tfevents.*"))))
+    acc.Reload()
+    threads = [e.value for e in acc.Scalars("time/torch_threads")]
+    assert threads == [1.0, 1.0]
+    assert os.path.getsize(run_dir / "checkpoints" / "last.pt") > 0

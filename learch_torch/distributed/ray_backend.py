@@ -1142,7 +1142,9 @@ def fit_ray(
         )
     elif pool.task_config != _plain(task_config):
         raise ValueError("fit_ray: the pool holds another task config's examples; build a new RayPool")
-    elif trainer.deterministic and not (pool.deterministic and pool.torch_threads == trainer.torch_thread_count):
+    elif trainer.deterministic and not (
+        pool.deterministic and pool.torch_threads == trainer.torch_thread_count
+    ):
         raise ValueError(
             "fit_ray: trainer.deterministic=true needs a RayPool built with deterministic=True and "
             f"torch_threads={trainer.torch_thread_count}; build one, or pass none"

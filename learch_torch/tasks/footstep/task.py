@@ -21,6 +21,7 @@ from learch_torch.core.example import Example, ExampleSet
 from learch_torch.planning.elements import ArgminPlanner, ElementPlan, Visitation
 from learch_torch.tasks.base import CachedRecords, GeneratedSplits, check_query, query_int, query_path
 from learch_torch.tasks.data_config import check_choice, check_counts, parse_data_config, parse_fields, plain
+from learch_torch.tasks.footstep.baselines import fixed_offset_index, nearest_neighbour_indices, pick_costs
 from learch_torch.tasks.footstep.expert import (
     ExpertParams,
     expert_chooser,
@@ -360,13 +361,23 @@ class FootstepTask(CachedRecords[FootstepRecord]):
         return out
 
     def baselines(self, train: ExampleSet, examples: ExampleSet) -> dict[str, list[np.ndarray]]:
-        """``nominal``: the kinematic default of docs/footstep.md, the candidate at the nominal target (the centre
-        of the square, :meth:`~learch_torch.tasks.footstep.geometry.Robot.nominal_target`) on every decision,
-        whatever the terrain (costs 1 there, 2 elsewhere); nothing is fitted on ``train``."""
+        """The rules of docs/results/footstep_baselines.md, as costs 1 at the rule's candidate and 2 elsewhere.
+
+        ``nominal``: the kinematic default of docs/footstep.md, the candidate at the nominal target (the centre of
+        the square, :meth:`~learch_torch.tasks.footstep.geometry.Robot.nominal_target`), whatever the terrain;
+        nothing is fitted. ``fixed_offset``: the one offset from the nominal target with the least mean loss on
+        ``train``. ``nearest_neighbour``: the demonstrated offset of the training decision (same swing foot)
+        whose standardised feature block is nearest
+        (:func:`~learch_torch.tasks.footstep.baselines.nearest_neighbour_indices`)."""
+        m = self.robot.num_candidates
         centre = int(np.argmin(self.robot.offsets().norm(dim=1).numpy()))
-        costs = np.full(self.robot.num_candidates, 2.0)
-        costs[centre] = 1.0
-        return {"nominal": [costs.copy() for _ in examples]}
+        out = {"nominal": [pick_costs(centre, m) for _ in examples]}
+        if len(train):
+            fixed = fixed_offset_index(train)
+            out["fixed_offset"] = [pick_costs(fixed, m) for _ in examples]
+            near = nearest_neighbour_indices(train, examples)
+            out["nearest_neighbour"] = [pick_costs(int(k), m) for k in near]
+        return out
 
     def render(
         self, example: Example, costs: np.ndarray, aug_plan: ElementPlan | None, plan: ElementPlan | None

@@ -82,7 +82,7 @@ def test_decision_metrics_average_to_the_task_metrics(tiny):
     task, _, test = tiny
     rng = np.random.default_rng(0)
     picks = rng.integers(0, task.robot.num_candidates, len(test))
-    costs = [np.where(np.arange(ex.num_elements) == k, 1.0, 2.0) for ex, k in zip(test, picks)]
+    costs = [np.where(np.arange(ex.num_elements) == k, 1.0, 2.0) for ex, k in zip(test, picks, strict=True)]
     want = task.metrics(list(test), costs, [ArgminPlanner(len(c)).plan(c) for c in costs])
     got = decision_metrics(list(test), picks, task.within)
     for key, v in want.items():

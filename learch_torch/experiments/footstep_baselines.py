@@ -34,6 +34,8 @@ from learch_torch.tasks.footstep import FootstepTask
 BASELINES = ("nominal", "fixed_offset", "nearest_neighbour")
 # metric -> +1 where higher is better (within 2 cm), -1 where lower is better
 METRICS = {"foothold_error_cm": -1, "within_2cm": 1, "regret": -1, "cost_ratio": -1}
+# the final model, quiet, one torch thread and a fixed regressor seed (bitwise-repeatable under load)
+TRAINER = {"checkpoint_dir": "", "progress": False, "train_metrics": False, "seed": 0, "torch_threads": 1}
 QUICK = {"num_train": 2, "num_val": 1, "num_test": 1, "length": 1.2, "width": 0.8, "sequences_per_board": 1}
 
 
@@ -56,15 +58,7 @@ def run_seed(seed: int, iterations: int, generated: dict[str, Any]) -> dict[str,
     """Train the default learner on one data seed; per method the per-decision test metrics."""
     task = FootstepTask(data={"generated": {**generated, "seed": seed}})
     train, test = task.examples("train"), task.examples("test")
-    trainer = Trainer(
-        iterations=iterations,
-        eval_every=max(iterations, 1),
-        checkpoint_dir="",
-        progress=False,
-        train_metrics=False,
-        seed=0,
-        torch_threads=1,
-    )
+    trainer = Trainer(iterations=iterations, eval_every=max(iterations, 1), **TRAINER)
     model = trainer.fit(configured_learner("exp_learch"), train, task.examples("val"), hooks=task).model
     with torch.no_grad():
         costs = test.split([model.costs(test.blocks[0]).cpu().numpy()])

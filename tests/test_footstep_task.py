@@ -170,7 +170,10 @@ def test_baseline_nominal_chooses_the_nominal_foothold_computed_independently(ta
     home = {0: (-0.101, 0.074), 1: (0.101, 0.074), 2: (-0.101, -0.074), 3: (0.101, -0.074)}
     examples = task.examples("test")
     rule = task.baselines(task.examples("train"), examples)
-    assert set(rule) == {"nominal", "fixed_offset", "nearest_neighbour"} and len(rule["nominal"]) == len(examples) > 0
+    assert (
+        set(rule) == {"nominal", "fixed_offset", "nearest_neighbour"}
+        and len(rule["nominal"]) == len(examples) > 0
+    )
     for ex, costs in zip(examples, rule["nominal"], strict=True):
         info = ex.info
         x, y = home[int(info["foot"])]

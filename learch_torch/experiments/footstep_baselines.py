@@ -36,6 +36,7 @@ BASELINES = ("nominal", "fixed_offset", "nearest_neighbour")
 METRICS = {"foothold_error_cm": -1, "within_2cm": 1, "regret": -1, "cost_ratio": -1}
 # the final model, quiet, one torch thread and a fixed regressor seed (bitwise-repeatable under load)
 TRAINER = {"checkpoint_dir": "", "progress": False, "train_metrics": False, "seed": 0, "torch_threads": 1}
+WHERE = "where"  # the per-decision grouping of run_seed, not a method
 QUICK = {"num_train": 2, "num_val": 1, "num_test": 1, "length": 1.2, "width": 0.8, "sequences_per_board": 1}
 
 
@@ -65,7 +66,34 @@ def run_seed(seed: int, iterations: int, generated: dict[str, Any]) -> dict[str,
     picks = {"learned": np.array([int(np.argmin(c)) for c in costs])}
     for name, rule in task.baselines(train, test).items():
         picks[name] = np.array([int(np.argmin(c)) for c in rule])
-    return {name: decision_metrics(list(test), k, task.within) for name, k in picks.items()}
+    out = {name: decision_metrics(list(test), k, task.within) for name, k in picks.items()}
+    # where the kinematic default is as cheap as the expert's own choice in the hidden cost (flat ground)
+    out[WHERE] = {"nominal_free": (out["nominal"]["regret"] <= 1e-9).astype(float)}
+    return out
+
+
+def methods(per_seed: list[dict[str, dict[str, np.ndarray]]]) -> list[str]:
+    """The methods scored (learned first, then the baselines), without the per-decision grouping."""
+    return [k for k in per_seed[0] if k != WHERE]
+
+
+def breakdown(per_seed: list[dict[str, dict[str, np.ndarray]]]) -> tuple[dict[str, Any], str]:
+    """Learned against the nominal foothold on the decisions where the nominal foothold costs no more than the
+    expert's choice in the hidden cost (regret <= 0: flat ground) and on the rest: share of decisions, mean foothold error and regret of each, and the paired regret difference."""
+    at = np.concatenate([s[WHERE]["nominal_free"] for s in per_seed]) > 0.5
+    res, rows = {}, []
+    for label, mask in (("nominal regret <= 0", at), ("nominal regret > 0", ~at)):
+        cell: dict[str, float] = {"share": float(mask.mean())}
+        for name in ("learned", "nominal"):
+            for m in ("foothold_error_cm", "regret"):
+                cell[f"{name}/{m}"] = float(np.concatenate([s[name][m] for s in per_seed])[mask].mean())
+        d = np.concatenate([s["learned"]["regret"] - s["nominal"]["regret"] for s in per_seed])[mask]
+        cell["regret_diff"], cell["regret_diff_se"] = float(d.mean()), float(d.std(ddof=1) / np.sqrt(len(d)))
+        res[label] = cell
+        rows.append([label, *cell.values()])
+    header = ["decisions", "share", "learned error (cm)", "learned regret", "nominal error (cm)",
+              "nominal regret", "regret learned - nominal", "paired SE"]  # fmt: skip
+    return res, markdown_table(header, rows)
 
 
 def paired(per_seed: list[dict[str, dict[str, np.ndarray]]], base: str, metric: str) -> dict[str, float]:
@@ -86,10 +114,11 @@ def summarise(per_seed: list[dict[str, dict[str, np.ndarray]]]) -> tuple[dict[st
     """The results dict and the markdown table (one row per baseline x metric)."""
     means = {
         name: {m: float(np.concatenate([s[name][m] for s in per_seed]).mean()) for m in METRICS}
-        for name in per_seed[0]
+        for name in methods(per_seed)
     }
     medians = {
-        name: float(np.median(np.concatenate([s[name]["regret"] for s in per_seed]))) for name in per_seed[0]
+        name: float(np.median(np.concatenate([s[name]["regret"] for s in per_seed])))
+        for name in methods(per_seed)
     }
     rows, res = [], {}
     for base in (b for b in BASELINES if b in per_seed[0]):
@@ -107,7 +136,9 @@ def summarise(per_seed: list[dict[str, dict[str, np.ndarray]]]) -> tuple[dict[st
     ]  # fmt: skip
     table = markdown_table(header, rows)
     table += "\nmedian regret per decision: " + ", ".join(f"{k} {v:.3f}" for k, v in medians.items()) + "\n"
-    return {"means": means, "median_regret": medians, "paired": res}, table
+    where, where_table = breakdown(per_seed)
+    table += "\n" + where_table
+    return {"means": means, "median_regret": medians, "paired": res, "where": where}, table
 
 
 def parser() -> argparse.ArgumentParser:
@@ -146,7 +177,7 @@ def plot(out: Any, per_seed: list[dict[str, dict[str, np.ndarray]]]) -> None:
 
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
-    for name in per_seed[0]:
+    for name in methods(per_seed):
         r = np.sort(np.concatenate([s[name]["regret"] for s in per_seed]))
         ax.plot(np.linspace(0, 1, len(r)), r, label=name)
     ax.set_yscale("symlog", linthresh=0.1)

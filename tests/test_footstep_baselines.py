@@ -125,5 +125,7 @@ def test_quick_run_writes_the_table(tmp_path):
     r = json.loads((tmp_path / "results.json").read_text())
     assert set(r["means"]) == {"learned", "nominal", "fixed_offset", "nearest_neighbour"}
     assert r["seeds"] == [0] and r["iterations"] == 2
+    shares = [w["share"] for w in r["where"].values()]
+    assert len(shares) == 2 and sum(shares) == pytest.approx(1.0)
     for p in r["paired"].values():
         assert np.isfinite(p["mean"]) and p["se"] > 0

@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -157,17 +157,8 @@ class Trainer:
     @property
     def loop_settings(self) -> LoopSettings:
         """The fit loop's rules from these settings (:class:`~learch_torch.engine.LoopSettings`)."""
-        return LoopSettings(
-            iterations=self.iterations,
-            eval_every=self.eval_every,
-            monitor=self.monitor,
-            mode=self.mode,
-            patience=self.patience,
-            save_every=self.save_every,
-            checkpoint_dir=Path(self.checkpoint_dir) if self.checkpoint_dir else None,
-            resume=self.resume,
-            progress=self.progress,
-        )
+        same = {f.name: getattr(self, f.name) for f in fields(LoopSettings) if f.name != "checkpoint_dir"}
+        return LoopSettings(**same, checkpoint_dir=Path(self.checkpoint_dir) if self.checkpoint_dir else None)
 
     # ------------------------------------------------------------------ main loop
     def fit(

@@ -14,7 +14,8 @@ from __future__ import annotations
 import importlib
 import json
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from collections import Counter
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -173,26 +174,24 @@ def line_cells(cells: np.ndarray) -> np.ndarray:
 
 @dataclass
 class Rasterised:
-    """Cell paths of a file's tracks and what was done to get them."""
+    """Cell paths of a file's tracks and what was done to get them (``counts`` keyed as :data:`_DONE`)."""
 
     paths: list[np.ndarray]
     points: int = 0
-    clipped: int = 0
-    deduplicated: int = 0
-    filled: int = 0
-    dropped: int = 0
+    counts: Counter[str] = field(default_factory=Counter)
 
     def summary(self) -> str:
         parts = [f"{len(self.paths)} paths from {self.points} points"]
-        if self.clipped:
-            parts.append(f"{self.clipped} points outside the raster clipped")
-        if self.deduplicated:
-            parts.append(f"{self.deduplicated} points in the cell of the point before dropped")
-        if self.filled:
-            parts.append(f"{self.filled} cells filled in between points further apart than a cell")
-        if self.dropped:
-            parts.append(f"{self.dropped} pieces shorter than two cells dropped")
+        parts += [f"{self.counts[k]} {what}" for k, what in _DONE.items() if self.counts[k]]
         return "; ".join(parts)
+
+
+_DONE = {
+    "clipped": "points outside the raster clipped",
+    "deduplicated": "points in the cell of the point before dropped",
+    "filled": "cells filled in between points further apart than a cell",
+    "dropped": "pieces shorter than two cells dropped",
+}
 
 
 def rasterise(tracks: list[Track], raster_crs: Any, transform: Any, shape: tuple[int, int]) -> Rasterised:
@@ -204,20 +203,20 @@ def rasterise(tracks: list[Track], raster_crs: Any, transform: Any, shape: tuple
         rc = np.where(ok[:, None], rc, -1).astype(np.int64)
         inside = ok & (rc[:, 0] >= 0) & (rc[:, 0] < shape[0]) & (rc[:, 1] >= 0) & (rc[:, 1] < shape[1])
         out.points += len(rc)
-        out.clipped += int((~inside).sum())
+        out.counts["clipped"] += int((~inside).sum())
         runs = np.split(np.arange(len(rc)), np.flatnonzero(np.diff(inside.astype(np.int8))) + 1)
         for run in runs:
             if not inside[run[0]]:
                 continue
             cells = rc[run]
             keep = np.concatenate([[True], np.any(np.diff(cells, axis=0) != 0, axis=1)])
-            out.deduplicated += int((~keep).sum())
+            out.counts["deduplicated"] += int((~keep).sum())
             cells = cells[keep]
             if len(cells) < 2:
-                out.dropped += 1
+                out.counts["dropped"] += 1
                 continue
             path = line_cells(cells)
-            out.filled += len(path) - len(cells)
+            out.counts["filled"] += len(path) - len(cells)
             out.paths.append(path)
     return out
 
@@ -230,7 +229,7 @@ def track_paths(
     res = rasterise(read_tracks(path, default_crs), raster_crs, transform, shape)
     if not res.paths:
         raise ValueError(
-            f"{path}: no track crosses the raster ({res.clipped} of {res.points} points outside its bounds "
+            f"{path}: no track crosses the raster ({res.counts['clipped']} of {res.points} points outside its bounds "
             f"{[round(b, 3) for b in bounds]} in {raster_crs.to_string()}); check the track's CRS and that it "
             "belongs to this raster"
         )

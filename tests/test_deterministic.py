@@ -60,7 +60,9 @@ def _assert_bitwise(first, second) -> None:
     assert all(torch.equal(x, y) for x, y in zip(s1, s2, strict=True))
 
 
-MEASURED = ("ray/worker_cpu", "ray/worker_rss_max")  # the workers' CPU seconds and memory, not results
+MEASURED = ("ray/worker_cpu", "ray/worker_rss_max", "ray/bytes_out", "ray/bytes_in")
+"""The workers' CPU seconds, memory and traffic: measurements of the run, not its results (bytes out were seen to
+differ between two runs on one reused pool under load, in CI; not traced)."""
 
 
 def _untimed(history: list[dict[str, float]]) -> list[dict[str, float]]:

@@ -1083,6 +1083,19 @@ def _new_pool(
     )
 
 
+def _check_given_pool(pool: RayPool, trainer: Trainer, task_config: Mapping[str, Any]) -> None:
+    """Refuse, in one line, a ready-made pool of another task config or thread policy than ``trainer``'s."""
+    if pool.task_config != _plain(task_config):
+        raise ValueError("fit_ray: the pool holds another task config's examples; build a new RayPool")
+    if trainer.deterministic and not (
+        pool.deterministic and pool.torch_threads == trainer.torch_thread_count
+    ):
+        raise ValueError(
+            "fit_ray: trainer.deterministic=true needs a RayPool built with deterministic=True and "
+            f"torch_threads={trainer.torch_thread_count}; build one, or pass none"
+        )
+
+
 def fit_ray(
     trainer: Trainer,
     learner: Any,
@@ -1140,15 +1153,8 @@ def fit_ray(
         pool = _new_pool(
             trainer, task_config, address, workers, threads_per_worker, gpus_per_worker, feature_cache
         )
-    elif pool.task_config != _plain(task_config):
-        raise ValueError("fit_ray: the pool holds another task config's examples; build a new RayPool")
-    elif trainer.deterministic and not (
-        pool.deterministic and pool.torch_threads == trainer.torch_thread_count
-    ):
-        raise ValueError(
-            "fit_ray: trainer.deterministic=true needs a RayPool built with deterministic=True and "
-            f"torch_threads={trainer.torch_thread_count}; build one, or pass none"
-        )
+    else:
+        _check_given_pool(pool, trainer, task_config)
     if pool.n_train == 0:
         raise ValueError("no training examples: check the task's data (train/ split)")
     try:

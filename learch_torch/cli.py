@@ -28,9 +28,10 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-TOOLS = {"train": "learch-train", "predict": "learch-predict", "evaluate": "learch-evaluate"}
-TOOLS["distill"] = "learch-distill"
-TOOLS["plan_arm"] = "learch-plan-arm"  # learch_torch.tools.plan_arm: the same entry, help and one-line errors
+HYDRA_TOOLS = ("train", "predict", "evaluate", "distill", "plan_arm")
+"""The Hydra tools this module runs (plan_arm: learch_torch.tools.plan_arm, the same entry, help and errors)."""
+TOOLS = {name: "learch-" + name.replace("_", "-") for name in HYDRA_TOOLS}
+"""Tool name -> its installed command (the list of all commands: :data:`learch_torch.tools.TOOLS`)."""
 EXAMPLES = {
     "train": "learch-train task.data.root=DIR trainer.iterations=30 hydra.run.dir=RUN",
     "predict": "learch-predict checkpoint=RUN/checkpoints/best.pt image=IMG.png start=[10,12] goal=[120,100]",

@@ -119,6 +119,12 @@ def test_the_documented_pip_install_in_a_fresh_venv_gives_every_tool(tmp_path):
 def test_pyproject_installs_exactly_the_tools_of_learch_torch_tools():
     assert PYPROJECT["project"]["scripts"] == {tool.command: tool.target for tool in TOOLS}
     assert all(tool.command.startswith("learch-") for tool in TOOLS)
+    from learch_torch import cli
+
+    # the Hydra tools' commands, derived from their names, are installed ones, each with its --help example
+    assert all(find(command) is not None for command in cli.TOOLS.values()) and set(cli.EXAMPLES) == set(
+        cli.TOOLS
+    )
     assert PYPROJECT["tool"]["setuptools"]["dynamic"]["version"] == {"attr": "learch_torch.__version__"}
 
 

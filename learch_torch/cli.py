@@ -20,6 +20,7 @@ import re
 import signal
 import sys
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -72,7 +73,9 @@ def _fail(message: str, status: int = 2) -> None:
     sys.exit(status)
 
 
-def _guard(fn, cfg: DictConfig):
+def guard(fn: Callable[[DictConfig], Any], cfg: DictConfig) -> Any:
+    """``fn(cfg)``, with every user-facing failure (bad value, missing file, no path, Hydra's errors) ended as
+    one ``error: ...`` line and exit status 2 (130 on Ctrl-C): what every Hydra tool's body runs inside."""
     from hydra.errors import HydraException
 
     from learch_torch.io.checkpoint import CheckpointError
@@ -373,7 +376,9 @@ def _query_help(argv: list[str]) -> list[str]:
     return lines
 
 
-def _entry(name: str, main) -> None:
+def run_hydra_tool(name: str, main: Callable[[], Any]) -> None:
+    """Run the Hydra tool ``name`` (a key of :data:`TOOLS`) whose ``@hydra.main`` function is ``main``: the
+    package's ``--version``, this module's ``--help`` and one-line advice for a line Hydra cannot read."""
     argv = sys.argv[1:]
     if "--version" in argv:  # the package's version, not Hydra's
         from learch_torch import version_line
@@ -446,7 +451,7 @@ def _train(cfg: DictConfig) -> None:
             hint = f"; {last} holds the last finished iteration: continue with trainer.resume=true"
             _fail("interrupted" + (hint if last.is_file() else ""), 130)
 
-    summary = _guard(run, cfg)
+    summary = guard(run, cfg)
     fin = summary["final"]
     print(json.dumps({k: v for k, v in fin.items() if not k.startswith("time/")}, indent=None))
     lines = [f"run directory: {run_dir}"]
@@ -461,7 +466,7 @@ def _train(cfg: DictConfig) -> None:
 def _predict(cfg: DictConfig) -> None:
     from learch_torch.apps.predict import predict
 
-    target = _guard(predict, cfg)
+    target = guard(predict, cfg)
     print(f"wrote {target}")
 
 
@@ -469,7 +474,7 @@ def _predict(cfg: DictConfig) -> None:
 def _evaluate(cfg: DictConfig) -> None:
     from learch_torch.apps.evaluate import evaluate
 
-    print(json.dumps(_guard(lambda c: evaluate(c, _task_configs), cfg)))
+    print(json.dumps(guard(lambda c: evaluate(c, _task_configs), cfg)))
 
 
 def _task_configs() -> dict[str, dict]:
@@ -484,20 +489,20 @@ def _task_configs() -> dict[str, dict]:
 def _distill(cfg: DictConfig) -> None:
     from learch_torch.apps.distill import distill
 
-    print(json.dumps(_guard(distill, cfg)))
+    print(json.dumps(guard(distill, cfg)))
 
 
 def train_main() -> None:
-    _entry("train", _train)
+    run_hydra_tool("train", _train)
 
 
 def predict_main() -> None:
-    _entry("predict", _predict)
+    run_hydra_tool("predict", _predict)
 
 
 def evaluate_main() -> None:
-    _entry("evaluate", _evaluate)
+    run_hydra_tool("evaluate", _evaluate)
 
 
 def distill_main() -> None:
-    _entry("distill", _distill)
+    run_hydra_tool("distill", _distill)

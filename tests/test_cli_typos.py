@@ -25,7 +25,7 @@ def _error(capsys, tool: str, argv: list[str]) -> str:
     sys.argv = [f"learch-{tool}", *argv]
     try:
         with pytest.raises(SystemExit) as stop:
-            cli._entry(tool, lambda: pytest.fail("the tool ran"))
+            cli.run_hydra_tool(tool, lambda: pytest.fail("the tool ran"))
     finally:
         sys.argv = old
     assert stop.value.code == 2

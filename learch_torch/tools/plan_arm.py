@@ -29,7 +29,7 @@ from omegaconf import DictConfig, OmegaConf
 from torch.utils.tensorboard import SummaryWriter
 
 from learch_torch.chomp import INITS, ArmPlanner, joint_traces, load_scene, pose_picture
-from learch_torch.cli import CONFIG_DIR, _entry, _guard
+from learch_torch.cli import CONFIG_DIR, guard, run_hydra_tool
 from learch_torch.io.output_dirs import unused_dir
 
 
@@ -146,11 +146,11 @@ def plan(cfg: DictConfig) -> dict:
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="plan_arm")
 def _plan(cfg: DictConfig) -> None:
-    _guard(plan, cfg)
+    guard(plan, cfg)
 
 
 def main() -> None:
     """The console script: ``--help`` lists the keys of ``conf/plan_arm.yaml``, ``--version`` the package's
     version; bad input (see above) gets one line ``error: ...`` and exit status 2, before Hydra starts where
     it is a mistyped key."""
-    _entry("plan_arm", _plan)
+    run_hydra_tool("plan_arm", _plan)

@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from learch_torch.io.checkpoint import save_checkpoint
+from learch_torch.io.checkpoint import save_checkpoints
 
 
 class RunRecords:
@@ -56,10 +56,15 @@ class RunRecords:
         """
         self.history.append(row)
         t = int(row["iteration"])
-        if best:
-            self._save("best.pt", t, state)
-        if last:
-            self._save("last.pt", t, state)
+        names = [name for name, due in (("best.pt", best), ("last.pt", last)) if due]
+        if names and self.checkpoint_dir is not None:  # best.pt and last.pt of one iteration hold the same
+            payload = {
+                "config": self.config,
+                "family": state["family"],
+                "iteration": t,
+                "history": self.history,
+            }
+            save_checkpoints(self.checkpoint_dir, names, {**payload, **state})
         if self.bar is not None:
             self.bar.update(row)
         self.logger.scalars({k: v for k, v in row.items() if k != "iteration" and v is not None}, t)
@@ -67,19 +72,6 @@ class RunRecords:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
-
-    def _save(self, name: str, t: int, state: Mapping[str, Any]) -> None:
-        """Write ``checkpoint_dir/NAME`` (atomic; no-op without a checkpoint directory)."""
-        if self.checkpoint_dir is None:
-            return
-        payload = {
-            "config": self.config,
-            "family": state["family"],
-            "iteration": t,
-            "history": self.history,
-            **state,
-        }
-        save_checkpoint(self.checkpoint_dir / name, payload)
 
 
 class _Progress:

@@ -15,7 +15,7 @@ import os
 import signal
 import tempfile
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -89,6 +89,11 @@ def save_checkpoint(path: str | os.PathLike, payload: dict[str, Any]) -> Path:
                 os.unlink(tmp)
             raise
     return path
+
+
+def save_checkpoints(folder: str | os.PathLike, names: Sequence[str], payload: dict[str, Any]) -> list[Path]:
+    """Write the one ``payload`` as ``folder/NAME`` for each of ``names`` (each atomic, in order)."""
+    return [save_checkpoint(Path(folder) / name, payload) for name in names]
 
 
 def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:

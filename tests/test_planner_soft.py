@@ -10,17 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from helpers import concurrent_events
+from soft_oracles import TIGHT, dense_oracle, enumerate_paths, random_costs
 
 from learch_torch.planning import NoPathError, cost_to_go
 from learch_torch.planning.soft import (
     NEIGHBOURS,
-    GraphSoftValue,
     SoftPlanProblem,
     gibbs_policy,
-    graph_gibbs_policy,
-    graph_sample_paths,
-    graph_soft_cost_to_go,
-    graph_soft_plan,
     sample_paths,
     soft_cost_to_go,
     soft_plan,
@@ -28,93 +24,6 @@ from learch_torch.planning.soft import (
 )
 
 ROOT = Path(__file__).resolve().parents[1]
-TIGHT = {"tol": 1e-13, "max_iterations": 100_000}
-
-
-# ------------------------------------------------------------------ oracles
-
-
-def grid_edges(costs, connectivity=8):
-    """Every directed step (u, v, step_length, cost) between free neighbours, cells flattened row-major."""
-    H, W = costs.shape
-    out = []
-    for r, c in itertools.product(range(H), range(W)):
-        for dr, dc in NEIGHBOURS[:connectivity]:
-            nr, nc = r + dr, c + dc
-            if 0 <= nr < H and 0 <= nc < W and np.isfinite(costs[r, c]) and np.isfinite(costs[nr, nc]):
-                length = float(np.hypot(dr, dc))
-                out.append((r * W + c, nr * W + nc, length, length * (costs[r, c] + costs[nr, nc]) / 2))
-    return out
-
-
-def dense_oracle(costs, goal, temperature, d0, connectivity=8):
-    """Solve the path-sum equations exactly: Z = M Z + e_goal with M = exp(-q / T) (goal absorbing),
-    V = -T log Z, P = M Z' / Z, visits D = d0 + P^T D, gradient = expected step lengths / 2 per cell."""
-    H, W = costs.shape
-    n = H * W
-    g = goal[0] * W + goal[1]
-    M = np.zeros((n, n))
-    L = np.zeros((n, n))
-    for u, w, length, q in grid_edges(costs, connectivity):
-        if u != g:
-            M[u, w] = np.exp(-q / temperature)
-            L[u, w] = length
-    e = np.zeros(n)
-    e[g] = 1.0
-    Z = np.linalg.solve(np.eye(n) - M, e)
-    with np.errstate(divide="ignore"):
-        V = -temperature * np.log(np.where(Z > 0, Z, 0.0))
-    V[Z <= 0] = np.inf
-    P = np.where(Z[:, None] > 0, M * Z[None, :] / np.where(Z > 0, Z, 1.0)[:, None], 0.0)
-    D = np.linalg.solve(np.eye(n) - P.T, d0.ravel())
-    N = D[:, None] * P  # expected traversals of each step
-    grad = 0.5 * ((N * L).sum(axis=1) + (N * L).sum(axis=0))
-    return V.reshape(H, W), P, D.reshape(H, W), grad.reshape(H, W)
-
-
-def enumerate_paths(costs, start, goal, max_steps, connectivity=8):
-    """Every path from start to goal with at most max_steps steps that touches the goal only at its end,
-    simple or not, with its cost and per-cell weights (half the length of each step touching a cell)."""
-    H, W = costs.shape
-    nbrs = {}
-    for u, w, length, q in grid_edges(costs, connectivity):
-        nbrs.setdefault(u, []).append((w, length, q))
-    s, g = start[0] * W + start[1], goal[0] * W + goal[1]
-    out = []
-    stack = [(s, [s], 0.0, np.zeros(H * W))]
-    while stack:
-        u, path, cost, weights = stack.pop()
-        if u == g:
-            out.append((path, cost, weights))
-            continue
-        if len(path) > max_steps:
-            continue
-        for w, length, q in nbrs.get(u, []):
-            nw = weights.copy()
-            nw[u] += length / 2
-            nw[w] += length / 2
-            stack.append((w, path + [w], cost + q, nw))
-    return out
-
-
-def random_costs(seed, shape, low=1.0, high=10.0, block=0.0):
-    rng = np.random.default_rng(seed)
-    costs = rng.uniform(low, high, shape)
-    if block:
-        costs[rng.random(shape) < block] = np.inf
-    return costs
-
-
-def grid_as_csr(costs, connectivity=8):
-    """The grid's step graph in CSR form (edges sorted by source), and each edge's (u, v, step_length)."""
-    edges = sorted(grid_edges(costs, connectivity))
-    n = costs.size
-    src = np.array([e[0] for e in edges], dtype=np.int64)
-    indptr = np.searchsorted(src, np.arange(n + 1))
-    indices = np.array([e[1] for e in edges], dtype=np.int64)
-    weights = np.array([e[3] for e in edges])
-    lengths = np.array([e[2] for e in edges])
-    return indptr, indices, weights, src, lengths
 
 
 # ------------------------------------------------------------------ value, policy, visits
@@ -349,96 +258,6 @@ def test_releases_the_gil():
     assert [e[0] for e in events][:2] == ["start", "start"]
 
 
-# ------------------------------------------------------------------ graphs
-
-
-@pytest.mark.parametrize("connectivity", [8, 4])
-def test_graph_version_equals_grid_version_on_the_grid_as_csr(connectivity):
-    costs = random_costs(8, (7, 9), 2.0, 9.0, block=0.15)
-    start, goal = (0, 0), (6, 8)
-    costs[start] = costs[goal] = 2.0
-    T = 1.2
-    grid = soft_plan(costs, start, goal, temperature=T, connectivity=connectivity, policy=True, **TIGHT)
-    indptr, indices, weights, src, lengths = grid_as_csr(costs, connectivity)
-    W = costs.shape[1]
-    graph = graph_soft_plan(
-        indptr, indices, weights, start[0] * W + start[1], goal[0] * W + goal[1], temperature=T, policy=True,
-        **TIGHT,
-    )  # fmt: skip
-    assert graph.converged
-    np.testing.assert_array_equal(np.isfinite(graph.value), np.isfinite(grid.value.ravel()))
-    fin = np.isfinite(graph.value)
-    np.testing.assert_allclose(graph.value[fin], grid.value.ravel()[fin], rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(graph.field.hard[fin], grid.field.hard.ravel()[fin], rtol=1e-12)
-    assert graph.soft_cost == pytest.approx(grid.soft_cost, rel=1e-12)
-    np.testing.assert_allclose(graph.visits, grid.visits.ravel(), rtol=1e-9, atol=1e-12)
-    # Chain rule: each edge weight is length * (c[u] + c[v]) / 2, so d/dc[x] = sum of edge visits * length / 2.
-    per_cell = np.zeros(costs.size)
-    np.add.at(per_cell, src, graph.edge_visits * lengths / 2)
-    np.add.at(per_cell, indices, graph.edge_visits * lengths / 2)
-    np.testing.assert_allclose(per_cell, grid.cost_gradient.ravel(), rtol=1e-9, atol=1e-12)
-    # Edge policies equal the grid policy of the same step.
-    step = np.stack(np.divmod(indices, W), 1) - np.stack(np.divmod(src, W), 1)
-    k = [NEIGHBOURS.tolist().index(s.tolist()) for s in step]
-    np.testing.assert_allclose(graph.policy, grid.policy.reshape(-1, connectivity)[src, k], atol=1e-12)
-    np.testing.assert_allclose(graph_gibbs_policy(graph.field), graph.policy, atol=1e-15)
-
-
-def random_digraph(seed, n, p):
-    rng = np.random.default_rng(seed)
-    dense = np.where(rng.random((n, n)) < p, rng.uniform(1.5, 4.0, (n, n)), 0.0)
-    np.fill_diagonal(dense, 0.0)
-    rows, cols = np.nonzero(dense)
-    indptr = np.searchsorted(rows, np.arange(n + 1))
-    return indptr, cols.astype(np.int64), dense[rows, cols], rows
-
-
-def test_graph_edge_visits_equal_finite_differences_and_dense_oracle():
-    indptr, indices, weights, src = random_digraph(2, 8, 0.45)
-    start, goal, T = 0, 7, 1.0
-    plan = graph_soft_plan(indptr, indices, weights, start, goal, temperature=T, **TIGHT)
-    assert plan.converged
-    # Dense oracle: Z = M Z + e_goal over the graph, goal absorbing.
-    n = 8
-    M = np.zeros((n, n))
-    np.add.at(M, (src, indices), np.where(src == goal, 0.0, np.exp(-weights / T)))
-    Z = np.linalg.solve(np.eye(n) - M, np.eye(n)[goal])
-    fin = Z > 0
-    np.testing.assert_allclose(plan.value[fin], -T * np.log(Z[fin]), rtol=1e-11)
-    assert np.all(np.isinf(plan.value[~fin]))
-    h = 1e-6
-    fd = np.zeros_like(weights)
-    for e in range(len(weights)):
-        up, down = weights.copy(), weights.copy()
-        up[e] += h
-        down[e] -= h
-        fd[e] = (
-            graph_soft_plan(indptr, indices, up, start, goal, temperature=T, **TIGHT).soft_cost
-            - graph_soft_plan(indptr, indices, down, start, goal, temperature=T, **TIGHT).soft_cost
-        ) / (2 * h)
-    np.testing.assert_allclose(plan.edge_visits, fd, rtol=1e-5, atol=1e-8)
-    assert plan.visits[goal] == pytest.approx(1.0, abs=1e-10)
-
-
-def test_graph_sampling_and_divergence():
-    indptr, indices, weights, src = random_digraph(2, 8, 0.45)
-    field = graph_soft_cost_to_go(indptr, indices, weights, 7, temperature=1.0)
-    assert isinstance(field, GraphSoftValue) and field.converged
-    pi = graph_gibbs_policy(field)
-    n = 20_000
-    samples = graph_sample_paths(field, 0, n, rng=np.random.default_rng(3))
-    assert samples.reached.all()
-    out0 = slice(indptr[0], indptr[1])
-    first = np.array([p[1] for p in samples.paths])
-    freq = np.array([(first == t).mean() for t in indices[out0]])
-    p0 = pi[out0]
-    assert np.all(np.abs(freq - p0) <= 4 * np.sqrt(p0 * (1 - p0) / n) + 1e-12)
-    # Two zero-cost ways round a cycle (0 -> 1 twice, 1 -> 0) make the path sum infinite at any temperature.
-    ip, ix, w = np.array([0, 3, 4, 4]), np.array([1, 1, 2, 0]), np.array([0.0, 0.0, 1.0, 0.0])
-    cyc = graph_soft_plan(ip, ix, w, 0, 2, temperature=1.0)
-    assert cyc.field.diverged and not cyc.converged and np.isnan(cyc.edge_visits).all()
-
-
 # ------------------------------------------------------------------ errors
 
 
@@ -497,15 +316,6 @@ def test_errors_name_the_problem():
         soft_plan_batch([(costs, (0, 0), (2, 3))])
     with pytest.raises(ValueError, match="threads must be a positive integer"):
         soft_plan_batch([], threads=0)
-    ip, ix, w = np.array([0, 1, 1]), np.array([1]), np.array([1.0])
-    with pytest.raises(ValueError, match="goal 2 is outside the graph's nodes"):
-        graph_soft_cost_to_go(ip, ix, w, 2, temperature=1.0)
-    with pytest.raises(ValueError, match="weights\\[0\\]"):
-        graph_soft_plan(ip, ix, np.array([np.nan]), 0, 1, temperature=1.0)
-    with pytest.raises(ValueError, match="temperature must be finite and > 0"):
-        graph_soft_plan(ip, ix, w, 0, 1, temperature=0.0)
-    with pytest.raises(NoPathError, match="no path from node 1 to node 0"):
-        graph_soft_plan(ip, ix, w, 1, 0, temperature=1.0)
 
 
 # ------------------------------------------------------------------ benchmark script

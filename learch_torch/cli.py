@@ -19,7 +19,6 @@ import os
 import re
 import signal
 import sys
-import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -98,27 +97,14 @@ def guard(fn: Callable[[DictConfig], Any], cfg: DictConfig) -> Any:
 
 
 # ---------------------------------------------------------------------- notes, signals
-def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    from learch_torch.io.notes import DataNote
-
-    if issubclass(category, DataNote):
-        print(f"note: {message}", file=sys.stderr, flush=True)
-    else:
-        _default_showwarning(message, category, filename, lineno, file, line)
-
-
-_default_showwarning = warnings.showwarning
-
-
 def _terminate(signum, frame) -> None:
     raise KeyboardInterrupt  # runs the finally blocks (temporary checkpoint files are removed)
 
 
 def _setup() -> None:
-    from learch_torch.io.notes import DataNote
+    from learch_torch.io.notes import notes_on_stderr
 
-    warnings.simplefilter("always", DataNote)
-    warnings.showwarning = _show_warning
+    notes_on_stderr()
     try:
         signal.signal(signal.SIGTERM, _terminate)
     except ValueError:  # not the main thread (embedded use): leave signals alone

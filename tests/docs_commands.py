@@ -376,6 +376,8 @@ SMALL_TOOL = {
     "plan_footsteps": "--out {tmp}/plan_footsteps-L{line}",
     "learch_torch": "",  # python -m learch_torch: lists the tools
     "track_fixture": "",  # python -m learch_torch.tasks.pedestrian.track_fixture OUT (docs/your_data.md)
+    "osm_fixture": "",  # python -m learch_torch.tasks.taxi.osm_fixture OUT (docs/your_data.md)
+    "make_data": "",  # learch-make-data taxi --from-osm OUT --out OUT2: converts the small fixture
 }
 """Small settings of the tools other than train ({tmp}, {line}: the page's folder, the command's line)."""
 

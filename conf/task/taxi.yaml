@@ -8,6 +8,13 @@ model: maxent           # maxent (a LEARCH cost function: the learner) | gibbs |
 features: basic         # basic: 6 per segment | full: plus a unique cost per segment (the thesis' Full models)
 data:
   root: null              # a folder with network.json and {train,val,test}.json; null: generate (data.generated)
+  format: folder          # folder (network.json + SPLIT.json) | osm: network.osm|.graphml + SPLIT/ GPS traces (GPX, CSV); docs/your_data.md; pip install -e '.[osm]'
+  matching:               # format=osm only: the HMM map matcher of the GPS traces (learch_torch/tasks/taxi/map_matching.py)
+    sigma: 10.0           # m, standard deviation of the GPS noise
+    radius: 50.0          # m, how far from a fix a street may be to be a candidate
+    beta: 30.0            # m, scale of the difference between driving and straight-line distance of consecutive fixes
+    candidates: 8         # at most this many candidate streets per fix, nearest first
+    max_gap: 500.0        # m, consecutive fixes farther apart split the trace (a GPS outage); raise it for sparse GPS
   generated:
     seed: ${seed}         # seed of the generated road network and trips
     rows: 9               # intersections per column of the generated grid network

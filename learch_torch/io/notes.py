@@ -6,6 +6,7 @@ Readers call :func:`note` instead of printing: a library user sees ordinary ``Us
 
 from __future__ import annotations
 
+import sys
 import warnings
 
 
@@ -16,3 +17,20 @@ class DataNote(UserWarning):
 def note(message: str) -> None:
     """Say ``message`` as a :class:`DataNote` warning (attributed to the reader's caller)."""
     warnings.warn(message, DataNote, stacklevel=3)
+
+
+_default_showwarning = warnings.showwarning
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ANN001
+    if issubclass(category, DataNote):
+        print(f"note: {message}", file=sys.stderr, flush=True)
+    else:
+        _default_showwarning(message, category, filename, lineno, file, line)
+
+
+def notes_on_stderr() -> None:
+    """From now on print every :class:`DataNote` as one ``note: ...`` line on stderr, each time it is said
+    (what the command-line tools do); other warnings as before."""
+    warnings.simplefilter("always", DataNote)
+    warnings.showwarning = _show_warning

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from learch_torch import version_line
+from learch_torch.io.notes import notes_on_stderr
 
 COMMAND = "learch-make-data"
 
@@ -66,6 +67,7 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
+    notes_on_stderr()  # what a reader converts or drops: one "note: ..." line each
     module = importlib.import_module(f"learch_torch.tasks.{name}.make_data")
     try:
         return int(module.main(argv[1:], prog=f"{COMMAND} {name}") or 0)

@@ -55,11 +55,14 @@ from learch_torch.tasks.taxi.data import (
     read_network,
     read_split,
 )
+from learch_torch.tasks.taxi.map_matching import MatchSettings
 from learch_torch.tasks.taxi.network import BASE_FEATURES, RoadNetwork
+from learch_torch.tasks.taxi.osm_data import read_osm_folder
 from learch_torch.tasks.taxi.render import network_picture
 
 MODELS = ("maxent", "gibbs", "iohc")
 FEATURES = ("basic", "full")
+FORMATS = ("folder", "osm")  # task.data.format: network.json + SPLIT.json | an OSM file + GPS traces
 
 
 @dataclass(frozen=True)
@@ -94,8 +97,10 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
     Args:
         model: ``maxent`` (a LEARCH cost function through the learner), ``gibbs`` or ``iohc`` (fitted by the
             task with ``fit``).
-        data: ``root`` (a taxi data folder, see :mod:`learch_torch.tasks.taxi.data`; null: generate) and
-            ``generated`` (:class:`~learch_torch.tasks.taxi.data.GeneratedTaxi` fields).
+        data: ``root`` (a taxi data folder, see :mod:`learch_torch.tasks.taxi.data`; null: generate),
+            ``generated`` (:class:`~learch_torch.tasks.taxi.data.GeneratedTaxi` fields), ``format`` (``folder``,
+            or ``osm``: an OpenStreetMap file and GPS traces, :mod:`learch_torch.tasks.taxi.osm_data`) and
+            ``matching`` (:class:`~learch_torch.tasks.taxi.map_matching.MatchSettings` fields, for ``osm``).
         temperature: T of the MaxEnt model (costs of the exp link start at 1 per feature unit).
         device: torch device of the features.
         features: ``basic`` (6 per segment) or ``full`` (plus a unique cost per segment).
@@ -128,7 +133,14 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
     ) -> None:
         check_learner_defaults(learner_defaults)
         self.model = check_choice(model, MODELS, "task.model")
-        self.root, self.generated = parse_data_config(data, GeneratedTaxi)
+        self.root, self.generated = parse_data_config(data, GeneratedTaxi, extra=("format", "matching"))
+        self.format = check_choice(dict(data or {}).get("format") or "folder", FORMATS, "task.data.format")
+        self.matching = parse_fields(MatchSettings, dict(data or {}).get("matching"), "task.data.matching")
+        if self.format == "osm" and not self.root:
+            raise ValueError(
+                "task.data.format=osm reads task.data.root: a folder with network.osm (or .graphml) and train/ "
+                "val/ [test/] folders of GPS traces (docs/your_data.md)"
+            )
         if not (np.isfinite(temperature) and temperature > 0):
             raise ValueError(f"task.temperature must be > 0, got {temperature!r}")
         self.temperature, self.device = float(temperature), device
@@ -140,7 +152,10 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
     @property
     def data(self) -> TaxiData:
         if self._data is None:
-            if self.root:
+            if self.format == "osm":
+                osm, trips = read_osm_folder(self.root, self.matching)
+                self._data = TaxiData(osm.network, trips)
+            elif self.root:
                 net = read_network(self.root)
                 self._data = TaxiData(
                     net,
@@ -165,7 +180,10 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
     def read_records(self, split: str) -> list[tuple[int, np.ndarray]]:
         """The ``(driver, nodes)`` trips of ``ROOT/split.json`` (read with the network)."""
         if split not in self.data.trips:
-            raise FileNotFoundError(f"{self.root}/{split}.json does not exist")
+            where = (
+                f"{self.root}/{split}/ (GPS traces)" if self.format == "osm" else f"{self.root}/{split}.json"
+            )
+            raise FileNotFoundError(f"{where} does not exist")
         return self.data.trips[split]
 
     def generate_all(self) -> dict[str, list[tuple[int, np.ndarray]]]:

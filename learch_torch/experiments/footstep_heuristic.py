@@ -69,7 +69,6 @@ from learch_torch.tasks.footstep_heuristic import (
     body_moves,
     body_path,
     demonstrate,
-    draw_board,
     engineered_heuristic,
     lsq_scale,
     quantile_scale,
@@ -78,13 +77,14 @@ from learch_torch.tasks.footstep_heuristic import (
     select_scale,
     train_heuristic,
 )
+from learch_torch.tasks.footstep_heuristic.boards import STREAMS, generated_board
 
 SETTINGS = {"uninflated": 1.0, "inflated": 2.5, "best-first": BEST_FIRST_WEIGHT}
 # weighted A* with w = 1e6 (path costs break ties, closed states are reopened): the earlier stand-in for
 # best-first, kept as a diagnostic; it is not one of Fig. 6.10's settings
 DIAGNOSTIC = {"weighted-1e6": 1e6}
 HEURISTICS = ("euclidean", "engineered", "learned")
-SPLIT_ID = {"train": 1, "val": 2, "test": 3}
+SPLIT_ID = STREAMS
 TERRAINS = BOARD_FAMILIES  # walls-large: run with --cell 0.025 --headings 32
 
 
@@ -94,8 +94,7 @@ def make_robot(name: str) -> Biped | Quadruped:
 
 def board_and_query(args, split: str, i: int):
     stream = args.test_stream if split == "test" else SPLIT_ID[split]
-    rng = np.random.default_rng([args.seed, stream, i])
-    board, cfg = draw_board(args.terrain, rng)
+    board, cfg, rng = generated_board(args.terrain, args.seed, stream, i)
     return board, sample_query((cfg.length, cfg.width), rng), cfg
 
 

@@ -11,6 +11,7 @@ if TYPE_CHECKING:  # pragma: no cover - static protocol check only
     from learch_torch.core.task import Task
     from learch_torch.tasks.arm.task import ArmTask
     from learch_torch.tasks.footstep.task import FootstepTask
+    from learch_torch.tasks.footstep_heuristic.task import FootstepHeuristicTask
     from learch_torch.tasks.grasp.task import GraspTask
     from learch_torch.tasks.navigation import NavigationTask
     from learch_torch.tasks.pedestrian.task import PedestrianTask
@@ -23,4 +24,5 @@ if TYPE_CHECKING:  # pragma: no cover - static protocol check only
         PedestrianTask,
         TaxiTask,
         ArmTask,
+        FootstepHeuristicTask,
     )

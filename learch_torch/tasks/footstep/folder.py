@@ -122,6 +122,18 @@ def check_step(doc: Any, where: str, extent: tuple[float, float] | None) -> Step
     )
 
 
+def read_board_files(npy: Path, what: str) -> tuple[Path, Any, np.ndarray]:
+    """``(NAME.json, its parsed JSON, the checked (H, W) heights of NAME.npy)`` of a board; ``what`` names the
+    JSON file's content in the error when it is missing."""
+    meta = npy.with_suffix(".json")
+    doc = read_json(meta, f"{npy} has no {what} file {meta.name}")
+    try:
+        heights = check_heights(np.load(npy, allow_pickle=False), str(npy))
+    except (OSError, EOFError) as exc:  # truncated or not a .npy file
+        raise ValueError(f"{npy}: not a readable .npy height map ({exc})") from None
+    return meta, doc, heights
+
+
 def read_record(npy: Path, cell_size: float | None = None) -> FootstepRecord:
     """One board: ``NAME.npy`` with ``NAME.json`` (and ``NAME.expert.json`` when present).
 
@@ -129,12 +141,7 @@ def read_record(npy: Path, cell_size: float | None = None) -> FootstepRecord:
         npy: the height file.
         cell_size: the cell size the task expects; a file with another one is an error (None: accept any).
     """
-    meta = npy.with_suffix(".json")
-    doc = read_json(meta, f"{npy} has no demonstrations file {meta.name}")
-    try:
-        heights = check_heights(np.load(npy, allow_pickle=False), str(npy))
-    except (OSError, EOFError) as exc:  # truncated or not a .npy file
-        raise ValueError(f"{npy}: not a readable .npy height map ({exc})") from None
+    meta, doc, heights = read_board_files(npy, "demonstrations")
     if not isinstance(doc, dict) or "cell_size" not in doc or not isinstance(doc.get("sequences"), list):
         raise ValueError(f'{meta}: expected {{"cell_size": metres, "sequences": [[step, ...], ...]}}')
     cs = _number(doc["cell_size"], f"{meta} cell_size")

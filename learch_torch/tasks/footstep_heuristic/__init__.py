@@ -1,5 +1,6 @@
 """Learning a footstep planner's heuristic (thesis 6.6.2): a 2-D navigation planner trained by MmpBoost to
-reproduce the footstep planner's body trajectories, whose cost-to-go guides the footstep search."""
+reproduce the footstep planner's body trajectories, whose cost-to-go guides the footstep search
+(``learch-train task=footstep_heuristic``: :class:`FootstepHeuristicTask`)."""
 
 from learch_torch.tasks.footstep_heuristic.boards import BOARD_FAMILIES, draw_board
 from learch_torch.tasks.footstep_heuristic.features import (
@@ -35,12 +36,14 @@ from learch_torch.tasks.footstep_heuristic.learning import (
     select_scale,
     train_heuristic,
 )
+from learch_torch.tasks.footstep_heuristic.task import FootstepHeuristicTask
 
 __all__ = [
     "BOARD_FAMILIES",
     "CLEARANCE_NAMES",
     "FEATURE_NAMES",
     "Demonstration",
+    "FootstepHeuristicTask",
     "BLOCK_BY",
     "OPEN_BY",
     "BodyMoves",

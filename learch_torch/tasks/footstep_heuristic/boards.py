@@ -41,3 +41,22 @@ def draw_board(family: str, rng: np.random.Generator) -> tuple[Board, TerrainCon
     if isinstance(cfg, ObstacleConfig):
         return generate_obstacle_board(rng, cfg), cfg.base
     return generate_board(rng, cfg), cfg
+
+
+# the random stream of each split of generated boards: board i of a split is drawn from
+# default_rng([seed, STREAMS[split], i]) (the benchmark's streams; its --test-stream 4 is a second test set)
+STREAMS = {"train": 1, "val": 2, "test": 3}
+
+
+def generated_board(
+    family: str, seed: int, stream: int, i: int
+) -> tuple[Board, TerrainConfig, np.random.Generator]:
+    """Board ``i`` of a family from the stream ``default_rng([seed, stream, i])``, its base terrain config and the
+    generator, which then draws the board's query (:func:`~learch_torch.tasks.footstep_heuristic.sample_query`).
+
+    Raises:
+        ValueError: an unknown family.
+    """
+    rng = np.random.default_rng([seed, stream, i])
+    board, cfg = draw_board(family, rng)
+    return board, cfg, rng

@@ -18,7 +18,7 @@
 from __future__ import annotations
 
 import weakref
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -368,23 +368,26 @@ class NavigationHeuristic:
         field = self.field(heights, cell_size, lattice, goal)
         return grid_heuristic(lattice, field, self.scale, cell=self.grid_cell)
 
-    def save(self, path: str | Path) -> None:
-        torch.save(
-            {
-                "model": None if self.model is None else self.model.state_dict(),
-                "scale": self.scale,
-                "grid_cell": self.grid_cell,
-                "clearance": self.clearance,
-                "block_infeasible": self.block_infeasible,
-                "block_by": self.block_by,
-                "block_core": self.block_core,
-            },
-            path,
-        )
+    def state_dict(self) -> dict[str, Any]:
+        """The heuristic as plain containers and tensors (``torch.load(..., weights_only=True)`` reads it back):
+        the cost function's state (None: the engineered map), the scale and the 2-D planner's settings."""
+        return {
+            "model": None if self.model is None else self.model.state_dict(),
+            "scale": self.scale,
+            "grid_cell": self.grid_cell,
+            "clearance": self.clearance,
+            "block_infeasible": self.block_infeasible,
+            "block_by": self.block_by,
+            "block_core": self.block_core,
+        }
 
     @classmethod
-    def load(cls, path: str | Path) -> NavigationHeuristic:
-        state = torch.load(path, weights_only=False)
+    def from_state_dict(cls, state: Mapping[str, Any]) -> NavigationHeuristic:
+        """The heuristic of :meth:`state_dict` (files written before ``block_*`` existed read their defaults).
+
+        Raises:
+            KeyError, TypeError, ValueError: a state of something else.
+        """
         model = None if state["model"] is None else CostFunction.from_state_dict(state["model"])
         cell = state.get("grid_cell")
         return cls(
@@ -396,6 +399,60 @@ class NavigationHeuristic:
             str(state.get("block_by", "stance")),
             int(state.get("block_core", 0)),
         )
+
+    def save(self, path: str | Path) -> None:
+        """Write :meth:`state_dict` to ``path`` (``torch.save``)."""
+        torch.save(self.state_dict(), path)
+
+    @classmethod
+    def load(cls, path: str | Path) -> NavigationHeuristic:
+        """A heuristic file: the ``learned.pt`` of ``bench_footstep_heuristic.py`` or a checkpoint of
+        ``learch-train task=footstep_heuristic`` (``best.pt``, ``last.pt``), read with ``weights_only=True``.
+
+        Raises:
+            ValueError: one line naming the file: missing, unreadable, refused (it holds Python objects other
+                than tensors and plain containers, which could run code when unpickled), or not a heuristic.
+        """
+        return cls.from_state_dict(read_heuristic_state(path))
+
+
+def read_heuristic_state(path: str | Path) -> dict[str, Any]:
+    """The :meth:`NavigationHeuristic.state_dict` a heuristic file holds (see :meth:`NavigationHeuristic.load`).
+
+    Raises:
+        ValueError: one line naming the file and what to do.
+    """
+    import pickle
+
+    from learch_torch.io.checkpoint import FORMAT, upgrade
+
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"heuristic file {path} does not exist")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises several types for bad zip/pickle data
+        if isinstance(exc, pickle.UnpicklingError) and "global" in str(exc).lower():  # a class or function
+            raise ValueError(
+                f"heuristic file {path} refused: it holds Python objects other than tensors and plain "
+                "containers, and unpickling them could run code; use a heuristic written by learch-train or "
+                "bench_footstep_heuristic.py"
+            ) from None
+        raise ValueError(
+            f"heuristic file {path} is corrupt or not a torch file ({type(exc).__name__})"
+        ) from None
+    if isinstance(data, dict) and data.get("format") == FORMAT:  # a learch-train checkpoint
+        data = upgrade(data)
+        target = str((data.get("config", {}).get("task") or {}).get("_target_", ""))
+        if data.get("family") != "task" or not target.endswith("FootstepHeuristicTask"):
+            raise ValueError(
+                f"checkpoint {path} is not of task=footstep_heuristic (task {target or '?'}): it holds no "
+                "footstep heuristic"
+            )
+        data = data["model"]
+    if not isinstance(data, dict) or "scale" not in data or "model" not in data:
+        raise ValueError(f"{path} is not a footstep heuristic file (no model and scale)")
+    return data
 
 
 @dataclass
@@ -520,6 +577,34 @@ def select_scale(candidates: Sequence[ScaleCandidate], max_excess_pct: float = 3
     return min(candidates, key=lambda c: (c.excess_pct, c.scale))
 
 
+def demo_examples(
+    demos: Sequence[Demonstration],
+    tag: str,
+    loss_scale: float = 1.0,
+    grid_cell: float | None = None,
+    clearance: bool = False,
+) -> ExampleSet:
+    """One :class:`GridPathPlanner` example per demonstration: its body path on the 2-D grid of ``grid_cell`` m
+    over the (ny * nx, d) :func:`map_features` block of its board, Hamming loss margin ``loss_scale``."""
+    out: list[Example] = []
+    for i, d in enumerate(demos):
+        shape = grid_shape(d.lattice, grid_cell)
+        feats = map_features(d.heights, d.cell_size, grid_cell or d.lattice.cell, shape, clearance=clearance)
+        path = body_path(d.lattice, d.plan, grid_cell)
+        out += make_examples(torch.from_numpy(feats), shape, [path], loss_scale, f"{tag}{i}")
+    return ExampleSet.of(out)
+
+
+def regressed_mmp_learner(inner_iterations: int = 10, leaves: int = 10, alpha0: float = 0.3) -> MmpBoost:
+    """The first stage of regressed MMP (thesis 6.6.2, 8.1): MmpBoost (Algorithm 12) with ``leaves``-leaf trees
+    and ``inner_iterations`` linear-MMP subgradient steps of ``alpha0 / sqrt(t)`` per stage."""
+    return MmpBoost(
+        regressor=TreeRegressor(max_leaf_nodes=leaves),
+        inner_iterations=inner_iterations,
+        step_size=SubgradientStep("sqrt", alpha0),
+    )
+
+
 def train_heuristic(
     train: Sequence[Demonstration],
     val: Sequence[Demonstration] = (),
@@ -544,27 +629,13 @@ def train_heuristic(
         grid_cell: metres per cell of the 2-D planner's grid (None: the lattice's cell).
         clearance: add the clearance features (distance to height jumps) to the base features.
     """
-
-    def examples(demos: Sequence[Demonstration], tag: str) -> ExampleSet:
-        out: list[Example] = []
-        for i, d in enumerate(demos):
-            shape = grid_shape(d.lattice, grid_cell)
-            feats = map_features(
-                d.heights, d.cell_size, grid_cell or d.lattice.cell, shape, clearance=clearance
-            )
-            path = body_path(d.lattice, d.plan, grid_cell)
-            out += make_examples(torch.from_numpy(feats), shape, [path], loss_scale, f"{tag}{i}")
-        return ExampleSet.of(out)
-
-    learner = MmpBoost(
-        regressor=TreeRegressor(max_leaf_nodes=10),
-        inner_iterations=inner_iterations,
-        step_size=SubgradientStep("sqrt", 0.3),
-    )
+    learner = regressed_mmp_learner(inner_iterations)
     trainer = Trainer(
         iterations=stages, checkpoint_dir="", progress=False, train_metrics=False, seed=seed, threads=threads
     )
-    res = trainer.fit(learner, examples(train, "train"), examples(val, "val") if val else ())
+    ex_train = demo_examples(train, "train", loss_scale, grid_cell, clearance)
+    ex_val = demo_examples(val, "val", loss_scale, grid_cell, clearance) if val else ()
+    res = trainer.fit(learner, ex_train, ex_val)
     heuristic = NavigationHeuristic(res.model, grid_cell=grid_cell, clearance=clearance)
     heuristic.scale = fit_scale(heuristic, train)
     summary = {

@@ -2,6 +2,8 @@
 its own, optionally guided by a heuristic this task learned).
 
     learch-plan-footsteps --heights board.npy --robot biped --start 0.2,0.75,0 --goal 2.8,0.75
+    learch-plan-footsteps --heights board.npy --start 0.2,0.75,0 --goal 2.8,0.75 \\
+        --heuristic outputs/heuristic/checkpoints/best.pt            # learch-train task=footstep_heuristic
     learch-plan-footsteps --board-seed 3 --robot quadruped --start 0.2,0.7,0 --goal 2.7,0.8 \\
         --heuristic learned --model outputs/footstep_heuristic/default/quadruped/learned.pt --weight 2.5
     learch-plan-footsteps --board-seed 3 --terrain walls --robot biped --start 0.2,0.7,0 \\
@@ -22,6 +24,7 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -39,6 +42,66 @@ def _floats(text: str, n: tuple[int, ...], name: str) -> tuple[float, ...]:
     return vals
 
 
+HEURISTICS = ("euclidean", "engineered", "learned", "none")
+
+
+def heuristic_choice(heuristic: str, model: str | None) -> tuple[str, str | None]:
+    """(kind, heuristic file) of ``--heuristic`` and ``--model``: ``--heuristic FILE`` is ``learned`` with
+    that file."""
+    if heuristic in HEURISTICS:
+        return heuristic, model
+    if Path(heuristic).suffix == ".pt" or Path(heuristic).is_file():
+        if model is not None:
+            raise ValueError(f"--heuristic {heuristic} is a heuristic file: give it alone, without --model")
+        return "learned", heuristic
+    raise ValueError(
+        f"--heuristic must be one of {', '.join(HEURISTICS)} or a heuristic file (.pt), got {heuristic!r}"
+    )
+
+
+def note_robot(path: str, robot: str) -> None:
+    """A note on stderr when a learch-train checkpoint's heuristic was trained for another robot (its scale is
+    in that robot's step-cost units)."""
+    import torch
+
+    data = torch.load(path, map_location="cpu", weights_only=True)  # NavigationHeuristic.load checked it
+    trained = ((data.get("config") or {}).get("task") or {}).get("robot") if "config" in data else None
+    if trained is not None and trained != robot:
+        print(
+            f"note: {path} was trained for the {trained}; planning for the {robot} (its scale is in the "
+            f"{trained}'s step costs)",
+            file=sys.stderr,
+        )
+
+
+def make_heuristic(
+    args: argparse.Namespace, lat: Any, heights: np.ndarray, cell_size: float, goal: tuple, robot: str
+) -> np.ndarray | None:
+    """The (S,) heuristic over ``lat`` that ``--heuristic`` (``--model``, ``--scale``) names, or None."""
+    from learch_torch.planning.footstep import euclidean_heuristic
+
+    kind, model = heuristic_choice(args.heuristic, args.model)
+    if kind == "none":
+        return None
+    if kind == "euclidean":
+        return euclidean_heuristic(lat, goal, args.radius)
+    from learch_torch.tasks.footstep_heuristic import NavigationHeuristic
+
+    if kind == "engineered":
+        nav = NavigationHeuristic(None, 0.3 if args.scale is None else args.scale)
+    elif model is None:
+        raise ValueError(
+            "--heuristic learned needs --model PATH (best.pt of learch-train task=footstep_heuristic, "
+            "or learned.pt of bench_footstep_heuristic.py)"
+        )
+    else:
+        nav = NavigationHeuristic.load(model)
+        note_robot(model, robot)
+        if args.scale is not None:
+            nav.scale = args.scale
+    return nav(heights, cell_size, lat, goal)
+
+
 def run(args: argparse.Namespace) -> tuple[dict, Path]:
     """Plan with the parsed ``args``; the plan's summary and the folder it was written to."""
     from learch_torch.planning.footstep import (
@@ -46,7 +109,6 @@ def run(args: argparse.Namespace) -> tuple[dict, Path]:
         Biped,
         Quadruped,
         build_lattice,
-        euclidean_heuristic,
         plan_footsteps,
     )
 
@@ -71,22 +133,7 @@ def run(args: argparse.Namespace) -> tuple[dict, Path]:
     t0 = time.perf_counter()
     lat = build_lattice(robot, heights, cell_size, cell=args.lattice_cell, headings=args.headings)
     t1 = time.perf_counter()
-    if args.heuristic == "none":
-        h = None
-    elif args.heuristic == "euclidean":
-        h = euclidean_heuristic(lat, goal, args.radius)
-    else:
-        from learch_torch.tasks.footstep_heuristic import NavigationHeuristic
-
-        if args.heuristic == "learned":
-            if args.model is None or not Path(args.model).is_file():
-                raise ValueError(
-                    "--heuristic learned needs --model PATH (learned.pt of bench_footstep_heuristic.py)"
-                )
-            nav = NavigationHeuristic.load(args.model)
-        else:
-            nav = NavigationHeuristic(None, args.scale)
-        h = nav(heights, cell_size, lat, goal)
+    h = make_heuristic(args, lat, heights, cell_size, goal, robot.name)
     weight = BEST_FIRST_WEIGHT if args.weight == "best-first" else float(args.weight)
     plan = plan_footsteps(lat, start, goal, radius=args.radius, foot=args.foot, heuristic=h, weight=weight)
     t2 = time.perf_counter()
@@ -175,10 +222,22 @@ def main(argv: list[str] | None = None) -> int:
         "--foot", choices=["left", "right"], default="right", help="biped stance foot at the start"
     )
     ap.add_argument(
-        "--heuristic", choices=["euclidean", "engineered", "learned", "none"], default="euclidean"
+        "--heuristic",
+        default="euclidean",
+        help="euclidean, engineered, learned (with --model), none, or a heuristic file: a checkpoint of "
+        "learch-train task=footstep_heuristic (best.pt) or a learned.pt of bench_footstep_heuristic.py",
     )
-    ap.add_argument("--model", help="learned heuristic (learned.pt written by bench_footstep_heuristic.py)")
-    ap.add_argument("--scale", type=float, default=0.3, help="scale of the engineered heuristic")
+    ap.add_argument(
+        "--model",
+        help="the learned heuristic of --heuristic learned: best.pt of learch-train task=footstep_heuristic "
+        "or learned.pt of bench_footstep_heuristic.py (read with weights_only: no code runs)",
+    )
+    ap.add_argument(
+        "--scale",
+        type=float,
+        default=None,
+        help="scale of the engineered heuristic (0.3), or a scale replacing the learned heuristic's own",
+    )
     ap.add_argument("--weight", default="1.0", help="heuristic weight, or best-first")
     ap.add_argument("--lattice-cell", type=float, default=0.05)
     ap.add_argument("--headings", type=int, default=16)

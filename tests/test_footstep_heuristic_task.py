@@ -119,6 +119,19 @@ def test_plans_with_the_checkpoint_are_within_the_inadmissibility_bound_of_the_o
     assert plan["cost"] == pytest.approx(optimal.cost, rel=1e-9)
 
 
+def test_learch_predict_answers_a_query_with_the_python_planners_plan(run_dir, new_board, tmp_path):
+    path, board = new_board
+    best = run_dir / "checkpoints" / "best.pt"
+    query = ("heights=" + str(path), "start=[0.2,0.75,0.0]", "goal=[2.8,0.75]", "weight=best-first")
+    run_script("predict.py", f"checkpoint={best}", *query, f"out_dir={tmp_path / 'p'}")
+    answer = json.loads((tmp_path / "p" / "prediction.json").read_text())
+    lat = build_lattice(Biped(), board.heights, board.cell_size)
+    h = NavigationHeuristic.load(best)(board.heights, board.cell_size, lat, GOAL)
+    plan = plan_footsteps(lat, START, GOAL, heuristic=h, weight=BEST_FIRST_WEIGHT)
+    assert (answer["cost"], answer["expanded"]) == (pytest.approx(plan.cost), plan.expanded)
+    assert answer["body"] == plan.body.round(4).tolist()
+
+
 def test_evaluate_reports_the_ratios_and_excesses_that_planning_by_hand_gives(run_dir):
     proc = run_script("evaluate.py", f"checkpoint={run_dir / 'checkpoints' / 'best.pt'}", "split=test")
     got = json.loads(proc.stdout)

@@ -187,7 +187,8 @@ def test_a_mesh_is_held_by_its_voxel_boxes(tmp_path):
 
 
 def test_scene_is_geometry_only_and_the_scene_modules_import_one_way():
-    """``scene`` <- ``mesh`` <- ``scene_files``: scene.py imports no other chomp module (no cycle with mesh.py)."""
+    """``scene`` <- ``mesh`` <- ``urdf_scene`` <- ``scene_files``: scene.py imports no other chomp module (no cycle
+    with mesh.py)."""
     import ast
     import importlib
     import pathlib
@@ -200,7 +201,12 @@ def test_scene_is_geometry_only_and_the_scene_modules_import_one_way():
 
     assert chomp_imports("learch_torch.chomp.scene") == set()
     assert chomp_imports("learch_torch.chomp.mesh") == {"learch_torch.chomp.scene"}
+    assert chomp_imports("learch_torch.chomp.urdf_scene") == {
+        "learch_torch.chomp.mesh",
+        "learch_torch.chomp.scene",
+    }
     assert chomp_imports("learch_torch.chomp.scene_files") == {
         "learch_torch.chomp.mesh",
         "learch_torch.chomp.scene",
+        "learch_torch.chomp.urdf_scene",
     }

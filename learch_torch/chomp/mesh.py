@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy import ndimage
@@ -23,7 +24,7 @@ from scipy import ndimage
 from learch_torch.chomp.scene import Box
 from learch_torch.io.mesh_files import check_extent, read_mesh
 
-__all__ = ["PLAUSIBLE_SIZE", "mesh_boxes", "voxel_boxes"]
+__all__ = ["PLAUSIBLE_SIZE", "mesh_boxes", "placed_mesh_boxes", "voxel_boxes"]
 
 PLAUSIBLE_SIZE = (0.005, 5.0)  # largest side of a scene obstacle, m
 
@@ -109,9 +110,22 @@ def mesh_boxes(spec: Mapping, index: int = 0, base_dir: str | None = None) -> li
     R = np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
     T = R @ T
     T[:3, 3] = np.asarray(spec.get("position", (0.0, 0.0, 0.0)), dtype=float)
+    return placed_mesh_boxes(mesh, T, name, pitch, path)
+
+
+def placed_mesh_boxes(mesh: Any, transform: np.ndarray, name: str, pitch: float, source: Any) -> list[Box]:
+    """Boxes that hold ``mesh`` (a trimesh) placed by the 4 x 4 ``transform`` (see the module docstring).
+
+    Args:
+        mesh: the mesh in its own frame (metres).
+        transform: (4, 4) its pose in the world.
+        name: box name prefix (``mesh NAME[k]``).
+        pitch: voxel edge (m).
+        source: the file or part the mesh came from, for the size check's message.
+    """
     mesh = mesh.copy()
-    mesh.apply_transform(T)
-    check_extent(path, np.ptp(mesh.vertices, axis=0), PLAUSIBLE_SIZE, "a scene obstacle (after its scale)")
+    mesh.apply_transform(transform)
+    check_extent(source, np.ptp(mesh.vertices, axis=0), PLAUSIBLE_SIZE, "a scene obstacle (after its scale)")
     vox = mesh.voxelized(pitch)
     if mesh.is_watertight:
         vox = vox.fill()

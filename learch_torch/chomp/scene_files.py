@@ -1,9 +1,9 @@
-"""Scenes from plain data and from files: a Hydra config, or a YAML / JSON file of boxes and meshes.
+"""Scenes from plain data and from files: a Hydra config, a YAML / JSON file of boxes and meshes, or a URDF.
 
 A scene file holds a list of boxes, or a mapping ``{"boxes": [...], "meshes": [...]}``; meshes become boxes
 through :func:`learch_torch.chomp.mesh.mesh_boxes`. The geometry itself (:class:`~learch_torch.chomp.scene.Box`,
 :class:`~learch_torch.chomp.scene.Scene`) lives in :mod:`learch_torch.chomp.scene`, which imports neither this
-module nor the mesh module, so the three import one way: ``scene`` <- ``mesh`` <- ``scene_files``.
+module nor the mesh module, so they import one way: ``scene`` <- ``mesh`` <- ``urdf_scene`` <- ``scene_files``.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import yaml
 
 from learch_torch.chomp.mesh import mesh_boxes
 from learch_torch.chomp.scene import Box, Scene
+from learch_torch.chomp.urdf_scene import urdf_boxes
 
 __all__ = ["scene_from_config", "load_scene"]
 
@@ -73,13 +74,16 @@ def scene_from_config(boxes: Iterable[Mapping] | Mapping, base_dir: str | None =
 
 
 def load_scene(path: str) -> Scene:
-    """Read a scene from a YAML or JSON file: a list of boxes, or ``{boxes: [...], meshes: [...]}``.
+    """Read a scene from a YAML or JSON file (a list of boxes, or ``{boxes: [...], meshes: [...]}``) or from a
+    URDF of the environment (:func:`learch_torch.chomp.urdf_scene.urdf_boxes`).
 
     See :func:`scene_from_config` for the entries. Relative mesh paths are read from the file's directory.
     """
     file = Path(path)
     if not file.is_file():
         raise ValueError(f"scene file not found: {file}")
+    if file.suffix.lower() == ".urdf":
+        return Scene(tuple(urdf_boxes(file)))
     text = file.read_text()
     try:
         data = json.loads(text) if file.suffix.lower() == ".json" else yaml.safe_load(text)

@@ -26,7 +26,7 @@ from learch_torch.tasks.common.files import read_json
 
 __all__ = ["SPLITS", "ArmRecord", "ArmFolder", "check_waypoints"]
 
-SCENE_SUFFIXES = (".yaml", ".yml", ".json")
+SCENE_SUFFIXES = (".yaml", ".yml", ".json", ".urdf")
 
 
 @dataclass
@@ -107,7 +107,7 @@ class ArmFolder:
             else []
         )
         if not files:
-            raise FileNotFoundError(f"{scene_dir} holds no scene files (NAME.yaml or NAME.json)")
+            raise FileNotFoundError(f"{scene_dir} holds no scene files (NAME.yaml, NAME.json or NAME.urdf)")
         scenes: dict[str, Scene] = {}
         for p in files:
             if p.stem in scenes:

@@ -312,3 +312,42 @@ def test_without_the_extra_one_line_names_it(monkeypatch):
     with pytest.raises(ValueError, match=r"needs rasterio and pyproj: pip install -e '\.\[geo\]'$"):
         NavigationTask(data={"root": "somewhere", "format": "geo"})
     assert NavigationTask().format == "folder"  # the default install reads folders as before
+
+
+def test_windowed_read_equals_the_whole_band_formula_and_large_rasters_sample_their_percentiles(
+    tmp_path, monkeypatch
+):
+    from learch_torch.tasks.navigation import geo
+
+    rng = np.random.default_rng(3)
+    vals = rng.normal(1000.0, 300.0, (3, *SHAPE)).astype(np.float32)
+    vals[1, 7, 3:9] = np.nan  # nodata in one band: masked in all three
+    path = tmp_path / "w.tif"
+    with rasterio.open(
+        path,
+        "w",
+        driver="GTiff",
+        height=SHAPE[0],
+        width=SHAPE[1],
+        count=3,
+        dtype="float32",
+        crs=UTM,
+        transform=TRANSFORM,
+        nodata=np.nan,
+    ) as dst:
+        dst.write(vals)
+    valid = np.isfinite(vals).all(axis=0)
+    expected = np.zeros((*SHAPE, 3), np.uint8)
+    for k in range(3):  # the stretch of the module docstring, over the whole band at once
+        lo, hi = np.percentile(vals[k][valid].astype(np.float64), [2, 98])
+        scaled = np.floor(np.clip((vals[k].astype(np.float64) - lo) / (hi - lo) * 255.0, 0, 255) + 0.5)
+        expected[..., k] = np.where(valid, scaled, 0)
+    monkeypatch.setattr(geo, "WINDOW_ROWS", 7)  # 40 rows in 6 windows, the last one short
+    with pytest.warns(DataNote, match=r"6 nodata cells set to 0"):
+        image = geo.read_geo_image(path, GeoOptions()).image
+    np.testing.assert_array_equal(image, expected)
+    monkeypatch.setattr(geo, "STATS_CELLS", 500)  # 1,920 cells: percentiles of every 2nd row and column
+    with pytest.warns(DataNote, match=r"percentiles of one row and column in 2\)"):
+        sampled = geo.read_geo_image(path, GeoOptions()).image
+    assert np.abs(sampled.astype(int) - expected).max() <= 12  # the percentiles of a quarter of the cells
+    assert (sampled[~valid] == 0).all()

@@ -95,18 +95,23 @@ class GeoImage:
     bounds: tuple[float, float, float, float]
 
 
-def _dem_bands(path: Path, dst: Any, slope: bool) -> tuple[list[np.ndarray], list[str]]:
-    """Elevation (and slope) of ``path``'s ``NAME.dem.tif`` on the grid of the open raster ``dst``."""
+def _dem_file(path: Path, slope: bool) -> Path | None:
+    """``NAME.dem.tif`` beside ``path`` when it exists (None otherwise; an error when ``slope`` needs it)."""
+    dem_file = path.with_name(path.stem + DEM_SUFFIX + path.suffix)
+    if dem_file.is_file():
+        return dem_file
+    if slope:
+        raise ValueError(
+            f"task.data.geo.slope=true needs {dem_file} (an elevation raster) beside {path.name}"
+        )
+    return None
+
+
+def _dem_bands(path: Path, dem_file: Path, dst: Any, slope: bool) -> list[np.ndarray]:
+    """Elevation (and slope) of ``dem_file`` on the grid of the open raster ``dst`` (whole arrays)."""
     rasterio, warp = geo_module("rasterio"), geo_module("rasterio.warp")
     Resampling, reproject = warp.Resampling, warp.reproject
 
-    dem_file = path.with_name(path.stem + DEM_SUFFIX + path.suffix)
-    if not dem_file.is_file():
-        if slope:
-            raise ValueError(
-                f"task.data.geo.slope=true needs {dem_file} (an elevation raster) beside {path.name}"
-            )
-        return [], []
     with rasterio.open(dem_file) as dem:
         if dem.crs is None:
             raise ValueError(f"{dem_file} has no CRS; assign one (gdal_edit.py -a_srs EPSG:...)")
@@ -122,28 +127,79 @@ def _dem_bands(path: Path, dst: Any, slope: bool) -> tuple[list[np.ndarray], lis
             dst_nodata=np.nan,
             resampling=Resampling.bilinear,
         )
-    bands, names = [elev], ["elevation"]
+    bands = [elev]
     if slope:
         if dst.crs.is_geographic:
             raise ValueError(f"{path}: slope needs a projected CRS (metres), not {dst.crs.to_string()}")
         gy, gx = np.gradient(elev, abs(dst.transform.e), abs(dst.transform.a))
         bands.append(np.degrees(np.arctan(np.hypot(gx, gy))))
-        names.append("slope")
-    return bands, names
+    return bands
 
 
-def _to_uint8(band: np.ndarray, valid: np.ndarray, dtype: str) -> tuple[np.ndarray, str]:
-    """A band as uint8: 8-bit values kept, others stretched 2nd-98th percentile of the valid cells to 0-255."""
+WINDOW_ROWS = 512
+"""Rows of the raster read at a time: memory beyond the (H, W, 3) uint8 image is a few windows of the bands."""
+STATS_CELLS = 4_000_000
+"""The 2nd-98th percentile stretch of a non-8-bit band is taken over the whole band up to this many cells, over a
+decimated (nearest) read of about this many beyond (a 10,000 x 10,000 raster: every 5th row and column)."""
+
+
+class _Bands:
+    """The chosen bands of an open raster, read a window of rows at a time (raster bands from the file, the
+    elevation and slope bands from their resampled arrays)."""
+
+    def __init__(self, src: Any, chosen: tuple[int, ...], extra: list[np.ndarray]) -> None:
+        self.src, self.chosen, self.extra = src, chosen, extra
+        self.step = max(1, int(np.ceil(np.sqrt(src.height * src.width / STATS_CELLS))))
+
+    def rows(self, r0: int, r1: int) -> list[np.ndarray]:
+        """The chosen bands' rows ``[r0, r1)`` as float64 with NaN at nodata."""
+        window = geo_module("rasterio.windows").Window(0, r0, self.src.width, r1 - r0)
+        return [
+            self.src.read(b, window=window, masked=True).astype(np.float64).filled(np.nan)
+            if b <= self.src.count
+            else self.extra[b - self.src.count - 1][r0:r1]
+            for b in self.chosen
+        ]
+
+    def sample(self) -> list[np.ndarray]:
+        """The chosen bands at every ``step``-th row and column (all of them when ``step`` is 1)."""
+        if self.step == 1:
+            return self.rows(0, self.src.height)
+        shape = (-(-self.src.height // self.step), -(-self.src.width // self.step))
+        nearest = geo_module("rasterio.enums").Resampling.nearest
+        return [
+            self.src.read(b, out_shape=shape, masked=True, resampling=nearest)
+            .astype(np.float64)
+            .filled(np.nan)
+            if b <= self.src.count
+            else self.extra[b - self.src.count - 1][:: self.step, :: self.step][: shape[0], : shape[1]]
+            for b in self.chosen
+        ]
+
+
+def _stretch(values: np.ndarray, dtype: str) -> tuple[float, float] | None:
+    """(lo, hi) of a band's 0-255 stretch (its 2nd and 98th percentiles); None for an 8-bit band (kept)."""
     if dtype == "uint8":
-        return np.where(valid, band, 0).astype(np.uint8), "kept"
-    vals = band[valid]
-    lo, hi = np.percentile(vals, [2, 98]) if vals.size else (0.0, 0.0)
+        return None
+    lo, hi = np.percentile(values, [2, 98]) if values.size else (0.0, 0.0)
+    return float(lo), float(hi)
+
+
+def _to_uint8(band: np.ndarray, valid: np.ndarray, stretch: tuple[float, float] | None) -> np.ndarray:
+    """A band as uint8: 8-bit values kept, others stretched linearly from ``stretch`` to 0-255; 0 where invalid."""
+    if stretch is None:
+        return np.where(valid, band, 0).astype(np.uint8)
+    lo, hi = stretch
     scaled = np.clip((band - lo) / (hi - lo) * 255.0, 0, 255) if hi > lo else np.zeros_like(band)
-    return np.where(valid, np.floor(scaled + 0.5), 0).astype(np.uint8), f"{lo:.4g}..{hi:.4g} -> 0..255"
+    return np.where(valid, np.floor(scaled + 0.5), 0).astype(np.uint8)
 
 
 def read_geo_image(path: str | Path, options: GeoOptions) -> GeoImage:
-    """The (H, W, 3) uint8 features' image of a GeoTIFF (see the module doc), with a note of what was done."""
+    """The (H, W, 3) uint8 features' image of a GeoTIFF (see the module doc), with a note of what was done.
+
+    The raster is read :data:`WINDOW_ROWS` rows at a time, only its chosen bands, so a 10,000 x 10,000 stack
+    needs the 300 MB image and a few windows, not the stack in float64 (an elevation raster, when chosen, is
+    resampled whole)."""
     require_geo()
     rasterio = geo_module("rasterio")
     RasterioIOError = geo_module("rasterio.errors").RasterioIOError
@@ -160,32 +216,44 @@ def read_geo_image(path: str | Path, options: GeoOptions) -> GeoImage:
             raise ValueError(
                 f"{path} has no CRS; assign one (gdal_edit.py -a_srs EPSG:...) or use format folder"
             )
-        count, data = src.count, src.read(masked=True)
-        stack = [data[i].astype(np.float64).filled(np.nan) for i in range(src.count)]
-        dtypes = list(src.dtypes)
-        extra, names = _dem_bands(path, src, options.slope)
+        count, dtypes = src.count, list(src.dtypes)
+        dem_file = _dem_file(path, options.slope)
+        names = ([] if dem_file is None else ["elevation"]) + (["slope"] if options.slope else [])
+        n = count + len(names)
+        chosen = options.bands or ((1, 2, 3) if count >= 3 else (1,))
+        for b in chosen:
+            if b > n:
+                raise ValueError(
+                    f"task.data.geo.bands: band {b} does not exist in {path} ({count} raster bands"
+                    f"{''.join(', ' + x for x in names)}: {n} in all)"
+                )
+        extra = _dem_bands(path, dem_file, src, options.slope) if dem_file is not None else []
+        kinds = [dtypes[b - 1] if b <= count else "float64" for b in chosen]
+        bands = _Bands(src, tuple(chosen), extra)
+        sample = bands.sample()
+        ok = np.logical_and.reduce([np.isfinite(x) for x in sample])
+        stretches = [_stretch(x[ok], kind) for x, kind in zip(sample, kinds, strict=True)]
+        del sample, ok
+        image = np.empty((src.height, src.width, len(chosen)), np.uint8)
+        nodata = 0
+        for r0 in range(0, src.height, WINDOW_ROWS):
+            rows = bands.rows(r0, min(src.height, r0 + WINDOW_ROWS))
+            valid = np.logical_and.reduce([np.isfinite(x) for x in rows])
+            nodata += int((~valid).sum())
+            for k, (x, st) in enumerate(zip(rows, stretches, strict=True)):
+                image[r0 : r0 + len(valid), :, k] = _to_uint8(x, valid, st)
         crs, transform, bounds = src.crs, src.transform, tuple(src.bounds)
-    stack += extra
-    dtypes += ["float64"] * len(extra)
-    n = len(stack)
-    chosen = options.bands or ((1, 2, 3) if count >= 3 else (1,))
-    for b in chosen:
-        if b > n:
-            raise ValueError(
-                f"task.data.geo.bands: band {b} does not exist in {path} ({count} raster bands"
-                f"{''.join(', ' + x for x in names)}: {n} in all)"
-            )
-    valid = np.logical_and.reduce([np.isfinite(stack[b - 1]) for b in chosen])
-    parts, done = [], []
-    for b in chosen:
-        u8, how = _to_uint8(stack[b - 1], valid, dtypes[b - 1])
-        parts.append(u8)
-        done.append(f"band {b} {how}")
-    image = np.stack(parts * 3 if len(parts) == 1 else parts, axis=-1)
-    nodata = int((~valid).sum())
-    how = "; ".join(done) if any(not d.endswith("kept") for d in done) else f"bands {list(chosen)} kept"
+    if len(chosen) == 1:
+        image = np.repeat(image, 3, axis=2)
+    done = [
+        f"band {b} " + ("kept" if st is None else f"{st[0]:.4g}..{st[1]:.4g} -> 0..255")
+        for b, st in zip(chosen, stretches, strict=True)
+    ]
+    how = "; ".join(done) if any(st is not None for st in stretches) else f"bands {list(chosen)} kept"
+    if bands.step > 1 and any(st is not None for st in stretches):
+        how += f" (percentiles of one row and column in {bands.step})"
     note(
-        f"{path}: {n} bands ({', '.join(dtypes)}); the features' RGB: {how}"
+        f"{path}: {n} bands ({', '.join(dtypes + ['float64'] * len(names))}); the features' RGB: {how}"
         + (f"; {nodata} nodata cells set to 0" if nodata else "")
     )
     return GeoImage(np.ascontiguousarray(image), crs, transform, bounds)  # type: ignore[arg-type]

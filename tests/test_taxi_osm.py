@@ -124,15 +124,15 @@ def test_viterbi_splits_where_nothing_follows():
 
 
 def _drives(osm, seed, count):
+    """Simulated drives and their GPS traces, sampled from the map's own definition (not the reader's)."""
     rng = np.random.default_rng(seed)
     cfg = DriverConfig(drivers=3, min_hops=3)
     trips = simulate_trips(osm.network, make_world(osm.network, cfg, rng), cfg, count, rng)
-    back = need_osmnx()[1].Transformer.from_crs(osm.crs, "EPSG:4326", always_xy=True)
+    cells = osm_fixture.grid_cells(osm)
     out = []
     for driver, nodes in trips:
-        xy = osm_fixture._sample(osm_fixture._polyline(osm, nodes), 10.0, 4.0, rng) + osm.origin
-        lon, lat = back.transform(xy[:, 0], xy[:, 1])
-        out.append((nodes, Trace(driver, np.asarray(lat), np.asarray(lon), "t")))
+        fixes = osm_fixture.sample_fixes(osm_fixture.drive_lonlat(cells, nodes), 10.0, 4.0, rng)
+        out.append((nodes, Trace(driver, fixes[:, 0], fixes[:, 1], "t")))
     return out
 
 
@@ -163,6 +163,49 @@ def test_a_trace_off_the_map_matches_nothing_and_a_gap_splits_a_trace(osm):
     result = Matcher(osm, MatchSettings(max_gap=200.0)).match(both)  # the far fixes dropped, then a gap
     assert result.unmatched == 5 and result.splits == 1
     assert [t.tolist() for t in result.trips] == [n1.tolist(), n2.tolist()]
+
+
+def test_a_car_waiting_mid_street_is_one_pass_not_a_loop(osm):
+    (nodes, trace), *_ = (d for d in _drives(osm, 21, 10) if len(d[0]) >= 3)
+    rng = np.random.default_rng(4)
+    k = len(trace.lat) // 3  # wait there for 30 fixes scattered by 8 m (a standing car's jitter and GPS noise)
+    wait_lat = trace.lat[k] + rng.normal(0, 8 / 111e3, 30)
+    wait_lon = trace.lon[k] + rng.normal(0, 8 / 74e3, 30)
+    waiting = Trace(
+        0, np.r_[trace.lat[:k], wait_lat, trace.lat[k:]], np.r_[trace.lon[:k], wait_lon, trace.lon[k:]], "w"
+    )
+    (trip,) = Matcher(osm).match(waiting).trips
+    assert trip.tolist() == nodes.tolist()
+
+
+def test_only_public_streets_for_cars_are_read_and_any_crs_becomes_utm(fixture, tmp_path):
+    xml = (fixture / "network.osm").read_text()
+    extra = (
+        '<node id="2001" lat="48.1412" lon="11.5712"/><node id="2002" lat="48.1420" lon="11.5725"/>'
+        '<way id="9001"><nd ref="2001"/><nd ref="2002"/><tag k="highway" v="footway"/></way>'
+        '<way id="9002"><nd ref="1"/><nd ref="2002"/><tag k="railway" v="rail"/></way>'
+        '<way id="9003"><nd ref="2"/><nd ref="2001"/><tag k="highway" v="residential"/><tag k="access" v="private"/></way>'
+    )
+    (tmp_path / "more.osm").write_text(xml.replace("</osm>", extra + "</osm>"))
+    more = read_osm_network(tmp_path / "more.osm")
+    assert (more.network.num_nodes, more.network.num_edges) == (26, 89)
+    assert more.notes["edges of ways that are not public streets for cars dropped"] >= 3
+    ox, _ = need_osmnx()
+    graph = ox.project_graph(ox.graph_from_xml(fixture / "network.osm"), to_crs="EPSG:3857")  # Web Mercator
+    ox.save_graphml(graph, tmp_path / "mercator.graphml")
+    merc = read_osm_network(tmp_path / "mercator.graphml")
+    osm = read_osm_network(fixture / "network.osm")
+    assert merc.crs == osm.crs == "EPSG:32632"
+    np.testing.assert_allclose(np.sort(merc.length_m), np.sort(osm.length_m), rtol=1e-6)
+
+
+def test_sparse_fixes_are_joined_up_to_max_gap(osm):
+    (nodes, trace), *_ = (d for d in _drives(osm, 22, 10) if len(d[0]) >= 5)
+    sparse = Trace(0, trace.lat[::30], trace.lon[::30], "sparse")  # a fix every 300 m along the drive
+    assert Matcher(osm, MatchSettings(max_gap=200.0)).match(sparse).splits > 0
+    (trip,) = Matcher(osm, MatchSettings(max_gap=2000.0)).match(sparse).trips
+    # every 300 m the fixes pin the drive down, between them the shortest drive stands in for it
+    assert trip[0] == nodes[0] or trip[0] == nodes[1]
 
 
 def test_trace_readers_and_their_refusals(tmp_path):
@@ -198,6 +241,15 @@ def test_trace_readers_and_their_refusals(tmp_path):
         read_traces(bad)
     with pytest.raises(FileNotFoundError, match="holds no .gpx or .csv trace files"):
         read_traces(tmp_path / "none")
+    (bad / "d.gpx").unlink()
+    (bad / "e.csv").write_text("time,lat,lon\nnan,48,11\n")
+    with pytest.raises(ValueError, match=r"e\.csv: line 2: time 'nan' is not a finite number"):
+        read_traces(bad)
+    (bad / "e.csv").write_bytes("\ufefftime,lat,lon\n0,48,11\n".encode())  # a spreadsheet's byte-order mark
+    assert len(read_traces(bad)[0].lat) == 1
+    (bad / "e.csv").write_bytes("time,lat,lon,name\n0,48,11,M\xfcnchen\n".encode("latin-1"))
+    with pytest.raises(ValueError, match=r"e\.csv: not UTF-8 text"):
+        read_traces(bad)
 
 
 def test_the_folder_reader_notes_what_it_drops_and_refuses_a_split_that_matches_nothing(fixture, tmp_path):

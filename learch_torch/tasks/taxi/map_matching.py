@@ -100,6 +100,19 @@ def viterbi(log_emission: list[np.ndarray], log_transition: list[np.ndarray]) ->
     return runs
 
 
+def split_pieces(osm: OsmNetwork, radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The network's street pieces cut to at most ``2 radius`` long (starts, ends (P, 2), segment, offset (P,)),
+    so that a fix's neighbourhood query reaches ``radius`` plus one short piece, whatever the longest street."""
+    length = np.linalg.norm(osm.piece_end - osm.piece_start, axis=1)
+    parts = np.maximum(1, np.ceil(length / (2 * radius))).astype(np.int64)
+    piece = np.repeat(np.arange(len(length)), parts)
+    k = np.arange(len(piece)) - np.repeat(np.cumsum(parts) - parts, parts)  # index of the part in its piece
+    t0, t1 = k / parts[piece], (k + 1) / parts[piece]
+    a, d = osm.piece_start[piece], osm.piece_end[piece] - osm.piece_start[piece]
+    starts, ends = a + t0[:, None] * d, a + t1[:, None] * d
+    return starts, ends, osm.piece_edge[piece], osm.piece_offset[piece] + t0 * length[piece]
+
+
 class Matcher:
     """Map matching on one :class:`~learch_torch.tasks.taxi.osm.OsmNetwork` (its segment index is built once).
 
@@ -114,11 +127,13 @@ class Matcher:
         self.tail, self.head = net.tail, net.head
         self.length = np.maximum(osm.length_m, 1e-3)
         self.graph = csr_matrix((self.length, (self.tail, self.head)), shape=(net.num_nodes, net.num_nodes))
-        mid = (osm.piece_start + osm.piece_end) / 2
-        self.tree = cKDTree(mid)
-        self.reach = (
-            self.settings.radius + float(np.linalg.norm(osm.piece_end - osm.piece_start, axis=1).max()) / 2
-        )
+        self.pieces = split_pieces(osm, self.settings.radius)
+        start, end = self.pieces[0], self.pieces[1]
+        self.tree = cKDTree((start + end) / 2)
+        self.reach = self.settings.radius + float(np.linalg.norm(end - start, axis=1).max()) / 2
+        self.stop = (
+            2 * self.settings.sigma
+        )  # a fix this far behind the last one on its street: standing still
 
     def project(self, trace: Trace) -> np.ndarray:
         """(T, 2) metres of the trace's fixes in the network's CRS, from its origin."""
@@ -129,16 +144,16 @@ class Matcher:
 
     def candidates(self, xy: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """Per fix (segments, offsets in metres, distances in metres) of its candidates, nearest first."""
-        o, k_max = self.osm, self.settings.candidates
-        out = []
+        starts, ends, edges, offsets = self.pieces
+        k_max, out = self.settings.candidates, []
         for p, near in zip(xy, self.tree.query_ball_point(xy, r=self.reach), strict=True):
             idx = np.asarray(near, dtype=np.int64)
-            a, b = o.piece_start[idx], o.piece_end[idx]
+            a, b = starts[idx], ends[idx]
             ab = b - a
             t = np.clip(((p - a) * ab).sum(1) / np.maximum((ab * ab).sum(1), 1e-12), 0.0, 1.0)
             dist = np.linalg.norm(a + t[:, None] * ab - p, axis=1)
-            offset = o.piece_offset[idx] + t * np.linalg.norm(ab, axis=1)
-            edge = o.piece_edge[idx]
+            offset = offsets[idx] + t * np.linalg.norm(ab, axis=1)
+            edge = edges[idx]
             order = np.lexsort((dist, edge))  # per segment its nearest piece first
             first = np.r_[True, edge[order][1:] != edge[order][:-1]] if len(order) else np.zeros(0, bool)
             best = order[first]
@@ -147,27 +162,37 @@ class Matcher:
             out.append((edge[best], offset[best], dist[best]))
         return out
 
-    def routes(self, a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-        """(C_a, C_b) driving metres from each candidate (segment, offset) ``a`` to each of ``b``."""
+    def routes(
+        self, a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray], gap: float
+    ) -> np.ndarray:
+        """(C_a, C_b) driving metres from each candidate (segment, offset) ``a`` to each of ``b``, for fixes
+        ``gap`` metres apart: ``inf`` beyond ``gap + 20 beta`` (a transition weight below e^-20). Along one
+        segment it is the distance between the offsets, forwards or backwards: a fix behind the last one on its
+        street is noise around a car standing still, not a loop round the block; turning back onto the other
+        direction of the same street costs its drive plus ``2 radius`` (cars rarely turn on the spot, and a
+        car waiting at a corner would otherwise turn back and forth with the noise)."""
         (ea, oa), (eb, ob) = a, b
         sources, src = np.unique(self.head[ea], return_inverse=True)
-        limit = float((self.length[ea] - oa).max() + self.length[eb].max()) + 4 * self.settings.radius
-        gap = dijkstra(self.graph, indices=sources, limit=limit * 4)  # (S, n)
-        through = (self.length[ea] - oa)[:, None] + gap[src][:, self.tail[eb]] + ob[None, :]
-        forward = (ea[:, None] == eb[None, :]) & (ob[None, :] >= oa[:, None])
-        return np.where(forward, ob[None, :] - oa[:, None], through)
+        between = dijkstra(self.graph, indices=sources, limit=gap + 20 * self.settings.beta)  # (S, n)
+        through = (self.length[ea] - oa)[:, None] + between[src][:, self.tail[eb]] + ob[None, :]
+        road = self.osm.network.road
+        back = (road[ea][:, None] == road[eb][None, :]) & (ea[:, None] != eb[None, :])
+        through = through + np.where(back, 2 * self.settings.radius, 0.0)
+        same = ea[:, None] == eb[None, :]
+        return np.where(same, np.abs(ob[None, :] - oa[:, None]), through)
 
     def _transition(self, a: tuple[np.ndarray, ...], b: tuple[np.ndarray, ...], gap: float) -> np.ndarray:
         """(C_a, C_b) log transition probabilities for fixes ``gap`` metres apart (``-inf`` beyond max_gap)."""
         if gap > self.settings.max_gap:
             return np.full((len(a[0]), len(b[0])), -np.inf)
-        return -np.abs(self.routes((a[0], a[1]), (b[0], b[1])) - gap) / self.settings.beta
+        return -np.abs(self.routes((a[0], a[1]), (b[0], b[1]), gap) - gap) / self.settings.beta
 
     def drive(self, start: int, goal: int) -> list[int]:
         """Nodes of the shortest drive from ``start`` to ``goal`` after ``start`` (ending with ``goal``)."""
         if start == goal:
             return []
-        _, pred = dijkstra(self.graph, indices=start, return_predecessors=True)
+        limit = self.settings.max_gap + 20 * self.settings.beta  # no drive between two fixes is longer
+        _, pred = dijkstra(self.graph, indices=start, return_predecessors=True, limit=limit)
         path = [goal]
         while path[-1] != start:
             path.append(int(pred[path[-1]]))
@@ -183,8 +208,8 @@ class Matcher:
         seq = [*first, int(self.head[edges[0]])]
         cur, cur_off = edges[0], offsets[0]
         for e, off in zip(edges[1:], offsets[1:], strict=True):
-            if e == cur and off >= cur_off:
-                cur_off = off
+            if e == cur:  # on along the same segment, or standing still on it
+                cur_off = max(cur_off, off)
                 continue
             seq += self.drive(seq[-1], int(self.tail[e]))
             seq.append(int(self.head[e]))

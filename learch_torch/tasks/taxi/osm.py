@@ -1,9 +1,11 @@
 """A road network from an OpenStreetMap file or a GraphML file on disk (osmnx; nothing is downloaded).
 
-:func:`read_osm_network` turns the drivable streets of ``.osm`` / ``.osm.xml`` (OSM XML) or ``.graphml``
-(osmnx's own format) into the taxi task's :class:`~learch_torch.tasks.taxi.network.RoadNetwork`: osmnx's
-simplified graph (one node per intersection or dead end), projected to its UTM zone, its largest strongly
-connected part, one directed segment per street direction. Per-segment features come from the OSM tags:
+:func:`read_osm_network` turns the public streets for cars of ``.osm`` / ``.osm.xml`` (OSM XML) or ``.graphml``
+(osmnx's own format) into the taxi task's :class:`~learch_torch.tasks.taxi.network.RoadNetwork`: the ways osmnx's
+``drive`` filter keeps (:func:`drivable`: no footways, cycleways, service roads, railways or buildings, nothing
+private), osmnx's simplified graph of them (one node per intersection or dead end), projected to its UTM zone
+(whatever CRS a GraphML was saved in), its largest strongly connected part, one directed segment per street
+direction. Per-segment features come from the OSM tags:
 
 - ``category``: ``highway`` motorway / trunk / primary (and their ``_link``) -> highway; secondary / tertiary ->
   arterial; every other drivable class -> residential;
@@ -95,7 +97,7 @@ def road_category(highway: Any) -> int:
 
 def speed_kmh(maxspeed: Any, category: int) -> tuple[float, bool]:
     """(km/h, whether the tag was read) of an OSM ``maxspeed`` value; the category's default otherwise."""
-    m = re.match(r"\s*(\d+(?:\.\d+)?)\s*(mph)?", str(_first(maxspeed) or ""))
+    m = re.match(r"\s*(\d+(?:\.\d+)?)\s*(mph)?", str(_first(maxspeed) or "").lower())
     if m and float(m.group(1)) > 0:
         return float(m.group(1)) * (MPH if m.group(2) else 1.0), True
     return DEFAULT_SPEED[category], False
@@ -110,26 +112,63 @@ def lanes_per_direction(lanes: Any, oneway: bool, category: int) -> int:
     return total if oneway else max(1, math.ceil(total / 2))
 
 
-def load_osm_graph(path: str | Path) -> Any:
-    """osmnx's projected MultiDiGraph of the drivable streets in ``path`` (OSM XML or GraphML)."""
+UNDRIVABLE = frozenset(
+    "abandoned bridleway bus_guideway construction corridor cycleway elevator escalator footway no path "
+    "pedestrian planned platform proposed raceway razed rest_area service services steps track".split()
+)
+"""``highway`` values that are not public streets for cars (osmnx's ``drive`` network filter)."""
+NO_ACCESS = frozenset({"no", "private"})
+
+
+def drivable(tags: dict[str, Any]) -> bool:
+    """Whether an OSM way's tags make it a public street for cars (osmnx's ``drive`` filter): a ``highway`` not in
+    :data:`UNDRIVABLE`, not an area, and no ``access`` / ``motor_vehicle`` / ``motorcar`` of no or private."""
+    highway = _first(tags.get("highway"))
+    if highway is None or str(highway) in UNDRIVABLE or str(_first(tags.get("area", ""))) == "yes":
+        return False
+    return not any(str(_first(tags.get(k, ""))) in NO_ACCESS for k in ("access", "motor_vehicle", "motorcar"))
+
+
+def load_osm_graph(path: str | Path, notes: dict[str, int] | None = None) -> Any:
+    """osmnx's MultiDiGraph of the public streets for cars in ``path`` (OSM XML or GraphML), simplified (one node
+    per intersection or dead end) and projected to its UTM zone (metres). Ways that are not such streets
+    (footways, railways, buildings, private roads) are dropped and counted in ``notes``."""
     ox, _ = need_osmnx()
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path} does not exist (an OpenStreetMap .osm/.osm.xml or a .graphml file)")
     if path.suffix.lower() not in OSM_SUFFIXES:
         raise ValueError(f"{path}: a road network is a .osm, .osm.xml or .graphml file")
+    tags = ox.settings.useful_tags_way
+    ox.settings.useful_tags_way = list(
+        dict.fromkeys([*tags, "highway", "area", "access", "motor_vehicle", "motorcar"])
+    )
     try:
         if path.suffix.lower() == ".graphml":
             graph = ox.load_graphml(path)
         else:
-            graph = ox.graph_from_xml(path, simplify=True, retain_all=False)
+            graph = ox.graph_from_xml(path, simplify=False, retain_all=True)
     except Exception as err:  # osmnx and its XML/GraphML parsers raise many kinds
         raise ValueError(
             f"{path}: osmnx cannot read this road network ({type(err).__name__}: {err})"
         ) from None
+    finally:
+        ox.settings.useful_tags_way = tags
+    off = [(u, v, k) for u, v, k, d in graph.edges(keys=True, data=True) if not drivable(d)]
+    if off and notes is not None:
+        notes["edges of ways that are not public streets for cars dropped"] = len(off)
+    graph.remove_edges_from(off)
+    graph.remove_nodes_from([n for n in list(graph.nodes) if graph.degree(n) == 0])
     if graph.number_of_edges() == 0:
-        raise ValueError(f"{path}: no drivable street (OSM ways with a highway tag) in this file")
-    return ox.project_graph(graph) if not ox.projection.is_projected(graph.graph["crs"]) else graph
+        raise ValueError(
+            f"{path}: no public street for cars (an OSM way with a drivable highway tag) in this file"
+        )
+    if not graph.graph.get("simplified"):
+        graph = ox.simplify_graph(graph)
+    crs = graph.graph["crs"]
+    if ox.projection.is_projected(crs):  # any projected CRS (feet, Web Mercator) back to lat/lon, then UTM
+        graph = ox.project_graph(graph, to_latlong=True)
+    return ox.project_graph(graph)
 
 
 def _edge_rows(graph: Any, notes: dict[str, int]) -> dict[tuple[int, int], dict[str, Any]]:
@@ -172,8 +211,8 @@ def _geometry(graph: Any, u: int, v: int, data: dict[str, Any]) -> np.ndarray:
 
 def read_osm_network(path: str | Path) -> OsmNetwork:
     """The road network of an OpenStreetMap or GraphML file (see the module docstring)."""
-    graph = load_osm_graph(path)
     notes: dict[str, int] = {}
+    graph = load_osm_graph(path, notes)
     rows = _edge_rows(graph, notes)
     if not rows:
         raise ValueError(f"{path}: no street joins two different intersections")

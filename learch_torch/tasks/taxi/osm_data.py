@@ -39,15 +39,22 @@ def network_file(root: str | Path) -> Path:
 
 def match_split(matcher: Matcher, folder: Path) -> list[tuple[int, np.ndarray]]:
     """The trips ``(driver, nodes)`` of every trace in ``folder``, with one note of what was left out."""
-    trips, lost, unmatched, splits, thinned, short = [], [], 0, 0, 0, 0
+    trips: list[tuple[int, np.ndarray]] = []
+    lost: list[str] = []
+    parked: list[str] = []
+    unmatched = splits = thinned = short = 0
     traces = read_traces(folder)
     for trace in traces:
         result = matcher.match(trace)
         if not result.trips:
-            lost.append(trace.source)
+            (parked if result.short else lost).append(trace.source)
         trips += [(trace.driver, nodes) for nodes in result.trips]
         unmatched, splits = unmatched + result.unmatched, splits + result.splits
         thinned, short = thinned + result.thinned, short + result.short
+    if not trips and len(parked) == len(traces):
+        raise ValueError(
+            f"{folder}: none of its {len(traces)} traces leaves the street it starts on: no turn to learn from"
+        )
     if not trips:
         raise ValueError(
             f"{folder}: none of its {len(traces)} traces matches a street of the network within "
@@ -62,6 +69,10 @@ def match_split(matcher: Matcher, folder: Path) -> list[tuple[int, np.ndarray]]:
         parts.append(f"{unmatched} fixes farther than {matcher.settings.radius} m from every street dropped")
     if splits:
         parts.append(f"{splits} splits where no drive joins consecutive fixes")
+    if parked:
+        parts.append(
+            f"{len(parked)} never left the street they started on and were dropped ({', '.join(parked[:3])}{' ...' if len(parked) > 3 else ''})"
+        )
     if short:
         parts.append(f"{short} pieces that never left one street dropped")
     if thinned:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -67,23 +68,47 @@ def osm_xml() -> str:
     return f"<?xml version='1.0' encoding='UTF-8'?><osm version='0.6' generator='learch-torch'>{body}</osm>"
 
 
-def _polyline(osm, nodes: np.ndarray) -> np.ndarray:
-    """(K, 2) metres (from the network's origin) along the streets of a trip's node sequence."""
-    net = osm.network
-    pts = [net.xy[nodes[0]] * 1000.0]
+EARTH = 6371008.8  # m, mean radius: the traces are drawn in a local tangent plane, not through the reader
+
+
+def grid_cells(osm: Any) -> np.ndarray:
+    """(n, 2) the grid position (row i, column j) of every intersection of the network read from the file."""
+    from learch_torch.tasks.taxi.osm import need_osmnx
+
+    _, pyproj = need_osmnx()
+    back = pyproj.Transformer.from_crs(osm.crs, "EPSG:4326", always_xy=True)
+    lon, lat = back.transform(*(osm.network.xy * 1000.0 + osm.origin).T)
+    return np.column_stack([np.rint((lat - LAT0) / STEP_LAT), np.rint((lon - LON0) / STEP_LON)]).astype(int)
+
+
+def drive_lonlat(cells: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+    """(K, 2) lat, lon of the streets a trip drives, from the map's own definition (grid points, the shape node of
+    the curved street, the corners the simplified graph joins through): independent of the reader's geometry."""
+    pts = [cells[nodes[0]].astype(float)]
     for u, v in zip(nodes[:-1], nodes[1:], strict=True):
-        e = int(net.graph.edge_between(np.array([u]), np.array([v]))[0])
-        mine = osm.piece_edge == e
-        pts.extend(osm.piece_end[mine])
-    return np.asarray(pts)
+        a, b = cells[u], cells[v]
+        if {tuple(a), tuple(b)} == {(3, 1), (3, 2)}:
+            pts.append(np.array([3.3, 1.5]))
+        elif abs(a - b).sum() == 2:  # through a corner of the grid (simplified away)
+            pts.append(
+                np.array(
+                    [a[0] if a[0] in (0, ROWS - 1) else b[0], a[1] if a[1] in (0, COLS - 1) else b[1]], float
+                )
+            )
+        pts.append(b.astype(float))
+    ij = np.asarray(pts)
+    return np.column_stack([LAT0 + ij[:, 0] * STEP_LAT, LON0 + ij[:, 1] * STEP_LON])
 
 
-def _sample(line: np.ndarray, spacing: float, noise: float, rng: np.random.Generator) -> np.ndarray:
-    seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
-    s = np.r_[0.0, np.cumsum(seg)]
+def sample_fixes(latlon: np.ndarray, spacing: float, noise: float, rng: np.random.Generator) -> np.ndarray:
+    """(T, 2) lat, lon every ``spacing`` metres along a polyline, with Gaussian noise of ``noise`` metres."""
+    k = np.cos(np.radians(LAT0)) * EARTH
+    xy = np.column_stack([np.radians(latlon[:, 1] - LON0) * k, np.radians(latlon[:, 0] - LAT0) * EARTH])
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))]
     at = np.arange(0.0, s[-1], spacing)
-    xy = np.column_stack([np.interp(at, s, line[:, 0]), np.interp(at, s, line[:, 1])])
-    return xy + rng.normal(0.0, noise, xy.shape)
+    fixes = np.column_stack([np.interp(at, s, xy[:, 0]), np.interp(at, s, xy[:, 1])])
+    fixes += rng.normal(0.0, noise, fixes.shape)
+    return np.column_stack([LAT0 + np.degrees(fixes[:, 1] / EARTH), LON0 + np.degrees(fixes[:, 0] / k)])
 
 
 def _gpx(tracks: list[tuple[int, np.ndarray, np.ndarray]]) -> str:
@@ -100,7 +125,7 @@ def _gpx(tracks: list[tuple[int, np.ndarray, np.ndarray]]) -> str:
 def write_fixture(out: str | Path, seed: int = 0) -> Path:
     """Write the data set (see the module docstring) under ``out``."""
     from learch_torch.tasks.taxi.drivers import DriverConfig, make_world, simulate_trips
-    from learch_torch.tasks.taxi.osm import need_osmnx, read_osm_network
+    from learch_torch.tasks.taxi.osm import read_osm_network
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -109,18 +134,18 @@ def write_fixture(out: str | Path, seed: int = 0) -> Path:
     rng = np.random.default_rng([seed, 71])
     cfg = DriverConfig(drivers=4, min_hops=3)
     world = make_world(osm.network, cfg, rng)
-    back = need_osmnx()[1].Transformer.from_crs(osm.crs, "EPSG:4326", always_xy=True)
+    cells = grid_cells(osm)
     for split, count in TRIPS.items():
         folder = out / split
         folder.mkdir(exist_ok=True)
         rows, tracks = ["time,lat,lon,driver,trip"], []
         for t, (driver, nodes) in enumerate(simulate_trips(osm.network, world, cfg, count, rng)):
-            xy = _sample(_polyline(osm, nodes), 10.0, 4.0, rng) + osm.origin
-            lon, lat = back.transform(xy[:, 0], xy[:, 1])
+            fixes = sample_fixes(drive_lonlat(cells, nodes), 10.0, 4.0, rng)
+            lat, lon = fixes[:, 0], fixes[:, 1]
             rows += [
                 f"{k * 2},{a:.7f},{b:.7f},{driver},{t}" for k, (a, b) in enumerate(zip(lat, lon, strict=True))
             ]
-            tracks.append((driver, np.asarray(lat), np.asarray(lon)))
+            tracks.append((driver, lat, lon))
         if split == "train":
             (folder / "traces.csv").write_text("\n".join(rows) + "\n")
         else:

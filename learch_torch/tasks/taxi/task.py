@@ -152,7 +152,7 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
     @property
     def data(self) -> TaxiData:
         if self._data is None:
-            if self.format == "osm":
+            if self.format == "osm" and self.root:
                 osm, trips = read_osm_folder(self.root, self.matching)
                 self._data = TaxiData(osm.network, trips)
             elif self.root:

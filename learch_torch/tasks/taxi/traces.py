@@ -4,7 +4,8 @@
   where each point has a ``<time>``); the driver is 0, or the integer of the track's ``<type>`` element.
 - CSV: a header row naming ``time``, ``lat`` (or ``latitude``) and ``lon`` (``lng``, ``longitude``), and
   optionally ``driver`` (an integer) and ``trip`` (rows of one trip share it); without ``trip`` the whole file
-  is one trace per driver. ``time`` is seconds or an ISO 8601 date-time; rows are sorted by it.
+  is one trace per driver. ``time`` is seconds or an ISO 8601 date-time (UTC unless it names a zone); rows
+  are sorted by it.
 
 Each reader refusal is one line naming the file and the line or point.
 """
@@ -14,10 +15,12 @@ from __future__ import annotations
 import csv
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from datetime import datetime
+from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
+
+from learch_torch.io.notes import note
 
 TRACE_SUFFIXES = (".gpx", ".csv")
 LAT_NAMES, LON_NAMES = ("lat", "latitude"), ("lon", "lng", "long", "longitude")
@@ -34,14 +37,18 @@ class Trace:
 
 
 def _seconds(text: str, where: str) -> float:
+    """Seconds of a time written as a number or an ISO 8601 date-time (without a zone: UTC)."""
     try:
-        return float(text)
+        value = float(text)
     except ValueError:
-        pass
-    try:
-        return datetime.fromisoformat(text.strip().replace("Z", "+00:00")).timestamp()
-    except ValueError:
-        raise ValueError(f"{where}: time {text!r} is neither seconds nor an ISO 8601 date-time") from None
+        try:
+            stamp = datetime.fromisoformat(text.strip().replace("Z", "+00:00"))
+        except ValueError:
+            raise ValueError(f"{where}: time {text!r} is neither seconds nor an ISO 8601 date-time") from None
+        value = (stamp if stamp.tzinfo else stamp.replace(tzinfo=timezone.utc)).timestamp()
+    if not np.isfinite(value):
+        raise ValueError(f"{where}: time {text!r} is not a finite number of seconds")
+    return value
 
 
 def _check_degrees(lat: float, lon: float, where: str) -> None:
@@ -80,8 +87,13 @@ def read_gpx(path: str | Path) -> list[Trace]:
                 pts.append((lat, lon))
             if pts:
                 arr = np.asarray(pts)
-                if all(x is not None for x in times):
+                timed = sum(x is not None for x in times)
+                if timed == len(times):
                     arr = arr[np.argsort(np.asarray(times, dtype=np.float64), kind="stable")]
+                elif timed:
+                    note(
+                        f"{path}: track {t} segment {s}: {len(times) - timed} of {len(times)} points have no <time>: kept in file order"
+                    )
                 out.append(Trace(driver, arr[:, 0], arr[:, 1], f"{path.name} track {t} segment {s}"))
     if not out:
         raise ValueError(f"{path}: no track point (<trk><trkseg><trkpt lat= lon=>) in this GPX file")
@@ -101,8 +113,13 @@ def _column(header: list[str], names: tuple[str, ...], path: Path, required: boo
 def read_csv(path: str | Path) -> list[Trace]:
     """The traces of a CSV file (one per driver and trip)."""
     path = Path(path)
-    with path.open(newline="") as f:
-        rows = list(csv.reader(f))
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as f:  # utf-8-sig: a spreadsheet's byte-order mark
+            rows = list(csv.reader(f))
+    except UnicodeDecodeError as err:
+        raise ValueError(
+            f"{path}: not UTF-8 text ({err.reason} at byte {err.start}); save it as UTF-8 CSV"
+        ) from None
     if len(rows) < 2:
         raise ValueError(
             f"{path}: expected a header row (time, lat, lon[, driver, trip]) and at least one fix"

@@ -58,9 +58,10 @@ def main(argv: list[str] | None = None) -> int:
         "--data", default=None, help="a letter.data file (default: generate --words words with --seed)"
     )
     ap.add_argument("--words", type=int, default=6000, help="generated words")
-    ap.add_argument("--iterations", type=int, default=20, help="passes per fold (600 training words)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the generated words")
+    ap.add_argument("--iterations", type=int, default=10, help="passes per fold (600 training words)")
     ap.add_argument(
-        "--rest-iterations", type=int, default=10, help="passes per fold, training on 9 folds (0: skip)"
+        "--rest-iterations", type=int, default=3, help="passes per fold, training on 9 folds (0: skip)"
     )
     ap.add_argument(
         "--out", default=str(ROOT / "docs" / "results" / "ocr.md"), help="the markdown file to write"
@@ -81,12 +82,24 @@ def main(argv: list[str] | None = None) -> int:
         ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True
     ).stdout.strip()
     source = a.data or f"generated, {a.words} words, seed {a.seed} ({made:.0f} s to generate)"
+    lines = _page(
+        a, runs, rest, f"{source}; {time.strftime('%Y-%m-%d')}, commit {commit}", out.with_suffix(".png").name
+    )
+    out.write_text("\n".join(lines))
+    print("\n".join(lines))
+    return 0
+
+
+def _page(
+    a: argparse.Namespace, runs: list[CvCurves], rest: list[CvCurves], source: str, picture: str
+) -> list[str]:
+    """The lines of the results page."""
     head = "| risk | train Hamming | train word error | test Hamming | test word error | whole CV run |\n|---|---|---|---|---|---|"
     lines = [
         "# OCR: structured margin vs perceptron vs unstructured margin (thesis 7.4.1, Fig. 7.1)",
         "",
         f"Command: `python scripts/repro_ocr.py --words {a.words} --seed {a.seed} --iterations {a.iterations} "
-        f"--rest-iterations {a.rest_iterations}`; data: {source}; {time.strftime('%Y-%m-%d')}, commit {commit}, "
+        f"--rest-iterations {a.rest_iterations}`; data: {source}, "
         f"{platform.processor() or platform.machine()}, torch {torch.__version__}, one thread.",
         "",
         f"Incremental subgradient method, alpha_t = 1/(2 sqrt(t)), lambda = 1/(200 N); 10-fold CV, training on one "
@@ -104,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         + ".",
         "",
-        "![Fig. 7.1 reproduced: mean test (solid) and train (dashed) error per iteration](ocr.png)",
+        f"![Fig. 7.1 reproduced: mean test (solid) and train (dashed) error per iteration]({picture})",
         "",
     ]
     if rest:
@@ -127,9 +140,7 @@ def main(argv: list[str] | None = None) -> int:
         f"| whole 10-fold run, structured margin | 17 s | {s.seconds:.0f} s ({s.fit_seconds:.0f} s of steps) |",
         "",
     ]
-    out.write_text("\n".join(lines))
-    print("\n".join(lines))
-    return 0
+    return lines
 
 
 if __name__ == "__main__":

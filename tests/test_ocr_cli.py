@@ -108,3 +108,13 @@ def test_learch_train_says_a_missing_letter_data_in_one_line(tmp_path):
     assert (
         proc.stderr.strip().splitlines()[-1].startswith("error: /nonexistent/letter.data does not exist")
     ), proc.stderr
+
+
+def test_the_fig_7_1_script_runs_small_and_writes_its_table(tmp_path):
+    out = tmp_path / "ocr.md"
+    args = ["--words", "100", "--seed", "4", "--iterations", "1", "--rest-iterations", "1", "--out", str(out)]
+    run_script("repro_ocr.py", *args, threads=1)
+    text = out.read_text()
+    for risk in ("structured", "perceptron", "unstructured", "independent"):
+        assert f"| {risk} | " in text
+    assert "--seed 4" in text and "| 0.20 |" in text and out.with_suffix(".png").is_file()

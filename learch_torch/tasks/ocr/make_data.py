@@ -31,8 +31,8 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     ap.add_argument("--distortion", type=float, default=1.5, help="scale of the elastic distortion (0: none)")
     ap.add_argument("--pictures", type=int, default=5, help="word pictures to write into words/")
     a = ap.parse_args(argv)
-    if a.pictures < 0:
-        raise ValueError(f"--pictures must be >= 0, got {a.pictures}")
+    if a.pictures < 0 or a.words < 1:
+        raise ValueError(f"--words must be >= 1 and --pictures >= 0, got {a.words} and {a.pictures}")
     gen = GeneratedOcr(seed=a.seed, words=a.words, vocabulary=max(20000, a.words), distortion=a.distortion)
     data = generate(gen)
     out = Path(a.out)

@@ -18,7 +18,7 @@ from learch_torch.apps.common import (
 )
 from learch_torch.apps.pictures import pictures_dir, split_pictures
 from learch_torch.core.evaluation import evaluate as evaluate_examples
-from learch_torch.core.task import HasBaselines
+from learch_torch.core.task import HasBaselineMetrics, HasBaselines
 
 
 def evaluate(
@@ -45,6 +45,7 @@ def evaluate(
             "split": cfg.split,
             "iteration": int(trained.checkpoint["iteration"]),
             **trained.task.evaluate_fitted(trained.model, cfg.split),
+            **_baseline_metrics(trained.task, cfg.split),
         }
     try:
         examples = trained.task.examples(cfg.split)
@@ -80,7 +81,20 @@ def evaluate(
         **metrics,
         "baseline_uniform": baseline,
         **others,
+        **_baseline_metrics(trained.task, cfg.split),
     }
+
+
+def _baseline_metrics(task: object, split: str) -> dict[str, Any]:
+    """``baseline_NAME`` -> metrics of a task's policy baselines (:class:`~learch_torch.core.task.HasBaselineMetrics`)
+    on ``split``; none (with a note) when the splits they are fitted on cannot be read."""
+    if not isinstance(task, HasBaselineMetrics):
+        return {}
+    try:
+        return {f"baseline_{name}": m for name, m in task.baseline_metrics(split).items()}
+    except (FileNotFoundError, ValueError) as exc:
+        say(f"note: the task's baselines are fitted on the train split, which cannot be read: {exc}")
+        return {}
 
 
 def _drop_nulls(d: Any) -> Any:

@@ -148,6 +148,19 @@ class HasBaselines(Protocol):
 
 
 @runtime_checkable
+class HasBaselineMetrics(Protocol):
+    """Optional: a task whose baselines are policies, not costs (taxi's Markov model of transitions knows no
+    destination, so no cost function plans like it): the task scores each on a split with its own metrics, fitted
+    on its train split; ``learch-evaluate`` reports each as ``baseline_NAME``, for models the task fits itself
+    too."""
+
+    def baseline_metrics(self, split: str) -> dict[str, dict[str, float]]:
+        """Per baseline name, the task's metrics of that rule on ``split`` (``FileNotFoundError`` or
+        ``ValueError`` when a split it fits on cannot be read)."""
+        ...
+
+
+@runtime_checkable
 class HasScaleNote(Protocol):
     """Optional: a task that can tell when a query is at another scale than its training data (features in
     pixels on a map of another ground resolution); ``learch-predict`` prints the line as a ``note:``."""

@@ -657,6 +657,13 @@ class ArmTask(CachedRecords[ArmRecord]):
             out["expert_objective_excess"] = float(np.mean(excess))
         return out
 
+    def baselines(self, train: ExampleSet, examples: ExampleSet) -> dict[str, list[np.ndarray]]:
+        """The default planner (CHOMP with no workspace cost, :mod:`~learch_torch.tasks.arm.baselines`) as
+        learch-evaluate's ``baseline_default_planner``; nothing is fitted on ``train``."""
+        from learch_torch.tasks.arm.baselines import default_planner_costs
+
+        return {"default_planner": default_planner_costs(examples)}
+
     # ------------------------------------------------------------------ pictures
     def picture(
         self, scene: Scene, rows: Sequence[tuple[np.ndarray, tuple[int, int, int], str]], pl: ArmPlanner

@@ -396,15 +396,31 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
         return model
 
     def evaluate_fitted(self, model: FittedModel, split: str) -> dict[str, Any]:
-        """``turn_accuracy`` / ``next_step_accuracy`` and ``turn_log_prob`` / ``nll_per_step`` on ``split``, and
-        the same of the uniform guess over out-segments (``baseline_random``)."""
-        from learch_torch.iohc.graph_models import random_guess_metrics
-
+        """``turn_accuracy`` / ``next_step_accuracy`` and ``turn_log_prob`` / ``nll_per_step`` on ``split`` (the
+        baselines come from :meth:`baseline_metrics`)."""
         assert isinstance(model, GibbsModel)
         demos = self.demos(split)
         out: dict[str, Any] = {"trips": len(demos.trips), "turns": demos.num_steps}
         out.update(_with_aliases(_turns(log_probs(demos, model), demos.chosen)))
-        out["baseline_random"] = _with_aliases(_turns_from(random_guess_metrics(demos)))
+        return out
+
+    def baseline_metrics(self, split: str) -> dict[str, dict[str, float]]:
+        """The turn metrics on ``split`` of the uniform guess (``random``), the shortest path (``shortest_path``)
+        and the Markov model (``markov``) of :mod:`~learch_torch.tasks.taxi.baselines`, fitted on train (the
+        Markov smoothing on val where there is one): learch-evaluate's ``baseline_NAME``."""
+        from learch_torch.tasks.taxi.baselines import baseline_log_probs, decision_scores
+
+        net = self.network
+        demos, train = (GraphDemos(net.graph, net.features(False), self.trips(s)) for s in (split, "train"))
+        val = (
+            GraphDemos(net.graph, net.features(False), self.trips("val"))
+            if "val" in self.data.trips
+            else None
+        )
+        out = {}
+        for name, logp in baseline_log_probs(train, val, demos, net.length).items():
+            scores = decision_scores(logp, demos.chosen)
+            out[name] = _with_aliases({k: float(v.mean()) for k, v in scores.items()})
         return out
 
     def predict_fitted(

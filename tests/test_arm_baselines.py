@@ -1,23 +1,16 @@
 """The arm's default-planner baseline against CHOMP without a workspace cost field, learch-evaluate reporting it,
 the per-problem scores against the task's own means, and the study's --quick run."""
 
-import json
-import os
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
+from test_repro_scripts import run_quick
 
 from learch_torch.apps.common import load_trained
 from learch_torch.apps.evaluate import evaluate
 from learch_torch.experiments.arm_baselines import QUICK, problem_scores
 from learch_torch.experiments.common_baselines import train_run
 from learch_torch.tasks.arm import ChompElementPlanner
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -59,16 +52,7 @@ def test_problem_scores_average_to_the_task_metrics(run):
 
 
 def test_quick_run_writes_the_table(tmp_path):
-    proc = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "repro_arm_baselines.py"), "--quick", "--out", str(tmp_path)],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=300,
-        env={**os.environ, "OMP_NUM_THREADS": "1"},
-    )
-    assert proc.returncode == 0, proc.stderr
+    r = run_quick("repro_arm_baselines.py", tmp_path)
     assert "default_planner" in (tmp_path / "table.md").read_text()
-    r = json.loads((tmp_path / "results.json").read_text())
     assert set(r["means"]) == {"learned", "default_planner", "uniform"}
     assert r["seeds"] == [10] and len(r["paired"]) == 2 * 3

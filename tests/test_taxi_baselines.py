@@ -3,19 +3,15 @@ hand-made network, the shortest-path slots against scipy's Dijkstra, the off-pat
 of the smoothing by loops; learch-evaluate reports them (LEARCH MaxEnt and IOHC checkpoints); the study's --quick
 run writes its table."""
 
-import json
-import os
-import subprocess
-import sys
 from collections import Counter
-from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
+from test_repro_scripts import run_quick
 
-from learch_torch.experiments.common_baselines import paired, train_run
+from learch_torch.experiments.common_baselines import train_run
 from learch_torch.experiments.taxi_baselines import QUICK, maxent_log_probs
 from learch_torch.iohc.graph_models import CSRGraph, GraphDemos, random_guess_metrics
 from learch_torch.tasks.taxi import TaxiTask
@@ -29,7 +25,6 @@ from learch_torch.tasks.taxi.baselines import (
     shortest_path_slots,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
 # a hand-made network: a square 0-1-2-3 with two-way sides and one diagonal 0 -> 2
 EDGES = [(0, 1), (0, 3), (0, 2), (1, 0), (1, 2), (2, 1), (2, 3), (3, 0), (3, 2)]
 TRAIN = [[0, 1, 2, 3], [0, 1, 2], [0, 3, 2], [1, 2, 3], [0, 1, 0, 3]]
@@ -151,19 +146,6 @@ def test_random_baseline_and_tie_split_accuracy(city):
     assert ties["turn_accuracy"].tolist() == [0.5, 0.0]
 
 
-def test_paired_statistics_by_hand():
-    seeds = [
-        {"a": {"m": np.array([1.0, 2.0])}, "b": {"m": np.array([2.0, 4.0])}},
-        {"a": {"m": np.array([0.0, 3.0])}, "b": {"m": np.array([0.0, 1.0])}},
-    ]
-    p = paired(seeds, "a", "b", "m", sign=-1)
-    d = np.array([-1.0, -2.0, 0.0, 2.0])
-    se = np.sqrt(((d - d.mean()) ** 2).sum() / 3) / 2
-    assert p["mean"] == pytest.approx(-0.25) and p["se"] == pytest.approx(se)
-    assert p["seed_mean"] == pytest.approx(-0.25) and p["seed_worst"] == pytest.approx(1.0)
-    assert p["z"] == pytest.approx(0.25 / se)
-
-
 @pytest.mark.parametrize("run", [["task=taxi", "learner.objective_kind=nll"], ["experiment=taxi_iohc"]])
 def test_evaluate_reports_the_baselines(tmp_path, run):
     from omegaconf import OmegaConf
@@ -200,24 +182,9 @@ def test_evaluate_reports_the_baselines(tmp_path, run):
 
 
 def test_quick_run_writes_the_table(tmp_path):
-    proc = subprocess.run(
-        [
-            sys.executable,
-            str(ROOT / "scripts" / "repro_taxi_baselines.py"),
-            "--quick",
-            "--out",
-            str(tmp_path),
-        ],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=300,
-        env={**os.environ, "OMP_NUM_THREADS": "1"},
-    )
-    assert proc.returncode == 0, proc.stderr
+    r = run_quick("repro_taxi_baselines.py", tmp_path)
     table = (tmp_path / "table.md").read_text()
     assert "python" in table and "markov" in table and "paired SE" in table
-    r = json.loads((tmp_path / "results.json").read_text())
     assert set(r["means"]) == {"maxent", "iohc", "random", "uniform_cost", "shortest_path", "markov"}
     assert r["seeds"] == [0] and r["quick"] is True
     assert len(r["paired"]) == 2 * 4 * 2

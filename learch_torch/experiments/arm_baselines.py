@@ -25,8 +25,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -35,8 +33,8 @@ import torch
 from learch_torch.apps.common import load_trained
 from learch_torch.core.evaluation import example_costs
 from learch_torch.core.example import ExampleSet
-from learch_torch.experiments.common import quick_parser, save, start
-from learch_torch.experiments.common_baselines import PerSeed, compare, scratch, train_run
+from learch_torch.experiments.common import quick_parser, start
+from learch_torch.experiments.common_baselines import PerSeed, finish, scratch, train_run
 from learch_torch.planning.elements import ElementPlan
 from learch_torch.tasks.arm import ArmTask, ChompElementPlanner
 
@@ -107,19 +105,13 @@ def main(argv: list[str] | None = None) -> None:
         print(
             json.dumps({"seed": seed, "test_problems": len(per_seed[-1]["learned"]["success"])}), flush=True
         )
-    results, table = compare(per_seed, LEARNED, BASELINES, METRICS)
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout
-    results.update(
+    finish(
+        out,
+        "Arm: learned workspace cost against the default planner (paired per test problem)",
+        per_seed,
+        (LEARNED, BASELINES),
+        METRICS,
         seeds=seeds,
         quick=bool(a.quick),
         iterations=2 if a.quick else a.iterations,
-        problems=[len(s["learned"]["success"]) for s in per_seed],
-        commit=commit.strip(),
-        machine=platform.node(),
-    )
-    save(
-        out,
-        "Arm: learned workspace cost against the default planner (paired per test problem)",
-        results,
-        table,
     )

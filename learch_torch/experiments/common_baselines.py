@@ -8,6 +8,8 @@ of a seed scored on the same N_s items in the same order.
 
 from __future__ import annotations
 
+import platform
+import subprocess
 import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -15,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from learch_torch.experiments.common import markdown_table
+from learch_torch.experiments.common import markdown_table, pyplot, save
 
 PerSeed = list[dict[str, dict[str, np.ndarray]]]
 HEADER = [
@@ -67,6 +69,43 @@ def compare(
     return {"means": means, "paired": res}, markdown_table(HEADER, rows)
 
 
+def finish(
+    out: Path,
+    title: str,
+    per_seed: PerSeed,
+    methods: tuple[Sequence[str], Sequence[str]],
+    metrics: Mapping[str, int],
+    **fields: Any,
+) -> None:
+    """:func:`compare` the ``(learned, baselines)`` methods, draw ``plot.png`` (the sorted per-item differences
+    learned - baseline of the first metric, pooled over seeds) and write ``results.json`` (with ``fields``, the
+    items per seed, the commit and the machine) and ``table.md`` into ``out``."""
+    learned, baselines = methods
+    results, table = compare(per_seed, learned, baselines, metrics)
+    first = next(iter(metrics))
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for a in learned:
+        for b in baselines:
+            d = np.sort(np.concatenate([s[a][first] - s[b][first] for s in per_seed]))
+            ax.plot(np.linspace(0, 1, len(d)), d, label=f"{a} - {b}")
+    ax.axhline(0.0, color="k", lw=0.5)
+    ax.set_xlabel("fraction of test items (sorted)")
+    ax.set_ylabel(f"{first}: learned - baseline")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "plot.png", dpi=100)
+    plt.close(fig)
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout
+    results.update(
+        fields,
+        items=[len(s[learned[0]][first]) for s in per_seed],
+        commit=commit.strip(),
+        machine=platform.node(),
+    )
+    save(out, title, results, table)
+
+
 def train_run(overrides: Sequence[str], run_dir: Path) -> Path:
     """``learch-train OVERRIDES`` into ``run_dir`` (quiet, no logger, one torch thread: repeatable); the path of
     its ``checkpoints/best.pt``."""
@@ -89,4 +128,4 @@ def scratch() -> tempfile.TemporaryDirectory[str]:
     return tempfile.TemporaryDirectory(prefix="learch_baselines_")
 
 
-__all__ = ["HEADER", "PerSeed", "compare", "paired", "pooled_means", "scratch", "train_run"]
+__all__ = ["HEADER", "PerSeed", "compare", "finish", "paired", "pooled_means", "scratch", "train_run"]

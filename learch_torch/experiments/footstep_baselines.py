@@ -29,6 +29,7 @@ import torch
 
 from learch_torch.core import Example, Trainer
 from learch_torch.experiments.common import configured_learner, markdown_table, quick_parser, save, start
+from learch_torch.experiments.common_baselines import paired as paired_difference
 from learch_torch.tasks.footstep import FootstepTask
 
 BASELINES = ("nominal", "fixed_offset", "nearest_neighbour")
@@ -97,17 +98,9 @@ def breakdown(per_seed: list[dict[str, dict[str, np.ndarray]]]) -> tuple[dict[st
 
 
 def paired(per_seed: list[dict[str, dict[str, np.ndarray]]], base: str, metric: str) -> dict[str, float]:
-    """Paired difference learned - ``base`` per decision: mean and standard error over the decisions pooled
-    across seeds; per-seed mean differences (their mean and the seed least favourable to the learner); and the
-    difference in units of its standard error, signed so that positive favours the learner."""
-    diffs = [s["learned"][metric] - s[base][metric] for s in per_seed]
-    d = np.concatenate(diffs)
-    se = float(d.std(ddof=1) / np.sqrt(len(d))) if len(d) > 1 else float("nan")
-    seeds = np.array([x.mean() for x in diffs])
-    sign = METRICS[metric]
-    worst = float(seeds.min() if sign > 0 else seeds.max())
-    z = float(sign * d.mean() / se) if se > 0 else float("nan")
-    return {"mean": float(d.mean()), "se": se, "seed_mean": float(seeds.mean()), "seed_worst": worst, "z": z}
+    """Paired difference learned - ``base`` per decision
+    (:func:`~learch_torch.experiments.common_baselines.paired`, signed by :data:`METRICS`)."""
+    return paired_difference(per_seed, "learned", base, metric, METRICS[metric])
 
 
 def summarise(per_seed: list[dict[str, dict[str, np.ndarray]]]) -> tuple[dict[str, Any], str]:

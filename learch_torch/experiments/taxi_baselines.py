@@ -26,16 +26,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from learch_torch.apps.common import TaskFittedModel, TrainedModel, load_model
-from learch_torch.experiments.common import quick_parser, save, start
-from learch_torch.experiments.common_baselines import PerSeed, compare, scratch, train_run
+from learch_torch.experiments.common import quick_parser, start
+from learch_torch.experiments.common_baselines import PerSeed, finish, scratch, train_run
 from learch_torch.iohc.graph_models import GibbsModel, GraphDemos, log_probs
 from learch_torch.tasks.taxi import TaxiTask
 from learch_torch.tasks.taxi.baselines import baseline_log_probs, decision_scores
@@ -110,13 +108,12 @@ def main(argv: list[str] | None = None) -> None:
         print(
             json.dumps({"seed": seed, "test_turns": len(per_seed[-1]["maxent"]["turn_log_prob"])}), flush=True
         )
-    results, table = compare(per_seed, LEARNED, BASELINES, METRICS)
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout
-    results.update(
+    finish(
+        out,
+        "Taxi: learned against the baselines (paired per test turn)",
+        per_seed,
+        (LEARNED, BASELINES),
+        METRICS,
         seeds=seeds,
         quick=bool(a.quick),
-        turns=[len(s["maxent"]["turn_log_prob"]) for s in per_seed],
-        commit=commit.strip(),
-        machine=platform.node(),
     )
-    save(out, "Taxi: learned against the baselines (paired per test turn)", results, table)

@@ -275,6 +275,12 @@ class NavigationTask(CachedRecords[NavigationRecord]):
             out["cost_ratio"] = float(np.mean(ratios))
         return out
 
+    def baselines(self, train: ExampleSet, examples: ExampleSet) -> dict[str, list[np.ndarray]]:
+        """The straight line (:mod:`~learch_torch.tasks.navigation.baselines`): ``baseline_straight_line``."""
+        from learch_torch.tasks.navigation.baselines import straight_line_costs
+
+        return {"straight_line": straight_line_costs(examples)}
+
     def render(
         self, example: Example, costs: np.ndarray, aug_plan: ElementPlan | None, plan: ElementPlan | None
     ) -> np.ndarray:

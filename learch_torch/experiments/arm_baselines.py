@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import torch
@@ -72,7 +73,7 @@ def run_seed(seed: int, extra: list[str]) -> dict[str, dict[str, np.ndarray]]:
     task = trained.task
     assert isinstance(task, ArmTask)
     test = task.examples("test")
-    planners = [ex.planner for ex in test]
+    planners = [cast(ChompElementPlanner, ex.planner) for ex in test]
     with torch.no_grad():
         learned = example_costs(test, trained.model.score, trained.model.costs_from_score)
     costs = {

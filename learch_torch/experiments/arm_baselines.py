@@ -24,7 +24,6 @@ are disjoint from them.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import cast
 
@@ -34,11 +33,12 @@ import torch
 from learch_torch.apps.common import load_trained
 from learch_torch.core.evaluation import example_costs
 from learch_torch.core.example import ExampleSet
-from learch_torch.experiments.common import quick_parser, start
-from learch_torch.experiments.common_baselines import PerSeed, finish, scratch, train_run
+from learch_torch.experiments.common import start
+from learch_torch.experiments.common_baselines import Study, scratch, study_parser, train_run
 from learch_torch.planning.elements import ElementPlan
 from learch_torch.tasks.arm import ArmTask, ChompElementPlanner
 
+TITLE = "Arm: learned workspace cost against the default planner (paired per test problem)"
 LEARNED = ("learned",)
 BASELINES = ("default_planner", "uniform")
 METRICS = {"path_distance_cm": -1, "preference_ratio": -1, "success": 1}
@@ -87,32 +87,17 @@ def run_seed(seed: int, extra: list[str]) -> dict[str, dict[str, np.ndarray]]:
     }
 
 
+STUDY = Study(TITLE, LEARNED, BASELINES, METRICS, run_seed)
+
+
 def parser() -> argparse.ArgumentParser:
     """The command line of ``scripts/repro_arm_baselines.py``."""
-    p = quick_parser(__doc__, "outputs/repro_arm_baselines", threads="torch threads (default 1)")
-    p.add_argument("--seeds", type=int, nargs="+", default=[10, 11, 12])
-    p.add_argument("--iterations", type=int, default=15, help="trainer.iterations (quick: 2)")
+    p = study_parser(__doc__, "arm", [10, 11, 12], 15)
     return p
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Parse ``argv`` (default: the command line), run every seed, write results.json and table.md."""
+    """Parse ``argv`` (default: the command line), run every seed, write results.json, table.md and plot.png."""
     a = parser().parse_args(argv)
-    out = start(a)
     seeds, extra = (a.seeds[:1], QUICK) if a.quick else (a.seeds, [f"trainer.iterations={a.iterations}"])
-    per_seed: PerSeed = []
-    for seed in seeds:
-        per_seed.append(run_seed(seed, extra))
-        print(
-            json.dumps({"seed": seed, "test_problems": len(per_seed[-1]["learned"]["success"])}), flush=True
-        )
-    finish(
-        out,
-        "Arm: learned workspace cost against the default planner (paired per test problem)",
-        per_seed,
-        (LEARNED, BASELINES),
-        METRICS,
-        seeds=seeds,
-        quick=bool(a.quick),
-        iterations=2 if a.quick else a.iterations,
-    )
+    STUDY.run(start(a), seeds, extra, quick=bool(a.quick), iterations=2 if a.quick else a.iterations)

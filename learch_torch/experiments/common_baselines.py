@@ -8,16 +8,19 @@ of a seed scored on the same N_s items in the same order.
 
 from __future__ import annotations
 
+import argparse
+import json
 import platform
 import subprocess
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from learch_torch.experiments.common import markdown_table, pyplot, save
+from learch_torch.experiments.common import markdown_table, pyplot, quick_parser, save
 
 PerSeed = list[dict[str, dict[str, np.ndarray]]]
 HEADER = [
@@ -106,6 +109,52 @@ def finish(
     save(out, title, results, table)
 
 
+@dataclass(frozen=True)
+class Study:
+    """One task's baseline study: its ``title``, the ``learned`` and ``baselines`` methods, the ``metrics``
+    (name -> +1 where higher is better, -1 where lower is) and ``run_seed(seed, overrides)``, which trains on one
+    data seed and returns ``{method: {metric: (N,) per-item scores}}``."""
+
+    title: str
+    learned: tuple[str, ...]
+    baselines: tuple[str, ...]
+    metrics: Mapping[str, int]
+    run_seed: Callable[[int, list[str]], dict[str, dict[str, np.ndarray]]]
+
+    def run(self, out: Path, seeds: Sequence[int], overrides: list[str], **fields: Any) -> None:
+        """Every seed in turn (a JSON line each), then :func:`finish` into ``out`` with ``seeds`` and ``fields``."""
+        first = next(iter(self.metrics))
+        per_seed: PerSeed = []
+        for seed in seeds:
+            per_seed.append(self.run_seed(seed, overrides))
+            print(
+                json.dumps({"seed": seed, "test_items": len(per_seed[-1][self.learned[0]][first])}),
+                flush=True,
+            )
+        finish(
+            out,
+            self.title,
+            per_seed,
+            (self.learned, self.baselines),
+            self.metrics,
+            seeds=list(seeds),
+            **fields,
+        )
+
+
+def study_parser(
+    doc: str, name: str, seeds: Sequence[int], iterations: int | None = None
+) -> argparse.ArgumentParser:
+    """The command line of ``scripts/repro_NAME_baselines.py``: :func:`~learch_torch.experiments.common.quick_parser`
+    (``--quick``, ``--out`` default ``outputs/repro_NAME_baselines``, ``--threads``), ``--seeds`` (default
+    ``seeds``) and, where ``iterations`` is given, ``--iterations`` (its default)."""
+    p = quick_parser(doc, f"outputs/repro_{name}_baselines", threads="torch threads (default 1)")
+    p.add_argument("--seeds", type=int, nargs="+", default=list(seeds))
+    if iterations is not None:
+        p.add_argument("--iterations", type=int, default=iterations, help="trainer.iterations (quick: 2)")
+    return p
+
+
 def train_run(overrides: Sequence[str], run_dir: Path) -> Path:
     """``learch-train OVERRIDES`` into ``run_dir`` (quiet, no logger, one torch thread: repeatable); the path of
     its ``checkpoints/best.pt``."""
@@ -128,4 +177,14 @@ def scratch() -> tempfile.TemporaryDirectory[str]:
     return tempfile.TemporaryDirectory(prefix="learch_baselines_")
 
 
-__all__ = ["HEADER", "PerSeed", "compare", "finish", "paired", "pooled_means", "scratch", "train_run"]
+__all__ = [
+    "HEADER",
+    "PerSeed",
+    "Study",
+    "compare",
+    "finish",
+    "paired",
+    "pooled_means",
+    "scratch",
+    "train_run",
+]

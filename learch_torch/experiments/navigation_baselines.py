@@ -24,7 +24,6 @@ scale was chosen on data seeds 1-3 and the novelty prior on seeds 3-4 (docs/navi
 from __future__ import annotations
 
 import argparse
-import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -35,9 +34,10 @@ import torch
 from learch_torch.apps.common import load_trained
 from learch_torch.core.evaluation import example_costs, plan_examples
 from learch_torch.core.example import ExampleSet
-from learch_torch.experiments.common import quick_parser, start
-from learch_torch.experiments.common_baselines import PerSeed, finish, scratch, train_run
+from learch_torch.experiments.common import start
+from learch_torch.experiments.common_baselines import Study, scratch, study_parser, train_run
 
+TITLE = "Navigation: learned against the straight line and uniform costs (paired per demonstration)"
 LEARNED = ("learned",)
 BASELINES = ("straight_line", "uniform")
 METRICS = {"cost_ratio": -1, "path_match": 1}
@@ -74,37 +74,23 @@ def run_seed(seed: int, extra: list[str]) -> dict[str, dict[str, np.ndarray]]:
     return {name: example_scores(task, test, c) for name, c in costs.items()}
 
 
+STUDY = Study(TITLE, LEARNED, BASELINES, METRICS, run_seed)
+
+
 def parser() -> argparse.ArgumentParser:
     """The command line of ``scripts/repro_navigation_baselines.py``."""
-    p = quick_parser(__doc__, "outputs/repro_navigation_baselines", threads="torch threads (default 1)")
-    p.add_argument("--seeds", type=int, nargs="+", default=[10, 11, 12])
+    p = study_parser(__doc__, "navigation", [10, 11, 12], 15)
     p.add_argument("--train-maps", type=int, default=16, help="task.data.generated.num_train")
-    p.add_argument("--iterations", type=int, default=15, help="trainer.iterations (quick: 2)")
     return p
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Parse ``argv`` (default: the command line), run every seed, write results.json and table.md."""
+    """Parse ``argv`` (default: the command line), run every seed, write results.json, table.md and plot.png."""
     a = parser().parse_args(argv)
-    out = start(a)
-    iterations = 2 if a.quick else a.iterations
-    extra = [*(QUICK if a.quick else [f"task.data.generated.num_train={a.train_maps}"])]
-    extra.append(f"trainer.iterations={iterations}")
+    iterations, maps = (2, 2) if a.quick else (a.iterations, a.train_maps)
+    extra = [
+        *(QUICK if a.quick else [f"task.data.generated.num_train={maps}"]),
+        f"trainer.iterations={iterations}",
+    ]
     seeds = a.seeds[:1] if a.quick else a.seeds
-    per_seed: PerSeed = []
-    for seed in seeds:
-        per_seed.append(run_seed(seed, extra))
-        print(
-            json.dumps({"seed": seed, "test_paths": len(per_seed[-1]["learned"]["path_match"])}), flush=True
-        )
-    finish(
-        out,
-        "Navigation: learned against the straight line and uniform costs (paired per demonstration)",
-        per_seed,
-        (LEARNED, BASELINES),
-        METRICS,
-        seeds=seeds,
-        quick=bool(a.quick),
-        iterations=iterations,
-        train_maps=2 if a.quick else a.train_maps,
-    )
+    STUDY.run(start(a), seeds, extra, quick=bool(a.quick), iterations=iterations, train_maps=maps)

@@ -25,19 +25,19 @@ turns, the per-seed mean differences (mean and worst seed).
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from learch_torch.apps.common import TaskFittedModel, TrainedModel, load_model
-from learch_torch.experiments.common import quick_parser, start
-from learch_torch.experiments.common_baselines import PerSeed, finish, scratch, train_run
+from learch_torch.experiments.common import start
+from learch_torch.experiments.common_baselines import Study, scratch, study_parser, train_run
 from learch_torch.iohc.graph_models import GibbsModel, GraphDemos, log_probs
 from learch_torch.tasks.taxi import TaxiTask
 from learch_torch.tasks.taxi.baselines import baseline_log_probs, decision_scores
 
+TITLE = "Taxi: learned against the baselines (paired per test turn)"
 LEARNED = ("maxent", "iohc")
 BASELINES = ("random", "uniform_cost", "shortest_path", "markov")
 METRICS = {"turn_accuracy": 1, "turn_log_prob": 1}  # higher is better for both
@@ -90,30 +90,16 @@ def run_seed(seed: int, extra: list[str]) -> dict[str, dict[str, np.ndarray]]:
     return {k: out[k] for k in (*LEARNED, *BASELINES)}
 
 
+STUDY = Study(TITLE, LEARNED, BASELINES, METRICS, run_seed)
+
+
 def parser() -> argparse.ArgumentParser:
     """The command line of ``scripts/repro_taxi_baselines.py``."""
-    p = quick_parser(__doc__, "outputs/repro_taxi_baselines", threads="torch threads (default 1)")
-    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    return p
+    return study_parser(__doc__, "taxi", [0, 1, 2])
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Parse ``argv`` (default: the command line), run every seed, write results.json and table.md."""
+    """Parse ``argv`` (default: the command line), run every seed, write results.json, table.md and plot.png."""
     a = parser().parse_args(argv)
-    out = start(a)
     seeds, extra = (a.seeds[:1], QUICK) if a.quick else (a.seeds, [])
-    per_seed: PerSeed = []
-    for seed in seeds:
-        per_seed.append(run_seed(seed, extra))
-        print(
-            json.dumps({"seed": seed, "test_turns": len(per_seed[-1]["maxent"]["turn_log_prob"])}), flush=True
-        )
-    finish(
-        out,
-        "Taxi: learned against the baselines (paired per test turn)",
-        per_seed,
-        (LEARNED, BASELINES),
-        METRICS,
-        seeds=seeds,
-        quick=bool(a.quick),
-    )
+    STUDY.run(start(a), seeds, extra, quick=bool(a.quick))

@@ -56,7 +56,7 @@ def evaluate(
             exc, cfg.checkpoint, trained.config["task"], root, cfg.split, tasks() if tasks else {}
         ) from None
     model = trained.model
-    costs = examples.costs(lambda _b, block: model.score(block), model.costs_from_score)
+    costs = examples.costs(lambda b, block: model.score(block, examples.shapes[b]), model.costs_from_score)
     metrics, _, plans = evaluate_examples(examples, costs, trained.objective, trained.task, cfg.threads)
     if cfg.get("pictures"):
         say(split_pictures(trained.task, examples, costs, plans, pictures_dir(cfg.checkpoint, cfg.split)))

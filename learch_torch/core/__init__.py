@@ -2,6 +2,7 @@
 
 from typing import TYPE_CHECKING
 
+from learch_torch.core.conv import CNNRegressor, ConvEnsemble
 from learch_torch.core.cost_function import CostFunction, ScoreCache, Standardizer, Term
 from learch_torch.core.distill import distill
 from learch_torch.core.example import Example, ExampleSet
@@ -35,6 +36,8 @@ from learch_torch.core.trainer import Trainer, TrainResult
 
 __all__ = [
     "AdditiveLearch",
+    "CNNRegressor",
+    "ConvEnsemble",
     "CostFunction",
     "DataFormat",
     "Example",
@@ -83,4 +86,9 @@ if TYPE_CHECKING:  # pragma: no cover - static protocol checks (mypy in `make te
         MmpBoost,
         FunctionalBundle,
     )
-    REGRESSORS: tuple[type[Regressor], ...] = (MLPEnsembleRegressor, TreeRegressor, LinearRegressor)
+    REGRESSORS: tuple[type[Regressor], ...] = (
+        MLPEnsembleRegressor,
+        TreeRegressor,
+        LinearRegressor,
+        CNNRegressor,
+    )

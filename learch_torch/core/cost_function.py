@@ -6,6 +6,8 @@ Scores follow the recursion ``s_{t+1}(x) = decay_t * s_t(x) + alpha_t * h_t(x)``
 An optional fixed *prior* term ``p(x)`` (e.g. the novelty of :class:`~learch_torch.core.regressors.NoveltyDistance`)
 is added outside the recursion, ``score = s_t(x) + prior_weight * p(x)``, so a replacing step keeps it.
 :class:`ScoreCache` keeps s_t for fixed feature blocks and applies only the newest term per iteration.
+A convolutional term (:mod:`~learch_torch.core.conv`) reads the block as a (d, H, W) map, so every evaluation takes
+the block's grid ``shape`` (H, W) (``ExampleSet.shapes``); row-wise terms ignore it.
 """
 
 from __future__ import annotations
@@ -17,9 +19,12 @@ from typing import Any
 import torch
 from torch import nn
 
+from learch_torch.core.conv import block_map, is_grid_function
 from learch_torch.core.regressors import function_from_state, function_state
 
 LINKS = ("exp", "linear")
+Shape = tuple[int, int] | None
+"""A feature block's grid shape (H, W), or None for blocks that are not image grids."""
 
 # Rows per chunk when a fitted function is evaluated over a feature block. On the CPU a chunk whose hidden
 # activations fit in the cache (4,096 rows x 120 units of the default ensemble = 2 MB) is about 5x faster than one
@@ -101,15 +106,23 @@ class CostFunction:
         ``decay = 0`` keeps it). Set it before scores are cached."""
         self.prior = Term(fn.to(self.device), float(weight), 1.0)
 
-    def prior_score(self, features: torch.Tensor, chunk: int | None = None) -> torch.Tensor | None:
+    def prior_score(
+        self, features: torch.Tensor, chunk: int | None = None, shape: Shape = None
+    ) -> torch.Tensor | None:
         """(M,) float64 ``prior_weight * prior(x)``, or None without a prior."""
         if self.prior is None:
             return None
-        return self.prior.alpha * self.evaluate(self.prior.fn, features, chunk)
+        return self.prior.alpha * self.evaluate(self.prior.fn, features, chunk, shape)
 
     @property
     def device(self) -> torch.device:
         return self.standardizer.mean.device
+
+    @property
+    def needs_grid(self) -> bool:
+        """Whether a term (or the prior) is convolutional: evaluations need the block's grid shape."""
+        fns = [t.fn for t in self.terms] + ([self.prior.fn] if self.prior is not None else [])
+        return any(is_grid_function(fn) for fn in fns)
 
     def to(self, device: torch.device | str) -> CostFunction:
         self.standardizer.to(device)
@@ -129,10 +142,23 @@ class CostFunction:
 
     @torch.no_grad()
     def evaluate(
-        self, fn: Callable[[torch.Tensor], torch.Tensor], features: torch.Tensor, chunk: int | None = None
+        self,
+        fn: Callable[[torch.Tensor], torch.Tensor],
+        features: torch.Tensor,
+        chunk: int | None = None,
+        shape: Shape = None,
     ) -> torch.Tensor:
         """``fn(standardised features)`` for (M, d) features, in chunks of ``chunk`` rows (None: :func:`chunk_rows`
-        of the model's device): (M,) float64."""
+        of the model's device): (M,) float64. A convolutional ``fn`` sees the standardised block as a (d, H, W)
+        map of grid ``shape`` (its own tiles bound the memory) and needs that shape."""
+        if is_grid_function(fn):
+            if shape is None:
+                raise ValueError(
+                    "a convolutional cost term needs the feature block's grid shape (H, W): pass shape= "
+                    "(ExampleSet.shapes), on examples of a task whose features are image grids"
+                )
+            x = self.standardizer(features.to(self.device, torch.float32))
+            return fn.evaluate_map(block_map(x, shape)).to(features.device, torch.float64)  # type: ignore[attr-defined]
         h = torch.empty(features.shape[0], dtype=torch.float64, device=features.device)
         chunk = chunk or chunk_rows(self.device)
         for i in range(0, features.shape[0], chunk):
@@ -147,24 +173,30 @@ class CostFunction:
 
     @torch.no_grad()
     def apply_term(
-        self, term: Term, score: torch.Tensor, features: torch.Tensor, chunk: int | None = None
+        self,
+        term: Term,
+        score: torch.Tensor,
+        features: torch.Tensor,
+        chunk: int | None = None,
+        shape: Shape = None,
     ) -> torch.Tensor:
         """One recursion step on a cached score: (M,) float64, features (M, d) -> (M,) float64."""
-        return self.step(term, score, self.evaluate(term.fn, features, chunk).to(score))
+        return self.step(term, score, self.evaluate(term.fn, features, chunk, shape).to(score))
 
     @torch.no_grad()
-    def score(self, features: torch.Tensor) -> torch.Tensor:
-        """s(x) for (M, d) features: replays every term and adds the prior, (M,) float64."""
-        s = self.score_terms(features)
-        prior = self.prior_score(features)
+    def score(self, features: torch.Tensor, shape: Shape = None) -> torch.Tensor:
+        """s(x) for (M, d) features (of grid ``shape`` when a term is convolutional): replays every term and adds
+        the prior, (M,) float64."""
+        s = self.score_terms(features, shape)
+        prior = self.prior_score(features, shape=shape)
         return s if prior is None else s + prior
 
     @torch.no_grad()
-    def score_terms(self, features: torch.Tensor) -> torch.Tensor:
+    def score_terms(self, features: torch.Tensor, shape: Shape = None) -> torch.Tensor:
         """The recursion s_t(x) alone (no prior): (M, d) -> (M,) float64."""
         s = self.init_score(features.shape[0], features.device)
         for term in self.terms:
-            s = self.apply_term(term, s, features)
+            s = self.apply_term(term, s, features, shape=shape)
         return s
 
     def costs_from_score(self, score: torch.Tensor) -> torch.Tensor:
@@ -175,9 +207,9 @@ class CostFunction:
             )  # beyond e^60 A* sums overflow nothing but lose meaning
         return score.clamp_min(self.min_cost)
 
-    def costs(self, features: torch.Tensor) -> torch.Tensor:
-        """(M,) float64 positive costs c(x)."""
-        return self.costs_from_score(self.score(features))
+    def costs(self, features: torch.Tensor, shape: Shape = None) -> torch.Tensor:
+        """(M,) float64 positive costs c(x) (``shape``: the grid shape, for convolutional terms)."""
+        return self.costs_from_score(self.score(features, shape))
 
     def state_dict(self) -> dict[str, Any]:
         return {
@@ -217,15 +249,26 @@ class ScoreCache:
         blocks: (M_b, d) feature blocks.
         prior: include the model's prior in the scores (False: the recursion alone, for learners that train
             without it and apply it on held-out data only).
+        shapes: per block its grid shape (H, W) or None (``ExampleSet.shapes``), for convolutional terms.
     """
 
-    def __init__(self, model: CostFunction, blocks: Sequence[torch.Tensor], prior: bool = True) -> None:
+    def __init__(
+        self,
+        model: CostFunction,
+        blocks: Sequence[torch.Tensor],
+        prior: bool = True,
+        shapes: Sequence[Shape] | None = None,
+    ) -> None:
         self.model = model
         self._blocks = list(blocks)
+        self._shapes = list(shapes) if shapes is not None else [None] * len(self._blocks)
         # the recursion s_t per block (replays existing terms on resume) and the prior, kept apart so that a
         # replacing step (decay 0) keeps the prior; scores are their sum, exactly as CostFunction.score adds them
-        self._rec = [model.score_terms(b) for b in self._blocks]
-        self._priors = [model.prior_score(b) if prior else None for b in self._blocks]
+        self._rec = [model.score_terms(b, s) for b, s in zip(self._blocks, self._shapes, strict=True)]
+        self._priors = [
+            model.prior_score(b, shape=s) if prior else None
+            for b, s in zip(self._blocks, self._shapes, strict=True)
+        ]
         self._scores = [r if p is None else r + p for r, p in zip(self._rec, self._priors, strict=True)]
         # block -> id(component) -> (component, its (M,) float64 values); the module is kept to rule out id reuse
         self._components: list[dict[int, tuple[nn.Module, torch.Tensor]]] = [{} for _ in self._blocks]
@@ -249,7 +292,7 @@ class ScoreCache:
                 h = self._combination(b, block, term.fn)
                 s = self.model.step(term, s, h.to(s))
             else:
-                s = self.model.apply_term(term, s, block)
+                s = self.model.apply_term(term, s, block, shape=self._shapes[b])
             prior = self._priors[b]
             self._rec[b] = s
             self._scores[b] = s if prior is None else s + prior

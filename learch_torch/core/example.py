@@ -34,6 +34,8 @@ class Example:
         planner: turns (M,) positive costs into the optimal visitation.
         name: for logs.
         info: task-specific data (map shape, demonstrated path, hidden costs for metrics, ...).
+        grid_shape: (H, W) when the M = H*W elements are the cells of an image grid in row-major order (the
+            examples' features then form a (d, H, W) map, which convolutional cost terms need); None otherwise.
     """
 
     features: torch.Tensor
@@ -42,6 +44,7 @@ class Example:
     planner: ElementPlanner
     name: str = ""
     info: dict[str, Any] = field(default_factory=dict)
+    grid_shape: tuple[int, int] | None = None
 
     def __post_init__(self) -> None:
         if self.features.ndim != 2:
@@ -60,6 +63,13 @@ class Example:
             raise ValueError(f"example {self.name!r}: loss field must be finite and >= 0")
         if len(self.demo.indices) == 0:
             raise ValueError(f"example {self.name!r}: the demonstration visits no element")
+        if self.grid_shape is not None:
+            h, w = (int(v) for v in self.grid_shape)
+            if h < 1 or w < 1 or h * w != m:
+                raise ValueError(
+                    f"example {self.name!r}: grid shape {self.grid_shape} does not hold its {m} elements"
+                )
+            self.grid_shape = (h, w)
         if self.demo.indices.min() < 0 or self.demo.indices.max() >= m:
             raise ValueError(f"example {self.name!r}: demonstration indices outside [0, {m})")
 
@@ -80,6 +90,8 @@ class ExampleSet(Sequence[Example]):
         examples: the examples, in order.
         block_of: (N,) block index of each example.
         offsets: (N,) first row of each example inside its block.
+        shapes: per block its grid shape (H, W) (H*W rows in row-major cell order) or None; None: taken from
+            an example that covers the whole block from row 0 with a ``grid_shape`` (:attr:`shapes`).
     """
 
     def __init__(
@@ -88,6 +100,7 @@ class ExampleSet(Sequence[Example]):
         examples: Sequence[Example],
         block_of: Sequence[int],
         offsets: Sequence[int],
+        shapes: Sequence[tuple[int, int] | None] | None = None,
     ) -> None:
         self.blocks = list(blocks)
         self._examples = list(examples)
@@ -118,6 +131,28 @@ class ExampleSet(Sequence[Example]):
                 raise ValueError(
                     f"example {ex.name!r}: its features are not rows [{off}, {off + m}) of its block"
                 )
+        self.shapes = self._grid_shapes(shapes)
+
+    def _grid_shapes(self, shapes: Sequence[tuple[int, int] | None] | None) -> list[tuple[int, int] | None]:
+        """Per block (H, W) or None: ``shapes`` checked, or those of the examples covering whole blocks."""
+        if shapes is None:
+            found: list[tuple[int, int] | None] = [None] * len(self.blocks)
+            for ex, b, off in zip(self._examples, self.block_of, self.offsets, strict=True):
+                whole = off == 0 and ex.num_elements == self.blocks[int(b)].shape[0]
+                if whole and ex.grid_shape is not None and found[int(b)] is None:
+                    found[int(b)] = ex.grid_shape
+            return found
+        out = [None if s is None else (int(s[0]), int(s[1])) for s in shapes]
+        if len(out) != len(self.blocks):
+            raise ValueError(
+                f"{len(self.blocks)} feature blocks need {len(self.blocks)} grid shapes, got {len(out)}"
+            )
+        for k, s in enumerate(out):
+            if s is not None and s[0] * s[1] != self.blocks[k].shape[0]:
+                raise ValueError(
+                    f"block {k}: grid shape {s} does not hold its {self.blocks[k].shape[0]} rows"
+                )
+        return out
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -287,5 +322,6 @@ def take_shard(examples: ExampleSet, shard: int, num_shards: int) -> ExampleShar
         [examples[int(i)] for i in ids],
         [local[int(examples.block_of[i])] for i in ids],
         examples.offsets[ids].tolist(),
+        [examples.shapes[int(b)] for b in blocks],
     )
     return ExampleShard(sub, ids, blocks, len(examples), len(examples.blocks))

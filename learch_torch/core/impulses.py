@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from learch_torch.core.conv import block_map, grid_patches, pad_grid
 from learch_torch.core.example import Example
 from learch_torch.core.objective import NORMALIZATIONS
 from learch_torch.planning.elements import Visitation
@@ -22,7 +23,8 @@ class ImpulseSet:
     """A weighted regression data set of N impulses.
 
     Attributes:
-        features: (N, d) feature vectors.
+        features: (N, d) feature vectors, or (N, C, r, r) patches of standardised bands around each impulse's
+            cell when the regressor sees a receptive field r (:func:`build_impulses` with ``patch=r``).
         targets: (N,) +1 (raise the cost) or -1 (lower it).
         weights: (N,) > 0 impulse magnitudes |g|.
         example: (N,) int64 index of the example each impulse came from.
@@ -94,6 +96,7 @@ def build_impulses(
     scores: Sequence[np.ndarray] | None = None,
     l2: float = 0.0,
     transform: Callable[[torch.Tensor], torch.Tensor] | None = None,
+    patch: int = 0,
 ) -> ImpulseSet:
     """Collect the impulses of all examples into one :class:`ImpulseSet` (Eq. 6.2, summed over examples).
 
@@ -105,21 +108,39 @@ def build_impulses(
         l2: L2 functional regularisation constant.
         transform: a row-wise map (e.g. the model's standardisation) applied to the float32 features of the
             impulse rows only, so whole feature blocks are never transformed.
+        patch: 0 for feature rows (N, d); an odd r > 0 for (N, d, r, r) patches of the transformed features
+            viewed as a (d, H, W) map (every example needs its ``grid_shape``), border-replicated as
+            :func:`~learch_torch.core.conv.pad_grid` pads the maps a convolutional term evaluates.
     """
     feats, coefs, ex_ids, elems = [], [], [], []
+    padded: tuple[int, torch.Tensor] | None = (
+        None  # the last example's padded map (examples of a block adjoin)
+    )
     for i, (ex, plan) in enumerate(zip(examples, plans, strict=True)):
         e, g = example_impulses(
             ex.demo, plan, normalize=normalize, score=None if scores is None else scores[i], l2=l2
         )
         f = ex.features
-        feats.append(f[torch.as_tensor(e, device=f.device)])
+        idx = torch.as_tensor(e, device=f.device)
+        if patch:
+            if ex.grid_shape is None:
+                raise ValueError(
+                    f"example {ex.name!r} has no grid shape: convolutional regressors (regressor=cnn) need "
+                    "examples on an image grid (a task that sets Example.grid_shape, e.g. task=navigation)"
+                )
+            if padded is None or padded[0] != id(f):
+                x = f.float() if transform is None else transform(f.float())
+                padded = (id(f), pad_grid(block_map(x, ex.grid_shape), patch))
+            feats.append(grid_patches(padded[1], ex.grid_shape[1], idx, patch))
+        else:
+            feats.append(f[idx])
         coefs.append(g)
         ex_ids.append(np.full(len(e), i, dtype=np.int64))
         elems.append(e)
     device = examples[0].features.device if len(examples) else torch.device("cpu")
     g = np.concatenate(coefs) if coefs else np.zeros(0)
     x = torch.cat(feats) if feats else torch.zeros(0, 0, device=device)
-    if transform is not None and feats:
+    if transform is not None and feats and not patch:
         x = transform(x.float())
     gt = torch.as_tensor(g, dtype=x.dtype, device=device)
     return ImpulseSet(

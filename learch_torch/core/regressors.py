@@ -3,7 +3,9 @@
 The default is an ensemble of k small MLPs (one hidden layer of sigmoid units, thesis 6.5 footnote 3) whose
 members are trained together in one batched tensor computation. Each member sees its own weighted bootstrap
 of the impulses (drawn with probability proportional to |g|), which is bagging and importance sampling at once:
-its unit-weight squared loss has the weighted least-squares loss of 4.1.1 as expectation.
+its unit-weight squared loss has the weighted least-squares loss of 4.1.1 as expectation. The convolutional
+ensemble of :mod:`~learch_torch.core.conv` (:class:`~learch_torch.core.conv.CNNRegressor`, ``regressor=cnn``) is fitted the same way to
+patches of image bands.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from typing import Any, Protocol, runtime_checkable
 import torch
 from torch import nn
 
+from learch_torch.core.conv import ConvEnsemble
 from learch_torch.core.impulses import ImpulseSet
 from learch_torch.io.notes import note
 
@@ -323,6 +326,7 @@ FUNCTIONS: dict[str, type[nn.Module]] = {
     "LinearCombination": LinearCombination,
     "RegressionTree": RegressionTree,
     "NoveltyDistance": NoveltyDistance,
+    "ConvEnsemble": ConvEnsemble,
 }
 
 

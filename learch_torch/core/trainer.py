@@ -344,9 +344,12 @@ class _Run:
                 setup(self.model, train, self.generator)
         # a learner may train without its prior and apply it to validation and held-out maps only
         self.train_cache = ScoreCache(
-            self.model, train.blocks, prior=bool(getattr(learner, "train_with_prior", True))
+            self.model,
+            train.blocks,
+            prior=bool(getattr(learner, "train_with_prior", True)),
+            shapes=train.shapes,
         )
-        self.val_cache = ScoreCache(self.model, val.blocks)
+        self.val_cache = ScoreCache(self.model, val.blocks, shapes=val.shapes)
 
     def _init_run(
         self,

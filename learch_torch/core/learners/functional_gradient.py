@@ -49,8 +49,18 @@ class FunctionalGradientLearch(ObjectiveSettings, NoveltySettings):
     def init_model(self, standardizer: Standardizer) -> CostFunction:
         return CostFunction(standardizer, link=self.link, min_cost=self.min_cost)
 
+    @property
+    def receptive_field(self) -> int:
+        """r of a convolutional regressor (its impulses are r x r patches), 0 for row-wise regressors."""
+        return int(getattr(self.regressor, "receptive_field", 0) or 0)
+
     def update(self, model: CostFunction, data: IterationInput) -> IterationOutput:
         scores = [s.cpu().numpy() for s in data.scores] if self.l2 > 0 else None
+        if self.receptive_field and any(s is None for s in data.examples.shapes):
+            raise ValueError(
+                "regressor=cnn needs features on an image grid (examples with a grid shape, e.g. task=navigation); "
+                "this task's feature blocks have none: use a row-wise regressor (regressor=mlp_ensemble)"
+            )
         imp = build_impulses(
             data.examples,
             [p.visitation for p in data.aug_plans],
@@ -58,6 +68,7 @@ class FunctionalGradientLearch(ObjectiveSettings, NoveltySettings):
             scores=scores,
             l2=self.l2,
             transform=model.standardizer,
+            patch=self.receptive_field,
         )
         return self.fit_impulses(imp, data.t, data.generator, data.examples.dim)
 
@@ -80,6 +91,8 @@ class FunctionalGradientLearch(ObjectiveSettings, NoveltySettings):
 
     def shard_settings(self, block_rows: Any) -> dict[str, Any]:
         """Shards build the impulses (Eq. 6.2, with the l2 term's scores); no design, no bundle."""
+        if self.receptive_field:  # shards gather feature rows, not the patches a convolutional regressor fits
+            raise ValueError("regressor=cnn trains in one process only: use trainer.backend=local")
         return {"normalize": self.normalize, "l2": self.l2, "impulses": True, "design": None, "bundle": None}
 
     def sharded_step(self, model: CostFunction, ctx: ShardContext) -> IterationOutput:

@@ -101,6 +101,18 @@ def image_features(image: np.ndarray, sigmas: Sequence[float] = DEFAULT_SIGMAS) 
     return np.stack(chans, axis=-1).astype(np.float32)
 
 
+FEATURE_KINDS = ("engineered", "pixels")
+
+
+def pixel_tensor(image: np.ndarray, device: str | torch.device = "cpu") -> torch.Tensor:
+    """(H*W, 3) float32 raw bands of an (H, W, 3) uint8 image in [0, 1], rows in row-major cell order (the
+    features of ``task.features=pixels``, which a convolutional regressor reads as a (3, H, W) map)."""
+    image = np.asarray(image)
+    if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
+        raise ValueError(f"image must be (H, W, 3) uint8 RGB, got shape {image.shape} dtype {image.dtype}")
+    return torch.from_numpy(image.reshape(-1, 3).astype(np.float32) / 255.0).to(device)
+
+
 def feature_tensor(
     image: np.ndarray, sigmas: Sequence[float] = DEFAULT_SIGMAS, device: str | torch.device = "cpu"
 ) -> torch.Tensor:

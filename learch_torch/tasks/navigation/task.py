@@ -28,10 +28,12 @@ from learch_torch.tasks.data_config import check_counts, parse_data_config
 from learch_torch.tasks.navigation.experts import EXPERTS, demonstrate, expert_costs, sample_endpoints
 from learch_torch.tasks.navigation.features import (
     DEFAULT_SIGMAS,
+    FEATURE_KINDS,
     check_sigmas,
     feature_names,
     feature_tensor,
     feature_tiles,
+    pixel_tensor,
 )
 from learch_torch.tasks.navigation.folder import NavigationRecord, read_image, read_split, write_split
 from learch_torch.tasks.navigation.geo import GEO_QUERY_KEYS, data_source, read_geo_image, read_geo_split
@@ -123,6 +125,8 @@ class NavigationTask(CachedRecords[NavigationRecord]):
         tile: prediction evaluates costs in tiles of this many cells a side (plus a halo, see
             :func:`~learch_torch.tasks.navigation.features.feature_tiles`), so memory stays bounded on large
             images; the costs equal the untiled ones. Training featurises its (small) images whole.
+        features: ``engineered`` (colour, smoothings over ``sigmas``, gradients, texture: 36 per cell) or
+            ``pixels`` (the image's three bands in [0, 1], for convolutional regressors: ``regressor=cnn``).
     """
 
     Generated = GeneratedData  # the fields of task.data.generated
@@ -150,6 +154,7 @@ class NavigationTask(CachedRecords[NavigationRecord]):
         match_radius: float = 3.0,
         device: str = "cpu",
         tile: int = 256,
+        features: str = "engineered",
     ) -> None:
         self.root, self.generated = parse_data_config(data, GeneratedData, extra=("format", "geo"))
         self.format, self.geo = data_source(
@@ -172,13 +177,16 @@ class NavigationTask(CachedRecords[NavigationRecord]):
         self.loss_radius, self.loss_scale = float(loss_radius), float(loss_scale)
         self.connectivity = int(connectivity)
         self.match_radius = float(match_radius)
+        if features not in FEATURE_KINDS:
+            raise ValueError(f"task.features must be one of {FEATURE_KINDS}, got {features!r}")
         self.device = device
         self.tile = tile
+        self.features = features
 
     # ------------------------------------------------------------------ data
     @property
     def feature_names(self) -> list[str]:
-        return feature_names(self.sigmas)
+        return ["r", "g", "b"] if self.features == "pixels" else feature_names(self.sigmas)
 
     def generate_split(self, split: str) -> list[NavigationRecord]:
         return generate_split(self.generated, split)
@@ -207,7 +215,9 @@ class NavigationTask(CachedRecords[NavigationRecord]):
         return f"{split}: {images} ({size}), {n_paths} path{'s' if n_paths != 1 else ''}, {hidden} {where}"
 
     def featurize(self, image: np.ndarray) -> torch.Tensor:
-        """(H*W, d) features of an RGB image."""
+        """(H*W, d) features of an RGB image (``task.features``)."""
+        if self.features == "pixels":
+            return pixel_tensor(image, self.device)
         return feature_tensor(image, self.sigmas, self.device)
 
     def examples(self, split: str) -> ExampleSet:
@@ -255,6 +265,7 @@ class NavigationTask(CachedRecords[NavigationRecord]):
                     planner=GridPathPlanner(shape, start, goal, self.connectivity),
                     name=f"{rec.name}/{j}",
                     info={"image": rec.image, "path": path, "shape": shape, "hidden_costs": rec.hidden_costs},
+                    grid_shape=(int(shape[0]), int(shape[1])),
                 )
             )
         return out
@@ -308,13 +319,18 @@ class NavigationTask(CachedRecords[NavigationRecord]):
 
         Memory beyond the image and the cost map is bounded by one tile's features and scores, about
         (tile + 2 halo)^2 * 36 * 4 bytes (~18 MB at the default 256) plus OpenCV and torch temporaries; time is
-        linear in the pixels. The values equal those of ``model.costs(self.featurize(image))``.
+        linear in the pixels. The values equal those of ``model.costs(self.featurize(image), shape=(H, W))``.
+        With ``task.features=pixels``, or a convolutional term (whose own tiles overlap by its receptive field,
+        :meth:`~learch_torch.core.conv.ConvEnsemble.evaluate_map`), the image's features are computed whole: d
+        floats a cell (3 for pixels) plus one tile of the network's activations.
 
         Args:
             progress: show a progress bar over the tiles (None: when stderr is a terminal and the image has
                 more than 16 tiles).
         """
         h, w = image.shape[:2]
+        if self.features == "pixels" or model.needs_grid:
+            return model.costs(self.featurize(image), shape=(h, w)).cpu().numpy().reshape(h, w)
         out = np.empty((h, w), np.float64)
         n_tiles = -(-h // self.tile) * -(-w // self.tile)
         show = sys.stderr.isatty() and n_tiles > 16 if progress is None else progress

@@ -17,6 +17,7 @@ data:
     expert: road        # road | stealthy
     seed: 0               # seed of the generated worlds and expert paths
     min_distance: 0.5     # start-goal separation as a fraction of size
+    world: classic        # classic (the default benchmark) | aerial (rendered aerial imagery: textures, shadows, illumination; docs/navigation.md)
 sigmas: [1.0, 3.0, 5.0, 7.0, 9.0]
 loss_radius: 3.0
 loss_scale: 0.1       # margin in cost units (costs start at 1); chosen by a sweep over data seeds 1-3

@@ -1,6 +1,7 @@
 """Write a generated navigation data set in the folder format users bring (docs/navigation.md).
 
     learch-make-data navigation --out data/navigation_example --size 64 --train 6 --val 2 --test 2
+    learch-make-data navigation --out data/aerial_example --world aerial --size 128
 
 Each split gets NAME.png (RGB overhead image), NAME.json ({"paths": [[[row, col], ...], ...]}) and
 NAME.cost.npy (the hidden expert costs, which only generated data has; it enables the cost-ratio metric).
@@ -40,6 +41,12 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     p.add_argument("--size", type=int, default=64, help="image side in cells (at least 16)")
     p.add_argument("--paths", type=int, default=2, help="demonstrations per image (at least 1)")
     p.add_argument("--expert", default="road", choices=["road", "stealthy"])
+    p.add_argument(
+        "--world",
+        default="classic",
+        choices=["classic", "aerial"],
+        help="the generated world (aerial: rendered imagery)",
+    )
     p.add_argument("--overwrite", action="store_true", help="replace the splits of an existing --out")
     a = p.parse_args(argv)
     for name, value, low in (("--size", a.size, 16), ("--train", a.train, 1), ("--val", a.val, 1)):
@@ -55,7 +62,9 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     if out.is_dir() and any(out.iterdir()) and not a.overwrite:
         _fail(f"--out {out} already holds files; give a new folder, or --overwrite to replace its splits")
     try:
-        cfg = GeneratedData(**generated_counts(a), size=a.size, paths_per_map=a.paths, expert=a.expert)
+        cfg = GeneratedData(
+            **generated_counts(a), size=a.size, paths_per_map=a.paths, expert=a.expert, world=a.world
+        )
     except ValueError as exc:
         _fail(str(exc).replace("task.data.generated.", "--"))
     signal.signal(signal.SIGTERM, _terminate)

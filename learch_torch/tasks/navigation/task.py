@@ -40,7 +40,7 @@ from learch_torch.tasks.navigation.loss import hamming_loss_field
 from learch_torch.tasks.navigation.metrics import cost_ratio, path_cost, path_match
 from learch_torch.tasks.navigation.render import costmap_picture, overlay
 from learch_torch.tasks.navigation.scale import scale_note, training_image_sizes
-from learch_torch.tasks.navigation.world import generate_world
+from learch_torch.tasks.navigation.world import check_world, make_world
 
 
 @dataclass(frozen=True)
@@ -54,6 +54,7 @@ class GeneratedData(GeneratedSplits):
         expert: ``road`` or ``stealthy``.
         seed: the generator seed (each split uses its own stream).
         min_distance: endpoint separation as a fraction of ``size``.
+        world: ``classic`` (the default benchmark) or ``aerial`` (rendered aerial imagery, navigation.aerial).
     """
 
     num_train: int = 32
@@ -64,8 +65,10 @@ class GeneratedData(GeneratedSplits):
     expert: str = "road"
     seed: int = 0
     min_distance: float = 0.5
+    world: str = "classic"
 
     def __post_init__(self) -> None:
+        check_world(self.world)
         if self.expert not in EXPERTS:
             raise ValueError(f"task.data.generated.expert must be one of {EXPERTS}, got {self.expert!r}")
         check_counts(self, ("num_train", "num_val", "num_test", "size", "paths_per_map"))
@@ -90,7 +93,7 @@ def generate_split(cfg: GeneratedData, split: str) -> list[NavigationRecord]:
     rng = cfg.rng(split)
     records = []
     for k in range(cfg.count(split)):
-        world = generate_world(cfg.size, rng)
+        world = make_world(cfg.world, cfg.size, rng)
         hidden = expert_costs(world.classes, cfg.expert)
         paths = []
         for _ in range(cfg.paths_per_map):

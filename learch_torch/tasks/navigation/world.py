@@ -6,6 +6,7 @@ The class map is the world's hidden truth; experts attach costs to it and the le
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import cv2
 import numpy as np
@@ -22,6 +23,8 @@ _COLORS = {
     WATER: (150, 90, 40),
 }
 _TEXTURE = {GRASS: 18, ROAD: 8, TREES: 22, BUILDING: 10, WATER: 10}
+# The generated worlds (task.data.generated.world): classic (this module) and aerial (navigation.aerial).
+WORLDS = ("classic", "aerial")
 
 
 @dataclass(frozen=True)
@@ -93,3 +96,21 @@ def render_classes(classes: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     img = cv2.GaussianBlur(img, (0, 0), 0.7)
     bgr = np.clip(img, 0, 255).astype(np.uint8)
     return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+
+def check_world(world: object, key: str = "task.data.generated.world") -> str:
+    """``world`` if it names a generated world (:data:`WORLDS`), else a one-line ValueError naming ``key``."""
+    if world not in WORLDS:
+        raise ValueError(f"{key} must be one of {WORLDS}, got {world!r}")
+    return str(world)
+
+
+def make_world(world: str, size: int, rng: np.random.Generator) -> Any:
+    """One (size, size) world of the kind ``world`` names: ``classic`` (:func:`generate_world`, today's benchmark)
+    or ``aerial`` (:func:`~learch_torch.tasks.navigation.aerial.generate_aerial_world`); either has ``image``
+    (H, W, 3) uint8 RGB and ``classes`` (H, W) uint8."""
+    if check_world(world) == "classic":
+        return generate_world(size, rng)
+    from learch_torch.tasks.navigation.aerial import generate_aerial_world
+
+    return generate_aerial_world(size, rng)

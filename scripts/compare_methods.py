@@ -5,7 +5,7 @@ time per map, and a learning curve of exponentiated LEARCH over 1, 3, 10 and 30 
 The study is ``learch_torch.experiments.compare_methods`` (its methods are one list of (name, overrides);
 ``--help`` lists the options). docs/results/compare_methods.md reports the default run.
 
-    python scripts/compare_methods.py [--scale quick|default|full] [--seeds 101 102 103] [--out DIR]
+    python scripts/compare_methods.py [--scale quick|default|medium|full] [--seeds 101 102 103] [--out DIR]
 """
 
 import matplotlib

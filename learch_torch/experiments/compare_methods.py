@@ -8,7 +8,7 @@ from the shipped config (``conf/train.yaml``) with those overrides, trained by t
 ``learch-train``, and its ``best.pt`` (selected on the validation maps by ``trainer.monitor``) is evaluated on
 the held-out maps of its data seed.
 
-    python scripts/compare_methods.py [--scale quick|default|full] [--seeds 101 102 103] [--out DIR]
+    python scripts/compare_methods.py [--scale quick|default|medium|full] [--seeds 101 102 103] [--out DIR]
 """
 
 from __future__ import annotations
@@ -74,6 +74,7 @@ class Scale:
 SCALES = {
     "quick": Scale(32, 2, 1, 2, 2, 2, (1, 3), 64, ("regressor.members=2", "regressor.steps=20")),
     "default": Scale(64, 6, 2, 6, 3, 10, (1, 3, 10, 30), 512),
+    "medium": Scale(128, 6, 2, 6, 3, 10, (1, 3, 10, 30), 512),
     "full": Scale(128, 16, 4, 16, 3, 30, (1, 3, 10, 30), 512),
 }
 
@@ -297,7 +298,12 @@ def cost_pictures(bench: str, runs: dict[str, dict[str, Any]], index: int = 0) -
 def parser() -> argparse.ArgumentParser:
     """The command line of ``scripts/compare_methods.py``."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--scale", choices=sorted(SCALES), default="default", help="quick (tests), default, full")
+    p.add_argument(
+        "--scale",
+        choices=sorted(SCALES),
+        default="default",
+        help="quick (tests), default (64^2 maps), medium (128^2), full",
+    )
     p.add_argument("--quick", action="store_true", help="the same as --scale quick")
     p.add_argument("--seeds", type=int, nargs="+", default=None, help=f"data seeds (default {REPORT_SEEDS})")
     p.add_argument("--methods", nargs="+", default=None, help="names of METHODS to run (default: all)")

@@ -17,6 +17,7 @@ data:
     expert: road        # road | stealthy
     seed: 0               # seed of the generated worlds and expert paths
     min_distance: 0.5     # start-goal separation as a fraction of size
+    world: classic        # classic (the default benchmark) | aerial (rendered aerial imagery: textures, shadows, illumination; docs/navigation.md)
 features: engineered  # engineered (colour, blurs over sigmas, gradients, texture) | pixels (the raw image bands, for regressor=cnn)
 sigmas: [1.0, 3.0, 5.0, 7.0, 9.0]
 loss_radius: 3.0

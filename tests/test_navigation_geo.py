@@ -45,6 +45,16 @@ def write_raster(path: Path, seed: int = 0, crs: str | None = UTM, count: int = 
         dst.write(img)
 
 
+def write_bands(path: Path, bands: np.ndarray, nodata: float) -> Path:
+    """A (count, 40, 48) raster of any dtype with a nodata value, in UTM on the tests' grid."""
+    profile = {"driver": "GTiff", "height": SHAPE[0], "width": SHAPE[1], "count": len(bands)}
+    with rasterio.open(
+        path, "w", **profile, dtype=str(bands.dtype), crs=UTM, transform=TRANSFORM, nodata=nodata
+    ) as dst:
+        dst.write(bands)
+    return path
+
+
 def cell_lonlat(cells: np.ndarray) -> np.ndarray:
     """WGS84 lon/lat of the centres of [row, col] cells (affine by hand, then pyproj)."""
     x = 500000.0 + 10.0 * (cells[:, 1] + 0.5)
@@ -264,19 +274,7 @@ def test_16_bit_band_with_nodata_is_stretched_and_masked(tmp_path):
     folder.mkdir(parents=True)
     vals = np.tile(np.arange(SHAPE[1], dtype=np.uint16) * 100, (SHAPE[0], 1))  # 0..4700 eastwards
     vals[0, :5] = 65535
-    with rasterio.open(
-        folder / "w.tif",
-        "w",
-        driver="GTiff",
-        height=SHAPE[0],
-        width=SHAPE[1],
-        count=1,
-        dtype="uint16",
-        crs=UTM,
-        transform=TRANSFORM,
-        nodata=65535,
-    ) as dst:
-        dst.write(vals, 1)
+    write_bands(folder / "w.tif", vals[None], nodata=65535)
     write_gpx(folder / "w.gpx", cell_lonlat(road_cells()))
     with pytest.warns(
         DataNote, match=r"1 bands \(uint16\); the features' RGB: band 1 .* -> 0..255; 5 nodata"
@@ -322,20 +320,7 @@ def test_windowed_read_equals_the_whole_band_formula_and_large_rasters_sample_th
     rng = np.random.default_rng(3)
     vals = rng.normal(1000.0, 300.0, (3, *SHAPE)).astype(np.float32)
     vals[1, 7, 3:9] = np.nan  # nodata in one band: masked in all three
-    path = tmp_path / "w.tif"
-    with rasterio.open(
-        path,
-        "w",
-        driver="GTiff",
-        height=SHAPE[0],
-        width=SHAPE[1],
-        count=3,
-        dtype="float32",
-        crs=UTM,
-        transform=TRANSFORM,
-        nodata=np.nan,
-    ) as dst:
-        dst.write(vals)
+    path = write_bands(tmp_path / "w.tif", vals, nodata=np.nan)
     valid = np.isfinite(vals).all(axis=0)
     expected = np.zeros((*SHAPE, 3), np.uint8)
     for k in range(3):  # the stretch of the module docstring, over the whole band at once

@@ -37,6 +37,10 @@ def network_file(root: str | Path) -> Path:
     )
 
 
+def _names(sources: list[str]) -> str:
+    return ", ".join(sources[:3]) + (" ..." if len(sources) > 3 else "")
+
+
 def match_split(matcher: Matcher, folder: Path) -> list[tuple[int, np.ndarray]]:
     """The trips ``(driver, nodes)`` of every trace in ``folder``, with one note of what was left out."""
     trips: list[tuple[int, np.ndarray]] = []
@@ -60,23 +64,19 @@ def match_split(matcher: Matcher, folder: Path) -> list[tuple[int, np.ndarray]]:
             f"{folder}: none of its {len(traces)} traces matches a street of the network within "
             f"task.data.matching.radius={matcher.settings.radius} m (wrong area, or lat/lon swapped?)"
         )
-    parts = [f"{folder}: {len(traces)} traces -> {len(trips)} trips"]
-    if lost:
-        parts.append(
-            f"{len(lost)} matched no street and were dropped ({', '.join(lost[:3])}{' ...' if len(lost) > 3 else ''})"
-        )
-    if unmatched:
-        parts.append(f"{unmatched} fixes farther than {matcher.settings.radius} m from every street dropped")
-    if splits:
-        parts.append(f"{splits} splits where no drive joins consecutive fixes")
-    if parked:
-        parts.append(
-            f"{len(parked)} never left the street they started on and were dropped ({', '.join(parked[:3])}{' ...' if len(parked) > 3 else ''})"
-        )
-    if short:
-        parts.append(f"{short} pieces that never left one street dropped")
-    if thinned:
-        parts.append(f"{thinned} fixes within 2 sigma of the previous one thinned")
+    radius = matcher.settings.radius
+    said = (
+        (lost, f"{len(lost)} matched no street and were dropped ({_names(lost)})"),
+        (unmatched, f"{unmatched} fixes farther than {radius} m from every street dropped"),
+        (splits, f"{splits} splits where no drive joins consecutive fixes"),
+        (parked, f"{len(parked)} never left the street they started on and were dropped ({_names(parked)})"),
+        (short, f"{short} pieces that never left one street dropped"),
+        (thinned, f"{thinned} fixes within 2 sigma of the previous one thinned"),
+    )
+    parts = [
+        f"{folder}: {len(traces)} traces -> {len(trips)} trips",
+        *(text for count, text in said if count),
+    ]
     note("; ".join(parts))
     return trips
 

@@ -66,6 +66,14 @@ def test_learch_with_the_cnn_lowers_the_training_objective(one_torch_thread):
     objective = [row["train/objective"] for row in result.history if "train/objective" in row]
     assert objective[-1] < 0.7 * objective[0], objective
     assert all(np.isfinite(row["fit/loss"]) for row in result.history[1:])
+    # the library's evaluation helper hands each block's grid shape to a convolutional model
+    from learch_torch.core.evaluation import example_costs
+
+    test = task.examples("val")
+    model = result.model
+    costs = example_costs(test, model.score, model.costs_from_score)
+    expected = model.costs(test.blocks[0], shape=test.shapes[0]).cpu().numpy()
+    np.testing.assert_allclose(costs[0], expected[test.offsets[0] : test.offsets[0] + len(costs[0])])
 
 
 def test_a_task_without_grids_gets_a_one_line_error():

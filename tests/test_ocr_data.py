@@ -105,6 +105,8 @@ def test_a_word_picture_is_cut_into_its_letters_and_a_strip_into_16x8_letters(sm
     assert np.array_equal(segment_word((255 - strip).astype(np.uint8)), small.images[0])  # dark ink
     with pytest.raises(ValueError, match="holds no ink"):
         segment_word(np.full((20, 30), 255, np.uint8))
+    with pytest.raises(ValueError, match="holds no ink"):  # blank, in the shape of a strip of 5 letters
+        segment_word(np.full((HEIGHT, 5 * WIDTH), 255, np.uint8))
 
 
 def test_normalise_keeps_a_thin_letter_thin_and_centred():

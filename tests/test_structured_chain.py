@@ -161,3 +161,11 @@ def test_bad_settings_are_refused_in_one_line():
         ChainFitSettings(l2=-1.0)
     with pytest.raises(ValueError, match="chain 1 has features"):
         pad_chains([np.zeros((2, 3)), np.zeros((2, 4))], [[0, 1], [0, 1]])
+
+
+def test_incremental_passes_refuse_the_inverse_lambda_step():
+    from learch_torch.structured.fit import ChainFitSettings
+
+    with pytest.raises(ValueError, match=r"inverse_lambda\) with method=incremental: .* use method=online"):
+        ChainFitSettings(method="incremental", step_size=StepSize("inverse_lambda", 1.0))
+    assert ChainFitSettings(method="online", step_size=StepSize("inverse_lambda", 1.0)).method == "online"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -15,11 +16,16 @@ from learch_torch.planning.elements import ElementPlan, plan_many
 
 def example_costs(
     examples: ExampleSet | Sequence[Example],
-    score_of: Callable[[torch.Tensor], torch.Tensor],
+    score_of: Callable[..., torch.Tensor],
     link: Callable[[torch.Tensor], torch.Tensor],
 ) -> list[np.ndarray]:
-    """Per example (M_i,) float64 costs ``link(score_of(block))``, each feature block evaluated once."""
-    return ExampleSet.of(examples).costs(lambda _b, block: score_of(block), link)
+    """Per example (M_i,) float64 costs ``link(score_of(block))``, each feature block evaluated once; a
+    ``score_of`` that takes ``shape`` (a cost function's ``score``) gets the block's grid shape (convolutional
+    terms need it)."""
+    es = ExampleSet.of(examples)
+    if "shape" in inspect.signature(score_of).parameters:
+        return es.costs(lambda b, block: score_of(block, shape=es.shapes[b]), link)
+    return es.costs(lambda _b, block: score_of(block), link)
 
 
 def plan_examples(

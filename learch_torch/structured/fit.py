@@ -56,6 +56,12 @@ class ChainFitSettings:
             isinstance(self.l2, (int, float)) and not isinstance(self.l2, bool) and self.l2 >= 0
         ):
             raise ValueError(f"l2 must be a number >= 0 or null (1 / (200 N)), got {self.l2!r}")
+        if getattr(self.step_size, "schedule", None) == "inverse_lambda" and self.method == "incremental":
+            raise ValueError(
+                "step size 1 / (lambda t) (schedule inverse_lambda) with method=incremental: held for a whole pass, "
+                "its first step (alpha lambda = 1) erases the weights after every chain; use method=online "
+                "(one step per chain, Theorem 7.2.2) or batch, or another schedule"
+            )
 
     def lam(self, n: int) -> float:
         """lambda for N = ``n`` training chains."""

@@ -130,10 +130,10 @@ def segment_word(gray: np.ndarray) -> np.ndarray:
     if gray.ndim != 2 or gray.size == 0:
         raise ValueError(f"a word picture must be a grey (H, W) image, got shape {gray.shape}")
     values = np.unique(gray)
+    if values.size == 1:
+        raise ValueError("the word picture holds no ink: every pixel has one value")
     if gray.shape[0] == HEIGHT and gray.shape[1] % WIDTH == 0 and values.size <= 2:
         ink = gray == values[-1] if (gray == values[-1]).mean() <= 0.5 else gray == values[0]
-        if values.size == 1:
-            ink = np.zeros_like(gray, bool)
         return ink.reshape(HEIGHT, -1, WIDTH).transpose(1, 0, 2).astype(np.uint8)
     g8 = cv2.normalize(gray.astype(np.float32), None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
     _, bw = cv2.threshold(g8, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)

@@ -1,7 +1,8 @@
 """The learned cost function: standardisation, a sequence of fitted terms, and a positive link.
 
 Scores follow the recursion ``s_{t+1}(x) = decay_t * s_t(x) + alpha_t * h_t(x)`` from ``s_0 = init``; costs are
-``exp(s)`` (exponentiated LEARCH, Algorithm 11) or ``max(s, min_cost)`` (additive / gradient boosting, 6.3).
+``exp(s)`` (exponentiated LEARCH, Algorithm 11), ``max(s, min_cost)`` (additive / gradient boosting, 6.3) or
+``min_cost + exp(s)`` (the parametric learners' floored link, which keeps a soft planner finite).
 ``decay = 1`` adds a boosting step; ``decay = 0`` replaces the function (linear models keep one term).
 An optional fixed *prior* term ``p(x)`` (e.g. the novelty of :class:`~learch_torch.core.regressors.NoveltyDistance`)
 is added outside the recursion, ``score = s_t(x) + prior_weight * p(x)``, so a replacing step keeps it.
@@ -22,7 +23,7 @@ from torch import nn
 from learch_torch.core.conv import block_map, is_grid_function
 from learch_torch.core.regressors import function_from_state, function_state
 
-LINKS = ("exp", "linear")
+LINKS = ("exp", "linear", "exp_floor")
 Shape = tuple[int, int] | None
 """A feature block's grid shape (H, W), or None for blocks that are not image grids."""
 
@@ -81,10 +82,10 @@ class CostFunction:
 
     Args:
         standardizer: fitted feature standardisation.
-        link: ``"exp"`` (cost = exp(s), s_0 = 0, so every cost starts at 1) or ``"linear"`` (cost =
-            max(s, min_cost), s_0 = init).
+        link: ``"exp"`` (cost = exp(s), s_0 = 0, so every cost starts at 1), ``"linear"`` (cost =
+            max(s, min_cost), s_0 = init) or ``"exp_floor"`` (cost = min_cost + exp(s), s_0 = 0).
         init: s_0, the initial score.
-        min_cost: floor of the linear link (truncation keeps costs positive, 6.4.2).
+        min_cost: floor of the linear link (truncation keeps costs positive, 6.4.2) and offset of ``exp_floor``.
     """
 
     def __init__(
@@ -96,7 +97,7 @@ class CostFunction:
             raise ValueError(f"min_cost must be > 0, got {min_cost!r}")
         self.standardizer = standardizer
         self.link = link
-        self.init = float(init if init is not None else (0.0 if link == "exp" else 1.0))
+        self.init = float(init if init is not None else (1.0 if link == "linear" else 0.0))
         self.min_cost = float(min_cost)
         self.terms: list[Term] = []
         self.prior: Term | None = None
@@ -205,6 +206,8 @@ class CostFunction:
             return torch.exp(
                 score.clamp(-60.0, 60.0)
             )  # beyond e^60 A* sums overflow nothing but lose meaning
+        if self.link == "exp_floor":
+            return self.min_cost + torch.exp(score.clamp(-60.0, 60.0))
         return score.clamp_min(self.min_cost)
 
     def costs(self, features: torch.Tensor, shape: Shape = None) -> torch.Tensor:

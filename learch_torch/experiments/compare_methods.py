@@ -26,8 +26,7 @@ import torch
 
 from learch_torch.experiments import common
 
-# (name, learch-train overrides): one line per method (the deep ones join here, e.g.
-# ("exp_learch (cnn, pixels)", ["learner=exp_learch", "regressor=cnn", "task.features=pixels"])).
+# (name, learch-train overrides): one line per method; the deep ones see the raw image bands (task.features=pixels).
 METHODS: list[tuple[str, list[str]]] = [
     ("exp_learch", ["learner=exp_learch"]),
     ("additive", ["learner=additive"]),
@@ -35,6 +34,10 @@ METHODS: list[tuple[str, list[str]]] = [
     ("linear_mmp", ["learner=linear_mmp"]),
     ("mmpboost", ["learner=mmpboost"]),
     ("bundle", ["learner=bundle"]),
+    ("deep exp_learch (cnn, pixels)", ["learner=exp_learch", "regressor=cnn", "task.features=pixels"]),
+    ("maxent_deep (cnn, pixels)", ["learner=maxent_deep", "regressor=cnn", "task.features=pixels"]),
+    ("direct_mmp (cnn, pixels)", ["learner=direct_mmp", "regressor=cnn", "task.features=pixels"]),
+    ("blackbox (cnn, pixels)", ["learner=blackbox", "regressor=cnn", "task.features=pixels"]),
 ]
 # (name, overrides): the generated navigation worlds, each with the task's default engineered features.
 BENCHMARKS: list[tuple[str, list[str]]] = [
@@ -130,7 +133,7 @@ def train_and_test(overrides: Sequence[str], infer_size: int | None) -> dict[str
     validation, the inference seconds per ``infer_size``^2 map (None: not measured) and the model."""
     from hydra.utils import instantiate
 
-    from learch_torch.core.evaluation import evaluate, example_costs
+    from learch_torch.core.evaluation import evaluate
     from learch_torch.core.task import build_task
 
     with tempfile.TemporaryDirectory(prefix="compare_") as tmp:
@@ -150,7 +153,7 @@ def train_and_test(overrides: Sequence[str], infer_size: int | None) -> dict[str
         )
         best_it = int(res.best["iteration"])
         model, objective = best_model(Path(tmp), task)
-    costs = example_costs(test, model.score, model.costs_from_score)
+    costs = test.costs(lambda b, block: model.score(block, test.shapes[b]), model.costs_from_score)
     metrics, _, plans = evaluate(test, costs, objective, task)
     out = {
         "cost_ratio": metrics["cost_ratio"],
@@ -286,7 +289,8 @@ def cost_pictures(bench: str, runs: dict[str, dict[str, Any]], index: int = 0) -
         )
     ]
     for name, r in runs.items():
-        costs = r["model"].costs(r["test"][index].features).cpu().numpy().reshape(shape)
+        ex_r = r["test"][index]
+        costs = r["model"].costs(ex_r.features, ex_r.grid_shape).cpu().numpy().reshape(shape)
         plan = r["plans"][index].path
         title = f"{name}: learned costs, cost ratio {cost_ratio(hidden, plan, demo):.3f}"
         panels.append(costmap_picture(costs, plan, demo=demo, title=title))

@@ -1,6 +1,7 @@
 """The LEARCH learner family, each written once against :class:`~learch_torch.core.example.ExampleSet`:
 functional-gradient LEARCH (exponentiated, Algorithm 11, and additive), linear MMP (5.3), log-linear LEARCH
-(6.4), MmpBoost (Algorithm 12) and the functional bundle method (4.3)."""
+(6.4), MmpBoost (Algorithm 12), the functional bundle method (4.3), and the parametric deep learners (one network
+trained by Adam: maximum-entropy deep IRL, direct MMP, blackbox differentiation of the planner)."""
 
 from learch_torch.core.learners.base import (
     IterationInput,
@@ -23,9 +24,12 @@ from learch_torch.core.learners.linear_mmp import (
 from learch_torch.core.learners.loglinear import LogLinearLearch
 from learch_torch.core.learners.mmpboost import MmpBoost
 from learch_torch.core.learners.novelty import NoveltySettings
+from learch_torch.core.learners.parametric import Blackbox, DirectMMP, MaxEntDeep, ParametricLearner
 
 __all__ = [
     "AdditiveLearch",
+    "Blackbox",
+    "DirectMMP",
     "ExponentiatedLearch",
     "FunctionalBundle",
     "FunctionalGradientLearch",
@@ -35,9 +39,11 @@ __all__ = [
     "LinearDesign",
     "LinearMMP",
     "LogLinearLearch",
+    "MaxEntDeep",
     "MmpBoost",
     "NoveltySettings",
     "ObjectiveSettings",
+    "ParametricLearner",
     "SubgradientStep",
     "approximate_projection",
 ]

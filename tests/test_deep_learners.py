@@ -66,7 +66,10 @@ def learner_gradient(learner, model, examples):
     before = copy.deepcopy(learner.net)
     scores = examples.split([scores_of(learner.net, model, examples)])
     costs = [model.costs_from_score(s).numpy() for s in scores]
-    aug = [p.planner.plan(loss_augment(c, p.loss, learner.loss_floor)) for p, c in zip(examples, costs, strict=True)]
+    aug = [
+        p.planner.plan(loss_augment(c, p.loss, learner.loss_floor))
+        for p, c in zip(examples, costs, strict=True)
+    ]
     data = IterationInput(1, examples, scores, aug, torch.Generator())
     learner.update(model, data)
     return before, [p.grad.clone() for p in learner.net.parameters()]

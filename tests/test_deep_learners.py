@@ -231,3 +231,12 @@ def test_bad_settings_and_tasks_are_refused_in_one_line():
     argmin = ExampleSet.of([Example(x, Visitation(np.array([0]), np.ones(1)), np.ones(4), ArgminPlanner(4))])
     with pytest.raises(ValueError, match=r"learner=blackbox needs features on an image grid"):
         Trainer(iterations=1, checkpoint_dir="", progress=False).fit(Blackbox(), argmin)
+
+
+def test_the_ray_backend_refuses_a_parametric_learner_in_one_line():
+    from learch_torch.distributed.ray_backend import check_ray_learner
+
+    with pytest.raises(
+        ValueError, match=r"trainer.backend=ray does not know how to shard the learner MaxEntDeep"
+    ):
+        check_ray_learner(MaxEntDeep())

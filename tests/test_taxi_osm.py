@@ -168,7 +168,9 @@ def test_a_trace_off_the_map_matches_nothing_and_a_gap_splits_a_trace(osm):
 def test_a_car_waiting_mid_street_is_one_pass_not_a_loop(osm):
     (nodes, trace), *_ = (d for d in _drives(osm, 21, 10) if len(d[0]) >= 3)
     rng = np.random.default_rng(4)
-    k = len(trace.lat) // 3  # wait there for 30 fixes scattered by 8 m (a standing car's jitter and GPS noise)
+    k = (
+        len(trace.lat) // 3
+    )  # wait there for 30 fixes scattered by 8 m (a standing car's jitter and GPS noise)
     wait_lat = trace.lat[k] + rng.normal(0, 8 / 111e3, 30)
     wait_lon = trace.lon[k] + rng.normal(0, 8 / 74e3, 30)
     waiting = Trace(

@@ -257,3 +257,61 @@ def test_a_heuristic_file_whose_pickle_runs_code_is_refused_in_one_line(tmp_path
     with pytest.raises(ValueError, match=r"is corrupt or not a torch file"):
         (tmp_path / "junk.pt").write_bytes(b"not a zip")
         NavigationHeuristic.load(tmp_path / "junk.pt")
+
+
+# ---------------------------------------------------------------- task.method=mmsr | mmsr_value (thesis 8)
+
+
+def test_a_tiny_mmsr_cli_run_trains_checkpoints_and_plans_with_its_heuristic(tmp_path, new_board):
+    run = tmp_path / "mmsr"
+    run_script(
+        "train.py", *TINY, "task.method=mmsr", "trainer.iterations=2", f"hydra.run.dir={run}", threads=1
+    )
+    best, last = (load_checkpoint(run / "checkpoints" / f"{n}.pt") for n in ("best", "last"))
+    assert last["iteration"] == 2 and best["fitted_by"] == "task"
+    rows = last["history"]
+    assert [r["iteration"] for r in rows] == [0, 1, 2]
+    assert all(r["val/rms_error"] >= 0 and r["val/objective"] >= 0 for r in rows)
+    assert all(r["train/objective"] >= 0 for r in rows[1:])
+    monitor = [r["val/uninflated/expansion_ratio_mean"] for r in rows]
+    assert best["best"]["val/uninflated/expansion_ratio_mean"] == max(monitor)
+    nav = NavigationHeuristic.load(run / "checkpoints" / "best.pt")
+    assert nav.scale == 1.0 and nav.value_weights == ()  # MMSR's costs are in footstep-cost units
+    path, board = new_board
+    args = ["--heights", str(path), "--start", "0.2,0.75,0", "--goal", "2.8,0.75"]
+    run_script(
+        "plan_footsteps.py",
+        *args,
+        "--heuristic",
+        str(run / "checkpoints" / "best.pt"),
+        "--out",
+        str(tmp_path / "p"),
+    )
+    got = json.loads((tmp_path / "p" / "plan.json").read_text())
+    lat = build_lattice(Biped(), board.heights, board.cell_size)
+    plan = plan_footsteps(lat, START, GOAL, heuristic=nav(board.heights, board.cell_size, lat, GOAL))
+    assert (got["cost"], got["expanded"]) == (pytest.approx(plan.cost), plan.expanded)
+
+
+def test_a_resumed_mmsr_value_fit_equals_the_uninterrupted_one(tmp_path, new_board):
+    over = ["task.method=mmsr_value"]
+    train(_cfg(str(tmp_path / "a"), [*over, "trainer.iterations=3"]), run_dir=tmp_path / "a")
+    train(_cfg(str(tmp_path / "b"), [*over, "trainer.iterations=1"]), run_dir=tmp_path / "b")
+    train(
+        _cfg(str(tmp_path / "b"), [*over, "trainer.iterations=3", "trainer.resume=true"]),
+        run_dir=tmp_path / "b",
+    )
+    a = load_checkpoint(tmp_path / "a" / "checkpoints" / "last.pt")
+    b = load_checkpoint(tmp_path / "b" / "checkpoints" / "last.pt")
+    for ra, rb in zip(a["history"], b["history"], strict=True):
+        for k in (k for k in ra if not k.startswith("time/")):
+            assert rb[k] == pytest.approx(ra[k], rel=1e-6, abs=1e-9), k
+    ha, hb = NavigationHeuristic.from_state_dict(a["model"]), NavigationHeuristic.from_state_dict(b["model"])
+    assert len(ha.value_weights) == 2 and ha.value_weights == pytest.approx(hb.value_weights)
+    _, board = new_board
+    lat = build_lattice(Biped(), board.heights, board.cell_size)
+    h = ha(board.heights, board.cell_size, lat, GOAL)
+    np.testing.assert_allclose(hb(board.heights, board.cell_size, lat, GOAL), h)
+    assert h.min() >= 0  # the value approximator is clipped at 0
+    with pytest.raises(ValueError, match=r"task\.method must be one of"):
+        FootstepHeuristicTask(method="mmsc")

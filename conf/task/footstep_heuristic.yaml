@@ -24,6 +24,13 @@ fit:                      # regressed MMP's first stage: MmpBoost (Algorithm 12)
   inner_iterations: 10    # linear-MMP subgradient steps per stage
   leaves: 10              # leaves per regression tree
   alpha0: 0.3             # subgradient step alpha0 / sqrt(t)
+method: regressed_mmp     # regressed_mmp (two stages: MmpBoost on the paths, then a scale) | mmsr (thesis 8: costs fitted to the true cost-to-go) | mmsr_value (mmsr + value features)
+mmsr:                     # maximum margin structured regression (method mmsr | mmsr_value; docs/footstep_heuristic.md)
+  epsilon: 0.1            # insensitivity margin of Eq. 8.1 (footstep-cost units)
+  alpha0: 0.2             # functional step alpha0 / sqrt(t) on the log-costs (exponentiated functional gradient)
+  leaves: 10              # leaves per regression tree
+  value_alpha0: 1.0       # subgradient step value_alpha0 / sqrt(t) of the value-feature weights (mmsr_value)
+  value_l2: 0.001         # lambda of lambda/2 |u|^2 on the value-feature weights
 trainer_defaults:         # trainer options this task sets (trainer.X=... wins)
   monitor: val/uninflated/expansion_ratio_mean  # best.pt: the largest mean expansion ratio over Euclidean, uninflated
   mode: max               # a larger expansion ratio is better

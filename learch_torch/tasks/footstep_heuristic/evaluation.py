@@ -82,3 +82,18 @@ def compare_with_euclidean(
         out[f"{name}/cost_excess_pct_mean"] = float(e.mean())
         out[f"{name}/cost_excess_pct_worst"] = float(e.max())
     return out
+
+
+def rms_error(heuristic: Callable[[Demonstration], np.ndarray], demos: Sequence[Demonstration]) -> float:
+    """The root-mean-square error of a heuristic against the true cost-to-go (thesis Fig. 8.1) over every state
+    of the demonstrations' optimal plans: ``sqrt(mean((h(s) - R(s))^2))``, R the plan's remaining cost.
+
+    Args:
+        heuristic: the (S,) heuristic of a demonstration's lattice and goal.
+        demos: demonstrations (their plans give the states and the true remaining costs).
+    """
+    errs = [heuristic(d)[d.plan.states] - d.remaining for d in demos]
+    if not errs:
+        return float("nan")
+    e = np.concatenate(errs)
+    return float(np.sqrt(np.mean(e**2)))

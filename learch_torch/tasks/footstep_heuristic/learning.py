@@ -311,6 +311,9 @@ class NavigationHeuristic:
         block_core: with ``block_infeasible``, block only the closed regions (8-connected) that hold a fully
             closed square of ``2 block_core + 1`` cells somewhere (the map's outside counts as closed): thinner
             ones, such as cracks a step can cross, stay open. 0 blocks every closed cell.
+        value_weights: weights u of the value features (:data:`VALUE_FEATURES`, :func:`value_fields`) of
+            maximum margin structured regression with value features (thesis 8.5): the heuristic is
+            ``max(scale * field + sum_j u_j phi_j, 0)``; empty (the default): ``scale * field``.
     """
 
     model: CostFunction | None = None
@@ -320,6 +323,7 @@ class NavigationHeuristic:
     block_infeasible: bool = False
     block_by: str = "stance"
     block_core: int = 0
+    value_weights: tuple[float, ...] = ()
 
     def shape(self, lattice: FootstepLattice) -> tuple[int, int]:
         """(ny, nx) of the 2-D planner's grid over the lattice's extent."""
@@ -366,7 +370,24 @@ class NavigationHeuristic:
     ) -> np.ndarray:
         """(S,) heuristic over the lattice's states, in footstep-cost units."""
         field = self.field(heights, cell_size, lattice, goal)
-        return grid_heuristic(lattice, field, self.scale, cell=self.grid_cell)
+        if not self.value_weights:
+            return grid_heuristic(lattice, field, self.scale, cell=self.grid_cell)
+        values = self.with_values(field, heights, cell_size, lattice, goal)
+        return grid_heuristic(lattice, values, 1.0, cell=self.grid_cell)
+
+    def with_values(
+        self,
+        field: np.ndarray,
+        heights: np.ndarray,
+        cell_size: float,
+        lattice: FootstepLattice,
+        goal: Sequence[float],
+    ) -> np.ndarray:
+        """(ny, nx) ``max(scale * field + sum_j u_j phi_j, 0)``: the value approximator of thesis 8.5 (the
+        planned cost-to-go plus a linear combination of value features) on the 2-D grid."""
+        phi = value_fields(heights, cell_size, lattice, goal, self.grid_cell)[: len(self.value_weights)]
+        u = np.asarray(self.value_weights, dtype=np.float64)
+        return np.maximum(self.scale * field + np.tensordot(u, phi, axes=1), 0.0)
 
     def state_dict(self) -> dict[str, Any]:
         """The heuristic as plain containers and tensors (``torch.load(..., weights_only=True)`` reads it back):
@@ -379,7 +400,7 @@ class NavigationHeuristic:
             "block_infeasible": self.block_infeasible,
             "block_by": self.block_by,
             "block_core": self.block_core,
-        }
+        } | ({"value_weights": [float(u) for u in self.value_weights]} if self.value_weights else {})
 
     @classmethod
     def from_state_dict(cls, state: Mapping[str, Any]) -> NavigationHeuristic:
@@ -398,6 +419,7 @@ class NavigationHeuristic:
             bool(state.get("block_infeasible", False)),
             str(state.get("block_by", "stance")),
             int(state.get("block_core", 0)),
+            tuple(float(u) for u in state.get("value_weights", ())),
         )
 
     def save(self, path: str | Path) -> None:
@@ -414,6 +436,30 @@ class NavigationHeuristic:
                 than tensors and plain containers, which could run code when unpickled), or not a heuristic.
         """
         return cls.from_state_dict(read_heuristic_state(path))
+
+
+VALUE_FEATURES = ("euclidean", "engineered")
+"""The value features of thesis 8.5 (footnote 3) on the 2-D grid: the Euclidean distance to the goal point (m)
+and the cost-to-go of the hand-engineered cost map (an expert planner's estimate, 2-D cost units)."""
+
+
+def value_fields(
+    heights: np.ndarray,
+    cell_size: float,
+    lattice: FootstepLattice,
+    goal: Sequence[float],
+    grid_cell: float | None = None,
+) -> np.ndarray:
+    """(2, ny, nx) float64 value features of every 2-D grid cell (:data:`VALUE_FEATURES`): the Euclidean
+    distance from the cell's centre to the goal point, and the engineered map's 8-connected cost-to-go to the
+    goal's cell."""
+    cell, shape = grid_cell or lattice.cell, grid_shape(lattice, grid_cell)
+    rows, cols = np.indices(shape, dtype=np.float64)
+    euclid = np.hypot(cols * cell - goal[0], rows * cell - goal[1])
+    engineered = cost_to_go(
+        engineered_costs(heights, cell_size, cell, shape), goal_cell(lattice, goal, grid_cell)
+    )
+    return np.stack([euclid, engineered])
 
 
 def read_heuristic_state(path: str | Path) -> dict[str, Any]:

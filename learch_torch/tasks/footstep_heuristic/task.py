@@ -70,6 +70,8 @@ from learch_torch.tasks.footstep_heuristic.learning import (
     regressed_mmp_learner,
     sample_query,
 )
+from learch_torch.tasks.footstep_heuristic.mmsr import METHODS, MmsrSettings
+from learch_torch.tasks.footstep_heuristic.mmsr import fit_steps as mmsr_fit_steps
 
 
 @dataclass(frozen=True)
@@ -148,6 +150,10 @@ class FootstepHeuristicTask:
         scale_quantile: null: the least-squares scale; q in (0, 1]: the largest scale at which the heuristic is
             at most the true remaining cost on a fraction q of the training-plan states.
         fit: :class:`FitSettings`.
+        method: ``regressed_mmp`` (the two-stage approach), ``mmsr`` (maximum margin structured regression,
+            thesis 8: the 2-D costs trained so that the planned cost-to-go matches the true one) or
+            ``mmsr_value`` (MMSR with value features, 8.5): :mod:`learch_torch.tasks.footstep_heuristic.mmsr`.
+        mmsr: :class:`~learch_torch.tasks.footstep_heuristic.mmsr.MmsrSettings`.
         trainer_defaults: trainer options this task sets (``monitor``, ``mode``; read by conf/trainer).
     """
 
@@ -178,6 +184,8 @@ class FootstepHeuristicTask:
         scale_quantile: float | None = None,
         fit: dict[str, Any] | None = None,
         trainer_defaults: dict[str, Any] | None = None,
+        method: str = "regressed_mmp",
+        mmsr: dict[str, Any] | MmsrSettings = MmsrSettings(),  # noqa: B008 - frozen, shared safely
     ) -> None:
         self.trainer_defaults = check_trainer_defaults(trainer_defaults)
         self.root, self.generated = parse_data_config(data, GeneratedBoards)
@@ -195,6 +203,10 @@ class FootstepHeuristicTask:
                 raise ValueError(f"task.scale_quantile must be in (0, 1] or null, got {scale_quantile!r}")
         self.scale_quantile = scale_quantile
         self.fit_settings = parse_fields(FitSettings, fit, "task.fit")
+        self.method = check_choice(method, METHODS, "task.method")
+        self.mmsr_settings = (
+            mmsr if isinstance(mmsr, MmsrSettings) else parse_fields(MmsrSettings, mmsr, "task.mmsr")
+        )
         self._demos: dict[str, list[Demonstration]] = {}
         self._baselines: dict[str, list[Baseline]] = {}
 
@@ -304,7 +316,11 @@ class FootstepHeuristicTask:
     def fit_steps(self, run: FitRun) -> Iterator[FitReport]:
         """Regressed MMP, one MmpBoost stage and one scale fit per iteration; every iteration reports
         ``train/objective``, ``val/objective`` (the MMP objective of the validation paths) and the validation
-        expansion ratios and cost excesses, with the generator state that ``run.resume`` continues from."""
+        expansion ratios and cost excesses, with the generator state that ``run.resume`` continues from.
+        ``task.method=mmsr`` / ``mmsr_value``: :func:`~learch_torch.tasks.footstep_heuristic.mmsr.fit_steps`."""
+        if self.method != "regressed_mmp":
+            yield from mmsr_fit_steps(self, run)
+            return
         fs = self.fit_settings
         learner = regressed_mmp_learner(fs.inner_iterations, fs.leaves, fs.alpha0)
         train, val = self.examples("train"), self.examples("val")

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import os
-import re
 
 import numpy as np
 import pytest
@@ -21,6 +20,7 @@ from scipy.sparse.csgraph import dijkstra
 from learch_torch.apps.train import train
 from learch_torch.cli import CONFIG_DIR
 from learch_torch.io.checkpoint import load_checkpoint
+from learch_torch.io.notes import DataNote
 from learch_torch.planning.footstep import (
     BEST_FIRST_WEIGHT,
     Biped,
@@ -193,7 +193,7 @@ def test_a_resumed_fit_equals_the_uninterrupted_one_and_the_benchmarks_training(
     )
 
 
-def test_a_data_folder_of_boards_and_queries_trains_as_the_generated_boards_do(tmp_path, capsys):
+def test_a_data_folder_of_boards_and_queries_trains_as_the_generated_boards_do(tmp_path):
     gen = FootstepHeuristicTask(data={"generated": {"num_train": 2, "num_val": 1, "num_test": 0}})
     for split in ("train", "val"):
         gen.data_format.write_split(tmp_path / "data", split, gen.records(split))
@@ -212,10 +212,21 @@ def test_a_data_folder_of_boards_and_queries_trains_as_the_generated_boards_do(t
     doc["queries"][0]["start"] = [0.0, 0.75, 0.0]  # the biped's feet would stand off the board
     (tmp_path / "data" / "train" / "train_000.json").write_text(json.dumps(doc))
     skipping = FootstepHeuristicTask(data={"root": str(tmp_path / "data")})
-    assert len(skipping.demonstrations("train")) == 1
-    note = capsys.readouterr().err
-    assert re.search(r"note: .*train_000\.json query 0 skipped for the biped: the start .* infeasible", note)
+    with pytest.warns(
+        DataNote, match=r"train_000\.json query 0 skipped for the biped: the start .* infeasible"
+    ):
+        assert len(skipping.demonstrations("train")) == 1
     assert skipping.describe("train").endswith("1 skipped)")
+    doc["queries"][0]["start"] = [2.7, 0.75, 0.0]  # within the goal radius: nothing to plan
+    (tmp_path / "data" / "train" / "train_000.json").write_text(json.dumps(doc))
+    with pytest.raises(
+        ValueError, match=r"train_000\.json query 0 start \(2\.7, 0\.75\) lies within the goal radius"
+    ):
+        FootstepHeuristicTask(data={"root": str(tmp_path / "data")}).demonstrations("train")
+    with pytest.raises(
+        ValueError, match=r"split=train: the training queries keep their lattices' states only"
+    ):
+        skipping.evaluate_fitted(None, "train")  # type: ignore[arg-type]
 
 
 def test_a_footstep_task_folder_reads_one_query_per_walk():

@@ -15,6 +15,7 @@ first stance's body pose (the centre of the four feet, its heading) to its last 
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -78,8 +79,13 @@ def check_query_doc(doc: Any, where: str, extent: tuple[float, float]) -> Query:
                 f"y in [0, {extent[1]:g}] m)"
             )
     radius = doc.get("radius", 0.15)
-    if isinstance(radius, bool) or not isinstance(radius, (int, float)) or not radius > 0:
-        raise ValueError(f"{where} radius must be a number > 0 (m), got {radius!r}")
+    if isinstance(radius, bool) or not isinstance(radius, (int, float)) or not 0 < radius < float("inf"):
+        raise ValueError(f"{where} radius must be a finite number > 0 (m), got {radius!r}")
+    if math.dist(start[:2], goal) <= radius:
+        raise ValueError(
+            f"{where} start ({start[0]:g}, {start[1]:g}) lies within the goal radius {radius:g} m of the goal: "
+            "there is nothing to plan; move the start or the goal"
+        )
     return Query(start, goal, float(radius))  # type: ignore[arg-type]
 
 

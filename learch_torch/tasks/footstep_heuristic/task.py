@@ -17,7 +17,6 @@ the largest mean uninflated expansion ratio by default (``task.trainer_defaults`
 from __future__ import annotations
 
 import dataclasses
-import sys
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +31,7 @@ from learch_torch.core.example import Example, ExampleSet
 from learch_torch.core.learners.base import IterationInput, state_of
 from learch_torch.core.splits import check_split
 from learch_torch.core.task import FitReport, FitRun, FittedModel, Prediction
+from learch_torch.io.notes import note
 from learch_torch.planning.elements import ElementPlan
 from learch_torch.planning.errors import NoPathError
 from learch_torch.planning.footstep import (
@@ -244,10 +244,9 @@ class FootstepHeuristicTask:
                     out.append(demonstrate(b.heights, b.cell_size, lat, q))
                 except (ValueError, NoPathError) as exc:
                     skipped[split] = skipped.get(split, 0) + 1
-                    print(
-                        f"note: {self.root}/{split}/{b.name}.json query {j} skipped for the {self.robot}: "
-                        f"{str(exc).splitlines()[0]}",
-                        file=sys.stderr,
+                    note(
+                        f"{self.root}/{split}/{b.name}.json query {j} skipped for the {self.robot}: "
+                        f"{str(exc).splitlines()[0]}"
                     )
         if not out:
             raise ValueError(f"{self.root}/{split}: no query the {self.robot} can plan (see the notes above)")
@@ -374,6 +373,11 @@ class FootstepHeuristicTask:
     def evaluate_fitted(self, model: FittedModel, split: str) -> dict[str, Any]:
         """The expansion ratios over Euclidean and the cost excesses on ``split`` (mean, median, worst), and the
         cost excess of the Euclidean heuristic's own best-first plans (``baseline_euclidean``)."""
+        if split == "train":
+            raise ValueError(
+                "split=train: the training queries keep their lattices' states only (the steps are dropped to "
+                "save memory), so they are not planned on again; evaluate split=val or split=test"
+            )
         assert isinstance(model, NavigationHeuristic)
         demos = self.demonstrations(split)
         euclid = {}  # the Euclidean heuristic's own best-first plans, for scale
@@ -407,7 +411,10 @@ class FootstepHeuristicTask:
         path = query_path(str(query["heights"]), base_dir)
         if not path.is_file():
             raise ValueError(f"heights {path}: no such file")
-        heights = check_heights(np.load(path, allow_pickle=False), str(path))
+        try:
+            heights = check_heights(np.load(path, allow_pickle=False), str(path))
+        except (OSError, EOFError, ValueError) as err:  # an empty, truncated or pickled file
+            raise ValueError(f"heights {path}: not a height map in .npy format ({err})") from None
         cell_size = _positive(query.get("cell_size", 0.01), "cell_size")
         doc = {k: query[k] for k in ("start", "goal", "radius") if query.get(k) is not None}
         q = check_query_doc(

@@ -12,8 +12,14 @@ feature blocks of :class:`~learch_torch.core.example.ExampleSet`: an OCR chain o
 would need (8 * 26 + 7 * 26^2) element rows of 128 + 26^2 features each. Training runs through the fit loop as
 a task's own fit (:class:`~learch_torch.core.task.SelfFitting`), so checkpoints, resume, selection and logging
 are the fit loop's.
+
+Associative Markov networks (7.4.2) are :mod:`~learch_torch.structured.amn` (alpha-expansion inference),
+:mod:`~learch_torch.structured.amn_fit` (the subgradient method and the approximate Newton step) and
+:mod:`~learch_torch.structured.amn_qp` (the relaxed problem as one QP).
 """
 
+from learch_torch.structured.amn import AMNGraph, AMNModel, alpha_expansion, make_graph
+from learch_torch.structured.amn_fit import AMN_METHODS, AMNFitSettings, amn_fit_steps
 from learch_torch.structured.chain import ChainBatch, pad_chains
 from learch_torch.structured.fit import METHODS, ChainFitSettings, chain_fit_steps, chain_metrics
 from learch_torch.structured.model import ChainModel
@@ -21,6 +27,13 @@ from learch_torch.structured.risks import RISKS, risk_and_subgradient
 from learch_torch.structured.viterbi import best_other, loss_augmented_viterbi, viterbi
 
 __all__ = [
+    "AMN_METHODS",
+    "AMNFitSettings",
+    "AMNGraph",
+    "AMNModel",
+    "alpha_expansion",
+    "amn_fit_steps",
+    "make_graph",
     "METHODS",
     "RISKS",
     "ChainBatch",

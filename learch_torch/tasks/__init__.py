@@ -13,6 +13,7 @@ if TYPE_CHECKING:  # pragma: no cover - static protocol check only
     from learch_torch.tasks.footstep.task import FootstepTask
     from learch_torch.tasks.footstep_heuristic.task import FootstepHeuristicTask
     from learch_torch.tasks.grasp.task import GraspTask
+    from learch_torch.tasks.ladar import LadarTask
     from learch_torch.tasks.navigation import NavigationTask
     from learch_torch.tasks.ocr import OcrTask
     from learch_torch.tasks.pedestrian.task import PedestrianTask
@@ -27,4 +28,5 @@ if TYPE_CHECKING:  # pragma: no cover - static protocol check only
         ArmTask,
         FootstepHeuristicTask,
         OcrTask,
+        LadarTask,
     )

@@ -3,9 +3,10 @@ method and the approximate Newton step against the relaxed QP's optimum on a tra
 the QP (cvxpy), and the per-point accuracy of both fitted on whole training scenes, on held-out scenes.
 
     python scripts/repro_ladar.py [--seeds 1 2 3] [--points 20000] [--train-scenes 2] [--test-scenes 2]
-        [--subset 300] [--qp-iterations 1000] [--iterations 60] [--out docs/results/ladar.md]
+        [--subset 300] [--qp-iterations 3000] [--iterations 60] [--out OUT/ladar.md]
 
-Writes the markdown table (and a picture beside it: the objective curves of every seed against the QP)
+Writes the markdown table, a picture beside it (the objective curves of every seed against the QP) and
+OUT_scene.png (the first seed's first test scene labelled by the Newton step's model, Fig. 7.2 left)
 and prints it.
 """
 
@@ -84,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--train-scenes", type=int, default=2)
     p.add_argument("--test-scenes", type=int, default=2)
     p.add_argument("--subset", type=int, default=300)
-    p.add_argument("--qp-iterations", type=int, default=1000)
+    p.add_argument("--qp-iterations", type=int, default=3000)
     p.add_argument("--iterations", type=int, default=60)
     p.add_argument("--out", type=Path, default=None)
     args = p.parse_args(argv)
@@ -104,6 +105,11 @@ def main(argv: list[str] | None = None) -> int:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(text)
         _picture(runs, args.out.with_suffix(".png"))
+        if runs[0].picture is not None:
+            import cv2
+
+            scene = args.out.with_name(args.out.stem + "_scene.png")
+            cv2.imwrite(str(scene), cv2.cvtColor(runs[0].picture, cv2.COLOR_RGB2BGR))
     return 0
 
 

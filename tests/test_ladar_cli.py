@@ -100,3 +100,4 @@ def test_the_fig_7_2_script_runs_small_and_writes_its_table(tmp_path):
     text = out.read_text()
     assert "| 4 | 60 / " in text and "| newton |" in text and "| subgradient |" in text
     assert "--seeds 4" in text and out.with_suffix(".png").is_file()
+    assert (tmp_path / "ladar_scene.png").is_file()

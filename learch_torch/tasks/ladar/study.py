@@ -17,7 +17,7 @@ from learch_torch.structured.amn_fit import AMNFitSettings, amn_fit_steps
 from learch_torch.structured.amn_qp import relaxed_qp
 from learch_torch.tasks.ladar.features import knn_edges
 from learch_torch.tasks.ladar.scene import CLASSES
-from learch_torch.tasks.ladar.task import LadarModel, LadarTask
+from learch_torch.tasks.ladar.task import LadarModel, LadarTask, cloud_picture
 
 # chosen on the tiny two-label problems of tests/test_structured_amn.py (data seeds 100-102, 200-202)
 SETTINGS = {
@@ -48,6 +48,7 @@ class SeedRun:
         amn_accuracy: method -> the same over the points above the ground threshold.
         fit_seconds: method -> seconds of the full-scene fit.
         points: training points (all scenes), test points.
+        picture: (H, W, 3) the first test scene labelled by the Newton step's model (Fig. 7.2, left).
     """
 
     seed: int
@@ -60,6 +61,7 @@ class SeedRun:
     amn_accuracy: dict[str, float] = field(default_factory=dict)
     fit_seconds: dict[str, float] = field(default_factory=dict)
     points: tuple[int, int] = (0, 0)
+    picture: np.ndarray | None = None
 
     def first_below(self, method: str, rel: float = 0.0) -> int | None:
         """The first iteration whose objective is at or below (1 + rel) times the QP's (None: never within the
@@ -107,6 +109,11 @@ def run_seed(
         assert last is not None
         metrics = task.evaluate_fitted(LadarModel(last.model, task.whitener), "test")
         out.accuracy[name], out.amn_accuracy[name] = metrics["accuracy"], metrics["amn_accuracy"]
+        if name == "newton" and test_scenes_:
+            first = test_scenes_[0]
+            labels = np.zeros(len(first.points), np.int64)
+            labels[first.above] = last.model.predict(task.graph(first, task.whitener)).numpy()
+            out.picture = cloud_picture(first.points, labels)
     return out
 
 

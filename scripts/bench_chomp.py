@@ -4,6 +4,7 @@
     python scripts/bench_chomp.py --family hard                     # generated pillars / narrow shelves / windows
     python scripts/bench_chomp.py --methods covariant --variants none --iterations 100 arm.planner.dtype=float64
     python scripts/bench_chomp.py --compare-threads 1,2 --load  # thread counts idle and beside a busy process
+    python scripts/bench_chomp.py --checker --load              # the dense check's clearance, 1 and 128 configs
 
 The planner comes from the Hydra config ``conf/plan_arm.yaml`` (its ``arm`` group, ``conf/arm/wam.yaml``);
 trailing arguments are Hydra overrides. Variants:
@@ -117,6 +118,73 @@ def compare_threads(
     return list(out.values())
 
 
+def searched_clearance(checker: DenseCollisionChecker, q: torch.Tensor) -> torch.Tensor:
+    """The dense check's clearance with the capsules' distances by the former golden-section search."""
+    with torch.no_grad():
+        centers, radii, a, b, r = checker.robot.collision_bodies(q, backend="pk")
+        spheres = (checker.scene.signed_distance(centers) - radii).amin(dim=-1)
+        return torch.minimum(spheres, (checker.scene.segment_distance_search(a, b) - r).amin(dim=-1))
+
+
+def time_checker(checker: DenseCollisionChecker, sizes: tuple[int, ...], repeats: int) -> list[dict]:
+    """Median wall and CPU time per configuration (us) of the clearance, exact and searched, and of its parts
+    (forward kinematics, the capsules' distances), for random configurations in batches of each size, alternated
+    in one run; with the largest difference of the two clearances (m)."""
+    robot, scene = checker.robot, checker.scene
+    lo, hi = robot.limits(torch.zeros(robot.dof, dtype=torch.float64))
+    g = torch.Generator().manual_seed(0)
+    rows = []
+    for n in sizes:
+        q = lo + (hi - lo) * torch.rand(n, robot.dof, generator=g, dtype=torch.float64)
+        _, _, a, b, _ = robot.collision_bodies(q, backend="pk")
+        work = {
+            "exact": lambda q=q: checker.clearance(q),
+            "searched": lambda q=q: searched_clearance(checker, q),
+            "kinematics": lambda q=q: robot.collision_bodies(q, backend="pk"),
+            "capsules exact": lambda a=a, b=b: scene.segment_distance(a, b),
+            "capsules searched": lambda a=a, b=b: scene.segment_distance_search(a, b),
+        }
+        wall: dict[str, list[float]] = {k: [] for k in work}
+        cpu: dict[str, list[float]] = {k: [] for k in work}
+        for f in work.values():
+            f()  # warm up
+        for _ in range(repeats):
+            for k, f in work.items():
+                t0, c0 = time.perf_counter(), time.process_time()
+                f()
+                wall[k].append((time.perf_counter() - t0) * 1e6 / n)
+                cpu[k].append((time.process_time() - c0) * 1e6 / n)
+        diff = float((checker.clearance(q) - searched_clearance(checker, q)).abs().max())
+        row = {"configurations": n, "max_difference_m": diff}
+        for k in work:
+            row[k] = {"wall_us": statistics.median(wall[k]), "cpu_us": statistics.median(cpu[k])}
+        rows.append(row)
+    return rows
+
+
+def report_checker(checker: DenseCollisionChecker, load: bool, repeats: int = 20) -> list[dict]:
+    """:func:`time_checker` for 1 and 128 configurations idle and (``load``) beside one busy process, printed."""
+    runs = [(False, time_checker(checker, (1, 128), repeats))]
+    if load:
+        with Competitor():
+            runs.append((True, time_checker(checker, (1, 128), repeats)))
+    out = []
+    for busy, rows in runs:
+        for row in rows:
+            row["competitor"] = busy
+            parts = ", ".join(f"{k} {v['wall_us']:.1f}" for k, v in row.items() if isinstance(v, dict))
+            ratio = row["searched"]["wall_us"] / row["exact"]["wall_us"]
+            cpu = f"CPU exact {row['exact']['cpu_us']:.1f}, searched {row['searched']['cpu_us']:.1f}"
+            print(
+                f"checker, {row['configurations']} configuration(s){' +1 busy process' if busy else ''}: "
+                f"us per configuration (wall, median of {repeats}): {parts}; {cpu}; searched/exact {ratio:.1f}x; "
+                f"largest clearance difference {row['max_difference_m']:.1e} m",
+                flush=True,
+            )
+            out.append(row)
+    return out
+
+
 def overrides_for(variant: str, iterations: int, budget: int, chains: int) -> tuple[dict, str]:
     if variant == "none":
         return {
@@ -163,7 +231,12 @@ def main() -> None:
     parser.add_argument(
         "--load",
         action="store_true",
-        help="with --compare-threads: time each count as the machine is and with one competing busy process",
+        help="with --compare-threads or --checker: time as the machine is and with one competing busy process",
+    )
+    parser.add_argument(
+        "--checker",
+        action="store_true",
+        help="time the dense check's clearance (exact and the former search) on the first scene and exit",
     )
     parser.add_argument("--out", default="results.json")
     parser.add_argument("--seed", type=int, default=0, help="seeds are seed + problem index")
@@ -195,6 +268,10 @@ def main() -> None:
         pairs = list(itertools.combinations(range(len(names)), 2))
         start, goal = ends[[a for a, _ in pairs]], ends[[b for _, b in pairs]]
         B = len(pairs)
+        if args.checker:
+            print(f"load average before: {os.getloadavg()[0]:.1f}", flush=True)
+            Path(args.out).write_text(json.dumps({"checker": report_checker(planner.checker, args.load)}))
+            return
         if args.compare_threads:
             counts = [c if c == "auto" else int(c) for c in args.compare_threads.split(",")]
             print(f"load average before: {os.getloadavg()[0]:.1f}", flush=True)

@@ -7,6 +7,7 @@ reading scenes from plain data and YAML/JSON files (with meshes) is :mod:`learch
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -14,7 +15,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-__all__ = ["Box", "Scene", "household_scene"]
+__all__ = ["Box", "Scene", "household_scene", "segment_box_distance"]
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,87 @@ def _box_tensors(boxes: Sequence[Box], like: Tensor) -> tuple[Tensor, Tensor, Te
     return centers, halves, cos, sin
 
 
+_PAIRS = tuple(zip(*itertools.combinations(range(6), 2), strict=True))  # the 15 pairs of the 6 face planes
+
+
+def _to_box_frames(points: Tensor, centers: Tensor, cos: Tensor, sin: Tensor) -> Tensor:
+    """Points ``(n, 3)`` in the frame of every box ``(K,)``: ``(n, K, 3)``."""
+    r = points[:, None, :] - centers  # (n, K, 3)
+    return torch.stack([cos * r[..., 0] + sin * r[..., 1], -sin * r[..., 0] + cos * r[..., 1], r[..., 2]], -1)
+
+
+def _segment_blocks(a: Tensor, b: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+    """Segment ends ``(..., 3)`` each flattened to ``(n, 3)``, and an empty ``(n,)`` result; checks the shapes."""
+    if a.shape != b.shape or a.shape[-1:] != (3,):
+        raise ValueError(
+            f"segment ends need matching shapes (..., 3), got {tuple(a.shape)}, {tuple(b.shape)}"
+        )
+    fa, fb = a.reshape(-1, 3), b.reshape(-1, 3)
+    return fa, fb, torch.empty(fa.shape[0], dtype=fa.dtype, device=fa.device)
+
+
+def _box_sdf(local: Tensor, halves: Tensor) -> Tensor:
+    """Signed distance of points ``(..., 3)`` in a box's frame to the box of half sides ``halves``: ``(...)``."""
+    q = local.abs() - halves
+    return torch.linalg.vector_norm(q.clamp(min=0), dim=-1) + q.max(dim=-1).values.clamp(max=0)
+
+
+def segment_box_distance(p: Tensor, d: Tensor, halves: Tensor) -> Tensor:
+    """Exact minimum of a box's signed distance along segments, in closed form.
+
+    In the box's frame the segment is ``x(t) = p + t d``, ``t in [0, 1]``, and the signed distance
+    ``s(x) = ||max(|x| - h, 0)|| + min(max_i (|x_i| - h_i), 0)`` is convex in t, so its minimum is attained at one
+    of a few candidates, at each of which ``s`` is evaluated exactly:
+
+    - outside, ``s^2 = sum_i max(|x_i(t)| - h_i, 0)^2`` is a quadratic between the (at most 6) values of t where
+      a coordinate crosses a face plane ``x_i = +-h_i``; on each of the 7 pieces the quadratic's stationary point
+      ``t* = -sum u_i v_i / sum v_i^2`` (``u_i = sgn_i p_i - h_i``, ``v_i = sgn_i d_i`` over the coordinates out
+      of the slab) is clipped to the piece;
+    - inside, ``s = max_j (alpha_j + t beta_j)`` over the 6 face planes is piecewise linear, its minimum at an end
+      or where two planes' lines cross (15 pairs).
+
+    Args:
+        p: ``(P, 3)`` segment starts in the box frame.
+        d: ``(P, 3)`` segment directions (end minus start), in the box frame.
+        halves: ``(P, 3)`` half side lengths, > 0.
+
+    Returns:
+        ``(P,)`` the minimum of the signed distance along each segment (m), negative where it enters the box.
+    """
+    zero, one = torch.zeros_like(p[:, :1]), torch.ones_like(p[:, :1])
+    moving = d != 0
+    step = torch.where(moving, d, torch.ones_like(d))
+    cross = torch.where(moving.repeat(1, 2), torch.cat([halves - p, -halves - p], 1) / step.repeat(1, 2), 0)
+    knots = torch.cat([zero, one, cross.clamp(0, 1)], 1).sort(dim=1).values  # (P, 8)
+    lo, hi = knots[:, :-1], knots[:, 1:]  # (P, 7) the pieces
+    mid = 0.5 * (lo + hi)
+    x_mid = p.unsqueeze(1) + mid.unsqueeze(-1) * d.unsqueeze(1)  # (P, 7, 3)
+    sgn = torch.sign(x_mid) * (x_mid.abs() > halves.unsqueeze(1))  # 0 inside the slab
+    u = sgn * p.unsqueeze(1) - halves.unsqueeze(1) * sgn.abs()
+    v = sgn * d.unsqueeze(1)
+    den = (v * v).sum(-1)
+    stat = -(u * v).sum(-1) / torch.where(den > 0, den, torch.ones_like(den))
+    t_out = torch.minimum(torch.maximum(torch.where(den > 0, stat, mid), lo), hi)  # (P, 7)
+    best = _along(p, d, halves, torch.cat([zero, one, t_out], 1))
+    # a segment entering the box has a piece inside it whose midpoint scores < 0: only those need the lines
+    enter = torch.nonzero(best < 0).squeeze(1)
+    if enter.numel():
+        pe, de, he = p[enter], d[enter], halves[enter]
+        alpha = torch.cat([pe - he, -pe - he], 1)  # (E, 6) the face planes' lines alpha + t beta
+        beta = torch.cat([de, -de], 1)
+        i, j = list(_PAIRS[0]), list(_PAIRS[1])
+        slope = beta[:, i] - beta[:, j]
+        meet = (alpha[:, j] - alpha[:, i]) / torch.where(slope != 0, slope, torch.ones_like(slope))
+        t_in = torch.where(slope != 0, meet, 0).clamp(0, 1)  # (E, 15)
+        best[enter] = torch.minimum(best[enter], _along(pe, de, he, t_in))
+    return best
+
+
+def _along(p: Tensor, d: Tensor, halves: Tensor, t: Tensor) -> Tensor:
+    """Smallest signed distance at the points ``p + t d`` of segments ``(P, 3)``, ``t`` ``(P, C)``: ``(P,)``."""
+    return _box_sdf(p.unsqueeze(1) + t.unsqueeze(-1) * d.unsqueeze(1), halves.unsqueeze(1)).amin(dim=1)
+
+
 @dataclass(frozen=True)
 class Scene:
     """A set of boxes.
@@ -104,18 +186,49 @@ class Scene:
         centers, halves, cos, sin = _box_tensors(self.boxes, flat)
         out = torch.empty(flat.shape[0], dtype=flat.dtype, device=flat.device)
         for i in range(0, flat.shape[0], chunk):
-            p = flat[i : i + chunk, None, :] - centers  # (n, K, 3)
-            local = torch.stack(
-                [cos * p[..., 0] + sin * p[..., 1], -sin * p[..., 0] + cos * p[..., 1], p[..., 2]], -1
-            )
-            q = local.abs() - halves
-            outside = torch.linalg.vector_norm(q.clamp(min=0), dim=-1)
-            inside = q.max(dim=-1).values.clamp(max=0)
-            out[i : i + chunk] = (outside + inside).min(dim=1).values
+            local = _to_box_frames(flat[i : i + chunk], centers, cos, sin)  # (n, K, 3)
+            out[i : i + chunk] = _box_sdf(local, halves).min(dim=1).values
         return out.reshape(points.shape[:-1])
 
-    def segment_distance(self, a: Tensor, b: Tensor, iterations: int = 32, chunk: int = 1 << 15) -> Tensor:
-        """Signed distance from segments to the nearest box (capsule clearance is this minus the radius).
+    def segment_distance(self, a: Tensor, b: Tensor, chunk: int = 1 << 13) -> Tensor:
+        """Exact signed distance from segments to the nearest box (capsule clearance is this minus the radius).
+
+        The minimum over the segment ``p(t) = a + t (b - a)``, ``t in [0, 1]``, of the boxes' signed distance,
+        in closed form (:func:`segment_box_distance`). Only (segment, box) pairs that can hold the minimum are
+        solved: a box whose distance at the segment's midpoint, less half the segment's length (distances are
+        1-Lipschitz), or whose distance to the segment's bounding box exceeds the smallest distance seen at the
+        segment's ends and midpoint cannot hold it and is skipped; the skip is exact.
+
+        Args:
+            a, b: ``(..., 3)`` segment ends, world coordinates.
+            chunk: segments per block.
+
+        Returns:
+            ``(...)`` distances (m), in the inputs' dtype and device.
+        """
+        fa, fb, out = _segment_blocks(a, b)
+        centers, halves, cos, sin = _box_tensors(self.boxes, fa)
+        for i in range(0, fa.shape[0], chunk):
+            pa = _to_box_frames(fa[i : i + chunk], centers, cos, sin)  # (n, K, 3)
+            d = _to_box_frames(fb[i : i + chunk], centers, cos, sin) - pa  # (n, K, 3)
+            pb = pa + d
+            ends = _box_sdf(torch.stack([pa, pa + 0.5 * d, pb], 0), halves)  # (3, n, K) a, middle, b
+            seen = ends.amin(dim=0).amin(dim=1)  # (n,) an upper bound of the minimum
+            half = 0.5 * torch.linalg.vector_norm(d[:, 0], dim=-1)  # (n,) half the length
+            low = ends[1] - half.unsqueeze(1)  # (n, K) lower bounds of the minimum
+            gap = torch.maximum(torch.minimum(pa, pb) - halves, -halves - torch.maximum(pa, pb)).clamp(min=0)
+            apart = torch.linalg.vector_norm(gap, dim=-1)  # (n, K) > 0: the bounding box misses the box
+            low = torch.where(apart > 0, torch.maximum(low, apart), low)
+            seg, box = torch.nonzero(low <= seen.unsqueeze(1), as_tuple=True)
+            found = segment_box_distance(pa[seg, box], d[seg, box], halves[box])  # (P,)
+            out[i : i + chunk] = seen.scatter_reduce(0, seg, found, reduce="amin")
+        return out.reshape(a.shape[:-1])
+
+    def segment_distance_search(
+        self, a: Tensor, b: Tensor, iterations: int = 32, chunk: int = 1 << 15
+    ) -> Tensor:
+        """A lower bound of :meth:`segment_distance` by golden-section search (the dense check's former method,
+        kept as the reference its replacement is tested and timed against).
 
         A box's signed distance is a convex function of position, so along a segment it has one minimum, found
         by golden-section search. Only (segment, box) pairs that can hold the minimum are searched: a box whose
@@ -130,15 +243,10 @@ class Scene:
             chunk: segments per block.
 
         Returns:
-            ``(...)`` distances (m), in the inputs' dtype and device.
+            ``(...)`` lower bounds (m).
         """
-        if a.shape != b.shape or a.shape[-1:] != (3,):
-            raise ValueError(
-                f"segment ends need matching shapes (..., 3), got {tuple(a.shape)}, {tuple(b.shape)}"
-            )
-        fa, fb = a.reshape(-1, 3), b.reshape(-1, 3)
+        fa, fb, out = _segment_blocks(a, b)
         centers, halves, cos, sin = _box_tensors(self.boxes, fa)
-        out = torch.empty(fa.shape[0], dtype=fa.dtype, device=fa.device)
         ratio = (math.sqrt(5.0) - 1.0) / 2.0
 
         def sdf(p: Tensor, k: Tensor | None = None) -> Tensor:

@@ -161,7 +161,7 @@ def test_the_fixed_cell_baseline_is_the_cell_of_least_mean_train_loss_by_brute_f
     rng = np.random.default_rng(3)
     train = [SimpleNamespace(info={"tip_loss": rng.uniform(0, 0.2, 50)}) for _ in range(7)]
     best = min(range(50), key=lambda c: sum(ex.info["tip_loss"][c] for ex in train))
-    task = GraspTask.__new__(GraspTask)  # baselines() reads only the examples
-    costs = task.baselines(train, [None, None, None])["fixed_cell"]
+    task = GraspTask.__new__(GraspTask)  # fixed_cell() reads only the examples
+    costs = task.fixed_cell(train, [None, None, None])
     assert len(costs) == 3 and all(int(np.argmin(c)) == best for c in costs)
     assert all(np.unique(c).size == 50 for c in costs)  # a strict ranking: the next best cell is defined

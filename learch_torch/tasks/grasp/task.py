@@ -466,13 +466,20 @@ class GraspTask(CachedRecords[GraspRecord]):
         return out
 
     def baselines(self, train: ExampleSet, examples: ExampleSet) -> dict[str, list[np.ndarray]]:
-        """``fixed_cell``: the preshape cell with the least mean Eq. 6.3 loss over ``train``'s demonstrations,
-        the same for every object and approach (costs ``1 + rank / C`` of the C cells ranked by that loss)."""
+        """``fixed_cell`` (:meth:`fixed_cell`), and ``nearest_neighbour`` and ``regressor`` of
+        :mod:`~learch_torch.tasks.grasp.baselines`, fitted on ``train``."""
+        from learch_torch.tasks.grasp.baselines import baseline_costs
+
+        return {"fixed_cell": self.fixed_cell(train, examples), **baseline_costs(self.grid, train, examples)}
+
+    def fixed_cell(self, train: Sequence[Example], examples: Sequence[Any]) -> list[np.ndarray]:
+        """The preshape cell with the least mean Eq. 6.3 loss over ``train``'s demonstrations, the same for every
+        object and approach of ``examples`` (costs ``1 + rank / C`` of the C cells ranked by that loss)."""
         mean_loss = np.mean([ex.info["tip_loss"] for ex in train], axis=0)
         rank = np.empty(mean_loss.shape[0])
         rank[np.argsort(mean_loss, kind="stable")] = np.arange(mean_loss.shape[0])
         costs = 1.0 + rank / mean_loss.shape[0]
-        return {"fixed_cell": [costs.copy() for _ in examples]}
+        return [costs.copy() for _ in examples]
 
     def hand_points(self, grasps: GraspSet, cell: int) -> tuple[np.ndarray, np.ndarray]:
         return grasps.points[cell].double().cpu().numpy(), self.hand.point_radius.cpu().numpy()

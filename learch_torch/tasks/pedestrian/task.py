@@ -438,6 +438,22 @@ class PedestrianTask(CachedRecords[PedestrianRecord]):
         """The metrics of the tracks whose parts are ``parts`` (ratios of their sums)."""
         return summarize(parts)
 
+    def baseline_metrics(self, split: str) -> dict[str, dict[str, float]]:
+        """The metrics on ``split`` of the uniform guess, the shortest path and the Markov model of
+        :mod:`~learch_torch.tasks.pedestrian.baselines`, fitted on train (the Markov smoothing on val where
+        there is one): learch-evaluate's ``baseline_NAME``."""
+        from learch_torch.tasks.pedestrian.baselines import baseline_policies
+
+        records, train = self.records(split), self.records("train")
+        try:
+            val = self.records("val")
+        except (FileNotFoundError, ValueError):
+            val = None
+        cells = [tr.cells for rec in records for tr in rec.tracks]
+        names = [f"{rec.name}/{j}" for rec in records for j in range(len(rec.tracks))]
+        pols = baseline_policies(train, val, records, self.lags)
+        return {name: self.policy_metrics(p, cells, names) for name, p in pols.items()}
+
     def render(
         self, example: Example, costs: np.ndarray, aug_plan: ElementPlan | None, plan: ElementPlan | None
     ) -> np.ndarray:

@@ -248,6 +248,17 @@ def is_grid_function(fn: object) -> bool:
     return isinstance(fn, ConvEnsemble)
 
 
+def check_fit_settings(settings: Any, integers: Sequence[str]) -> None:
+    """One-line ``ValueError`` unless each of ``integers`` is a positive integer and ``lr`` is > 0 (the
+    ``regressor.*`` keys of an ensemble fitted by gradient steps)."""
+    for name in integers:
+        value = getattr(settings, name)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"regressor.{name} must be a positive integer, got {value!r}")
+    if not settings.lr > 0:
+        raise ValueError(f"regressor.lr must be > 0, got {settings.lr!r}")
+
+
 @dataclass
 class CNNRegressor:
     """Fits a :class:`ConvEnsemble` to impulse patches by weighted least squares (4.1.1), all members batched.
@@ -282,12 +293,7 @@ class CNNRegressor:
     tile: int = 256
 
     def __post_init__(self) -> None:
-        for name in ("members", "width", "steps", "max_samples", "tile"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"regressor.{name} must be a positive integer, got {value!r}")
-        if not self.lr > 0:
-            raise ValueError(f"regressor.lr must be > 0, got {self.lr!r}")
+        check_fit_settings(self, ("members", "width", "steps", "max_samples", "tile"))
         if self.activation not in _ACTIVATIONS:
             raise ValueError(
                 f"regressor.activation must be one of {sorted(_ACTIVATIONS)}, got {self.activation!r}"

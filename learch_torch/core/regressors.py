@@ -18,7 +18,7 @@ from typing import Any, Protocol, runtime_checkable
 import torch
 from torch import nn
 
-from learch_torch.core.conv import ConvEnsemble
+from learch_torch.core.conv import ConvEnsemble, check_fit_settings
 from learch_torch.core.impulses import ImpulseSet
 from learch_torch.io.notes import note
 
@@ -393,12 +393,7 @@ class MLPEnsembleRegressor:
     device: str = "cpu"
 
     def __post_init__(self) -> None:
-        for name in ("members", "hidden", "steps", "max_samples"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or value < 1:
-                raise ValueError(f"regressor.{name} must be a positive integer, got {value!r}")
-        if not self.lr > 0:
-            raise ValueError(f"regressor.lr must be > 0, got {self.lr!r}")
+        check_fit_settings(self, ("members", "hidden", "steps", "max_samples"))
 
     def zero(self, dim: int) -> MLPEnsemble:
         """An all-zero ensemble (its output is 0 everywhere)."""

@@ -183,3 +183,33 @@ __all__ = [
     "query_int_pair",
     "query_path",
 ]
+
+
+class FitsOnlyItself:
+    """The :class:`~learch_torch.core.task.Task` methods of a task whose model is never a LEARCH cost function
+    (it fits its own: ``fits_itself`` is always true): each says so in one line. ``name`` is the task's name and
+    ``own_model`` what it fits (``"its own chain model"``)."""
+
+    name: str
+    own_model: str
+
+    def examples(self, split: str) -> Any:
+        raise ValueError(
+            f"task={self.name} fits {self.own_model} (learch-train runs it through the task's fit): it has no "
+            "LEARCH examples"
+        )
+
+    def metrics(self, examples: Any, costs: Sequence[np.ndarray], plans: Sequence[Any]) -> dict[str, float]:
+        raise ValueError(f"task={self.name} has no LEARCH examples; its metrics come from its own fit")
+
+    def render(self, example: Any, costs: np.ndarray, aug_plan: Any, plan: Any) -> np.ndarray:
+        raise NotImplementedError(f"task={self.name} has no LEARCH examples to draw")
+
+    def predict(self, model: Any, query: Mapping[str, Any], base_dir: Path | None = None) -> Any:
+        raise ValueError(
+            f"task={self.name} predicts with {self.own_model} (a checkpoint of learch-train task={self.name})"
+        )
+
+    def fits_itself(self) -> bool:
+        """Always: the task fits its model itself."""
+        return True

@@ -23,15 +23,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from learch_torch.core.cost_function import CostFunction
-from learch_torch.core.example import Example, ExampleSet
 from learch_torch.core.splits import check_split
 from learch_torch.core.step_sizes import StepSize
 from learch_torch.core.task import FitReport, FitRun, FittedModel, Prediction
-from learch_torch.planning.elements import ElementPlan
 from learch_torch.structured.amn import AMNGraph, AMNModel, amn_objective, make_graph
 from learch_torch.structured.amn_fit import AMNFitSettings, amn_fit_steps
-from learch_torch.tasks.base import check_query, query_path
+from learch_torch.tasks.base import FitsOnlyItself, check_query, query_path
 from learch_torch.tasks.data_config import check_trainer_defaults, parse_data_config, parse_fields
 from learch_torch.tasks.ladar.data import read_points, scene_files, write_points
 from learch_torch.tasks.ladar.features import Whitener, knn_edges, point_features
@@ -120,7 +117,7 @@ def scene_from_points(points: np.ndarray, labels: np.ndarray | None, threshold: 
     return Scene(points, lab, feats, feats[:, 0] > threshold)
 
 
-class LadarTask:
+class LadarTask(FitsOnlyItself):
     """LADAR scans of outdoor scenes, every point labelled ground / building / tree / shrub.
 
     Args:
@@ -136,6 +133,7 @@ class LadarTask:
 
     Generated = GeneratedScene
     name = "ladar"
+    own_model = "its own AMN"
     headline_metrics = ("accuracy", "amn_accuracy")
     query_keys = ("points",)
     query_help = {"points": "a point cloud, .npy (n, 3) or .ply (x y z) or .npz (points); see docs/ladar.md"}
@@ -220,32 +218,7 @@ class LadarTask:
         n, m = sum(len(s.points) for s in sc), sum(int(s.above.sum()) for s in sc)
         return f"{split}: {len(sc)} scenes, {n} points ({m} above the ground threshold)"
 
-    # ------------------------------------------------------------------ the Task protocol (no LEARCH model)
-    def examples(self, split: str) -> ExampleSet:
-        raise ValueError(
-            "task=ladar fits its own AMN (learch-train runs it through the task's fit): it has no LEARCH examples"
-        )
-
-    def metrics(
-        self, examples: ExampleSet, costs: Sequence[np.ndarray], plans: Sequence[ElementPlan]
-    ) -> dict[str, float]:
-        raise ValueError("task=ladar has no LEARCH examples; its metrics come from its own fit")
-
-    def render(
-        self, example: Example, costs: np.ndarray, aug_plan: ElementPlan | None, plan: ElementPlan | None
-    ) -> np.ndarray:
-        raise NotImplementedError("task=ladar has no LEARCH examples to draw")
-
-    def predict(
-        self, model: CostFunction, query: Mapping[str, Any], base_dir: Path | None = None
-    ) -> Prediction:
-        raise ValueError("task=ladar predicts with its own AMN (a checkpoint of learch-train task=ladar)")
-
     # ------------------------------------------------------------------ SelfFitting
-    def fits_itself(self) -> bool:
-        """Always: the AMN is fitted by the task."""
-        return True
-
     def fit_steps(self, run: FitRun) -> Iterator[FitReport]:
         """The method of ``task.fit`` on the train scenes' AMNs, one iteration per step; every report has
         ``train/objective`` (c(w), Eq. 7.4, alpha-expansion max), ``train/`` and ``val/`` accuracy (every point)

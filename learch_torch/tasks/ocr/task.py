@@ -23,12 +23,9 @@ from typing import Any
 import cv2
 import numpy as np
 
-from learch_torch.core.cost_function import CostFunction
-from learch_torch.core.example import Example, ExampleSet
 from learch_torch.core.splits import check_split
 from learch_torch.core.step_sizes import StepSize
 from learch_torch.core.task import FitReport, FitRun, FittedModel, Prediction
-from learch_torch.planning.elements import ElementPlan
 from learch_torch.structured import (
     ChainBatch,
     ChainFitSettings,
@@ -38,7 +35,7 @@ from learch_torch.structured import (
     pad_chains,
 )
 from learch_torch.structured.risks import objective
-from learch_torch.tasks.base import check_query, query_path
+from learch_torch.tasks.base import FitsOnlyItself, check_query, query_path
 from learch_torch.tasks.data_config import (
     check_choice,
     check_trainer_defaults,
@@ -123,7 +120,7 @@ def letter_features(images: np.ndarray) -> np.ndarray:
     return np.asarray(images, np.float32).reshape(len(images), HEIGHT * WIDTH)
 
 
-class OcrTask:
+class OcrTask(FitsOnlyItself):
     """Handwritten words, every letter labelled a-z by a chain model.
 
     Args:
@@ -139,6 +136,7 @@ class OcrTask:
 
     Generated = GeneratedOcr
     name = "ocr"
+    own_model = "its own chain model"
     headline_metrics = ("hamming", "word_error")
     query_keys = ("image",)
     query_help = {"image": "a PNG of one handwritten word (or a strip of 16x8 letters); see docs/ocr.md"}
@@ -198,32 +196,7 @@ class OcrTask:
         folds = split_folds(split, self.fold, self.train_on, self.val_fold)
         return f"{split}: {len(w)} words ({w.letters} letters) from folds {folds}"
 
-    # ------------------------------------------------------------------ the Task protocol (no LEARCH model)
-    def examples(self, split: str) -> ExampleSet:
-        raise ValueError(
-            "task=ocr fits its own chain model (learch-train runs it through the task's fit): it has no LEARCH examples"
-        )
-
-    def metrics(
-        self, examples: ExampleSet, costs: Sequence[np.ndarray], plans: Sequence[ElementPlan]
-    ) -> dict[str, float]:
-        raise ValueError("task=ocr has no LEARCH examples; its metrics come from its own fit")
-
-    def render(
-        self, example: Example, costs: np.ndarray, aug_plan: ElementPlan | None, plan: ElementPlan | None
-    ) -> np.ndarray:
-        raise NotImplementedError("task=ocr has no LEARCH examples to draw")
-
-    def predict(
-        self, model: CostFunction, query: Mapping[str, Any], base_dir: Path | None = None
-    ) -> Prediction:
-        raise ValueError("task=ocr predicts with its own chain model (a checkpoint of learch-train task=ocr)")
-
     # ------------------------------------------------------------------ SelfFitting
-    def fits_itself(self) -> bool:
-        """Always: the chain model is fitted by the task."""
-        return True
-
     def fit_steps(self, run: FitRun) -> Iterator[FitReport]:
         """The subgradient method of ``task.fit`` on the train words, one iteration per step (a pass for
         incremental and online); every report has ``train/`` and ``val/`` Hamming and word error,

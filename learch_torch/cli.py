@@ -86,6 +86,7 @@ def guard(fn: Callable[[DictConfig], Any], cfg: DictConfig) -> Any:
         ValueError,
         TypeError,
         OSError,
+        ImportError,  # an optional extra that is not installed: its message names the extra
         CheckpointError,
         NoPathError,
         HydraException,

@@ -30,7 +30,7 @@ def _maxflow() -> Any:
         import maxflow
     except ImportError:
         raise ImportError(
-            "alpha-expansion needs PyMaxflow: pip install 'learch-torch[ladar]' (or pip install PyMaxflow)"
+            "alpha-expansion needs PyMaxflow: pip install -e '.[ladar]' (or pip install PyMaxflow)"
         ) from None
     return maxflow
 

@@ -30,9 +30,7 @@ def _cvxpy() -> Any:
     try:
         import cvxpy
     except ImportError:
-        raise ImportError(
-            "the AMN QP needs cvxpy: pip install 'learch-torch[qp]' (or pip install cvxpy)"
-        ) from None
+        raise ImportError("the AMN QP needs cvxpy: pip install -e '.[qp]' (or pip install cvxpy)") from None
     return cvxpy
 
 

@@ -54,7 +54,7 @@ def _read_ply(p: Path) -> tuple[np.ndarray, np.ndarray | None]:
     try:
         import trimesh
     except ImportError:
-        raise ImportError("reading .ply needs trimesh: pip install 'learch-torch[ladar]'") from None
+        raise ImportError("reading .ply needs trimesh: pip install -e '.[ladar]'") from None
     cloud = trimesh.load(p, process=False)
     pts = np.asarray(getattr(cloud, "vertices", np.zeros((0, 3))))
     attrs = getattr(cloud, "metadata", {}).get("_ply_raw", {}).get("vertex", {}).get("data", None)

@@ -19,9 +19,10 @@ CLASSES = ("ground", "building", "tree", "shrub")
 
 def _trimesh() -> Any:
     try:
+        import rtree  # noqa: F401 - trimesh's ray casting needs its spatial index
         import trimesh
     except ImportError:
-        raise ImportError("task=ladar needs trimesh and rtree: pip install 'learch-torch[ladar]'") from None
+        raise ImportError("task=ladar needs trimesh and rtree: pip install -e '.[ladar]'") from None
     return trimesh
 
 

@@ -99,7 +99,7 @@ def english_words(count: int, min_length: int = 3, max_length: int = 12) -> list
         wordfreq = importlib.import_module("wordfreq")
     except ImportError:
         raise ImportError(
-            "the generated OCR words need the English word list of wordfreq: pip install 'learch-torch[ocr]' "
+            "the generated OCR words need the English word list of wordfreq: pip install -e '.[ocr]' "
             "(or read your own letter.data with task.data.root=FILE)"
         ) from None
     out, seen = [], set()

@@ -146,6 +146,24 @@ def test_random_baseline_and_tie_split_accuracy(city):
     assert ties["turn_accuracy"].tolist() == [0.5, 0.0]
 
 
+def test_learned_turn_accuracy_breaks_ties_as_the_baselines_do(city, monkeypatch):
+    """A learned policy that ties every turn (uniform over the valid ones) scores the random guess's expected
+    accuracy ``mean 1 / |A_t|`` in learch-evaluate's metrics, as the baselines' tie rule does, not first-slot
+    wins."""
+    task, demos = city
+    real = task.turn_log_probs
+
+    def uniform(costs, nodes):
+        logp, chosen, acts = real(costs, nodes)
+        return np.where(np.isfinite(logp), 0.0, -np.inf), chosen, acts
+
+    monkeypatch.setattr(task, "turn_log_probs", uniform)
+    examples = task.examples("test")
+    costs = [np.ones(task.network.num_edges)] * len(examples)
+    m = task.metrics(examples, costs, [None] * len(examples))
+    assert m["turn_accuracy"] == pytest.approx(random_guess_metrics(demos["test"])["accuracy"], abs=1e-12)
+
+
 @pytest.mark.parametrize("run", [["task=taxi", "learner.objective_kind=nll"], ["experiment=taxi_iohc"]])
 def test_evaluate_reports_the_baselines(tmp_path, run):
     from omegaconf import OmegaConf

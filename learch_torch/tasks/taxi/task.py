@@ -34,7 +34,6 @@ from learch_torch.iohc.graph_models import (
     next_turn_log_probs,
     per_step_nll,
     trip_value_features,
-    turn_metrics,
 )
 from learch_torch.iohc.optimize import GibbsModel
 from learch_torch.planning.elements import ElementPlan, Visitation
@@ -47,6 +46,7 @@ from learch_torch.tasks.data_config import (
     parse_data_config,
     parse_fields,
 )
+from learch_torch.tasks.taxi.baselines import decision_scores
 from learch_torch.tasks.taxi.data import (
     GeneratedTaxi,
     TaxiData,
@@ -262,7 +262,7 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
             logp, chosen, _ = self.turn_log_probs(np.asarray(c, float), ex.info["nodes"])
             parts.append(
                 {
-                    "correct": float((np.argmax(logp, axis=1) == chosen).sum()),
+                    "correct": float(decision_scores(logp, chosen)["turn_accuracy"].sum()),
                     "log_prob": float(logp[np.arange(len(chosen)), chosen].sum()),
                     "decisions": float(len(chosen)),
                 }
@@ -426,7 +426,7 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
         """The turn metrics on ``split`` of the uniform guess (``random``), the shortest path (``shortest_path``)
         and the Markov model (``markov``) of :mod:`~learch_torch.tasks.taxi.baselines`, fitted on train (the
         Markov smoothing on val where there is one): learch-evaluate's ``baseline_NAME``."""
-        from learch_torch.tasks.taxi.baselines import baseline_log_probs, decision_scores
+        from learch_torch.tasks.taxi.baselines import baseline_log_probs
 
         net = self.network
         demos, train = (GraphDemos(net.graph, net.features(False), self.trips(s)) for s in (split, "train"))
@@ -461,11 +461,8 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
 
 
 def _turns(logp: np.ndarray, chosen: np.ndarray) -> dict[str, float]:
-    return _turns_from(turn_metrics(logp, chosen))
-
-
-def _turns_from(m: dict[str, float]) -> dict[str, float]:
-    return {"turn_accuracy": m["accuracy"], "turn_log_prob": m["log_prob"]}
+    """Turn metrics with the baselines' tie rule (a tie among k most likely turns counts 1 / k)."""
+    return {k: float(v.mean()) for k, v in decision_scores(logp, chosen).items()}
 
 
 def _with_aliases(m: dict[str, float]) -> dict[str, float]:

@@ -14,6 +14,7 @@ from learch_torch.experiments.common_baselines import train_run
 from learch_torch.experiments.navigation_baselines import QUICK, example_scores
 from learch_torch.planning.elements import ElementPlan, Visitation
 from learch_torch.tasks.navigation.baselines import straight_line, straight_line_costs
+from learch_torch.tasks.navigation.task import NavigationTask
 
 
 def test_straight_line_is_bresenham_up_to_ties():
@@ -45,7 +46,7 @@ def run(tmp_path_factory):
     return ck, load_trained(str(ck)).task
 
 
-def test_astar_on_the_line_costs_follows_the_line_and_evaluate_reports_it(run):
+def test_astar_on_the_line_costs_follows_the_line_and_evaluate_reports_it(run, monkeypatch):
     ck, task = run
     test = task.examples("test")
     costs = straight_line_costs(test)
@@ -59,7 +60,15 @@ def test_astar_on_the_line_costs_follows_the_line_and_evaluate_reports_it(run):
     cfg = OmegaConf.create(
         {"checkpoint": str(ck), "split": "test", "device": "cpu", "threads": 1, "task": None}
     )
+    read = NavigationTask.examples
+
+    def no_train(self, split, *args, **kwargs):  # the line fits nothing: evaluate must not read train
+        assert split != "train", "learch-evaluate read the train split for a rule that fits nothing"
+        return read(self, split, *args, **kwargs)
+
+    monkeypatch.setattr(NavigationTask, "examples", no_train)
     got = evaluate(cfg)["baseline_straight_line"]
+    assert "objective" not in got  # the line's 1 / 1e6 costs make an MMP objective that measures nothing
     assert got["path_match"] == pytest.approx(want["path_match"])
     assert got["cost_ratio"] == pytest.approx(want["cost_ratio"])
     scores = example_scores(task, test, costs)

@@ -18,6 +18,7 @@ from learch_torch.apps.common import (
 )
 from learch_torch.apps.pictures import pictures_dir, split_pictures
 from learch_torch.core.evaluation import evaluate as evaluate_examples
+from learch_torch.core.example import ExampleSet
 from learch_torch.core.task import HasBaselineMetrics, HasBaselines
 
 
@@ -66,14 +67,17 @@ def evaluate(
     others = {}
     if isinstance(trained.task, HasBaselines):  # the rules the task's docs compare with, fitted on train
         try:
-            train = trained.task.examples("train")
+            train = (
+                trained.task.examples("train") if trained.task.baselines_fit_on_train else ExampleSet.of([])
+            )
         except (FileNotFoundError, ValueError) as exc:  # e.g. a data root holding only test/
             say(f"note: the task's baselines are fitted on the train split, which cannot be read: {exc}")
         else:
             for name, rule in trained.task.baselines(train, examples).items():
-                others[f"baseline_{name}"] = evaluate_examples(
-                    examples, rule, trained.objective, trained.task, cfg.threads
-                )[0]
+                m = evaluate_examples(examples, rule, trained.objective, trained.task, cfg.threads)[0]
+                # a rule's costs only encode its answer (e.g. 1 on its path, 1e6 off it): their MMP objective
+                # measures nothing, so only the task's metrics of the answer are reported
+                others[f"baseline_{name}"] = {k: v for k, v in m.items() if k != "objective"}
     return {
         "split": cfg.split,
         "examples": len(examples),

@@ -139,7 +139,14 @@ class AdditiveMetrics(Protocol):
 @runtime_checkable
 class HasBaselines(Protocol):
     """A task whose docs compare the learned costs with simple rules a user would try first (grasp: the best
-    fixed cell); ``learch-evaluate`` reports each as ``baseline_NAME`` beside ``baseline_uniform``."""
+    fixed cell); ``learch-evaluate`` reports each as ``baseline_NAME`` beside ``baseline_uniform``.
+
+    Attributes:
+        baselines_fit_on_train: whether a rule is fitted on the train split (``False``: ``learch-evaluate``
+            passes an empty ``train`` and never reads that split).
+    """
+
+    baselines_fit_on_train: bool
 
     def baselines(self, train: ExampleSet, examples: ExampleSet) -> dict[str, list[np.ndarray]]:
         """Per baseline name, per example of ``examples`` (M_i,) costs whose plans are that rule's answers;

@@ -657,6 +657,8 @@ class ArmTask(CachedRecords[ArmRecord]):
             out["expert_objective_excess"] = float(np.mean(excess))
         return out
 
+    baselines_fit_on_train = False  # the rule fits nothing: learch-evaluate reads no train split
+
     def baselines(self, train: ExampleSet, examples: ExampleSet) -> dict[str, list[np.ndarray]]:
         """The default planner (CHOMP with no workspace cost, :mod:`~learch_torch.tasks.arm.baselines`) as
         learch-evaluate's ``baseline_default_planner``; nothing is fitted on ``train``."""

@@ -360,6 +360,8 @@ class FootstepTask(CachedRecords[FootstepRecord]):
             out["cost_ratio"] = float(np.mean(got / ref))
         return out
 
+    baselines_fit_on_train = True  # fixed offset / cell and nearest neighbour are fitted on train
+
     def baselines(self, train: ExampleSet, examples: ExampleSet) -> dict[str, list[np.ndarray]]:
         """The rules of docs/results/footstep_baselines.md, as costs 1 at the rule's candidate and 2 elsewhere.
 

@@ -465,6 +465,8 @@ class GraspTask(CachedRecords[GraspRecord]):
             out["quality_ratio"] = float(np.mean(eps[good] / ref[good]))
         return out
 
+    baselines_fit_on_train = True  # fixed offset / cell and nearest neighbour are fitted on train
+
     def baselines(self, train: ExampleSet, examples: ExampleSet) -> dict[str, list[np.ndarray]]:
         """``fixed_cell`` (:meth:`fixed_cell`), and ``nearest_neighbour`` and ``regressor`` of
         :mod:`~learch_torch.tasks.grasp.baselines`, fitted on ``train``."""

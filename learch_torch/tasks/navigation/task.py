@@ -289,6 +289,8 @@ class NavigationTask(CachedRecords[NavigationRecord]):
             out["cost_ratio"] = float(np.mean(ratios))
         return out
 
+    baselines_fit_on_train = False  # the rule fits nothing: learch-evaluate reads no train split
+
     def baselines(self, train: ExampleSet, examples: ExampleSet) -> dict[str, list[np.ndarray]]:
         """The straight line (:mod:`~learch_torch.tasks.navigation.baselines`): ``baseline_straight_line``."""
         from learch_torch.tasks.navigation.baselines import straight_line_costs

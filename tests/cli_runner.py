@@ -28,6 +28,17 @@ for tool, args, cwd in jobs:
 print(json.dumps(results))
 """
 
+TINY_NAVIGATION = [
+    "task.data.generated.num_train=2",
+    "task.data.generated.num_val=1",
+    "task.data.generated.num_test=1",
+    "task.data.generated.size=24",
+    "trainer.threads=1",
+    "trainer.torch_threads=1",
+    "logger=none",
+]
+"""Overrides of a seconds-long navigation run: 2 training maps of 24^2, one thread, no logger."""
+
 SMALL = ["regressor.members=1", "regressor.hidden=2", "regressor.steps=5", "trainer.threads=1", "logger=none"]
 
 
@@ -54,3 +65,40 @@ def one_error(result: dict) -> str:
     errors = [ln for ln in err.splitlines() if ln.startswith("error: ")]
     assert len(errors) == 1, err
     return errors[0]
+
+
+def train_resume_evaluate_predict(args: list[str], tmp: Path, predict_with: str = "best.pt") -> list[dict]:
+    """Train ``args`` for 2 iterations in ``tmp/run`` and resume it to 3, train 3 uninterrupted in
+    ``tmp/straight``, evaluate ``run``'s ``last.pt`` on the val split and predict with ``run``'s
+    ``predict_with`` on a 40x40 generated ``map.png`` from [1, 2] to [37, 35] into ``tmp/pred``: the five
+    results (each checked to exit 0)."""
+    import cv2
+    import numpy as np
+
+    from learch_torch.tasks.navigation.world import generate_world
+
+    image = generate_world(40, np.random.default_rng(7)).image
+    cv2.imwrite(str(tmp / "map.png"), cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
+    run, straight = tmp / "run", tmp / "straight"
+    ck = run / "checkpoints"
+    jobs = [
+        ("train", [*args, "trainer.iterations=2", f"hydra.run.dir={run}"], tmp),
+        ("train", [*args, "trainer.iterations=3", "trainer.resume=true", f"hydra.run.dir={run}"], tmp),
+        ("train", [*args, "trainer.iterations=3", f"hydra.run.dir={straight}"], tmp),
+        ("evaluate", [f"checkpoint={ck / 'last.pt'}", "split=val"], tmp),
+        (
+            "predict",
+            [
+                f"checkpoint={ck / predict_with}",
+                "image=map.png",
+                "start=[1,2]",
+                "goal=[37,35]",
+                "out_dir=pred",
+            ],
+            tmp,
+        ),
+    ]
+    results = run_tools(jobs, tmp / "jobs.json")
+    for r in results:
+        assert r["rc"] == 0, r["stderr"]
+    return results

@@ -407,7 +407,7 @@ def test_help_explains_the_keys_of_the_chosen_config(runs):
     results, _ = runs
     train = results["help_train"]["stdout"]
     assert "trainer.iterations: 30" in train and "# total iterations" in train
-    assert "learner: additive, blackbox, bundle, direct_mmp, [exp_learch], linear_mmp" in train
+    assert "learner: additive, bc, blackbox, bundle, direct_mmp, [exp_learch], linear_mmp" in train
     predict = results["help_predict"]["stdout"]
     for key in ("start: null", "heights: null", "approach: null", "overwrite: false"):
         assert key in predict

@@ -4,13 +4,11 @@ checkpoint with no learner-specific code."""
 
 import json
 
-import cv2
 import numpy as np
 import pytest
-from cli_runner import one_error, run_tools
+from cli_runner import TINY_NAVIGATION, one_error, run_tools, train_resume_evaluate_predict
 
 from learch_torch.io.checkpoint import load_checkpoint
-from learch_torch.tasks.navigation.world import generate_world
 
 SMALL = [
     "regressor=cnn",
@@ -18,37 +16,15 @@ SMALL = [
     "regressor.width=4",
     "regressor.tile=16",
     "learner.steps=3",
-    "task.data.generated.num_train=2",
-    "task.data.generated.num_val=1",
-    "task.data.generated.num_test=1",
-    "task.data.generated.size=24",
-    "trainer.threads=1",
-    "trainer.torch_threads=1",
-    "logger=none",
+    *TINY_NAVIGATION,
 ]
 
 
 @pytest.mark.parametrize("learner", ["maxent_deep", "direct_mmp", "blackbox"])
 def test_train_resume_evaluate_predict(learner, tmp_path):
-    image = generate_world(40, np.random.default_rng(7)).image
-    cv2.imwrite(str(tmp_path / "map.png"), cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
+    results = train_resume_evaluate_predict([f"learner={learner}", *SMALL], tmp_path)
     run, straight = tmp_path / "run", tmp_path / "straight"
     best, last = run / "checkpoints" / "best.pt", run / "checkpoints" / "last.pt"
-    args = [f"learner={learner}", *SMALL]
-    jobs = [
-        ("train", [*args, "trainer.iterations=2", f"hydra.run.dir={run}"], tmp_path),
-        ("train", [*args, "trainer.iterations=3", "trainer.resume=true", f"hydra.run.dir={run}"], tmp_path),
-        ("train", [*args, "trainer.iterations=3", f"hydra.run.dir={straight}"], tmp_path),
-        ("evaluate", [f"checkpoint={last}", "split=val"], tmp_path),
-        (
-            "predict",
-            [f"checkpoint={best}", "image=map.png", "start=[1,2]", "goal=[37,35]", "out_dir=pred"],
-            tmp_path,
-        ),
-    ]
-    results = run_tools(jobs, tmp_path / "jobs.json")
-    for r in results:
-        assert r["rc"] == 0, r["stderr"]
     assert best.is_file() and last.is_file()
     resumed, whole = load_checkpoint(last), load_checkpoint(straight / "checkpoints" / "last.pt")
     assert resumed["iteration"] == whole["iteration"] == 3

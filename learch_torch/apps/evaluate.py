@@ -58,7 +58,9 @@ def evaluate(
         ) from None
     model = trained.model
     costs = examples.costs(lambda b, block: model.score(block, examples.shapes[b]), model.costs_from_score)
-    metrics, _, plans = evaluate_examples(examples, costs, trained.objective, trained.task, cfg.threads)
+    metrics, _, plans = evaluate_examples(
+        examples, costs, trained.objective, trained.task, cfg.threads, model=model
+    )
     if cfg.get("pictures"):
         say(split_pictures(trained.task, examples, costs, plans, pictures_dir(cfg.checkpoint, cfg.split)))
     uniform = examples.costs(lambda _b, block: torch.zeros(block.shape[0], dtype=torch.float64), torch.exp)

@@ -22,6 +22,7 @@ from dataclasses import asdict, dataclass
 import torch
 
 from learch_torch.core.cost_function import CostFunction, Standardizer
+from learch_torch.core.policy import path_policy
 from learch_torch.core.regressors import MLPEnsemble
 
 
@@ -100,6 +101,10 @@ def distill(
         raise ValueError(f"distill lr must be > 0, got {lr!r}")
     if not train_blocks:
         raise ValueError("distillation needs training features")
+    if path_policy(model) is not None:
+        raise ValueError(
+            "the checkpoint holds a path policy (learner=bc), not a cost function: nothing to distil"
+        )
     generator = generator or torch.Generator().manual_seed(0)
     t0 = time.perf_counter()
     blocks = list({id(b): b for b in train_blocks}.values())

@@ -11,6 +11,7 @@ import torch
 
 from learch_torch.core.example import Example, ExampleSet
 from learch_torch.core.objective import MMPObjective
+from learch_torch.core.policy import path_policy, policy_evaluation, rollout_examples
 from learch_torch.planning.elements import ElementPlan, plan_many
 
 
@@ -33,6 +34,16 @@ def plan_examples(
 ) -> list[ElementPlan]:
     """Optimal plans of every example under its costs (one batched call per planner type)."""
     return plan_many([ex.planner for ex in examples], costs, threads=threads)
+
+
+def model_plans(
+    model: Any, examples: ExampleSet, costs: Sequence[np.ndarray], threads: int | None = None
+) -> list[ElementPlan]:
+    """The model's plans: the rollouts of a :class:`~learch_torch.core.policy.PathPolicy` (behavioural
+    cloning), else the optimal plans under ``costs``."""
+    if path_policy(model) is not None:
+        return list(rollout_examples(model, examples, costs))
+    return plan_examples(examples, costs, threads)
 
 
 def _objective(objective: MMPObjective | float) -> MMPObjective:
@@ -67,13 +78,21 @@ def evaluate(
     hooks: Any = None,
     threads: int | None = None,
     prefix: str = "",
+    model: Any = None,
 ) -> tuple[dict[str, float], list[ElementPlan], list[ElementPlan] | None]:
     """Objective (mean of the examples' terms) and, with task ``hooks``, the task's metrics on unaugmented plans.
+
+    A ``model`` that holds a :class:`~learch_torch.core.policy.PathPolicy` is rolled out instead
+    (:func:`~learch_torch.core.policy.policy_evaluation`: its objective is the demonstrated moves' negative
+    log-likelihood, with ``move_accuracy`` and ``rollout_failures``; no augmented plans).
 
     Returns:
         (metrics keyed ``prefix + name``, augmented plans, plans or None).
     """
     examples = ExampleSet.of(examples)
+    if path_policy(model) is not None:
+        metrics, rollouts = policy_evaluation(model, examples, costs, hooks, prefix)
+        return metrics, [], list(rollouts)
     aug_plans, obj = loss_augmented(examples, costs, objective, threads)
     out = {f"{prefix}objective": float(np.mean(obj))}
     plans = None

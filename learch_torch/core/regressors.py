@@ -20,6 +20,7 @@ from torch import nn
 
 from learch_torch.core.conv import ConvEnsemble, check_fit_settings
 from learch_torch.core.impulses import ImpulseSet
+from learch_torch.core.policy import MovePolicy
 from learch_torch.io.notes import note
 
 _ACTIVATIONS = {"sigmoid": torch.sigmoid, "tanh": torch.tanh, "relu": torch.relu}
@@ -327,6 +328,7 @@ FUNCTIONS: dict[str, type[nn.Module]] = {
     "RegressionTree": RegressionTree,
     "NoveltyDistance": NoveltyDistance,
     "ConvEnsemble": ConvEnsemble,
+    "MovePolicy": MovePolicy,
 }
 
 

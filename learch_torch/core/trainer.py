@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from learch_torch.core.cost_function import CostFunction, ScoreCache, Standardizer
-from learch_torch.core.evaluation import evaluate, loss_augmented, plan_examples
+from learch_torch.core.evaluation import evaluate, loss_augmented, model_plans
 from learch_torch.core.example import Example, ExampleSet
 from learch_torch.core.learners.base import IterationInput, Learner, state_of
 from learch_torch.core.objective import MMPObjective
@@ -418,7 +418,7 @@ class _Run:
         aug_plans, obj = loss_augmented(train, costs, self.objective, trainer.thread_budget)
         tm = time.perf_counter()
         if trainer.train_metrics and self.hooks is not None:
-            plans = plan_examples(train, costs, trainer.thread_budget)
+            plans = model_plans(model, train, costs, trainer.thread_budget)
             row.update({f"train/{k}": v for k, v in self.hooks.metrics(train, costs, plans).items()})
         t2 = time.perf_counter()
         scores = train.split(self.train_cache.scores)
@@ -448,12 +448,12 @@ class _Run:
         """``val/`` metrics of the current model and the pictures of the validation examples ``render``."""
         vcosts = self.costs(self.model, self.val_cache, self.val)
         vals, vaug, vplans = evaluate(
-            self.val, vcosts, self.objective, self.hooks, self.trainer.thread_budget, "val/"
+            self.val, vcosts, self.objective, self.hooks, self.trainer.thread_budget, "val/", self.model
         )
         pictures = {}
         if self.hooks is not None and vplans:
             for i in render:
-                pictures[i] = self.hooks.render(self.val[i], vcosts[i], vaug[i], vplans[i])
+                pictures[i] = self.hooks.render(self.val[i], vcosts[i], vaug[i] if vaug else None, vplans[i])
         return vals, pictures
 
     def validate(self, t: int, row: dict[str, float]) -> None:

@@ -38,6 +38,8 @@ METHODS: list[tuple[str, list[str]]] = [
     ("maxent_deep (cnn, pixels)", ["learner=maxent_deep", "regressor=cnn", "task.features=pixels"]),
     ("direct_mmp (cnn, pixels)", ["learner=direct_mmp", "regressor=cnn", "task.features=pixels"]),
     ("blackbox (cnn, pixels)", ["learner=blackbox", "regressor=cnn", "task.features=pixels"]),
+    ("bc", ["learner=bc"]),  # behavioural cloning: a next-move classifier, rolled out (no cost function)
+    ("bc (avoid revisits)", ["learner=bc", "learner.revisits=avoid"]),
 ]
 # (name, overrides): the generated navigation worlds, each with the task's default engineered features.
 BENCHMARKS: list[tuple[str, list[str]]] = [
@@ -154,10 +156,11 @@ def train_and_test(overrides: Sequence[str], infer_size: int | None) -> dict[str
         best_it = int(res.best["iteration"])
         model, objective = best_model(Path(tmp), task)
     costs = test.costs(lambda b, block: model.score(block, test.shapes[b]), model.costs_from_score)
-    metrics, _, plans = evaluate(test, costs, objective, task)
-    out = {
-        "cost_ratio": metrics["cost_ratio"],
-        "path_match": metrics["path_match"],
+    metrics, _, plans = evaluate(test, costs, objective, task, model=model)
+    out = {  # a policy's (bc) cost ratio and path match are of its rollouts that reach the goal
+        "cost_ratio": metrics.get("cost_ratio", float("nan")),
+        "path_match": metrics.get("path_match", float("nan")),
+        "rollout_failures": metrics.get("rollout_failures"),
         "best_iteration": best_it,
         "seconds_to_best": stamps.get(best_it, t0) - t0,
         "seconds_total": time.perf_counter() - t0,
@@ -200,7 +203,14 @@ def summarise(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "seconds_to_best_mean": float(np.mean([r["seconds_to_best"] for r in runs])),
         "seconds_total_mean": float(np.mean([r["seconds_total"] for r in runs])),
         "inference_seconds_median": float(np.median(infer)) if infer else None,
+        "rollout_failures_mean": _mean_or_none([r.get("rollout_failures") for r in runs]),
     }
+
+
+def _mean_or_none(values: Sequence[float | None]) -> float | None:
+    """The mean of the values that are not None (None: all are)."""
+    known = [v for v in values if v is not None]
+    return float(np.mean(known)) if known else None
 
 
 def table(summary: dict[str, dict[str, dict[str, Any]]], seeds: Sequence[int], scale: Scale) -> str:
@@ -221,6 +231,7 @@ def table(summary: dict[str, dict[str, dict[str, Any]]], seeds: Sequence[int], s
                     f"{100 * (s['cost_ratio_mean'] / best['cost_ratio_mean'] - 1):+.1f} %",
                     f"{diff.mean():+.3f} +- {diff.std():.3f}",
                     s["path_match_mean"],
+                    "-" if s.get("rollout_failures_mean") is None else s["rollout_failures_mean"],
                     s["seconds_to_best_mean"],
                     s["seconds_total_mean"],
                     s["inference_seconds_median"],
@@ -235,6 +246,7 @@ def table(summary: dict[str, dict[str, dict[str, Any]]], seeds: Sequence[int], s
         "vs best mean",
         "paired diff vs best",
         f"path within {MATCH_RADIUS:g} cells",
+        "rollout failures (bc)",
         "s to best val",
         "s training",
         f"inference s per {scale.infer_size}^2 map",
@@ -243,7 +255,9 @@ def table(summary: dict[str, dict[str, dict[str, Any]]], seeds: Sequence[int], s
         f"\nData seeds {', '.join(map(str, seeds))}; per seed {scale.train} training maps x {scale.paths} "
         f"demonstrations, {scale.val} validation and {scale.test} held-out maps of {scale.size}^2 cells (road "
         f"expert), {scale.iterations} iterations, the model of the best validation objective; torch threads 1; "
-        f"inference (cost map and A* plan) timed on seed {seeds[0]}'s model, the best of two calls.\n"
+        f"inference (cost map and A* plan) timed on seed {seeds[0]}'s model, the best of two calls. bc is rolled "
+        "out, not planned: its cost ratio and path match are of the rollouts that reach the goal, its rollout "
+        "failures (loops, step cap) the fraction of held-out demonstrations whose rollout does not.\n"
     )
     return common.markdown_table(header, rows) + note
 

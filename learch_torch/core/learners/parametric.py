@@ -26,7 +26,7 @@ import copy
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Generic, TypeVar, cast
 
 import numpy as np
 import torch
@@ -40,14 +40,57 @@ from learch_torch.core.regressors import function_from_state, function_state
 from learch_torch.planning.elements import ElementPlan, GridPathPlanner, plan_many
 from learch_torch.planning.soft_elements import SoftGridPlanner, SoftPlanDivergedError, floor_bound
 
-__all__ = ["Blackbox", "DirectMMP", "MaxEntDeep", "ParametricLearner", "soft_planner"]
+__all__ = ["Blackbox", "DirectMMP", "MaxEntDeep", "OneNetwork", "ParametricLearner", "soft_planner"]
 
 MIN_COST_MARGIN = 1.25
 """``min_cost: null`` of maximum-entropy deep IRL is this times the existence bound ``floor_bound() * T``."""
 
 
+N = TypeVar("N", bound=torch.nn.Module)
+
+
+class OneNetwork(Generic[N]):
+    """The state of a learner that trains one network by Adam (these learners and behavioural cloning): the
+    network, its optimiser, frozen snapshots for the model's term, and exact resume (the network and Adam's
+    moments are the learner's ``state_dict``)."""
+
+    name: str
+    lr: float
+    weight_decay: float
+    net: N | None
+    opt: torch.optim.Adam | None
+
+    def _start(self, net: N) -> None:
+        self.net = net.requires_grad_(True)
+        self.opt = torch.optim.Adam(self.net.parameters(), lr=self.lr, weight_decay=self.weight_decay)
+
+    def _snapshot(self) -> N:
+        assert self.net is not None
+        return copy.deepcopy(self.net).requires_grad_(False)
+
+    def state_dict(self) -> dict[str, Any]:
+        """The network and Adam's moments (exact resume)."""
+        assert self.net is not None and self.opt is not None
+        return {"net": function_state(self.net), "adam": self.opt.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if "net" not in state:
+            raise ValueError(f"learner={self.name}: the checkpoint holds no network state; start a new run")
+        self._start(cast(N, function_from_state(state["net"])))
+        assert self.opt is not None
+        self.opt.load_state_dict(state["adam"])
+
+    def to_device(self, device: torch.device) -> None:
+        """Move the network (and Adam's moments) to the features' device."""
+        assert self.net is not None and self.opt is not None
+        if next(self.net.parameters()).device != device:
+            adam = self.opt.state_dict()
+            self._start(self.net.to(device))
+            self.opt.load_state_dict(adam)  # Adam casts its moments to the parameters' device
+
+
 @dataclass
-class ParametricLearner(ObjectiveSettings):
+class ParametricLearner(OneNetwork[ConvEnsemble], ObjectiveSettings):
     """One network, Adam on the loss of :meth:`cell_gradients`; see the module docstring.
 
     Args:
@@ -113,36 +156,6 @@ class ParametricLearner(ObjectiveSettings):
             net.weights[-1].zero_()
         self._start(net.to(model.device))
         model.append(self._snapshot(), 1.0, 0.0)
-
-    def _start(self, net: ConvEnsemble) -> None:
-        self.net = net.requires_grad_(True)
-        self.opt = torch.optim.Adam(self.net.parameters(), lr=self.lr, weight_decay=self.weight_decay)
-
-    def _snapshot(self) -> ConvEnsemble:
-        assert self.net is not None
-        return copy.deepcopy(self.net).requires_grad_(False)
-
-    def state_dict(self) -> dict[str, Any]:
-        """The network and Adam's moments (exact resume)."""
-        assert self.net is not None and self.opt is not None
-        return {"net": function_state(self.net), "adam": self.opt.state_dict()}
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        if "net" not in state:
-            raise ValueError(f"learner={self.name}: the checkpoint holds no network state; start a new run")
-        net = function_from_state(state["net"])
-        assert isinstance(net, ConvEnsemble)
-        self._start(net)
-        assert self.opt is not None
-        self.opt.load_state_dict(state["adam"])
-
-    def to_device(self, device: torch.device) -> None:
-        """Move the network (and Adam's moments) to the features' device."""
-        assert self.net is not None and self.opt is not None
-        if self.net.weights[0].device != device:
-            adam = self.opt.state_dict()
-            self._start(self.net.to(device))
-            self.opt.load_state_dict(adam)  # Adam casts its moments to the parameters' device
 
     def update(self, model: CostFunction, data: IterationInput) -> IterationOutput:
         """``steps`` Adam steps on the loss, each on the plans of the current network; the new network as a

@@ -14,6 +14,7 @@ import torch
 
 from learch_torch.core.cost_function import CostFunction
 from learch_torch.core.example import Example, ExampleSet, ExampleShard, assign_blocks, block_work
+from learch_torch.core.policy import path_policy, rollout_grid
 from learch_torch.core.task import Prediction
 from learch_torch.planning import ElementPlan, GridPathPlanner, astar, visitation_from_path
 from learch_torch.tasks.base import (
@@ -277,14 +278,17 @@ class NavigationTask(CachedRecords[NavigationRecord]):
     def metrics(
         self, examples: ExampleSet, costs: Sequence[np.ndarray], plans: Sequence[ElementPlan]
     ) -> dict[str, float]:
-        """Mean path match, and mean cost ratio where hidden costs are known."""
+        """Mean path match, and mean cost ratio where hidden costs are known, over the plans that reach the goal
+        (a policy's rollout may not: :class:`~learch_torch.core.policy.Rollout`; its failures are counted apart)."""
         ratios, matches = [], []
         for ex, plan in zip(examples, plans, strict=True):
+            if not getattr(plan, "reached", True):
+                continue
             expert = ex.info["path"]
             matches.append(path_match(plan.path, expert, ex.info["shape"], self.match_radius))
             if ex.info.get("hidden_costs") is not None:
                 ratios.append(cost_ratio(ex.info["hidden_costs"], plan.path, expert))
-        out = {"path_match": float(np.mean(matches))}
+        out = {"path_match": float(np.mean(matches))} if matches else {}
         if ratios:
             out["cost_ratio"] = float(np.mean(ratios))
         return out
@@ -360,8 +364,13 @@ class NavigationTask(CachedRecords[NavigationRecord]):
     def plan_image(
         self, model: CostFunction, image: np.ndarray, start: Sequence[int], goal: Sequence[int]
     ) -> dict[str, Any]:
-        """Plan on a new image with a learned cost function: path (K, 2), cost and the (H, W) cost map."""
+        """Plan on a new image with a learned cost function: path (K, 2), cost and the (H, W) cost map. A model
+        holding a path policy (``learner=bc``) is rolled out instead (``rollout``: ``reached``, ``loop`` or
+        ``step_cap``)."""
         costs = self.cost_map(model, image)
+        if path_policy(model) is not None:
+            r = rollout_grid(model, self.featurize(image), image.shape[:2], start, goal, costs.ravel())
+            return {"path": r.path, "cost": r.value, "costs": costs, "rollout": r.failure or "reached"}
         res = astar(costs, tuple(start), tuple(goal), connectivity=self.connectivity)
         return {"path": res.path, "cost": res.cost, "costs": costs}
 
@@ -407,6 +416,9 @@ class NavigationTask(CachedRecords[NavigationRecord]):
             f"{len(res['path'])} cells, cost {res['cost']:.4g} (learned costs)"
         )
         answer = {"image": str(name), "path": res["path"].tolist(), "cost": float(res["cost"])}
+        if "rollout" in res:  # a policy's rollout (learner=bc): reached, loop or step_cap
+            answer["rollout"] = res["rollout"]
+            title = title.replace("learned path", f"rollout ({res['rollout']})")
         if geo is not None:
             answer.update(write_geo_outputs(query, str(name), geo, res))
         return Prediction(

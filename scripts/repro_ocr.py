@@ -3,7 +3,12 @@ letter.data): 10-fold cross-validation, Hamming and word error per iteration on 
 structured margin vs perceptron vs unstructured margin, step size 1 / (2 sqrt(t)) and lambda = 1 / (200 N).
 
     python scripts/repro_ocr.py [--data letter.data] [--words 6000] [--seed 0] [--iterations 10]
-        [--rest-iterations 3] [--out docs/results/ocr.md]
+        [--rest-iterations 3] [--out docs/results/ocr.md] [--risks structured,perceptron,...] [--folds 0,1,...]
+        [--functional-iterations 0] [--functional-link linear] [--functional-alpha0 2.0] [--functional-members 8]
+        [--functional-steps 150]
+
+``--functional-iterations N`` adds a row for the functional-gradient form (``task.model=functional``: learned
+unary functions, one MLP-ensemble fit per iteration, structured margin) after N iterations.
 
 Writes the markdown table (and a picture of the curves beside it) and prints it.
 """
@@ -19,14 +24,16 @@ from pathlib import Path
 
 import torch
 
-from learch_torch.tasks.ocr.letters import GeneratedOcr, generate, read_letter_data
+from learch_torch.structured.functional import FunctionalForm
+from learch_torch.tasks.ocr.letters import FOLDS, GeneratedOcr, generate, read_letter_data
 from learch_torch.tasks.ocr.study import METRICS, CvCurves, cross_validate
 
 ROOT = Path(__file__).resolve().parents[1]
 RISKS = ("structured", "perceptron", "unstructured", "independent")
 
 
-def _row(c: CvCurves, t: int) -> str:
+def _row(c: CvCurves, t: int | None = None) -> str:
+    t = -1 if t is None else t
     cells = [f"{c.mean(m)[t]:.3f} ({c.worst(m)[t]:.3f})" for m in METRICS]
     return f"| {c.risk} | {' | '.join(cells)} | {c.seconds:.0f} s ({c.fit_seconds:.0f} s) |"
 
@@ -37,7 +44,13 @@ def _curves_picture(runs: list[CvCurves], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    colours = {"structured": "green", "perceptron": "blue", "unstructured": "red", "independent": "orange"}
+    colours = {
+        "structured": "green",
+        "perceptron": "blue",
+        "unstructured": "red",
+        "independent": "orange",
+        "functional": "purple",
+    }
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, kind in zip(axes, ("hamming", "word_error"), strict=True):
         for c in runs:
@@ -66,14 +79,48 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--out", default=str(ROOT / "docs" / "results" / "ocr.md"), help="the markdown file to write"
     )
+    ap.add_argument(
+        "--risks", default=",".join(RISKS), help="the linear model's risks to run, comma separated"
+    )
+    ap.add_argument("--folds", default=None, help="the folds to run, comma separated (default: all 10)")
+    ap.add_argument(
+        "--functional-iterations", type=int, default=0, help="iterations of the functional form (0: skip it)"
+    )
+    ap.add_argument("--functional-link", default="linear", help="its link: linear | exp")
+    ap.add_argument("--functional-alpha0", type=float, default=2.0, help="its step size alpha0 / sqrt(t)")
+    ap.add_argument("--functional-members", type=int, default=8, help="MLP ensemble members per fit")
+    ap.add_argument("--functional-steps", type=int, default=150, help="Adam steps per fit")
     a = ap.parse_args(argv)
+    risks = [r for r in a.risks.split(",") if r]
+    if not risks or any(r not in RISKS for r in risks):
+        ap.error(f"--risks must be a comma-separated subset of {','.join(RISKS)}, got {a.risks!r}")
+    try:
+        folds = tuple(range(FOLDS)) if a.folds is None else tuple(int(f) for f in a.folds.split(","))
+    except ValueError:
+        folds = ()
+    if not folds or any(not 0 <= f < FOLDS for f in folds):
+        ap.error(f"--folds must be comma-separated folds 0-{FOLDS - 1}, got {a.folds!r}")
+    a.fold_count = len(folds)
     torch.set_num_threads(1)
     tic = time.perf_counter()
     words = read_letter_data(a.data) if a.data else generate(GeneratedOcr(seed=a.seed, words=a.words))
     made = time.perf_counter() - tic
-    runs = [cross_validate(words, r, a.iterations) for r in RISKS]
+    runs = [cross_validate(words, r, a.iterations, folds=folds) for r in risks]
+    if a.functional_iterations:
+        settings = FunctionalForm(
+            a.functional_link,
+            "sqrt",
+            a.functional_alpha0,
+            members=a.functional_members,
+            steps=a.functional_steps,
+        )
+        runs.append(
+            cross_validate(words, "structured", a.functional_iterations, folds=folds, functional=settings)
+        )
     rest = (
-        [cross_validate(words, "structured", a.rest_iterations, train_on="rest")] if a.rest_iterations else []
+        [cross_validate(words, "structured", a.rest_iterations, train_on="rest", folds=folds)]
+        if a.rest_iterations
+        else []
     )
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -90,6 +137,19 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _extra_flags(a: argparse.Namespace) -> str:
+    """The command line's flags beyond the default ones, as given."""
+    out = "" if a.risks == ",".join(RISKS) else f" --risks {a.risks}"
+    out += "" if a.folds is None else f" --folds {a.folds}"
+    if a.functional_iterations:
+        out += (
+            f" --functional-iterations {a.functional_iterations} --functional-link {a.functional_link} "
+            f"--functional-alpha0 {a.functional_alpha0:g} --functional-members {a.functional_members} "
+            f"--functional-steps {a.functional_steps}"
+        )
+    return out
+
+
 def _page(
     a: argparse.Namespace, runs: list[CvCurves], rest: list[CvCurves], source: str, picture: str
 ) -> list[str]:
@@ -99,16 +159,18 @@ def _page(
         "# OCR: structured margin vs perceptron vs unstructured margin (thesis 7.4.1, Fig. 7.1)",
         "",
         f"Command: `python scripts/repro_ocr.py --words {a.words} --seed {a.seed} --iterations {a.iterations} "
-        f"--rest-iterations {a.rest_iterations}`; data: {source}, "
+        f"--rest-iterations {a.rest_iterations}{_extra_flags(a)}`; data: {source}, "
         f"{platform.processor() or platform.machine()}, torch {torch.__version__}, one thread.",
         "",
         f"Incremental subgradient method, alpha_t = 1/(2 sqrt(t)), lambda = 1/(200 N); 10-fold CV, training on one "
         f"fold ({runs[0].train_words:.0f} words), testing on the other nine ({runs[0].test_words:.0f}). Each cell: "
-        f"mean over the 10 folds (worst fold) after iteration {a.iterations}; the last column is the wall time of "
-        "the whole 10-fold run (fits and per-iteration evaluation; in brackets the subgradient steps alone).",
+        f"mean over the {a.fold_count} folds (worst fold) after iteration {a.iterations}"
+        + (f" ({a.functional_iterations} for the functional form)" if a.functional_iterations else "")
+        + "; the last column is the wall time of "
+        f"the whole {a.fold_count}-fold run (fits and per-iteration evaluation; in brackets the subgradient steps alone).",
         "",
         head,
-        *(_row(c, a.iterations) for c in runs),
+        *(_row(c) for c in runs),
         "",
         "Best iteration of the mean test Hamming error: "
         + ", ".join(
@@ -119,6 +181,14 @@ def _page(
         "",
         f"![Fig. 7.1 reproduced: mean test (solid) and train (dashed) error per iteration]({picture})",
         "",
+        *(
+            "Mean test Hamming error of the functional form every 5 iterations (0, 5, ...): "
+            + ", ".join(f"{v:.3f}" for v in c.mean("test/hamming")[::5])
+            + "."
+            for c in runs
+            if c.risk == "functional"
+        ),
+        "",
     ]
     if rest:
         c = rest[0]
@@ -127,7 +197,7 @@ def _page(
             f"margin, after iteration {a.rest_iterations}:",
             "",
             head,
-            _row(c, a.rest_iterations),
+            _row(c),
             "",
         ]
     s = runs[0]

@@ -5,7 +5,9 @@ linear model scores a labelling by ``s(x, y) = sum_j (W[y_j] . x_j + b[y_j]) + s
 (:class:`~learch_torch.structured.model.ChainModel`), inference is exact Viterbi over a padded batch of chains
 (:mod:`~learch_torch.structured.viterbi`), and the learners are the subgradient methods of 7.1-7.2 (batch,
 incremental, online; :mod:`~learch_torch.structured.fit`) on the structured hinge risk of Eq. 7.4 or the two
-comparison risks of footnote 8 (:mod:`~learch_torch.structured.risks`).
+comparison risks of footnote 8 (:mod:`~learch_torch.structured.risks`). The functional-gradient form
+(:mod:`~learch_torch.structured.functional`) learns the unary scores as a function of a (part, label) pair's
+features, one regressor fitted to the risk's impulses per iteration (additive or exponentiated).
 
 The representation is factored (per-part features and a K x K transition table), not the dense per-element
 feature blocks of :class:`~learch_torch.core.example.ExampleSet`: an OCR chain of 8 letters over 26 labels
@@ -22,6 +24,7 @@ from learch_torch.structured.amn import AMNGraph, AMNModel, alpha_expansion, mak
 from learch_torch.structured.amn_fit import AMN_METHODS, AMNFitSettings, amn_fit_steps
 from learch_torch.structured.chain import ChainBatch, pad_chains
 from learch_torch.structured.fit import METHODS, ChainFitSettings, chain_fit_steps, chain_metrics
+from learch_torch.structured.functional import FunctionalChainModel, FunctionalForm, functional_fit_steps
 from learch_torch.structured.model import ChainModel
 from learch_torch.structured.risks import RISKS, risk_and_subgradient
 from learch_torch.structured.viterbi import best_other, loss_augmented_viterbi, viterbi
@@ -39,9 +42,12 @@ __all__ = [
     "ChainBatch",
     "ChainFitSettings",
     "ChainModel",
+    "FunctionalChainModel",
+    "FunctionalForm",
     "best_other",
     "chain_fit_steps",
     "chain_metrics",
+    "functional_fit_steps",
     "loss_augmented_viterbi",
     "pad_chains",
     "risk_and_subgradient",

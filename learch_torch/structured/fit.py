@@ -20,8 +20,10 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
+import torch
 
 from learch_torch.core.step_sizes import StepSize
 from learch_torch.structured.chain import ChainBatch
@@ -78,7 +80,14 @@ class ChainFitStep:
     seconds: float
 
 
-def chain_metrics(model: ChainModel, batch: ChainBatch) -> dict[str, float]:
+class ChainPredictor(Protocol):
+    """A chain model: linear (:class:`ChainModel`) or functional
+    (:class:`~learch_torch.structured.functional.FunctionalChainModel`)."""
+
+    def predict(self, batch: ChainBatch) -> torch.Tensor: ...
+
+
+def chain_metrics(model: ChainPredictor, batch: ChainBatch) -> dict[str, float]:
     """``hamming`` (wrong parts / parts) and ``word_error`` (chains with a wrong part / chains) of Viterbi."""
     if len(batch) == 0:
         return {"hamming": float("nan"), "word_error": float("nan")}

@@ -78,35 +78,61 @@ def risk_and_subgradient(model: ChainModel, batch: ChainBatch, risk: str) -> tup
     Raises:
         ValueError: unknown ``risk``.
     """
+    r, other, truth, weight = unary_risk(model.unary(batch.x), model.T, batch, risk)
+    return r, feature_difference(batch, other, truth, weight, model.labels, risk != "independent")
+
+
+def unary_risk(
+    unary: torch.Tensor, T: torch.Tensor, batch: ChainBatch, risk: str
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The risks r_i of chains whose scores are given per part and label, and what their subgradients are made of.
+
+    The subgradient of r_i with respect to the unary score u_ijk is ``weight_ij ([other_ij = k] - [truth_ij =
+    k])`` (Algorithm 13 in the unary coordinates; the impulses of the functional form,
+    :mod:`~learch_torch.structured.functional`); with respect to T it is the weighted transition-count
+    difference of :func:`feature_difference` (none for ``independent``).
+
+    Args:
+        unary: (N, L, K) scores u_ijk of label k at part j.
+        T: (K, K) transition scores.
+        batch: the N chains (features unused).
+        risk: one of :data:`RISKS`.
+
+    Returns:
+        (N,) risks, (N, L) the competing labelling, (N, L) the labelling it is compared with (the truth, 0 at
+        padding for ``independent``), (N, L) the weight of each part.
+
+    Raises:
+        ValueError: unknown ``risk``.
+    """
     if risk not in RISKS:
         raise ValueError(f"risk must be one of {RISKS}, got {risk!r}")
-    k, mask, y = model.labels, batch.mask, batch.y
-    unary = model.unary(batch.x)
-    size = batch.lengths.to(batch.x.dtype)  # B_i
+    mask, y = batch.mask, batch.y
+    size = batch.lengths.to(unary.dtype)  # B_i
     if risk == "independent":
-        return _independent(model, batch, unary, size)
-    true = chain_score(unary, model.T, mask, y)
+        return _independent(unary, batch, size)
+    true = chain_score(unary, T, mask, y)
     if risk == "structured":
-        other, value = loss_augmented_viterbi(unary, model.T, mask, y)
+        other, value = loss_augmented_viterbi(unary, T, mask, y)
         r = (value - true) / size
         weight = (1.0 / size).unsqueeze(1).expand_as(mask)
     elif risk == "perceptron":
-        other, value = viterbi(unary, model.T, mask)
+        other, value = viterbi(unary, T, mask)
         r = value - true
-        weight = torch.ones_like(mask, dtype=batch.x.dtype)
+        weight = torch.ones_like(mask, dtype=unary.dtype)
     else:
-        other, value = best_other(unary, model.T, mask, y)
+        other, value = best_other(unary, T, mask, y)
         margin = 1.0 + value - true
         r = margin.clamp(min=0.0)
-        weight = (margin > 0).to(batch.x.dtype).unsqueeze(1).expand_as(mask)
-    return r, feature_difference(batch, other, y, weight, k)
+        weight = (margin > 0).to(unary.dtype).unsqueeze(1).expand_as(mask)
+    return r, other, y, weight
 
 
 def _independent(
-    model: ChainModel, batch: ChainBatch, unary: torch.Tensor, size: torch.Tensor
-) -> tuple[torch.Tensor, ChainModel]:
-    """The per-part multiclass hinge (no transitions) and its subgradient."""
-    k, mask, y = model.labels, batch.mask, batch.y
+    unary: torch.Tensor, batch: ChainBatch, size: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The per-part multiclass hinge (no transitions) and what its subgradient is made of."""
+    k, mask, y = unary.shape[2], batch.mask, batch.y
     lab = torch.where(mask, y, torch.zeros_like(y))
     u_true = unary.gather(2, lab.unsqueeze(2)).squeeze(2)  # (N, L)
     wrong = unary.masked_fill(torch.nn.functional.one_hot(lab, k).bool(), float("-inf"))
@@ -114,8 +140,8 @@ def _independent(
     margin = 1.0 + u_other - u_true
     active = (margin > 0) & mask
     r = (margin.clamp(min=0.0) * mask).sum(1) / size
-    weight = active.to(batch.x.dtype) / size.unsqueeze(1)
-    return r, feature_difference(batch, other, lab, weight, k, False)
+    weight = active.to(unary.dtype) / size.unsqueeze(1)
+    return r, other, lab, weight
 
 
 def objective(model: ChainModel, batch: ChainBatch, risk: str, l2: float) -> float:

@@ -13,6 +13,7 @@ import numpy as np
 from learch_torch.core.step_sizes import StepSize
 from learch_torch.structured import ChainFitSettings, chain_fit_steps, chain_metrics, pad_chains
 from learch_torch.structured.chain import ChainBatch
+from learch_torch.structured.functional import ExponentCache, FunctionalForm, functional_fit_steps
 from learch_torch.tasks.ocr.glyphs import ALPHABET
 from learch_torch.tasks.ocr.letters import FOLDS, OcrWords
 from learch_torch.tasks.ocr.task import letter_features, split_folds
@@ -66,6 +67,7 @@ def cross_validate(
     step_size: StepSize | None = None,
     l2: float | None = None,
     seed: int = 0,
+    functional: FunctionalForm | None = None,
 ) -> CvCurves:
     """Fit one model per fold (``train_on=fold``: train on the fold, test on the other nine; ``rest``: the
     reverse) and record :data:`METRICS` after every iteration (no validation split: the thesis's protocol).
@@ -77,6 +79,8 @@ def cross_validate(
         iterations: passes per fold.
         train_on, folds: the split rule and the folds to run.
         seed: the seed of the passes' orders.
+        functional: fit the functional-gradient form instead (:mod:`learch_torch.structured.functional`, with
+            ``risk`` and ``l2``; one functional step per iteration); the curves are named ``functional``.
     """
     settings = ChainFitSettings(risk, method, step_size or StepSize("sqrt", 0.5), l2)
     curves = {m: np.zeros((len(folds), iterations + 1)) for m in METRICS}
@@ -86,6 +90,11 @@ def cross_validate(
         train = as_chains(words.select(split_folds("train", fold, train_on, None)))
         test = as_chains(words.select(split_folds("test", fold, train_on, None)))
         sizes.append((len(train), len(test)))
+        if functional is not None:
+            fitting += _functional_fold(
+                train, test, (functional, settings), iterations, seed + fold, curves, f
+            )
+            continue
         for step in chain_fit_steps(train, len(ALPHABET), settings, iterations, seed=seed + fold):
             fitting += step.seconds
             for side, batch in (("train", train), ("test", test)):
@@ -93,4 +102,25 @@ def cross_validate(
                     curves[f"{side}/{key}"][f, step.t] = v
     seconds = time.perf_counter() - tic
     n = np.asarray(sizes, float).mean(0)
-    return CvCurves(risk, curves, seconds, fitting, float(n[0]), float(n[1]))
+    name = "functional" if functional is not None else risk
+    return CvCurves(name, curves, seconds, fitting, float(n[0]), float(n[1]))
+
+
+def _functional_fold(
+    train: ChainBatch,
+    test: ChainBatch,
+    settings: tuple[FunctionalForm, ChainFitSettings],
+    iterations: int,
+    seed: int,
+    curves: dict[str, np.ndarray],
+    f: int,
+) -> float:
+    """One fold of the functional form: fill row ``f`` of ``curves``; returns the seconds of the steps."""
+    caches = {side: ExponentCache(batch, len(ALPHABET)) for side, batch in (("train", train), ("test", test))}
+    fitting = 0.0
+    for step in functional_fit_steps(train, len(ALPHABET), *settings, iterations, seed=seed):
+        fitting += step.seconds
+        for side, cache in caches.items():
+            for key, v in cache.metrics(step.model).items():
+                curves[f"{side}/{key}"][f, step.t] = v
+    return fitting

@@ -34,6 +34,13 @@ from learch_torch.structured import (
     chain_metrics,
     pad_chains,
 )
+from learch_torch.structured.functional import (
+    ExponentCache,
+    FunctionalChainModel,
+    FunctionalForm,
+    functional_fit_steps,
+    unary_gradient,
+)
 from learch_torch.structured.risks import objective
 from learch_torch.tasks.base import FitsOnlyItself, check_query, query_path
 from learch_torch.tasks.data_config import (
@@ -53,6 +60,7 @@ from learch_torch.tasks.ocr.letters import (
 )
 
 TRAIN_ON = ("fold", "rest")
+MODELS = ("linear", "functional")
 
 
 @dataclass(frozen=True)
@@ -83,6 +91,22 @@ class OcrFit:
             return ChainFitSettings(self.risk, self.method, StepSize(self.schedule, self.alpha0), self.l2)
         except ValueError as exc:
             raise ValueError(f"task.fit.{str(exc).replace('step_size.', '')}") from None
+
+
+def functional_form(value: Mapping[str, Any] | FunctionalForm | None) -> FunctionalForm:
+    """``task.functional`` as a :class:`~learch_torch.structured.functional.FunctionalForm` (one-line
+    ``ValueError`` naming ``task.functional.KEY`` on a bad value)."""
+    if isinstance(value, FunctionalForm):
+        return value
+    try:
+        return parse_fields(FunctionalForm, value, "task.functional")
+    except ValueError as exc:
+        msg = str(exc)
+        if msg.startswith("task.functional"):
+            raise
+        raise ValueError(
+            "task.functional." + msg.replace("step_size.", "").replace("regressor.", "")
+        ) from None
 
 
 class LetterDataFormat:
@@ -130,6 +154,10 @@ class OcrTask(FitsOnlyItself):
         train_on: ``fold`` (train on it, test on the rest) | ``rest`` (train on the rest, test on it).
         val_fold: the validation fold (not ``fold``); null: no validation split.
         fit: :class:`OcrFit` fields.
+        model: ``linear`` (the linear chain model) | ``functional`` (learned unary functions, fitted by
+            functional gradient: :mod:`learch_torch.structured.functional`).
+        functional: :class:`~learch_torch.structured.functional.FunctionalForm` fields (the risk and lambda of
+            T are ``fit``'s).
         device: torch device of the features and the model.
         trainer_defaults: trainer options the task sets (``monitor: val/hamming``).
     """
@@ -149,6 +177,8 @@ class OcrTask(FitsOnlyItself):
         train_on: str = "fold",
         val_fold: int | None = 1,
         fit: dict[str, Any] | None = None,
+        model: str = "linear",
+        functional: dict[str, Any] | FunctionalForm = FunctionalForm(),  # noqa: B008 - frozen, shared safely
         device: str = "cpu",
         trainer_defaults: dict[str, Any] | None = None,
     ) -> None:
@@ -163,6 +193,8 @@ class OcrTask(FitsOnlyItself):
         self.fold, self.val_fold = int(fold), val_fold
         self.train_on = check_choice(train_on, TRAIN_ON, "task.train_on")
         self.fit = parse_fields(OcrFit, fit, "task.fit")
+        self.model = check_choice(model, MODELS, "task.model")
+        self.functional = functional_form(functional)
         self.device = device
         self.trainer_defaults = check_trainer_defaults(trainer_defaults)
         self._words: OcrWords | None = None
@@ -201,6 +233,9 @@ class OcrTask(FitsOnlyItself):
         """The subgradient method of ``task.fit`` on the train words, one iteration per step (a pass for
         incremental and online); every report has ``train/`` and ``val/`` Hamming and word error,
         ``train/objective`` (c(w), Eq. 7.4) and ``val/objective`` (c(w) on the validation words)."""
+        if self.model == "functional":
+            yield from self._functional_steps(run)
+            return
         train, val = self.chains("train"), self.chains("val")
         settings = self.fit.settings
         lam = settings.lam(len(train))
@@ -223,7 +258,47 @@ class OcrTask(FitsOnlyItself):
                 row["val/objective"] = objective(step.model, val, settings.risk, lam)
             yield FitReport(step.t, row, step.model, {"lambda": lam})
 
-    def fitted_from_state(self, state: dict[str, Any]) -> ChainModel:
+    def _functional_steps(self, run: FitRun) -> Iterator[FitReport]:
+        """``task.model=functional``: one functional step per iteration (a regressor fitted to the impulses of
+        every training word), with the generator state ``run.resume`` continues from."""
+        train, val = self.chains("train"), self.chains("val")
+        settings = self.fit.settings
+        lam = settings.lam(len(train))
+        start = None if run.resume is None else run.resume.model
+        steps = functional_fit_steps(
+            train,
+            len(ALPHABET),
+            self.functional,
+            settings,
+            run.iterations,
+            run.seed,
+            start if isinstance(start, FunctionalChainModel) else None,
+            0 if run.resume is None else run.resume.iteration,
+            None if run.resume is None else run.resume.state["rng"],
+        )
+        train_cache, val_cache = ExponentCache(train, len(ALPHABET)), ExponentCache(val, len(ALPHABET))
+        for step in steps:
+            row = {"train/objective": step.objective, "time/iteration": step.seconds, **step.stats}
+            row.update({f"train/{k}": v for k, v in train_cache.metrics(step.model).items()})
+            if len(val):
+                row.update({f"val/{k}": v for k, v in val_cache.metrics(step.model).items()})
+                r, _ = unary_gradient(val_cache.unary(step.model), step.model.T, val, settings.risk)
+                row["val/objective"] = float(r.mean()) + 0.5 * lam * float((step.model.T**2).sum())
+            yield FitReport(step.t, row, step.model, {"lambda": lam, "rng": step.rng})
+
+    def fitted_from_state(self, state: dict[str, Any]) -> ChainModel | FunctionalChainModel:
+        if self.model == "functional" or state.get("kind") == "functional":
+            if self.model != "functional" or state.get("kind") != "functional":
+                raise ValueError(
+                    f"the saved model is {'functional' if state.get('kind') == 'functional' else 'linear'} but "
+                    f"task.model={self.model}; set task.model to match the checkpoint's run"
+                )
+            fmodel = FunctionalChainModel.from_state_dict(state, self.device)
+            if fmodel.labels != len(ALPHABET) or fmodel.dim != HEIGHT * WIDTH:
+                raise ValueError(
+                    f"the saved model has {fmodel.labels} labels of {fmodel.dim} features; OCR has 26 of 128"
+                )
+            return fmodel
         model = ChainModel.from_state_dict(state)
         if model.labels != len(ALPHABET) or model.dim != HEIGHT * WIDTH:
             raise ValueError(
@@ -233,7 +308,7 @@ class OcrTask(FitsOnlyItself):
 
     def evaluate_fitted(self, model: FittedModel, split: str) -> dict[str, Any]:
         """``hamming`` and ``word_error`` on ``split``, with its word and letter counts."""
-        assert isinstance(model, ChainModel)
+        assert isinstance(model, (ChainModel, FunctionalChainModel))
         batch = self.chains(split)
         return {"words": len(batch), "letters": int(batch.mask.sum()), **chain_metrics(model, batch)}
 
@@ -241,7 +316,7 @@ class OcrTask(FitsOnlyItself):
         self, model: FittedModel, query: Mapping[str, Any], base_dir: Path | None = None
     ) -> Prediction:
         """Label the letters of ``{"image": PNG}`` (segmented by :func:`~learch_torch.tasks.ocr.glyphs.segment_word`)."""
-        assert isinstance(model, ChainModel)
+        assert isinstance(model, (ChainModel, FunctionalChainModel))
         check_query(query, self.query_keys, "image=WORD.png", self.query_keys, self.name)
         path = query_path(str(query["image"]), base_dir)
         if not path.is_file():

@@ -1,5 +1,5 @@
-"""Build the compiled planners (_core: A*/Dijkstra, _soft: MaxEnt) and bundle the Hydra configs; the rest
-is in pyproject.toml."""
+"""Build the compiled planners (_core: A*/Dijkstra, _soft: MaxEnt) and the arm's clearance kernel
+(chomp._clearance), and bundle the Hydra configs; the rest is in pyproject.toml."""
 
 import shutil
 import sys
@@ -52,6 +52,14 @@ setup(
             sources=["learch_torch/planning/_soft.c"],
             depends=["learch_torch/planning/_heap.h", "learch_torch/planning/_batch.h"],
             # exp/log without errno (the kernels never read it): about a quarter faster soft backups
+            extra_compile_args=extra_compile_args + ([] if sys.platform == "win32" else ["-fno-math-errno"]),
+            extra_link_args=extra_link_args,
+        ),
+        Extension(
+            "learch_torch.chomp._clearance",
+            sources=["learch_torch/chomp/_clearance.c"],
+            depends=["learch_torch/planning/_batch.h"],
+            # sqrt and sin/cos without errno (the kernel never reads it), as _soft
             extra_compile_args=extra_compile_args + ([] if sys.platform == "win32" else ["-fno-math-errno"]),
             extra_link_args=extra_link_args,
         ),

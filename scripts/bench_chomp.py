@@ -5,6 +5,7 @@
     python scripts/bench_chomp.py --methods covariant --variants none --iterations 100 arm.planner.dtype=float64
     python scripts/bench_chomp.py --compare-threads 1,2 --load  # thread counts idle and beside a busy process
     python scripts/bench_chomp.py --checker --load              # the dense check's clearance, 1 and 128 configs
+                                                                # (compiled, torch and the former search)
 
 The planner comes from the Hydra config ``conf/plan_arm.yaml`` (its ``arm`` group, ``conf/arm/wam.yaml``);
 trailing arguments are Hydra overrides. Variants:
@@ -127,9 +128,11 @@ def searched_clearance(checker: DenseCollisionChecker, q: torch.Tensor) -> torch
 
 
 def time_checker(checker: DenseCollisionChecker, sizes: tuple[int, ...], repeats: int) -> list[dict]:
-    """Median wall and CPU time per configuration (us) of the clearance, exact and searched, and of its parts
-    (forward kinematics, the capsules' distances), for random configurations in batches of each size, alternated
-    in one run; with the largest difference of the two clearances (m)."""
+    """Median wall and CPU time per configuration (us) of the clearance, compiled (the checker's path on the CPU),
+    exact in torch and searched, and of the torch path's parts (forward kinematics, the capsules' distances), for
+    random configurations in batches of each size, alternated in one run (each timed call right after an untimed
+    one of the same work); with the largest differences of the compiled and the searched clearances from the
+    torch one (m)."""
     robot, scene = checker.robot, checker.scene
     lo, hi = robot.limits(torch.zeros(robot.dof, dtype=torch.float64))
     g = torch.Generator().manual_seed(0)
@@ -138,7 +141,8 @@ def time_checker(checker: DenseCollisionChecker, sizes: tuple[int, ...], repeats
         q = lo + (hi - lo) * torch.rand(n, robot.dof, generator=g, dtype=torch.float64)
         _, _, a, b, _ = robot.collision_bodies(q, backend="pk")
         work = {
-            "exact": lambda q=q: checker.clearance(q),
+            "compiled": lambda q=q: checker.clearance(q, backend="kernel"),
+            "exact": lambda q=q: checker.clearance(q, backend="torch"),
             "searched": lambda q=q: searched_clearance(checker, q),
             "kinematics": lambda q=q: robot.collision_bodies(q, backend="pk"),
             "capsules exact": lambda a=a, b=b: scene.segment_distance(a, b),
@@ -146,16 +150,17 @@ def time_checker(checker: DenseCollisionChecker, sizes: tuple[int, ...], repeats
         }
         wall: dict[str, list[float]] = {k: [] for k in work}
         cpu: dict[str, list[float]] = {k: [] for k in work}
-        for f in work.values():
-            f()  # warm up
         for _ in range(repeats):
             for k, f in work.items():
+                f()  # warm up: the timed call finds its code and data in cache, as in a planner's loop
                 t0, c0 = time.perf_counter(), time.process_time()
                 f()
                 wall[k].append((time.perf_counter() - t0) * 1e6 / n)
                 cpu[k].append((time.process_time() - c0) * 1e6 / n)
-        diff = float((checker.clearance(q) - searched_clearance(checker, q)).abs().max())
-        row = {"configurations": n, "max_difference_m": diff}
+        exact = checker.clearance(q, backend="torch")
+        diff = float((exact - searched_clearance(checker, q)).abs().max())
+        compiled = float((exact - checker.clearance(q, backend="kernel")).abs().max())
+        row = {"configurations": n, "max_difference_m": diff, "compiled_difference_m": compiled}
         for k in work:
             row[k] = {"wall_us": statistics.median(wall[k]), "cpu_us": statistics.median(cpu[k])}
         rows.append(row)
@@ -174,11 +179,13 @@ def report_checker(checker: DenseCollisionChecker, load: bool, repeats: int = 20
             row["competitor"] = busy
             parts = ", ".join(f"{k} {v['wall_us']:.1f}" for k, v in row.items() if isinstance(v, dict))
             ratio = row["searched"]["wall_us"] / row["exact"]["wall_us"]
-            cpu = f"CPU exact {row['exact']['cpu_us']:.1f}, searched {row['searched']['cpu_us']:.1f}"
+            speedup = row["exact"]["wall_us"] / row["compiled"]["wall_us"]
+            cpu = ", ".join(f"{k} {row[k]['cpu_us']:.1f}" for k in ("compiled", "exact", "searched"))
             print(
                 f"checker, {row['configurations']} configuration(s){' +1 busy process' if busy else ''}: "
-                f"us per configuration (wall, median of {repeats}): {parts}; {cpu}; searched/exact {ratio:.1f}x; "
-                f"largest clearance difference {row['max_difference_m']:.1e} m",
+                f"us per configuration (wall, median of {repeats}): {parts}; CPU {cpu}; exact/compiled "
+                f"{speedup:.0f}x, searched/exact {ratio:.1f}x; largest clearance difference from exact: compiled "
+                f"{row['compiled_difference_m']:.1e} m, searched {row['max_difference_m']:.1e} m",
                 flush=True,
             )
             out.append(row)
@@ -236,7 +243,7 @@ def main() -> None:
     parser.add_argument(
         "--checker",
         action="store_true",
-        help="time the dense check's clearance (exact and the former search) on the first scene and exit",
+        help="time the dense check's clearance (compiled, torch and the former search) on the first scene and exit",
     )
     parser.add_argument("--out", default="results.json")
     parser.add_argument("--seed", type=int, default=0, help="seeds are seed + problem index")

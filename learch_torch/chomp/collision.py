@@ -4,7 +4,8 @@ It shares nothing with the optimiser but the robot's body model: forward kinemat
 (not the optimiser's kernel), exact box distances (not the distance field), capsules tested as capsules (not
 as the optimiser's covering spheres), and the trajectory linearly interpolated in configuration space at
 ``upsample`` times the waypoint resolution. A configuration is collision-free when every sphere and capsule
-clears every box by more than ``margin``.
+clears every box by more than ``margin``. On the CPU the clearance is computed by the compiled kernel
+(:mod:`learch_torch.chomp.fast_clearance`); the torch path (``backend="torch"``) is its oracle and runs on CUDA.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
+from learch_torch.chomp.fast_clearance import FastClearance
 from learch_torch.chomp.robot import ArmRobot
 from learch_torch.chomp.scene import Scene
 
@@ -59,6 +61,8 @@ class DenseCollisionChecker:
         upsample: configurations checked per waypoint interval (4 in the benchmark).
         limit_tolerance: slack on the joint limits (rad).
         margin: safety margin (m): a trajectory is collision-free only when its clearance exceeds it.
+        threads: threads of the compiled clearance (None: torch's intra-op thread count at each call, which the
+            planner sets from its budget).
     """
 
     def __init__(
@@ -68,6 +72,7 @@ class DenseCollisionChecker:
         upsample: int = 4,
         limit_tolerance: float = 1e-6,
         margin: float = 0.0,
+        threads: int | None = None,
     ):
         if upsample < 1:
             raise ValueError(f"upsample must be >= 1, got {upsample}")
@@ -76,9 +81,32 @@ class DenseCollisionChecker:
         self.scene, self.robot, self.upsample = scene, robot, int(upsample)
         self.limit_tolerance = float(limit_tolerance)
         self.margin = float(margin)
+        self.threads = threads
+        self._fast: tuple[Scene, ArmRobot, FastClearance] | None = None
 
-    def clearance(self, q: Tensor, chunk: int = 4096) -> Tensor:
-        """Smallest clearance (m) of the body to the boxes at configurations ``(N, m) -> (N,)``."""
+    def fast(self) -> FastClearance:
+        """The compiled clearance of this scene and robot (built at the first call, again if either changed)."""
+        if self._fast is None or self._fast[0] is not self.scene or self._fast[1] is not self.robot:
+            self._fast = (self.scene, self.robot, FastClearance(self.scene, self.robot))
+        return self._fast[2]
+
+    def clearance(self, q: Tensor, chunk: int = 4096, backend: str = "auto") -> Tensor:
+        """Smallest clearance (m) of the body to the boxes at configurations ``(N, m) -> (N,)``.
+
+        Args:
+            q: joint angles.
+            chunk: configurations per forward-kinematics block (torch path).
+            backend: ``"kernel"`` (compiled, float64 on the CPU), ``"torch"`` (pytorch-kinematics and
+                :meth:`Scene.segment_distance <learch_torch.chomp.scene.Scene.segment_distance>`, in the dtype
+                and device of ``q``: the oracle) or ``"auto"`` (the kernel for CPU tensors, else torch).
+        """
+        if backend == "auto":
+            backend = "kernel" if q.device.type == "cpu" else "torch"
+        if backend == "kernel":
+            threads = torch.get_num_threads() if self.threads is None else self.threads
+            return self.fast()(q, threads=threads)
+        if backend != "torch":
+            raise ValueError(f"backend must be 'auto', 'kernel' or 'torch', got {backend!r}")
         out = []
         with torch.no_grad():
             for i in range(0, q.shape[0], chunk):

@@ -8,7 +8,8 @@ Planners: CHOMP (covariant descent and HMC, with restarts and RRT initialisation
 ``scripts/bench_chomp.py``) on all pairs of a scene in one batch, and covariant descent one problem per call;
 OMPL (optional: the ``ompl`` extra, or ``pip install ompl``) RRT-Connect with path simplification and one
 asymptotically optimal planner (``--ao-planner``, BIT* by default) with a time budget, both with the dense
-check's clearance (``DenseCollisionChecker.clearance`` > margin) as the state validity test and edges checked
+check's compiled clearance (``DenseCollisionChecker.fast``, the kernel ``DenseCollisionChecker.clearance`` runs on
+the CPU, > margin) as the state validity test and edges checked
 every ``--resolution`` rad of joint-space distance. Every path (CHOMP's waypoints; OMPL's path interpolated to
 as many states) is judged by the planner's dense check at 4x finer interpolation. Reported per planner: solved,
 median and 90th-percentile seconds per problem (a batch's time divided by its problems for the batched runs),
@@ -28,6 +29,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import torch
 from bench_chomp import CONF, overrides_for, scenes
 from hydra import compose, initialize_config_dir
@@ -120,11 +122,10 @@ def ompl_solver(
         bounds.setLow(j, float(lo[j]))
         bounds.setHigh(j, float(hi[j]))
     space.setBounds(bounds)
-    checker, margin = planner.checker, planner.checker.margin
+    fast, margin = planner.checker.fast(), planner.checker.margin  # the dense check's compiled clearance
 
     def valid(s) -> bool:
-        q = torch.tensor([[s[j] for j in range(m)]], dtype=torch.float64)
-        return bool(checker.clearance(q)[0] > margin)
+        return bool(fast.array(np.array([[s[j] for j in range(m)]]))[0] > margin)
 
     def solve(start: torch.Tensor, goal: torch.Tensor) -> tuple[torch.Tensor, float]:
         ss = og.SimpleSetup(space)

@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from learch_torch.chomp import ArmRobot, DenseCollisionChecker, household_scene
-from learch_torch.chomp import _clearance
+from learch_torch.chomp import ArmRobot, DenseCollisionChecker, _clearance, household_scene
 from learch_torch.chomp.body import BodySegment
 from learch_torch.chomp.collision import upsample_trajectory
 from learch_torch.chomp.families import LAYOUTS, layout
@@ -88,7 +87,9 @@ def test_general_joint_axes_and_fixed_joints_match_pytorch_kinematics(tmp_path):
         BodySegment("l3", (0.0, 0.0, 0.0), (0.0, 0.1, 0.0), 0.02, 3),
     )
     robot = ArmRobot.from_urdf(path, end_link="l3", body=body)
-    scene = Scene((Box("a", (0.3, 0.0, 0.4), (0.2, 0.3, 0.1), 0.5), Box("b", (0.0, 0.3, 0.6), (0.1, 0.1, 0.4))))
+    scene = Scene(
+        (Box("a", (0.3, 0.0, 0.4), (0.2, 0.3, 0.1), 0.5), Box("b", (0.0, 0.3, 0.6), (0.1, 0.1, 0.4)))
+    )
     q = _random_configurations(robot, 300, seed=3)
     fast = FastClearance(scene, robot)
     np.testing.assert_allclose(
@@ -103,7 +104,12 @@ def test_a_scene_of_many_turned_boxes_equals_the_torch_clearance(wam):
     """700 small boxes, each turned: more than the kernel's work space on the stack holds, so it allocates."""
     rng = np.random.default_rng(7)
     boxes = tuple(
-        Box(f"b{i}", tuple(rng.uniform([0.35, -1.0, -0.3], [1.1, 1.0, 1.2])), tuple(rng.uniform(0.005, 0.03, 3)), y)
+        Box(
+            f"b{i}",
+            tuple(rng.uniform([0.35, -1.0, -0.3], [1.1, 1.0, 1.2])),
+            tuple(rng.uniform(0.005, 0.03, 3)),
+            y,
+        )
         for i, y in enumerate(rng.uniform(-np.pi, np.pi, 700))
     )
     scene = Scene(boxes)
@@ -164,3 +170,14 @@ def test_bad_input_is_one_line_errors(wam):
         fast.frames(bad)
     with pytest.raises(ValueError, match="threads must be a positive integer"):
         fast(q, threads=0)
+
+
+def test_the_numpy_entry_equals_the_tensor_one(wam):
+    fast = FastClearance(household_scene(), wam)
+    q = _random_configurations(wam, 20, seed=9)
+    assert np.array_equal(fast.array(q.numpy()), fast(q).numpy())
+    assert np.array_equal(fast.array(q.numpy()[:1].astype(np.float32)), fast(q[:1].float().double()).numpy())
+    with pytest.raises(ValueError, match=r"configurations must be \(N, 7\), got shape \(7,\)"):
+        fast.array(q.numpy()[0])
+    with pytest.raises(ValueError, match="configurations must be floating point"):
+        fast.array(q.numpy().astype(np.int64))

@@ -320,6 +320,10 @@ static int check_model(Py_buffer *v, const Py_ssize_t *n, int *dims)
             return -1;
         }
     }
+    if (m < 1) {
+        PyErr_SetString(PyExc_ValueError, "the chain needs at least one joint");
+        return -1;
+    }
     for (Py_ssize_t i = 0; i < S + C; ++i) {
         const int64_t f = i < S ? sf[i] : cf[i - S];
         if (f < 0 || f >= F) {

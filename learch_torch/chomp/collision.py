@@ -1,9 +1,9 @@
 """An independent dense collision check: body spheres against the exact boxes (10.3.2's success test).
 
-It shares nothing with the optimiser but the robot's body model: forward kinematics by pytorch-kinematics
-(not the optimiser's kernel), exact box distances (not the distance field), capsules tested as capsules (not
-as the optimiser's covering spheres), and the trajectory linearly interpolated in configuration space at
-``upsample`` times the waypoint resolution. A configuration is collision-free when every sphere and capsule
+It shares nothing with the optimiser but the robot's body model: forward kinematics by pytorch-kinematics or
+the compiled kernel equal to it (not the optimiser's kernel), exact box distances (not the distance field),
+capsules tested as capsules (not as the optimiser's covering spheres), and the trajectory linearly
+interpolated in configuration space at ``upsample`` times the waypoint resolution. A configuration is collision-free when every sphere and capsule
 clears every box by more than ``margin``. On the CPU the clearance is computed by the compiled kernel
 (:mod:`learch_torch.chomp.fast_clearance`); the torch path (``backend="torch"``) is its oracle and runs on CUDA.
 """

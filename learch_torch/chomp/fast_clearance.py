@@ -31,7 +31,9 @@ __all__ = ["FastClearance"]
 
 
 def _f64(x: Tensor | np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(np.asarray(x.detach().cpu() if isinstance(x, Tensor) else x, dtype=np.float64))
+    return np.ascontiguousarray(
+        np.asarray(x.detach().cpu() if isinstance(x, Tensor) else x, dtype=np.float64)
+    )
 
 
 def _i64(x: Tensor | np.ndarray) -> np.ndarray:
@@ -91,12 +93,30 @@ class FastClearance:
         Returns:
             ``(N,)`` clearances, negative in collision, in the dtype and device of ``q``.
         """
-        threads = as_threads(threads)
         _, arr = self._configurations(q)
-        out = np.empty(arr.shape[0])
-        _clearance.clearance(self._model, arr, out, threads)
-        result = torch.from_numpy(out)
-        return result if q.dtype == torch.float64 and q.device.type == "cpu" else result.to(device=q.device, dtype=q.dtype)
+        result = torch.from_numpy(self.array(arr, threads))
+        return (
+            result
+            if q.dtype == torch.float64 and q.device.type == "cpu"
+            else result.to(device=q.device, dtype=q.dtype)
+        )
+
+    def array(self, q: np.ndarray, threads: int | None = 1) -> np.ndarray:
+        """:meth:`__call__` for NumPy configurations ``(N, m) -> (N,)`` float64, with the least overhead (one
+        state at a time, as a sampling planner's validity test calls it).
+
+        Args:
+            q: ``(N, m)`` joint angles, finite.
+            threads: worker threads (None: the CPUs this process may use).
+        """
+        if not isinstance(q, np.ndarray) or q.ndim != 2 or q.shape[1] != self.dof:
+            shape = tuple(q.shape) if isinstance(q, np.ndarray) else type(q).__name__
+            raise ValueError(f"configurations must be (N, {self.dof}), got shape {shape}")
+        if not np.issubdtype(q.dtype, np.floating):
+            raise ValueError(f"configurations must be floating point, got {q.dtype}")
+        out = np.empty(q.shape[0])
+        _clearance.clearance(self._model, np.ascontiguousarray(q, dtype=np.float64), out, as_threads(threads))
+        return out
 
     def frames(self, q: Tensor) -> Tensor:
         """The kernel's world frames ``T_world_frame`` ``(N, F, 4, 4)`` float64 at configurations ``(N, m)``, frames

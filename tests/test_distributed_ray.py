@@ -253,22 +253,13 @@ def test_additive_learch_runs_on_ray_as_locally(pool, tmp_path):
     assert_same_history(local.history, result.history)
 
 
-@pytest.mark.slow
-def test_learch_train_with_the_ray_backend(tmp_path):
+def test_learch_train_with_the_ray_backend_refuses_no_workers_in_one_line(tmp_path):
+    """A bad worker count is one line before any cluster starts (a whole ``learch-train trainer.backend=ray``
+    run is tests/test_scale_feature_cache.py's and docs/scale.md's)."""
     pytest.importorskip("ray", reason="trainer.backend=ray needs the ray extra (pip install ray)")
     from helpers import run_script
 
-    common = [f"task.data.root={EXAMPLE}", "trainer.backend=ray", "logger=none", "regressor.members=2"]
-    run_script(
-        "train.py",
-        *common,
-        "trainer.iterations=1",
-        "regressor.steps=10",
-        f"hydra.run.dir={tmp_path / 'a'}",
-    )
-    from learch_torch.io.checkpoint import load_checkpoint
-
-    assert load_checkpoint(tmp_path / "a" / "checkpoints" / "last.pt")["iteration"] == 1
+    common = [f"task.data.root={EXAMPLE}", "trainer.backend=ray", "logger=none"]
     bad = run_script(
         "train.py", *common, "trainer.ray.workers=0", f"hydra.run.dir={tmp_path / 'b'}", check=False
     )

@@ -88,6 +88,9 @@ def test_learch_train_with_the_feature_cache(tmp_path):
     )
     for s in range(2):  # each of the 2 workers its own folder
         assert list((tmp_path / "c" / f"shard_{s}_of_2" / "train").glob("block_*.npy")), s
+    from learch_torch.io.checkpoint import load_checkpoint  # the Ray run's checkpoint, as a local run's
+
+    assert load_checkpoint(tmp_path / "b" / "checkpoints" / "last.pt")["iteration"] == 1
 
 
 @pytest.mark.parametrize("hook", [True, False])

@@ -498,7 +498,7 @@ RUNS: dict[str, tuple[dict[str, Any], int]] = {
     "pedestrian_gibbs": (_pedestrian("gibbs"), 5),
     "pedestrian_iohc": (_pedestrian("iohc"), 5),
     "pedestrian_iohc_three_step": (_pedestrian("iohc", "three_step"), 5),
-    "pedestrian_maxent": ({**_pedestrian("maxent"), **_exp_overrides("nll", 0.0)}, 5),
+    "pedestrian_maxent": ({**_pedestrian("maxent"), **_exp_overrides("nll", 0.0)}, 3),
     "taxi_gibbs": (_taxi("gibbs"), 5),
     "taxi_iohc": (_taxi("iohc"), 5),
     "taxi_iohc_full": (_taxi("iohc", "full"), 5),

@@ -56,3 +56,16 @@ def test_quick_run_writes_the_table(tmp_path):
     assert "default_planner" in (tmp_path / "table.md").read_text()
     assert set(r["means"]) == {"learned", "default_planner", "uniform"}
     assert r["seeds"] == [10] and len(r["paired"]) == 2 * 3
+
+
+@pytest.mark.slow
+def test_quick_curve_sets_the_training_scenes(tmp_path):
+    import json
+
+    from learch_torch.experiments.arm_baselines import main
+
+    main(["--quick", "--curve", "2", "--out", str(tmp_path)])
+    r = json.loads((tmp_path / "results.json").read_text())
+    assert r["sizes"] == [2] and r["seeds"] == [10] and r["iterations"] == 2
+    assert set(r["curve/learned"]) == {"2/default_planner", "2/uniform"}
+    assert "seeds learned wins" in (tmp_path / "table.md").read_text()

@@ -126,3 +126,20 @@ def test_quick_run_writes_the_table(tmp_path):
     assert set(r["means"]) == {"learned", "fixed_cell", "nearest_neighbour", "regressor"}
     assert r["seeds"] == [0] and r["quick"] is True
     assert len(r["paired"]) == 3 * 2
+
+
+@pytest.mark.slow
+def test_quick_curve_writes_every_size(tmp_path):
+    import json
+
+    from learch_torch.experiments.grasp_baselines import main
+
+    main(["--quick", "--curve", "3", "2", "--out", str(tmp_path), "--cache", str(tmp_path / "cache")])
+    r = json.loads((tmp_path / "results.json").read_text())
+    assert r["sizes"] == [2, 3] and r["seeds"] == [0]
+    assert set(r["curve/learned"]) == {
+        f"{n}/{b}" for n in (2, 3) for b in ("fixed_cell", "nearest_neighbour", "regressor")
+    }
+    items = [len(r[f"size/{n}"]["per_item"][0]["learned"]["fingertip_loss_cm"]) for n in (2, 3)]
+    assert items == [2, 2]  # the same test examples at every size
+    assert (tmp_path / "curve.png").is_file() and "seed SE" in (tmp_path / "table.md").read_text()

@@ -19,6 +19,7 @@ are disjoint from them.
 
     python scripts/repro_arm_baselines.py            # seeds 10 11 12, docs/results/arm_baselines.md
     python scripts/repro_arm_baselines.py --quick    # 1 scene per split, 2 iterations (the test)
+    python scripts/repro_arm_baselines.py --curve 1 3 6 --out outputs/repro_arm_curve   # learning curve
 """
 
 from __future__ import annotations
@@ -34,7 +35,13 @@ from learch_torch.apps.common import load_trained
 from learch_torch.core.evaluation import example_costs
 from learch_torch.core.example import ExampleSet
 from learch_torch.experiments.common import start
-from learch_torch.experiments.common_baselines import Study, scratch, study_parser, train_run
+from learch_torch.experiments.common_baselines import (
+    Study,
+    curve_sizes,
+    scratch,
+    study_parser,
+    train_run,
+)
 from learch_torch.planning.elements import ElementPlan
 from learch_torch.tasks.arm import ArmTask, ChompElementPlanner
 
@@ -93,6 +100,15 @@ STUDY = Study(TITLE, LEARNED, BASELINES, METRICS, run_seed)
 def parser() -> argparse.ArgumentParser:
     """The command line of ``scripts/repro_arm_baselines.py``."""
     p = study_parser(__doc__, "arm", [10, 11, 12], 15)
+    p.add_argument(
+        "--curve",
+        type=int,
+        nargs="+",
+        metavar="SCENES",
+        help="a learning curve instead: the study at each of these training-scene counts "
+        "(task.data.generated.num_train; same seeds, hence the same val and test scenes), written to "
+        "OUT/curve.png and table.md",
+    )
     return p
 
 
@@ -100,4 +116,9 @@ def main(argv: list[str] | None = None) -> None:
     """Parse ``argv`` (default: the command line), run every seed, write results.json, table.md and plot.png."""
     a = parser().parse_args(argv)
     seeds, extra = (a.seeds[:1], QUICK) if a.quick else (a.seeds, [f"trainer.iterations={a.iterations}"])
-    STUDY.run(start(a), seeds, extra, quick=bool(a.quick), iterations=2 if a.quick else a.iterations)
+    iterations = 2 if a.quick else a.iterations
+    if a.curve:
+        sizes, extra = curve_sizes(a.curve, "task.data.generated.num_train", extra)
+        STUDY.curve(start(a), seeds, sizes, extra, quick=bool(a.quick), iterations=iterations)
+    else:
+        STUDY.run(start(a), seeds, extra, quick=bool(a.quick), iterations=iterations)

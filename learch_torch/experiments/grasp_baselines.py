@@ -19,6 +19,7 @@ Simulations are cached in ``--cache`` so a rerun skips them.
 
     python scripts/repro_grasp_baselines.py            # seeds 0 1 2, docs/results/grasp_baselines.md
     python scripts/repro_grasp_baselines.py --quick    # 3 tiny objects, a 4 x 3 x 2 grid, 2 iterations (the test)
+    python scripts/repro_grasp_baselines.py --curve 6 12 24 48 --out outputs/repro_grasp_curve   # learning curve
 """
 
 from __future__ import annotations
@@ -35,7 +36,13 @@ from learch_torch.apps.common import load_trained
 from learch_torch.core.evaluation import example_costs
 from learch_torch.core.example import ExampleSet
 from learch_torch.experiments.common import start
-from learch_torch.experiments.common_baselines import Study, scratch, study_parser, train_run
+from learch_torch.experiments.common_baselines import (
+    Study,
+    curve_sizes,
+    scratch,
+    study_parser,
+    train_run,
+)
 
 TITLE = "Grasp: learned against the best fixed cell, nearest neighbour and a regressor (paired per example)"
 LEARNED = ("learned",)
@@ -85,6 +92,15 @@ def parser() -> argparse.ArgumentParser:
     p = study_parser(__doc__, "grasp", [0, 1, 2])
     p.add_argument("--cache", default="outputs/grasp_cache", help="task.cache_dir: simulations kept on disk")
     p.add_argument("--objects", type=int, default=12, help="task.data.generated.num_train (training objects)")
+    p.add_argument(
+        "--curve",
+        type=int,
+        nargs="+",
+        metavar="OBJECTS",
+        help="a learning curve instead: the study at each of these training-object counts (same seeds, hence "
+        "the same val and test objects; the training objects of a smaller count are the first of a larger), "
+        "written to OUT/curve.png and table.md",
+    )
     return p
 
 
@@ -92,8 +108,10 @@ def main(argv: list[str] | None = None) -> None:
     """Parse ``argv`` (default: the command line), run every seed, write results.json, table.md and plot.png."""
     a = parser().parse_args(argv)
     cache = [f"task.cache_dir={a.cache}"] if a.cache else []
-    if a.quick:
-        seeds, extra = a.seeds[:1], [*QUICK, *cache]
+    seeds, extra = (a.seeds[:1], [*QUICK, *cache]) if a.quick else (a.seeds, cache)
+    if a.curve:
+        sizes, extra = curve_sizes(a.curve, "task.data.generated.num_train", extra)
+        STUDY.curve(start(a), seeds, sizes, extra, quick=bool(a.quick))
     else:
-        seeds, extra = a.seeds, [f"task.data.generated.num_train={a.objects}", *cache]
-    STUDY.run(start(a), seeds, extra, quick=bool(a.quick), train_objects=a.objects)
+        objects = [] if a.quick else [f"task.data.generated.num_train={a.objects}"]
+        STUDY.run(start(a), seeds, [*objects, *extra], quick=bool(a.quick), train_objects=a.objects)

@@ -118,17 +118,12 @@ def finish(
     ax.axhline(0.0, color="k", lw=0.5)
     ax.set_xlabel("fraction of test items (sorted)")
     ax.set_ylabel(f"{first}: learned - baseline")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "plot.png", dpi=100)
-    plt.close(fig)
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout
+    _save_figure(plt, fig, ax, out / "plot.png")
     results.update(
         fields,
         items=[len(s[learned[0]][first]) for s in per_seed],
         per_item=per_item_lists(per_seed),
-        commit=commit.strip(),
-        machine=platform.node(),
+        **provenance(),
     )
     save(out, title, results, table)
 
@@ -180,10 +175,21 @@ def plot_curve(out: Path, per_size: Mapping[int, PerSeed], metric: str) -> None:
     ax.set_xticks(sizes, [str(n) for n in sizes])
     ax.set_xlabel("training-set size")
     ax.set_ylabel(f"test {metric} (mean over seeds; bars: seed range)")
+    _save_figure(plt, fig, ax, out / "curve.png")
+
+
+def _save_figure(plt: Any, fig: Any, ax: Any, path: Path) -> None:
+    """Legend, tight layout, ``path`` at 100 dpi, and the figure closed."""
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(out / "curve.png", dpi=100)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def provenance() -> dict[str, str]:
+    """The ``commit`` (short hash of HEAD) and ``machine`` (host name) a result was measured on."""
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout
+    return {"commit": commit.strip(), "machine": platform.node()}
 
 
 @dataclass(frozen=True)
@@ -254,10 +260,7 @@ class Study:
             results[f"size/{size}"] = {**res, "per_item": per_item_lists(per_seed)}
             table += f"Training size {size}, every metric:\n\n{t}\n"
         plot_curve(out, per_size, first)
-        commit = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True
-        ).stdout
-        results.update(commit=commit.strip(), machine=platform.node())
+        results.update(provenance())
         save(out, f"{self.title}: learning curve", results, table)
 
 
@@ -317,6 +320,7 @@ __all__ = [
     "paired",
     "per_item_lists",
     "plot_curve",
+    "provenance",
     "pooled_means",
     "scratch",
     "train_run",

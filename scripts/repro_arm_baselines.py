@@ -5,6 +5,7 @@ The study is ``learch_torch.experiments.arm_baselines`` (``--help`` lists the op
 
     python scripts/repro_arm_baselines.py            # seeds 10 11 12: docs/results/arm_baselines.md
     python scripts/repro_arm_baselines.py --quick    # 1 scene per split, 2 iterations
+    python scripts/repro_arm_baselines.py --curve 1 3 6 --out outputs/repro_arm_curve   # learning curve
 """
 
 from learch_torch.experiments.arm_baselines import main

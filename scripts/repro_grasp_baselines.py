@@ -5,6 +5,7 @@ The study is ``learch_torch.experiments.grasp_baselines`` (``--help`` lists the 
 
     python scripts/repro_grasp_baselines.py            # seeds 0 1 2: docs/results/grasp_baselines.md
     python scripts/repro_grasp_baselines.py --quick    # 3 tiny objects, seconds
+    python scripts/repro_grasp_baselines.py --curve 6 12 24 48 --out outputs/repro_grasp_curve   # learning curve
 """
 
 from learch_torch.experiments.grasp_baselines import main

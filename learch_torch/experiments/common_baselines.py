@@ -172,9 +172,11 @@ def plot_curve(out: Path, per_size: Mapping[int, PerSeed], metric: str) -> None:
         err = np.stack([mid - seed_means.min(1), seed_means.max(1) - mid])
         ax.errorbar(sizes, mid, yerr=err, marker="o", capsize=3, label=name)
     ax.set_xscale("log")
+    ax.minorticks_off()
     ax.set_xticks(sizes, [str(n) for n in sizes])
     ax.set_xlabel("training-set size")
-    ax.set_ylabel(f"test {metric} (mean over seeds; bars: seed range)")
+    ax.set_ylabel(f"test {metric}")
+    ax.set_title("mean over seeds; bars: the seeds' range", fontsize=9)
     _save_figure(plt, fig, ax, out / "curve.png")
 
 

@@ -4,7 +4,8 @@ The fresh-venv test follows the README's pip steps (torch first, then ``pip inst
 checkout) and runs the tools from that environment, then a newcomer's walk-through of README and docs/cli.md
 (``tests/walkthrough.sh``: install, own data, help and typos, a failed start, train, resume and its conflicts,
 predict with quoted brackets, a scale note, evaluate with a missing split and pictures, another task's data, a
-transposed demonstration) in bash and in zsh, each step asserting the message or file a user looks for. It is grouped (``xdist_group("install")``) so that ``make
+transposed demonstration) in bash, each step asserting the message or file a user looks for, and in zsh, where
+every tool command must get bash's very words. It is grouped (``xdist_group("install")``) so that ``make
 test``'s two workers never build two environments at once. The other tests check the same promises in this
 process: pyproject installs exactly the tools of ``learch_torch.tools``, each answers ``--help`` and
 ``--version``, and every extra the docs write exists.
@@ -117,13 +118,18 @@ def test_the_documented_pip_install_in_a_fresh_venv_gives_every_tool(tmp_path):
         work,
     )
     assert len(list((work / "d" / "train").glob("*.json"))) == 1
-    # the newcomer's walk-through (tests/walkthrough.sh) with these installed tools, in bash and in zsh
-    for shell in ("bash", "zsh"):
-        if shutil.which(shell) is None:
-            print(f"note: no {shell} on PATH; the walk-through in {shell} is skipped")
-            continue
-        out = _run([shell, ROOT / "tests" / "walkthrough.sh", bin_dir, tmp_path / f"walk-{shell}"], work)
+    # the newcomer's walk-through (tests/walkthrough.sh) with these installed tools in bash; then in zsh over the
+    # same folder, where every tool command must get exactly bash's words (so the tools behave alike)
+    walk, words = tmp_path / "walk", {shell: tmp_path / f"words-{shell}.txt" for shell in ("bash", "zsh")}
+    out = _run(["bash", ROOT / "tests" / "walkthrough.sh", bin_dir, walk, words["bash"]], work)
+    assert out.strip().endswith("walkthrough: every step passed"), out
+    assert words["bash"].read_text().count("\n") >= 20  # each of its tool commands recorded
+    if shutil.which("zsh") is None:
+        print("note: no zsh on PATH; the walk-through's words in zsh are not checked")
+    else:
+        out = _run(["zsh", ROOT / "tests" / "walkthrough.sh", bin_dir, walk, words["zsh"], "words"], work)
         assert out.strip().endswith("walkthrough: every step passed"), out
+        assert words["zsh"].read_text() == words["bash"].read_text()
 
 
 def test_pyproject_installs_exactly_the_tools_of_learch_torch_tools():

@@ -1,11 +1,16 @@
 # A newcomer's first hour, as README.md and docs/cli.md tell it, with the installed tools of a fresh virtual
-# environment: tests/test_install.py runs this file with bash and with zsh (macOS's default shell), as
-# `SHELL walkthrough.sh BIN_DIR WORK_DIR`. Each step asserts the message or the file a user would look for; the
-# first failure prints the step and what the tool said. Written in the common subset of bash and zsh: every
-# variable quoted (zsh does not split words), bracketed values quoted as the docs quote them.
+# environment: tests/test_install.py runs this file with bash, as `bash walkthrough.sh BIN_DIR WORK_DIR LOG`,
+# and then with zsh (macOS's default shell) in the same WORK_DIR as `zsh walkthrough.sh BIN_DIR WORK_DIR LOG2
+# words`. Each step asserts the message or the file a user would look for; the first failure prints the step and
+# what the tool said. Every tool command's words are appended to LOG (one line each); with `words` the commands
+# are recorded, not run, so the test can check that zsh hands every tool the very words bash does (the tools
+# then behave alike). Written in the common subset of bash and zsh: every variable quoted (zsh does not split
+# words), bracketed values quoted as the docs quote them.
 set -eu
 BIN=$1
 WORK=$2
+LOG=${3:-}
+MODE=${4:-run}
 mkdir -p "$WORK"
 cd "$WORK"
 STEP=start
@@ -18,16 +23,31 @@ fail() {
     tail -n 20 err.txt >&2 || true
     exit 1
 }
+# record CMD...: CMD's words, one line, appended to LOG; status 1 in the words mode (do not run it)
+record() {
+    if [ -n "$LOG" ]; then
+        printf '<%s>' "$@" >>"$LOG"
+        echo >>"$LOG"
+    fi
+    if [ "$MODE" = words ]; then return 1; fi
+}
 # ok CMD...: the command succeeds
-ok() { "$@" >out.txt 2>err.txt || fail "failed: $*"; }
+ok() {
+    if ! record "$@"; then return 0; fi
+    "$@" >out.txt 2>err.txt || fail "failed: $*"
+}
 # refused CMD...: the command fails with one line on stderr that starts with "error: " (no traceback)
 refused() {
+    if ! record "$@"; then return 0; fi
     if "$@" >out.txt 2>err.txt; then fail "should have failed: $*"; fi
     [ "$(grep -c '^error: ' err.txt)" = 1 ] || fail "not one error line: $*"
     if grep -q 'Traceback' err.txt; then fail "a traceback: $*"; fi
 }
 # says FILE TEXT: FILE holds TEXT (fixed string)
-says() { grep -qF -- "$2" "$1" || fail "'$2' not in $1"; }
+says() {
+    if [ "$MODE" = words ]; then return 0; fi
+    grep -qF -- "$2" "$1" || fail "'$2' not in $1"
+}
 
 STEP="1. install: every tool, --version, python -m learch_torch"
 ok "$BIN/learch-train" --version

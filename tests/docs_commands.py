@@ -353,6 +353,8 @@ SMALL_DATA = {
     "taxi": "task.data.generated.num_train=10 task.data.generated.num_val=5 task.data.generated.num_test=5",
     "arm": "task.data.generated.num_train=1 task.data.generated.num_val=1 task.data.generated.num_test=1"
     " task.data.generated.problems_per_scene=2",
+    "footstep_heuristic": "task.data.generated.num_train=2 task.data.generated.num_val=1"
+    " task.data.generated.num_test=1",
 }
 """Generated data of a few seconds per task (applied when the command reads no data.root)."""
 SMALL_TASK = {

@@ -229,7 +229,9 @@ def test_train_resume_evaluate_predict_through_the_command_line(tmp_path):
     row = next(r for r in resumed["history"] if r["iteration"] == 3)
     for k in ("objective", "move_accuracy", "rollout_failures"):  # the restored policy: the same numbers
         assert metrics[k] == pytest.approx(row[f"val/{k}"], rel=1e-9), (k, metrics, row)
-    assert "baseline_uniform" in metrics
+    assert (
+        "baseline_uniform" in metrics and "objective" not in metrics["baseline_uniform"]
+    )  # NLL vs MMP units
     answer = json.loads((tmp_path / "pred" / "prediction.json").read_text())
     assert answer["path"][0] == [1, 2] and answer["rollout"] in ("reached", "loop", "step_cap")
     assert (answer["rollout"] == "reached") == (answer["path"][-1] == [37, 35])

@@ -19,6 +19,7 @@ from learch_torch.apps.common import (
 from learch_torch.apps.pictures import pictures_dir, split_pictures
 from learch_torch.core.evaluation import evaluate as evaluate_examples
 from learch_torch.core.example import ExampleSet
+from learch_torch.core.policy import path_policy
 from learch_torch.core.task import HasBaselineMetrics, HasBaselines
 
 
@@ -66,6 +67,10 @@ def evaluate(
         say(split_pictures(trained.task, examples, costs, plans, pictures_dir(cfg.checkpoint, cfg.split)))
     uniform = examples.costs(lambda _b, block: torch.zeros(block.shape[0], dtype=torch.float64), torch.exp)
     baseline, _, _ = evaluate_examples(examples, uniform, trained.objective, trained.task, cfg.threads)
+    if (
+        path_policy(model) is not None
+    ):  # a policy's objective is its moves' NLL: the MMP one is not comparable
+        baseline.pop("objective", None)
     others = {}
     if isinstance(trained.task, HasBaselines):  # the rules the task's docs compare with, fitted on train
         try:

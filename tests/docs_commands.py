@@ -380,6 +380,7 @@ SMALL_TOOL = {
     "track_fixture": "",  # python -m learch_torch.tasks.pedestrian.track_fixture OUT (docs/your_data.md)
     "osm_fixture": "",  # python -m learch_torch.tasks.taxi.osm_fixture OUT (docs/your_data.md)
     "make_data": "",  # learch-make-data taxi --from-osm OUT --out OUT2: converts the small fixture
+    "check_cuda": "",  # the dry run (--against cpu --iterations 1) is already tiny
 }
 """Small settings of the tools other than train ({tmp}, {line}: the page's folder, the command's line)."""
 

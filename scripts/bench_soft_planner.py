@@ -18,12 +18,13 @@ earns -sum of its cells but the goal, and our geometric step cost (costs[u] + co
 ``max |dD|`` column). Ours is then also timed 8-connected and at 512^2. Each peer runs at the sizes it handles
 within ``--peer-seconds``; a size it cannot reach is printed as skipped, not estimated silently.
 
-Both grid value solvers (``solver="linear"``, the scaled linear system, and ``"log"``, log-space sweeps) are
-timed side by side, with their sweep counts (value + visits), the ratio to one A* call on a 1000^2 map
-(8-connected, costs uniform in [1, 10), corner to corner: ``scripts/bench_planner.py``'s case) measured in the
-same run, and the largest relative difference between the two solvers' values, visits and gradients.
+The grid value solvers (``solver="active"``, the scaled linear system swept over an active set of blocks,
+``"linear"``, the same swept over every cell, and ``"log"``, log-space sweeps) are timed side by side, with
+their sweep counts (value + visits), the ratio to one A* call on a 1000^2 map (8-connected, costs uniform in
+[1, 10), corner to corner: ``scripts/bench_planner.py``'s case) measured in the same run, and the largest relative difference of each solver's values, visits and gradients from the log
+solver's (``--solvers-only``: that table alone).
 
-    python scripts/bench_soft_planner.py [--quick] [--peer-seconds 120]
+    python scripts/bench_soft_planner.py [--quick] [--solvers-only] [--peer-seconds 120]
 """
 
 from __future__ import annotations
@@ -82,25 +83,24 @@ def max_rel_diff(a, b) -> float:
 
 
 def solver_table(quick: bool) -> None:
-    """Both solvers at the larger sizes, against A* 1000^2 timed in this run."""
+    """Every solver at the larger sizes, against A* 1000^2 timed in this run."""
     t_astar = astar_seconds(300 if quick else 1000)
     size = "300^2" if quick else "1000^2"
     print(f"\none A* call, 8-conn {size} U[1, 10), corner to corner: {t_astar:.4f} s (median of 5)")
-    print(
-        "solver  conn    size    seconds   sweeps(value+visits)   x A*   converged  max rel diff linear vs log"
-    )
+    print("solver  conn    size    seconds   sweeps(value+visits)   x A*   converged  max rel diff vs log")
     cases = [(64, 4), (64, 8), (128, 8)] if quick else [(256, 4), (256, 8), (512, 4), (512, 8), (1024, 8)]
     for n, conn in cases:
         costs = world(n, seed=1)
-        plans = {}
+        plans, seconds = {}, {}
         for solver in SOLVERS:
             reps = 1 if quick or n >= 512 else 3
-            t, plans[solver] = median_time(
+            seconds[solver], plans[solver] = median_time(
                 lambda costs=costs, conn=conn, s=solver: ours(costs, conn, s), reps
             )
-            p = plans[solver]
+        for solver in SOLVERS:
+            p, t = plans[solver], seconds[solver]
             sweeps = f"{p.field.iterations}+{p.visit_iterations}"
-            diff = f"{max_rel_diff(plans['linear'], p):.2e}" if solver == "log" else ""
+            diff = "" if solver == "log" else f"{max_rel_diff(p, plans['log']):.2e}"
             print(
                 f"{solver:6s}  {conn}-conn  {n:4d}^2  {t:9.4f}  {sweeps:>20s}  {t / t_astar:6.1f}  {p.converged!s:9s}"
                 f"  {diff}"
@@ -225,6 +225,7 @@ def available(name: str) -> str | None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="ours only, small sizes (a few seconds)")
+    ap.add_argument("--solvers-only", action="store_true", help="only the table of solvers against A*")
     ap.add_argument(
         "--peer-seconds",
         type=float,
@@ -232,6 +233,9 @@ def main() -> None:
         help="stop growing a peer's size after a run slower than this (default 120)",
     )
     args = ap.parse_args()
+    if args.solvers_only:
+        solver_table(args.quick)
+        return
 
     print(f"soft value + visitation, corner to corner, costs U[2, 4), T = {T}, tol = {TOL:g}; median seconds")
     sizes = (16, 64) if args.quick else (8, 16, 24, 32, 48, 64)

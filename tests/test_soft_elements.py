@@ -220,5 +220,5 @@ def test_soft_grid_planner_solver_option_matches_the_log_solver():
         dense_a[a.visitation.indices] = a.visitation.weights
         dense_b[b.visitation.indices] = b.visitation.weights
         np.testing.assert_allclose(dense_b, dense_a, rtol=0, atol=1e-9 * np.abs(dense_a).max())
-    with pytest.raises(ValueError, match="solver must be one of 'linear', 'log', got 'fast'"):
+    with pytest.raises(ValueError, match="solver must be one of 'active', 'linear', 'log', got 'fast'"):
         SoftGridPlanner((4, 4), (0, 0), (3, 3), 1.0, solver="fast")

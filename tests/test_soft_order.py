@@ -34,18 +34,23 @@ def assert_same_plan(a, b):
 @pytest.mark.parametrize("shape", [(1, 1), (1, 7), (9, 5), (24, 31), (64, 64)])
 def test_linear_solver_equals_log_solver_on_random_maps(shape, connectivity):
     rng = np.random.default_rng(1000 * shape[0] + 10 * shape[1] + connectivity)
-    for temperature in (0.1, 0.5, 1.0):
+    compare_on_random_maps(rng, shape, connectivity, "linear", (0.1, 0.5, 1.0))
+
+
+def compare_on_random_maps(rng, shape, connectivity, solver, temperatures):
+    """`solver` against the log solver on two random maps per temperature (one with blocked cells)."""
+    for temperature in temperatures:
         for blocked in (0.0, 0.2):
             costs, start, goal = random_problem(rng, shape, blocked)
             if not np.isfinite(cost_to_go_from(costs, goal, connectivity)[start]):
                 start = goal
             kw = {"temperature": temperature, "connectivity": connectivity}
             ref = soft_plan(costs, start, goal, solver="log", **kw)
-            new = soft_plan(costs, start, goal, solver="linear", **kw)
+            new = soft_plan(costs, start, goal, solver=solver, **kw)
             if ref.field.diverged:
                 assert new.field.diverged and np.isnan(new.visits).all()
                 continue
-            assert ref.converged
+            assert ref.converged and new.converged and new.field.residual <= 1e-10
             assert_same_plan(new, ref)
 
 
@@ -63,20 +68,20 @@ def test_linear_solver_recentres_near_the_existence_limit():
     assert_same_plan(new, ref)
 
 
-def test_divergence_and_iteration_limit_agree():
+@pytest.mark.parametrize("solver", ["linear", "active"])
+def test_divergence_and_iteration_limit_agree(solver):
     costs = np.ones((20, 20))
     for T in (0.7, 1.0, 3.0):  # 8-connected cost 1: divergent above T ~ 0.56
         ref = soft_plan(costs, (0, 0), (19, 19), temperature=T, solver="log")
-        new = soft_plan(costs, (0, 0), (19, 19), temperature=T, solver="linear")
+        new = soft_plan(costs, (0, 0), (19, 19), temperature=T, solver=solver)
         assert ref.field.diverged and new.field.diverged and not new.converged
         assert np.isnan(new.cost_gradient).all() and np.isnan(new.visits).all()
-    short = soft_cost_to_go(
-        np.full((30, 30), 2.0), (0, 0), temperature=1.0, max_iterations=3, solver="linear"
-    )
+    short = soft_cost_to_go(np.full((30, 30), 2.0), (0, 0), temperature=1.0, max_iterations=3, solver=solver)
     assert short.iterations == 3 and not short.converged and not short.diverged
 
 
-def test_start_distribution_policy_and_batch_agree():
+@pytest.mark.parametrize("solver", ["linear", "active"])
+def test_start_distribution_policy_and_batch_agree(solver):
     rng = np.random.default_rng(7)
     costs, _, goal = random_problem(rng, (20, 26), 0.1)
     d0 = np.where(np.isfinite(costs), rng.random(costs.shape), 0.0)
@@ -84,15 +89,15 @@ def test_start_distribution_policy_and_batch_agree():
     d0[~np.isfinite(hard)] = 0.0
     kw = {"temperature": 0.3, "start_distribution": d0, "policy": True}
     ref = soft_plan(costs, None, goal, solver="log", **kw)
-    new = soft_plan(costs, None, goal, solver="linear", **kw)
+    new = soft_plan(costs, None, goal, solver=solver, **kw)
     assert_same_plan(new, ref)
     assert np.max(np.abs(new.policy - ref.policy)) <= RTOL
     problems = [SoftPlanProblem(costs, None, goal, 0.3, 8, d0)] * 3
-    for p in soft_plan_batch(problems, threads=2, solver="linear"):
+    for p in soft_plan_batch(problems, threads=2, solver=solver):
         assert_same_plan(p, ref)
 
 
 def test_unknown_solver_is_named():
-    assert SOLVERS == ("linear", "log")
-    with pytest.raises(ValueError, match="solver must be one of 'linear', 'log', got 'fast'"):
+    assert SOLVERS == ("active", "linear", "log")
+    with pytest.raises(ValueError, match="solver must be one of 'active', 'linear', 'log', got 'fast'"):
         soft_plan(np.ones((3, 3)), (0, 0), (2, 2), temperature=0.3, solver="fast")

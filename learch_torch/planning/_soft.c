@@ -21,6 +21,7 @@
  * With `linear` set, the value is first solved as the linear system of the scaled partition function
  * exp(-(V - J*) / T) by the same sweeps (multiply-adds instead of log-sum-exp backups; see grid_value_linear),
  * then confirmed by one log-space sweep. Both linear passes sweep arrays stored in J* order (pos_sweep).
+ * With `linear` = 2 both linear passes sweep only the blocks of positions whose inputs changed (ActiveBlocks).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -155,7 +156,8 @@ typedef struct {
     int K;                     /* connectivity: 4 or 8 */
     double T, tol;
     int64_t max_iter;
-    int linear; /* 1: solve the scaled linear system first (grid_value_linear), 0: log-space sweeps only */
+    int linear; /* 1: solve the scaled linear system first (grid_value_linear), 0: log-space sweeps only;
+                 * 2: the same with an active set of blocks (ActiveBlocks) in both linear passes */
     /* outputs (value and hard always; the rest may be NULL) */
     double *value, *hard, *visits, *grad, *policy;
     int64_t iterations, visit_iterations;
@@ -355,6 +357,87 @@ static double pos_sweep_k(const double *A, const int32_t *nb, const double *b, d
     return pos_sweep(A, nb, b, x, j0, M, 8, 0, fwd, rel, xmax);
 }
 
+/* ------------------------------------------------------------------ active set of position blocks
+ *
+ * The positions are cut into blocks of ACTIVE_BLOCK. A block is swept only when something it reads changed
+ * since its last sweep: the block itself or a block holding one of its neighbours' positions changed by more
+ * than `thr` (the pass's stopping threshold / ACTIVE_SLACK) when that block was last swept. Converged regions
+ * (the cells near the goal for the value, the cells off the flow for the visits) stop costing sweeps. Skipped
+ * blocks can miss changes below thr, so a pass that meets its stopping threshold on the active blocks is
+ * confirmed by one full sweep (every block), whose largest change is the pass's residual.
+ */
+#define ACTIVE_BLOCK 256
+#define ACTIVE_SLACK 100.0
+
+typedef struct {
+    int64_t n, *swept, *changed, clock; /* clock: one tick per block swept or changed */
+    int32_t *dlo, *dhi;                 /* the blocks each block reads: [dlo, dhi] */
+    double thr;
+} ActiveBlocks;
+
+static void active_free(ActiveBlocks *ab)
+{
+    free(ab->swept);
+    free(ab->changed);
+    free(ab->dlo);
+    free(ab->dhi);
+}
+
+/* Blocks over positions [j0, M); 0, or 1 when out of memory (ab freed). */
+static int active_init(ActiveBlocks *ab, const int32_t *nb, int64_t j0, int64_t M, int K, double thr)
+{
+    const int64_t n = (M - j0 + ACTIVE_BLOCK - 1) / ACTIVE_BLOCK;
+    ab->n = n;
+    ab->clock = 0;
+    ab->thr = thr;
+    ab->swept = (int64_t *)malloc((size_t)(n + 1) * sizeof(int64_t));
+    ab->changed = (int64_t *)malloc((size_t)(n + 1) * sizeof(int64_t));
+    ab->dlo = (int32_t *)malloc((size_t)(n + 1) * sizeof(int32_t));
+    ab->dhi = (int32_t *)malloc((size_t)(n + 1) * sizeof(int32_t));
+    if (!ab->swept || !ab->changed || !ab->dlo || !ab->dhi) {
+        active_free(ab);
+        return 1;
+    }
+    for (int64_t b = 0; b < n; ++b) {
+        int64_t lo = b, hi = b;
+        for (int64_t j = j0 + b * ACTIVE_BLOCK; j < M && j < j0 + (b + 1) * ACTIVE_BLOCK; ++j)
+            for (int k = 0; k < K; ++k) {
+                const int64_t i = nb[j * K + k];
+                if (i >= M || i < j0) continue;
+                const int64_t bi = (i - j0) / ACTIVE_BLOCK;
+                if (bi < lo) lo = bi;
+                if (bi > hi) hi = bi;
+            }
+        ab->dlo[b] = (int32_t)lo;
+        ab->dhi[b] = (int32_t)hi;
+        ab->swept[b] = -1;
+        ab->changed[b] = 0;
+    }
+    return 0;
+}
+
+/* pos_sweep_k over the active blocks of positions [j0, M) (all of them when `all`); the same returns. */
+static double active_sweep(ActiveBlocks *ab, const double *A, const int32_t *nb, const double *b, double *x,
+                           int64_t j0, int64_t M, int K, int fwd, int rel, int all, double *xmax)
+{
+    double res = 0.0, mx = 0.0;
+    for (int64_t i = 0; i < ab->n; ++i) {
+        const int64_t blk = fwd ? i : ab->n - 1 - i;
+        int act = all;
+        for (int64_t d = ab->dlo[blk]; !act && d <= ab->dhi[blk]; ++d) act = ab->changed[d] > ab->swept[blk];
+        if (!act) continue;
+        const int64_t lo = j0 + blk * ACTIVE_BLOCK, hi = lo + ACTIVE_BLOCK < M ? lo + ACTIVE_BLOCK : M;
+        double bm;
+        const double r = pos_sweep_k(A, nb, b, x, lo, hi, K, 1, fwd, rel, &bm);
+        ab->swept[blk] = ++ab->clock;
+        if (r > ab->thr || !(r == r)) ab->changed[blk] = ++ab->clock;
+        if (r > res || !(r == r)) res = r;
+        if (bm > mx || !(bm == bm)) mx = bm;
+    }
+    *xmax = mx;
+    return res;
+}
+
 /* ------------------------------------------------------------------ scaled linear solve of the soft value
  *
  * Z = exp(-V / T) solves the linear system Z(u) = sum_v exp(-q(u, v) / T) Z(v), Z(goal) = 1. Scaled by a centre
@@ -363,7 +446,7 @@ static double pos_sweep_k(const double *A, const int32_t *nb, const double *b, d
  * sweeps are the log-space sweeps' exact linear counterpart (same order, same iterates up to rounding) but cost
  * K multiply-adds a cell instead of K exponentials and a logarithm. y starts at 1 (V = C, a sub-solution), so
  * it grows monotonically; once it exceeds RECENTRE the centre moves to the current V and y restarts at 1. A
- * sweep that overflows hands the last centre back to the log-space sweeps, which then do all the work.
+ * sweep that overflows hands V = J* back to the log-space sweeps, which then do all the work.
  */
 #define RECENTRE 1e30
 
@@ -412,7 +495,7 @@ static int divergence_step_linear(double *snap, double *lw, const double *y, int
 }
 
 /* Linear sweeps from V = C (p->value) until the largest change of a sweep, T |dy| / y (= |dV| to first order),
- * is <= tol / 10, divergence is proven or max_iter sweeps are made; V = C - T log y at the end (V = C after an
+ * is <= tol / 10, divergence is proven or max_iter sweeps are made; V = C - T log y at the end (V = J* after an
  * overflow). Returns the sweeps made, or -1 when out of memory; sets p->diverged and p->residual. */
 static int64_t grid_value_linear(GridSoft *p, const int64_t *order, int64_t M, const int32_t *nb,
                                  const int64_t *off)
@@ -424,7 +507,10 @@ static int64_t grid_value_linear(GridSoft *p, const int64_t *order, int64_t M, c
     double *snap = (double *)malloc((size_t)M * sizeof(double)), *lw = (double *)malloc((size_t)M * sizeof(double));
     int64_t it = 0;
     double res = INFINITY;
-    if (!A || !y || !snap || !lw) {
+    const int act = p->linear == 2;
+    int full = !act; /* a full sweep: always without the active set, else to confirm its convergence */
+    ActiveBlocks ab = {0};
+    if (!A || !y || !snap || !lw || (act && active_init(&ab, nb, 1, M, K, 0.1 * p->tol / T / ACTIVE_SLACK))) {
         it = -1;
         goto out;
     }
@@ -435,9 +521,12 @@ static int64_t grid_value_linear(GridSoft *p, const int64_t *order, int64_t M, c
     while (it < p->max_iter) {
         ++it;
         double ymax;
-        res = T * pos_sweep_k(A, nb, NULL, y, 1, M, K, 1, (int)(it & 1), 1, &ymax);
-        if (!(ymax <= RECENTRE)) { /* overflow (or NaN): the log-space sweeps take over from the last centre */
+        res = T * (act ? active_sweep(&ab, A, nb, NULL, y, 1, M, K, (int)(it & 1), 1, full, &ymax)
+                       : pos_sweep_k(A, nb, NULL, y, 1, M, K, 1, (int)(it & 1), 1, &ymax));
+        if (!(ymax <= RECENTRE)) { /* past RECENTRE: a new centre; overflow (or NaN): the log-space sweeps */
             if (!(ymax < INFINITY)) {
+                /* From a centre that is not J* the log-space certificate may never fire: restart them from J*. */
+                memcpy(C, p->hard, (size_t)(p->H * p->W) * sizeof(double));
                 res = INFINITY;
                 goto out;
             }
@@ -448,10 +537,14 @@ static int64_t grid_value_linear(GridSoft *p, const int64_t *order, int64_t M, c
                 lw[j] /= y[j];
                 y[j] = 1.0;
             }
-            grid_coefficients(p, C, order, M, nb, off, A);
+            grid_coefficients(p, C, order, M, nb, off, A); /* the checks below hold in the new scale too */
+        }
+        if (!(res > 0.1 * p->tol)) {
+            if (full) break;
+            full = 1; /* converged on the active blocks: the next sweep covers all of them */
             continue;
         }
-        if (!(res > 0.1 * p->tol)) break;
+        full = !act;
         if (divergence_step_linear(snap, lw, y, M, it)) {
             p->diverged = 1;
             break;
@@ -460,6 +553,7 @@ static int64_t grid_value_linear(GridSoft *p, const int64_t *order, int64_t M, c
     for (int64_t j = 1; j < M; ++j) C[order[j]] -= T * log(y[j]);
 out:
     p->residual = res;
+    if (act) active_free(&ab);
     free(A);
     free(y);
     free(snap);
@@ -546,13 +640,29 @@ static int grid_visits(GridSoft *p, const int64_t *order, int64_t M, const int32
     x[M] = 0.0;
     double *D = p->visits;
     const double mass = start_mass(p->d0, p->start, N, D);
+    const int act = p->linear == 2;
+    int full = !act;
+    ActiveBlocks ab = {0};
+    if (act && active_init(&ab, nb, 0, M, K, p->tol * mass / ACTIVE_SLACK)) {
+        free(Pin);
+        free(b);
+        free(x);
+        return ERR_NOMEM;
+    }
     int64_t it = 0;
     double res = 0.0, xmax;
     while (it < p->max_iter) {
         ++it;
-        res = pos_sweep_k(Pin, nb, b, x, 0, M, K, p->linear, !(it & 1), 0, &xmax);
-        if (!(res > p->tol * mass)) break;
+        res = act ? active_sweep(&ab, Pin, nb, b, x, 0, M, K, !(it & 1), 0, full, &xmax)
+                  : pos_sweep_k(Pin, nb, b, x, 0, M, K, p->linear, !(it & 1), 0, &xmax);
+        if (!(res > p->tol * mass)) {
+            if (full) break;
+            full = 1; /* converged on the active blocks: confirmed by a sweep over all of them */
+            continue;
+        }
+        full = !act;
     }
+    if (act) active_free(&ab);
     for (int64_t j = 0; j < M; ++j) D[order[j]] = x[j];
     p->visit_iterations = it;
     p->visit_residual = res / mass;
@@ -694,11 +804,15 @@ static int grid_problem_acquire(PyObject *tuple, GridProblem *gp)
         PyErr_SetString(PyExc_TypeError, "problem must be a tuple");
         return -1;
     }
-    if (!PyArg_ParseTuple(tuple, "OLLLiddLLOOOOOO|p", &costs_o, &H, &W, &goal, &K, &T, &tol, &max_iter, &start,
+    if (!PyArg_ParseTuple(tuple, "OLLLiddLLOOOOOO|i", &costs_o, &H, &W, &goal, &K, &T, &tol, &max_iter, &start,
                           &d0_o, &value_o, &hard_o, &visits_o, &grad_o, &policy_o, &linear))
         return -1;
     if (K != 4 && K != 8) {
         PyErr_SetString(PyExc_ValueError, "connectivity must be 4 or 8");
+        return -1;
+    }
+    if (linear < 0 || linear > 2) {
+        PyErr_SetString(PyExc_ValueError, "linear must be 0, 1 or 2");
         return -1;
     }
     const int64_t N = (int64_t)H * W;
@@ -739,7 +853,8 @@ PyDoc_STRVAR(grid_soft_doc,
              "grid_soft(problem) -> (iterations, residual, visit_iterations, visit_residual, diverged)\n\n"
              "problem = (costs, H, W, goal, K, T, tol, max_iter, start, d0|None, value, hard, visits|None,\n"
              "           grad|None, policy|None[, linear]); outputs are written into the given float64 buffers;\n"
-             "linear (default False) solves the scaled linear system before the log-space sweeps.");
+             "linear (default 0) 1 solves the scaled linear system before the log-space sweeps, 2 the same\n"
+             "with an active set of blocks.");
 
 static PyObject *py_grid_soft(PyObject *self, PyObject *arg)
 {

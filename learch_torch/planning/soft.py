@@ -38,8 +38,11 @@ close to the existence limit); the visits are swept the same way. With ``solver=
 solved as the linear system of the scaled partition function ``exp(-(V - J*) / T)`` by the same sweeps made of
 multiply-adds (no exponentials), then confirmed by one log-space sweep: several times faster, equal to the
 ``"log"`` solver to about 1e-9 relative (the default stays ``"log"``, whose results are pinned bit for bit by the
-golden tests). Everything runs in float64 with the GIL released; :func:`soft_plan_batch` solves many problems on
-parallel threads.
+golden tests). ``solver="active"`` is ``"linear"`` with an active set: both linear passes sweep only the blocks
+of 256 cells (in J* order) that read a cell changed by more than 1/100 of the stopping threshold since their
+last sweep, and a pass that meets its threshold on those is confirmed by one sweep over every cell (the
+residual reported), so the tolerance means what it means for the other solvers. Everything runs in float64
+with the GIL released; :func:`soft_plan_batch` solves many problems on parallel threads.
 """
 
 from __future__ import annotations
@@ -66,9 +69,13 @@ DEFAULT_TOL = 1e-10
 DEFAULT_MAX_ITERATIONS = 10_000
 
 #: Grid value solvers: ``"linear"`` solves the scaled linear system for ``exp(-(V - J*) / T)`` by Gauss-Seidel
-#: sweeps of multiply-adds and confirms it with one log-space sweep; ``"log"`` makes every sweep in log space
-#: (log-sum-exp backups, the original solver). Both sweep in J* order to the same fixed point and tolerance.
-SOLVERS = ("linear", "log")
+#: sweeps of multiply-adds and confirms it with one log-space sweep; ``"active"`` is ``"linear"`` sweeping only
+#: the blocks of 256 cells (in J* order) whose inputs changed since their last sweep, for the value and the
+#: visits, each pass confirmed by one full sweep; ``"log"`` makes every sweep in log space (log-sum-exp
+#: backups, the original solver). All sweep in J* order to the same fixed point and tolerance.
+SOLVERS = ("active", "linear", "log")
+#: The kernel's code of each solver.
+_SOLVER_CODE = {"log": 0, "linear": 1, "active": 2}
 DEFAULT_SOLVER = "log"
 
 
@@ -334,7 +341,7 @@ class _GridJob:
             self.visits,
             self.grad,
             self.policy,
-            solver == "linear",
+            _SOLVER_CODE[solver],
         )
 
 
@@ -436,7 +443,7 @@ def soft_cost_to_go(
         connectivity: 8 (axial and diagonal steps) or 4.
         tol: stop when a sweep changes no value by more than this (cost units).
         max_iterations: most Gauss-Seidel sweeps.
-        solver: ``"linear"`` or ``"log"`` (see :data:`SOLVERS`).
+        solver: ``"active"``, ``"linear"`` or ``"log"`` (see :data:`SOLVERS`).
 
     Returns:
         The :class:`SoftValue`; check ``converged`` (a temperature too high for the costs has no finite value).
@@ -510,7 +517,7 @@ def soft_plan(
         policy: also return the (H, W, K) Gibbs policy.
         tol: tolerance of both passes (values in cost units, visits relative to the start mass).
         max_iterations: most sweeps of each pass.
-        solver: value solver, ``"linear"`` or ``"log"`` (see :data:`SOLVERS`).
+        solver: value solver, ``"active"``, ``"linear"`` or ``"log"`` (see :data:`SOLVERS`).
 
     Returns:
         The :class:`SoftPlan`; ``cost_gradient`` is the MaxEnt visitation (``(cost_gradient * costs).sum()``

@@ -81,8 +81,8 @@ class SoftGridPlanner:
             ``mu . c - value = mu . (c + floor) - V_soft(c + floor)`` is exactly T times the demonstration's NLL
             under the floored model (Eq. 9.3).
         solver: the grid value solver (:data:`~learch_torch.planning.soft.SOLVERS`): ``"log"`` (default,
-            log-sum-exp sweeps) or ``"linear"`` (the scaled linear system, several times faster, equal to
-            about 1e-9 relative).
+            log-sum-exp sweeps), ``"linear"`` (the scaled linear system, several times faster, equal to
+            about 1e-9 relative) or ``"active"`` (``"linear"`` sweeping only the blocks still changing).
     """
 
     shape: tuple[int, int]

@@ -6,6 +6,7 @@
 _target_: learch_torch.tasks.taxi.TaxiTask
 model: maxent           # maxent (a LEARCH cost function: the learner) | gibbs | iohc (fitted by the task: task.fit)
 features: basic         # basic: 6 per segment | full: plus a unique cost per segment (the thesis' Full models)
+turn_features: false    # true: plan on the line graph with turn costs (turn angle; left / straight / right / U-turn bins; docs/taxi.md)
 data:
   root: null              # a folder with network.json and {train,val,test}.json; null: generate (data.generated)
   format: folder          # folder (network.json + SPLIT.json) | osm: network.osm|.graphml + SPLIT/ GPS traces (GPX, CSV); docs/your_data.md; pip install -e '.[osm]'

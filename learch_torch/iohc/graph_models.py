@@ -244,15 +244,19 @@ class GraphDemos:
         )
         heads = self.graph.head[self.actions]  # (N, A)
         phi_c = self.features[self.actions] + fstar[self.goal_index[:, None], heads]  # (N, A, d)
+        return self.step_batch(phi_c, self.features[self.taken], value)
+
+    def step_batch(self, phi_c: np.ndarray, taken_features: np.ndarray, value: bool) -> StepBatch:
+        """The :class:`~learch_torch.iohc.objectives.StepBatch` of (N, A, d) ``phi_c`` (zeroed on padding), the
+        (N, d) features of the actions taken and, with ``value``, the trips' value features."""
         phi_c = np.where(self.valid[..., None], phi_c, 0.0)
-        n = self.num_steps
-        phi_v = self.phi_v if value else np.zeros((n, self.actions.shape[1], 0))
+        phi_v = self.phi_v if value else np.zeros((self.num_steps, self.actions.shape[1], 0))
         return StepBatch(
             torch.from_numpy(phi_c),
             torch.from_numpy(np.ascontiguousarray(phi_v)),
             torch.from_numpy(self.valid),
             torch.from_numpy(self.chosen),
-            torch.from_numpy(self.features[self.taken]),
+            torch.from_numpy(taken_features),
             torch.from_numpy(self.track),
         )
 

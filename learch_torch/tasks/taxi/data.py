@@ -25,11 +25,14 @@ from learch_torch.tasks.taxi.network import CATEGORIES, RoadNetwork, generate_ne
 
 @dataclass
 class TaxiData:
-    """A road network with trips per split (``(driver, nodes)``) and, when generated, the hidden world."""
+    """A road network with trips per split (``(driver, nodes)``), when generated the hidden world, and where the
+    streets have a geometry (OSM) the (E, 2, 2) unit directions of each segment at its start and end (the turn
+    angles of ``task.turn_features``; None: the straight line between its intersections)."""
 
     network: RoadNetwork
     trips: dict[str, list[tuple[int, np.ndarray]]]
     world: World | None = None
+    directions: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,10 @@ destination. At intersection ``v_t`` the driver takes out-segment a with probabi
 
 so drivers are noisy near-optimal planners who, having taken a detour, carry on rather than turn back (the
 habit the IOHC value features can express and a Markov decision process over intersections cannot).
+
+With ``left_turn > 0`` a left turn (:mod:`~learch_torch.tasks.taxi.turns`) costs the driver that much more: the
+cost of taking segment a after segment p is ``c_d(a) + left_turn [p -> a is a left turn]`` and ``J_d`` is the
+cost-to-go over the line graph (a driver averse to turning left plans around it).
 """
 
 from __future__ import annotations
@@ -37,7 +41,13 @@ class DriverConfig:
         revisit_node: r, aversion to an intersection already visited.
         min_hops: minimum graph distance between origin and destination (in segments).
         max_factor: a trip longer than ``max_factor x hops + 10`` decisions is dropped.
+        left_turn: extra cost of a left turn (>= 0; 0: turns cost nothing and the trips are planned on the
+            intersections).
     """
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.left_turn) and self.left_turn >= 0):
+            raise ValueError(f"task.data.generated.drivers.left_turn must be >= 0, got {self.left_turn!r}")
 
     drivers: int = 10
     preference_spread: float = 0.4
@@ -48,6 +58,7 @@ class DriverConfig:
     revisit_node: float = 3.0
     min_hops: int = 4
     max_factor: float = 4.0
+    left_turn: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -74,6 +85,12 @@ def simulate_trips(
 ) -> list[tuple[int, np.ndarray]]:
     """``count`` trips ``(driver, (K + 1,) nodes)`` between random origins and destinations ``min_hops`` apart."""
     g = net.graph
+    line = None
+    if cfg.left_turn > 0:
+        from learch_torch.tasks.taxi.turns import LEFT, line_graph, segment_directions
+
+        line = line_graph(g, segment_directions(net.xy, net.tail, net.head))
+        left = cfg.left_turn * (line.bins == LEFT)
     hops_all = {}
     out: list[tuple[int, np.ndarray]] = []
     unit = np.ones(net.num_edges)
@@ -89,13 +106,22 @@ def simulate_trips(
         origin = int(rng.choice(far))
         c = world.costs(net, d)
         J = g.cost_to_go(c, dest)
+        if line is not None:  # the element costs of the line graph and the cost-to-go over it
+            c_line = np.r_[c[line.turn_to] + left, c, np.zeros(net.num_edges)]
+            sub = line.toward(dest)
+            J = sub.csr.cost_to_go(c_line[sub.elements], line.goal)
         limit = int(cfg.max_factor * hops[origin]) + 10
         nodes = [origin]
         while nodes[-1] != dest and len(nodes) <= limit:
             arr = np.asarray(nodes + [nodes[-1]])  # a dummy last step so the features of decision t exist
             acts, valid, phi_v = trip_value_features(g, _pad(g, arr))
             a, ok, fv = acts[-1], valid[-1], phi_v[-1]
-            e = cfg.beta * (c[a] + J[g.head[a]]) + cfg.revisit_road * fv[:, 0] + cfg.revisit_node * fv[:, 1]
+            if line is None:
+                q = c[a] + J[g.head[a]]
+            else:
+                prev = np.array([g.edge_between(arr[-3:-2], arr[-2:-1])[0] if len(nodes) > 1 else -1])
+                q = c_line[line.action_elements(prev, a[None], ok[None])[0]] + J[a]
+            e = cfg.beta * q + cfg.revisit_road * fv[:, 0] + cfg.revisit_node * fv[:, 1]
             e = np.where(ok, e, np.inf)
             p = np.exp(-(e - e.min()))
             nodes.append(int(g.head[a[rng.choice(len(a), p=p / p.sum())]]))

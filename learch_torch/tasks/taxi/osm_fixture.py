@@ -122,8 +122,9 @@ def _gpx(tracks: list[tuple[int, np.ndarray, np.ndarray]]) -> str:
     return f'<?xml version="1.0"?><gpx version="1.1" creator="learch-torch" xmlns="http://www.topografix.com/GPX/1/1">{"".join(body)}</gpx>'
 
 
-def write_fixture(out: str | Path, seed: int = 0) -> Path:
-    """Write the data set (see the module docstring) under ``out``."""
+def write_fixture(out: str | Path, seed: int = 0, left_turn: float = 0.0) -> Path:
+    """Write the data set (see the module docstring) under ``out``; ``left_turn``: the drivers' extra cost of a
+    left turn (:class:`~learch_torch.tasks.taxi.drivers.DriverConfig`; 0: the shipped fixture)."""
     from learch_torch.tasks.taxi.drivers import DriverConfig, make_world, simulate_trips
     from learch_torch.tasks.taxi.osm import read_osm_network
 
@@ -132,7 +133,7 @@ def write_fixture(out: str | Path, seed: int = 0) -> Path:
     (out / "network.osm").write_text(osm_xml())
     osm = read_osm_network(out / "network.osm")
     rng = np.random.default_rng([seed, 71])
-    cfg = DriverConfig(drivers=4, min_hops=3)
+    cfg = DriverConfig(drivers=4, min_hops=3, left_turn=left_turn)
     world = make_world(osm.network, cfg, rng)
     cells = grid_cells(osm)
     for split, count in TRIPS.items():

@@ -10,6 +10,9 @@ to its destination, so the objective is T x the trip's NLL under the MaxEnt path
 (:class:`~learch_torch.core.task.SelfFitting`), so ``learch-train task=taxi task.model=iohc`` trains them and
 ``learch-evaluate`` / ``learch-predict`` use the checkpoints; ``scripts/repro_taxi.py`` compares them all.
 ``task.features=full`` adds a unique cost per segment (the thesis' Full models) to the 6 basic features.
+``task.turn_features=true`` plans every model on the road network's line graph with turn costs (the turn angle
+and its left / straight / right / U-turn bin, :mod:`~learch_torch.tasks.taxi.turns`); the decisions scored are
+the same.
 """
 
 from __future__ import annotations
@@ -59,6 +62,16 @@ from learch_torch.tasks.taxi.map_matching import MatchSettings
 from learch_torch.tasks.taxi.network import BASE_FEATURES, RoadNetwork
 from learch_torch.tasks.taxi.osm_data import read_osm_folder
 from learch_torch.tasks.taxi.render import network_picture
+from learch_torch.tasks.taxi.turns import (
+    TURN_FEATURES,
+    LineDemos,
+    LineGraph,
+    LineGraphPlanner,
+    line_graph,
+    line_next_turn_log_probs,
+    line_policy,
+    segment_directions,
+)
 
 MODELS = ("maxent", "gibbs", "iohc")
 FEATURES = ("basic", "full")
@@ -109,6 +122,8 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
             (:data:`~learch_torch.tasks.data_config.LEARNER_DEFAULT_KEYS`, read by ``conf/learner/*.yaml``; a
             command-line ``learner.*`` still wins). ``novelty: 0``: the novelty prior lowered the validation
             turn log-probability of MaxEnt and made ``best.pt`` an early iterate (docs/taxi.md).
+        turn_features: plan on the line graph with turn costs (:mod:`~learch_torch.tasks.taxi.turns`): the
+            cost features are per turn (the entered segment's features plus ``TURN_FEATURES``).
     """
 
     Generated = GeneratedTaxi  # the fields of task.data.generated
@@ -130,6 +145,7 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
         features: str = "basic",
         fit: dict[str, Any] | None = None,
         learner_defaults: dict[str, Any] | None = None,
+        turn_features: bool = False,
     ) -> None:
         check_learner_defaults(learner_defaults)
         self.model = check_choice(model, MODELS, "task.model")
@@ -146,7 +162,11 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
         self.temperature, self.device = float(temperature), device
         self.features = check_choice(features, FEATURES, "task.features")
         self.fit_settings = parse_fields(FitSettings, fit, "task.fit")
+        if not isinstance(turn_features, bool):
+            raise ValueError(f"task.turn_features must be true or false, got {turn_features!r}")
+        self.turn_features = turn_features
         self._data: TaxiData | None = None
+        self._line: LineGraph | None = None
 
     # ------------------------------------------------------------------ data
     @property
@@ -154,7 +174,11 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
         if self._data is None:
             if self.format == "osm" and self.root:
                 osm, trips = read_osm_folder(self.root, self.matching)
-                self._data = TaxiData(osm.network, trips)
+                net = osm.network
+                pieces = (osm.piece_start, osm.piece_end, osm.piece_edge, osm.piece_offset)
+                self._data = TaxiData(
+                    net, trips, directions=segment_directions(net.xy, net.tail, net.head, pieces)
+                )
             elif self.root:
                 net = read_network(self.root)
                 self._data = TaxiData(
@@ -176,6 +200,34 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
     def segment_features(self) -> np.ndarray:
         """(E, 6) basic or (E, 6 + E) full segment cost features (``task.features``)."""
         return self.network.features(self.features == "full")
+
+    @property
+    def line(self) -> LineGraph:
+        """The road network's line graph (turn angles from the segments' end bearings)."""
+        if self._line is None:
+            net = self.network
+            dirs = self.data.directions
+            if dirs is None:
+                dirs = segment_directions(net.xy, net.tail, net.head)
+            self._line = line_graph(net.graph, dirs)
+        return self._line
+
+    def cost_features(self) -> np.ndarray:
+        """The models' cost features: per segment (E, d), or with ``task.turn_features`` per line-graph element
+        (M, d + 5) (:meth:`~learch_torch.tasks.taxi.turns.LineGraph.features`)."""
+        seg = self.segment_features()
+        return self.line.features(seg, len(BASE_FEATURES)) if self.turn_features else seg
+
+    @property
+    def first_segment_column(self) -> int:
+        """The first per-segment indicator column of :meth:`cost_features` (``task.features=full``)."""
+        return len(BASE_FEATURES) + (len(TURN_FEATURES) if self.turn_features else 0)
+
+    def segment_costs(self, costs: np.ndarray) -> np.ndarray:
+        """(E,) each segment's own cost from the model's costs (with turns: its start edge, no turn)."""
+        if not self.turn_features:
+            return costs
+        return costs[self.line.num_turns : self.line.num_turns + self.network.num_edges]
 
     def read_records(self, split: str) -> list[tuple[int, np.ndarray]]:
         """The ``(driver, nodes)`` trips of ``ROOT/split.json`` (read with the network)."""
@@ -206,17 +258,24 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
                 "learch-train does): it has no LEARCH examples; task.model=maxent has"
             )
         net = self.network
-        feats = torch.from_numpy(self.segment_features().astype(np.float32)).to(self.device)
+        feats = torch.from_numpy(self.cost_features().astype(np.float32)).to(self.device)
         out = []
         for j, nodes in enumerate(self.trips(split)):
             e = net.graph.edge_between(nodes[:-1], nodes[1:])
+            planner: SoftGraphPlanner | LineGraphPlanner
+            if self.turn_features:
+                e = self.line.trip_elements(e)
+                planner = LineGraphPlanner(self.line, int(nodes[0]), int(nodes[-1]), self.temperature)
+            else:
+                planner = SoftGraphPlanner(
+                    net.indptr, net.head, int(nodes[0]), int(nodes[-1]), self.temperature
+                )
             idx, cnt = np.unique(e, return_counts=True)
-            planner = SoftGraphPlanner(net.indptr, net.head, int(nodes[0]), int(nodes[-1]), self.temperature)
             out.append(
                 Example(
                     feats,
                     Visitation(idx, cnt.astype(np.float64)),
-                    np.zeros(net.num_edges),
+                    np.zeros(planner.num_elements),
                     planner,
                     f"{split}/{j}",
                     {"nodes": nodes},
@@ -230,19 +289,29 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """MaxEnt turn log-probabilities of the decisions of one trip: (K, A) log p, (K,) chosen slot, (K, A) out-edges."""
         net = self.network
-        field = graph_soft_cost_to_go(
-            net.indptr, net.head, costs, int(nodes[-1]), temperature=self.temperature
-        )
+        acts, valid, _ = trip_value_features(net.graph, nodes)
+        pol = self._policy(costs, int(nodes[-1]))
+        if self.turn_features:
+            prev = np.r_[-1, net.graph.edge_between(nodes[:-2], nodes[1:-1])]
+            pol = pol[self.line.action_elements(prev, acts, valid)]
+        else:
+            pol = pol[acts]
+        with np.errstate(divide="ignore"):
+            logp = np.where(valid, np.log(pol), -np.inf)
+        taken = net.graph.edge_between(nodes[:-1], nodes[1:])
+        return logp, np.argmax(acts == taken[:, None], axis=1), acts
+
+    def _policy(self, costs: np.ndarray, destination: int) -> np.ndarray:
+        """The MaxEnt policy toward ``destination``: (E,) per segment, or (M,) per line-graph element."""
+        if self.turn_features:
+            return line_policy(self.line, costs, destination, self.temperature)
+        net = self.network
+        field = graph_soft_cost_to_go(net.indptr, net.head, costs, destination, temperature=self.temperature)
         if field.diverged:
             raise SoftPlanDivergedError(
                 f"the learned costs are too small for task.temperature={self.temperature}"
             )
-        pol = graph_gibbs_policy(field)
-        acts, valid, _ = trip_value_features(net.graph, nodes)
-        with np.errstate(divide="ignore"):
-            logp = np.where(valid, np.log(pol[acts]), -np.inf)
-        taken = net.graph.edge_between(nodes[:-1], nodes[1:])
-        return logp, np.argmax(acts == taken[:, None], axis=1), acts
+        return graph_gibbs_policy(field)
 
     shardable_metrics = True
 
@@ -290,7 +359,8 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
         self, costs: np.ndarray, trip: np.ndarray, path: np.ndarray | None, size: int = 400
     ) -> np.ndarray:
         net = self.network
-        return network_picture(net.xy, net.tail, net.head, net.length, costs, trip, path, size)
+        seg = self.segment_costs(costs)
+        return network_picture(net.xy, net.tail, net.head, net.length, seg, trip, path, size)
 
     def predict(
         self, model: CostFunction, query: Mapping[str, Any], base_dir: Path | None = None
@@ -298,7 +368,7 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
         """Answer ``{"trip": [v0, ..., v_t], "destination": v}`` with the MaxEnt next-turn distribution."""
         net = self.network
         trip, dest = self.parse_query(query)
-        feats = torch.from_numpy(self.segment_features().astype(np.float32)).to(model.device)
+        feats = torch.from_numpy(self.cost_features().astype(np.float32)).to(model.device)
         costs = model.costs(feats).detach().cpu().numpy().astype(np.float64)
         nodes = np.r_[trip, int(dest)]  # a dummy last node: the decision at trip[-1] is the trip's last one
         logp, _, acts = self.turn_log_probs_for(costs, trip, int(dest))
@@ -318,16 +388,16 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
         self, costs: np.ndarray, trip: np.ndarray, dest: int
     ) -> tuple[np.ndarray, None, np.ndarray]:
         """(A,) log p of the out-segments of the trip's last node toward ``dest`` and the (A,) segments."""
-        net = self.network
-        field = graph_soft_cost_to_go(net.indptr, net.head, costs, dest, temperature=self.temperature)
-        if field.diverged:
-            raise SoftPlanDivergedError(
-                f"the learned costs are too small for task.temperature={self.temperature}"
-            )
-        pol = graph_gibbs_policy(field)
-        acts, valid = net.graph.out_edges(np.array([int(trip[-1])]))
+        g = self.network.graph
+        pol = self._policy(costs, dest)
+        acts, valid = g.out_edges(np.array([int(trip[-1])]))
+        if self.turn_features:
+            prev = g.edge_between(trip[-2:-1], trip[-1:]) if len(trip) > 1 else np.array([-1])
+            pol = pol[self.line.action_elements(prev, acts, valid)]
+        else:
+            pol = pol[acts]
         with np.errstate(divide="ignore"):
-            return np.where(valid[0], np.log(pol[acts[0]]), -np.inf), None, acts[0]
+            return np.where(valid[0], np.log(pol[0]), -np.inf), None, acts[0]
 
     def parse_query(self, query: Mapping[str, Any]) -> tuple[np.ndarray, int]:
         """The checked (K,) trip so far and the destination of a query."""
@@ -353,13 +423,17 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
         return self.model != "maxent"
 
     def demos(self, split: str) -> GraphDemos:
-        """The trips of ``split`` for the linear models, on ``task.features``."""
-        return GraphDemos(self.network.graph, self.segment_features(), self.trips(split))
+        """The trips of ``split`` for the linear models, on ``task.features`` (the line graph's with
+        ``task.turn_features``)."""
+        g, seg = self.network.graph, self.segment_features()
+        if self.turn_features:
+            return LineDemos(self.line, g, seg, self.cost_features(), self.trips(split))
+        return GraphDemos(g, seg, self.trips(split))
 
     def initial_model(self) -> GibbsModel:
-        d = self.segment_features().shape[1]
+        d = self.cost_features().shape[1]
         w_c = np.ones(d)
-        w_c[len(BASE_FEATURES) :] = self.fit_settings.init_segment
+        w_c[self.first_segment_column :] = self.fit_settings.init_segment
         return GibbsModel(self.model if self.model != "maxent" else "gibbs", w_c, np.ones(2), ())
 
     def fit_steps(self, run: FitRun) -> Iterator[FitReport]:
@@ -368,7 +442,7 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
         optimiser state (log-weights, Adam moments) that ``run.resume`` continues from."""
         fs = self.fit_settings
         train, val = self.demos("train"), self.demos("val")
-        k = len(BASE_FEATURES)
+        k = self.first_segment_column
         mask = np.zeros(train.dims[1], bool)
         mask[k:] = True
         init = self.initial_model()
@@ -405,11 +479,12 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
 
     def fitted_from_state(self, state: dict[str, Any]) -> GibbsModel:
         model = GibbsModel.from_state_dict(state)
-        d = self.segment_features().shape[1]
+        d = self.cost_features().shape[1]
         if model.w_c.shape != (d,) or model.w_v.shape != (2,):
             raise ValueError(
                 f"the saved weights have {model.w_c.size} cost / {model.w_v.size} value entries; this network with "
-                f"task.features={self.features} has {d} cost features and 2 value features"
+                f"task.features={self.features}{' task.turn_features=true' if self.turn_features else ''} has {d} "
+                "cost features and 2 value features"
             )
         return model
 
@@ -448,14 +523,18 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
         assert isinstance(model, GibbsModel)
         net = self.network
         trip, dest = self.parse_query(query)
-        acts, logp = next_turn_log_probs(net.graph, self.segment_features(), model, trip, dest)
+        feats = self.cost_features()
+        if self.turn_features:
+            acts, logp = line_next_turn_log_probs(self.line, net.graph, feats, model, trip, dest)
+        else:
+            acts, logp = next_turn_log_probs(net.graph, feats, model, trip, dest)
         p = np.exp(logp)
         turns = [
             {"segment": int(acts[a]), "to": int(net.head[acts[a]]), "probability": float(p[a])}
             for a in np.argsort(-p)
             if p[a] > 0
         ]
-        costs = self.segment_features() @ model.w_c
+        costs = feats @ model.w_c
         pic = self.picture(costs, trip if len(trip) > 1 else np.r_[trip, trip], None)
         return Prediction({"trip": trip.tolist(), "destination": dest, "next_turn": turns}, {"network": pic})
 

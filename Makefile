@@ -18,7 +18,7 @@ $(PY):
 # Torch first, as the CPU build from TORCH_INDEX when none is present (a plain `torch` requirement from PyPI
 # pulls the CUDA build and its nvidia-* packages, about 4 GB more); then the package, which compiles the C
 # planner from source. These are the README's pip steps ("Without make"), with every extra.
-$(STAMP): pyproject.toml setup.py learch_torch/planning/_core.c learch_torch/planning/_search_grid.h learch_torch/planning/_heap.h learch_torch/planning/_batch.h learch_torch/planning/_soft.c | $(PY)
+$(STAMP): pyproject.toml setup.py learch_torch/planning/_core.c learch_torch/planning/_search_grid.h learch_torch/planning/_heap.h learch_torch/planning/_batch.h learch_torch/planning/_soft.c learch_torch/chomp/_clearance.c | $(PY)
 	$(PY) -c "import torch" 2>/dev/null || $(PY) -m pip install -q $(TORCH_CPU) --index-url $(TORCH_INDEX) || $(PY) -m pip install -q $(TORCH_CPU) || $(PY) -m pip install -q torch
 	$(PY) -m pip install -q -e ".[test,bench,pedestrian,ray,geo,osm]"
 	$(PY) -m pip install -q --no-deps "jupedsim==1.4.2" || echo "note: jupedsim not installed; simulating new pedestrian tracks is skipped"

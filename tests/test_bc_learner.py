@@ -200,6 +200,23 @@ def test_bad_settings_are_one_line(bad, pattern):
         BehaviouralCloning(**bad)
 
 
+def test_a_diagonal_demonstration_on_a_4_connected_grid_is_one_line():
+    """Its demonstrated move has no admissible label: the moves' NLL would be infinite, so it is refused."""
+    h = w = 6
+    path = np.array([[1, 1], [2, 2], [3, 3]])
+    ex = Example(
+        torch.zeros(h * w, 1),
+        visitation_from_path(path, w),
+        np.zeros(h * w),
+        GridPathPlanner((h, w), (1, 1), (3, 3), connectivity=4),
+        "diag",
+        {"path": path},
+        (h, w),
+    )
+    with pytest.raises(ValueError, match=r"example 'diag' steps diagonally on a 4-connected grid"):
+        MoveSamples.of(ExampleSet.of([ex]))
+
+
 def test_ray_refuses_bc_in_one_line():
     from learch_torch.distributed import check_ray_learner
 

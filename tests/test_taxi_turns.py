@@ -268,3 +268,24 @@ def test_osm_streets_turn_by_their_geometry_and_train_on_the_line_graph(tmp_path
     assert m == pytest.approx(
         node.metrics(node.examples("val"), [c] * len(ex), [e.planner.plan(c) for e in node.examples("val")])
     )
+
+
+def test_a_converted_osm_folder_keeps_the_streets_turn_angles(tmp_path):
+    """learch-make-data taxi --from-osm saves each segment's end directions in network.json, so turn features
+    read from the converted folder equal those of the OSM folder (not the chords); a wrong shape is one line."""
+    pytest.importorskip("osmnx")
+    from learch_torch.tasks.taxi import osm_fixture
+    from learch_torch.tasks.taxi.make_data import main as make_data
+
+    root, out = tmp_path / "data", tmp_path / "converted"
+    osm_fixture.write_fixture(root)
+    assert make_data(["--from-osm", str(root), "--out", str(out)]) == 0
+    osm = TaxiTask(data={"root": str(root), "format": "osm"}, turn_features=True)
+    converted = TaxiTask(data={"root": str(out)}, turn_features=True)
+    np.testing.assert_allclose(converted.line.angle, osm.line.angle, rtol=0, atol=1e-12)
+    assert np.array_equal(converted.line.bins, osm.line.bins)
+    doc = json.loads((out / "network.json").read_text())
+    doc["directions"] = doc["directions"][:-1]
+    (out / "network.json").write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match=r"network.json: directions must be finite .* one per segment"):
+        _ = TaxiTask(data={"root": str(out)}, turn_features=True).line

@@ -67,15 +67,17 @@ def evaluate(
         say(split_pictures(trained.task, examples, costs, plans, pictures_dir(cfg.checkpoint, cfg.split)))
     uniform = examples.costs(lambda _b, block: torch.zeros(block.shape[0], dtype=torch.float64), torch.exp)
     baseline, _, _ = evaluate_examples(examples, uniform, trained.objective, trained.task, cfg.threads)
-    if (
-        path_policy(model) is not None
-    ):  # a policy's objective is its moves' NLL: the MMP one is not comparable
-        baseline.pop("objective", None)
+    if path_policy(model) is not None:
+        baseline.pop(
+            "objective", None
+        )  # a policy's objective is its moves' NLL: the MMP one is not comparable
     others = {}
     if isinstance(trained.task, HasBaselines):  # the rules the task's docs compare with, fitted on train
         try:
             train = (
-                trained.task.examples("train") if trained.task.baselines_fit_on_train else ExampleSet.of([])
+                trained.task.examples("train")
+                if getattr(trained.task, "baselines_fit_on_train", True)
+                else ExampleSet.of([])
             )
         except (FileNotFoundError, ValueError) as exc:  # e.g. a data root holding only test/
             say(f"note: the task's baselines are fitted on the train split, which cannot be read: {exc}")

@@ -370,7 +370,8 @@ def demo_path(example: Any) -> np.ndarray:
     """The ordered (K, 2) cells of an example's demonstration (``example.info["path"]``, as grid tasks keep it).
 
     Raises:
-        ValueError: the example keeps no ordered path, or it jumps more than one cell (one line).
+        ValueError: the example keeps no ordered path, it jumps more than one cell, or it steps diagonally where
+            its planner is 4-connected (one line).
     """
     path = example.info.get("path") if isinstance(getattr(example, "info", None), dict) else None
     if path is None:
@@ -384,6 +385,12 @@ def demo_path(example: Any) -> np.ndarray:
             f"learner=bc: the demonstration of example {example.name!r} jumps more than one cell between "
             "consecutive cells; give 8-connected paths"
         )
+    if int(getattr(getattr(example, "planner", None), "connectivity", 8)) == 4 and len(path) > 1:
+        if (np.abs(np.diff(path, axis=0)).sum(axis=1) > 1).any():  # its NLL would be infinite
+            raise ValueError(
+                f"learner=bc: the demonstration of example {example.name!r} steps diagonally on a 4-connected "
+                "grid; give 4-connected paths or plan 8-connected (task.connectivity=8)"
+            )
     return path
 
 

@@ -141,12 +141,9 @@ class HasBaselines(Protocol):
     """A task whose docs compare the learned costs with simple rules a user would try first (grasp: the best
     fixed cell); ``learch-evaluate`` reports each as ``baseline_NAME`` beside ``baseline_uniform``.
 
-    Attributes:
-        baselines_fit_on_train: whether a rule is fitted on the train split (``False``: ``learch-evaluate``
-            passes an empty ``train`` and never reads that split).
+    A task may set the class attribute ``baselines_fit_on_train = False`` when no rule is fitted (then
+    ``learch-evaluate`` passes an empty ``train`` and never reads that split); without it, train is read.
     """
-
-    baselines_fit_on_train: bool
 
     def baselines(self, train: ExampleSet, examples: ExampleSet) -> dict[str, list[np.ndarray]]:
         """Per baseline name, per example of ``examples`` (M_i,) costs whose plans are that rule's answers;

@@ -23,6 +23,7 @@ from learch_torch.core.evaluation import evaluate, loss_augmented, model_plans
 from learch_torch.core.example import Example, ExampleSet
 from learch_torch.core.learners.base import IterationInput, Learner, state_of
 from learch_torch.core.objective import MMPObjective
+from learch_torch.core.policy import path_policy
 from learch_torch.core.task import FitRun, SelfFitting, TaskHooks
 from learch_torch.core.task_fit import TaskFitRun
 from learch_torch.engine import RESUME_MUST_MATCH, LoopSettings, check_mode, fit_loop, resume_checkpoint
@@ -415,7 +416,10 @@ class _Run:
         t0 = time.perf_counter()
         costs = self.costs(model, self.train_cache, train)
         t1 = time.perf_counter()
-        aug_plans, obj = loss_augmented(train, costs, self.objective, trainer.thread_budget)
+        if path_policy(model) is None:
+            aug_plans, obj = loss_augmented(train, costs, self.objective, trainer.thread_budget)
+        else:  # a policy learns from the demonstrated moves (its stats give train/objective): no plans
+            aug_plans, obj = [], [float("nan")]
         tm = time.perf_counter()
         if trainer.train_metrics and self.hooks is not None:
             plans = model_plans(model, train, costs, trainer.thread_budget)

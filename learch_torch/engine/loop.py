@@ -225,8 +225,14 @@ class _Loop:
         monitor = self.settings.monitor
         if self.run.has_validation and monitor not in row:
             known = sorted(k for k in row if k.startswith("val/"))
+            why = (
+                " (a policy's path metrics are over the rollouts that reach the goal, and none of the untrained"
+                " policy's did: monitor one of these)"
+                if "val/rollout_failures" in row
+                else ""
+            )
             raise ValueError(
-                f"trainer.monitor={monitor} is not a validation metric of this task; known: {known}"
+                f"trainer.monitor={monitor} is not a validation metric of this task{why}; known: {known}"
             )
         self.selection.best = dict(row)
         self.records.write(row, self.state(), best=True, last=True)

@@ -218,7 +218,10 @@ def table(summary: dict[str, dict[str, dict[str, Any]]], seeds: Sequence[int], s
     difference of the means and the paired per-seed difference (mean +- std over seeds)."""
     rows = []
     for bench, methods in summary.items():
-        best = min(methods.values(), key=lambda s: s["cost_ratio_mean"])
+        # the best of the methods scored on every test example (a policy's cost ratio is over its reached
+        # rollouts only: it may not set the reference)
+        scored = [s for s in methods.values() if not s.get("rollout_failures_mean")] or list(methods.values())
+        best = min(scored, key=lambda s: s["cost_ratio_mean"])
         for name, s in methods.items():
             diff = np.subtract(s["cost_ratio_per_seed"], best["cost_ratio_per_seed"])
             rows.append(

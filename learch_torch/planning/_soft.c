@@ -375,12 +375,16 @@ typedef struct {
     double thr;
 } ActiveBlocks;
 
-static void active_free(ActiveBlocks *ab)
+static void active_free(ActiveBlocks *ab) /* idempotent: a second call (an error path) frees nothing */
 {
     free(ab->swept);
     free(ab->changed);
     free(ab->dlo);
     free(ab->dhi);
+    ab->swept = NULL;
+    ab->changed = NULL;
+    ab->dlo = NULL;
+    ab->dhi = NULL;
 }
 
 /* Blocks over positions [j0, M); 0, or 1 when out of memory (ab freed). */

@@ -2,7 +2,9 @@
 
 Folder format::
 
-    ROOT/network.json            RoadNetwork.to_dict(): xy, indptr, head, length, speed, category, lanes, road
+    ROOT/network.json            RoadNetwork.to_dict(): xy, indptr, head, length, speed, category, lanes, road;
+                                 optional "directions": (E, 2, 2) unit directions of each segment at its start
+                                 and end along its street (written by learch-make-data taxi --from-osm)
     ROOT/{train,val,test}.json   {"trips": [{"driver": d, "nodes": [v0, v1, ..., destination]}, ...]}
 """
 
@@ -67,7 +69,10 @@ def generate(cfg: GeneratedTaxi) -> TaxiData:
 def write(data: TaxiData, root: str | Path) -> Path:
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
-    (root / "network.json").write_text(json.dumps(data.network.to_dict()))
+    doc = data.network.to_dict()
+    if data.directions is not None:
+        doc["directions"] = np.asarray(data.directions).tolist()
+    (root / "network.json").write_text(json.dumps(doc))
     for s, trips in data.trips.items():
         recs = [{"driver": int(d), "nodes": n.tolist()} for d, n in trips]
         (root / f"{s}.json").write_text(json.dumps({"trips": recs}))
@@ -83,6 +88,21 @@ def read_network(root: str | Path) -> RoadNetwork:
         raise ValueError(f"{path}: not a road network ({err})") from err
     check_network(net, path)
     return net
+
+
+def read_directions(root: str | Path, net: RoadNetwork) -> np.ndarray | None:
+    """The optional (E, 2, 2) segment end directions of ``ROOT/network.json`` (None: not saved; the turn angles
+    are then the straight lines between intersections)."""
+    path = Path(root) / "network.json"
+    doc = read_json(path, f"{path} does not exist (a taxi data folder has network.json and SPLIT.json)")
+    if "directions" not in doc:
+        return None
+    d = np.asarray(doc["directions"], dtype=np.float64)
+    if d.shape != (net.num_edges, 2, 2) or not np.isfinite(d).all():
+        raise ValueError(
+            f"{path}: directions must be finite [[dx, dy], [dx, dy]] pairs, one per segment ({net.num_edges})"
+        )
+    return d
 
 
 def check_network(net: RoadNetwork, path: str | Path) -> None:

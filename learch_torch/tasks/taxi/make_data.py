@@ -15,7 +15,7 @@ from pathlib import Path
 
 from learch_torch.tasks.common.data_maker import data_maker_parser
 from learch_torch.tasks.taxi.data import GeneratedTaxi, TaxiData, generate, write
-from learch_torch.tasks.taxi.osm_data import read_osm_folder
+from learch_torch.tasks.taxi.osm_data import osm_directions, read_osm_folder
 
 
 def main(argv: list[str] | None = None, prog: str | None = None) -> int:
@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
             osm, trips = read_osm_folder(a.from_osm)
         except (ValueError, OSError) as err:
             ap.error(str(err))
-        data = TaxiData(osm.network, trips)
+        data = TaxiData(osm.network, trips, directions=osm_directions(osm))
     else:
         data = generate(GeneratedTaxi(a.seed, a.rows, a.cols, a.train, a.val, a.test))
     root = write(data, Path(a.out))

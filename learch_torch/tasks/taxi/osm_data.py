@@ -22,6 +22,7 @@ from learch_torch.io.notes import note
 from learch_torch.tasks.taxi.map_matching import Matcher, MatchSettings
 from learch_torch.tasks.taxi.osm import OsmNetwork, read_osm_network
 from learch_torch.tasks.taxi.traces import read_traces
+from learch_torch.tasks.taxi.turns import segment_directions
 
 NETWORK_NAMES = ("network.osm", "network.osm.xml", "network.graphml")
 
@@ -94,3 +95,11 @@ def read_osm_folder(
     if "train" not in splits:
         raise FileNotFoundError(f"{root} has no train/ folder of GPS traces (task.data.format=osm)")
     return osm, splits
+
+
+def osm_directions(osm: OsmNetwork) -> np.ndarray:
+    """(E, 2, 2) unit directions of every segment at its start and end along its street geometry (a curved
+    street turns by its last piece, not its chord: the turn angles of ``task.turn_features``)."""
+    net = osm.network
+    pieces = (osm.piece_start, osm.piece_end, osm.piece_edge, osm.piece_offset)
+    return segment_directions(net.xy, net.tail, net.head, pieces)

@@ -55,12 +55,13 @@ from learch_torch.tasks.taxi.data import (
     TaxiData,
     TaxiFolder,
     generate,
+    read_directions,
     read_network,
     read_split,
 )
 from learch_torch.tasks.taxi.map_matching import MatchSettings
 from learch_torch.tasks.taxi.network import BASE_FEATURES, RoadNetwork
-from learch_torch.tasks.taxi.osm_data import read_osm_folder
+from learch_torch.tasks.taxi.osm_data import osm_directions, read_osm_folder
 from learch_torch.tasks.taxi.render import network_picture
 from learch_torch.tasks.taxi.turns import (
     TURN_FEATURES,
@@ -174,11 +175,7 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
         if self._data is None:
             if self.format == "osm" and self.root:
                 osm, trips = read_osm_folder(self.root, self.matching)
-                net = osm.network
-                pieces = (osm.piece_start, osm.piece_end, osm.piece_edge, osm.piece_offset)
-                self._data = TaxiData(
-                    net, trips, directions=segment_directions(net.xy, net.tail, net.head, pieces)
-                )
+                self._data = TaxiData(osm.network, trips, directions=osm_directions(osm))
             elif self.root:
                 net = read_network(self.root)
                 self._data = TaxiData(
@@ -188,6 +185,7 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
                         for s in SPLITS
                         if (Path(self.root) / f"{s}.json").is_file()
                     },
+                    directions=read_directions(self.root, net),
                 )
             else:
                 self._data = generate(self.generated)

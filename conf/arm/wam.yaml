@@ -59,6 +59,7 @@ planner:
     connect_steps: 8
     shortcut_rounds: 60
     samples: 121
+    checker: exact              # RRT validity test: exact (dense check's clearance > max(margin, free_margin)) or model (CHOMP's field)
   configurations:               # the 15 end configurations of the benchmark (rad), collision-free, within limits
     home: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     table_near: [0.24, 0.857, -0.39, 2.343, -1.367, -0.293, 0.306]

@@ -182,6 +182,20 @@ class ArmPlanner:
             d, _ = self.field.sample(x, need_grad=False)
             return (d - self.robot.radii(d)).amin(dim=-1) > margin
 
+    def is_free_exact(self, q: Tensor, margin: float | None = None) -> Tensor:
+        """Collision test of the dense check: the body's exact clearance to the boxes (the compiled kernel of
+        :meth:`DenseCollisionChecker.clearance <learch_torch.chomp.collision.DenseCollisionChecker.clearance>`,
+        float64 on the CPU, one call for the batch) above ``margin`` (m), ``(N, m) -> (N,)`` bool on the device of
+        ``q``. The default margin is the larger of the dense check's ``margin`` and the optimiser's ``free_margin``:
+        states tested at the RRT's ``resolution`` with a clearance of 0 leave edges that dip below it between the
+        tested states (measured: 1 of 89 household RRT paths, by 0.4 mm). The RRT initialiser uses it with
+        ``rrt.checker: exact``.
+        """
+        margin = max(self.checker.margin, self.config.free_margin) if margin is None else margin
+        with torch.no_grad():
+            clearance = self.checker.clearance(q.detach().cpu(), backend="kernel")
+        return (clearance > margin).to(q.device)
+
     def thread_count(self) -> int:
         """Torch threads for the next operation: ``threads``, or with ``auto`` the cores of this process's CPUs
         that other processes left free since the previous call (at least 1)."""
@@ -198,10 +212,15 @@ class ArmPlanner:
     def rrt_path(
         self, start: Tensor, goal: Tensor, seeds: Tensor | None = None, margin: float | None = None
     ) -> RRTResult:
-        """RRT-Connect with shortcutting between ``(B, m)`` ends against :meth:`is_free` with ``margin`` (one
-        batched search)."""
+        """RRT-Connect with shortcutting between ``(B, m)`` ends (one batched search), its states and edges tested
+        by ``rrt.checker``: :meth:`is_free_exact` (``exact``: the dense check's clearance above the larger of its margin and ``free_margin``) or
+        :meth:`is_free` with ``margin`` (``model``: the optimiser's field; ``margin`` is that model's clearance and
+        does not apply to ``exact``, whose paths are meant to pass the dense check)."""
         lo, hi = self.robot.limits(start)
-        free = self.is_free if margin is None else functools.partial(self.is_free, margin=margin)
+        if self.rrt.checker == "exact":
+            free = self.is_free_exact
+        else:
+            free = self.is_free if margin is None else functools.partial(self.is_free, margin=margin)
         with torch_threads(self.thread_count()):
             return rrt_connect(start, goal, free, lo, hi, seeds=seeds, config=self.rrt)
 
@@ -213,7 +232,9 @@ class ArmPlanner:
         Args:
             start, goal: ``(B, m)``.
             seeds: ``(B,)`` integer seeds.
-            margin: the RRT's collision clearance (m, :meth:`is_free`); default the optimiser's ``free_margin``.
+            margin: the clearance of the ``model`` checker (m, :meth:`is_free`); default the optimiser's
+                ``free_margin``. The ``exact`` checker (``rrt.checker``) always uses
+                :meth:`is_free_exact`'s default.
 
         Returns:
             ``((B, n, m) free waypoints, (B,) found)``; the straight line where no path was found. The full

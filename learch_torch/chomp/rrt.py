@@ -23,7 +23,9 @@ from torch import Tensor
 
 from learch_torch.chomp.rng import counter_uniform
 
-__all__ = ["RRTConfig", "RRTResult", "rrt_connect", "resample_path", "shortcut"]
+__all__ = ["CHECKERS", "RRTConfig", "RRTResult", "rrt_connect", "resample_path", "shortcut"]
+
+CHECKERS = ("exact", "model")
 
 
 @dataclass(frozen=True)
@@ -37,6 +39,11 @@ class RRTConfig:
         connect_steps: the connection segment is at most ``connect_steps * step`` long per round.
         shortcut_rounds: rounds of the randomized shortcut heuristic (each tries one shortcut per problem).
         samples: points of the resampled path the shortcuts work on.
+        checker: the validity test :class:`~learch_torch.chomp.ArmPlanner` gives the search (:func:`rrt_connect`
+            itself takes any test): ``exact`` (the dense check's compiled clearance of the body to the boxes above
+            the larger of the dense check's margin and the optimiser's ``free_margin``, so a path's tested states pass the dense check) or ``model`` (the
+            optimiser's body spheres against its distance field, :meth:`ArmPlanner.is_free
+            <learch_torch.chomp.ArmPlanner.is_free>`).
     """
 
     max_iterations: int = 5000
@@ -45,8 +52,11 @@ class RRTConfig:
     connect_steps: int = 8
     shortcut_rounds: int = 60
     samples: int = 121
+    checker: str = "exact"
 
     def __post_init__(self) -> None:
+        if self.checker not in CHECKERS:
+            raise ValueError(f"rrt checker must be one of {CHECKERS}, got {self.checker!r}")
         if int(self.max_iterations) != self.max_iterations or self.max_iterations < 1:
             raise ValueError(f"max_iterations must be a positive integer, got {self.max_iterations}")
         if not self.step > 0 or not self.resolution > 0:
@@ -200,8 +210,8 @@ def rrt_connect(
 
     Args:
         start, goal: ``(B, m)`` collision-free configurations.
-        is_free: batched collision test ``(N, m) -> (N,)`` bool (True: collision-free), e.g. the planner's
-            body spheres against its distance field.
+        is_free: batched collision test ``(N, m) -> (N,)`` bool (True: collision-free), e.g. the dense check's
+            exact clearance or the optimiser's body spheres against its distance field (``RRTConfig.checker``).
         lower, upper: ``(m,)`` joint limits; samples are drawn uniformly between them.
         seeds: ``(B,)`` integer seeds, one stream per problem (default ``0..B-1``).
         config: settings.

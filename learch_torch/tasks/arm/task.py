@@ -38,7 +38,7 @@ from scipy.spatial import cKDTree
 from learch_torch.chomp import ArmPlanner, ArmRobot, ChompConfig, SmoothnessPrior, household_scene, load_scene
 from learch_torch.chomp.planner import INITS
 from learch_torch.chomp.render import joint_traces, pose_picture
-from learch_torch.chomp.rrt import resample_path
+from learch_torch.chomp.rrt import RRTConfig, resample_path
 from learch_torch.chomp.scene import Scene
 from learch_torch.core.example import Example, ExampleSet
 from learch_torch.core.splits import SPLITS
@@ -447,6 +447,9 @@ class ArmTask(CachedRecords[ArmRecord]):
             voxel=float(c["voxel"]),
             dtype=str(c["dtype"]),
             device="cpu",
+            # the fallback RRT tests states with the distance field at task.chomp.rrt_margin, as the task's
+            # recorded runs did (learch-plan-arm's RRT defaults to the exact checker)
+            rrt=RRTConfig(checker="model"),
         )
 
     def context(self, name: str, scene: Scene, key: str = "") -> SceneContext:

@@ -75,9 +75,9 @@ def _train(overrides: list[str], device: str, iterations: int, run_dir: Path) ->
 def _compare(cpu: dict[str, Any], gpu: dict[str, Any], rel: float) -> tuple[bool, str]:
     worst = 0.0
     for a, b in zip(cpu["history"], gpu["history"], strict=True):
-        for key in ("val/objective",):
-            if key in a:
-                worst = max(worst, abs(a[key] - b[key]) / max(abs(a[key]), 1e-12))
+        key = "val/objective"
+        if key in a:
+            worst = max(worst, abs(a[key] - b[key]) / max(abs(a[key]), 1e-12))
     return worst <= rel, f"max rel. diff. val/objective {worst:.2e}"
 
 

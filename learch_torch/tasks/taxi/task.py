@@ -508,11 +508,10 @@ class TaxiTask(CachedRecords[tuple[int, np.ndarray]]):
             if "val" in self.data.trips
             else None
         )
-        out = {}
-        for name, logp in baseline_log_probs(train, val, demos, net.length).items():
-            scores = decision_scores(logp, demos.chosen)
-            out[name] = _with_aliases({k: float(v.mean()) for k, v in scores.items()})
-        return out
+        return {
+            name: _with_aliases(_turns(logp, demos.chosen))
+            for name, logp in baseline_log_probs(train, val, demos, net.length).items()
+        }
 
     def predict_fitted(
         self, model: FittedModel, query: Mapping[str, Any], base_dir: Path | None = None
